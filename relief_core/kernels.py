@@ -1,0 +1,248 @@
+"""The per-frame CPU kernel: Oliveira's occlusion-compatible two-pass 1-D forward warp.
+
+Pass 1 moves every sample of a row horizontally to its pre-warped column; pass 2
+moves every sample of a canvas column vertically to its pre-warped row. Between
+neighbours that are *joined* (both valid, |Δd| ≤ threshold) the integer positions
+are filled by linear interpolation, so stretched regions have no holes; a sample
+joined to neither neighbour is splatted to its nearest position. Each line is
+walked from far to near the epipole (two sheets per line, four in all), and a
+later write wins, which resolves visibility without a z-buffer.
+
+The attributes carried are generic: (u_s, v_s, d) for the offset map, (r, g, b, d)
+for the software method — one kernel, so both have the same quality. The numpy
+reference of the same warp is ``kernels_ref``; the tests compare the two.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from relief_core.prewarp import DENOMINATOR_EPS, FaceWarp, padded_positions
+
+# Pass 2 walks this many canvas columns at a time, copied into a cache-resident
+# transposed block, so both passes run the same walker over contiguous lines.
+_BUNDLE = 32
+_JIT = {"cache": True, "error_model": "numpy"}
+
+
+@njit(inline="always", **_JIT)
+def _fill(pos, vals, out, a, b, k):  # type: ignore[no-untyped-def]
+    """Write positions ceil(min)..floor(max) of [pos[a], pos[b]], interpolating k channels."""
+    length = out.shape[0]
+    pa, pb = pos[a], pos[b]
+    lo = min(pa, pb)
+    hi = max(pa, pb)
+    if hi < 0.0 or lo > length - 1.0:
+        return
+    i0 = int(math.ceil(lo)) if lo > 0.0 else 0
+    i1 = int(math.floor(hi)) if hi < length - 1.0 else length - 1
+    if i0 > i1:  # a compressed segment between two positions: skip the division
+        return
+    span = pb - pa
+    inv = 1.0 / span if span != 0.0 else 0.0
+    for i in range(i0, i1 + 1):
+        t = (i - pa) * inv
+        for c in range(k):
+            va = vals[a, c]
+            out[i, c] = va + t * (vals[b, c] - va)
+        out[i, k] = 1.0
+
+
+@njit(inline="always", **_JIT)
+def _splat(pos, vals, out, a, k):  # type: ignore[no-untyped-def]
+    """Write sample a to its nearest position (for a sample joined to neither neighbour)."""
+    p = pos[a]
+    if p < -0.5 or p >= out.shape[0] - 0.5:
+        return
+    i = int(math.floor(p + 0.5))
+    for c in range(k):
+        out[i, c] = vals[a, c]
+    out[i, k] = 1.0
+
+
+@njit(**_JIT)
+def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, joined):  # type: ignore[no-untyped-def]
+    """One 1-D forward warp of n samples into ``out`` (L positions × (k+1): k channels, coverage).
+
+    pos: target positions; ok: sample valid; dkey: depth, the joining key; vals (n, k):
+    the channels interpolated; joined: scratch (n,). The walk is occlusion-compatible:
+    the left sheet (samples 0..split−1) from sample 0 toward the epipole, the right sheet
+    (split..n−1) from n−1 toward it, then the segment straddling the epipole; a later
+    write wins. ``reverse`` (k3 < 0, eye behind the plane) runs the same walk backwards.
+    """
+    # (The lone-sample test is written out at each call: as an inlined helper numba
+    # compiled it three times slower.)
+    n = pos.shape[0]
+    k = vals.shape[1]
+    for a in range(n - 1):
+        joined[a] = ok[a] and ok[a + 1] and abs(dkey[a] - dkey[a + 1]) <= thr
+    joined[n - 1] = False
+    straddle = 1 <= split <= n - 1 and joined[split - 1]
+    if not reverse:
+        for a in range(split):
+            if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
+                _splat(pos, vals, out, a, k)
+            if a + 1 < split and joined[a]:
+                _fill(pos, vals, out, a, a + 1, k)
+        for a in range(n - 1, split - 1, -1):
+            if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
+                _splat(pos, vals, out, a, k)
+            if a - 1 >= split and joined[a - 1]:
+                _fill(pos, vals, out, a, a - 1, k)
+        if straddle:
+            _fill(pos, vals, out, split - 1, split, k)
+    else:
+        if straddle:
+            _fill(pos, vals, out, split - 1, split, k)
+        for a in range(split, n):
+            if a - 1 >= split and joined[a - 1]:
+                _fill(pos, vals, out, a, a - 1, k)
+            if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
+                _splat(pos, vals, out, a, k)
+        for a in range(split - 1, -1, -1):
+            if a + 1 < split and joined[a]:
+                _fill(pos, vals, out, a, a + 1, k)
+            if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
+                _splat(pos, vals, out, a, k)
+
+
+@njit(parallel=True, **_JIT)
+def _pass_rows(samples, dch, xs, ys, ax, ay, k3, ox, oy, inv_pitch, thr, table, split, inter):  # type: ignore[no-untyped-def]
+    """Pass 1: each padded source row → the same row of the intermediate image.
+
+    inter[j, x] = (attributes…, target canvas row, coverage): the target row is carried
+    as one more interpolated channel, and pass 2 moves the sample there.
+    """
+    h2, w2, c = samples.shape
+    use_table = table.shape[0] > 0
+    levels = table.shape[0] - 1
+    reverse = k3 < 0.0
+    for j in prange(h2):
+        line = inter[j]
+        line[:, c + 1] = 0.0
+        pos = np.empty(w2)
+        ok = np.empty(w2, np.bool_)
+        joined = np.empty(w2, np.bool_)
+        vals = np.empty((w2, c + 1), np.float32)
+        ayj = ay[j]
+        for a in range(w2):
+            d = samples[j, a, dch]
+            if use_table:
+                dr = table[int(d * levels + 0.5)]
+                good = dr >= 0.0
+            else:
+                den = 1.0 + k3 * d
+                good = den > DENOMINATOR_EPS
+                dr = d / den if good else 0.0
+            ok[a] = good
+            pos[a] = (xs[a] + ax[a] * dr - ox) * inv_pitch
+            for ch in range(c):
+                vals[a, ch] = samples[j, a, ch]
+            vals[a, c] = (ys[j] + ayj * dr - oy) * inv_pitch
+        walk_line(pos, ok, samples[j, :, dch], vals, line, split, reverse, thr, joined)
+
+
+@njit(parallel=True, **_JIT)
+def _pass_columns(inter, dch, thr, split, reverse, out):  # type: ignore[no-untyped-def]
+    """Pass 2: each canvas column of the intermediate image → the same column of ``out``.
+
+    A bundle of columns is copied into a transposed block that stays in cache, walked
+    column by column with the same walker as pass 1, and copied back.
+    """
+    h2, wc, c2 = inter.shape
+    c = c2 - 2  # attributes, then target row and coverage
+    hc = out.shape[0]
+    for b in prange((wc + _BUNDLE - 1) // _BUNDLE):
+        c0 = b * _BUNDLE
+        nb = min(wc, c0 + _BUNDLE) - c0
+        block = np.empty((nb, h2, c), np.float32)
+        pos = np.empty((nb, h2))
+        ok = np.empty((nb, h2), np.bool_)
+        res = np.zeros((nb, hc, c + 1), np.float32)
+        joined = np.empty(h2, np.bool_)
+        for k in range(h2):
+            for q in range(nb):
+                for ch in range(c):
+                    block[q, k, ch] = inter[k, c0 + q, ch]
+                pos[q, k] = inter[k, c0 + q, c]
+                ok[q, k] = inter[k, c0 + q, c + 1] > 0.5
+        for q in range(nb):
+            walk_line(
+                pos[q], ok[q], block[q, :, dch], block[q], res[q], split, reverse, thr, joined
+            )
+        for i in range(hc):
+            for q in range(nb):
+                for ch in range(c + 1):
+                    out[i, c0 + q, ch] = res[q, i, ch]
+
+
+class Prewarper:
+    """Pre-warps one relief's attributes; owns the reusable per-relief buffers.
+
+    ``padded``: (H+2, W+2, C) float32 samples at ``padded_positions`` (the texel centres
+    and the half-texel border), ``dch`` the channel of d. Built once per relief; per
+    frame only the canvas-sized buffers are reallocated, and only when the canvas changes.
+    """
+
+    def __init__(self, padded: np.ndarray, dch: int) -> None:
+        self.samples = np.ascontiguousarray(padded, dtype=np.float32)
+        h2, w2, self.channels = self.samples.shape
+        self.dch = dch
+        self.xs = padded_positions(w2 - 2)
+        self.ys = padded_positions(h2 - 2)
+        self._inter = np.empty((0, 0, 0), np.float32)
+        self._out = np.empty((0, 0, 0), np.float32)
+
+    def run(self, fw: FaceWarp, thr: float, table: np.ndarray | None = None) -> np.ndarray:
+        """Pre-warp into the view's canvas; returns (Hc, Wc, C+1) float32 (a reused buffer):
+        the C attributes interpolated at each canvas texel, then its coverage (0 or 1)."""
+        cv = fw.canvas
+        h2, _, c = self.samples.shape
+        if self._inter.shape[:2] != (h2, cv.width):
+            self._inter = np.empty((h2, cv.width, c + 2), np.float32)
+        if self._out.shape[:2] != (cv.height, cv.width):
+            self._out = np.empty((cv.height, cv.width, c + 1), np.float32)
+        tab = np.empty(0) if table is None else table
+        _pass_rows(
+            self.samples,
+            self.dch,
+            self.xs,
+            self.ys,
+            fw.ax,
+            fw.ay,
+            fw.k3,
+            cv.ox,
+            cv.oy,
+            1.0 / cv.pitch,
+            thr,
+            tab,
+            fw.split_x,
+            self._inter,
+        )
+        _pass_columns(self._inter, self.dch, thr, fw.split_y, fw.k3 < 0.0, self._out)
+        return self._out
+
+
+def offset_samples(depth: np.ndarray) -> np.ndarray:
+    """Padded (u_s, v_s, d) samples for the offset map.
+
+    u_s, v_s are normalised texture coordinates (v from the top row) of each sample's
+    *position*, so the border samples sit on the quad's edge (u = 0 or 1) while their
+    depth is clamped to the edge texel's, as DESIGN.md's surface says.
+    """
+    h, w = depth.shape
+    out = np.empty((h + 2, w + 2, 3), np.float32)
+    out[:, :, 0] = ((padded_positions(w) + 0.5) / w)[None, :]
+    out[:, :, 1] = ((padded_positions(h) + 0.5) / h)[:, None]
+    out[:, :, 2] = np.pad(depth, 1, mode="edge")
+    return out
+
+
+def edge_padded(image: np.ndarray) -> np.ndarray:
+    """(H, W, C) → (H+2, W+2, C), border samples clamped to the edge texels."""
+    return np.ascontiguousarray(
+        np.pad(image, ((1, 1), (1, 1), (0, 0)), mode="edge"), dtype=np.float32
+    )

@@ -1,0 +1,132 @@
+"""Plain-numpy reference of the two-pass warp in ``kernels`` — for tests, not for speed.
+
+It states the same rules in a different way: every write of every line is listed
+with its rank in the occlusion-compatible walk, and the highest rank at each
+position wins. The numba kernel walks the lines and overwrites; the two must agree.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from relief_core.prewarp import DENOMINATOR_EPS, FaceWarp, padded_positions
+
+
+def _walk_ranks(n: int, split: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rank of visiting sample k, and of the segment between samples k and k+1."""
+    k = np.arange(n)
+    visit = np.where(k < split, 2 * k, 2 * split + 2 * (n - 1 - k))
+    seg_k = np.arange(n - 1)
+    seg = np.where(
+        seg_k + 1 < split,
+        2 * seg_k + 1,  # left sheet: k → k+1
+        np.where(
+            seg_k >= split, 2 * split + 2 * (n - 1 - (seg_k + 1)) + 1, 2 * n
+        ),  # right; straddle
+    )
+    return visit, seg
+
+
+def warp_lines(
+    pos: np.ndarray,
+    ok: np.ndarray,
+    dkey: np.ndarray,
+    vals: np.ndarray,
+    split: int,
+    reverse: bool,
+    thr: float,
+    length: int,
+) -> np.ndarray:
+    """Forward-warp R lines of n samples each into R lines of ``length`` positions.
+
+    pos, ok, dkey: (R, n); vals: (R, n, K). Returns (R, length, K+1) float32, coverage last.
+    """
+    r_count, n = pos.shape
+    k_ch = vals.shape[2]
+    out = np.zeros((r_count, length, k_ch + 1), np.float32)
+    joined = ok[:, :-1] & ok[:, 1:] & (np.abs(dkey[:, :-1] - dkey[:, 1:]) <= thr)
+    visit_rank, seg_rank = _walk_ranks(n, split)
+    sign = -1 if reverse else 1
+
+    lines, pixels, ranks, values = [], [], [], []
+    # Segments: from the sample farther from the epipole (a) to the nearer one (b).
+    rr, kk = np.nonzero(joined)
+    if rr.size:
+        left = kk + 1 < split
+        a = np.where(left | (kk == split - 1), kk, kk + 1)
+        b = np.where(left | (kk == split - 1), kk + 1, kk)
+        pa, pb = pos[rr, a], pos[rr, b]
+        lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+        i0 = np.ceil(np.clip(lo, 0.0, length)).astype(np.int64)
+        i1 = np.floor(np.clip(hi, -1.0, length - 1.0)).astype(np.int64)
+        count = np.maximum(i1 - i0 + 1, 0)
+        seg = np.repeat(np.arange(rr.size), count)
+        first = np.repeat(np.cumsum(count) - count, count)
+        pix = i0[seg] + (np.arange(seg.size) - first)
+        span = (pb - pa)[seg]
+        t = np.where(span != 0.0, (pix - pa[seg]) / np.where(span != 0.0, span, 1.0), 0.0)
+        va = vals[rr[seg], a[seg]]
+        vb = vals[rr[seg], b[seg]]
+        lines.append(rr[seg])
+        pixels.append(pix)
+        ranks.append(sign * seg_rank[kk[seg]])
+        values.append(va + t[:, None] * (vb - va))
+    # Lone samples: joined to neither neighbour, splatted to the nearest position.
+    jl = np.zeros_like(ok)
+    jr = np.zeros_like(ok)
+    jl[:, 1:] = joined
+    jr[:, :-1] = joined
+    lone = ok & ~jl & ~jr & (pos >= -0.5) & (pos < length - 0.5)
+    rr, kk = np.nonzero(lone)
+    if rr.size:
+        lines.append(rr)
+        pixels.append(np.floor(pos[rr, kk] + 0.5).astype(np.int64))
+        ranks.append(sign * visit_rank[kk])
+        values.append(vals[rr, kk].astype(np.float64))
+    if not lines:
+        return out
+    line = np.concatenate(lines)
+    pix = np.concatenate(pixels)
+    rank = np.concatenate(ranks)
+    val = np.concatenate(values)
+    order = np.lexsort((rank, pix, line))
+    line, pix, val = line[order], pix[order], val[order]
+    last = np.ones(line.size, bool)
+    last[:-1] = (line[1:] != line[:-1]) | (pix[1:] != pix[:-1])
+    out[line[last], pix[last], :k_ch] = val[last]
+    out[line[last], pix[last], k_ch] = 1.0
+    return out
+
+
+def two_pass_reference(
+    padded: np.ndarray, dch: int, fw: FaceWarp, thr: float, table: np.ndarray | None = None
+) -> np.ndarray:
+    """The whole pre-warp of one face, as ``kernels.Prewarper.run`` computes it."""
+    h2, w2, c = padded.shape
+    cv = fw.canvas
+    xs, ys = padded_positions(w2 - 2), padded_positions(h2 - 2)
+    d = padded[:, :, dch].astype(np.float64)
+    if table is None:
+        den = 1.0 + fw.k3 * d
+        ok = den > DENOMINATOR_EPS
+        dr = np.where(ok, d / np.where(ok, den, 1.0), 0.0)
+    else:
+        dr = table[(d * (table.size - 1) + 0.5).astype(np.int64)]
+        ok = dr >= 0.0
+    pos = (xs[None, :] + fw.ax[None, :] * dr - cv.ox) / cv.pitch
+    target_row = ((ys[:, None] + fw.ay[:, None] * dr - cv.oy) / cv.pitch).astype(np.float32)
+    vals = np.concatenate([padded, target_row[:, :, None]], axis=2)
+    reverse = fw.k3 < 0.0
+    inter = warp_lines(pos, ok, padded[:, :, dch], vals, fw.split_x, reverse, thr, cv.width)
+    cols = inter.transpose(1, 0, 2)  # (Wc, H+2, C+2)
+    out_t = warp_lines(
+        cols[:, :, c].astype(np.float64),
+        cols[:, :, c + 1] > 0.5,
+        cols[:, :, dch],
+        cols[:, :, :c],
+        fw.split_y,
+        reverse,
+        thr,
+        cv.height,
+    )
+    return np.ascontiguousarray(out_t.transpose(1, 0, 2))

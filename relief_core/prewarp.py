@@ -1,0 +1,219 @@
+"""The maths of the pre-warp (paper §3, equations 1–2) for one relief and one eye.
+
+Coordinates. A relief of W×H texels is addressed in *texel units*: ``x = s*W - 0.5``
+(column, from the left) and ``y = (1 - t)*H - 0.5`` (row, from the top), so texel
+(i, j) has its centre at (x, y) = (i, j) and the surface spans [-0.5, W-0.5] ×
+[-0.5, H-0.5]. The pre-warp moves the sample at (x, y) with depth d to where the
+eye ray through its 3-D point crosses the capture plane (d = 0):
+
+    u_i = (u_s + k1 d) / (1 + k3 d),   v_i = (v_s + k2 d) / (1 + k3 d)      (1), (2)
+
+in the relief's (s, t) coordinates. In texel units we use the equivalent
+*displacement* form, exact at d = 0 and stable for any eye distance:
+
+    x_i = x + d·ax(x) / (1 + k3 d),   ax(x) = W·k1 − k3·(x + 0.5)
+    y_i = y + d·ay(y) / (1 + k3 d),   ay(y) = H·(k3 − k2) − k3·(y + 0.5)
+
+It is a radial scaling about the epipole e = (W k1/k3 − 0.5, H(1 − k2/k3) − 0.5):
+x_i − e_x = (x − e_x)/(1 + k3 d). ``ax`` changes sign exactly at e_x, which is
+how the occlusion-compatible sheets are split without dividing by k3.
+
+Everything is computed in float64 relative to the relief's origin.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from relief_core.scene import Relief
+
+# The pre-warped canvas never grows past this many texels per axis (nor past
+# CANVAS_SCALE_CAP times the texture); beyond, its texels grow instead. Views
+# with the eye almost on the capture plane would otherwise ask for unbounded canvases.
+CANVAS_SCALE_CAP = 4
+CANVAS_MAX_TEXELS = 4096
+
+
+@dataclass(frozen=True)
+class Coefficients:
+    """k1, k2, k3 of equations 1–2 for one relief and one eye (None when culled)."""
+
+    k1: float
+    k2: float
+    k3: float
+
+
+def coefficients(relief: Relief, eye: np.ndarray) -> Coefficients | None:
+    """k1..k3, or None when the eye does not see the capture side (DESIGN.md's culling rule).
+
+    With c = origin − eye decomposed on (u_axis, v_axis, n = u×v) as (c_u, c_v, c_n) and
+    depth_axis as (f_u, f_v, f_n): k3 = f_n / c_n, k1 = f_u − c_u k3, k2 = f_v − c_v k3 —
+    the paper's triple-product ratios, written so no triple product is recomputed.
+    """
+    a, b, f = relief.u_axis, relief.v_axis, relief.depth_axis
+    n = np.cross(a, b)
+    c = relief.origin - np.asarray(eye, dtype=np.float64)
+    basis = np.column_stack([a, b, n])
+    cu, cv, cn = np.linalg.solve(basis, c)
+    fu, fv, fn = np.linalg.solve(basis, f)
+    # Visible iff dot(eye - origin, n) and dot(depth_axis, n) have opposite signs,
+    # i.e. c_n and f_n have the same sign. On the plane (c_n == 0) it is culled.
+    if not (cn * fn > 0.0) or not math.isfinite(fn / cn):
+        return None
+    k3 = fn / cn
+    return Coefficients(k1=fu - cu * k3, k2=fv - cv * k3, k3=k3)
+
+
+def coefficients_triple(relief: Relief, eye: np.ndarray) -> Coefficients:
+    """The paper's literal formulas, a = u_axis, b = v_axis, f = depth_axis, c = origin − eye.
+
+    Kept as an independent statement of equations 1–2 for the tests; it does not cull.
+    """
+    a, b, f = relief.u_axis, relief.v_axis, relief.depth_axis
+    c = relief.origin - np.asarray(eye, dtype=np.float64)
+    k1 = np.dot(f, np.cross(b, c)) / np.dot(a, np.cross(b, c))
+    k2 = np.dot(f, np.cross(c, a)) / np.dot(b, np.cross(c, a))
+    k3 = np.dot(f, np.cross(a, b)) / np.dot(c, np.cross(a, b))
+    return Coefficients(float(k1), float(k2), float(k3))
+
+
+def prewarp_st(
+    k: Coefficients, s: np.ndarray, t: np.ndarray, d: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Equations 1–2 as printed: pre-warped (u_i, v_i) in the relief's (s, t) coordinates."""
+    den = 1.0 + k.k3 * d
+    return (s + k.k1 * d) / den, (t + k.k2 * d) / den
+
+
+@dataclass(frozen=True)
+class Canvas:
+    """Where the pre-warped image lies on the capture plane, in source texel units.
+
+    Canvas texel (col, row) has its centre at x = ox + col*pitch, y = oy + row*pitch.
+    """
+
+    ox: float
+    oy: float
+    pitch: float
+    width: int
+    height: int
+
+    def extent(self) -> tuple[float, float, float, float]:
+        """(x0, y0, x1, y1): the canvas edges in source texel units."""
+        h = 0.5 * self.pitch
+        return (
+            self.ox - h,
+            self.oy - h,
+            self.ox + (self.width - 0.5) * self.pitch,
+            self.oy + (self.height - 0.5) * self.pitch,
+        )
+
+
+@dataclass(frozen=True)
+class FaceWarp:
+    """Everything the kernels need for one relief in one view."""
+
+    coeffs: Coefficients
+    width: int  # source texels
+    height: int
+    ax: np.ndarray  # float64 (W+2,): x-displacement per unit d·r at the padded sample columns
+    ay: np.ndarray  # float64 (H+2,)
+    canvas: Canvas
+    split_x: int  # number of padded columns left of the epipole (walked left → right)
+    split_y: int  # number of padded rows above the epipole (walked top → down)
+
+    @property
+    def k3(self) -> float:
+        return self.coeffs.k3
+
+    @property
+    def epipole(self) -> tuple[float, float]:
+        """The epipole in texel units (may be huge when k3 is tiny)."""
+        k = self.coeffs
+        return (self.width * k.k1 / k.k3 - 0.5, self.height * (1.0 - k.k2 / k.k3) - 0.5)
+
+
+def padded_positions(n: int) -> np.ndarray:
+    """Sample positions along one axis: the half-texel border, every texel centre, the border.
+
+    DESIGN.md clamps the surface to the edge samples in the half-texel border, so the
+    border edges are samples too (with the edge depth): the warp then covers the whole quad.
+    """
+    xs = np.empty(n + 2)
+    xs[0], xs[1:-1], xs[-1] = -0.5, np.arange(n), n - 0.5
+    return xs
+
+
+def face_warp(relief: Relief, eye: np.ndarray, *, canvas_cap: int | None = None) -> FaceWarp | None:
+    """Coefficients, displacement factors, sheet splits and the enlarged canvas; None if culled."""
+    k = coefficients(relief, eye)
+    if k is None:
+        return None
+    w, h = relief.size
+    xs, ys = padded_positions(w), padded_positions(h)
+    ax = w * k.k1 - k.k3 * (xs + 0.5)
+    ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
+    canvas = enlarged_canvas(k, w, h, canvas_cap)
+    # Occlusion-compatible order: samples far from the epipole first. Left of e_x,
+    # ax·k3 > 0 (displacement toward +x); the walk flips for k3 < 0 in the kernel.
+    sx = int(np.count_nonzero(ax * np.sign(k.k3) > 0.0))
+    sy = int(np.count_nonzero(ay * np.sign(k.k3) > 0.0))
+    return FaceWarp(
+        coeffs=k, width=w, height=h, ax=ax, ay=ay, canvas=canvas, split_x=sx, split_y=sy
+    )
+
+
+def warp_bounds(k: Coefficients, w: int, h: int) -> tuple[float, float, float, float]:
+    """Bounds of the pre-warped surface: the quad's corners at d = 0 and d = 1.
+
+    The warp is a radial scaling about the epipole by 1/(1 + k3 d), monotone in d, so
+    the image of the quad at any depth in [0, 1] lies in the hull of those 8 points.
+    """
+    xs = np.array([-0.5, w - 0.5])
+    ys = np.array([-0.5, h - 0.5])
+    r1 = 1.0 / (1.0 + k.k3)
+    ax = w * k.k1 - k.k3 * (xs + 0.5)
+    ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
+    px = np.concatenate([xs, xs + ax * r1])
+    py = np.concatenate([ys, ys + ay * r1])
+    return float(px.min()), float(py.min()), float(px.max()), float(py.max())
+
+
+def enlarged_canvas(k: Coefficients, w: int, h: int, cap: int | None = None) -> Canvas:
+    """The smallest canvas of source-sized texels aligned to the source grid that holds
+    the pre-warped surface; coarser (pitch > 1) if that would exceed the cap."""
+    x0, y0, x1, y1 = warp_bounds(k, w, h)
+    if cap is None:
+        cap = min(max(CANVAS_SCALE_CAP * max(w, h), 64), CANVAS_MAX_TEXELS)
+    # Texel col covers [col-0.5, col+0.5]: take every texel whose cell meets [x0, x1].
+    cx0, cx1 = math.floor(x0 + 0.5), math.ceil(x1 - 0.5)
+    cy0, cy1 = math.floor(y0 + 0.5), math.ceil(y1 - 0.5)
+    nw, nh = cx1 - cx0 + 1, cy1 - cy0 + 1
+    if nw <= cap and nh <= cap:
+        return Canvas(ox=float(cx0), oy=float(cy0), pitch=1.0, width=int(nw), height=int(nh))
+    pitch = max((x1 - x0) / cap, (y1 - y0) / cap)
+    nw = max(1, min(cap, math.ceil((x1 - x0) / pitch)))
+    nh = max(1, min(cap, math.ceil((y1 - y0) / pitch)))
+    return Canvas(ox=x0 + 0.5 * pitch, oy=y0 + 0.5 * pitch, pitch=pitch, width=nw, height=nh)
+
+
+def depth_table(k3: float, levels: int = 256) -> np.ndarray:
+    """The paper's constant table for quantised depth: d/(1 + k3 d) for d = q/(levels−1).
+
+    The paper tabulates k1 d, k2 d and 1/(1 + k3 d); with the displacement form one
+    table of d·r suffices (x_i = x + ax·table[q]). Entries where 1 + k3 d ≤ 0 (the
+    sample is behind the eye) are −1, which the kernel reads as "drop this sample".
+    """
+    d = np.arange(levels, dtype=np.float64) / (levels - 1)
+    den = 1.0 + k3 * d
+    out = np.full(levels, -1.0)
+    ok = den > DENOMINATOR_EPS
+    out[ok] = d[ok] / den[ok]
+    return out
+
+
+# A sample whose 1 + k3·d is at most this is at or behind the eye's plane: dropped.
+DENOMINATOR_EPS = 1e-12

@@ -1,0 +1,317 @@
+"""Scene data and the TOML loader (DESIGN.md, "Scene file").
+
+A scene is what a frame needs and nothing more: relief quads, a camera, a light,
+render settings. Every value is checked here, once, so the renderer can trust it;
+each problem becomes one InputError naming the file, the key and what is wrong.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from relief_core.errors import InputError
+from relief_core.imageio import read_image
+
+Vec3 = np.ndarray  # float64, shape (3,)
+
+
+@dataclass
+class Relief:
+    """A relief texture placed in the world (DESIGN.md, "Geometry of a relief texture")."""
+
+    color: np.ndarray  # float32 H×W×3, as stored (sRGB-encoded unless color_is_linear)
+    depth: np.ndarray  # float32 H×W in [0, 1]
+    origin: Vec3
+    u_axis: Vec3
+    v_axis: Vec3
+    depth_axis: Vec3
+    normal: np.ndarray | None = None  # float32 H×W×3 tangent-space, 0.5*n+0.5
+    color_is_linear: bool = False
+    depth_bits: int = 32  # 8 means the quantised-depth tables are exact
+    join_threshold: float = math.inf  # |Δd| beyond which neighbours are not joined
+    name: str = "relief"
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """(width, height) in texels."""
+        return int(self.depth.shape[1]), int(self.depth.shape[0])
+
+    def corners(self) -> np.ndarray:
+        """The 8 corners of the relief's slab (capture plane d=0 and d=1), world space."""
+        out = []
+        for d in (0.0, 1.0):
+            for s, t in ((0, 0), (1, 0), (1, 1), (0, 1)):
+                out.append(self.origin + s * self.u_axis + t * self.v_axis + d * self.depth_axis)
+        return np.array(out)
+
+
+@dataclass
+class CameraSpec:
+    eye: Vec3
+    target: Vec3
+    up: Vec3
+    fov: float = 45.0
+
+
+@dataclass
+class Light:
+    direction: Vec3  # toward the light, unit length
+    color: Vec3 = field(default_factory=lambda: np.ones(3))
+    ambient: float = 0.15
+
+
+@dataclass
+class Scene:
+    reliefs: list[Relief]
+    camera: CameraSpec | None = None  # None: frame the scene
+    light: Light | None = None  # None: from the upper left of the starting view
+    background: Vec3 = field(default_factory=lambda: np.zeros(3))
+    path: Path | None = None
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        pts = np.concatenate([r.corners() for r in self.reliefs])
+        return pts.min(axis=0), pts.max(axis=0)
+
+
+# --- loader -----------------------------------------------------------------------------------
+
+_TOP_KEYS = {"camera", "light", "environment", "render", "relief", "object", "mesh"}
+_NOT_YET = {
+    "object": "[[object]] boxes are not supported yet in this version",
+    "mesh": "[[mesh]] polygon geometry is not supported yet in this version",
+    "environment": "[environment] is not supported yet in this version",
+}
+_CAMERA_KEYS = {"eye", "target", "up", "fov"}
+_LIGHT_KEYS = {"direction", "color", "ambient"}
+_RENDER_KEYS = {"background"}
+_RELIEF_KEYS = {
+    "color",
+    "depth",
+    "normal",
+    "origin",
+    "u_axis",
+    "v_axis",
+    "depth_axis",
+    "join_threshold",
+    "name",
+}
+
+
+class _Ctx:
+    """Where we are in the file, for error messages."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def err(self, key: str, what: str) -> InputError:
+        return InputError(f"{self.path}: {key}", what)
+
+    def check_keys(self, table: dict[str, Any], allowed: set[str], where: str) -> None:
+        for k in table:
+            if k not in allowed:
+                near = difflib.get_close_matches(k, sorted(allowed), n=1)
+                hint = f" (did you mean '{near[0]}'?)" if near else ""
+                valid = ", ".join(sorted(allowed))
+                raise self.err(f"{where}{k}", f"unknown key{hint}; valid keys: {valid}")
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Load and check a scene file; raise InputError on the first problem."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(str(p), "no such scene file")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(str(p), f"TOML syntax error: {e}") from None
+    except UnicodeDecodeError:
+        raise InputError(str(p), "not a text (UTF-8) file") from None
+    ctx = _Ctx(p)
+    ctx.check_keys(data, _TOP_KEYS, "")
+    for key, why in _NOT_YET.items():
+        if key in data:
+            raise ctx.err(key, why)
+    reliefs_raw = data.get("relief", [])
+    if not isinstance(reliefs_raw, list) or not all(isinstance(t, dict) for t in reliefs_raw):
+        raise ctx.err("relief", "must be an array of tables: write [[relief]]")
+    if not reliefs_raw:
+        raise InputError(str(p), "the scene has nothing to draw: add a [[relief]]")
+    reliefs = [_relief(ctx, t, i, p.parent) for i, t in enumerate(reliefs_raw)]
+    scene = Scene(reliefs=reliefs, path=p)
+    if "camera" in data:
+        scene.camera = _camera(ctx, _table(ctx, data, "camera"))
+    if "light" in data:
+        scene.light = _light(ctx, _table(ctx, data, "light"))
+    if "render" in data:
+        render = _table(ctx, data, "render")
+        ctx.check_keys(render, _RENDER_KEYS, "render.")
+        if "background" in render:
+            bg = _vec3(ctx, render["background"], "render.background")
+            if np.any(bg < 0):
+                raise ctx.err("render.background", "colour components must be >= 0")
+            scene.background = bg
+    return scene
+
+
+def _table(ctx: _Ctx, data: dict[str, Any], key: str) -> dict[str, Any]:
+    t = data[key]
+    if not isinstance(t, dict):
+        raise ctx.err(key, f"must be a table: write [{key}]")
+    return t
+
+
+def _number(ctx: _Ctx, value: Any, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ctx.err(key, f"expected a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ctx.err(key, f"must be finite, got {value!r}")
+    return v
+
+
+def _vec3(ctx: _Ctx, value: Any, key: str) -> np.ndarray:
+    if not isinstance(value, list) or len(value) != 3:
+        raise ctx.err(key, f"expected 3 numbers like [0.0, 1.0, 2.0], got {value!r}")
+    return np.array([_number(ctx, v, key) for v in value], dtype=np.float64)
+
+
+def _camera(ctx: _Ctx, t: dict[str, Any]) -> CameraSpec:
+    ctx.check_keys(t, _CAMERA_KEYS, "camera.")
+    for k in ("eye", "target"):
+        if k not in t:
+            raise ctx.err(f"camera.{k}", "missing (a [camera] needs eye and target)")
+    eye = _vec3(ctx, t["eye"], "camera.eye")
+    target = _vec3(ctx, t["target"], "camera.target")
+    up = _vec3(ctx, t["up"], "camera.up") if "up" in t else np.array([0.0, 0.0, 1.0])
+    fov = _number(ctx, t["fov"], "camera.fov") if "fov" in t else 45.0
+    if not 0.0 < fov < 180.0:
+        raise ctx.err("camera.fov", f"must lie strictly between 0 and 180 degrees, got {fov}")
+    check_camera(eye, target, up, lambda k, w: ctx.err(f"camera.{k}", w))
+    return CameraSpec(eye=eye, target=target, up=up, fov=fov)
+
+
+def check_camera(eye: Vec3, target: Vec3, up: Vec3, err: Any) -> None:
+    """Shared by the scene loader and the command line: a view must be well defined."""
+    view = target - eye
+    scale = max(np.linalg.norm(eye), np.linalg.norm(target), 1.0)
+    if np.linalg.norm(view) <= 1e-12 * scale:
+        raise err("target", "must differ from the eye")
+    if np.linalg.norm(up) == 0.0:
+        raise err("up", "must not be the zero vector")
+    if np.linalg.norm(np.cross(view / np.linalg.norm(view), up / np.linalg.norm(up))) < 1e-9:
+        raise err("up", "must not be parallel to the viewing direction")
+
+
+def _light(ctx: _Ctx, t: dict[str, Any]) -> Light:
+    ctx.check_keys(t, _LIGHT_KEYS, "light.")
+    direction = (
+        _vec3(ctx, t["direction"], "light.direction")
+        if "direction" in t
+        else np.array([0.4, -0.5, 1.0])
+    )
+    n = np.linalg.norm(direction)
+    if n == 0.0:
+        raise ctx.err("light.direction", "must not be the zero vector")
+    color = _vec3(ctx, t["color"], "light.color") if "color" in t else np.ones(3)
+    if np.any(color < 0):
+        raise ctx.err("light.color", "components must be >= 0")
+    ambient = _number(ctx, t["ambient"], "light.ambient") if "ambient" in t else 0.15
+    if not 0.0 <= ambient <= 1.0:
+        raise ctx.err("light.ambient", f"must lie in [0, 1], got {ambient}")
+    return Light(direction=direction / n, color=color, ambient=ambient)
+
+
+def _relief(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> Relief:
+    where = f"relief[{i}]."
+    ctx.check_keys(t, _RELIEF_KEYS, where)
+    for k in ("color", "depth", "origin", "u_axis", "v_axis", "depth_axis"):
+        if k not in t:
+            raise ctx.err(f"{where}{k}", "missing (required in every [[relief]])")
+    files = {}
+    for k in ("color", "depth", "normal"):
+        if k in t:
+            if not isinstance(t[k], str) or not t[k]:
+                raise ctx.err(f"{where}{k}", f"expected an image file name, got {t[k]!r}")
+            files[k] = base / t[k]
+    vecs = {k: _vec3(ctx, t[k], where + k) for k in ("origin", "u_axis", "v_axis", "depth_axis")}
+    check_axes(
+        vecs["u_axis"], vecs["v_axis"], vecs["depth_axis"], lambda k, w: ctx.err(where + k, w)
+    )
+    thr = math.inf
+    if "join_threshold" in t:
+        thr = _number(ctx, t["join_threshold"], where + "join_threshold")
+        if thr < 0:
+            raise ctx.err(where + "join_threshold", f"must be >= 0, got {thr}")
+    name = t.get("name", Path(files["color"]).stem)
+    if not isinstance(name, str):
+        raise ctx.err(where + "name", f"expected a string, got {name!r}")
+
+    color_img = read_image(files["color"])
+    depth_img = read_image(files["depth"])
+    color = _rgb(color_img.pixels)
+    depth = np.ascontiguousarray(depth_img.pixels[:, :, 0])
+    if color.shape[:2] != depth.shape:
+        raise InputError(
+            str(files["depth"]),
+            f"depth is {depth.shape[1]}x{depth.shape[0]} but colour "
+            f"{files['color'].name} is {color.shape[1]}x{color.shape[0]}: they must match",
+        )
+    check_depth(depth, str(files["depth"]))
+    normal = None
+    if "normal" in files:
+        nimg = read_image(files["normal"])
+        if nimg.pixels.shape[2] < 3:
+            raise InputError(str(files["normal"]), "a normal map needs 3 channels (x, y, z)")
+        if nimg.pixels.shape[:2] != depth.shape:
+            raise InputError(
+                str(files["normal"]),
+                f"normal map is {nimg.pixels.shape[1]}x{nimg.pixels.shape[0]} but depth is "
+                f"{depth.shape[1]}x{depth.shape[0]}: they must match",
+            )
+        normal = np.ascontiguousarray(nimg.pixels[:, :, :3])
+    return Relief(
+        color=color,
+        depth=depth,
+        normal=normal,
+        color_is_linear=color_img.is_float,
+        depth_bits=depth_img.bits if not depth_img.is_float else 32,
+        join_threshold=thr,
+        name=name,
+        **vecs,
+    )
+
+
+def _rgb(px: np.ndarray) -> np.ndarray:
+    """Grey, grey+alpha, RGB or RGBA → RGB float32 (alpha is not coverage here)."""
+    c = px.shape[2]
+    rgb = np.repeat(px[:, :, :1], 3, axis=2) if c < 3 else px[:, :, :3]
+    return np.ascontiguousarray(rgb, dtype=np.float32)
+
+
+def check_depth(depth: np.ndarray, where: str) -> None:
+    if not np.all(np.isfinite(depth)):
+        n = int(np.count_nonzero(~np.isfinite(depth)))
+        raise InputError(where, f"depth has {n} NaN or infinite samples; it must lie in [0, 1]")
+    lo, hi = float(depth.min()), float(depth.max())
+    if lo < 0.0 or hi > 1.0:
+        raise InputError(where, f"depth must lie in [0, 1], found values from {lo:g} to {hi:g}")
+
+
+def check_axes(u: Vec3, v: Vec3, d: Vec3, err: Any) -> None:
+    """The three axes must span space: none zero, not coplanar (relative to their lengths)."""
+    for name, a in (("u_axis", u), ("v_axis", v), ("depth_axis", d)):
+        if np.linalg.norm(a) == 0.0:
+            raise err(name, "must not be the zero vector")
+    n = np.cross(u, v)
+    if np.linalg.norm(n) <= 1e-9 * np.linalg.norm(u) * np.linalg.norm(v):
+        raise err("v_axis", "is parallel to u_axis: the capture plane is degenerate")
+    vol = abs(float(np.dot(n, d)))
+    if vol <= 1e-9 * np.linalg.norm(u) * np.linalg.norm(v) * np.linalg.norm(d):
+        raise err("depth_axis", "lies in the plane of u_axis and v_axis: the axes are coplanar")

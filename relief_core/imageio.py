@@ -61,6 +61,12 @@ def _oiio_error(obj: object | None = None) -> str:
     return " ".join(msg.split()) or "unknown format"
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_image(path: str | os.PathLike[str], pixels: np.ndarray, *, dtype: str = "auto") -> None:
     """Write H×W×C (or H×W) pixels, top row first, atomically.
 
@@ -98,6 +104,7 @@ def write_image(path: str | os.PathLike[str], pixels: np.ndarray, *, dtype: str 
         out.close()
         if not ok:
             raise InputError(str(p), f"cannot write ({_oiio_error(out)})")
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
         os.replace(tmp, p)
     except BaseException:
         with contextlib.suppress(OSError):

@@ -146,15 +146,16 @@ def _pass_rows(samples, dch, xs, ys, ax, ay, k3, ox, oy, inv_pitch, thr, table, 
 
 
 @njit(parallel=True, **_JIT)
-def _pass_columns(inter, dch, thr, split, reverse, out):  # type: ignore[no-untyped-def]
-    """Pass 2: each canvas column of the intermediate image → the same column of ``out``.
+def _pass_columns(inter, dch, thr, split, reverse, hc, dst, dst_off, dst_n, dst_c):  # type: ignore[no-untyped-def]
+    """Pass 2: each canvas column of the intermediate image → the same canvas column.
 
     A bundle of columns is copied into a transposed block that stays in cache, walked
-    column by column with the same walker as pass 1, and copied back.
+    column by column with the same walker as pass 1, and written out into texture-ready
+    planes: channel ch (coverage is the last) of canvas texel p goes to
+    dst[dst_off[ch] + p*dst_n[ch] + dst_c[ch]].
     """
     h2, wc, c2 = inter.shape
     c = c2 - 2  # attributes, then target row and coverage
-    hc = out.shape[0]
     for b in prange((wc + _BUNDLE - 1) // _BUNDLE):
         c0 = b * _BUNDLE
         nb = min(wc, c0 + _BUNDLE) - c0
@@ -175,36 +176,66 @@ def _pass_columns(inter, dch, thr, split, reverse, out):  # type: ignore[no-unty
             )
         for i in range(hc):
             for q in range(nb):
+                p = i * wc + c0 + q
                 for ch in range(c + 1):
-                    out[i, c0 + q, ch] = res[q, i, ch]
+                    dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = res[q, i, ch]
+
+
+COVERAGE = -1  # in a plane layout: the coverage channel
 
 
 class Prewarper:
     """Pre-warps one relief's attributes; owns the reusable per-relief buffers.
 
     ``padded``: (H+2, W+2, C) float32 samples at ``padded_positions`` (the texel centres
-    and the half-texel border), ``dch`` the channel of d. Built once per relief; per
-    frame only the canvas-sized buffers are reallocated, and only when the canvas changes.
+    and the half-texel border), ``dch`` the channel of d. ``planes`` says how the result
+    is laid out for upload: one list per texture of attribute channels (COVERAGE for
+    coverage), e.g. ``[[0, 1, 2, COVERAGE]]`` is the offset map (u_s, v_s, d, coverage).
+    Built once per relief; per frame only canvas-sized buffers are reallocated, and only
+    when the canvas changes size.
     """
 
-    def __init__(self, padded: np.ndarray, dch: int) -> None:
+    def __init__(self, padded: np.ndarray, dch: int, planes: list[list[int]]) -> None:
         self.samples = np.ascontiguousarray(padded, dtype=np.float32)
         h2, w2, self.channels = self.samples.shape
         self.dch = dch
+        self.planes = planes
         self.xs = padded_positions(w2 - 2)
         self.ys = padded_positions(h2 - 2)
         self._inter = np.empty((0, 0, 0), np.float32)
-        self._out = np.empty((0, 0, 0), np.float32)
+        self._buf = np.empty(0, np.float32)
+        self._shape = (0, 0)
+        counts = [len(p) for p in planes]
+        off_unit = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        self._dst_n = np.zeros(self.channels + 1, np.int64)
+        self._dst_c = np.zeros(self.channels + 1, np.int64)
+        self._plane_unit = np.zeros(self.channels + 1, np.int64)
+        seen = set()
+        for pi, plane in enumerate(planes):
+            for ci, ch in enumerate(plane):
+                idx = self.channels if ch == COVERAGE else ch
+                self._dst_n[idx], self._dst_c[idx], self._plane_unit[idx] = counts[pi], ci, pi
+                seen.add(idx)
+        if seen != set(range(self.channels + 1)):
+            raise ValueError(
+                f"planes {planes} must place each of {self.channels} channels "
+                "and coverage exactly once"
+            )
+        self._off_unit = off_unit
+        self._dst_off = np.zeros(self.channels + 1, np.int64)
 
-    def run(self, fw: FaceWarp, thr: float, table: np.ndarray | None = None) -> np.ndarray:
-        """Pre-warp into the view's canvas; returns (Hc, Wc, C+1) float32 (a reused buffer):
-        the C attributes interpolated at each canvas texel, then its coverage (0 or 1)."""
+    def run(self, fw: FaceWarp, thr: float, table: np.ndarray | None = None) -> list[np.ndarray]:
+        """Pre-warp into the view's canvas: one (Hc, Wc, n) float32 array per plane
+        (views of a reused buffer), uncovered texels all zero."""
         cv = fw.canvas
         h2, _, c = self.samples.shape
         if self._inter.shape[:2] != (h2, cv.width):
             self._inter = np.empty((h2, cv.width, c + 2), np.float32)
-        if self._out.shape[:2] != (cv.height, cv.width):
-            self._out = np.empty((cv.height, cv.width, c + 1), np.float32)
+        texels = cv.width * cv.height
+        if self._shape != (cv.height, cv.width):
+            self._shape = (cv.height, cv.width)
+            self._buf = np.empty(texels * (c + 1), np.float32)
+            self._dst_off = self._off_unit[self._plane_unit] * texels
         tab = np.empty(0) if table is None else table
         _pass_rows(
             self.samples,
@@ -222,8 +253,27 @@ class Prewarper:
             fw.split_x,
             self._inter,
         )
-        _pass_columns(self._inter, self.dch, thr, fw.split_y, fw.k3 < 0.0, self._out)
-        return self._out
+        _pass_columns(
+            self._inter,
+            self.dch,
+            thr,
+            fw.split_y,
+            fw.k3 < 0.0,
+            cv.height,
+            self._buf,
+            self._dst_off,
+            self._dst_n,
+            self._dst_c,
+        )
+        out = []
+        for pi, plane in enumerate(self.planes):
+            start = int(self._off_unit[pi]) * texels
+            out.append(
+                self._buf[start : start + texels * len(plane)].reshape(
+                    cv.height, cv.width, len(plane)
+                )
+            )
+        return out
 
 
 def offset_samples(depth: np.ndarray) -> np.ndarray:

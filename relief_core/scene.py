@@ -34,6 +34,7 @@ class Relief:
     depth_axis: Vec3
     normal: np.ndarray | None = None  # float32 H×W×3 tangent-space, 0.5*n+0.5
     color_is_linear: bool = False
+    color_bits: int = 8
     depth_bits: int = 32  # 8 means the quantised-depth tables are exact
     join_threshold: float = math.inf  # |Δd| beyond which neighbours are not joined
     name: str = "relief"
@@ -281,6 +282,7 @@ def _relief(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> Relief:
         depth=depth,
         normal=normal,
         color_is_linear=color_img.is_float,
+        color_bits=color_img.bits,
         depth_bits=depth_img.bits if not depth_img.is_float else 32,
         join_threshold=thr,
         name=name,

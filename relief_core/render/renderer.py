@@ -1,0 +1,302 @@
+"""The relief renderer: one frame, top to bottom, on any moderngl context.
+
+camera → for each visible relief: k1..k3, epipole, enlarged canvas → CPU two-pass
+warp → offset map (or, for ``software``, the pre-warped colour) → upload → draw the
+canvas quad → fragment: fetch (u_s, v_s, d), sample the maps there, rebuild the 3-D
+point, shade, write gl_FragDepth.
+
+It draws into whatever framebuffer is bound — the window's or an offscreen one — so
+the viewer and headless rendering share every line of drawing code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+
+import moderngl
+import numpy as np
+
+from relief_core.camera import Camera, perspective
+from relief_core.kernels import COVERAGE, Prewarper, edge_padded, offset_samples
+from relief_core.prewarp import FaceWarp, depth_table, face_warp
+from relief_core.render.programs import program
+from relief_core.render.textures import StreamTexture
+from relief_core.scene import Light, Relief
+
+MODES = ("color", "gouraud")
+METHODS = ("offset", "software")
+# What a user picks from: the viewer lists these, later methods add themselves here.
+MODE_HELP = {
+    "color": "the colour texture at the surface point, unlit, as stored",
+    "gouraud": "colour modulated by per-vertex lighting of the quad (the paper's Gouraud row)",
+}
+METHOD_HELP = {
+    "offset": "hardware-assisted: CPU pre-warps an offset map, GPU dependent reads",
+    "software": "CPU pre-warps the colour itself; GPU only texture-maps it",
+}
+_BIG = 1e30  # GLSL has no portable infinity: "join everything" as a huge threshold
+
+
+@dataclass
+class RenderSettings:
+    mode: str = "gouraud"
+    method: str = "offset"
+    join_threshold: float | None = None  # None: each relief's own (a [[relief]] joins all)
+    depth_tables: bool = False  # the paper's quantised-depth tables instead of exact floats
+    depth_scale: float = 1.0  # scales every depth_axis (a viewer control)
+    hidden: set[int] = field(default_factory=set)  # indices of reliefs not drawn
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"unknown mode {self.mode!r}; modes: {', '.join(MODES)}")
+        if self.method not in METHODS:
+            raise ValueError(f"unknown method {self.method!r}; methods: {', '.join(METHODS)}")
+
+
+@dataclass
+class FrameStats:
+    prewarp_ms: float = 0.0
+    upload_ms: float = 0.0
+    draw_ms: float = 0.0
+    faces: int = 0  # pre-warped and drawn
+    culled: int = 0  # seen from behind their capture plane
+    canvas_texels: int = 0
+
+
+class _ReliefGPU:
+    """One relief's textures and pre-warpers (built on first use by a method)."""
+
+    def __init__(self, ctx: moderngl.Context, relief: Relief) -> None:
+        self.ctx = ctx
+        self.relief = relief
+        h, w = relief.depth.shape
+        rgba = np.ones((h, w, 4), np.float32)
+        rgba[:, :, :3] = relief.color
+        if relief.color_bits <= 8 and not relief.color_is_linear:
+            data = np.round(rgba * 255.0).astype(np.uint8)
+            self.color = ctx.texture((w, h), 4, data, dtype="f1")
+        else:
+            self.color = ctx.texture((w, h), 4, rgba, dtype="f4")
+        self.color.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        self.color.repeat_x = self.color.repeat_y = False
+        self._prewarpers: dict[str, Prewarper] = {}
+        self.planes: dict[str, list[StreamTexture]] = {}
+
+    def prewarper(self, method: str) -> Prewarper:
+        if method not in self._prewarpers:
+            r = self.relief
+            if method == "offset":
+                # (u_s, v_s, d, coverage): the offset map.
+                pw = Prewarper(offset_samples(r.depth), 2, [[0, 1, 2, COVERAGE]])
+            else:
+                # (r, g, b, coverage) — a pre-warped image — and d beside it.
+                rgbd = np.concatenate([r.color, r.depth[:, :, None]], axis=2)
+                pw = Prewarper(edge_padded(rgbd), 3, [[0, 1, 2, COVERAGE], [3]])
+            self._prewarpers[method] = pw
+            self.planes[method] = [StreamTexture(self.ctx, len(p)) for p in pw.planes]
+        return self._prewarpers[method]
+
+    def release(self) -> None:
+        self.color.release()
+        for planes in self.planes.values():
+            for t in planes:
+                t.release()
+
+
+class Renderer:
+    """Draws a scene's reliefs with the chosen method and mode into the bound framebuffer."""
+
+    def __init__(self, ctx: moderngl.Context) -> None:
+        self.ctx = ctx
+        self._programs = {
+            "offset": program(ctx, "relief.vert", "relief_offset.frag"),
+            "software": program(ctx, "relief.vert", "relief_software.frag"),
+        }
+        self._vbo = ctx.buffer(reserve=4 * 5 * 4)
+        self._vaos = {
+            k: ctx.vertex_array(p, [(self._vbo, "3f 2f", "in_pos_eye", "in_canvas")])
+            for k, p in self._programs.items()
+        }
+        self._reliefs: list[_ReliefGPU] = []
+        self.last_warps: list[tuple[int, FaceWarp, list[np.ndarray]]] = []
+
+    # --- scene -------------------------------------------------------------------------------
+
+    def set_reliefs(self, reliefs: list[Relief]) -> None:
+        for r in self._reliefs:
+            r.release()
+        self._reliefs = [_ReliefGPU(self.ctx, r) for r in reliefs]
+
+    def release(self) -> None:
+        self.set_reliefs([])
+        for v in self._vaos.values():
+            v.release()
+        for p in self._programs.values():
+            p.release()
+        self._vbo.release()
+
+    # --- one frame ---------------------------------------------------------------------------
+
+    def render(self, camera: Camera, light: Light, settings: RenderSettings) -> FrameStats:
+        stats = FrameStats()
+        view = camera.view()
+        rot = view[:3, :3]
+
+        # 1. Which reliefs face the eye, and their pre-warp for this eye.
+        faces: list[tuple[_ReliefGPU, Relief, FaceWarp]] = []
+        for i, gpu in enumerate(self._reliefs):
+            if i in settings.hidden:
+                continue
+            relief = gpu.relief
+            if settings.depth_scale != 1.0:
+                relief = dataclasses.replace(
+                    relief, depth_axis=relief.depth_axis * settings.depth_scale
+                )
+            fw = face_warp(relief, camera.eye)
+            if fw is None:
+                stats.culled += 1
+                continue
+            faces.append((gpu, relief, fw))
+
+        # 2. CPU pre-warp of each visible face into its canvas (offset map or image).
+        t0 = time.perf_counter()
+        warped = []
+        self.last_warps = []
+        for gpu, relief, fw in faces:
+            thr = (
+                relief.join_threshold
+                if settings.join_threshold is None
+                else settings.join_threshold
+            )
+            table = depth_table(fw.k3) if settings.depth_tables else None
+            planes = gpu.prewarper(settings.method).run(fw, thr, table)
+            warped.append(planes)
+            stats.canvas_texels += fw.canvas.width * fw.canvas.height
+        t1 = time.perf_counter()
+
+        # 3. Upload.
+        for (gpu, _, _), planes in zip(faces, warped, strict=True):
+            for tex, data in zip(gpu.planes[settings.method], planes, strict=True):
+                tex.write(data)
+        t2 = time.perf_counter()
+        self.last_warps = [
+            (self._reliefs.index(g), fw, p) for (g, _, fw), p in zip(faces, warped, strict=True)
+        ]
+
+        # 4. Draw each face's canvas quad; the fragment shader does the rest.
+        proj = perspective(camera.fov, camera.aspect, *self._clip_planes(camera, faces))
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        self.ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
+        prog = self._programs[settings.method]
+        prog["u_proj"].write(proj.T.astype("f4").tobytes())
+        _set(prog, "u_mode", MODES.index(settings.mode))
+        _set(prog, "u_light_eye", tuple(rot @ light.direction))
+        _set(prog, "u_light_color", tuple(light.color))
+        _set(prog, "u_ambient", light.ambient)
+        for gpu, relief, fw in faces:
+            self._draw_face(prog, settings, gpu, relief, fw, camera, rot)
+        self.ctx.finish()
+        t3 = time.perf_counter()
+        stats.prewarp_ms = (t1 - t0) * 1e3
+        stats.upload_ms = (t2 - t1) * 1e3
+        stats.draw_ms = (t3 - t2) * 1e3
+        stats.faces = len(faces)
+        return stats
+
+    def _draw_face(
+        self,
+        prog: moderngl.Program,
+        settings: RenderSettings,
+        gpu: _ReliefGPU,
+        relief: Relief,
+        fw: FaceWarp,
+        camera: Camera,
+        rot: np.ndarray,
+    ) -> None:
+        # Eye-space axes, computed in float64 relative to the eye: precise at large coordinates.
+        o = rot @ (relief.origin - camera.eye)
+        u, v, d = rot @ relief.u_axis, rot @ relief.v_axis, rot @ relief.depth_axis
+        w, h = fw.width, fw.height
+        cv = fw.canvas
+        x0, y0, x1, y1 = cv.extent()
+        corners = []
+        for x, y, col, row in (
+            (x0, y0, -0.5, -0.5),
+            (x1, y0, cv.width - 0.5, -0.5),
+            (x0, y1, -0.5, cv.height - 0.5),
+            (x1, y1, cv.width - 0.5, cv.height - 0.5),
+        ):
+            s, t = (x + 0.5) / w, 1.0 - (y + 0.5) / h
+            corners.append([*(o + s * u + t * v), col, row])
+        self._vbo.write(np.array(corners, dtype="f4").tobytes())
+        n = np.cross(u, v)
+        n = -n * math.copysign(1.0, float(np.dot(n, d))) / np.linalg.norm(n)
+        thr = relief.join_threshold if settings.join_threshold is None else settings.join_threshold
+        _set(prog, "u_normal_eye", tuple(n))
+        _set(prog, "u_canvas_size", (cv.width, cv.height))
+        _set(prog, "u_threshold", min(thr, _BIG))
+        _set(prog, "u_color_linear", relief.color_is_linear)
+        planes = gpu.planes[settings.method]
+        if settings.method == "offset":
+            _set(prog, "u_origin_eye", tuple(o))
+            _set(prog, "u_uaxis_eye", tuple(u))
+            _set(prog, "u_vaxis_eye", tuple(v))
+            _set(prog, "u_daxis_eye", tuple(d))
+            _bind(prog, "u_offset", planes[0].texture, 0)
+            _bind(prog, "u_color", gpu.color, 1)
+        else:
+            _set(prog, "u_k3", fw.k3)
+            _bind(prog, "u_image", planes[0].texture, 0)
+            _bind(prog, "u_depth", planes[1].texture, 1)
+        self._vaos[settings.method].render(moderngl.TRIANGLE_STRIP)
+
+    def _clip_planes(
+        self, camera: Camera, faces: list[tuple[_ReliefGPU, Relief, FaceWarp]]
+    ) -> tuple[float, float]:
+        """Near and far planes for this frame's geometry.
+
+        Far: beyond every slab corner and canvas corner. Near: closer than any point of a
+        drawn capture plane can be seen — such a point is at least the eye's distance h to
+        that plane away, at most half the frustum's diagonal angle off the view axis.
+        """
+        if not faces:
+            return 0.1, 100.0
+        fwd = camera.forward()
+        far = 0.0
+        near = math.inf
+        half_diag = math.atan(
+            math.tan(math.radians(camera.fov) / 2.0) * math.hypot(1.0, camera.aspect)
+        )
+        for _, relief, fw in faces:
+            pts = relief.corners()
+            far = max(far, float(np.max((pts - camera.eye) @ fwd)))
+            x0, y0, x1, y1 = fw.canvas.extent()
+            w, h = fw.width, fw.height
+            for x, y in ((x0, y0), (x1, y0), (x0, y1), (x1, y1)):
+                p = (
+                    relief.origin
+                    + (x + 0.5) / w * relief.u_axis
+                    + (1 - (y + 0.5) / h) * relief.v_axis
+                )
+                far = max(far, float((p - camera.eye) @ fwd))
+            n = np.cross(relief.u_axis, relief.v_axis)
+            dist = abs(float((camera.eye - relief.origin) @ n)) / float(np.linalg.norm(n))
+            near = min(near, dist * math.cos(min(half_diag, math.radians(89.0))))
+        far = max(far * 1.01, 1e-6)
+        near = min(max(near * 0.5, far * 1e-6), far * 0.5)
+        return near, far
+
+
+def _set(prog: moderngl.Program, name: str, value: object) -> None:
+    """Set a uniform if the program uses it (GLSL drops unused ones)."""
+    if name in prog:
+        prog[name].value = value  # type: ignore[union-attr]
+
+
+def _bind(prog: moderngl.Program, name: str, tex: moderngl.Texture | None, unit: int) -> None:
+    assert tex is not None
+    tex.use(unit)
+    _set(prog, name, unit)

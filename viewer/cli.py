@@ -1,0 +1,326 @@
+"""The ``relief`` command line (DESIGN.md, "Command line").
+
+Exit status: 0 done; 2 bad input (one line on stderr, no traceback, no output file);
+1 anything else.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+import numpy as np
+
+from relief_core.errors import InputError
+
+DEFAULT_SCENE = Path(__file__).resolve().parent.parent / "assets" / "default" / "scene.toml"
+MAX_SIZE = 8192
+_VECTOR_OPTIONS = ("--eye", "--target", "--up")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        raise InputError(self.prog, message)
+
+
+def _vec3(text: str) -> np.ndarray:
+    parts = text.split(",")
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        vals = []
+    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError(f"expected three numbers X,Y,Z like 0,-3,2, got {text!r}")
+    return np.array(vals, dtype=np.float64)
+
+
+def _size(text: str) -> tuple[int, int]:
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+    if not m:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT like 512x512, got {text!r}")
+    w, h = int(m.group(1)), int(m.group(2))
+    if not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
+        raise argparse.ArgumentTypeError(f"each side must lie in 1..{MAX_SIZE}, got {text!r}")
+    return w, h
+
+
+def _fov(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected degrees, got {text!r}") from None
+    if not 0.0 < v < 180.0:
+        raise argparse.ArgumentTypeError(f"must lie strictly between 0 and 180, got {text!r}")
+    return v
+
+
+def _nonneg(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not v >= 0.0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return v
+
+
+def _join_negative_vectors(argv: list[str]) -> list[str]:
+    """Let ``--eye -1,2,3`` work: argparse would take -1,2,3 for an option."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a in _VECTOR_OPTIONS and i + 1 < len(argv) and re.match(r"-[\d.]", argv[i + 1]):
+            out.append(f"{a}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from relief_core.render.renderer import METHOD_HELP, MODE_HELP
+
+    p = _Parser(
+        prog="relief",
+        description="Relief texture mapping after Fujita & Kanai: the CPU pre-warps each "
+        "visible relief texture into an offset map, the GPU applies it by dependent reads.",
+    )
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    modes = "; ".join(f"{k}: {v}" for k, v in MODE_HELP.items())
+    methods = "; ".join(f"{k}: {v}" for k, v in METHOD_HELP.items())
+    r = sub.add_parser(
+        "render",
+        help="render one frame headless (EGL) to an image file",
+        description="Render one frame without a window and print per-stage timings.",
+    )
+    r.add_argument("scene", type=Path, help="scene file (TOML, see DESIGN.md)")
+    r.add_argument("--out", type=Path, required=True, help="output image (PNG, EXR, TIFF, ...)")
+    r.add_argument(
+        "--size", type=_size, default=(512, 512), metavar="WxH", help="image size (default 512x512)"
+    )
+    r.add_argument(
+        "--mode",
+        choices=list(MODE_HELP),
+        default="gouraud",
+        help=f"shading mode (default gouraud). {modes}",
+    )
+    r.add_argument(
+        "--method",
+        choices=list(METHOD_HELP),
+        default="offset",
+        help=f"rendering method (default offset). {methods}",
+    )
+    r.add_argument("--eye", type=_vec3, metavar="X,Y,Z", help="eye position (default: scene's)")
+    r.add_argument("--target", type=_vec3, metavar="X,Y,Z", help="look-at point")
+    r.add_argument("--up", type=_vec3, metavar="X,Y,Z", help="up vector")
+    r.add_argument("--fov", type=_fov, metavar="DEG", help="vertical field of view in degrees")
+    r.add_argument(
+        "--depth-out",
+        type=Path,
+        metavar="FILE.exr",
+        help="also write eye-space depth (float32 EXR, +inf where empty)",
+    )
+    r.add_argument(
+        "--threshold",
+        type=_nonneg,
+        metavar="DEPTH",
+        help="join neighbours only when |Δd| is at most this (default: each relief's)",
+    )
+    r.add_argument(
+        "--tables",
+        action="store_true",
+        help="use the paper's quantised-depth tables (exact for 8-bit depth)",
+    )
+
+    b = sub.add_parser(
+        "bench",
+        help="benchmarks (speed and error)",
+        description="Benchmarks report figures; they never pass or fail.",
+    )
+    bsub = b.add_subparsers(dest="bench", metavar="BENCH", parser_class=_Parser)
+    bsub.required = True
+    bp = bsub.add_parser(
+        "prewarp",
+        help="time the CPU pre-warp of one N² face",
+        description="Median time to pre-warp one N² face into its offset map "
+        "(both passes), beside one plain copy of an array of its output's size.",
+    )
+    bp.add_argument("--size", type=int, default=256, metavar="N", help="face size (default 256)")
+    bp.add_argument("--runs", type=int, default=50, help="timed runs (default 50)")
+    bp.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
+
+    v = sub.add_parser(
+        "view",
+        help="open the interactive viewer window",
+        description="Fly around a scene in a window.",
+    )
+    v.add_argument(
+        "scene",
+        type=Path,
+        nargs="?",
+        default=None,
+        help="scene file (default: the bundled default scene)",
+    )
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args_list = _join_negative_vectors(list(sys.argv[1:] if argv is None else argv))
+    try:
+        args = build_parser().parse_args(args_list)
+        if args.command == "render":
+            return cmd_render(args)
+        if args.command == "bench":
+            return cmd_bench(args)
+        if args.command == "view":
+            return cmd_view(args)
+    except InputError as e:
+        print(f"relief: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    return 1
+
+
+def _check_output(path: Path, option: str) -> None:
+    import OpenImageIO as oiio
+
+    if path.is_dir():
+        raise InputError(f"{option} {path}", "is a folder, not a file")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"{option} {path}", f"the folder {parent} does not exist")
+    if oiio.ImageOutput.create(str(path)) is None:
+        raise InputError(f"{option} {path}", f"cannot write images with suffix {path.suffix!r}")
+
+
+def cmd_render(args: Any) -> int:
+    from relief_core.camera import default_camera_spec, default_light, make_camera
+    from relief_core.imageio import write_image
+    from relief_core.render import (
+        NoGLError,
+        OffscreenTarget,
+        Renderer,
+        RenderSettings,
+        create_context,
+        render_frame,
+    )
+    from relief_core.scene import CameraSpec, check_camera, load_scene
+
+    _check_output(args.out, "--out")
+    if args.depth_out is not None:
+        _check_output(args.depth_out, "--depth-out")
+        if args.depth_out.suffix.lower() != ".exr":
+            raise InputError(f"--depth-out {args.depth_out}", "must be an .exr file (float32)")
+    scene = load_scene(args.scene)
+    spec = default_camera_spec(scene)
+    spec = CameraSpec(
+        eye=spec.eye if args.eye is None else args.eye,
+        target=spec.target if args.target is None else args.target,
+        up=spec.up if args.up is None else args.up,
+        fov=spec.fov if args.fov is None else args.fov,
+    )
+    check_camera(spec.eye, spec.target, spec.up, lambda k, w: InputError(f"--{k}", w))
+    width, height = args.size
+    try:
+        ctx = create_context()
+    except NoGLError as e:
+        print(f"relief: {e}", file=sys.stderr)
+        return 1
+    renderer = Renderer(ctx)
+    renderer.set_reliefs(scene.reliefs)
+    target = OffscreenTarget(ctx, width, height)
+    camera = make_camera(spec, width, height)
+    settings = RenderSettings(
+        mode=args.mode, method=args.method, join_threshold=args.threshold, depth_tables=args.tables
+    )
+    # The first frame loads the compiled kernels and compiles shaders: time a second one.
+    t0 = time.perf_counter()
+    render_frame(
+        renderer, target, camera, default_light(scene), settings, scene.background, want_depth=False
+    )
+    first_ms = (time.perf_counter() - t0) * 1e3
+    frame = render_frame(
+        renderer,
+        target,
+        camera,
+        default_light(scene),
+        settings,
+        scene.background,
+        want_depth=args.depth_out is not None,
+    )
+    t0 = time.perf_counter()
+    write_image(args.out, frame.color.astype(np.float32) / 255.0)
+    if args.depth_out is not None:
+        try:
+            write_image(args.depth_out, frame.eye_depth, dtype="float")
+        except BaseException:
+            args.out.unlink(missing_ok=True)  # all outputs or none
+            raise
+    write_ms = (time.perf_counter() - t0) * 1e3
+    s = frame.stats
+    print(
+        f"{args.out}: {width}x{height} {args.mode}/{args.method}, {s.faces} face(s) drawn, "
+        f"{s.culled} culled; pre-warp {s.prewarp_ms:.2f} ms, upload {s.upload_ms:.2f} ms, "
+        f"draw {s.draw_ms:.2f} ms, read {frame.read_ms:.2f} ms, write {write_ms:.1f} ms "
+        f"(warm frame; the first, with kernel loading and shader compiles, {first_ms:.0f} ms) "
+        f"[{ctx.info['GL_RENDERER']}]"
+    )
+    return 0
+
+
+def cmd_bench(args: Any) -> int:
+    from relief_core.bench import bench_prewarp
+
+    if args.bench == "prewarp":
+        if not 1 <= args.size <= 8192:
+            raise InputError("--size", f"must lie in 1..8192, got {args.size}")
+        if args.runs < 1:
+            raise InputError("--runs", f"must be at least 1, got {args.runs}")
+        if (
+            args.json is not None
+            and not (args.json.parent if str(args.json.parent) else Path(".")).is_dir()
+        ):
+            raise InputError(f"--json {args.json}", "the folder does not exist")
+        r = bench_prewarp(args.size, args.runs)
+        print(
+            f"pre-warp {r.size}² face → {r.canvas[0]}x{r.canvas[1]} offset map: "
+            f"{r.ms:.3f} ms median of {args.runs} (quantised-depth tables {r.tables_ms:.3f} ms); "
+            f"plain copy of the output {r.copy_ms:.3f} ms; ratio {r.ratio:.1f}"
+        )
+        if args.json is not None:
+            _write_json(args.json, r.as_json())
+    return 0
+
+
+def _write_json(path: Path, data: dict[str, object]) -> None:
+    import os
+    import tempfile
+
+    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", suffix=".json")
+    with os.fdopen(fd, "w") as f:
+        json.dump(data, f, indent=2)
+    os.replace(tmp, path)
+
+
+def cmd_view(args: Any) -> int:
+    from viewer.app import run_viewer
+
+    return run_viewer(args.scene or DEFAULT_SCENE, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

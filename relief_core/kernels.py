@@ -29,8 +29,9 @@ _JIT = {"cache": True, "error_model": "numpy"}
 
 
 @njit(inline="always", **_JIT)
-def _fill(pos, vals, out, a, b, k):  # type: ignore[no-untyped-def]
-    """Write positions ceil(min)..floor(max) of [pos[a], pos[b]], interpolating k channels."""
+def _fill(pos, vals, out, a, b, inv, k):  # type: ignore[no-untyped-def]
+    """Write positions ceil(min)..floor(max) of [pos[a], pos[b]], interpolating k channels;
+    inv = 1/(pos[b] - pos[a]) (0 where they coincide)."""
     length = out.shape[0]
     pa, pb = pos[a], pos[b]
     lo = min(pa, pb)
@@ -39,10 +40,6 @@ def _fill(pos, vals, out, a, b, k):  # type: ignore[no-untyped-def]
         return
     i0 = int(math.ceil(lo)) if lo > 0.0 else 0
     i1 = int(math.floor(hi)) if hi < length - 1.0 else length - 1
-    if i0 > i1:  # a compressed segment between two positions: skip the division
-        return
-    span = pb - pa
-    inv = 1.0 / span if span != 0.0 else 0.0
     for i in range(i0, i1 + 1):
         t = (i - pa) * inv
         for c in range(k):
@@ -64,11 +61,11 @@ def _splat(pos, vals, out, a, k):  # type: ignore[no-untyped-def]
 
 
 @njit(**_JIT)
-def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, joined):  # type: ignore[no-untyped-def]
+def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv):  # type: ignore[no-untyped-def]
     """One 1-D forward warp of n samples into ``out`` (L positions × (k+1): k channels, coverage).
 
     pos: target positions; ok: sample valid; dkey: depth, the joining key; vals (n, k):
-    the channels interpolated; joined: scratch (n,). The walk is occlusion-compatible:
+    the channels interpolated; joined, inv: scratch (n,). The walk is occlusion-compatible:
     the left sheet (samples 0..split−1) from sample 0 toward the epipole, the right sheet
     (split..n−1) from n−1 toward it, then the segment straddling the epipole; a later
     write wins. ``reverse`` (k3 < 0, eye behind the plane) runs the same walk backwards.
@@ -80,31 +77,36 @@ def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, joined):  # type: i
     for a in range(n - 1):
         joined[a] = ok[a] and ok[a + 1] and abs(dkey[a] - dkey[a + 1]) <= thr
     joined[n - 1] = False
+    # Every segment's reciprocal span at once: this loop vectorises, a division per fill
+    # would not.
+    for a in range(n - 1):
+        span = pos[a + 1] - pos[a]
+        inv[a] = 1.0 / span if span != 0.0 else 0.0
     straddle = 1 <= split <= n - 1 and joined[split - 1]
     if not reverse:
         for a in range(split):
             if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
                 _splat(pos, vals, out, a, k)
             if a + 1 < split and joined[a]:
-                _fill(pos, vals, out, a, a + 1, k)
+                _fill(pos, vals, out, a, a + 1, inv[a], k)
         for a in range(n - 1, split - 1, -1):
             if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
                 _splat(pos, vals, out, a, k)
             if a - 1 >= split and joined[a - 1]:
-                _fill(pos, vals, out, a, a - 1, k)
+                _fill(pos, vals, out, a, a - 1, -inv[a - 1], k)
         if straddle:
-            _fill(pos, vals, out, split - 1, split, k)
+            _fill(pos, vals, out, split - 1, split, inv[split - 1], k)
     else:
         if straddle:
-            _fill(pos, vals, out, split - 1, split, k)
+            _fill(pos, vals, out, split - 1, split, inv[split - 1], k)
         for a in range(split, n):
             if a - 1 >= split and joined[a - 1]:
-                _fill(pos, vals, out, a, a - 1, k)
+                _fill(pos, vals, out, a, a - 1, -inv[a - 1], k)
             if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
                 _splat(pos, vals, out, a, k)
         for a in range(split - 1, -1, -1):
             if a + 1 < split and joined[a]:
-                _fill(pos, vals, out, a, a + 1, k)
+                _fill(pos, vals, out, a, a + 1, inv[a], k)
             if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
                 _splat(pos, vals, out, a, k)
 
@@ -126,6 +128,7 @@ def _pass_rows(samples, dch, xs, ys, ax, ay, k3, ox, oy, inv_pitch, thr, table, 
         pos = np.empty(w2)
         ok = np.empty(w2, np.bool_)
         joined = np.empty(w2, np.bool_)
+        inv = np.empty(w2)
         vals = np.empty((w2, c + 1), np.float32)
         ayj = ay[j]
         for a in range(w2):
@@ -142,7 +145,7 @@ def _pass_rows(samples, dch, xs, ys, ax, ay, k3, ox, oy, inv_pitch, thr, table, 
             for ch in range(c):
                 vals[a, ch] = samples[j, a, ch]
             vals[a, c] = (ys[j] + ayj * dr - oy) * inv_pitch
-        walk_line(pos, ok, samples[j, :, dch], vals, line, split, reverse, thr, joined)
+        walk_line(pos, ok, samples[j, :, dch], vals, line, split, reverse, thr, joined, inv)
 
 
 @njit(parallel=True, **_JIT)
@@ -164,6 +167,7 @@ def _pass_columns(inter, dch, thr, split, reverse, hc, dst, dst_off, dst_n, dst_
         ok = np.empty((nb, h2), np.bool_)
         res = np.zeros((nb, hc, c + 1), np.float32)
         joined = np.empty(h2, np.bool_)
+        inv = np.empty(h2)
         for k in range(h2):
             for q in range(nb):
                 for ch in range(c):
@@ -172,7 +176,7 @@ def _pass_columns(inter, dch, thr, split, reverse, hc, dst, dst_off, dst_n, dst_
                 ok[q, k] = inter[k, c0 + q, c + 1] > 0.5
         for q in range(nb):
             walk_line(
-                pos[q], ok[q], block[q, :, dch], block[q], res[q], split, reverse, thr, joined
+                pos[q], ok[q], block[q, :, dch], block[q], res[q], split, reverse, thr, joined, inv
             )
         for i in range(hc):
             for q in range(nb):

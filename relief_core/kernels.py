@@ -16,6 +16,7 @@ reference of the same warp is ``kernels_ref``; the tests compare the two.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
@@ -188,6 +189,23 @@ def _pass_columns(inter, dch, thr, split, reverse, hc, dst, dst_off, dst_n, dst_
 COVERAGE = -1  # in a plane layout: the coverage channel
 
 
+@dataclass
+class Warped:
+    """The pre-warped planes of one face, as stored for upload.
+
+    With ``transposed`` the warp ran columns first (see ``Prewarper.run``) and each plane
+    is stored (Wc, Hc, n): the shaders swap canvas coordinates instead of the CPU copying.
+    """
+
+    planes: list[np.ndarray]
+    transposed: bool
+
+    def plane(self, i: int) -> np.ndarray:
+        """Plane i as (Hc, Wc, n), rows of the canvas first (a view, no copy)."""
+        p = self.planes[i]
+        return p.transpose(1, 0, 2) if self.transposed else p
+
+
 class Prewarper:
     """Pre-warps one relief's attributes; owns the reusable per-relief buffers.
 
@@ -201,6 +219,7 @@ class Prewarper:
 
     def __init__(self, padded: np.ndarray, dch: int, planes: list[list[int]]) -> None:
         self.samples = np.ascontiguousarray(padded, dtype=np.float32)
+        self._samples_t: np.ndarray | None = None  # columns-first copy, made when first needed
         h2, w2, self.channels = self.samples.shape
         self.dch = dch
         self.planes = planes
@@ -208,76 +227,93 @@ class Prewarper:
         self.ys = padded_positions(h2 - 2)
         self._inter = np.empty((0, 0, 0), np.float32)
         self._buf = np.empty(0, np.float32)
-        self._shape = (0, 0)
         counts = [len(p) for p in planes]
-        off_unit = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        self._plane_start = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
         self._dst_n = np.zeros(self.channels + 1, np.int64)
         self._dst_c = np.zeros(self.channels + 1, np.int64)
-        self._plane_unit = np.zeros(self.channels + 1, np.int64)
+        self._dst_plane = np.zeros(self.channels + 1, np.int64)
         seen = set()
         for pi, plane in enumerate(planes):
             for ci, ch in enumerate(plane):
                 idx = self.channels if ch == COVERAGE else ch
-                self._dst_n[idx], self._dst_c[idx], self._plane_unit[idx] = counts[pi], ci, pi
+                self._dst_n[idx], self._dst_c[idx], self._dst_plane[idx] = counts[pi], ci, pi
                 seen.add(idx)
         if seen != set(range(self.channels + 1)):
             raise ValueError(
                 f"planes {planes} must place each of {self.channels} channels "
                 "and coverage exactly once"
             )
-        self._off_unit = off_unit
-        self._dst_off = np.zeros(self.channels + 1, np.int64)
 
-    def run(self, fw: FaceWarp, thr: float, table: np.ndarray | None = None) -> list[np.ndarray]:
-        """Pre-warp into the view's canvas: one (Hc, Wc, n) float32 array per plane
-        (views of a reused buffer), uncovered texels all zero."""
+    def run(
+        self, fw: FaceWarp, thr: float, table: np.ndarray | None = None, order: str = "auto"
+    ) -> Warped:
+        """Pre-warp into the view's canvas; uncovered texels are all zero.
+
+        ``order``: "rows" (Oliveira's horizontal pass first), "columns", or "auto". The
+        first pass decides visibility from its own axis' motion alone, so samples that fold
+        over in it but move apart along the other axis are lost; "auto" runs first the pass
+        along which samples move less (in a side view, columns), which loses the fewest.
+        """
         cv = fw.canvas
-        h2, _, c = self.samples.shape
-        if self._inter.shape[:2] != (h2, cv.width):
-            self._inter = np.empty((h2, cv.width, c + 2), np.float32)
+        if order == "auto":
+            transposed = float(np.max(np.abs(fw.ax))) > float(np.max(np.abs(fw.ay)))
+        else:
+            transposed = order == "columns"
+        if transposed:
+            if self._samples_t is None:
+                self._samples_t = np.ascontiguousarray(self.samples.transpose(1, 0, 2))
+            samples, first, second = (
+                self._samples_t,
+                (self.ys, fw.ay, cv.oy),
+                (self.xs, fw.ax, cv.ox),
+            )
+            splits, lines, length = (fw.split_y, fw.split_x), cv.height, cv.width
+        else:
+            samples, first, second = self.samples, (self.xs, fw.ax, cv.ox), (self.ys, fw.ay, cv.oy)
+            splits, lines, length = (fw.split_x, fw.split_y), cv.width, cv.height
+        n1, c = samples.shape[0], self.channels
+        if self._inter.shape[:2] != (n1, lines):
+            self._inter = np.empty((n1, lines, c + 2), np.float32)
         texels = cv.width * cv.height
-        if self._shape != (cv.height, cv.width):
-            self._shape = (cv.height, cv.width)
+        if self._buf.size != texels * (c + 1):
             self._buf = np.empty(texels * (c + 1), np.float32)
-            self._dst_off = self._off_unit[self._plane_unit] * texels
+        dst_off = self._plane_start[self._dst_plane] * texels
         tab = np.empty(0) if table is None else table
         _pass_rows(
-            self.samples,
+            samples,
             self.dch,
-            self.xs,
-            self.ys,
-            fw.ax,
-            fw.ay,
+            first[0],
+            second[0],
+            first[1],
+            second[1],
             fw.k3,
-            cv.ox,
-            cv.oy,
+            first[2],
+            second[2],
             1.0 / cv.pitch,
             thr,
             tab,
-            fw.split_x,
+            splits[0],
             self._inter,
         )
         _pass_columns(
             self._inter,
             self.dch,
             thr,
-            fw.split_y,
+            splits[1],
             fw.k3 < 0.0,
-            cv.height,
+            length,
             self._buf,
-            self._dst_off,
+            dst_off,
             self._dst_n,
             self._dst_c,
         )
-        out = []
+        planes = []
         for pi, plane in enumerate(self.planes):
-            start = int(self._off_unit[pi]) * texels
-            out.append(
-                self._buf[start : start + texels * len(plane)].reshape(
-                    cv.height, cv.width, len(plane)
-                )
+            start = int(self._plane_start[pi]) * texels
+            planes.append(
+                self._buf[start : start + texels * len(plane)].reshape(length, lines, len(plane))
             )
-        return out
+        return Warped(planes=planes, transposed=transposed)
 
 
 def offset_samples(depth: np.ndarray) -> np.ndarray:

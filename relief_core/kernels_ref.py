@@ -99,9 +99,35 @@ def warp_lines(
 
 
 def two_pass_reference(
-    padded: np.ndarray, dch: int, fw: FaceWarp, thr: float, table: np.ndarray | None = None
+    padded: np.ndarray,
+    dch: int,
+    fw: FaceWarp,
+    thr: float,
+    table: np.ndarray | None = None,
+    order: str = "rows",
 ) -> np.ndarray:
-    """The whole pre-warp of one face, as ``kernels.Prewarper.run`` computes it."""
+    """The whole pre-warp of one face, (Hc, Wc, C+1) with coverage last, as
+    ``kernels.Prewarper.run`` computes it with the same ``order`` ("rows" or "columns")."""
+    if order == "columns":
+        # Columns first is rows first of the transposed problem.
+        swapped = FaceWarp(
+            coeffs=fw.coeffs,
+            width=fw.height,
+            height=fw.width,
+            ax=fw.ay,
+            ay=fw.ax,
+            canvas=type(fw.canvas)(
+                ox=fw.canvas.oy,
+                oy=fw.canvas.ox,
+                pitch=fw.canvas.pitch,
+                width=fw.canvas.height,
+                height=fw.canvas.width,
+            ),
+            split_x=fw.split_y,
+            split_y=fw.split_x,
+        )
+        out_t = two_pass_reference(padded.transpose(1, 0, 2), dch, swapped, thr, table, "rows")
+        return np.ascontiguousarray(out_t.transpose(1, 0, 2))
     h2, w2, c = padded.shape
     cv = fw.canvas
     xs, ys = padded_positions(w2 - 2), padded_positions(h2 - 2)

@@ -46,7 +46,7 @@ class Coefficients:
     k3: float
 
 
-def coefficients(relief: Relief, eye: np.ndarray) -> Coefficients | None:
+def coefficients(relief: Relief, eye: np.ndarray, cull: bool = True) -> Coefficients | None:
     """k1..k3, or None when the eye does not see the capture side (DESIGN.md's culling rule).
 
     With c = origin − eye decomposed on (u_axis, v_axis, n = u×v) as (c_u, c_v, c_n) and
@@ -61,7 +61,8 @@ def coefficients(relief: Relief, eye: np.ndarray) -> Coefficients | None:
     fu, fv, fn = np.linalg.solve(basis, f)
     # Visible iff dot(eye - origin, n) and dot(depth_axis, n) have opposite signs,
     # i.e. c_n and f_n have the same sign. On the plane (c_n == 0) it is culled.
-    if not (cn * fn > 0.0) or not math.isfinite(fn / cn):
+    # cull=False (tests of the kernels' robustness) keeps the far side, k3 < 0.
+    if cn == 0.0 or (cull and not cn * fn > 0.0) or not math.isfinite(fn / cn):
         return None
     k3 = fn / cn
     return Coefficients(k1=fu - cu * k3, k2=fv - cv * k3, k3=k3)
@@ -147,9 +148,11 @@ def padded_positions(n: int) -> np.ndarray:
     return xs
 
 
-def face_warp(relief: Relief, eye: np.ndarray, *, canvas_cap: int | None = None) -> FaceWarp | None:
+def face_warp(
+    relief: Relief, eye: np.ndarray, *, canvas_cap: int | None = None, cull: bool = True
+) -> FaceWarp | None:
     """Coefficients, displacement factors, sheet splits and the enlarged canvas; None if culled."""
-    k = coefficients(relief, eye)
+    k = coefficients(relief, eye, cull)
     if k is None:
         return None
     w, h = relief.size
@@ -171,10 +174,12 @@ def warp_bounds(k: Coefficients, w: int, h: int) -> tuple[float, float, float, f
 
     The warp is a radial scaling about the epipole by 1/(1 + k3 d), monotone in d, so
     the image of the quad at any depth in [0, 1] lies in the hull of those 8 points.
+    (With the eye behind the plane, k3 < 0, samples near 1 + k3 d = 0 fly off to
+    infinity; the bound then stops at a large finite scale and the canvas cap does the rest.)
     """
     xs = np.array([-0.5, w - 0.5])
     ys = np.array([-0.5, h - 0.5])
-    r1 = 1.0 / (1.0 + k.k3)
+    r1 = 1.0 / max(1.0 + k.k3, 1e-6)
     ax = w * k.k1 - k.k3 * (xs + 0.5)
     ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
     px = np.concatenate([xs, xs + ax * r1])

@@ -20,7 +20,7 @@ import moderngl
 import numpy as np
 
 from relief_core.camera import Camera, perspective
-from relief_core.kernels import COVERAGE, Prewarper, edge_padded, offset_samples
+from relief_core.kernels import COVERAGE, Prewarper, Warped, edge_padded, offset_samples
 from relief_core.prewarp import FaceWarp, depth_table, face_warp
 from relief_core.render.programs import program
 from relief_core.render.textures import StreamTexture
@@ -121,7 +121,8 @@ class Renderer:
             for k, p in self._programs.items()
         }
         self._reliefs: list[_ReliefGPU] = []
-        self.last_warps: list[tuple[int, FaceWarp, list[np.ndarray]]] = []
+        # The last frame's pre-warps, for whoever wants to look at them (the viewer).
+        self.last_warps: list[tuple[int, FaceWarp, Warped]] = []
 
     # --- scene -------------------------------------------------------------------------------
 
@@ -163,8 +164,7 @@ class Renderer:
 
         # 2. CPU pre-warp of each visible face into its canvas (offset map or image).
         t0 = time.perf_counter()
-        warped = []
-        self.last_warps = []
+        warped: list[Warped] = []
         for gpu, relief, fw in faces:
             thr = (
                 relief.join_threshold
@@ -178,8 +178,8 @@ class Renderer:
         t1 = time.perf_counter()
 
         # 3. Upload.
-        for (gpu, _, _), planes in zip(faces, warped, strict=True):
-            for tex, data in zip(gpu.planes[settings.method], planes, strict=True):
+        for (gpu, _, _), result in zip(faces, warped, strict=True):
+            for tex, data in zip(gpu.planes[settings.method], result.planes, strict=True):
                 tex.write(data)
         t2 = time.perf_counter()
         self.last_warps = [
@@ -196,7 +196,8 @@ class Renderer:
         _set(prog, "u_light_eye", tuple(rot @ light.direction))
         _set(prog, "u_light_color", tuple(light.color))
         _set(prog, "u_ambient", light.ambient)
-        for gpu, relief, fw in faces:
+        for (gpu, relief, fw), result in zip(faces, warped, strict=True):
+            _set(prog, "u_transposed", result.transposed)
             self._draw_face(prog, settings, gpu, relief, fw, camera, rot)
         self.ctx.finish()
         t3 = time.perf_counter()

@@ -7,6 +7,13 @@
 
 struct Quad4 { vec4 t00; vec4 t10; vec4 t01; vec4 t11; };
 
+// When the CPU warped columns first it stored the canvas transposed; swap to storage
+// coordinates once, and every fetch and weight below works in storage order.
+uniform bool u_transposed;
+
+vec2 storage_pos(vec2 canvas_pos) { return u_transposed ? canvas_pos.yx : canvas_pos; }
+ivec2 storage_size(ivec2 canvas_size) { return u_transposed ? canvas_size.yx : canvas_size; }
+
 vec4 canvas_fetch(sampler2D map, ivec2 p, ivec2 size) {
     if (any(lessThan(p, ivec2(0))) || any(greaterThanEqual(p, size))) return vec4(0.0);
     return texelFetch(map, p, 0);

@@ -19,8 +19,10 @@ uniform vec3 u_daxis_eye;
 #include "reconstruct.glsl"
 
 void main() {
-    Quad4 q = fetch4(u_offset, v_canvas, u_canvas_size);
-    vec4 w = reconstruction_weights(v_canvas, vec4(q.t00.w, q.t10.w, q.t01.w, q.t11.w),
+    vec2 pc = storage_pos(v_canvas);
+    ivec2 size = storage_size(u_canvas_size);
+    Quad4 q = fetch4(u_offset, pc, size);
+    vec4 w = reconstruction_weights(pc, vec4(q.t00.w, q.t10.w, q.t01.w, q.t11.w),
                                     vec4(q.t00.z, q.t10.z, q.t01.z, q.t11.z), u_threshold);
     if (w == vec4(0.0)) discard;
     vec4 o = blend(q, w);

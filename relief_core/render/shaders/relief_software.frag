@@ -17,9 +17,11 @@ uniform float u_k3;
 #include "reconstruct.glsl"
 
 void main() {
-    Quad4 qi = fetch4(u_image, v_canvas, u_canvas_size);
-    Quad4 qd = fetch4(u_depth, v_canvas, u_canvas_size);
-    vec4 w = reconstruction_weights(v_canvas, vec4(qi.t00.w, qi.t10.w, qi.t01.w, qi.t11.w),
+    vec2 pc = storage_pos(v_canvas);
+    ivec2 size = storage_size(u_canvas_size);
+    Quad4 qi = fetch4(u_image, pc, size);
+    Quad4 qd = fetch4(u_depth, pc, size);
+    vec4 w = reconstruction_weights(pc, vec4(qi.t00.w, qi.t10.w, qi.t01.w, qi.t11.w),
                                     vec4(qd.t00.x, qd.t10.x, qd.t01.x, qd.t11.x), u_threshold);
     if (w == vec4(0.0)) discard;
     write_depth(v_pos_eye * (1.0 + u_k3 * blend(qd, w).x));

@@ -1,0 +1,197 @@
+"""The numba two-pass warp: against its numpy reference, a z-buffered splat, and hard cases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import bumpy_depth, make_relief
+
+from relief_core.kernels import COVERAGE, Prewarper, edge_padded, offset_samples
+from relief_core.kernels_ref import two_pass_reference
+from relief_core.prewarp import depth_table, face_warp
+from relief_core.reference import zbuffer_splat
+
+OFFSET = [[0, 1, 2, COVERAGE]]
+
+
+def warp(relief, eye, thr=np.inf, tables=False, cull=True, order="auto"):  # type: ignore[no-untyped-def]
+    fw = face_warp(relief, np.asarray(eye, float), cull=cull)
+    assert fw is not None
+    table = depth_table(fw.k3) if tables else None
+    out = Prewarper(offset_samples(relief.depth), 2, OFFSET).run(fw, thr, table, order).plane(0)
+    return fw, out
+
+
+EYES = [(0.4, -2.5, 1.5), (0.1, 0.2, 0.8), (3.0, -0.2, 0.3), (-0.3, 0.25, 0.05), (-4, 3, 0.4)]
+
+
+@pytest.mark.parametrize("eye", EYES)
+@pytest.mark.parametrize("thr", [np.inf, 0.05])
+@pytest.mark.parametrize("tables", [False, True])
+@pytest.mark.parametrize("order", ["rows", "columns"])
+def test_numba_matches_numpy_reference(eye, thr, tables, order) -> None:  # type: ignore[no-untyped-def]
+    relief = make_relief(bumpy_depth(37, 29, spikes=True))
+    fw, out = warp(relief, eye, thr, tables, order=order)
+    ref = two_pass_reference(
+        offset_samples(relief.depth), 2, fw, thr, depth_table(fw.k3) if tables else None, order
+    )
+    assert np.array_equal(out[:, :, 3] > 0.5, ref[:, :, 3] > 0.5)
+    assert np.allclose(out, ref, atol=1e-5)
+
+
+def test_numba_matches_reference_eye_behind_plane() -> None:
+    """k3 < 0 reverses the walk; samples with 1 + k3·d ≤ 0 are dropped, never NaN."""
+    relief = make_relief(bumpy_depth(31, 23))
+    eye = (0.2, 0.1, -0.15)  # between the capture plane (z=0) and the deepest (z=-0.3)
+    fw, out = warp(relief, eye, cull=False, order="rows")
+    assert fw.k3 < 0 and (1 + fw.k3 * relief.depth.max()) < 0
+    ref = two_pass_reference(offset_samples(relief.depth), 2, fw, np.inf)
+    assert np.isfinite(out).all()
+    assert np.array_equal(out[:, :, 3] > 0.5, ref[:, :, 3] > 0.5)
+    assert np.allclose(out, ref, atol=1e-5)
+
+
+def test_software_layout_matches_reference() -> None:
+    """The software method's planes (r, g, b, coverage) + (d) are the same warp."""
+    relief = make_relief(bumpy_depth(33, 20))
+    fw = face_warp(relief, np.array([0.7, -1.9, 1.1]))
+    rgbd = np.concatenate([relief.color, relief.depth[:, :, None]], axis=2)
+    res = Prewarper(edge_padded(rgbd), 3, [[0, 1, 2, COVERAGE], [3]]).run(fw, np.inf, order="rows")
+    img, dep = res.plane(0), res.plane(1)
+    ref = two_pass_reference(edge_padded(rgbd), 3, fw, np.inf)
+    assert np.allclose(img[:, :, :3], ref[:, :, :3], atol=1e-5)
+    assert np.array_equal(img[:, :, 3], ref[:, :, 4])
+    assert np.allclose(dep[:, :, 0], ref[:, :, 3], atol=1e-5)
+
+
+# Views of a deep bumpy relief in which 2 % to 35 % of the canvas has surface hidden
+# behind surface.
+OCCLUDING_VIEWS = [(2.5, 0.5, 0.5), (0.3, -2.5, 0.6), (1.8, 0.4, 0.9), (-1.6, 1.4, 0.6)]
+
+
+def _agreement(out, covered, src, n):  # type: ignore[no-untyped-def]
+    both = covered & (out[:, :, 3] > 0.5)
+    got = np.stack([out[:, :, 0] * n - 0.5, out[:, :, 1] * n - 0.5], axis=-1)
+    return float(np.mean(np.max(np.abs(got - src), axis=-1)[both] <= 1.0))
+
+
+@pytest.mark.parametrize("eye", OCCLUDING_VIEWS)
+def test_two_pass_agrees_with_zbuffer_splat(eye) -> None:  # type: ignore[no-untyped-def]
+    """≥ 99 % of pixels covered by both agree on the source texel within one texel, in views
+    where the bumps hide each other (checked: a farthest-wins splat differs on ≥ 2 %).
+
+    The splat is point-sampled (a 40×40 supersample, ±0.06 texel footprint): where the
+    surface is seen edge-on a wider footprint alone moves the answer by a texel or more."""
+    relief = make_relief(bumpy_depth(48, 48), d=(0, 0, -0.34))
+    fw, out = warp(relief, eye)
+    covered, src = zbuffer_splat(relief, fw, supersample=40, footprint=0.06)
+    _, back = zbuffer_splat(relief, fw, supersample=40, footprint=0.06, nearest=False)
+    hidden = np.max(np.abs(src - back), axis=-1)[covered] > 2.0
+    assert hidden.mean() >= 0.02, "the view does not self-occlude"
+    agree = _agreement(out, covered, src, 48)
+    assert agree >= 0.99, f"only {agree:.4f} of pixels agree"
+    assert np.mean(covered == (out[:, :, 3] > 0.5)) >= 0.98
+
+
+def test_pass_order_matters_in_side_views() -> None:
+    """Rows first loses samples that fold over horizontally in a side view; the automatic
+    order (columns first there) is measurably closer to the z-buffer truth."""
+    relief = make_relief(bumpy_depth(48, 48), d=(0, 0, -0.34))
+    fw, rows_first = warp(relief, (2.5, 0.5, 0.5), order="rows")
+    _, auto = warp(relief, (2.5, 0.5, 0.5), order="auto")
+    covered, src = zbuffer_splat(relief, fw, supersample=40, footprint=0.06)
+    assert _agreement(auto, covered, src, 48) > _agreement(rows_first, covered, src, 48) + 0.01
+
+
+# --- hard cases at the kernel level ----------------------------------------------------------
+
+
+def _sane(out: np.ndarray) -> None:
+    assert np.isfinite(out).all()
+    cov = out[:, :, 3]
+    assert set(np.unique(cov)) <= {0.0, 1.0}
+    u, v = out[:, :, 0][cov > 0], out[:, :, 1][cov > 0]
+    assert (
+        (u >= -1e-6).all()
+        and (u <= 1 + 1e-6).all()
+        and (v >= -1e-6).all()
+        and (v <= 1 + 1e-6).all()
+    )
+
+
+def _area_ok(out, w, h, k3, d0):  # type: ignore[no-untyped-def]
+    """At constant depth the covered region is the quad scaled by 1/(1 + k3 d0)."""
+    r = 1.0 / (1.0 + k3 * d0)
+    return abs(out[:, :, 3].sum() - w * h * r * r) <= 2 * (w + h) * r + 4
+
+
+@pytest.mark.parametrize("height", [1e-9, 1e-6, 1e-3, 0.02, 0.3])
+@pytest.mark.parametrize("beside", [True, False])
+def test_eye_almost_on_the_capture_plane(height, beside) -> None:  # type: ignore[no-untyped-def]
+    """Near the plane every sample collapses toward the epipole (by 1/(1 + k3 d), k3 up to
+    1e8): the covered area follows the analytic one down to nothing, and nothing is NaN."""
+    relief = make_relief(np.full((40, 40), 0.5))
+    eye = (3.0, 0.5, height) if beside else (0.2, -0.3, height)
+    fw, out = warp(relief, eye)
+    _sane(out)
+    assert fw.canvas.width <= 4096 and fw.canvas.height <= 4096
+    assert _area_ok(out, 40, 40, fw.k3, 0.5)
+
+
+def test_epipole_inside_the_texture_four_sheets() -> None:
+    relief = make_relief(bumpy_depth(40, 40))
+    fw, out = warp(relief, (0.1, -0.2, 1.0))
+    ex, ey = fw.epipole
+    assert 0 < ex < 39 and 0 < ey < 39
+    assert 1 < fw.split_x < 41 and 1 < fw.split_y < 41
+    _sane(out)
+    # Looking straight down on a relief of continuous depth, every canvas texel
+    # around the epipole is covered: no cracks where the four sheets meet.
+    i, j = int(round(ey - fw.canvas.oy)), int(round(ex - fw.canvas.ox))
+    assert out[i - 3 : i + 4, j - 3 : j + 4, 3].all()
+
+
+def test_epipole_exactly_on_a_texel_centre() -> None:
+    """Eye straight above texel (10, 20) of a 40×40 relief whose depth axis is the normal."""
+    w = h = 40
+    relief = make_relief(bumpy_depth(w, h))
+    s, t = (10 + 0.5) / w, 1 - (20 + 0.5) / h
+    eye = relief.origin + s * relief.u_axis + t * relief.v_axis + np.array([0, 0, 1.3])
+    fw, out = warp(relief, eye)
+    ex, ey = fw.epipole
+    assert abs(ex - 10) < 1e-9 and abs(ey - 20) < 1e-9
+    _sane(out)
+    r, c = int(20 - fw.canvas.oy), int(10 - fw.canvas.ox)
+    assert out[r - 2 : r + 3, c - 2 : c + 3, 3].all()
+    # The texel under the eye is seen exactly where it is.
+    assert abs(out[r, c, 0] * w - 0.5 - 10) < 1e-4 and abs(out[r, c, 1] * h - 0.5 - 20) < 1e-4
+
+
+def test_grazing_view_89_degrees() -> None:
+    relief = make_relief(bumpy_depth(50, 50))
+    ang = np.radians(89.0)
+    eye = np.array([0.0, -3.0 * np.sin(ang), 3.0 * np.cos(ang)])
+    _, out = warp(relief, eye)
+    _sane(out)
+    assert out[:, :, 3].sum() > 0
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (1, 17), (23, 1), (5, 64), (64, 7)])
+def test_tiny_and_non_square_textures(shape) -> None:  # type: ignore[no-untyped-def]
+    h, w = shape
+    relief = make_relief(np.full((h, w), 0.4))
+    for eye in EYES:
+        fw, out = warp(relief, eye, order="rows")
+        _sane(out)
+        ref = two_pass_reference(offset_samples(relief.depth), 2, fw, np.inf)
+        assert np.array_equal(out[:, :, 3], ref[:, :, 3])
+        assert _area_ok(out, w, h, fw.k3, 0.4)
+
+
+def test_denominator_at_and_below_zero_is_dropped() -> None:
+    """1 + k3·d ≤ 0 for the deepest texels: they are dropped, the rest warp, nothing is NaN."""
+    relief = make_relief(np.linspace(0, 1, 32 * 32).reshape(32, 32))
+    fw, out = warp(relief, (0.0, 0.0, -0.15), cull=False)  # the eye at d = 0.5
+    assert abs(1 + fw.k3 * 0.5) < 1e-9
+    assert np.isfinite(out).all()
+    assert (out[:, :, 2][out[:, :, 3] > 0] < 0.5).all()

@@ -21,7 +21,10 @@ def _normalize(v: np.ndarray) -> np.ndarray:
 def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
     """World → eye (view) matrix, 4×4 float64; the camera looks down −z."""
     f = _normalize(target - eye)
-    s = _normalize(np.cross(f, up))
+    side = np.cross(f, up)
+    if not np.linalg.norm(side) > 1e-12 * np.linalg.norm(up):
+        raise ValueError("look_at: up is parallel to the viewing direction")
+    s = _normalize(side)
     u = np.cross(s, f)
     m = np.eye(4)
     m[0, :3], m[1, :3], m[2, :3] = s, u, -f

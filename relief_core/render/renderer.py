@@ -241,15 +241,12 @@ class Renderer:
         _set(prog, "u_threshold", min(thr, _BIG))
         _set(prog, "u_color_linear", relief.color_is_linear)
         planes = gpu.planes[settings.method]
+        _set(prog, "u_k3", fw.k3)
         if settings.method == "offset":
-            _set(prog, "u_origin_eye", tuple(o))
-            _set(prog, "u_uaxis_eye", tuple(u))
-            _set(prog, "u_vaxis_eye", tuple(v))
-            _set(prog, "u_daxis_eye", tuple(d))
+            _set(prog, "u_texels", (float(w), float(h)))
             _bind(prog, "u_offset", planes[0].texture, 0)
             _bind(prog, "u_color", gpu.color, 1)
         else:
-            _set(prog, "u_k3", fw.k3)
             _bind(prog, "u_image", planes[0].texture, 0)
             _bind(prog, "u_depth", planes[1].texture, 1)
         self._vaos[settings.method].render(moderngl.TRIANGLE_STRIP)

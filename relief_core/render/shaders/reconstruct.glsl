@@ -26,17 +26,26 @@ Quad4 fetch4(sampler2D map, vec2 pc, ivec2 size) {
                  canvas_fetch(map, i0 + ivec2(0, 1), size), canvas_fetch(map, i0 + ivec2(1, 1), size));
 }
 
+vec4 onehot(int i) { return vec4(equal(ivec4(i), ivec4(0, 1, 2, 3))); }
+
 // Weights of (t00, t10, t01, t11); all zero where nothing is there.
+// The nearest texel decides coverage, so silhouettes stay where the warp put them. Inside,
+// an uncovered neighbour borrows its covered row partner (then column partner), as GL's
+// clamp-to-edge would: along the surface's edge the reconstruction stays linear.
 vec4 reconstruction_weights(vec2 pc, vec4 coverage, vec4 depth, float threshold) {
     vec2 f = pc - floor(pc);
-    bool covered = min(min(coverage.x, coverage.y), min(coverage.z, coverage.w)) > 0.5;
-    float spread = max(max(depth.x, depth.y), max(depth.z, depth.w))
-                 - min(min(depth.x, depth.y), min(depth.z, depth.w));
-    if (covered && spread <= threshold)
-        return vec4((1.0 - f.x) * (1.0 - f.y), f.x * (1.0 - f.y), (1.0 - f.x) * f.y, f.x * f.y);
-    vec4 nearest = f.y < 0.5 ? (f.x < 0.5 ? vec4(1, 0, 0, 0) : vec4(0, 1, 0, 0))
-                             : (f.x < 0.5 ? vec4(0, 0, 1, 0) : vec4(0, 0, 0, 1));
-    return dot(nearest, coverage) > 0.5 ? nearest : vec4(0.0);
+    bvec4 c = greaterThan(coverage, vec4(0.5));
+    int n = (f.y < 0.5 ? 0 : 2) + (f.x < 0.5 ? 0 : 1);
+    if (!c[n]) return vec4(0.0);
+    int a0 = c.x ? 0 : 1, b0 = c.y ? 1 : 0;   // row 0 after clamping in x
+    int a1 = c.z ? 2 : 3, b1 = c.w ? 3 : 2;   // row 1
+    if (!(c.x || c.y)) { a0 = a1; b0 = b1; }  // a whole row missing: clamp in y
+    if (!(c.z || c.w)) { a1 = a0; b1 = b0; }
+    vec4 d = vec4(depth[a0], depth[b0], depth[a1], depth[b1]);
+    float spread = max(max(d.x, d.y), max(d.z, d.w)) - min(min(d.x, d.y), min(d.z, d.w));
+    if (spread > threshold) return onehot(n);
+    return onehot(a0) * ((1.0 - f.x) * (1.0 - f.y)) + onehot(b0) * (f.x * (1.0 - f.y))
+         + onehot(a1) * ((1.0 - f.x) * f.y) + onehot(b1) * (f.x * f.y);
 }
 
 vec4 blend(Quad4 q, vec4 w) { return q.t00 * w.x + q.t10 * w.y + q.t01 * w.z + q.t11 * w.w; }

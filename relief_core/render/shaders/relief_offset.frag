@@ -1,7 +1,10 @@
 #version 330 core
 // Hardware-assisted relief texture mapping (the paper's OFFSET_TEXTURE_2D as a
 // dependent read): fetch (u_s, v_s, d) from the offset map, sample the colour there,
-// rebuild the 3-D point for per-pixel depth.
+// rebuild the 3-D point for per-pixel depth. The point is put on this pixel's own eye
+// ray at depth d — p = q (1 + k3 d), the inverse of the pre-warp's radial scaling about
+// the eye — so it is exact wherever d is, also where reconstruction fell back to the
+// nearest texel.
 in vec2 v_canvas;
 in vec3 v_pos_eye;
 in vec3 v_light;
@@ -10,13 +13,12 @@ uniform sampler2D u_offset;    // RGBA32F: u_s, v_s (from the top), d, coverage
 uniform ivec2 u_canvas_size;
 uniform float u_threshold;
 uniform sampler2D u_color;
-uniform vec3 u_origin_eye;     // the relief's axes in eye space
-uniform vec3 u_uaxis_eye;
-uniform vec3 u_vaxis_eye;
-uniform vec3 u_daxis_eye;
+uniform vec2 u_texels;         // the source maps' size (W, H)
+uniform float u_k3;
 
 #include "surface.glsl"
 #include "reconstruct.glsl"
+#include "dependent_read.glsl"
 
 void main() {
     vec2 pc = storage_pos(v_canvas);
@@ -26,7 +28,7 @@ void main() {
                                     vec4(q.t00.z, q.t10.z, q.t01.z, q.t11.z), u_threshold);
     if (w == vec4(0.0)) discard;
     vec4 o = blend(q, w);
-    vec3 p = u_origin_eye + o.x * u_uaxis_eye + (1.0 - o.y) * u_vaxis_eye + o.z * u_daxis_eye;
-    write_depth(p);
-    f_color = vec4(shade(texture(u_color, o.xy).rgb, v_light), 1.0);
+    write_depth(v_pos_eye * (1.0 + u_k3 * o.z));
+    bool smooth_coords = coords_interpolable(q, w, u_texels);
+    f_color = vec4(shade(dependent_read(u_color, q, w, smooth_coords).rgb, v_light), 1.0);
 }

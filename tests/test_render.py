@@ -1,0 +1,183 @@
+"""Rendered images and depth against independent truths: plain texture mapping, the
+analytic depth of planes, a ray-cast height field, and each other."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import bumpy_depth, make_relief
+
+from relief_core.camera import Camera, make_camera
+from relief_core.reference import raycast, render_plain_quad
+from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
+from relief_core.scene import CameraSpec, Light, load_scene
+
+LIGHT = Light(direction=np.array([0.3, -0.4, 0.87]) / np.linalg.norm([0.3, -0.4, 0.87]))
+BLACK = np.zeros(3)
+
+
+def cam(eye, target=(0, 0, 0), w=160, h=120, fov=50.0) -> Camera:  # type: ignore[no-untyped-def]
+    return make_camera(
+        CameraSpec(
+            eye=np.array(eye, float),
+            target=np.array(target, float),
+            up=np.array([0.0, 0.0, 1.0]),
+            fov=fov,
+        ),
+        w,
+        h,
+    )
+
+
+def draw(ctx, reliefs, camera, mode="color", method="offset", **kw):  # type: ignore[no-untyped-def]
+    r = Renderer(ctx)
+    r.set_reliefs(reliefs)
+    target = OffscreenTarget(ctx, camera.width, camera.height)
+    try:
+        return render_frame(
+            r, target, camera, LIGHT, RenderSettings(mode=mode, method=method, **kw), BLACK
+        )
+    finally:
+        target.release()
+        r.release()
+
+
+def psnr(a: np.ndarray, b: np.ndarray) -> float:
+    mse = np.mean((a.astype(np.float64) - b.astype(np.float64)) ** 2)
+    return float("inf") if mse == 0 else 10 * np.log10(255.0**2 / mse)
+
+
+def interior(mask: np.ndarray, r: int = 1) -> np.ndarray:
+    """Pixels whose (2r+1)² neighbourhood is all inside the mask."""
+    m = np.pad(mask, r)
+    out = np.ones_like(mask)
+    for dy in range(2 * r + 1):
+        for dx in range(2 * r + 1):
+            out &= m[dy : dy + mask.shape[0], dx : dx + mask.shape[1]]
+    return out
+
+
+@pytest.mark.parametrize("method", ["offset", "software"])
+@pytest.mark.parametrize("eye", [(0.4, -2.2, 1.6), (-1.5, 0.8, 0.6), (0.1, 0.2, 2.5)])
+def test_zero_depth_is_plain_texture_mapping(gl_ctx, method, eye) -> None:  # type: ignore[no-untyped-def]
+    relief = make_relief(np.zeros((48, 64)))
+    camera = cam(eye)
+    frame = draw(gl_ctx, [relief], camera, method=method)
+    target = OffscreenTarget(gl_ctx, camera.width, camera.height)
+    target.begin(BLACK)
+    render_plain_quad(gl_ctx, relief, camera, 0.01, 100.0)
+    ref = target.read_color()
+    target.release()
+    diff = np.abs(frame.color.astype(int) - ref.astype(int))
+    assert (ref.sum(axis=2) > 0).mean() > 0.2
+    assert diff.max() <= 1, f"max difference {diff.max()}/255"
+
+
+VIEWS = [(0.9, -2.6, 1.5), (-1.5, -2.0, 0.4), (2.2, 0.3, 0.8), (0.0, -0.5, 2.0), (-2.5, -1.2, 0.25)]
+
+
+@pytest.fixture(scope="module")
+def default_scene():  # type: ignore[no-untyped-def]
+    from viewer.cli import DEFAULT_SCENE
+
+    return load_scene(DEFAULT_SCENE)
+
+
+@pytest.mark.parametrize("mode", ["color", "gouraud"])
+@pytest.mark.parametrize("eye", VIEWS)
+def test_software_and_offset_agree(gl_ctx, default_scene, mode, eye) -> None:  # type: ignore[no-untyped-def]
+    camera = cam(eye, target=(0, 0.1, 0.2), w=256, h=192)
+    a = draw(gl_ctx, default_scene.reliefs, camera, mode=mode, method="offset")
+    b = draw(gl_ctx, default_scene.reliefs, camera, mode=mode, method="software")
+    assert psnr(a.color, b.color) >= 40.0
+    ha, hb = np.isfinite(a.eye_depth), np.isfinite(b.eye_depth)
+    assert np.mean(ha == hb) >= 0.999
+    both = ha & hb
+    diff = np.abs(a.eye_depth[both] - b.eye_depth[both])
+    assert np.median(diff / a.eye_depth[both]) <= 1e-5
+    # Steep groove walls: a twentieth of a texel is percents of depth there (both methods
+    # are as close to the ray-cast truth: see the low-view test).
+    assert np.mean(diff <= 0.005 * 0.12) >= 0.9
+
+
+@pytest.mark.parametrize("method", ["offset", "software"])
+@pytest.mark.parametrize(
+    "eye", [(0.3, -2.4, 0.45), (2.3, 0.6, 0.35), (-1.8, -1.6, 0.3), (0.2, -2.0, 0.9)]
+)
+def test_low_oblique_views_show_all_the_surface(gl_ctx, method, eye) -> None:  # type: ignore[no-untyped-def]
+    """Against a ray-cast height field: coverage agrees on ≥ 99 % of pixels away from the
+    silhouette, and the median depth error is below 0.5 % of |depth_axis|."""
+    relief = make_relief(bumpy_depth(64, 64), d=(0, 0, -0.3))
+    camera = cam(eye, w=160, h=120)
+    frame = draw(gl_ctx, [relief], camera, method=method)
+    truth = raycast(relief, camera)
+    got = np.isfinite(frame.eye_depth)
+    away = interior(truth.hit) | interior(~truth.hit)
+    assert truth.hit.mean() > 0.1
+    assert np.mean(got[away] == truth.hit[away]) >= 0.99
+    both = got & truth.hit & away
+    err = np.abs(frame.eye_depth[both] - truth.eye_depth[both])
+    assert np.median(err) < 0.005 * 0.3
+
+
+def _plane_hit(camera: Camera, p0: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eye-space depth and world point where each pixel's ray meets a plane."""
+    dirs, eye = camera.pixel_rays()
+    lam = ((p0 - eye) @ n) / (dirs @ n)
+    return lam * (dirs @ camera.forward()), eye + lam[..., None] * dirs
+
+
+@pytest.mark.parametrize("method", ["offset", "software"])
+@pytest.mark.parametrize("eye", [(0.4, -2.2, 1.6), (1.9, 0.5, 0.5), (0.0, -0.01, 2.0)])
+def test_flat_and_tilted_planes_have_analytic_depth(gl_ctx, method, eye) -> None:  # type: ignore[no-untyped-def]
+    w = h = 64
+    s = (np.arange(w) + 0.5) / w
+    for name, depth in (("flat", np.full((h, w), 0.5)), ("tilted", np.tile(s, (h, 1)))):
+        relief = make_relief(depth, d=(0, 0, -0.4))
+        camera = cam(eye)
+        frame = draw(gl_ctx, [relief], camera, method=method)
+        o, u, v, dax = relief.origin, relief.u_axis, relief.v_axis, relief.depth_axis
+        if name == "flat":
+            p0, n = o + 0.5 * dax, np.cross(u, v)
+        else:  # d = s at texel centres, bilinear between: the plane o + s(u + d) + t v
+            p0, n = o, np.cross(u + dax, v)
+        truth, hit = _plane_hit(camera, p0, n)
+        # The plane is the surface only between the outer texel centres: in the half-texel
+        # border DESIGN.md clamps depth to the edge samples (a flat strip for "tilted"), and
+        # reconstruction reaches about a texel either way: keep 2 texels from the edges.
+        st = (hit - o) @ np.linalg.inv(np.column_stack([u, v, dax])).T
+        on_plane = np.all((st[..., :2] > 2.0 / w) & (st[..., :2] < 1 - 2.0 / w), axis=-1)
+        got = np.isfinite(frame.eye_depth)
+        inner = interior(got) & on_plane
+        assert inner.mean() > 0.05
+        rel = np.abs(frame.eye_depth[inner] - truth[inner]) / truth[inner]
+        assert rel.max() <= 1e-4, f"{name}: {rel.max():.2e}"
+
+
+def test_eye_on_or_behind_the_plane_draws_nothing(gl_ctx) -> None:  # type: ignore[no-untyped-def]
+    relief = make_relief(bumpy_depth(32, 32))
+    for eye in [(3.0, 0.0, 0.0), (0.2, 0.1, -1.5), (0.05, 0.0, -0.1)]:
+        frame = draw(gl_ctx, [relief], cam(eye, target=(0, 0, 0.01)))
+        assert frame.stats.faces == 0 and frame.stats.culled == 1
+        assert np.isinf(frame.eye_depth).all()
+        assert frame.color.max() == 0
+
+
+@pytest.mark.parametrize("method", ["offset", "software"])
+def test_hard_views_render_without_nan(gl_ctx, method) -> None:  # type: ignore[no-untyped-def]
+    relief = make_relief(bumpy_depth(40, 30))
+    ang = np.radians(89.0)
+    for eye, target in [
+        ((0, -3 * np.sin(ang), 3 * np.cos(ang)), (0, 0, 0)),  # grazing
+        ((0.1, -0.2, 1.0), (0.1, -0.19, 0)),  # from above, epipole inside
+        ((3.0, 0.5, 1e-7), (0, 0, 0)),
+    ]:  # the eye almost on the plane
+        frame = draw(gl_ctx, [relief], cam(eye, target), method=method)
+        d = frame.eye_depth
+        assert not np.isnan(d).any() and (d[np.isfinite(d)] > 0).all()
+    # A 1×1 texture: the whole quad at that texel's depth and colour.
+    one = make_relief(np.full((1, 1), 0.25), color=np.full((1, 1, 3), 0.6))
+    frame = draw(gl_ctx, [one], cam((0.3, -0.4, 2.0)), method=method)
+    covered = np.isfinite(frame.eye_depth)
+    assert covered.mean() > 0.2
+    assert np.abs(frame.color[covered].astype(int) - round(0.6 * 255)).max() <= 1

@@ -82,10 +82,12 @@ def cobbles(n: int = 256, stones: int = 36) -> tuple[np.ndarray, np.ndarray]:
     noise = _value_noise((n, n), 16, rng)
     depth = 1.0 - 0.85 * height + 0.05 * noise
     shade = rng.random(stones)[nearest]
-    stone = np.stack([0.45 + 0.25 * shade, 0.43 + 0.2 * shade, 0.40 + 0.15 * shade], -1)
-    stone *= (0.8 + 0.35 * noise)[:, :, None]
-    sand = np.array([0.72, 0.62, 0.45]) * (0.85 + 0.2 * noise)[:, :, None]
-    t = np.clip(height * 4, 0, 1)[:, :, None]
+    warmth = rng.random(stones)[nearest] - 0.5  # some stones bluish, some brownish
+    grey = 0.35 + 0.35 * shade
+    stone = np.stack([grey + 0.08 * warmth, grey + 0.02 * warmth, grey - 0.08 * warmth], -1)
+    stone *= (0.75 + 0.4 * noise)[:, :, None] * (0.75 + 0.25 * height)[:, :, None]
+    sand = np.array([0.50, 0.40, 0.26]) * (0.8 + 0.3 * noise)[:, :, None]
+    t = np.clip(height * 3, 0, 1)[:, :, None]
     color = sand * (1 - t) + stone * t
     return np.clip(color, 0, 1), np.clip(depth, 0, 1)
 

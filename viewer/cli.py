@@ -29,6 +29,9 @@ class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one line and exit status 2."""
 
     def error(self, message: str) -> NoReturn:
+        m = re.match(r"argument ([^:]+): (.*)", message)
+        if m:  # "argument --size: ..." → "--size: ..."
+            raise InputError(m.group(1).split("/")[-1], m.group(2))
         raise InputError(self.prog, message)
 
 

@@ -160,6 +160,9 @@ def _pass_columns(inter, dch, thr, split, reverse, hc, dst, dst_off, dst_n, dst_
     """
     h2, wc, c2 = inter.shape
     c = c2 - 2  # attributes, then target row and coverage
+    single_plane = dst_n[0] == c + 1
+    for ch in range(c + 1):
+        single_plane = single_plane and dst_n[ch] == c + 1 and dst_c[ch] == ch and dst_off[ch] == 0
     for b in prange((wc + _BUNDLE - 1) // _BUNDLE):
         c0 = b * _BUNDLE
         nb = min(wc, c0 + _BUNDLE) - c0
@@ -179,11 +182,18 @@ def _pass_columns(inter, dch, thr, split, reverse, hc, dst, dst_off, dst_n, dst_
             walk_line(
                 pos[q], ok[q], block[q, :, dch], block[q], res[q], split, reverse, thr, joined, inv
             )
-        for i in range(hc):
-            for q in range(nb):
-                p = i * wc + c0 + q
-                for ch in range(c + 1):
-                    dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = res[q, i, ch]
+        if single_plane:  # the offset map: (attributes, coverage) as they are
+            for i in range(hc):
+                at = (i * wc + c0) * (c + 1)
+                for q in range(nb):
+                    for ch in range(c + 1):
+                        dst[at + q * (c + 1) + ch] = res[q, i, ch]
+        else:
+            for i in range(hc):
+                for q in range(nb):
+                    p = i * wc + c0 + q
+                    for ch in range(c + 1):
+                        dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = res[q, i, ch]
 
 
 COVERAGE = -1  # in a plane layout: the coverage channel

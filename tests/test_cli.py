@@ -18,14 +18,28 @@ ENV = {**os.environ, "GALLIUM_DRIVER": "llvmpipe"}
 
 
 def relief(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "viewer.cli", *args], capture_output=True,
-                          text=True, env=ENV, cwd=cwd, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "viewer.cli", *args],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=cwd,
+        timeout=300,
+    )
 
 
 def test_render_default_scene_with_depth(tmp_path: Path) -> None:
     out, dep = tmp_path / "a.png", tmp_path / "a.exr"
-    r = relief("render", str(DEFAULT_SCENE), "--out", str(out), "--depth-out", str(dep),
-               "--size", "160x120")
+    r = relief(
+        "render",
+        str(DEFAULT_SCENE),
+        "--out",
+        str(out),
+        "--depth-out",
+        str(dep),
+        "--size",
+        "160x120",
+    )
     assert r.returncode == 0, r.stderr
     assert "pre-warp" in r.stdout and "upload" in r.stdout and "draw" in r.stdout
     img = read_image(out)
@@ -46,8 +60,17 @@ def test_render_default_scene_with_depth(tmp_path: Path) -> None:
 def test_negative_coordinates(tmp_path: Path, style: str) -> None:
     out = tmp_path / "n.png"
     eye = ["--eye=-1.5,-2,0.6"] if style == "equals" else ["--eye", "-1.5,-2,0.6"]
-    r = relief("render", str(DEFAULT_SCENE), "--out", str(out), "--size", "64x48",
-               "--target", "-0.1,0,0.1", *eye)
+    r = relief(
+        "render",
+        str(DEFAULT_SCENE),
+        "--out",
+        str(out),
+        "--size",
+        "64x48",
+        "--target",
+        "-0.1,0,0.1",
+        *eye,
+    )
     assert r.returncode == 0, r.stderr
     assert out.is_file()
 
@@ -55,8 +78,12 @@ def test_negative_coordinates(tmp_path: Path, style: str) -> None:
 def test_eye_changes_the_picture(tmp_path: Path) -> None:
     a, b = tmp_path / "a.png", tmp_path / "b.png"
     for path, eye in ((a, "0.9,-2.6,1.5"), (b, "-1.5,-2,0.4")):
-        assert relief("render", str(DEFAULT_SCENE), "--out", str(path), "--size", "64x48",
-                      "--eye", eye).returncode == 0
+        assert (
+            relief(
+                "render", str(DEFAULT_SCENE), "--out", str(path), "--size", "64x48", "--eye", eye
+            ).returncode
+            == 0
+        )
     assert np.abs(read_image(a).pixels - read_image(b).pixels).mean() > 0.02
 
 
@@ -80,9 +107,15 @@ depth_axis = {daxis}
 """
 
 
-def _good(tmp: Path, depth_name: str = "d.png", depth: np.ndarray | None = None,
-          daxis: str = "[0.0, 0.0, -0.2]", extra: str = "", color_shape=(8, 8, 3),  # type: ignore[no-untyped-def]
-          prefix: str = "") -> Path:
+def _good(
+    tmp: Path,
+    depth_name: str = "d.png",
+    depth: np.ndarray | None = None,
+    daxis: str = "[0.0, 0.0, -0.2]",
+    extra: str = "",
+    color_shape=(8, 8, 3),  # type: ignore[no-untyped-def]
+    prefix: str = "",
+) -> Path:
     imgs = {"c.png": np.full(color_shape, 0.5)}
     imgs[depth_name] = np.full((8, 8), 0.3) if depth is None else depth
     return _scene(tmp, prefix + RELIEF.format(depth=depth_name, daxis=daxis, extra=extra), imgs)
@@ -92,8 +125,11 @@ def _bad_cases(tmp: Path) -> list[tuple[str, list[str], str]]:
     """(name, argv, a word the one-line error must contain)."""
     s = _good(tmp)
     (tmp / "missing").mkdir()
-    miss = _scene(tmp / "missing", RELIEF.format(depth="nope.png", daxis="[0,0,-0.2]", extra=""),
-                  {"c.png": np.full((8, 8, 3), 0.5)})
+    miss = _scene(
+        tmp / "missing",
+        RELIEF.format(depth="nope.png", daxis="[0,0,-0.2]", extra=""),
+        {"c.png": np.full((8, 8, 3), 0.5)},
+    )
     (tmp / "size").mkdir()
     size = _good(tmp / "size", color_shape=(8, 9, 3))
     (tmp / "range").mkdir()
@@ -113,12 +149,18 @@ def _bad_cases(tmp: Path) -> list[tuple[str, list[str], str]]:
         ("coplanar axes", ["render", str(cop), "--out", "OUT"], "coplanar"),
         ("malformed size", ["render", str(s), "--out", "OUT", "--size", "12by7"], "--size"),
         ("malformed eye", ["render", str(s), "--out", "OUT", "--eye", "1,2"], "--eye"),
-        ("eye is target", ["render", str(s), "--out", "OUT", "--eye", "0,0,0", "--target", "0,0,0"],
-         "target"),
+        (
+            "eye is target",
+            ["render", str(s), "--out", "OUT", "--eye", "0,0,0", "--target", "0,0,0"],
+            "target",
+        ),
         ("absurd size", ["render", str(s), "--out", "OUT", "--size", "100000x2"], "--size"),
         ("missing scene", ["render", str(tmp / "none.toml"), "--out", "OUT"], "none.toml"),
-        ("unwritable folder", ["render", str(s), "--out", str(tmp / "no" / "such" / "x.png")],
-         "does not exist"),
+        (
+            "unwritable folder",
+            ["render", str(s), "--out", str(tmp / "no" / "such" / "x.png")],
+            "does not exist",
+        ),
     ]
 
 
@@ -162,4 +204,8 @@ def test_bench_prewarp_json(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     data = json.loads(out.read_text())
     assert {"size", "ms", "copy_ms", "ratio"} <= data.keys() and data["size"] == 32
-    assert data["ms"] > 0 and data["copy_ms"] > 0 and abs(data["ratio"] - data["ms"] / data["copy_ms"]) < 1e-9
+    assert (
+        data["ms"] > 0
+        and data["copy_ms"] > 0
+        and abs(data["ratio"] - data["ms"] / data["copy_ms"]) < 1e-9
+    )

@@ -23,24 +23,36 @@ depth_axis = [0.0, 0.0, -0.2]
 """
 
 
-def _write(tmp: Path, toml: str, depth_name: str = "d.png", depth=None, dtype="uint8",  # type: ignore[no-untyped-def]
-           color=None) -> Path:
+def _write(
+    tmp: Path,
+    toml: str,
+    depth_name: str = "d.png",
+    depth=None,
+    dtype="uint8",  # type: ignore[no-untyped-def]
+    color=None,
+) -> Path:
     write_image(tmp / "c.png", np.full((6, 10, 3), 0.5) if color is None else color)
     if depth_name:
-        write_image(tmp / depth_name, np.full((6, 10), 0.4) if depth is None else depth, dtype=dtype)
+        write_image(
+            tmp / depth_name, np.full((6, 10), 0.4) if depth is None else depth, dtype=dtype
+        )
     (tmp / "s.toml").write_text(toml, encoding="utf-8")
     return tmp / "s.toml"
 
 
-@pytest.mark.parametrize("name,dtype", [("d.png", "uint8"), ("d16.png", "uint16"),
-                                        ("d.tif", "uint16"), ("d.exr", "float")])
+@pytest.mark.parametrize(
+    "name,dtype",
+    [("d.png", "uint8"), ("d16.png", "uint16"), ("d.tif", "uint16"), ("d.exr", "float")],
+)
 def test_depth_formats_normalise_the_same(tmp_path: Path, name: str, dtype: str) -> None:
     ramp = np.tile(np.arange(10) / 9.0, (6, 1))
     scene = load_scene(_write(tmp_path, BASE.format(depth=name), name, ramp, dtype))
     d = scene.reliefs[0].depth
     step = {"uint8": 1 / 255, "uint16": 1 / 65535, "float": 1e-7}[dtype]
     assert np.abs(d - ramp).max() <= step / 2 + 1e-7
-    assert scene.reliefs[0].depth_bits == (8 if dtype == "uint8" else 16 if dtype == "uint16" else 32)
+    assert scene.reliefs[0].depth_bits == (
+        8 if dtype == "uint8" else 16 if dtype == "uint16" else 32
+    )
 
 
 def test_grey_colour_becomes_rgb_and_defaults_apply(tmp_path: Path) -> None:
@@ -52,27 +64,36 @@ def test_grey_colour_becomes_rgb_and_defaults_apply(tmp_path: Path) -> None:
     assert r.join_threshold == np.inf and not r.color_is_linear
 
 
-@pytest.mark.parametrize("toml,words", [
-    ("[[object]]\ntextures = 'x'\n" + BASE, ["object", "not supported"]),
-    ("[[mesh]]\nfile = 'x.obj'\n" + BASE, ["mesh", "not supported"]),
-    ("[camera]\neye = [0, 0\n" + BASE, ["TOML syntax error", "line"]),
-    ("[camera]\neye = 'high'\ntarget = [0, 0, 0]\n" + BASE, ["camera.eye", "3 numbers"]),
-    ("[camera]\neye = [0, 0, 1]\ntarget = [0, 0, 0]\nfov = 190\n" + BASE, ["camera.fov"]),
-    ("[camera]\neye = [0, 0, 1]\ntarget = [0, 0, 0]\n" + BASE, ["camera.up", "parallel"]),
-    ("[light]\nambient = 2\n" + BASE, ["light.ambient", "[0, 1]"]),
-    ("[light]\ndirection = [0, 0, 0]\n" + BASE, ["light.direction", "zero"]),
-    ("[render]\nbackgound = [0, 0, 0]\n" + BASE, ["render.backgound", "background"]),
-    ("[camra]\n" + BASE, ["camra", "camera"]),
-    ("", ["nothing to draw"]),
-    (BASE.replace("depth_axis = [0.0, 0.0, -0.2]", "depth_axis = [0.0, 0.0, true]"),
-     ["relief[0].depth_axis", "number"]),
-    (BASE.replace('depth = "{depth}"\n', ""), ["relief[0].depth", "missing"]),
-    (BASE.replace("v_axis = [0.0, 2.0, 0.0]", "v_axis = [4.0, 0.0, 0.0]"),
-     ["relief[0].v_axis", "parallel"]),
-    (BASE.replace("u_axis = [2.0, 0.0, 0.0]", "u_axis = [0.0, 0.0, 0.0]"),
-     ["relief[0].u_axis", "zero"]),
-    (BASE + "join_threshold = -1\n", ["join_threshold", ">= 0"]),
-])
+@pytest.mark.parametrize(
+    "toml,words",
+    [
+        ("[[object]]\ntextures = 'x'\n" + BASE, ["object", "not supported"]),
+        ("[[mesh]]\nfile = 'x.obj'\n" + BASE, ["mesh", "not supported"]),
+        ("[camera]\neye = [0, 0\n" + BASE, ["TOML syntax error", "line"]),
+        ("[camera]\neye = 'high'\ntarget = [0, 0, 0]\n" + BASE, ["camera.eye", "3 numbers"]),
+        ("[camera]\neye = [0, 0, 1]\ntarget = [0, 0, 0]\nfov = 190\n" + BASE, ["camera.fov"]),
+        ("[camera]\neye = [0, 0, 1]\ntarget = [0, 0, 0]\n" + BASE, ["camera.up", "parallel"]),
+        ("[light]\nambient = 2\n" + BASE, ["light.ambient", "[0, 1]"]),
+        ("[light]\ndirection = [0, 0, 0]\n" + BASE, ["light.direction", "zero"]),
+        ("[render]\nbackgound = [0, 0, 0]\n" + BASE, ["render.backgound", "background"]),
+        ("[camra]\n" + BASE, ["camra", "camera"]),
+        ("", ["nothing to draw"]),
+        (
+            BASE.replace("depth_axis = [0.0, 0.0, -0.2]", "depth_axis = [0.0, 0.0, true]"),
+            ["relief[0].depth_axis", "number"],
+        ),
+        (BASE.replace('depth = "{depth}"\n', ""), ["relief[0].depth", "missing"]),
+        (
+            BASE.replace("v_axis = [0.0, 2.0, 0.0]", "v_axis = [4.0, 0.0, 0.0]"),
+            ["relief[0].v_axis", "parallel"],
+        ),
+        (
+            BASE.replace("u_axis = [2.0, 0.0, 0.0]", "u_axis = [0.0, 0.0, 0.0]"),
+            ["relief[0].u_axis", "zero"],
+        ),
+        (BASE + "join_threshold = -1\n", ["join_threshold", ">= 0"]),
+    ],
+)
 def test_errors_name_file_key_and_problem(tmp_path: Path, toml: str, words: list[str]) -> None:
     path = _write(tmp_path, toml.replace("{depth}", "d.png"))
     with pytest.raises(InputError) as e:
@@ -86,12 +107,12 @@ def test_errors_name_file_key_and_problem(tmp_path: Path, toml: str, words: list
 def test_corrupt_and_truncated_images(tmp_path: Path) -> None:
     path = _write(tmp_path, BASE.format(depth="d.png"))
     (tmp_path / "d.png").write_bytes(b"not a png at all")
-    with pytest.raises(InputError, match="d.png"):
+    with pytest.raises(InputError, match=r"d\.png"):
         load_scene(path)
     write_image(tmp_path / "d.png", np.full((6, 10), 0.4))
     data = (tmp_path / "d.png").read_bytes()
     (tmp_path / "d.png").write_bytes(data[: len(data) // 2])
-    with pytest.raises(InputError, match="d.png"):
+    with pytest.raises(InputError, match=r"d\.png"):
         load_scene(path)
 
 
@@ -101,7 +122,10 @@ def test_bundled_assets_are_made_by_their_script() -> None:
     sys.path.insert(0, str(root / "assets"))
     import make_assets
 
-    for name, (color, depth) in (("bricks", make_assets.bricks()), ("cobbles", make_assets.cobbles())):
+    for name, (color, depth) in (
+        ("bricks", make_assets.bricks()),
+        ("cobbles", make_assets.cobbles()),
+    ):
         c = read_image(root / "assets" / "default" / f"{name}_color.png").pixels
         d = read_image(root / "assets" / "default" / f"{name}_depth.png").pixels[:, :, 0]
         assert np.array_equal(np.round(c * 255), np.round(np.clip(color, 0, 1) * 255))

@@ -150,7 +150,7 @@ def render_plain_quad(
     ctx: moderngl.Context, relief: Relief, camera: Camera, near: float, far: float
 ) -> None:
     """Draw the relief's quad with plain texture mapping into the bound framebuffer."""
-    prog = program(ctx, "plain_quad.vert", "plain_quad.frag")
+    prog = program(ctx, "plain_quad.vert.glsl", "plain_quad.frag.glsl")
     rot = camera.view()[:3, :3]
     o = rot @ (relief.origin - camera.eye)
     u, v = rot @ relief.u_axis, rot @ relief.v_axis

@@ -181,3 +181,31 @@ def test_hard_views_render_without_nan(gl_ctx, method) -> None:  # type: ignore[
     covered = np.isfinite(frame.eye_depth)
     assert covered.mean() > 0.2
     assert np.abs(frame.color[covered].astype(int) - round(0.6 * 255)).max() <= 1
+
+
+@pytest.mark.parametrize("method", ["offset", "software"])
+def test_method_view_shows_the_frames_prewarp(gl_ctx, default_scene, method) -> None:  # type: ignore[no-untyped-def]
+    """The viewer's pictures of the pre-warp are the frame's own maps, texel for texel."""
+    from relief_core.render.method_view import MethodView
+
+    r = Renderer(gl_ctx)
+    r.set_reliefs(default_scene.reliefs)
+    target = OffscreenTarget(gl_ctx, 160, 120)
+    camera = cam((-1.5, -2.0, 0.6), target=(0, 0.3, 0.1))
+    render_frame(r, target, camera, LIGHT, RenderSettings(mode="color", method=method), BLACK)
+    mv = MethodView(gl_ctx)
+    for index in (0, 1):
+        pictures = mv.update(r, index, method)
+        assert next(p[0] for p in pictures) == "source colour" and len(pictures) == 3
+        _, warped = next((fw, w) for i, fw, w in r.last_warps if i == index)
+        _label, tex, (w, h) = pictures[1]
+        got = np.frombuffer(tex.read(), np.uint8).reshape(h, w, 4)[:, :, :3] / 255.0
+        plane = warped.plane(0)
+        cov = plane[:, :, 3] > 0.5
+        assert got.shape[:2] == plane.shape[:2]
+        # Covered texels show the map's first three channels, uncovered ones a dark grey.
+        assert np.abs(got[cov] - np.clip(plane[:, :, :3][cov], 0, 1)).max() <= 1.0 / 255 + 1e-6
+        assert np.allclose(got[~cov], [0.08, 0.08, 0.1], atol=1.0 / 255)
+    mv.release()
+    target.release()
+    r.release()

@@ -168,7 +168,10 @@ def build_parser() -> argparse.ArgumentParser:
     v = sub.add_parser(
         "view",
         help="open the interactive viewer window",
-        description="Fly around a scene in a window.",
+        description="Fly around a scene in a window and switch shading modes and methods. "
+        "Keys: W/A/S/D/Q/E fly (Shift faster), right-drag look, left-drag orbit, wheel zoom, "
+        "middle-drag pan, F fly/orbit, R reset, Tab panel, F12 screenshot, Ctrl+Q quit. "
+        "Drop a scene file on the window to open it.",
     )
     v.add_argument(
         "scene",
@@ -176,6 +179,39 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="?",
         default=None,
         help="scene file (default: the bundled default scene)",
+    )
+    v.add_argument(
+        "--size",
+        type=_size,
+        default=(1280, 800),
+        metavar="WxH",
+        help="window size (default 1280x800)",
+    )
+    v.add_argument("--mode", choices=list(MODE_HELP), help="starting shading mode")
+    v.add_argument("--method", choices=list(METHOD_HELP), help="starting method")
+    v.add_argument("--eye", type=_vec3, metavar="X,Y,Z", help="starting eye position")
+    v.add_argument("--target", type=_vec3, metavar="X,Y,Z", help="starting look-at point")
+    v.add_argument("--up", type=_vec3, metavar="X,Y,Z", help="up vector")
+    v.add_argument("--fov", type=_fov, metavar="DEG", help="vertical field of view")
+    v.add_argument("--hide-panel", action="store_true", help="start with the panel hidden (Tab)")
+    v.add_argument("--no-vsync", action="store_true", help="start with vsync off")
+    v.add_argument(
+        "--screenshot-dir",
+        type=Path,
+        metavar="DIR",
+        help="where F12 writes screenshots (default: ./screenshots)",
+    )
+    v.add_argument(
+        "--frames",
+        type=int,
+        metavar="N",
+        help="render N frames, then exit (with --screenshot: write it first)",
+    )
+    v.add_argument(
+        "--screenshot",
+        type=Path,
+        metavar="FILE",
+        help="with --frames: write the window's last frame to FILE",
     )
     return p
 
@@ -320,9 +356,26 @@ def _write_json(path: Path, data: dict[str, object]) -> None:
 
 
 def cmd_view(args: Any) -> int:
+    from relief_core.scene import check_camera, load_scene
+
+    scene_path = args.scene or DEFAULT_SCENE
+    load_scene(scene_path)  # bad scenes fail here, with one line, before a window opens
+    if args.frames is not None and args.frames < 1:
+        raise InputError("--frames", f"must be at least 1, got {args.frames}")
+    if args.screenshot is not None:
+        if args.frames is None:
+            raise InputError("--screenshot", "needs --frames N (the frame to capture)")
+        _check_output(args.screenshot, "--screenshot")
+    if args.eye is not None and args.target is not None:
+        check_camera(
+            args.eye,
+            args.target,
+            args.up if args.up is not None else np.array([0, 0, 1.0]),
+            lambda k, w: InputError(f"--{k}", w),
+        )
     from viewer.app import run_viewer
 
-    return run_viewer(args.scene or DEFAULT_SCENE, args)
+    return run_viewer(scene_path, args)
 
 
 if __name__ == "__main__":

@@ -112,8 +112,8 @@ class Renderer:
     def __init__(self, ctx: moderngl.Context) -> None:
         self.ctx = ctx
         self._programs = {
-            "offset": program(ctx, "relief.vert", "relief_offset.frag"),
-            "software": program(ctx, "relief.vert", "relief_software.frag"),
+            "offset": program(ctx, "relief.vert.glsl", "relief_offset.frag.glsl"),
+            "software": program(ctx, "relief.vert.glsl", "relief_software.frag.glsl"),
         }
         self._vbo = ctx.buffer(reserve=4 * 5 * 4)
         self._vaos = {
@@ -130,6 +130,9 @@ class Renderer:
         for r in self._reliefs:
             r.release()
         self._reliefs = [_ReliefGPU(self.ctx, r) for r in reliefs]
+
+    def relief_gpu(self, index: int) -> _ReliefGPU:
+        return self._reliefs[index]
 
     def release(self) -> None:
         self.set_reliefs([])

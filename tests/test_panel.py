@@ -1,0 +1,110 @@
+"""The panel's logic without a window: a bare ImGui context, injected mouse input."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import pytest
+from imgui_bundle import imgui, implot
+
+from relief_core.render import METHODS, MODES
+from relief_core.scene import load_scene
+from viewer.cli import DEFAULT_SCENE
+from viewer.panel import Actions, ViewerState, draw_panel
+
+
+@pytest.fixture
+def ui() -> Iterator[None]:
+    imgui.create_context()
+    implot.create_context()
+    io = imgui.get_io()
+    io.set_ini_filename(None)
+    io.display_size = (1280, 800)
+    io.backend_flags |= imgui.BackendFlags_.renderer_has_textures
+    yield
+    implot.destroy_context()
+    imgui.destroy_context()
+
+
+def frame(state: ViewerState) -> Actions:
+    imgui.get_io().delta_time = 1 / 60
+    imgui.new_frame()
+    act = draw_panel(state)
+    imgui.render()
+    for tex in imgui.get_draw_data().textures:  # stand in for a renderer
+        tex.set_tex_id(1)
+        tex.set_status(imgui.ImTextureStatus.ok)
+    return act
+
+
+def click(state: ViewerState, name: str) -> Actions:
+    x0, y0, x1, y1 = state.rects[name]
+    io = imgui.get_io()
+    io.add_mouse_pos_event((x0 + x1) / 2, (y0 + y1) / 2)
+    frame(state)
+    io.add_mouse_button_event(0, True)
+    act = frame(state)
+    io.add_mouse_button_event(0, False)
+    act2 = frame(state)
+    return Actions(screenshot=act.screenshot or act2.screenshot, load=act.load or act2.load)
+
+
+def make_state() -> ViewerState:
+    scene = load_scene(DEFAULT_SCENE)
+    from relief_core.camera import default_light
+
+    st = ViewerState(scene=scene, scene_path=DEFAULT_SCENE, bundled=[DEFAULT_SCENE])
+    st.set_light(default_light(scene))
+    return st
+
+
+def test_every_mode_and_method_is_offered_and_clicking_selects_it(ui) -> None:  # type: ignore[no-untyped-def]
+    st = make_state()
+    for _ in range(2):
+        frame(st)
+    for m in MODES:
+        assert f"mode:{m}" in st.rects
+    for m in METHODS:
+        assert f"method:{m}" in st.rects
+    click(st, "mode:color")
+    assert st.settings.mode == "color"
+    click(st, "mode:gouraud")
+    assert st.settings.mode == "gouraud"
+    click(st, "method:software")
+    assert st.settings.method == "software"
+
+
+def test_screenshot_button_and_mouse_over_panel_is_captured(ui) -> None:  # type: ignore[no-untyped-def]
+    st = make_state()
+    for _ in range(2):
+        frame(st)
+    assert click(st, "screenshot").screenshot
+    x0, y0, x1, _y1 = st.rects["window"]
+    io = imgui.get_io()
+    io.add_mouse_pos_event((x0 + x1) / 2, y0 + 30)
+    frame(st)
+    assert io.want_capture_mouse  # so the camera ignores it
+    io.add_mouse_pos_event(1000, 700)
+    frame(st)
+    assert not io.want_capture_mouse
+
+
+def test_hidden_panel_draws_nothing_and_errors_are_shown(ui) -> None:  # type: ignore[no-untyped-def]
+    st = make_state()
+    st.show_panel = False
+    frame(st)
+    assert imgui.get_draw_data().total_vtx_count == 0
+    st.show_panel = True
+    st.error = "broken.toml: relief[0].depth: missing"
+    frame(st)
+    frame(st)
+    assert imgui.get_draw_data().total_vtx_count > 0
+
+
+def test_light_sliders_round_trip(ui) -> None:  # type: ignore[no-untyped-def]
+    import numpy as np
+
+    st = make_state()
+    d0 = st.light.direction.copy()
+    st.light_from_sliders()
+    assert np.allclose(st.light.direction, d0, atol=1e-9)

@@ -1,0 +1,236 @@
+"""The real GLFW window under Xvfb, driven with real X input (xdotool).
+
+Outside CI these skip when Xvfb or xdotool is missing; with CI=true they must run.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import IN_CI
+
+from relief_core.imageio import read_image
+from viewer.cli import DEFAULT_SCENE
+
+pytestmark = pytest.mark.window
+VIEW = [sys.executable, "-m", "viewer.cli", "view"]
+
+
+def _need(tool: str) -> None:
+    if shutil.which(tool) is None:
+        if IN_CI:
+            pytest.fail(f"{tool} is required in CI (.ci/run installs it)")
+        pytest.skip(f"{tool} is not installed (Debian: apt-get install {tool.lower()})")
+
+
+@pytest.fixture(scope="module")
+def display() -> Iterator[str]:
+    _need("Xvfb")
+    n = next(
+        n
+        for n in range(91, 400)
+        if not Path(f"/tmp/.X11-unix/X{n}").exists() and not Path(f"/tmp/.X{n}-lock").exists()
+    )
+    proc = subprocess.Popen(
+        ["Xvfb", f":{n}", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.time() + 15
+    while not Path(f"/tmp/.X11-unix/X{n}").exists():
+        if time.time() > deadline or proc.poll() is not None:
+            proc.kill()
+            pytest.fail(f"Xvfb :{n} did not start")
+        time.sleep(0.05)
+    yield f":{n}"
+    proc.terminate()
+    proc.wait(10)
+
+
+def _env(display: str) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k != "WAYLAND_DISPLAY"}
+    env.update(DISPLAY=display, GALLIUM_DRIVER="llvmpipe")
+    return env
+
+
+def psnr(a: np.ndarray, b: np.ndarray) -> float:
+    mse = float(np.mean((a.astype(np.float64) - b.astype(np.float64)) ** 2))
+    return float("inf") if mse == 0 else 10 * np.log10(1.0 / mse)
+
+
+VIEWPOINT = ["--eye=-1.5,-2,0.6", "--target", "0,0.3,0.1", "--size", "320x240"]
+
+
+@pytest.mark.parametrize("mode,method", [("color", "offset"), ("gouraud", "software")])
+def test_window_frame_matches_headless_render(display, tmp_path, mode, method) -> None:  # type: ignore[no-untyped-def]
+    win, head = tmp_path / "win.png", tmp_path / "head.png"
+    r = subprocess.run(
+        [
+            *VIEW,
+            "--frames",
+            "3",
+            "--screenshot",
+            str(win),
+            "--hide-panel",
+            "--mode",
+            mode,
+            "--method",
+            method,
+            *VIEWPOINT,
+        ],
+        env=_env(display),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "viewer.cli",
+            "render",
+            str(DEFAULT_SCENE),
+            "--out",
+            str(head),
+            "--mode",
+            mode,
+            "--method",
+            method,
+            *VIEWPOINT,
+        ],
+        env=_env(display),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    a, b = read_image(win).pixels, read_image(head).pixels
+    assert a.shape == b.shape == (240, 320, 3)
+    assert psnr(a, b) >= 40.0
+
+
+def _panel_rects(width: int, height: int) -> dict[str, tuple[float, float, float, float]]:
+    """Where the panel puts its widgets at this window size: the same code, headless."""
+    from imgui_bundle import imgui, implot
+
+    from relief_core.camera import default_light
+    from relief_core.scene import load_scene
+    from viewer.panel import ViewerState, draw_panel
+
+    imgui.create_context()
+    implot.create_context()
+    io = imgui.get_io()
+    io.set_ini_filename(None)
+    io.display_size = (width, height)
+    io.backend_flags |= imgui.BackendFlags_.renderer_has_textures
+    scene = load_scene(DEFAULT_SCENE)
+    st = ViewerState(scene=scene, scene_path=DEFAULT_SCENE)
+    st.set_light(default_light(scene))
+    for _ in range(3):
+        io.delta_time = 1 / 60
+        imgui.new_frame()
+        draw_panel(st)
+        imgui.render()
+        for t in imgui.get_draw_data().textures:
+            t.set_tex_id(1)
+            t.set_status(imgui.ImTextureStatus.ok)
+    implot.destroy_context()
+    imgui.destroy_context()
+    return st.rects
+
+
+def _xdo(display: str, *args: str) -> str:
+    return subprocess.run(
+        ["xdotool", *args],
+        env=_env(display),
+        capture_output=True,
+        text=True,
+        timeout=30,
+        check=True,
+    ).stdout.strip()
+
+
+def _next_shot(folder: Path, seen: set[Path], timeout: float = 20.0) -> Path:
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        new = [p for p in folder.glob("*.png") if p not in seen and not p.name.startswith(".")]
+        if new:
+            time.sleep(0.2)  # written atomically, but let the process finish printing
+            seen.add(new[0])
+            return new[0]
+        time.sleep(0.05)
+    raise AssertionError("no screenshot appeared")
+
+
+def test_scripted_input_moves_camera_and_panel_changes_mode(display, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    _need("xdotool")
+    shots = tmp_path / "shots"
+    proc = subprocess.Popen(
+        [*VIEW, "--size", "800x600", "--screenshot-dir", str(shots)],
+        env=_env(display),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        wid = _xdo(display, "search", "--sync", "--name", "relief viewer").splitlines()[0]
+        _xdo(display, "windowfocus", "--sync", wid)
+        time.sleep(1.0)
+        seen: set[Path] = set()
+        _xdo(display, "key", "F12")
+        first = _next_shot(shots, seen)
+        # A key press moves the camera: W held for a while flies forward.
+        _xdo(display, "keydown", "w")
+        time.sleep(0.6)
+        _xdo(display, "keyup", "w")
+        time.sleep(0.3)
+        _xdo(display, "key", "F12")
+        moved = _next_shot(shots, seen)
+        a, b = read_image(first).pixels, read_image(moved).pixels
+        panel = np.zeros(a.shape[:2], bool)
+        panel[:, :380] = True  # compare the scene, not the panel (its fps line changes)
+        assert np.abs(a - b)[~panel].mean() > 0.01, "W did not move the camera"
+        # A click on the panel changes the mode.
+        x0, y0, x1, y1 = _panel_rects(800, 600)["mode:color"]
+        _xdo(
+            display, "mousemove", "--window", wid, str(int((x0 + x1) / 2)), str(int((y0 + y1) / 2))
+        )
+        time.sleep(0.3)
+        _xdo(display, "click", "1")
+        time.sleep(0.5)
+        _xdo(display, "key", "F12")
+        colored = _next_shot(shots, seen)
+        assert "-color-" in colored.name and "-gouraud-" in first.name
+        c = read_image(colored).pixels
+        assert np.abs(c - b)[~panel].mean() > 0.005, "the mode change did not show"
+        # A resize is followed by the framebuffer and the screenshot.
+        _xdo(display, "windowsize", wid, "500", "400")
+        time.sleep(1.0)
+        _xdo(display, "key", "F12")
+        small = _next_shot(shots, seen)
+        assert read_image(small).pixels.shape == (400, 500, 3)
+        _xdo(display, "key", "ctrl+q")
+        assert proc.wait(20) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        out, err = proc.communicate()
+    assert "screenshot:" in out and "Traceback" not in err
+
+
+def test_no_display_exits_2_pointing_to_render(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    r = subprocess.run(
+        [*VIEW, "--frames", "1"], env=env, capture_output=True, text=True, timeout=120
+    )
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and "relief render" in lines[0], r.stderr

@@ -1,0 +1,247 @@
+"""The ImGui panel: controls and read-outs over a ViewerState. No window here — the panel
+only reads and writes the state and returns what the user asked for, so its logic runs
+in tests with a bare ImGui context and injected input.
+
+Modes and methods come from relief_core's lists: a new one appears here by itself.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from imgui_bundle import imgui, implot
+
+from relief_core.render import METHOD_HELP, METHODS, MODE_HELP, MODES, RenderSettings
+from relief_core.scene import Light, Scene
+
+HELP = (
+    "W/A/S/D/Q/E fly (Shift faster) · right-drag look · left-drag orbit · wheel zoom · "
+    "middle-drag pan · F fly/orbit · R reset · Tab panel · F12 screenshot · Ctrl+Q quit"
+)
+PLOT_SECONDS = 5.0
+
+
+@dataclass
+class Timings:
+    """Frame-time breakdown over the last seconds, for the plot."""
+
+    t: deque[float] = field(default_factory=lambda: deque(maxlen=2000))
+    prewarp: deque[float] = field(default_factory=lambda: deque(maxlen=2000))
+    upload: deque[float] = field(default_factory=lambda: deque(maxlen=2000))
+    draw: deque[float] = field(default_factory=lambda: deque(maxlen=2000))
+    frame: deque[float] = field(default_factory=lambda: deque(maxlen=2000))
+
+    def add(self, now: float, prewarp: float, upload: float, draw: float, frame: float) -> None:
+        for q, v in (
+            (self.t, now),
+            (self.prewarp, prewarp),
+            (self.upload, upload),
+            (self.draw, draw),
+            (self.frame, frame),
+        ):
+            q.append(v)
+        while self.t and self.t[0] < now - PLOT_SECONDS:
+            for q in (self.t, self.prewarp, self.upload, self.draw, self.frame):
+                q.popleft()
+
+
+@dataclass
+class ViewerState:
+    scene: Scene
+    scene_path: Path
+    settings: RenderSettings = field(default_factory=RenderSettings)
+    light: Light | None = None
+    light_azimuth: float = 0.0  # degrees, for the sliders
+    light_elevation: float = 45.0
+    camera_mode: str = "orbit"
+    show_panel: bool = True
+    vsync: bool = True
+    fps: float = 0.0
+    timings: Timings = field(default_factory=Timings)
+    message: str = ""  # the last thing done (a screenshot written, a scene loaded)
+    error: str = ""  # the last thing that failed
+    bundled: list[Path] = field(default_factory=list)
+    path_input: str = ""
+    method_view: bool = False
+    method_view_relief: int = 0
+    rects: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
+
+    def set_light(self, light: Light) -> None:
+        self.light = light
+        d = light.direction
+        self.light_azimuth = math.degrees(math.atan2(d[1], d[0]))
+        self.light_elevation = math.degrees(math.asin(np.clip(d[2], -1, 1)))
+
+    def light_from_sliders(self) -> None:
+        assert self.light is not None
+        az, el = math.radians(self.light_azimuth), math.radians(self.light_elevation)
+        self.light.direction = np.array(
+            [math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)]
+        )
+
+
+@dataclass
+class Actions:
+    load: Path | None = None
+    screenshot: bool = False
+    reset_camera: bool = False
+    toggle_camera_mode: bool = False
+    vsync_changed: bool = False
+
+
+def _remember(state: ViewerState, name: str) -> None:
+    lo, hi = imgui.get_item_rect_min(), imgui.get_item_rect_max()
+    state.rects[name] = (lo.x, lo.y, hi.x, hi.y)
+
+
+def draw_panel(
+    state: ViewerState, method_images: list[tuple[str, object, tuple[int, int]]] | None = None
+) -> Actions:
+    """Build the panel for this frame (between imgui.new_frame and imgui.render)."""
+    act = Actions()
+    if not state.show_panel:
+        return act
+    imgui.set_next_window_pos((8, 8), imgui.Cond_.always)
+    height = max(imgui.get_io().display_size.y - 16, 100)
+    imgui.set_next_window_size_constraints((360, 0), (360, height))  # scrolls when too tall
+    imgui.begin("relief", flags=imgui.WindowFlags_.no_move | imgui.WindowFlags_.always_auto_resize)
+    _remember(state, "window")
+    imgui.text(f"{state.fps:5.1f} fps   {state.scene_path.name}")
+    s = state.settings
+    imgui.separator_text("Shading mode")
+    for m in MODES:
+        if imgui.radio_button(m, s.mode == m):
+            s.mode = m
+        _remember(state, f"mode:{m}")
+        if imgui.is_item_hovered():
+            imgui.set_tooltip(MODE_HELP[m])
+        imgui.same_line()
+    imgui.new_line()
+    imgui.separator_text("Method")
+    for m in METHODS:
+        if imgui.radio_button(m, s.method == m):
+            s.method = m
+        _remember(state, f"method:{m}")
+        if imgui.is_item_hovered():
+            imgui.set_tooltip(METHOD_HELP[m])
+        imgui.same_line()
+    imgui.new_line()
+    _draw_relief_controls(state)
+    _draw_light_controls(state)
+    _draw_timings(state)
+    act = _draw_scene_controls(state, act)
+    if imgui.collapsing_header("See the method"):
+        state.method_view = True
+        _draw_method_view(state, method_images or [])
+    else:
+        state.method_view = False
+    imgui.separator()
+    imgui.text_wrapped(HELP)
+    imgui.end()
+    return act
+
+
+def _draw_relief_controls(state: ViewerState) -> None:
+    s = state.settings
+    imgui.separator_text("Relief")
+    _, s.depth_scale = imgui.slider_float("depth scale", s.depth_scale, 0.0, 2.0)
+    join_all = s.join_threshold is None
+    changed, join_all = imgui.checkbox("join every neighbour (scene default)", join_all)
+    if changed:
+        s.join_threshold = None if join_all else 0.05
+    if s.join_threshold is not None:
+        _, s.join_threshold = imgui.slider_float(
+            "discontinuity |Δd|", s.join_threshold, 0.0, 1.0, "%.3f", imgui.SliderFlags_.logarithmic
+        )
+    if imgui.radio_button("exact float", not s.depth_tables):
+        s.depth_tables = False
+    imgui.same_line()
+    if imgui.radio_button("quantised-depth tables", s.depth_tables):
+        s.depth_tables = True
+    for i, r in enumerate(state.scene.reliefs):
+        shown = i not in s.hidden
+        changed, shown = imgui.checkbox(f"{r.name}##relief{i}", shown)
+        if changed:
+            if shown:
+                s.hidden.discard(i)
+            else:
+                s.hidden.add(i)
+        if i % 3 != 2 and i != len(state.scene.reliefs) - 1:
+            imgui.same_line()
+
+
+def _draw_light_controls(state: ViewerState) -> None:
+    imgui.separator_text("Light")
+    c1, state.light_azimuth = imgui.slider_float("azimuth", state.light_azimuth, -180.0, 180.0)
+    c2, state.light_elevation = imgui.slider_float("elevation", state.light_elevation, -10.0, 90.0)
+    if (c1 or c2) and state.light is not None:
+        state.light_from_sliders()
+
+
+def _draw_timings(state: ViewerState) -> None:
+    imgui.separator_text("Frame time (ms)")
+    tm = state.timings
+    if tm.t and implot.begin_plot("##times", (-1, 140)):
+        t = np.array(tm.t) - tm.t[-1]
+        implot.setup_axes("s", "ms", implot.AxisFlags_.no_label, implot.AxisFlags_.auto_fit)
+        implot.setup_axis_limits(implot.ImAxis_.x1, -PLOT_SECONDS, 0.0, imgui.Cond_.always)
+        pre = np.array(tm.prewarp)
+        up = pre + np.array(tm.upload)
+        dr = up + np.array(tm.draw)
+        implot.plot_shaded("draw", t, dr, up)
+        implot.plot_shaded("upload", t, up, pre)
+        implot.plot_shaded("CPU pre-warp", t, pre, np.zeros_like(pre))
+        implot.plot_line("whole frame", t, np.array(tm.frame))
+        implot.end_plot()
+    if tm.t:
+        imgui.text(
+            f"pre-warp {tm.prewarp[-1]:.2f}  upload {tm.upload[-1]:.2f}  "
+            f"draw {tm.draw[-1]:.2f}  frame {tm.frame[-1]:.1f}"
+        )
+
+
+def _draw_scene_controls(state: ViewerState, act: Actions) -> Actions:
+    imgui.separator_text("Scene and view")
+    if imgui.button("Reset camera (R)"):
+        act.reset_camera = True
+    imgui.same_line()
+    if imgui.button(f"{'Fly' if state.camera_mode == 'orbit' else 'Orbit'} (F)"):
+        act.toggle_camera_mode = True
+    imgui.same_line()
+    changed, state.vsync = imgui.checkbox("vsync", state.vsync)
+    act.vsync_changed = changed
+    if imgui.button("Screenshot (F12)"):
+        act.screenshot = True
+    _remember(state, "screenshot")
+    for p in state.bundled:
+        if imgui.selectable(f"{p.parent.name}/{p.name}", p == state.scene_path)[0]:
+            act.load = p
+    _, state.path_input = imgui.input_text("##path", state.path_input)
+    imgui.same_line()
+    if imgui.button("Load") and state.path_input.strip():
+        act.load = Path(state.path_input.strip()).expanduser()
+    if state.message:
+        imgui.text_wrapped(state.message)
+    if state.error:
+        imgui.push_style_color(imgui.Col_.text, (1.0, 0.45, 0.4, 1.0))
+        imgui.text_wrapped(state.error)
+        imgui.pop_style_color()
+    return act
+
+
+def _draw_method_view(
+    state: ViewerState, images: list[tuple[str, object, tuple[int, int]]]
+) -> None:
+    names = [r.name for r in state.scene.reliefs]
+    state.method_view_relief = min(state.method_view_relief, len(names) - 1)
+    _, state.method_view_relief = imgui.combo("relief", state.method_view_relief, names)
+    if not images:
+        imgui.text_wrapped("This relief is not pre-warped in this view (culled or hidden).")
+    for label, ref, (w, h) in images:
+        imgui.text(label)
+        scale = min(330.0 / max(w, 1), 200.0 / max(h, 1))
+        imgui.image(ref, (w * scale, h * scale))

@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import os
+import shutil
+import subprocess
+import time
+from collections.abc import Iterator
+from pathlib import Path
 
 os.environ.setdefault("GALLIUM_DRIVER", "llvmpipe")
 
@@ -61,3 +66,36 @@ def bumpy_depth(w: int, h: int, spikes: bool = False) -> np.ndarray:
     if spikes:
         d = np.where(((x * 8) % 1 < 0.15) & ((y * 8) % 1 < 0.15), 0.0, d)
     return np.clip(d, 0.0, 1.0).astype(np.float32)
+
+
+def need_tool(tool: str) -> None:
+    """Skip without a tool outside CI; in CI (.ci/run installs it) its absence fails."""
+    if shutil.which(tool) is None:
+        if IN_CI:
+            pytest.fail(f"{tool} is required in CI (.ci/run installs it)")
+        pytest.skip(f"{tool} is not installed (Debian: apt-get install {tool.lower()})")
+
+
+@pytest.fixture(scope="session")
+def display() -> Iterator[str]:
+    """An Xvfb server of its own on a free display number."""
+    need_tool("Xvfb")
+    n = next(
+        n
+        for n in range(91, 400)
+        if not Path(f"/tmp/.X11-unix/X{n}").exists() and not Path(f"/tmp/.X{n}-lock").exists()
+    )
+    proc = subprocess.Popen(
+        ["Xvfb", f":{n}", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.time() + 15
+    while not Path(f"/tmp/.X11-unix/X{n}").exists():
+        if time.time() > deadline or proc.poll() is not None:
+            proc.kill()
+            pytest.fail(f"Xvfb :{n} did not start")
+        time.sleep(0.05)
+    yield f":{n}"
+    proc.terminate()
+    proc.wait(10)

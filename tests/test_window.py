@@ -6,53 +6,20 @@ Outside CI these skip when Xvfb or xdotool is missing; with CI=true they must ru
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import IN_CI
+from conftest import need_tool as _need
 
 from relief_core.imageio import read_image
 from viewer.cli import DEFAULT_SCENE
 
 pytestmark = pytest.mark.window
 VIEW = [sys.executable, "-m", "viewer.cli", "view"]
-
-
-def _need(tool: str) -> None:
-    if shutil.which(tool) is None:
-        if IN_CI:
-            pytest.fail(f"{tool} is required in CI (.ci/run installs it)")
-        pytest.skip(f"{tool} is not installed (Debian: apt-get install {tool.lower()})")
-
-
-@pytest.fixture(scope="module")
-def display() -> Iterator[str]:
-    _need("Xvfb")
-    n = next(
-        n
-        for n in range(91, 400)
-        if not Path(f"/tmp/.X11-unix/X{n}").exists() and not Path(f"/tmp/.X{n}-lock").exists()
-    )
-    proc = subprocess.Popen(
-        ["Xvfb", f":{n}", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    deadline = time.time() + 15
-    while not Path(f"/tmp/.X11-unix/X{n}").exists():
-        if time.time() > deadline or proc.poll() is not None:
-            proc.kill()
-            pytest.fail(f"Xvfb :{n} did not start")
-        time.sleep(0.05)
-    yield f":{n}"
-    proc.terminate()
-    proc.wait(10)
 
 
 def _env(display: str) -> dict[str, str]:

@@ -35,6 +35,8 @@ from relief_core.scene import Relief
 # with the eye almost on the capture plane would otherwise ask for unbounded canvases.
 CANVAS_SCALE_CAP = 4
 CANVAS_MAX_TEXELS = 4096
+# Textures smaller than this on a side are pre-warped into finer canvas texels.
+MIN_CANVAS_TEXELS = 16
 
 
 @dataclass(frozen=True)
@@ -188,18 +190,27 @@ def warp_bounds(k: Coefficients, w: int, h: int) -> tuple[float, float, float, f
 
 
 def enlarged_canvas(k: Coefficients, w: int, h: int, cap: int | None = None) -> Canvas:
-    """The smallest canvas of source-sized texels aligned to the source grid that holds
-    the pre-warped surface; coarser (pitch > 1) if that would exceed the cap."""
+    """The canvas that holds the pre-warped surface.
+
+    Normally source-sized texels aligned to the source grid (so a view straight on is the
+    identity). Tiny textures get finer texels — at least MIN_CANVAS_TEXELS across — or a
+    surface warped to less than a texel would fall between texel centres and vanish; a
+    canvas that would exceed the cap gets coarser ones.
+    """
     x0, y0, x1, y1 = warp_bounds(k, w, h)
     if cap is None:
         cap = min(max(CANVAS_SCALE_CAP * max(w, h), 64), CANVAS_MAX_TEXELS)
-    # Texel col covers [col-0.5, col+0.5]: take every texel whose cell meets [x0, x1].
-    cx0, cx1 = math.floor(x0 + 0.5), math.ceil(x1 - 0.5)
-    cy0, cy1 = math.floor(y0 + 0.5), math.ceil(y1 - 0.5)
-    nw, nh = cx1 - cx0 + 1, cy1 - cy0 + 1
-    if nw <= cap and nh <= cap:
-        return Canvas(ox=float(cx0), oy=float(cy0), pitch=1.0, width=int(nw), height=int(nh))
-    pitch = max((x1 - x0) / cap, (y1 - y0) / cap)
+    small = min(w, h)
+    if small >= MIN_CANVAS_TEXELS:
+        # Texel col covers [col-0.5, col+0.5]: take every texel whose cell meets [x0, x1].
+        cx0, cx1 = math.floor(x0 + 0.5), math.ceil(x1 - 0.5)
+        cy0, cy1 = math.floor(y0 + 0.5), math.ceil(y1 - 0.5)
+        nw, nh = cx1 - cx0 + 1, cy1 - cy0 + 1
+        if nw <= cap and nh <= cap:
+            return Canvas(ox=float(cx0), oy=float(cy0), pitch=1.0, width=int(nw), height=int(nh))
+        pitch = max((x1 - x0) / cap, (y1 - y0) / cap)
+    else:
+        pitch = max(small / MIN_CANVAS_TEXELS, (x1 - x0) / cap, (y1 - y0) / cap)
     nw = max(1, min(cap, math.ceil((x1 - x0) / pitch)))
     nh = max(1, min(cap, math.ceil((y1 - y0) / pitch)))
     return Canvas(ox=x0 + 0.5 * pitch, oy=y0 + 0.5 * pitch, pitch=pitch, width=nw, height=nh)

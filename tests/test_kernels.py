@@ -119,10 +119,12 @@ def _sane(out: np.ndarray) -> None:
     )
 
 
-def _area_ok(out, w, h, k3, d0):  # type: ignore[no-untyped-def]
-    """At constant depth the covered region is the quad scaled by 1/(1 + k3 d0)."""
-    r = 1.0 / (1.0 + k3 * d0)
-    return abs(out[:, :, 3].sum() - w * h * r * r) <= 2 * (w + h) * r + 4
+def _area_ok(out, w, h, fw, d0):  # type: ignore[no-untyped-def]
+    """At constant depth the covered region is the quad scaled by 1/(1 + k3 d0); count it in
+    canvas texels (pitch² source texels each), allowing a texel's width around the edge."""
+    r = 1.0 / (1.0 + fw.k3 * d0)
+    p = fw.canvas.pitch
+    return abs(out[:, :, 3].sum() * p * p - w * h * r * r) <= (2 * (w + h) * r + 4) * p
 
 
 @pytest.mark.parametrize("height", [1e-9, 1e-6, 1e-3, 0.02, 0.3])
@@ -135,7 +137,7 @@ def test_eye_almost_on_the_capture_plane(height, beside) -> None:  # type: ignor
     fw, out = warp(relief, eye)
     _sane(out)
     assert fw.canvas.width <= 4096 and fw.canvas.height <= 4096
-    assert _area_ok(out, 40, 40, fw.k3, 0.5)
+    assert _area_ok(out, 40, 40, fw, 0.5)
 
 
 def test_epipole_inside_the_texture_four_sheets() -> None:
@@ -185,7 +187,7 @@ def test_tiny_and_non_square_textures(shape) -> None:  # type: ignore[no-untyped
         _sane(out)
         ref = two_pass_reference(offset_samples(relief.depth), 2, fw, np.inf)
         assert np.array_equal(out[:, :, 3], ref[:, :, 3])
-        assert _area_ok(out, w, h, fw.k3, 0.4)
+        assert _area_ok(out, w, h, fw, 0.4)
 
 
 def test_denominator_at_and_below_zero_is_dropped() -> None:

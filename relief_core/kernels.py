@@ -134,7 +134,10 @@ def _pass_rows(samples, dch, xs, ys, ax, ay, k3, ox, oy, inv_pitch, thr, table, 
         ayj = ay[j]
         for a in range(w2):
             d = samples[j, a, dch]
-            if use_table:
+            if d < 0.0:  # an empty texel (an object face's background): no surface here
+                good = False
+                dr = 0.0
+            elif use_table:
                 dr = table[int(d * levels + 0.5)]
                 good = dr >= 0.0
             else:
@@ -326,18 +329,27 @@ class Prewarper:
         return Warped(planes=planes, transposed=transposed)
 
 
-def offset_samples(depth: np.ndarray) -> np.ndarray:
+EMPTY = -1.0  # the depth of a sample where there is no surface (an empty texel)
+
+
+def masked_depth(depth: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+    """Depth with EMPTY where the mask says there is no surface."""
+    return depth if mask is None else np.where(mask, depth, EMPTY).astype(np.float32)
+
+
+def offset_samples(depth: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
     """Padded (u_s, v_s, d) samples for the offset map.
 
     u_s, v_s are normalised texture coordinates (v from the top row) of each sample's
     *position*, so the border samples sit on the quad's edge (u = 0 or 1) while their
-    depth is clamped to the edge texel's, as DESIGN.md's surface says.
+    depth is clamped to the edge texel's, as DESIGN.md's surface says. Empty texels
+    (mask False) get d = EMPTY and are never warped.
     """
     h, w = depth.shape
     out = np.empty((h + 2, w + 2, 3), np.float32)
     out[:, :, 0] = ((padded_positions(w) + 0.5) / w)[None, :]
     out[:, :, 1] = ((padded_positions(h) + 0.5) / h)[:, None]
-    out[:, :, 2] = np.pad(depth, 1, mode="edge")
+    out[:, :, 2] = np.pad(masked_depth(depth, mask), 1, mode="edge")
     return out
 
 

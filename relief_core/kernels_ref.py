@@ -132,13 +132,17 @@ def two_pass_reference(
     cv = fw.canvas
     xs, ys = padded_positions(w2 - 2), padded_positions(h2 - 2)
     d = padded[:, :, dch].astype(np.float64)
+    present = d >= 0.0  # EMPTY texels hold no surface
     if table is None:
         den = 1.0 + fw.k3 * d
-        ok = den > DENOMINATOR_EPS
+        ok = (den > DENOMINATOR_EPS) & present
         dr = np.where(ok, d / np.where(ok, den, 1.0), 0.0)
     else:
-        dr = table[(d * (table.size - 1) + 0.5).astype(np.int64)]
+        dr = np.where(
+            present, table[(np.maximum(d, 0.0) * (table.size - 1) + 0.5).astype(np.int64)], -1.0
+        )
         ok = dr >= 0.0
+        dr = np.where(ok, dr, 0.0)
     pos = (xs[None, :] + fw.ax[None, :] * dr - cv.ox) / cv.pitch
     target_row = ((ys[:, None] + fw.ay[:, None] * dr - cv.oy) / cv.pitch).astype(np.float32)
     vals = np.concatenate([padded, target_row[:, :, None]], axis=2)

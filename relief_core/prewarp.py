@@ -25,10 +25,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from relief_core.scene import Relief
+if TYPE_CHECKING:  # the maths needs no scene loader, and meshes.py imports this module
+    from relief_core.scene import Relief
 
 # The pre-warped canvas never grows past this many texels per axis (nor past
 # CANVAS_SCALE_CAP times the texture); beyond, its texels grow instead. Views
@@ -64,9 +66,10 @@ def coefficients(relief: Relief, eye: np.ndarray, cull: bool = True) -> Coeffici
     # Visible iff dot(eye - origin, n) and dot(depth_axis, n) have opposite signs,
     # i.e. c_n and f_n have the same sign. On the plane (c_n == 0) it is culled.
     # cull=False (tests of the kernels' robustness) keeps the far side, k3 < 0.
-    if cn == 0.0 or (cull and not cn * fn > 0.0) or not math.isfinite(fn / cn):
+    with np.errstate(over="ignore", divide="ignore"):  # the eye a hair off the plane
+        k3 = fn / cn
+    if cn == 0.0 or (cull and not cn * fn > 0.0) or not math.isfinite(k3):
         return None
-    k3 = fn / cn
     return Coefficients(k1=fu - cu * k3, k2=fv - cv * k3, k3=k3)
 
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from relief_core.errors import InputError
 from relief_core.imageio import read_image
+from relief_core.meshes import Mesh, load_mesh
 
 Vec3 = np.ndarray  # float64, shape (3,)
 
@@ -38,6 +39,11 @@ class Relief:
     depth_bits: int = 32  # 8 means the quantised-depth tables are exact
     join_threshold: float = math.inf  # |Δd| beyond which neighbours are not joined
     name: str = "relief"
+    mask: np.ndarray | None = None  # H×W bool: False where a texel holds no surface
+    # An object's face seen within this angle of edge-on is skipped: it would show its
+    # surface through a sliver that the box's other faces see far better (a quad, with
+    # no other faces, is never skipped).
+    min_view_angle: float = 0.0  # degrees
 
     @property
     def size(self) -> tuple[int, int]:
@@ -68,6 +74,51 @@ class Light:
     ambient: float = 0.15
 
 
+# The faces of a box object, in this order; each file set is FACE_color/_depth/_normal.
+FACES = ("px", "nx", "py", "ny", "pz", "nz")
+
+
+def box_face_axes(center: Vec3, size: Vec3, face: str) -> tuple[Vec3, Vec3, Vec3, Vec3]:
+    """(origin, u_axis, v_axis, depth_axis) of one face of an axis-aligned box.
+
+    The capture plane is the box's face; depth runs inward to the opposite face; seen from
+    outside, u points right and v up (up = +z for the sides, +y for the top and bottom),
+    so u × v is the outward normal and DESIGN.md's culling rule shows only faces turned
+    toward the eye."""
+    c, (sx, sy, sz) = np.asarray(center, float), np.asarray(size, float)
+    hx, hy, hz = sx / 2, sy / 2, sz / 2
+    ex, ey, ez = np.eye(3)
+    table = {
+        "px": (c + np.array([hx, -hy, -hz]), ey * sy, ez * sz, -ex * sx),
+        "nx": (c + np.array([-hx, hy, -hz]), -ey * sy, ez * sz, ex * sx),
+        "py": (c + np.array([hx, hy, -hz]), -ex * sx, ez * sz, -ey * sy),
+        "ny": (c + np.array([-hx, -hy, -hz]), ex * sx, ez * sz, ey * sy),
+        "pz": (c + np.array([-hx, -hy, hz]), ex * sx, ey * sy, -ez * sz),
+        "nz": (c + np.array([hx, -hy, -hz]), -ex * sx, ey * sy, ez * sz),
+    }
+    o, u, v, d = table[face]
+    return np.asarray(o, float), u, v, d
+
+
+@dataclass
+class BoxObject:
+    """A box of six relief textures (the paper's Figure 3)."""
+
+    name: str
+    center: Vec3
+    size: Vec3
+    faces: list[Relief]  # in FACES order
+    source_mesh: Path | None = None  # what it was baked from: the `mesh` ground truth
+    baked_center: Vec3 | None = None  # where that mesh's box was when baked
+    baked_size: Vec3 | None = None
+
+
+@dataclass
+class MeshItem:
+    path: Path
+    mesh: Mesh
+
+
 @dataclass
 class Scene:
     reliefs: list[Relief]
@@ -75,20 +126,32 @@ class Scene:
     light: Light | None = None  # None: from the upper left of the starting view
     background: Vec3 = field(default_factory=lambda: np.zeros(3))
     path: Path | None = None
+    objects: list[BoxObject] = field(default_factory=list)
+    meshes: list[MeshItem] = field(default_factory=list)
+
+    def all_reliefs(self) -> list[Relief]:
+        """Every relief texture drawn: the [[relief]] quads, then each object's six faces."""
+        return self.reliefs + [f for o in self.objects for f in o.faces]
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        pts = np.concatenate([r.corners() for r in self.reliefs])
-        return pts.min(axis=0), pts.max(axis=0)
+        pts = [r.corners() for r in self.all_reliefs()]
+        pts += [np.array(m.mesh.bounds()) for m in self.meshes]
+        allp = np.concatenate(pts)
+        return allp.min(axis=0), allp.max(axis=0)
 
 
 # --- loader -----------------------------------------------------------------------------------
 
 _TOP_KEYS = {"camera", "light", "environment", "render", "relief", "object", "mesh"}
 _NOT_YET = {
-    "object": "[[object]] boxes are not supported yet in this version",
-    "mesh": "[[mesh]] polygon geometry is not supported yet in this version",
     "environment": "[environment] is not supported yet in this version",
 }
+_OBJECT_KEYS = {"textures", "center", "size", "name", "mesh", "join_slope"}
+_MESH_KEYS = {"file", "name"}
+# Object faces hold real discontinuities: neighbours whose depth differs by more than this
+# many texel widths (a slope steeper than ~72°) are not joined.
+DEFAULT_JOIN_SLOPE = 3.0
+OBJECT_FACE_MIN_ANGLE = 2.0  # degrees: see Relief.min_view_angle
 _CAMERA_KEYS = {"eye", "target", "up", "fov"}
 _LIGHT_KEYS = {"direction", "color", "ambient"}
 _RENDER_KEYS = {"background"}
@@ -139,13 +202,15 @@ def load_scene(path: str | Path) -> Scene:
     for key, why in _NOT_YET.items():
         if key in data:
             raise ctx.err(key, why)
-    reliefs_raw = data.get("relief", [])
-    if not isinstance(reliefs_raw, list) or not all(isinstance(t, dict) for t in reliefs_raw):
-        raise ctx.err("relief", "must be an array of tables: write [[relief]]")
-    if not reliefs_raw:
-        raise InputError(str(p), "the scene has nothing to draw: add a [[relief]]")
-    reliefs = [_relief(ctx, t, i, p.parent) for i, t in enumerate(reliefs_raw)]
+    tables = {k: _array_of_tables(ctx, data, k) for k in ("relief", "object", "mesh")}
+    if not any(tables.values()):
+        raise InputError(
+            str(p), "the scene has nothing to draw: add a [[relief]], [[object]] or [[mesh]]"
+        )
+    reliefs = [_relief(ctx, t, i, p.parent) for i, t in enumerate(tables["relief"])]
     scene = Scene(reliefs=reliefs, path=p)
+    scene.objects = [_object(ctx, t, i, p.parent) for i, t in enumerate(tables["object"])]
+    scene.meshes = [_mesh(ctx, t, i, p.parent) for i, t in enumerate(tables["mesh"])]
     if "camera" in data:
         scene.camera = _camera(ctx, _table(ctx, data, "camera"))
     if "light" in data:
@@ -159,6 +224,139 @@ def load_scene(path: str | Path) -> Scene:
                 raise ctx.err("render.background", "colour components must be >= 0")
             scene.background = bg
     return scene
+
+
+def _array_of_tables(ctx: _Ctx, data: dict[str, Any], key: str) -> list[dict[str, Any]]:
+    raw = data.get(key, [])
+    if not isinstance(raw, list) or not all(isinstance(t, dict) for t in raw):
+        raise ctx.err(key, f"must be an array of tables: write [[{key}]]")
+    return raw
+
+
+def _string(ctx: _Ctx, t: dict[str, Any], key: str, where: str) -> str:
+    v = t[key]
+    if not isinstance(v, str) or not v:
+        raise ctx.err(where + key, f"expected a file or folder name, got {v!r}")
+    return v
+
+
+def _object(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> BoxObject:
+    where = f"object[{i}]."
+    ctx.check_keys(t, _OBJECT_KEYS, where)
+    for k in ("textures", "center", "size"):
+        if k not in t:
+            raise ctx.err(where + k, "missing (required in every [[object]])")
+    folder = base / _string(ctx, t, "textures", where)
+    if not folder.is_dir():
+        raise ctx.err(where + "textures", f"{folder} is not a folder (make one with relief bake)")
+    center = _vec3(ctx, t["center"], where + "center")
+    size = _vec3(ctx, t["size"], where + "size")
+    if np.any(size <= 0):
+        raise ctx.err(where + "size", f"every side must be > 0, got {list(size)}")
+    slope = DEFAULT_JOIN_SLOPE
+    if "join_slope" in t:
+        slope = _number(ctx, t["join_slope"], where + "join_slope")
+        if slope <= 0:
+            raise ctx.err(where + "join_slope", f"must be > 0, got {slope}")
+    name = t.get("name", folder.resolve().name)
+    faces = [_face(folder, f, center, size, slope, f"{name}.{f}") for f in FACES]
+    obj = BoxObject(name=str(name), center=center, size=size, faces=faces)
+    # Where the bake put the source mesh: this table's own keys or the folder's object.toml.
+    meta = t if "mesh" in t else _folder_meta(folder)
+    if meta is not None and "mesh" in meta:
+        mesh_base = base if meta is t else folder
+        obj.source_mesh = mesh_base / str(meta["mesh"])
+        obj.baked_center = np.asarray(meta.get("center", center), float)
+        obj.baked_size = np.asarray(meta.get("size", size), float)
+    return obj
+
+
+def _folder_meta(folder: Path) -> dict[str, Any] | None:
+    f = folder / "object.toml"
+    if not f.is_file():
+        return None
+    try:
+        objs = tomllib.loads(f.read_text(encoding="utf-8")).get("object", [])
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError):
+        raise InputError(str(f), "not a valid object.toml (bake the folder again)") from None
+    return objs[0] if objs and isinstance(objs[0], dict) else None
+
+
+def _face(folder: Path, face: str, center: Vec3, size: Vec3, slope: float, name: str) -> Relief:
+    depth_file = next(
+        (
+            folder / f"{face}_depth{ext}"
+            for ext in (".png", ".exr", ".tif")
+            if (folder / f"{face}_depth{ext}").is_file()
+        ),
+        folder / f"{face}_depth.png",
+    )
+    color_img = read_image(folder / f"{face}_color.png")
+    depth_img = read_image(depth_file)
+    px = color_img.pixels
+    mask = px[:, :, 3] > 0.5 if px.shape[2] == 4 else None  # alpha: which texels hold surface
+    depth = np.ascontiguousarray(depth_img.pixels[:, :, 0])
+    if px.shape[:2] != depth.shape:
+        raise InputError(
+            str(depth_file),
+            f"depth is {depth.shape[1]}x{depth.shape[0]} but "
+            f"the colour is {px.shape[1]}x{px.shape[0]}: they must match",
+        )
+    check_depth(depth, str(depth_file))
+    normal = None
+    nfile = folder / f"{face}_normal.png"
+    if nfile.is_file():
+        normal = np.ascontiguousarray(read_image(nfile).pixels[:, :, :3])
+    o, u, v, d = box_face_axes(center, size, face)
+    h, w = depth.shape
+    color = _rgb(px) if mask is None else spread_into_empty(_rgb(px), mask)
+    texel = min(np.linalg.norm(u) / w, np.linalg.norm(v) / h)
+    return Relief(
+        color=color,
+        depth=depth,
+        origin=o,
+        u_axis=u,
+        v_axis=v,
+        depth_axis=d,
+        normal=normal,
+        color_is_linear=color_img.is_float,
+        color_bits=color_img.bits,
+        depth_bits=depth_img.bits if not depth_img.is_float else 32,
+        join_threshold=slope * texel / float(np.linalg.norm(d)),
+        name=name,
+        mask=mask,
+        min_view_angle=OBJECT_FACE_MIN_ANGLE,
+    )
+
+
+def spread_into_empty(color: np.ndarray, mask: np.ndarray, steps: int = 4) -> np.ndarray:
+    """Give empty texels the mean colour of their covered neighbours, a few texels deep, so
+    a bilinear read at the edge of the coverage never blends in the background's black."""
+    out = color.copy()
+    have = mask.copy()
+    for _ in range(steps):
+        acc = np.zeros_like(out)
+        cnt = np.zeros(mask.shape, np.float32)
+        for dy, dx in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+            sh = np.roll(have, (dy, dx), axis=(0, 1))
+            acc += np.roll(out, (dy, dx), axis=(0, 1)) * sh[:, :, None]
+            cnt += sh
+        grow = ~have & (cnt > 0)
+        out[grow] = acc[grow] / cnt[grow][:, None]
+        have |= grow
+    return out
+
+
+def _mesh(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> MeshItem:
+    where = f"mesh[{i}]."
+    ctx.check_keys(t, _MESH_KEYS, where)
+    if "file" not in t:
+        raise ctx.err(where + "file", "missing (required in every [[mesh]])")
+    path = base / _string(ctx, t, "file", where)
+    mesh = load_mesh(path)
+    if "name" in t:
+        mesh.name = str(t["name"])
+    return MeshItem(path=path, mesh=mesh)
 
 
 def _table(ctx: _Ctx, data: dict[str, Any], key: str) -> dict[str, Any]:

@@ -189,7 +189,7 @@ def test_method_view_shows_the_frames_prewarp(gl_ctx, default_scene, method) -> 
     from relief_core.render.method_view import MethodView
 
     r = Renderer(gl_ctx)
-    r.set_reliefs(default_scene.reliefs)
+    r.set_scene(default_scene)
     target = OffscreenTarget(gl_ctx, 160, 120)
     camera = cam((-1.5, -2.0, 0.6), target=(0, 0.3, 0.1))
     render_frame(r, target, camera, LIGHT, RenderSettings(mode="color", method=method), BLACK)

@@ -67,8 +67,21 @@ def test_grey_colour_becomes_rgb_and_defaults_apply(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     "toml,words",
     [
-        ("[[object]]\ntextures = 'x'\n" + BASE, ["object", "not supported"]),
-        ("[[mesh]]\nfile = 'x.obj'\n" + BASE, ["mesh", "not supported"]),
+        (
+            "[[object]]\ntextures = 'x'\ncenter = [0, 0, 0]\nsize = [1, 1, 1]\n" + BASE,
+            ["object[0].textures", "not a folder", "relief bake"],
+        ),
+        (
+            "[[object]]\ntextures = '.'\ncenter = [0, 0, 0]\nsize = [1, 0, 1]\n" + BASE,
+            ["object[0].size", "> 0"],
+        ),
+        ("[[object]]\ntextures = '.'\ncenter = [0, 0, 0]\n" + BASE, ["object[0].size", "missing"]),
+        (
+            "[[object]]\ntextures = '.'\ncentre = [0, 0, 0]\nsize = [1, 1, 1]\n" + BASE,
+            ["object[0].centre", "center"],
+        ),
+        ("[[mesh]]\nfile = 'x.obj'\n" + BASE, ["x.obj", "no such mesh file"]),
+        ("[[mesh]]\nfiles = 'x.obj'\n" + BASE, ["mesh[0].files", "file"]),
         ("[camera]\neye = [0, 0\n" + BASE, ["TOML syntax error", "line"]),
         ("[camera]\neye = 'high'\ntarget = [0, 0, 0]\n" + BASE, ["camera.eye", "3 numbers"]),
         ("[camera]\neye = [0, 0, 1]\ntarget = [0, 0, 0]\nfov = 190\n" + BASE, ["camera.fov"]),
@@ -99,7 +112,7 @@ def test_errors_name_file_key_and_problem(tmp_path: Path, toml: str, words: list
     with pytest.raises(InputError) as e:
         load_scene(path)
     msg = str(e.value)
-    assert "\n" not in msg and str(path) in msg
+    assert "\n" not in msg and str(path.parent) in msg  # the scene file, or the file it names
     for w in words:
         assert w in msg, msg
 

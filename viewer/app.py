@@ -115,7 +115,7 @@ class Viewer:
     def _install(self, scene: Scene, path: Path) -> None:
         """Make `scene` current (only called once it loaded completely)."""
         old = getattr(self, "state", None)
-        self.renderer.set_reliefs(scene.reliefs)
+        self.renderer.set_scene(scene)
         spec = default_camera_spec(scene)
         a = self.args
         if old is None and any(

@@ -148,6 +148,26 @@ def build_parser() -> argparse.ArgumentParser:
         help="use the paper's quantised-depth tables (exact for 8-bit depth)",
     )
 
+    bk = sub.add_parser(
+        "bake",
+        help="make a relief object (six relief textures) from a mesh",
+        description="Render six relief textures of MESH (OBJ, PLY, STL, GLB, ...) orthographically "
+        "from the faces of its bounding box — colour (vertex colours, or a default material), "
+        "depth and normal — and write DIR/object.toml, an [[object]] that puts the box where "
+        "the mesh is (itself a scene file: relief render DIR/object.toml).",
+    )
+    bk.add_argument("mesh", type=Path, help="the mesh file")
+    bk.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder to write")
+    bk.add_argument(
+        "--size", type=int, default=256, metavar="N", help="texels per face side (default 256)"
+    )
+    bk.add_argument(
+        "--depth",
+        choices=["png", "exr"],
+        default="png",
+        help="depth as 16-bit PNG (default) or float EXR",
+    )
+
     b = sub.add_parser(
         "bench",
         help="benchmarks (speed and error)",
@@ -224,6 +244,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cmd_render(args)
         if args.command == "bench":
             return cmd_bench(args)
+        if args.command == "bake":
+            return cmd_bake(args)
         if args.command == "view":
             return cmd_view(args)
     except InputError as e:
@@ -280,7 +302,7 @@ def cmd_render(args: Any) -> int:
         print(f"relief: {e}", file=sys.stderr)
         return 1
     renderer = Renderer(ctx)
-    renderer.set_reliefs(scene.reliefs)
+    renderer.set_scene(scene)
     target = OffscreenTarget(ctx, width, height)
     camera = make_camera(spec, width, height)
     settings = RenderSettings(
@@ -318,6 +340,16 @@ def cmd_render(args: Any) -> int:
         f"(warm frame; the first, with kernel loading and shader compiles, {first_ms:.0f} ms) "
         f"[{ctx.info['GL_RENDERER']}]"
     )
+    return 0
+
+
+def cmd_bake(args: Any) -> int:
+    from relief_core.bake import bake
+
+    if not 1 <= args.size <= 4096:
+        raise InputError("--size", f"must lie in 1..4096, got {args.size}")
+    target = bake(args.mesh, args.out, args.size, args.depth)
+    print(f"{target}: six {args.size}x{args.size} faces of {args.mesh.name}")
     return 0
 
 

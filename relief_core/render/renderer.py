@@ -20,14 +20,23 @@ import moderngl
 import numpy as np
 
 from relief_core.camera import Camera, perspective
-from relief_core.kernels import COVERAGE, Prewarper, Warped, edge_padded, offset_samples
+from relief_core.kernels import (
+    COVERAGE,
+    Prewarper,
+    Warped,
+    edge_padded,
+    masked_depth,
+    offset_samples,
+)
+from relief_core.meshes import Mesh, heightfield_mesh
 from relief_core.prewarp import FaceWarp, depth_table, face_warp
+from relief_core.render.mesh_pass import MeshGPU, MeshPass
 from relief_core.render.programs import program
 from relief_core.render.textures import StreamTexture
-from relief_core.scene import Light, Relief
+from relief_core.scene import BoxObject, Light, Relief, Scene
 
 MODES = ("color", "gouraud")
-METHODS = ("offset", "software")
+METHODS = ("offset", "software", "mesh")
 # What a user picks from: the viewer lists these, later methods add themselves here.
 MODE_HELP = {
     "color": "the colour texture at the surface point, unlit, as stored",
@@ -36,6 +45,8 @@ MODE_HELP = {
 METHOD_HELP = {
     "offset": "hardware-assisted: CPU pre-warps an offset map, GPU dependent reads",
     "software": "CPU pre-warps the colour itself; GPU only texture-maps it",
+    "mesh": "polygon ground truth: the source mesh of baked objects, a dense height-field "
+    "mesh of each relief",
 }
 _BIG = 1e30  # GLSL has no portable infinity: "join everything" as a huge threshold
 
@@ -90,10 +101,11 @@ class _ReliefGPU:
             r = self.relief
             if method == "offset":
                 # (u_s, v_s, d, coverage): the offset map.
-                pw = Prewarper(offset_samples(r.depth), 2, [[0, 1, 2, COVERAGE]])
+                pw = Prewarper(offset_samples(r.depth, r.mask), 2, [[0, 1, 2, COVERAGE]])
             else:
                 # (r, g, b, coverage) — a pre-warped image — and d beside it.
-                rgbd = np.concatenate([r.color, r.depth[:, :, None]], axis=2)
+                d = masked_depth(r.depth, r.mask)
+                rgbd = np.concatenate([r.color, d[:, :, None]], axis=2)
                 pw = Prewarper(edge_padded(rgbd), 3, [[0, 1, 2, COVERAGE], [3]])
             self._prewarpers[method] = pw
             self.planes[method] = [StreamTexture(self.ctx, len(p)) for p in pw.planes]
@@ -121,6 +133,10 @@ class Renderer:
             for k, p in self._programs.items()
         }
         self._reliefs: list[_ReliefGPU] = []
+        self._mesh_pass = MeshPass(ctx)
+        self._meshes: list[MeshGPU] = []  # the scene's [[mesh]] geometry, drawn by every method
+        self._truth: list[MeshGPU] | None = None  # the `mesh` method's, built on first use
+        self._truth_sources: list[tuple[Mesh, bool]] = []
         # The last frame's pre-warps, for whoever wants to look at them (the viewer).
         self.last_warps: list[tuple[int, FaceWarp, Warped]] = []
 
@@ -130,12 +146,37 @@ class Renderer:
         for r in self._reliefs:
             r.release()
         self._reliefs = [_ReliefGPU(self.ctx, r) for r in reliefs]
+        self._release_truth()
+
+    def set_scene(self, scene: Scene) -> None:
+        """Reliefs (the [[relief]] quads and every object's faces), meshes, ground truth."""
+        self.set_reliefs(scene.all_reliefs())
+        for m in self._meshes:
+            m.release()
+        self._meshes = [self._mesh_pass.upload(item.mesh) for item in scene.meshes]
+        self._truth_sources = [(heightfield_mesh(r), r.color_is_linear) for r in scene.reliefs]
+        self._truth_sources += [
+            (m, False) for m in map(object_truth_mesh, scene.objects) if m is not None
+        ]
+
+    def _release_truth(self) -> None:
+        for m in self._truth or []:
+            m.release()
+        self._truth = None
+
+    def _ground_truth(self) -> list[MeshGPU]:
+        if self._truth is None:
+            self._truth = [self._mesh_pass.upload(m, lin) for m, lin in self._truth_sources]
+        return self._truth
 
     def relief_gpu(self, index: int) -> _ReliefGPU:
         return self._reliefs[index]
 
     def release(self) -> None:
         self.set_reliefs([])
+        for m in self._meshes:
+            m.release()
+        self._mesh_pass.release()
         for v in self._vaos.values():
             v.release()
         for p in self._programs.values():
@@ -151,7 +192,7 @@ class Renderer:
 
         # 1. Which reliefs face the eye, and their pre-warp for this eye.
         faces: list[tuple[_ReliefGPU, Relief, FaceWarp]] = []
-        for i, gpu in enumerate(self._reliefs):
+        for i, gpu in enumerate(self._reliefs if settings.method != "mesh" else []):
             if i in settings.hidden:
                 continue
             relief = gpu.relief
@@ -160,7 +201,7 @@ class Renderer:
                     relief, depth_axis=relief.depth_axis * settings.depth_scale
                 )
             fw = face_warp(relief, camera.eye)
-            if fw is None:
+            if fw is None or _edge_on(relief, camera.eye):
                 stats.culled += 1
                 continue
             faces.append((gpu, relief, fw))
@@ -189,10 +230,27 @@ class Renderer:
             (self._reliefs.index(g), fw, p) for (g, _, fw), p in zip(faces, warped, strict=True)
         ]
 
-        # 4. Draw each face's canvas quad; the fragment shader does the rest.
-        proj = perspective(camera.fov, camera.aspect, *self._clip_planes(camera, faces))
+        # 4. Draw each face's canvas quad; the fragment shader does the rest. Polygons share
+        # the depth buffer: the scene's meshes always, the ground truth for method `mesh`.
+        meshes = self._meshes + (self._ground_truth() if settings.method == "mesh" else [])
+        proj = perspective(camera.fov, camera.aspect, *self._clip_planes(camera, faces, meshes))
         self.ctx.enable(moderngl.DEPTH_TEST)
         self.ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
+        if meshes:
+            self._mesh_pass.draw(
+                meshes,
+                camera,
+                proj,
+                MODES.index(settings.mode),
+                rot @ light.direction,
+                light.color,
+                light.ambient,
+            )
+        if settings.method == "mesh":
+            self.ctx.finish()
+            t3 = time.perf_counter()
+            stats.upload_ms, stats.draw_ms = (t2 - t1) * 1e3, (t3 - t2) * 1e3
+            return stats
         prog = self._programs[settings.method]
         prog["u_proj"].write(proj.T.astype("f4").tobytes())
         _set(prog, "u_mode", MODES.index(settings.mode))
@@ -255,7 +313,10 @@ class Renderer:
         self._vaos[settings.method].render(moderngl.TRIANGLE_STRIP)
 
     def _clip_planes(
-        self, camera: Camera, faces: list[tuple[_ReliefGPU, Relief, FaceWarp]]
+        self,
+        camera: Camera,
+        faces: list[tuple[_ReliefGPU, Relief, FaceWarp]],
+        meshes: list[MeshGPU] | None = None,
     ) -> tuple[float, float]:
         """Near and far planes for this frame's geometry.
 
@@ -263,7 +324,7 @@ class Renderer:
         drawn capture plane can be seen — such a point is at least the eye's distance h to
         that plane away, at most half the frustum's diagonal angle off the view axis.
         """
-        if not faces:
+        if not faces and not meshes:
             return 0.1, 100.0
         fwd = camera.forward()
         far = 0.0
@@ -286,6 +347,15 @@ class Renderer:
             n = np.cross(relief.u_axis, relief.v_axis)
             dist = abs(float((camera.eye - relief.origin) @ n)) / float(np.linalg.norm(n))
             near = min(near, dist * math.cos(min(half_diag, math.radians(89.0))))
+        for m in meshes or []:
+            # Any point of a mesh is at least as far as its bounding box from the eye.
+            lo, hi = m.mesh.bounds()
+            corners = np.array(
+                [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+            )
+            far = max(far, float(np.max((corners - camera.eye) @ fwd)))
+            dist = float(np.linalg.norm(camera.eye - np.clip(camera.eye, lo, hi)))
+            near = min(near, dist * math.cos(min(half_diag, math.radians(89.0))))
         far = max(far * 1.01, 1e-6)
         near = min(max(near * 0.5, far * 1e-6), far * 0.5)
         return near, far
@@ -301,3 +371,26 @@ def _bind(prog: moderngl.Program, name: str, tex: moderngl.Texture | None, unit:
     assert tex is not None
     tex.use(unit)
     _set(prog, name, unit)
+
+
+def object_truth_mesh(obj: BoxObject) -> Mesh | None:
+    """The mesh an object was baked from, moved from its baked box into the object's box."""
+    if obj.source_mesh is None or not obj.source_mesh.is_file():
+        return None
+    from relief_core.meshes import load_mesh
+
+    mesh = load_mesh(obj.source_mesh)
+    assert obj.baked_center is not None and obj.baked_size is not None
+    scale = obj.size / obj.baked_size
+    return mesh.transformed(scale, obj.center - obj.baked_center * scale)
+
+
+def _edge_on(relief: Relief, eye: np.ndarray) -> bool:
+    """Seen within relief.min_view_angle of edge-on (from the quad's centre)."""
+    if relief.min_view_angle <= 0.0:
+        return False
+    n = np.cross(relief.u_axis, relief.v_axis)
+    centre = relief.origin + 0.5 * (relief.u_axis + relief.v_axis)
+    to_eye = eye - centre
+    sin_angle = abs(float(to_eye @ n)) / (np.linalg.norm(n) * np.linalg.norm(to_eye) + 1e-300)
+    return sin_angle < math.sin(math.radians(relief.min_view_angle))

@@ -27,8 +27,7 @@ void main() {
     vec4 w = reconstruction_weights(pc, vec4(q.t00.w, q.t10.w, q.t01.w, q.t11.w),
                                     vec4(q.t00.z, q.t10.z, q.t01.z, q.t11.z), u_threshold);
     if (w == vec4(0.0)) discard;
-    vec4 o = blend(q, w);
-    write_depth(v_pos_eye * (1.0 + u_k3 * o.z));
     bool smooth_coords = coords_interpolable(q, w, u_texels);
+    write_depth(v_pos_eye * (1.0 + u_k3 * blend(q, w).z));
     f_color = vec4(shade(dependent_read(u_color, q, w, smooth_coords).rgb, v_light), 1.0);
 }

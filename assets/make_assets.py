@@ -1,8 +1,12 @@
-"""Make the bundled scenes' images, deterministically (no downloads, no randomness
-beyond fixed seeds). Run: python assets/make_assets.py — it rewrites assets/default/.
+"""Make the bundled scenes, deterministically (no downloads, no randomness beyond fixed
+seeds). Run: python assets/make_assets.py — it rewrites assets/courtyard/, assets/objects/
+and assets/default/.
 
-The default scene is a cobblestone floor and a brick wall: both show parallax, deep
-grooves (self-occlusion at low views) and smooth bevels.
+- courtyard: a cobblestone floor and a brick wall, two relief quads: parallax, deep
+  grooves (self-occlusion at low views) and smooth bevels.
+- objects: two procedural meshes with vertex colours — a figure with concavities and thin
+  parts, and a smooth blob — each baked into six 256² relief textures.
+- default: the two objects on a polygon floor beside a brick relief wall.
 """
 
 from __future__ import annotations
@@ -93,7 +97,7 @@ def cobbles(n: int = 256, stones: int = 36) -> tuple[np.ndarray, np.ndarray]:
 
 
 SCENE = """\
-# The bundled default scene: a cobblestone floor and a brick wall behind it.
+# The courtyard: a cobblestone floor and a brick wall behind it, two relief quads.
 # Made by assets/make_assets.py.
 
 [camera]
@@ -130,14 +134,177 @@ depth_axis = [0.0, 0.12, 0.0]
 """
 
 
+def figure():  # type: ignore[no-untyped-def]
+    """A chess-piece-like figure: a lathed body with a concave waist, a thin neck, a collar
+    and a ball head, two thin arms through the collar, and a hole through the base."""
+    import trimesh
+
+    profile = np.array(
+        [
+            [0.0, 0.0],
+            [0.34, 0.0],
+            [0.34, 0.06],
+            [0.27, 0.1],
+            [0.16, 0.2],
+            [0.12, 0.34],
+            [0.11, 0.5],
+            [0.2, 0.56],
+            [0.2, 0.6],
+            [0.07, 0.64],
+            [0.06, 0.72],
+            [0.09, 0.76],
+            [0.15, 0.85],
+            [0.15, 0.93],
+            [0.09, 1.02],
+            [0.0, 1.05],
+        ]
+    )
+    body = trimesh.creation.revolve(profile, sections=96)
+    arm = trimesh.creation.cylinder(radius=0.028, height=0.72, sections=24)
+    arm.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
+    arm.apply_translation([0.0, 0.0, 0.58])
+    arm2 = arm.copy()
+    arm2.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 0, 1]))
+    ring = trimesh.creation.annulus(r_min=0.22, r_max=0.3, height=0.05, sections=64)
+    ring.apply_translation([0.0, 0.0, 0.26])
+    parts = [body, arm, arm2, ring]
+    colors = []
+    for k, p in enumerate(parts):
+        z = p.vertices[:, 2]
+        base = np.array([[0.55, 0.3, 0.15], [0.2, 0.45, 0.7], [0.75, 0.6, 0.15], [0.8, 0.8, 0.75]])[
+            k
+        ]
+        stripe = 0.85 + 0.15 * np.sign(np.sin(z * 40.0))
+        shade = (0.7 + 0.3 * z / 1.05)[:, None] * stripe[:, None]
+        colors.append(np.clip(base * shade, 0, 1))
+    mesh = trimesh.util.concatenate(parts)
+    mesh.visual.vertex_colors = np.round(np.concatenate(colors) * 255).astype(np.uint8)
+    return mesh
+
+
+def blob():  # type: ignore[no-untyped-def]
+    """A smooth lumpy sphere, coloured by its normal."""
+    import trimesh
+
+    m = trimesh.creation.icosphere(subdivisions=5, radius=1.0)
+    v = m.vertices
+    theta, phi = np.arccos(np.clip(v[:, 2], -1, 1)), np.arctan2(v[:, 1], v[:, 0])
+    r = 0.4 * (1.0 + 0.12 * np.sin(3 * theta) * np.cos(2 * phi) + 0.08 * np.cos(4 * theta))
+    m.vertices = v * r[:, None] * np.array([1.0, 0.85, 0.9])
+    from relief_core.meshes import _vertex_normals
+
+    n = _vertex_normals(np.asarray(m.vertices), np.asarray(m.faces))
+    c = 0.45 + 0.4 * np.abs(n) * np.array([1.0, 0.7, 0.4]) + 0.1
+    m.visual.vertex_colors = np.round(np.clip(c, 0, 1) * 255).astype(np.uint8)
+    return m
+
+
+def checker_floor(size: float = 4.0, cells: int = 8):  # type: ignore[no-untyped-def]
+    """A flat polygon floor at z = 0: checker squares, each with its own four vertices."""
+    import trimesh
+
+    verts, faces, cols = [], [], []
+    step = size / cells
+    for i in range(cells):
+        for j in range(cells):
+            x0, y0 = -size / 2 + i * step, -size / 2 + j * step
+            k = len(verts)
+            verts += [
+                [x0, y0, 0],
+                [x0 + step, y0, 0],
+                [x0 + step, y0 + step, 0],
+                [x0, y0 + step, 0],
+            ]
+            faces += [[k, k + 1, k + 2], [k, k + 2, k + 3]]
+            c = [0.62, 0.6, 0.55] if (i + j) % 2 else [0.32, 0.33, 0.35]
+            cols += [c] * 4
+    mesh = trimesh.Trimesh(vertices=verts, faces=faces, process=False)
+    mesh.visual.vertex_colors = np.round(np.array(cols) * 255).astype(np.uint8)
+    return mesh
+
+
+DEFAULT_SCENE = """\
+# The bundled default scene: two relief objects (each a box of six relief textures baked
+# from a mesh) on a polygon floor, beside a brick relief wall. Made by assets/make_assets.py.
+
+[camera]
+eye = [1.1, -3.0, 1.6]
+target = [0.0, 0.2, 0.45]
+up = [0.0, 0.0, 1.0]
+fov = 45.0
+
+[light]
+direction = [-0.5, -0.7, 1.0]
+color = [1.0, 0.97, 0.9]
+ambient = 0.25
+
+[render]
+background = [0.05, 0.06, 0.08]
+
+[[mesh]]                        # the floor: polygons in the same depth buffer
+file = "floor.ply"
+
+[[relief]]                      # the wall: capture plane y = 1.2, mortar 0.12 deep
+name = "bricks"
+color = "../courtyard/bricks_color.png"
+depth = "../courtyard/bricks_depth.png"
+origin = [-1.5, 1.2, 0.0]
+u_axis = [3.0, 0.0, 0.0]
+v_axis = [0.0, 0.0, 1.5]
+depth_axis = [0.0, 0.12, 0.0]
+
+[[object]]                      # a figure: concavities, thin arms, a ring
+name = "figure"
+textures = "../objects/figure"
+center = [{fc}]
+size = [{fs}]
+
+[[object]]                      # a smooth blob
+name = "blob"
+textures = "../objects/blob"
+center = [{bc}]
+size = [{bs}]
+"""
+
+
 def main() -> None:
-    out = HERE / "default"
-    out.mkdir(exist_ok=True)
+    courtyard = HERE / "courtyard"
+    courtyard.mkdir(exist_ok=True)
     for name, (color, depth) in (("bricks", bricks()), ("cobbles", cobbles())):
-        write_image(out / f"{name}_color.png", color, dtype="uint8")
-        write_image(out / f"{name}_depth.png", depth, dtype="uint16")
-    (out / "scene.toml").write_text(SCENE, encoding="utf-8")
-    print(f"wrote {out}")
+        write_image(courtyard / f"{name}_color.png", color, dtype="uint8")
+        write_image(courtyard / f"{name}_depth.png", depth, dtype="uint16")
+    (courtyard / "scene.toml").write_text(SCENE, encoding="utf-8")
+    print(f"wrote {courtyard}")
+
+    from relief_core.bake import bake
+    from relief_core.scene import load_scene
+
+    objects = HERE / "objects"
+    objects.mkdir(exist_ok=True)
+    placed = {}
+    for name, make, where in (("figure", figure, (-0.6, 0.15)), ("blob", blob, (0.75, -0.25))):
+        make().export(objects / f"{name}.ply")
+        toml = bake(objects / f"{name}.ply", objects / name, 256, progress=False)
+        obj = load_scene(toml).objects[0]
+        centre = [where[0], where[1], float(obj.size[2]) / 2]  # standing on the floor
+        placed[name] = (
+            ", ".join(f"{x:.4f}" for x in centre),
+            ", ".join(f"{x:.4f}" for x in obj.size),
+        )
+        print(f"baked {toml}")
+    default = HERE / "default"
+    default.mkdir(exist_ok=True)
+    checker_floor().export(default / "floor.ply")
+    (default / "scene.toml").write_text(
+        DEFAULT_SCENE.format(
+            fc=placed["figure"][0],
+            fs=placed["figure"][1],
+            bc=placed["blob"][0],
+            bs=placed["blob"][1],
+        ),
+        encoding="utf-8",
+    )
+    print(f"wrote {default}")
 
 
 if __name__ == "__main__":

@@ -84,3 +84,64 @@ def bench_prewarp(size: int = 256, runs: int = 50) -> PrewarpResult:
         tables_ms=tables_ms,
         canvas=(fw.canvas.width, fw.canvas.height),
     )
+
+
+@dataclass
+class ObjectResult:
+    faces: int
+    ms: float  # pre-warp + upload of every visible face, median
+    prewarp_ms: float
+    upload_ms: float
+    canvas_texels: int
+    texture_texels: int
+
+    def as_json(self) -> dict[str, object]:
+        return {
+            "faces": self.faces,
+            "ms": self.ms,
+            "prewarp_ms": self.prewarp_ms,
+            "upload_ms": self.upload_ms,
+            "canvas_texels": self.canvas_texels,
+            "texture_texels": self.texture_texels,
+            "canvas_over_texture": self.canvas_texels / max(self.texture_texels, 1),
+        }
+
+
+def bench_object(scene_path, runs: int = 30) -> ObjectResult:  # type: ignore[no-untyped-def]
+    """Pre-warp + upload of a bundled object seen from a corner direction (three faces)."""
+    from relief_core.camera import make_camera
+    from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
+    from relief_core.scene import CameraSpec, Light, load_scene
+
+    scene = load_scene(scene_path)
+    lo, hi = scene.bounds()
+    c = (lo + hi) / 2
+    eye = c + np.array([1.0, -1.0, 0.9]) / np.linalg.norm([1.0, -1.0, 0.9]) * 2.2 * np.linalg.norm(
+        hi - lo
+    )
+    ctx = create_context()
+    r = Renderer(ctx)
+    r.set_scene(scene)
+    target = OffscreenTarget(ctx, 512, 512)
+    cam = make_camera(
+        CameraSpec(eye=eye, target=c, up=np.array([0.0, 0.0, 1.0]), fov=35.0), 512, 512
+    )
+    light = Light(direction=np.array([0.0, 0.0, 1.0]))
+    stats = []
+    for i in range(runs + 3):
+        target.begin(np.zeros(3))
+        st = r.render(cam, light, RenderSettings(mode="color"))
+        if i >= 3:
+            stats.append(st)
+    pre = float(np.median([s.prewarp_ms for s in stats]))
+    up = float(np.median([s.upload_ms for s in stats]))
+    both = float(np.median([s.prewarp_ms + s.upload_ms for s in stats]))
+    tex = sum(f.size[0] * f.size[1] for o in scene.objects for f in o.faces) // 2
+    return ObjectResult(
+        faces=stats[-1].faces,
+        ms=both,
+        prewarp_ms=pre,
+        upload_ms=up,
+        canvas_texels=stats[-1].canvas_texels,
+        texture_texels=tex,
+    )

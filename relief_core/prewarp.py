@@ -164,7 +164,7 @@ def face_warp(
     xs, ys = padded_positions(w), padded_positions(h)
     ax = w * k.k1 - k.k3 * (xs + 0.5)
     ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
-    canvas = enlarged_canvas(k, w, h, canvas_cap)
+    canvas = enlarged_canvas(k, w, h, canvas_cap, relief.extent())
     # Occlusion-compatible order: samples far from the epipole first. Left of e_x,
     # ax·k3 > 0 (displacement toward +x); the walk flips for k3 < 0 in the kernel.
     sx = int(np.count_nonzero(ax * np.sign(k.k3) > 0.0))
@@ -174,25 +174,71 @@ def face_warp(
     )
 
 
-def warp_bounds(k: Coefficients, w: int, h: int) -> tuple[float, float, float, float]:
-    """Bounds of the pre-warped surface: the quad's corners at d = 0 and d = 1.
+@dataclass(frozen=True)
+class SurfaceExtent:
+    """Where a relief's surface can be: a rectangle of the source (texel units, the
+    half-texel border included) and a depth range. The whole quad and [0, 1] always do;
+    an object face's coverage and depths are usually far smaller."""
+
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+    d0: float
+    d1: float
+
+    @staticmethod
+    def whole(w: int, h: int) -> SurfaceExtent:
+        return SurfaceExtent(-0.5, -0.5, w - 0.5, h - 0.5, 0.0, 1.0)
+
+
+def surface_extent(depth: np.ndarray, mask: np.ndarray | None = None) -> SurfaceExtent:
+    """The tightest SurfaceExtent of a relief's valid samples (computed once per relief)."""
+    h, w = depth.shape
+    valid = np.ones_like(depth, bool) if mask is None else mask
+    if not valid.any():
+        return SurfaceExtent(-0.5, -0.5, -0.5, -0.5, 0.0, 0.0)
+    rows, cols = np.nonzero(valid.any(axis=1))[0], np.nonzero(valid.any(axis=0))[0]
+    # A valid texel's surface reaches half a texel beyond its centre (to the next
+    # centre, or the quad's clamped border).
+    d = depth[valid]
+    return SurfaceExtent(
+        max(cols[0] - 1.0, -0.5),
+        max(rows[0] - 1.0, -0.5),
+        min(cols[-1] + 1.0, w - 0.5),
+        min(rows[-1] + 1.0, h - 0.5),
+        float(d.min()),
+        float(d.max()),
+    )
+
+
+def warp_bounds(
+    k: Coefficients, w: int, h: int, extent: SurfaceExtent | None = None
+) -> tuple[float, float, float, float]:
+    """Bounds of the pre-warped surface: the extent's corners at its nearest and deepest d.
 
     The warp is a radial scaling about the epipole by 1/(1 + k3 d), monotone in d, so
-    the image of the quad at any depth in [0, 1] lies in the hull of those 8 points.
+    the image of the extent at any depth in [d0, d1] lies in the hull of those 8 points.
     (With the eye behind the plane, k3 < 0, samples near 1 + k3 d = 0 fly off to
     infinity; the bound then stops at a large finite scale and the canvas cap does the rest.)
     """
-    xs = np.array([-0.5, w - 0.5])
-    ys = np.array([-0.5, h - 0.5])
-    r1 = 1.0 / max(1.0 + k.k3, 1e-6)
+    e = extent or SurfaceExtent.whole(w, h)
+    xs = np.array([e.x0, e.x1])
+    ys = np.array([e.y0, e.y1])
     ax = w * k.k1 - k.k3 * (xs + 0.5)
     ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
-    px = np.concatenate([xs, xs + ax * r1])
-    py = np.concatenate([ys, ys + ay * r1])
-    return float(px.min()), float(py.min()), float(px.max()), float(py.max())
+    px, py = [], []
+    for d in (e.d0, e.d1):
+        dr = d / max(1.0 + k.k3 * d, 1e-6)
+        px.append(xs + ax * dr)
+        py.append(ys + ay * dr)
+    px_a, py_a = np.concatenate(px), np.concatenate(py)
+    return float(px_a.min()), float(py_a.min()), float(px_a.max()), float(py_a.max())
 
 
-def enlarged_canvas(k: Coefficients, w: int, h: int, cap: int | None = None) -> Canvas:
+def enlarged_canvas(
+    k: Coefficients, w: int, h: int, cap: int | None = None, extent: SurfaceExtent | None = None
+) -> Canvas:
     """The canvas that holds the pre-warped surface.
 
     Normally source-sized texels aligned to the source grid (so a view straight on is the
@@ -200,7 +246,7 @@ def enlarged_canvas(k: Coefficients, w: int, h: int, cap: int | None = None) -> 
     surface warped to less than a texel would fall between texel centres and vanish; a
     canvas that would exceed the cap gets coarser ones.
     """
-    x0, y0, x1, y1 = warp_bounds(k, w, h)
+    x0, y0, x1, y1 = warp_bounds(k, w, h, extent)
     if cap is None:
         cap = min(max(CANVAS_SCALE_CAP * max(w, h), 64), CANVAS_MAX_TEXELS)
     small = min(w, h)

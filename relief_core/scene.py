@@ -45,6 +45,16 @@ class Relief:
     # no other faces, is never skipped).
     min_view_angle: float = 0.0  # degrees
 
+    def extent(self):  # type: ignore[no-untyped-def]
+        """Where the surface can be (prewarp.SurfaceExtent), computed once."""
+        from relief_core.prewarp import surface_extent
+
+        cached = self.__dict__.get("_extent")
+        if cached is None:
+            cached = surface_extent(self.depth, self.mask)
+            self.__dict__["_extent"] = cached
+        return cached
+
     @property
     def size(self) -> tuple[int, int]:
         """(width, height) in texels."""

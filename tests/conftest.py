@@ -17,6 +17,7 @@ import pytest
 from relief_core.scene import Relief
 
 IN_CI = os.environ.get("CI", "").lower() in {"1", "true", "yes"}
+COURTYARD = Path(__file__).resolve().parent.parent / "assets" / "courtyard" / "scene.toml"
 
 
 @pytest.fixture(scope="session")

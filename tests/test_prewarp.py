@@ -168,3 +168,34 @@ def test_culling_follows_design(eye, visible) -> None:  # type: ignore[no-untype
     """Visible only where dot(eye − origin, n) and dot(depth_axis, n) have opposite signs."""
     relief = make_relief(np.zeros((4, 4)), origin=(-1, -1, 0))
     assert (face_warp(relief, np.array(eye, float)) is not None) == visible
+
+
+def test_tight_canvas_of_a_masked_relief_loses_no_sample() -> None:
+    """The canvas bounded by the coverage's rectangle and depth range holds exactly what the
+    whole-quad canvas does: the same covered texels with the same values."""
+    from relief_core.prewarp import SurfaceExtent, enlarged_canvas, surface_extent
+
+    depth = bumpy_depth(60, 40) * 0.5 + 0.2
+    mask = np.zeros_like(depth, bool)
+    mask[8:30, 15:41] = True
+    relief = make_relief(depth)
+    relief.mask = mask
+    ext = surface_extent(depth, mask)
+    assert (ext.x0, ext.x1, ext.y0, ext.y1) == (14.0, 41.0, 7.0, 30.0)
+    assert ext.d0 >= 0.2 - 1e-6 and ext.d1 <= 0.7 + 1e-6
+    rng = np.random.default_rng(5)
+    for _ in range(12):
+        eye = np.array([rng.uniform(-3, 3), rng.uniform(-3, 3), rng.uniform(0.3, 2.5)])
+        tight = face_warp(relief, eye)
+        assert tight is not None
+        whole_canvas = enlarged_canvas(tight.coeffs, 60, 40, None, SurfaceExtent.whole(60, 40))
+        whole = type(tight)(**{**tight.__dict__, "canvas": whole_canvas})
+        assert tight.canvas.width * tight.canvas.height <= whole_canvas.width * whole_canvas.height
+        samples = offset_samples(relief.depth, mask)
+        a = Prewarper(samples, 2, [[0, 1, 2, COVERAGE]]).run(tight, np.inf, order="rows").plane(0)
+        b = Prewarper(samples, 2, [[0, 1, 2, COVERAGE]]).run(whole, np.inf, order="rows").plane(0)
+        dx = int(tight.canvas.ox - whole_canvas.ox)
+        dy = int(tight.canvas.oy - whole_canvas.oy)
+        inner = b[dy : dy + a.shape[0], dx : dx + a.shape[1]]
+        assert b[:, :, 3].sum() == a[:, :, 3].sum() == inner[:, :, 3].sum()
+        assert np.allclose(inner, a, atol=1e-6)

@@ -78,9 +78,9 @@ VIEWS = [(0.9, -2.6, 1.5), (-1.5, -2.0, 0.4), (2.2, 0.3, 0.8), (0.0, -0.5, 2.0),
 
 @pytest.fixture(scope="module")
 def default_scene():  # type: ignore[no-untyped-def]
-    from viewer.cli import DEFAULT_SCENE
+    from conftest import COURTYARD
 
-    return load_scene(DEFAULT_SCENE)
+    return load_scene(COURTYARD)  # two relief quads, |depth_axis| = 0.12
 
 
 @pytest.mark.parametrize("mode", ["color", "gouraud"])

@@ -139,9 +139,12 @@ def test_bundled_assets_are_made_by_their_script() -> None:
         ("bricks", make_assets.bricks()),
         ("cobbles", make_assets.cobbles()),
     ):
-        c = read_image(root / "assets" / "default" / f"{name}_color.png").pixels
-        d = read_image(root / "assets" / "default" / f"{name}_depth.png").pixels[:, :, 0]
+        c = read_image(root / "assets" / "courtyard" / f"{name}_color.png").pixels
+        d = read_image(root / "assets" / "courtyard" / f"{name}_depth.png").pixels[:, :, 0]
         assert np.array_equal(np.round(c * 255), np.round(np.clip(color, 0, 1) * 255))
         assert np.array_equal(np.round(d * 65535), np.round(np.clip(depth, 0, 1) * 65535))
-    scene = load_scene(root / "assets" / "default" / "scene.toml")
+    scene = load_scene(root / "assets" / "courtyard" / "scene.toml")
     assert [r.name for r in scene.reliefs] == ["cobbles", "bricks"]
+    scene = load_scene(root / "assets" / "default" / "scene.toml")
+    assert [o.name for o in scene.objects] == ["figure", "blob"] and len(scene.meshes) == 1
+    assert all(o.source_mesh is not None and o.source_mesh.is_file() for o in scene.objects)

@@ -37,10 +37,11 @@ def failed_load_keeps_the_scene(v: Viewer, tmp: Path) -> None:
     v.load(tmp / "missing.toml")
     assert v.state.scene is before and "missing.toml" in v.state.error
     # A good scene then loads, replacing it, and the error clears.
-    v._dropped.append(str(DEFAULT_SCENE))
+    courtyard = ROOT / "assets" / "courtyard" / "scene.toml"
+    v._dropped.append(str(courtyard))
     _frames(v)
     assert v.state.scene is not before and v.state.error == ""
-    assert len(v.renderer.last_warps) == 2
+    assert v.state.scene_path == courtyard and len(v.renderer.last_warps) == 2
 
 
 def minimised_window_waits(v: Viewer, tmp: Path) -> None:

@@ -126,10 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="offset",
         help=f"rendering method (default offset). {methods}",
     )
-    r.add_argument("--eye", type=_vec3, metavar="X,Y,Z", help="eye position (default: scene's)")
-    r.add_argument("--target", type=_vec3, metavar="X,Y,Z", help="look-at point")
-    r.add_argument("--up", type=_vec3, metavar="X,Y,Z", help="up vector")
-    r.add_argument("--fov", type=_fov, metavar="DEG", help="vertical field of view in degrees")
+    _view_options(r)
     r.add_argument(
         "--depth-out",
         type=Path,
@@ -147,6 +144,44 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="use the paper's quantised-depth tables (exact for 8-bit depth)",
     )
+
+    c = sub.add_parser(
+        "compare",
+        help="measure one method against another (the ground truth) in one view",
+        description="Render the same view with two methods and print colour RMSE and PSNR "
+        "(over the union of coverage), depth RMSE (where both have surface), silhouette "
+        "mismatch (symmetric difference over union) and the hole count; optionally write a "
+        "heat map of the per-pixel difference.",
+    )
+    c.add_argument("scene", type=Path, help="scene file")
+    c.add_argument(
+        "--method",
+        choices=list(METHOD_HELP),
+        default="offset",
+        help="the method measured (default offset)",
+    )
+    c.add_argument(
+        "--vs",
+        choices=list(METHOD_HELP),
+        default="mesh",
+        help="the reference (default mesh, the polygon ground truth)",
+    )
+    c.add_argument(
+        "--mode",
+        choices=list(MODE_HELP),
+        default="color",
+        help="shading mode (default color: geometry and resampling alone)",
+    )
+    c.add_argument("--size", type=_size, default=(512, 512), metavar="WxH", help="image size")
+    _view_options(c)
+    c.add_argument(
+        "--out",
+        type=Path,
+        metavar="HEATMAP.png",
+        help="write a heat map: colour difference black→red→yellow→white, "
+        "silhouette mismatch cyan (method only) and blue (reference only)",
+    )
+    c.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
 
     bk = sub.add_parser(
         "bake",
@@ -184,6 +219,22 @@ def build_parser() -> argparse.ArgumentParser:
     bp.add_argument("--size", type=int, default=256, metavar="N", help="face size (default 256)")
     bp.add_argument("--runs", type=int, default=50, help="timed runs (default 50)")
     bp.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
+    bo = bsub.add_parser(
+        "object",
+        help="time pre-warp + upload of a relief object",
+        description="Median CPU pre-warp + upload per frame of an object seen "
+        "from a corner direction (three faces), and the enlarged canvases' "
+        "size against the faces' textures.",
+    )
+    bo.add_argument(
+        "scene",
+        type=Path,
+        nargs="?",
+        default=None,
+        help="a scene with one object (default: the bundled blob)",
+    )
+    bo.add_argument("--runs", type=int, default=30, help="timed frames (default 30)")
+    bo.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
 
     v = sub.add_parser(
         "view",
@@ -236,6 +287,13 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _view_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--eye", type=_vec3, metavar="X,Y,Z", help="eye position (default: scene's)")
+    p.add_argument("--target", type=_vec3, metavar="X,Y,Z", help="look-at point")
+    p.add_argument("--up", type=_vec3, metavar="X,Y,Z", help="up vector")
+    p.add_argument("--fov", type=_fov, metavar="DEG", help="vertical field of view in degrees")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args_list = _join_negative_vectors(list(sys.argv[1:] if argv is None else argv))
     try:
@@ -246,6 +304,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cmd_bench(args)
         if args.command == "bake":
             return cmd_bake(args)
+        if args.command == "compare":
+            return cmd_compare(args)
         if args.command == "view":
             return cmd_view(args)
     except InputError as e:
@@ -268,24 +328,10 @@ def _check_output(path: Path, option: str) -> None:
         raise InputError(f"{option} {path}", f"cannot write images with suffix {path.suffix!r}")
 
 
-def cmd_render(args: Any) -> int:
-    from relief_core.camera import default_camera_spec, default_light, make_camera
-    from relief_core.imageio import write_image
-    from relief_core.render import (
-        NoGLError,
-        OffscreenTarget,
-        Renderer,
-        RenderSettings,
-        create_context,
-        render_frame,
-    )
+def _scene_and_camera(args: Any):  # type: ignore[no-untyped-def]
+    from relief_core.camera import default_camera_spec, make_camera
     from relief_core.scene import CameraSpec, check_camera, load_scene
 
-    _check_output(args.out, "--out")
-    if args.depth_out is not None:
-        _check_output(args.depth_out, "--depth-out")
-        if args.depth_out.suffix.lower() != ".exr":
-            raise InputError(f"--depth-out {args.depth_out}", "must be an .exr file (float32)")
     scene = load_scene(args.scene)
     spec = default_camera_spec(scene)
     spec = CameraSpec(
@@ -295,6 +341,66 @@ def cmd_render(args: Any) -> int:
         fov=spec.fov if args.fov is None else args.fov,
     )
     check_camera(spec.eye, spec.target, spec.up, lambda k, w: InputError(f"--{k}", w))
+    return scene, make_camera(spec, *args.size)
+
+
+def cmd_compare(args: Any) -> int:
+    from relief_core.camera import default_light
+    from relief_core.imageio import write_image
+    from relief_core.metrics import compare, heatmap
+    from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
+    from relief_core.render import render_frame as frame_of
+
+    if args.out is not None:
+        _check_output(args.out, "--out")
+    scene, camera = _scene_and_camera(args)
+    ctx = create_context()
+    renderer = Renderer(ctx)
+    renderer.set_scene(scene)
+    target = OffscreenTarget(ctx, camera.width, camera.height)
+    frames = [
+        frame_of(
+            renderer,
+            target,
+            camera,
+            default_light(scene),
+            RenderSettings(mode=args.mode, method=m),
+            scene.background,
+        )
+        for m in (args.method, args.vs)
+    ]
+    a, b = frames
+    result = compare(a.color, a.eye_depth, b.color, b.eye_depth)
+    print(
+        f"{args.method} vs {args.vs} ({args.mode}, {camera.width}x{camera.height}): {result.line()}"
+    )
+    if args.out is not None:
+        write_image(args.out, heatmap(a.color, a.eye_depth, b.color, b.eye_depth))
+    if args.json is not None:
+        _write_json(
+            args.json, {"method": args.method, "vs": args.vs, "mode": args.mode, **result.as_json()}
+        )
+    return 0
+
+
+def cmd_render(args: Any) -> int:
+    from relief_core.camera import default_light
+    from relief_core.imageio import write_image
+    from relief_core.render import (
+        NoGLError,
+        OffscreenTarget,
+        Renderer,
+        RenderSettings,
+        create_context,
+        render_frame,
+    )
+
+    _check_output(args.out, "--out")
+    if args.depth_out is not None:
+        _check_output(args.depth_out, "--depth-out")
+        if args.depth_out.suffix.lower() != ".exr":
+            raise InputError(f"--depth-out {args.depth_out}", "must be an .exr file (float32)")
+    scene, camera = _scene_and_camera(args)
     width, height = args.size
     try:
         ctx = create_context()
@@ -304,7 +410,6 @@ def cmd_render(args: Any) -> int:
     renderer = Renderer(ctx)
     renderer.set_scene(scene)
     target = OffscreenTarget(ctx, width, height)
-    camera = make_camera(spec, width, height)
     settings = RenderSettings(
         mode=args.mode, method=args.method, join_threshold=args.threshold, depth_tables=args.tables
     )
@@ -354,7 +459,20 @@ def cmd_bake(args: Any) -> int:
 
 
 def cmd_bench(args: Any) -> int:
-    from relief_core.bench import bench_prewarp
+    from relief_core.bench import bench_object, bench_prewarp
+
+    if args.bench == "object":
+        scene = args.scene or DEFAULT_SCENE.parent.parent / "objects" / "blob" / "object.toml"
+        o = bench_object(scene, args.runs)
+        print(
+            f"object {scene}: {o.faces} faces, pre-warp + upload {o.ms:.3f} ms median of "
+            f"{args.runs} (pre-warp {o.prewarp_ms:.3f}, upload {o.upload_ms:.3f}); canvases "
+            f"{o.canvas_texels} texels = {o.canvas_texels / o.texture_texels:.2f}x the three "
+            "faces' textures"
+        )
+        if args.json is not None:
+            _write_json(args.json, o.as_json())
+        return 0
 
     if args.bench == "prewarp":
         if not 1 <= args.size <= 8192:

@@ -162,15 +162,18 @@ def _draw_relief_controls(state: ViewerState) -> None:
     imgui.same_line()
     if imgui.radio_button("quantised-depth tables", s.depth_tables):
         s.depth_tables = True
-    for i, r in enumerate(state.scene.reliefs):
-        shown = i not in s.hidden
-        changed, shown = imgui.checkbox(f"{r.name}##relief{i}", shown)
+    # One checkbox per relief quad and per object (all six of its faces), in the renderer's
+    # order: the quads, then each object's faces.
+    groups = [(r.name, [i]) for i, r in enumerate(state.scene.reliefs)]
+    start = len(state.scene.reliefs)
+    for k, o in enumerate(state.scene.objects):
+        groups.append((o.name, list(range(start + 6 * k, start + 6 * k + 6))))
+    for g, (name, indices) in enumerate(groups):
+        shown = not set(indices) <= s.hidden
+        changed, shown = imgui.checkbox(f"{name}##show{g}", shown)
         if changed:
-            if shown:
-                s.hidden.discard(i)
-            else:
-                s.hidden.add(i)
-        if i % 3 != 2 and i != len(state.scene.reliefs) - 1:
+            s.hidden = (s.hidden - set(indices)) if shown else (s.hidden | set(indices))
+        if g % 3 != 2 and g != len(groups) - 1:
             imgui.same_line()
 
 
@@ -236,7 +239,7 @@ def _draw_scene_controls(state: ViewerState, act: Actions) -> Actions:
 def _draw_method_view(
     state: ViewerState, images: list[tuple[str, object, tuple[int, int]]]
 ) -> None:
-    names = [r.name for r in state.scene.reliefs]
+    names = [r.name for r in state.scene.all_reliefs()]
     state.method_view_relief = min(state.method_view_relief, len(names) - 1)
     _, state.method_view_relief = imgui.combo("relief", state.method_view_relief, names)
     if not images:

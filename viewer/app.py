@@ -133,7 +133,8 @@ class Viewer:
             scene=scene,
             scene_path=path,
             settings=old.settings if old else RenderSettings(),
-            bundled=sorted(ASSETS.glob("*/scene.toml")),
+            bundled=sorted(ASSETS.glob("*/scene.toml"))
+            + sorted(ASSETS.glob("objects/*/object.toml")),
         )
         state.settings.hidden = set()
         state.set_light(default_light(scene))

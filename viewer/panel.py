@@ -221,7 +221,9 @@ def _draw_scene_controls(state: ViewerState, act: Actions) -> Actions:
         act.screenshot = True
     _remember(state, "screenshot")
     for p in state.bundled:
-        if imgui.selectable(f"{p.parent.name}/{p.name}", p == state.scene_path)[0]:
+        if imgui.selectable(f"{p.parent.name}/{p.name}", p.resolve() == state.scene_path.resolve())[
+            0
+        ]:
             act.load = p
     _, state.path_input = imgui.input_text("##path", state.path_input)
     imgui.same_line()

@@ -231,13 +231,21 @@ class Prewarper:
     """
 
     def __init__(self, padded: np.ndarray, dch: int, planes: list[list[int]]) -> None:
-        self.samples = np.ascontiguousarray(padded, dtype=np.float32)
+        h2, w2, self.channels = padded.shape
+        # Only rows and columns holding a valid sample are walked: empty texels (an object
+        # face's background) never write, so cropping them away changes nothing but time.
+        valid = padded[:, :, dch] >= 0.0
+        rows, cols = np.nonzero(valid.any(axis=1))[0], np.nonzero(valid.any(axis=0))[0]
+        if rows.size == 0:
+            rows = cols = np.array([0])
+        self._rows = slice(int(rows[0]), int(rows[-1]) + 1)
+        self._cols = slice(int(cols[0]), int(cols[-1]) + 1)
+        self.samples = np.ascontiguousarray(padded[self._rows, self._cols], dtype=np.float32)
         self._samples_t: np.ndarray | None = None  # columns-first copy, made when first needed
-        h2, w2, self.channels = self.samples.shape
         self.dch = dch
         self.planes = planes
-        self.xs = padded_positions(w2 - 2)
-        self.ys = padded_positions(h2 - 2)
+        self.xs = padded_positions(w2 - 2)[self._cols]
+        self.ys = padded_positions(h2 - 2)[self._rows]
         self._inter = np.empty((0, 0, 0), np.float32)
         self._buf = np.empty(0, np.float32)
         counts = [len(p) for p in planes]
@@ -272,18 +280,19 @@ class Prewarper:
             transposed = float(np.max(np.abs(fw.ax))) > float(np.max(np.abs(fw.ay)))
         else:
             transposed = order == "columns"
+        ax, ay = fw.ax[self._cols], fw.ay[self._rows]
+        # The sheets' split within the crop: samples left of (above) the epipole stay a prefix.
+        sign = 1.0 if fw.k3 >= 0.0 else -1.0
+        split_x = int(np.count_nonzero(ax * sign > 0.0))
+        split_y = int(np.count_nonzero(ay * sign > 0.0))
         if transposed:
             if self._samples_t is None:
                 self._samples_t = np.ascontiguousarray(self.samples.transpose(1, 0, 2))
-            samples, first, second = (
-                self._samples_t,
-                (self.ys, fw.ay, cv.oy),
-                (self.xs, fw.ax, cv.ox),
-            )
-            splits, lines, length = (fw.split_y, fw.split_x), cv.height, cv.width
+            samples, first, second = self._samples_t, (self.ys, ay, cv.oy), (self.xs, ax, cv.ox)
+            splits, lines, length = (split_y, split_x), cv.height, cv.width
         else:
-            samples, first, second = self.samples, (self.xs, fw.ax, cv.ox), (self.ys, fw.ay, cv.oy)
-            splits, lines, length = (fw.split_x, fw.split_y), cv.width, cv.height
+            samples, first, second = self.samples, (self.xs, ax, cv.ox), (self.ys, ay, cv.oy)
+            splits, lines, length = (split_x, split_y), cv.width, cv.height
         n1, c = samples.shape[0], self.channels
         if self._inter.shape[:2] != (n1, lines):
             self._inter = np.empty((n1, lines, c + 2), np.float32)

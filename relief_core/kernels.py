@@ -26,7 +26,7 @@ from relief_core.prewarp import DENOMINATOR_EPS, FaceWarp, padded_positions
 # Pass 2 walks this many canvas columns at a time, copied into a cache-resident
 # transposed block, so both passes run the same walker over contiguous lines.
 _BUNDLE = 32
-_JIT = {"cache": True, "error_model": "numpy"}
+_JIT = {"cache": True, "error_model": "numpy", "fastmath": {"contract", "arcp", "nsz"}}
 
 
 @njit(inline="always", **_JIT)

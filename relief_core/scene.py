@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from relief_core.errors import InputError
-from relief_core.imageio import read_image
+from relief_core.imageio import Image, read_image
 from relief_core.meshes import Mesh, load_mesh
 
 Vec3 = np.ndarray  # float64, shape (3,)
@@ -301,18 +301,9 @@ def _face(folder: Path, face: str, center: Vec3, size: Vec3, slope: float, name:
         ),
         folder / f"{face}_depth.png",
     )
-    color_img = read_image(folder / f"{face}_color.png")
-    depth_img = read_image(depth_file)
+    color_img, depth_img, depth = _read_maps(folder / f"{face}_color.png", depth_file)
     px = color_img.pixels
     mask = px[:, :, 3] > 0.5 if px.shape[2] == 4 else None  # alpha: which texels hold surface
-    depth = np.ascontiguousarray(depth_img.pixels[:, :, 0])
-    if px.shape[:2] != depth.shape:
-        raise InputError(
-            str(depth_file),
-            f"depth is {depth.shape[1]}x{depth.shape[0]} but "
-            f"the colour is {px.shape[1]}x{px.shape[0]}: they must match",
-        )
-    check_depth(depth, str(depth_file))
     normal = None
     nfile = folder / f"{face}_normal.png"
     if nfile.is_file():
@@ -462,17 +453,8 @@ def _relief(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> Relief:
     if not isinstance(name, str):
         raise ctx.err(where + "name", f"expected a string, got {name!r}")
 
-    color_img = read_image(files["color"])
-    depth_img = read_image(files["depth"])
+    color_img, depth_img, depth = _read_maps(files["color"], files["depth"])
     color = _rgb(color_img.pixels)
-    depth = np.ascontiguousarray(depth_img.pixels[:, :, 0])
-    if color.shape[:2] != depth.shape:
-        raise InputError(
-            str(files["depth"]),
-            f"depth is {depth.shape[1]}x{depth.shape[0]} but colour "
-            f"{files['color'].name} is {color.shape[1]}x{color.shape[0]}: they must match",
-        )
-    check_depth(depth, str(files["depth"]))
     normal = None
     if "normal" in files:
         nimg = read_image(files["normal"])
@@ -503,6 +485,22 @@ def _rgb(px: np.ndarray) -> np.ndarray:
     c = px.shape[2]
     rgb = np.repeat(px[:, :, :1], 3, axis=2) if c < 3 else px[:, :, :3]
     return np.ascontiguousarray(rgb, dtype=np.float32)
+
+
+def _read_maps(color_file: Path, depth_file: Path) -> tuple[Image, Image, np.ndarray]:
+    """A relief's colour and depth images, checked: the same size, depth in [0, 1]."""
+    color_img = read_image(color_file)
+    depth_img = read_image(depth_file)
+    depth = np.ascontiguousarray(depth_img.pixels[:, :, 0])
+    ch, cw = color_img.pixels.shape[:2]
+    if (ch, cw) != depth.shape:
+        raise InputError(
+            str(depth_file),
+            f"depth is {depth.shape[1]}x{depth.shape[0]} but colour "
+            f"{color_file.name} is {cw}x{ch}: they must match",
+        )
+    check_depth(depth, str(depth_file))
+    return color_img, depth_img, depth
 
 
 def check_depth(depth: np.ndarray, where: str) -> None:

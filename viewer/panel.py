@@ -112,24 +112,8 @@ def draw_panel(
     _remember(state, "window")
     imgui.text(f"{state.fps:5.1f} fps   {state.scene_path.name}")
     s = state.settings
-    imgui.separator_text("Shading mode")
-    for m in MODES:
-        if imgui.radio_button(m, s.mode == m):
-            s.mode = m
-        _remember(state, f"mode:{m}")
-        if imgui.is_item_hovered():
-            imgui.set_tooltip(MODE_HELP[m])
-        imgui.same_line()
-    imgui.new_line()
-    imgui.separator_text("Method")
-    for m in METHODS:
-        if imgui.radio_button(m, s.method == m):
-            s.method = m
-        _remember(state, f"method:{m}")
-        if imgui.is_item_hovered():
-            imgui.set_tooltip(METHOD_HELP[m])
-        imgui.same_line()
-    imgui.new_line()
+    s.mode = _radio_group(state, "Shading mode", "mode", MODES, MODE_HELP, s.mode)
+    s.method = _radio_group(state, "Method", "method", METHODS, METHOD_HELP, s.method)
     _draw_relief_controls(state)
     _draw_light_controls(state)
     _draw_timings(state)
@@ -143,6 +127,27 @@ def draw_panel(
     imgui.text_wrapped(HELP)
     imgui.end()
     return act
+
+
+def _radio_group(
+    state: ViewerState,
+    title: str,
+    key: str,
+    options: tuple[str, ...],
+    help_text: dict[str, str],
+    current: str,
+) -> str:
+    """One line of radio buttons with tooltips; returns the choice."""
+    imgui.separator_text(title)
+    for m in options:
+        if imgui.radio_button(m, current == m):
+            current = m
+        _remember(state, f"{key}:{m}")
+        if imgui.is_item_hovered():
+            imgui.set_tooltip(help_text[m])
+        imgui.same_line()
+    imgui.new_line()
+    return current
 
 
 def _draw_relief_controls(state: ViewerState) -> None:

@@ -136,7 +136,7 @@ class Renderer:
         self._mesh_pass = MeshPass(ctx)
         self._meshes: list[MeshGPU] = []  # the scene's [[mesh]] geometry, drawn by every method
         self._truth: list[MeshGPU] | None = None  # the `mesh` method's, built on first use
-        self._truth_sources: list[tuple[Mesh, bool]] = []
+        self._truth_scene: Scene | None = None
         # The last frame's pre-warps, for whoever wants to look at them (the viewer).
         self.last_warps: list[tuple[int, FaceWarp, Warped]] = []
 
@@ -154,10 +154,7 @@ class Renderer:
         for m in self._meshes:
             m.release()
         self._meshes = [self._mesh_pass.upload(item.mesh) for item in scene.meshes]
-        self._truth_sources = [(heightfield_mesh(r), r.color_is_linear) for r in scene.reliefs]
-        self._truth_sources += [
-            (m, False) for m in map(object_truth_mesh, scene.objects) if m is not None
-        ]
+        self._truth_scene = scene
 
     def _release_truth(self) -> None:
         for m in self._truth or []:
@@ -165,8 +162,18 @@ class Renderer:
         self._truth = None
 
     def _ground_truth(self) -> list[MeshGPU]:
+        """The `mesh` method's geometry, built the first time that method draws."""
         if self._truth is None:
-            self._truth = [self._mesh_pass.upload(m, lin) for m, lin in self._truth_sources]
+            scene = self._truth_scene
+            sources = (
+                [(heightfield_mesh(r), r.color_is_linear) for r in scene.reliefs] if scene else []
+            )
+            sources += [
+                (m, False)
+                for m in map(object_truth_mesh, scene.objects if scene else [])
+                if m is not None
+            ]
+            self._truth = [self._mesh_pass.upload(m, lin) for m, lin in sources]
         return self._truth
 
     def relief_gpu(self, index: int) -> _ReliefGPU:
@@ -191,44 +198,40 @@ class Renderer:
         rot = view[:3, :3]
 
         # 1. Which reliefs face the eye, and their pre-warp for this eye.
-        faces: list[tuple[_ReliefGPU, Relief, FaceWarp]] = []
+        faces: list[tuple[int, _ReliefGPU, Relief, FaceWarp]] = []
         for i, gpu in enumerate(self._reliefs if settings.method != "mesh" else []):
             if i in settings.hidden:
                 continue
             relief = gpu.relief
             if settings.depth_scale != 1.0:
-                relief = dataclasses.replace(
+                scaled = dataclasses.replace(
                     relief, depth_axis=relief.depth_axis * settings.depth_scale
                 )
+                scaled.__dict__["_extent"] = relief.extent()  # d itself is unchanged
+                relief = scaled
             fw = face_warp(relief, camera.eye)
             if fw is None or _edge_on(relief, camera.eye):
                 stats.culled += 1
                 continue
-            faces.append((gpu, relief, fw))
+            faces.append((i, gpu, relief, fw))
 
         # 2. CPU pre-warp of each visible face into its canvas (offset map or image).
         t0 = time.perf_counter()
         warped: list[Warped] = []
-        for gpu, relief, fw in faces:
-            thr = (
-                relief.join_threshold
-                if settings.join_threshold is None
-                else settings.join_threshold
-            )
+        for _, gpu, relief, fw in faces:
             table = depth_table(fw.k3) if settings.depth_tables else None
-            planes = gpu.prewarper(settings.method).run(fw, thr, table)
-            warped.append(planes)
+            warped.append(
+                gpu.prewarper(settings.method).run(fw, _threshold(relief, settings), table)
+            )
             stats.canvas_texels += fw.canvas.width * fw.canvas.height
         t1 = time.perf_counter()
 
         # 3. Upload.
-        for (gpu, _, _), result in zip(faces, warped, strict=True):
+        for (_, gpu, _, _), result in zip(faces, warped, strict=True):
             for tex, data in zip(gpu.planes[settings.method], result.planes, strict=True):
                 tex.write(data)
         t2 = time.perf_counter()
-        self.last_warps = [
-            (self._reliefs.index(g), fw, p) for (g, _, fw), p in zip(faces, warped, strict=True)
-        ]
+        self.last_warps = [(i, fw, w) for (i, _, _, fw), w in zip(faces, warped, strict=True)]
 
         # 4. Draw each face's canvas quad; the fragment shader does the rest. Polygons share
         # the depth buffer: the scene's meshes always, the ground truth for method `mesh`.
@@ -246,20 +249,8 @@ class Renderer:
                 light.color,
                 light.ambient,
             )
-        if settings.method == "mesh":
-            self.ctx.finish()
-            t3 = time.perf_counter()
-            stats.upload_ms, stats.draw_ms = (t2 - t1) * 1e3, (t3 - t2) * 1e3
-            return stats
-        prog = self._programs[settings.method]
-        prog["u_proj"].write(proj.T.astype("f4").tobytes())
-        _set(prog, "u_mode", MODES.index(settings.mode))
-        _set(prog, "u_light_eye", tuple(rot @ light.direction))
-        _set(prog, "u_light_color", tuple(light.color))
-        _set(prog, "u_ambient", light.ambient)
-        for (gpu, relief, fw), result in zip(faces, warped, strict=True):
-            _set(prog, "u_transposed", result.transposed)
-            self._draw_face(prog, settings, gpu, relief, fw, camera, rot)
+        if faces:
+            self._draw_faces(faces, warped, settings, camera, light, proj, rot)
         self.ctx.finish()
         t3 = time.perf_counter()
         stats.prewarp_ms = (t1 - t0) * 1e3
@@ -267,6 +258,26 @@ class Renderer:
         stats.draw_ms = (t3 - t2) * 1e3
         stats.faces = len(faces)
         return stats
+
+    def _draw_faces(
+        self,
+        faces: list[tuple[int, _ReliefGPU, Relief, FaceWarp]],
+        warped: list[Warped],
+        settings: RenderSettings,
+        camera: Camera,
+        light: Light,
+        proj: np.ndarray,
+        rot: np.ndarray,
+    ) -> None:
+        prog = self._programs[settings.method]
+        prog["u_proj"].write(proj.T.astype("f4").tobytes())
+        _set(prog, "u_mode", MODES.index(settings.mode))
+        _set(prog, "u_light_eye", tuple(rot @ light.direction))
+        _set(prog, "u_light_color", tuple(light.color))
+        _set(prog, "u_ambient", light.ambient)
+        for (_, gpu, relief, fw), result in zip(faces, warped, strict=True):
+            _set(prog, "u_transposed", result.transposed)
+            self._draw_face(prog, settings, gpu, relief, fw, camera, rot)
 
     def _draw_face(
         self,
@@ -296,7 +307,7 @@ class Renderer:
         self._vbo.write(np.array(corners, dtype="f4").tobytes())
         n = np.cross(u, v)
         n = -n * math.copysign(1.0, float(np.dot(n, d))) / np.linalg.norm(n)
-        thr = relief.join_threshold if settings.join_threshold is None else settings.join_threshold
+        thr = _threshold(relief, settings)
         _set(prog, "u_normal_eye", tuple(n))
         _set(prog, "u_canvas_size", (cv.width, cv.height))
         _set(prog, "u_threshold", min(thr, _BIG))
@@ -332,7 +343,7 @@ class Renderer:
         half_diag = math.atan(
             math.tan(math.radians(camera.fov) / 2.0) * math.hypot(1.0, camera.aspect)
         )
-        for _, relief, fw in faces:
+        for _, _, relief, fw in faces:
             pts = relief.corners()
             far = max(far, float(np.max((pts - camera.eye) @ fwd)))
             x0, y0, x1, y1 = fw.canvas.extent()
@@ -359,6 +370,11 @@ class Renderer:
         far = max(far * 1.01, 1e-6)
         near = min(max(near * 0.5, far * 1e-6), far * 0.5)
         return near, far
+
+
+def _threshold(relief: Relief, settings: RenderSettings) -> float:
+    """The joining threshold in force: the viewer's override, else the relief's own."""
+    return relief.join_threshold if settings.join_threshold is None else settings.join_threshold
 
 
 def _set(prog: moderngl.Program, name: str, value: object) -> None:

@@ -209,3 +209,16 @@ def test_method_view_shows_the_frames_prewarp(gl_ctx, default_scene, method) -> 
     mv.release()
     target.release()
     r.release()
+
+
+def test_depth_scale_is_a_deeper_relief(gl_ctx) -> None:  # type: ignore[no-untyped-def]
+    """The viewer's depth-scale control renders what a relief with a scaled depth_axis does."""
+    base = make_relief(bumpy_depth(48, 40), d=(0, 0, -0.15))
+    deeper = make_relief(bumpy_depth(48, 40), d=(0, 0, -0.3))
+    camera = cam((0.6, -2.0, 0.9))
+    a = draw(gl_ctx, [base], camera, depth_scale=2.0)
+    b = draw(gl_ctx, [deeper], camera)
+    c = draw(gl_ctx, [base], camera)
+    assert np.array_equal(a.color, b.color)
+    assert np.array_equal(np.isfinite(a.eye_depth), np.isfinite(b.eye_depth))
+    assert psnr(a.color, c.color) < 35  # and it does change the picture

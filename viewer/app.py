@@ -304,7 +304,8 @@ class Viewer:
         stats = self.renderer.render(camera, st.light, st.settings)
         self.gui.render(imgui.get_draw_data(), screen)
         st.timings.add(now, stats.prewarp_ms, stats.upload_ms, stats.draw_ms, dt * 1e3)
-        st.fps = 0.9 * st.fps + 0.1 / max(dt, 1e-6) if st.fps else 1.0 / max(dt, 1e-6)
+        recent = list(st.timings.frame)[-30:]  # the median of recent frames: steady, honest
+        st.fps = 1000.0 / max(float(np.median(recent)), 1e-6)
         if self._want_screenshot or act.screenshot:
             self._want_screenshot = False
             self.save_screenshot()

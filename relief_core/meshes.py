@@ -26,12 +26,12 @@ class Mesh:
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return self.vertices.min(axis=0), self.vertices.max(axis=0)
 
-    def transformed(self, scale: np.ndarray, offset: np.ndarray) -> Mesh:
-        """v → v·scale + offset (an axis-aligned scaling), normals kept unit and consistent."""
-        n = self.normals / np.where(scale == 0, 1.0, scale)
+    def transformed(self, matrix: np.ndarray, offset: np.ndarray) -> Mesh:
+        """v → matrix·v + offset; normals by the inverse transpose, kept unit."""
+        n = self.normals @ np.linalg.inv(matrix)
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
         return Mesh(
-            self.vertices * scale + offset,
+            self.vertices @ matrix.T + offset,
             self.faces,
             n.astype(np.float32),
             self.colors,

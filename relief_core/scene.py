@@ -118,6 +118,7 @@ class BoxObject:
     center: Vec3
     size: Vec3
     faces: list[Relief]  # in FACES order
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))  # box → world, about center
     source_mesh: Path | None = None  # what it was baked from: the `mesh` ground truth
     baked_center: Vec3 | None = None  # where that mesh's box was when baked
     baked_size: Vec3 | None = None
@@ -156,7 +157,7 @@ _TOP_KEYS = {"camera", "light", "environment", "render", "relief", "object", "me
 _NOT_YET = {
     "environment": "[environment] is not supported yet in this version",
 }
-_OBJECT_KEYS = {"textures", "center", "size", "name", "mesh", "join_slope"}
+_OBJECT_KEYS = {"textures", "center", "size", "rotation", "name", "mesh", "join_slope"}
 _MESH_KEYS = {"file", "name"}
 # Object faces hold real discontinuities: neighbours whose depth differs by more than this
 # many texel widths (a slope steeper than ~72°) are not joined.
@@ -269,8 +270,11 @@ def _object(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> BoxObject:
         if slope <= 0:
             raise ctx.err(where + "join_slope", f"must be > 0, got {slope}")
     name = t.get("name", folder.resolve().name)
-    faces = [_face(folder, f, center, size, slope, f"{name}.{f}") for f in FACES]
-    obj = BoxObject(name=str(name), center=center, size=size, faces=faces)
+    rotation = np.eye(3)
+    if "rotation" in t:
+        rotation = rotation_xyz(_vec3(ctx, t["rotation"], where + "rotation"))
+    faces = [_face(folder, f, center, size, rotation, slope, f"{name}.{f}") for f in FACES]
+    obj = BoxObject(name=str(name), center=center, size=size, faces=faces, rotation=rotation)
     # Where the bake put the source mesh: this table's own keys or the folder's object.toml.
     meta = t if "mesh" in t else _folder_meta(folder)
     if meta is not None and "mesh" in meta:
@@ -292,7 +296,18 @@ def _folder_meta(folder: Path) -> dict[str, Any] | None:
     return objs[0] if objs and isinstance(objs[0], dict) else None
 
 
-def _face(folder: Path, face: str, center: Vec3, size: Vec3, slope: float, name: str) -> Relief:
+def rotation_xyz(degrees: Vec3) -> np.ndarray:
+    """Rotation about x, then y, then z (degrees), as a matrix."""
+    ax, ay, az = np.radians(degrees)
+    rx = np.array([[1, 0, 0], [0, np.cos(ax), -np.sin(ax)], [0, np.sin(ax), np.cos(ax)]])
+    ry = np.array([[np.cos(ay), 0, np.sin(ay)], [0, 1, 0], [-np.sin(ay), 0, np.cos(ay)]])
+    rz = np.array([[np.cos(az), -np.sin(az), 0], [np.sin(az), np.cos(az), 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def _face(
+    folder: Path, face: str, center: Vec3, size: Vec3, rotation: np.ndarray, slope: float, name: str
+) -> Relief:
     depth_file = next(
         (
             folder / f"{face}_depth{ext}"
@@ -308,7 +323,8 @@ def _face(folder: Path, face: str, center: Vec3, size: Vec3, slope: float, name:
     nfile = folder / f"{face}_normal.png"
     if nfile.is_file():
         normal = np.ascontiguousarray(read_image(nfile).pixels[:, :, :3])
-    o, u, v, d = box_face_axes(center, size, face)
+    o, u, v, d = box_face_axes(np.zeros(3), size, face)
+    o, u, v, d = center + rotation @ o, rotation @ u, rotation @ v, rotation @ d
     h, w = depth.shape
     color = _rgb(px) if mask is None else spread_into_empty(_rgb(px), mask)
     texel = min(np.linalg.norm(u) / w, np.linalg.norm(v) / h)

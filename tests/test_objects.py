@@ -243,3 +243,29 @@ def test_mesh_depth_is_analytic(tmp_path: Path) -> None:
     assert got.mean() > 0.3
     rel = np.abs(frame.eye_depth[got] - truth[got]) / truth[got]
     assert rel.max() <= 1e-4
+
+
+def test_rotated_object_matches_its_rotated_mesh(tmp_path: Path) -> None:
+    """rotation = [rx, ry, rz] turns the box and its faces about the centre; the ground-truth
+    mesh is turned the same way, and the two agree (and differ from the unturned box)."""
+    box = trimesh.creation.box(extents=(0.9, 0.5, 0.35))
+    box.visual.vertex_colors = np.tile([70, 160, 210, 255], (len(box.vertices), 1))
+    box.export(tmp_path / "b.ply")
+    bake(tmp_path / "b.ply", tmp_path / "baked", 128, progress=False)
+    for name, rot in (("turned", "[20.0, 10.0, 35.0]"), ("straight", "[0.0, 0.0, 0.0]")):
+        (tmp_path / f"{name}.toml").write_text(
+            f'[[object]]\ntextures = "baked"\ncenter = [0.2, -0.1, 0.4]\nsize = [0.9, 0.5, 0.35]\n'
+            f"rotation = {rot}\n",
+            encoding="utf-8",
+        )
+    turned, straight = load_scene(tmp_path / "turned.toml"), load_scene(tmp_path / "straight.toml")
+    texel = 0.9 / 128
+    for eye in ((1.6, -1.2, 1.3), (-1.0, -1.5, 0.9), (0.4, 1.4, 1.8)):
+        cam = _cam(eye, target=(0.2, -0.1, 0.4), n=256)
+        relief, mesh = _frames(turned, cam)
+        (other,) = _frames(straight, cam, methods=("offset",))
+        a, b, c = (np.isfinite(f.eye_depth) for f in (relief, mesh, other))
+        assert np.sum(a ^ b) / np.sum(a | b) <= 0.02
+        both = a & b
+        assert np.sqrt(np.mean((relief.eye_depth[both] - mesh.eye_depth[both]) ** 2)) <= texel
+        assert np.sum(c ^ b) / np.sum(c | b) > 0.1  # without the turn it is another box

@@ -397,8 +397,9 @@ def object_truth_mesh(obj: BoxObject) -> Mesh | None:
 
     mesh = load_mesh(obj.source_mesh)
     assert obj.baked_center is not None and obj.baked_size is not None
-    scale = obj.size / obj.baked_size
-    return mesh.transformed(scale, obj.center - obj.baked_center * scale)
+    # Baked box → unit-free box coordinates → the object's box, turned by its rotation.
+    m = obj.rotation @ np.diag(obj.size / obj.baked_size)
+    return mesh.transformed(m, obj.center - m @ obj.baked_center)
 
 
 def _edge_on(relief: Relief, eye: np.ndarray) -> bool:

@@ -164,6 +164,30 @@ def _bad_cases(tmp: Path) -> list[tuple[str, list[str], str]]:
     ]
 
 
+def test_bake_and_compare_bad_input(tmp_path: Path) -> None:
+    (tmp_path / "junk.obj").write_text("not a mesh\n", encoding="utf-8")
+    (tmp_path / "file").write_text("", encoding="utf-8")
+    cases = [
+        (["bake", str(tmp_path / "none.ply"), "--out", str(tmp_path / "o1")], "none.ply"),
+        (["bake", str(tmp_path / "junk.obj"), "--out", str(tmp_path / "o2")], "junk.obj"),
+        (
+            ["bake", str(tmp_path / "junk.obj"), "--out", str(tmp_path / "o3"), "--size", "0"],
+            "--size",
+        ),
+        (["bake", str(tmp_path / "junk.obj"), "--out", str(tmp_path / "file")], "file"),
+        (["compare", str(DEFAULT_SCENE), "--vs", "nothing"], "--vs"),
+        (
+            ["compare", str(DEFAULT_SCENE), "--out", str(tmp_path / "no" / "h.png")],
+            "does not exist",
+        ),
+    ]
+    for argv, word in cases:
+        r = relief(*argv)
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        assert r.returncode == 2 and len(lines) == 1 and word in lines[0], (argv, r.stderr)
+    assert not any((tmp_path / d).exists() for d in ("o1", "o2", "o3"))
+
+
 def test_bad_input_is_one_line_exit_2_no_output(tmp_path: Path) -> None:
     cases = _bad_cases(tmp_path)
     for name, argv, word in cases:

@@ -106,11 +106,11 @@ def bake(
     progress: bool = True,
 ) -> Path:
     """Bake MESH into OUT_DIR; returns the path of OUT_DIR/object.toml."""
-    mesh = load_mesh(mesh_path)
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(str(out_dir), "exists and is not a folder")
     if depth_format not in ("png", "exr"):
         raise InputError("--depth", f"must be png (16-bit) or exr (float), got {depth_format!r}")
+    mesh = load_mesh(mesh_path)
     center, box = bake_box(mesh)
     own_ctx = ctx is None
     if ctx is None:

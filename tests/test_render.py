@@ -222,3 +222,19 @@ def test_depth_scale_is_a_deeper_relief(gl_ctx) -> None:  # type: ignore[no-unty
     assert np.array_equal(a.color, b.color)
     assert np.array_equal(np.isfinite(a.eye_depth), np.isfinite(b.eye_depth))
     assert psnr(a.color, c.color) < 35  # and it does change the picture
+
+
+@pytest.mark.parametrize("method", ["offset", "software"])
+def test_far_from_the_origin_renders_the_same(gl_ctx, method) -> None:  # type: ignore[no-untyped-def]
+    """Everything is computed in float64 relative to the eye before it becomes float32, so a
+    scene moved 1e6 units away renders the picture it renders at the origin."""
+    far = np.array([1e6, -2e6, 5e5])
+    eye, target = np.array([0.5, -2.0, 1.2]), np.zeros(3)
+    here = make_relief(bumpy_depth(64, 48))
+    there = make_relief(bumpy_depth(64, 48), origin=tuple(np.array([-1.0, -1.0, 0.0]) + far))
+    a = draw(gl_ctx, [here], cam(eye, target), method=method)
+    b = draw(gl_ctx, [there], cam(eye + far, target + far), method=method)
+    assert psnr(a.color, b.color) >= 45.0
+    both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
+    assert np.mean(np.isfinite(a.eye_depth) == np.isfinite(b.eye_depth)) >= 0.999
+    assert np.max(np.abs(a.eye_depth[both] - b.eye_depth[both])) <= 1e-4

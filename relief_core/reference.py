@@ -20,8 +20,15 @@ from relief_core.render.programs import program
 from relief_core.scene import Relief
 
 
-def bilinear_depth(depth: np.ndarray, s: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """DESIGN.md's surface depth at (s, t): bilinear between texel centres, clamped at the edges."""
+def bilinear_depth(
+    depth: np.ndarray, s: np.ndarray, t: np.ndarray, mask: np.ndarray | None = None
+) -> np.ndarray:
+    """DESIGN.md's surface depth at (s, t): bilinear between texel centres, clamped at the edges.
+
+    With a mask (an object face), only texels holding surface take part (weights
+    renormalised), and where the nearest texel holds none the result is NaN: no surface."""
+    if mask is not None:
+        return _masked_bilinear(depth, mask, s, t)
     h, w = depth.shape
     x = np.clip(s * w - 0.5, 0.0, w - 1.0)
     y = np.clip((1.0 - t) * h - 0.5, 0.0, h - 1.0)
@@ -33,6 +40,31 @@ def bilinear_depth(depth: np.ndarray, s: np.ndarray, t: np.ndarray) -> np.ndarra
     top = d[y0, x0] * (1 - fx) + d[y0, x1] * fx
     bot = d[y1, x0] * (1 - fx) + d[y1, x1] * fx
     return top * (1 - fy) + bot * fy
+
+
+def _masked_bilinear(
+    depth: np.ndarray, mask: np.ndarray, s: np.ndarray, t: np.ndarray
+) -> np.ndarray:
+    h, w = depth.shape
+    x = np.clip(s * w - 0.5, 0.0, w - 1.0)
+    y = np.clip((1.0 - t) * h - 0.5, 0.0, h - 1.0)
+    x0 = np.minimum(np.floor(x).astype(np.int64), w - 1)
+    y0 = np.minimum(np.floor(y).astype(np.int64), h - 1)
+    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
+    fx, fy = x - x0, y - y0
+    acc = np.zeros_like(x)
+    wsum = np.zeros_like(x)
+    for yy, xx, wt in (
+        (y0, x0, (1 - fx) * (1 - fy)),
+        (y0, x1, fx * (1 - fy)),
+        (y1, x0, (1 - fx) * fy),
+        (y1, x1, fx * fy),
+    ):
+        m = mask[yy, xx]
+        acc += np.where(m, depth[yy, xx] * wt, 0.0)
+        wsum += np.where(m, wt, 0.0)
+    near = mask[np.round(y).astype(np.int64), np.round(x).astype(np.int64)]
+    return np.where(near & (wsum > 0), acc / np.maximum(wsum, 1e-30), np.nan)
 
 
 @dataclass
@@ -120,7 +152,7 @@ def zbuffer_splat(
     ys = -0.5 + (np.arange(h * n) + 0.5) / n
     x, y = np.meshgrid(xs, ys)
     s, t = (x + 0.5) / w, 1.0 - (y + 0.5) / h
-    d = bilinear_depth(relief.depth, s, t)
+    d = bilinear_depth(relief.depth, s, t, relief.mask)
     k3 = fw.k3
     dr = d / (1.0 + k3 * d)
     ax = w * fw.coeffs.k1 - k3 * (x + 0.5)
@@ -132,6 +164,7 @@ def zbuffer_splat(
     row = np.floor(fy + 0.5).astype(np.int64)
     near = np.maximum(np.abs(fx - col), np.abs(fy - row)) <= footprint
     inside = near & (col >= 0) & (col < cv.width) & (row >= 0) & (row < cv.height)
+    inside &= np.isfinite(d)  # no surface where the mask says so
     pix = (row * cv.width + col)[inside]
     order = np.lexsort((d[inside] if nearest else -d[inside], pix))
     pix_sorted = pix[order]

@@ -197,3 +197,23 @@ def test_denominator_at_and_below_zero_is_dropped() -> None:
     assert abs(1 + fw.k3 * 0.5) < 1e-9
     assert np.isfinite(out).all()
     assert (out[:, :, 2][out[:, :, 3] > 0] < 0.5).all()
+
+
+def test_reference_splat_respects_coverage() -> None:
+    """The z-buffered splat of a masked relief (an object face) invents nothing where the
+    mask says there is no surface, and agrees with the warp on what is there."""
+    relief = make_relief(bumpy_depth(40, 40), d=(0, 0, -0.3))
+    relief.mask = np.zeros((40, 40), bool)
+    relief.mask[10:30, 5:25] = True
+    fw = face_warp(relief, np.array([0.9, -1.4, 1.1]))
+    covered, src = zbuffer_splat(relief, fw, supersample=16, footprint=0.1)
+    xs, ys = src[..., 0][covered], src[..., 1][covered]
+    assert covered.any()
+    assert (
+        xs.min() >= 5 - 0.5
+        and xs.max() <= 24 + 0.5
+        and ys.min() >= 10 - 0.5
+        and ys.max() <= 29 + 0.5
+    )
+    out = Prewarper(offset_samples(relief.depth, relief.mask), 2, OFFSET).run(fw, np.inf).plane(0)
+    assert _agreement(out, covered, src, 40) >= 0.99

@@ -153,6 +153,8 @@ def zbuffer_splat(
     x, y = np.meshgrid(xs, ys)
     s, t = (x + 0.5) / w, 1.0 - (y + 0.5) / h
     d = bilinear_depth(relief.depth, s, t, relief.mask)
+    present = np.isfinite(d)  # no surface where the mask says so
+    d = np.where(present, d, 0.0)
     k3 = fw.k3
     dr = d / (1.0 + k3 * d)
     ax = w * fw.coeffs.k1 - k3 * (x + 0.5)
@@ -164,7 +166,7 @@ def zbuffer_splat(
     row = np.floor(fy + 0.5).astype(np.int64)
     near = np.maximum(np.abs(fx - col), np.abs(fy - row)) <= footprint
     inside = near & (col >= 0) & (col < cv.width) & (row >= 0) & (row < cv.height)
-    inside &= np.isfinite(d)  # no surface where the mask says so
+    inside &= present
     pix = (row * cv.width + col)[inside]
     order = np.lexsort((d[inside] if nearest else -d[inside], pix))
     pix_sorted = pix[order]

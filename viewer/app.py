@@ -209,8 +209,10 @@ class Viewer:
         c = self.control
         if glfw.MOUSE_BUTTON_RIGHT in self._drag:
             c.look(dx, dy)
+        elif glfw.MOUSE_BUTTON_LEFT in self._drag and c.mode == "orbit":
+            c.orbit(dx, dy)
         elif glfw.MOUSE_BUTTON_LEFT in self._drag:
-            c.orbit(dx, dy) if c.mode == "orbit" else c.look(dx, dy)
+            c.look(dx, dy)  # in fly mode a left-drag looks around too
         elif glfw.MOUSE_BUTTON_MIDDLE in self._drag:
             c.pan(dx, dy, glfw.get_window_size(self.window)[1])
 

@@ -27,44 +27,40 @@ def bilinear_depth(
 
     With a mask (an object face), only texels holding surface take part (weights
     renormalised), and where the nearest texel holds none the result is NaN: no surface."""
-    if mask is not None:
-        return _masked_bilinear(depth, mask, s, t)
-    h, w = depth.shape
-    x = np.clip(s * w - 0.5, 0.0, w - 1.0)
-    y = np.clip((1.0 - t) * h - 0.5, 0.0, h - 1.0)
-    x0 = np.minimum(np.floor(x).astype(np.int64), w - 1)
-    y0 = np.minimum(np.floor(y).astype(np.int64), h - 1)
-    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
-    fx, fy = x - x0, y - y0
+    x, y, taps = _bilinear_taps(depth.shape, s, t)
     d = depth.astype(np.float64)
-    top = d[y0, x0] * (1 - fx) + d[y0, x1] * fx
-    bot = d[y1, x0] * (1 - fx) + d[y1, x1] * fx
-    return top * (1 - fy) + bot * fy
-
-
-def _masked_bilinear(
-    depth: np.ndarray, mask: np.ndarray, s: np.ndarray, t: np.ndarray
-) -> np.ndarray:
-    h, w = depth.shape
-    x = np.clip(s * w - 0.5, 0.0, w - 1.0)
-    y = np.clip((1.0 - t) * h - 0.5, 0.0, h - 1.0)
-    x0 = np.minimum(np.floor(x).astype(np.int64), w - 1)
-    y0 = np.minimum(np.floor(y).astype(np.int64), h - 1)
-    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
-    fx, fy = x - x0, y - y0
+    if mask is None:
+        return sum(d[yy, xx] * wt for yy, xx, wt in taps)
     acc = np.zeros_like(x)
     wsum = np.zeros_like(x)
-    for yy, xx, wt in (
-        (y0, x0, (1 - fx) * (1 - fy)),
-        (y0, x1, fx * (1 - fy)),
-        (y1, x0, (1 - fx) * fy),
-        (y1, x1, fx * fy),
-    ):
+    for yy, xx, wt in taps:
         m = mask[yy, xx]
-        acc += np.where(m, depth[yy, xx] * wt, 0.0)
+        acc += np.where(m, d[yy, xx] * wt, 0.0)
         wsum += np.where(m, wt, 0.0)
     near = mask[np.round(y).astype(np.int64), np.round(x).astype(np.int64)]
     return np.where(near & (wsum > 0), acc / np.maximum(wsum, 1e-30), np.nan)
+
+
+def _bilinear_taps(shape: tuple[int, ...], s: np.ndarray, t: np.ndarray):  # type: ignore[no-untyped-def]
+    """Texel-unit position (x, y) of (s, t), clamped to the texel centres, and the four
+    (row, column, weight) taps of the bilinear interpolation there."""
+    h, w = shape[:2]
+    x = np.clip(s * w - 0.5, 0.0, w - 1.0)
+    y = np.clip((1.0 - t) * h - 0.5, 0.0, h - 1.0)
+    x0 = np.minimum(np.floor(x).astype(np.int64), w - 1)
+    y0 = np.minimum(np.floor(y).astype(np.int64), h - 1)
+    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
+    fx, fy = x - x0, y - y0
+    return (
+        x,
+        y,
+        (
+            (y0, x0, (1 - fx) * (1 - fy)),
+            (y0, x1, fx * (1 - fy)),
+            (y1, x0, (1 - fx) * fy),
+            (y1, x1, fx * fy),
+        ),
+    )
 
 
 @dataclass

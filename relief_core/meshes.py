@@ -100,7 +100,11 @@ def _shaded(v: np.ndarray, faces: np.ndarray, colors: np.ndarray, name: str) -> 
 
 def heightfield_mesh(relief) -> Mesh:  # type: ignore[no-untyped-def]
     """DESIGN.md's surface as triangles: a vertex at every texel centre and on the quad's
-    edge (the half-texel border, depth clamped), textured with the relief's colour."""
+    edge (the half-texel border, depth clamped), textured with the relief's colour. Vertex
+    normals are the relief's own normal map (the file's, or derived from depth), so the
+    lit modes shade the same normals the relief methods read."""
+    from relief_core.normals import decode, normal_map
+
     h, w = relief.depth.shape
     xs, ys = padded_positions(w), padded_positions(h)
     s = (xs + 0.5) / w
@@ -119,11 +123,8 @@ def heightfield_mesh(relief) -> Mesh:  # type: ignore[no-untyped-def]
         [np.stack([a, c, b], -1).reshape(-1, 3), np.stack([b, c, e], -1).reshape(-1, 3)]
     ).astype(np.int32)
     verts = p.reshape(-1, 3)
-    normals = _vertex_normals(verts, faces)
-    # Face the viewer side (−depth_axis), whatever the triangles' winding.
-    n0 = np.cross(relief.u_axis, relief.v_axis)
-    side = -np.sign(np.dot(n0, relief.depth_axis)) * n0
-    normals *= np.where(normals @ side < 0, -1.0, 1.0)[:, None]
+    world = decode(relief, normal_map(relief))
+    normals = np.pad(world, ((1, 1), (1, 1), (0, 0)), mode="edge").reshape(-1, 3)
     uv = np.stack([ss.ravel(), 1.0 - tt.ravel()], -1).astype(np.float32)
     return Mesh(
         vertices=verts,

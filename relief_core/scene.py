@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from relief_core.envmap import CUBE_FACES, CubeMap, load_faces, load_latlong
 from relief_core.errors import InputError
 from relief_core.imageio import Image, read_image
 from relief_core.meshes import Mesh, load_mesh
@@ -131,6 +132,19 @@ class MeshItem:
 
 
 @dataclass
+class LightMapSpec:
+    """``[lightmap]``: how the light map of mode ``lightmap`` is made (paper §4.5)."""
+
+    source: str = "light"  # "light": from [light]; "environment": convolved from it
+    size: int = 32  # texels per cube face side
+    exponent: float = 32.0  # the specular lobe's Phong exponent
+    specular: Vec3 | None = None  # the highlights' colour; None: the light's colour
+
+
+LIGHTMAP_SOURCES = ("light", "environment")
+
+
+@dataclass
 class Scene:
     reliefs: list[Relief]
     camera: CameraSpec | None = None  # None: frame the scene
@@ -139,6 +153,9 @@ class Scene:
     path: Path | None = None
     objects: list[BoxObject] = field(default_factory=list)
     meshes: list[MeshItem] = field(default_factory=list)
+    environment: CubeMap | None = None  # None: the built-in procedural sky
+    environment_name: str = "procedural sky"
+    lightmap: LightMapSpec = field(default_factory=LightMapSpec)
 
     def all_reliefs(self) -> list[Relief]:
         """Every relief texture drawn: the [[relief]] quads, then each object's six faces."""
@@ -153,10 +170,9 @@ class Scene:
 
 # --- loader -----------------------------------------------------------------------------------
 
-_TOP_KEYS = {"camera", "light", "environment", "render", "relief", "object", "mesh"}
-_NOT_YET = {
-    "environment": "[environment] is not supported yet in this version",
-}
+_TOP_KEYS = {"camera", "light", "environment", "lightmap", "render", "relief", "object", "mesh"}
+_ENVIRONMENT_KEYS = {"latlong", "faces"}
+_LIGHTMAP_KEYS = {"source", "size", "exponent", "specular"}
 _OBJECT_KEYS = {"textures", "center", "size", "rotation", "name", "mesh", "join_slope"}
 _MESH_KEYS = {"file", "name"}
 # Object faces hold real discontinuities: neighbours whose depth differs by more than this
@@ -210,9 +226,6 @@ def load_scene(path: str | Path) -> Scene:
         raise InputError(str(p), "not a text (UTF-8) file") from None
     ctx = _Ctx(p)
     ctx.check_keys(data, _TOP_KEYS, "")
-    for key, why in _NOT_YET.items():
-        if key in data:
-            raise ctx.err(key, why)
     tables = {k: _array_of_tables(ctx, data, k) for k in ("relief", "object", "mesh")}
     if not any(tables.values()):
         raise InputError(
@@ -226,6 +239,12 @@ def load_scene(path: str | Path) -> Scene:
         scene.camera = _camera(ctx, _table(ctx, data, "camera"))
     if "light" in data:
         scene.light = _light(ctx, _table(ctx, data, "light"))
+    if "environment" in data:
+        scene.environment, scene.environment_name = _environment(
+            ctx, _table(ctx, data, "environment"), p.parent
+        )
+    if "lightmap" in data:
+        scene.lightmap = _lightmap(ctx, _table(ctx, data, "lightmap"))
     if "render" in data:
         render = _table(ctx, data, "render")
         ctx.check_keys(render, _RENDER_KEYS, "render.")
@@ -442,6 +461,56 @@ def _light(ctx: _Ctx, t: dict[str, Any]) -> Light:
     if not 0.0 <= ambient <= 1.0:
         raise ctx.err("light.ambient", f"must lie in [0, 1], got {ambient}")
     return Light(direction=direction / n, color=color, ambient=ambient)
+
+
+def _environment(ctx: _Ctx, t: dict[str, Any], base: Path) -> tuple[CubeMap, str]:
+    ctx.check_keys(t, _ENVIRONMENT_KEYS, "environment.")
+    if ("latlong" in t) == ("faces" in t):
+        raise ctx.err("environment", "give exactly one of latlong = FILE or faces = [6 files]")
+    if "latlong" in t:
+        path = base / _string(ctx, t, "latlong", "environment.")
+        if not path.is_file():
+            raise ctx.err("environment.latlong", f"{path}: no such image file")
+        return load_latlong(path, f"{ctx.path}: environment.latlong"), path.name
+    faces = t["faces"]
+    if (
+        not isinstance(faces, list)
+        or len(faces) != 6
+        or not all(isinstance(f, str) and f for f in faces)
+    ):
+        raise ctx.err(
+            "environment.faces", f"expected 6 image files (+x, -x, +y, -y, +z, -z), got {faces!r}"
+        )
+    for name, f in zip(CUBE_FACES, faces, strict=True):
+        if not (base / f).is_file():
+            raise ctx.err(f"environment.faces ({name})", f"{base / f}: no such image file")
+    return load_faces([base / f for f in faces], f"{ctx.path}: environment.faces"), "six faces"
+
+
+def _lightmap(ctx: _Ctx, t: dict[str, Any]) -> LightMapSpec:
+    ctx.check_keys(t, _LIGHTMAP_KEYS, "lightmap.")
+    spec = LightMapSpec()
+    if "source" in t:
+        if t["source"] not in LIGHTMAP_SOURCES:
+            raise ctx.err(
+                "lightmap.source",
+                f"expected one of {', '.join(LIGHTMAP_SOURCES)}, got {t['source']!r}",
+            )
+        spec.source = t["source"]
+    if "size" in t:
+        size = t["size"]
+        if isinstance(size, bool) or not isinstance(size, int) or not 4 <= size <= 512:
+            raise ctx.err("lightmap.size", f"expected an integer in 4..512, got {size!r}")
+        spec.size = size
+    if "exponent" in t:
+        spec.exponent = _number(ctx, t["exponent"], "lightmap.exponent")
+        if not 1.0 <= spec.exponent <= 10000.0:
+            raise ctx.err("lightmap.exponent", f"must lie in [1, 10000], got {spec.exponent}")
+    if "specular" in t:
+        spec.specular = _vec3(ctx, t["specular"], "lightmap.specular")
+        if np.any(spec.specular < 0):
+            raise ctx.err("lightmap.specular", "components must be >= 0")
+    return spec
 
 
 def _relief(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> Relief:

@@ -92,7 +92,8 @@ def _join_negative_vectors(argv: list[str]) -> list[str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from relief_core.render.renderer import METHOD_HELP, MODE_HELP
+    from relief_core.render.renderer import METHOD_HELP
+    from relief_core.render.shading import MODE_HELP
 
     p = _Parser(
         prog="relief",

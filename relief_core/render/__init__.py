@@ -10,14 +10,15 @@ from relief_core.render.offscreen import (
 from relief_core.render.renderer import (
     METHOD_HELP,
     METHODS,
-    MODE_HELP,
-    MODES,
     FrameStats,
     Renderer,
     RenderSettings,
 )
+from relief_core.render.shading import EYE_MODEL_HELP, EYE_MODELS, MODE_HELP, MODES
 
 __all__ = [
+    "EYE_MODELS",
+    "EYE_MODEL_HELP",
     "METHODS",
     "METHOD_HELP",
     "MODES",

@@ -57,26 +57,10 @@ class MeshPass:
     def upload(self, mesh: Mesh, color_linear: bool = False) -> MeshGPU:
         return MeshGPU(self.ctx, self.prog, mesh, color_linear)
 
-    def draw(
-        self,
-        meshes: list[MeshGPU],
-        camera: Camera,
-        proj: np.ndarray,
-        mode: int,
-        light_eye: np.ndarray,
-        light_color: np.ndarray,
-        ambient: float,
-    ) -> None:
+    def draw(self, meshes: list[MeshGPU], camera: Camera, proj: np.ndarray) -> None:
+        """Draw into the bound framebuffer; the caller has set the shading uniforms."""
         p = self.prog
         p["u_proj"].write(proj.T.astype("f4").tobytes())
-        for name, value in (
-            ("u_mode", mode),
-            ("u_light_eye", tuple(light_eye)),
-            ("u_light_color", tuple(light_color)),
-            ("u_ambient", ambient),
-        ):
-            if name in p:
-                p[name].value = value
         view = camera.view()
         for m in meshes:
             mv = np.eye(4)

@@ -9,10 +9,20 @@ import moderngl
 from relief_core.render.programs import program
 from relief_core.render.renderer import Renderer
 
-_KINDS = {
-    "offset": [("offset map (u, v, d)", 0), ("pre-warped colour", 1)],
-    "software": [("pre-warped image", 2), ("pre-warped depth", 3)],
-}
+
+def _pictures(method: str, maps: tuple[str, ...]) -> list[tuple[str, int, str]]:
+    """(label, kind, source) of each picture: kind as in method_view.frag.glsl; source
+    "plane0"/"plane1" (a pre-warped texture) or a source map read through the offset map."""
+    if method == "offset":
+        out = [("offset map (u, v, d)", 0, "plane0")]
+        out += [("colour through it", 1, "color")] if "color" in maps else []
+        out += [("normals through it", 1, "normal")] if "normal" in maps else []
+        return out
+    first = "pre-warped normals" if maps == ("normal",) else "pre-warped colour"
+    out = [(first, 2, "plane0")]
+    if len(maps) == 2:
+        out.append(("pre-warped normals", 4, "plane1"))
+    return [*out, ("pre-warped depth", 3, "plane1")]
 
 
 class MethodView:
@@ -46,26 +56,28 @@ class MethodView:
             ("source colour", gpu.color, gpu.color.size)
         ]
         warp = next(((fw, w) for i, fw, w in renderer.last_warps if i == relief_index), None)
-        if warp is None or method not in gpu.planes:
+        if warp is None or gpu.last_key is None:
             return out
         fw, warped = warp
         size = (fw.canvas.width, fw.canvas.height)
-        planes = gpu.planes[method]
-        for n, (label, kind) in enumerate(_KINDS[method]):
+        method, maps = gpu.last_key[0], gpu.last_maps
+        planes = gpu.planes[gpu.last_key]
+        for n, (label, kind, source_name) in enumerate(_pictures(method, maps)):
             tex = self._target(n, size)
             fbo = self._targets[n][1]
             fbo.use()
             self.ctx.viewport = (0, 0, *size)
             self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND)
-            source = planes[1 if kind == 3 else 0].texture
+            source = planes[1 if source_name == "plane1" else 0].texture
             assert source is not None
             source.use(0)
-            gpu.color.use(1)
+            (gpu.normal_texture() if source_name == "normal" else gpu.color).use(1)
             for name, value in (
                 ("u_map", 0),
                 ("u_color", 1),
                 ("u_transposed", warped.transposed),
                 ("u_kind", kind),
+                ("u_depth_channel", 3 if len(maps) == 2 else 0),
             ):
                 if name in self.prog:  # GLSL drops uniforms a program does not use
                     self.prog[name].value = value

@@ -20,6 +20,7 @@ import moderngl
 import numpy as np
 
 from relief_core.camera import Camera, perspective
+from relief_core.envmap import CubeMap
 from relief_core.kernels import (
     COVERAGE,
     Prewarper,
@@ -29,19 +30,22 @@ from relief_core.kernels import (
     offset_samples,
 )
 from relief_core.meshes import Mesh, heightfield_mesh
+from relief_core.normals import normal_map, tangent_frame
 from relief_core.prewarp import FaceWarp, depth_table, face_warp
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
 from relief_core.render.programs import program
+from relief_core.render.shading import (
+    EYE_MODELS,
+    MODES,
+    Shading,
+    ShadingOptions,
+    maps_needed,
+)
 from relief_core.render.textures import StreamTexture
-from relief_core.scene import BoxObject, Light, Relief, Scene
+from relief_core.scene import BoxObject, Light, LightMapSpec, Relief, Scene
 
-MODES = ("color", "gouraud")
 METHODS = ("offset", "software", "mesh")
 # What a user picks from: the viewer lists these, later methods add themselves here.
-MODE_HELP = {
-    "color": "the colour texture at the surface point, unlit, as stored",
-    "gouraud": "colour modulated by per-vertex lighting of the quad (the paper's Gouraud row)",
-}
 METHOD_HELP = {
     "offset": "hardware-assisted: CPU pre-warps an offset map, GPU dependent reads",
     "software": "CPU pre-warps the colour itself; GPU only texture-maps it",
@@ -59,12 +63,34 @@ class RenderSettings:
     depth_tables: bool = False  # the paper's quantised-depth tables instead of exact floats
     depth_scale: float = 1.0  # scales every depth_axis (a viewer control)
     hidden: set[int] = field(default_factory=set)  # indices of reliefs not drawn
+    eye_model: str = "per-pixel"  # or "constant": the paper's constant eye vector
+    reflect_mix: float = 1.0  # reflection: 1 the environment alone, 0 the lit colour
+    shininess: float = 32.0  # normal mode: Blinn-Phong exponent
+    specular: float = 0.4  # normal mode: highlight strength
+    lightmap_source: str | None = None  # None: the scene's [lightmap]
+    lightmap_exponent: float | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ValueError(f"unknown mode {self.mode!r}; modes: {', '.join(MODES)}")
         if self.method not in METHODS:
             raise ValueError(f"unknown method {self.method!r}; methods: {', '.join(METHODS)}")
+        if self.eye_model not in EYE_MODELS:
+            raise ValueError(f"unknown eye model {self.eye_model!r}: {', '.join(EYE_MODELS)}")
+
+    def maps(self) -> tuple[str, ...]:
+        """The source maps this frame's mode reads."""
+        return maps_needed(self.mode, self.reflect_mix)
+
+    def shading(self, scene_lightmap: LightMapSpec) -> ShadingOptions:
+        lm = dataclasses.replace(scene_lightmap)
+        if self.lightmap_source is not None:
+            lm.source = self.lightmap_source
+        if self.lightmap_exponent is not None:
+            lm.exponent = self.lightmap_exponent
+        return ShadingOptions(
+            self.mode, self.eye_model, self.reflect_mix, self.shininess, self.specular, lm
+        )
 
 
 @dataclass
@@ -75,6 +101,7 @@ class FrameStats:
     faces: int = 0  # pre-warped and drawn
     culled: int = 0  # seen from behind their capture plane
     canvas_texels: int = 0
+    lightmap_ms: float = 0.0  # rebuilding the light map (0 when it was reused)
 
 
 class _ReliefGPU:
@@ -93,26 +120,58 @@ class _ReliefGPU:
             self.color = ctx.texture((w, h), 4, rgba, dtype="f4")
         self.color.filter = (moderngl.LINEAR, moderngl.LINEAR)
         self.color.repeat_x = self.color.repeat_y = False
-        self._prewarpers: dict[str, Prewarper] = {}
-        self.planes: dict[str, list[StreamTexture]] = {}
+        self.normal: moderngl.Texture | None = None  # made when a mode first needs it
+        self._normal_map: np.ndarray | None = None
+        self._prewarpers: dict[tuple[str, tuple[str, ...]], Prewarper] = {}
+        # What the last frame drew: its planes' key and the maps its mode read.
+        self.last_key: tuple[str, tuple[str, ...]] | None = None
+        self.last_maps: tuple[str, ...] = ()
+        self.planes: dict[tuple[str, tuple[str, ...]], list[StreamTexture]] = {}
 
-    def prewarper(self, method: str) -> Prewarper:
-        if method not in self._prewarpers:
+    def normal_map(self) -> np.ndarray:
+        """The stored (tangent-space) normal map: the file's, or derived from depth."""
+        if self._normal_map is None:
+            self._normal_map = normal_map(self.relief)
+        return self._normal_map
+
+    def normal_texture(self) -> moderngl.Texture:
+        if self.normal is None:
+            h, w = self.relief.depth.shape
+            data = np.ascontiguousarray(self.normal_map(), dtype=np.float32)
+            self.normal = self.ctx.texture((w, h), 3, data, dtype="f4")
+            self.normal.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            self.normal.repeat_x = self.normal.repeat_y = False
+        return self.normal
+
+    @staticmethod
+    def key(method: str, maps: tuple[str, ...]) -> tuple[str, tuple[str, ...]]:
+        """The offset map serves every mode; `software` warps the maps the mode reads."""
+        return (method, ()) if method == "offset" else (method, maps)
+
+    def prewarper(self, method: str, maps: tuple[str, ...]) -> Prewarper:
+        key = self.key(method, maps)
+        if key not in self._prewarpers:
             r = self.relief
             if method == "offset":
                 # (u_s, v_s, d, coverage): the offset map.
                 pw = Prewarper(offset_samples(r.depth, r.mask), 2, [[0, 1, 2, COVERAGE]])
             else:
-                # (r, g, b, coverage) — a pre-warped image — and d beside it.
-                d = masked_depth(r.depth, r.mask)
-                rgbd = np.concatenate([r.color, d[:, :, None]], axis=2)
-                pw = Prewarper(edge_padded(rgbd), 3, [[0, 1, 2, COVERAGE], [3]])
-            self._prewarpers[method] = pw
-            self.planes[method] = [StreamTexture(self.ctx, len(p)) for p in pw.planes]
-        return self._prewarpers[method]
+                # One warp carrying every map the mode reads, and d: pre-warped images.
+                d = masked_depth(r.depth, r.mask)[:, :, None]
+                parts = [r.color] if "color" in maps else []
+                parts += [self.normal_map()] if "normal" in maps else []
+                samples = edge_padded(np.concatenate([*parts, d], axis=2))
+                dch = samples.shape[2] - 1
+                planes = [[0, 1, 2, COVERAGE], [3, 4, 5, 6] if dch == 6 else [3]]
+                pw = Prewarper(samples, dch, planes)
+            self._prewarpers[key] = pw
+            self.planes[key] = [StreamTexture(self.ctx, len(p)) for p in pw.planes]
+        return self._prewarpers[key]
 
     def release(self) -> None:
         self.color.release()
+        if self.normal is not None:
+            self.normal.release()
         for planes in self.planes.values():
             for t in planes:
                 t.release()
@@ -133,6 +192,8 @@ class Renderer:
             for k, p in self._programs.items()
         }
         self._reliefs: list[_ReliefGPU] = []
+        self._shading = Shading(ctx)
+        self._lightmap_spec = LightMapSpec()
         self._mesh_pass = MeshPass(ctx)
         self._meshes: list[MeshGPU] = []  # the scene's [[mesh]] geometry, drawn by every method
         self._truth: list[MeshGPU] | None = None  # the `mesh` method's, built on first use
@@ -155,6 +216,17 @@ class Renderer:
             m.release()
         self._meshes = [self._mesh_pass.upload(item.mesh) for item in scene.meshes]
         self._truth_scene = scene
+        self.set_lighting(scene.environment, scene.lightmap)
+
+    def set_lighting(self, environment: CubeMap | None, lightmap: LightMapSpec) -> None:
+        """The environment cube map (None: the procedural sky) and how light maps are made."""
+        self._shading.set_environment(environment)
+        self._lightmap_spec = lightmap
+
+    @property
+    def shading(self) -> Shading:
+        """The cube maps in use (the environment, the last light map)."""
+        return self._shading
 
     def _release_truth(self) -> None:
         for m in self._truth or []:
@@ -184,6 +256,7 @@ class Renderer:
         for m in self._meshes:
             m.release()
         self._mesh_pass.release()
+        self._shading.release()
         for v in self._vaos.values():
             v.release()
         for p in self._programs.values():
@@ -217,40 +290,41 @@ class Renderer:
 
         # 2. CPU pre-warp of each visible face into its canvas (offset map or image).
         t0 = time.perf_counter()
+        maps = settings.maps()
         warped: list[Warped] = []
         for _, gpu, relief, fw in faces:
             table = depth_table(fw.k3) if settings.depth_tables else None
             warped.append(
-                gpu.prewarper(settings.method).run(fw, _threshold(relief, settings), table)
+                gpu.prewarper(settings.method, maps).run(fw, _threshold(relief, settings), table)
             )
             stats.canvas_texels += fw.canvas.width * fw.canvas.height
         t1 = time.perf_counter()
 
         # 3. Upload.
         for (_, gpu, _, _), result in zip(faces, warped, strict=True):
-            for tex, data in zip(gpu.planes[settings.method], result.planes, strict=True):
+            gpu.last_key, gpu.last_maps = gpu.key(settings.method, maps), maps
+            for tex, data in zip(gpu.planes[gpu.last_key], result.planes, strict=True):
                 tex.write(data)
         t2 = time.perf_counter()
         self.last_warps = [(i, fw, w) for (i, _, _, fw), w in zip(faces, warped, strict=True)]
 
         # 4. Draw each face's canvas quad; the fragment shader does the rest. Polygons share
         # the depth buffer: the scene's meshes always, the ground truth for method `mesh`.
+        # The cube maps the mode reads are made first (the light map when its light moved).
+        shading = settings.shading(self._lightmap_spec)
+        self._shading.prepare(light, shading)
+        stats.lightmap_ms = self._shading.lightmap_ms
         meshes = self._meshes + (self._ground_truth() if settings.method == "mesh" else [])
         proj = perspective(camera.fov, camera.aspect, *self._clip_planes(camera, faces, meshes))
         self.ctx.enable(moderngl.DEPTH_TEST)
         self.ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
         if meshes:
-            self._mesh_pass.draw(
-                meshes,
-                camera,
-                proj,
-                MODES.index(settings.mode),
-                rot @ light.direction,
-                light.color,
-                light.ambient,
-            )
+            self._shading.apply(self._mesh_pass.prog, camera, light, shading)
+            self._mesh_pass.draw(meshes, camera, proj)
         if faces:
-            self._draw_faces(faces, warped, settings, camera, light, proj, rot)
+            prog = self._programs[settings.method]
+            self._shading.apply(prog, camera, light, shading)
+            self._draw_faces(prog, faces, warped, settings, camera, proj, rot)
         self.ctx.finish()
         t3 = time.perf_counter()
         stats.prewarp_ms = (t1 - t0) * 1e3
@@ -261,20 +335,16 @@ class Renderer:
 
     def _draw_faces(
         self,
+        prog: moderngl.Program,
         faces: list[tuple[int, _ReliefGPU, Relief, FaceWarp]],
         warped: list[Warped],
         settings: RenderSettings,
         camera: Camera,
-        light: Light,
         proj: np.ndarray,
         rot: np.ndarray,
     ) -> None:
-        prog = self._programs[settings.method]
         prog["u_proj"].write(proj.T.astype("f4").tobytes())
-        _set(prog, "u_mode", MODES.index(settings.mode))
-        _set(prog, "u_light_eye", tuple(rot @ light.direction))
-        _set(prog, "u_light_color", tuple(light.color))
-        _set(prog, "u_ambient", light.ambient)
+        _set(prog, "u_depth_scale", settings.depth_scale)
         for (_, gpu, relief, fw), result in zip(faces, warped, strict=True):
             _set(prog, "u_transposed", result.transposed)
             self._draw_face(prog, settings, gpu, relief, fw, camera, rot)
@@ -312,15 +382,23 @@ class Renderer:
         _set(prog, "u_canvas_size", (cv.width, cv.height))
         _set(prog, "u_threshold", min(thr, _BIG))
         _set(prog, "u_color_linear", relief.color_is_linear)
-        planes = gpu.planes[settings.method]
+        maps = settings.maps()
+        planes = gpu.planes[gpu.key(settings.method, maps)]
         _set(prog, "u_k3", fw.k3)
+        if "normal" in maps:
+            # Tangent space → eye space, columns T, B, N (GLSL is column-major: write M^T).
+            tbn = rot @ tangent_frame(relief)
+            prog["u_tangent_eye"].write(tbn.T.astype("f4").tobytes())
         if settings.method == "offset":
             _set(prog, "u_texels", (float(w), float(h)))
             _bind(prog, "u_offset", planes[0].texture, 0)
             _bind(prog, "u_color", gpu.color, 1)
+            if "normal" in maps:
+                _bind(prog, "u_normal", gpu.normal_texture(), 2)
         else:
+            _set(prog, "u_layout", 1 if len(maps) == 2 else (2 if maps == ("normal",) else 0))
             _bind(prog, "u_image", planes[0].texture, 0)
-            _bind(prog, "u_depth", planes[1].texture, 1)
+            _bind(prog, "u_extra", planes[1].texture, 1)
         self._vaos[settings.method].render(moderngl.TRIANGLE_STRIP)
 
     def _clip_planes(

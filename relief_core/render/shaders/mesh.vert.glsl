@@ -15,6 +15,7 @@ out vec3 v_pos_eye;
 out vec3 v_color;
 out vec2 v_uv;
 out vec3 v_light;
+out vec3 v_normal_eye;
 
 void main() {
     vec4 p = u_model_view * vec4(in_pos, 1.0);
@@ -23,6 +24,7 @@ void main() {
     float lambert = max(dot(n, u_light_eye), 0.0);
     v_light = vec3(u_ambient) + (1.0 - u_ambient) * lambert * u_light_color;
     v_pos_eye = p.xyz;
+    v_normal_eye = n;
     v_color = in_color;
     v_uv = in_uv;
     gl_Position = u_proj * p;

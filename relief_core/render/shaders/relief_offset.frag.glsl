@@ -13,12 +13,14 @@ uniform sampler2D u_offset;    // RGBA32F: u_s, v_s (from the top), d, coverage
 uniform ivec2 u_canvas_size;
 uniform float u_threshold;
 uniform sampler2D u_color;
+uniform sampler2D u_normal;    // the normal map: through the same offset map (paper Fig. 7)
 uniform vec2 u_texels;         // the source maps' size (W, H)
 uniform float u_k3;
 
 #include "surface.glsl"
 #include "reconstruct.glsl"
 #include "dependent_read.glsl"
+#include "tangent_normal.glsl"
 
 void main() {
     vec2 pc = storage_pos(v_canvas);
@@ -28,6 +30,12 @@ void main() {
                                     vec4(q.t00.z, q.t10.z, q.t01.z, q.t11.z), u_threshold);
     if (w == vec4(0.0)) discard;
     bool smooth_coords = coords_interpolable(q, w, u_texels);
-    write_depth(v_pos_eye * (1.0 + u_k3 * blend(q, w).z));
-    f_color = vec4(shade(dependent_read(u_color, q, w, smooth_coords).rgb, v_light), 1.0);
+    vec3 p_eye = v_pos_eye * (1.0 + u_k3 * blend(q, w).z);
+    write_depth(p_eye);
+    vec3 n_eye = vec3(0.0, 0.0, 1.0);
+    if (mode_needs_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w, smooth_coords).xyz);
+    vec3 stored = vec3(1.0);
+    if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0)
+        stored = dependent_read(u_color, q, w, smooth_coords).rgb;
+    f_color = vec4(shade(stored, v_light, p_eye, n_eye), 1.0);
 }

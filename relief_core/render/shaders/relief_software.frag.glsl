@@ -1,29 +1,41 @@
 #version 330 core
-// Software relief texture mapping: the CPU warped the colour itself into a pre-warped
-// image (coverage in alpha); the GPU only texture-maps it. Depth d is warped beside it,
-// and the 3-D point is rebuilt on the eye ray through the capture-plane point:
+// Software relief texture mapping: the CPU warped every map the mode needs into pre-warped
+// images (coverage in alpha); the GPU only texture-maps them. Depth d is warped beside
+// them, and the 3-D point is rebuilt on the eye ray through the capture-plane point:
 // p = q (1 + k3 d), the inverse of the pre-warp's radial scaling.
 in vec2 v_canvas;
 in vec3 v_pos_eye;
 in vec3 v_light;
 
-uniform sampler2D u_image;     // RGBA32F: r, g, b, coverage
-uniform sampler2D u_depth;     // R32F: d
+// u_layout 0: u_image = (r, g, b, coverage), u_extra = d
+//          1: u_image = (r, g, b, coverage), u_extra = (nx, ny, nz, d)
+//          2: u_image = (nx, ny, nz, coverage), u_extra = d   (the normals alone)
+uniform sampler2D u_image;
+uniform sampler2D u_extra;
+uniform int u_layout;
 uniform ivec2 u_canvas_size;
 uniform float u_threshold;
 uniform float u_k3;
 
 #include "surface.glsl"
 #include "reconstruct.glsl"
+#include "tangent_normal.glsl"
 
 void main() {
     vec2 pc = storage_pos(v_canvas);
     ivec2 size = storage_size(u_canvas_size);
     Quad4 qi = fetch4(u_image, pc, size);
-    Quad4 qd = fetch4(u_depth, pc, size);
-    vec4 w = reconstruction_weights(pc, vec4(qi.t00.w, qi.t10.w, qi.t01.w, qi.t11.w),
-                                    vec4(qd.t00.x, qd.t10.x, qd.t01.x, qd.t11.x), u_threshold);
+    Quad4 qe = fetch4(u_extra, pc, size);
+    vec4 depth = u_layout == 1 ? vec4(qe.t00.w, qe.t10.w, qe.t01.w, qe.t11.w)
+                               : vec4(qe.t00.x, qe.t10.x, qe.t01.x, qe.t11.x);
+    vec4 w = reconstruction_weights(pc, vec4(qi.t00.w, qi.t10.w, qi.t01.w, qi.t11.w), depth,
+                                    u_threshold);
     if (w == vec4(0.0)) discard;
-    write_depth(v_pos_eye * (1.0 + u_k3 * blend(qd, w).x));
-    f_color = vec4(shade(blend(qi, w).rgb, v_light), 1.0);
+    vec4 image = blend(qi, w), extra = blend(qe, w);
+    vec3 p_eye = v_pos_eye * (1.0 + u_k3 * (u_layout == 1 ? extra.w : extra.x));
+    write_depth(p_eye);
+    vec3 n_eye = vec3(0.0, 0.0, 1.0);
+    if (mode_needs_normal()) n_eye = eye_normal(u_layout == 1 ? extra.xyz : image.xyz);
+    vec3 stored = u_layout == 2 ? vec3(1.0) : image.rgb;
+    f_color = vec4(shade(stored, v_light, p_eye, n_eye), 1.0);
 }

@@ -1,11 +1,27 @@
-// Per-pixel depth and shading shared by the relief fragment shaders.
+// Per-pixel depth and shading, shared by the relief methods and the polygon meshes, so a
+// difference between a method and the ground truth is the method's alone.
 
 uniform mat4 u_proj;
-uniform int u_mode;            // 0 color (unlit, as stored), 1 gouraud
+uniform int u_mode;            // MODES: 0 color, 1 gouraud, 2 normal, 3 reflection, 4 lightmap
 uniform bool u_color_linear;   // float colour images are linear; integer ones are sRGB
+uniform vec3 u_light_eye;      // unit direction toward the light, eye space
+uniform vec3 u_light_color;
+uniform float u_ambient;
+uniform float u_shininess;     // normal mode: Blinn-Phong exponent
+uniform float u_specular;      // normal mode: highlight strength
+uniform bool u_constant_eye;   // the paper's constant eye vector instead of the per-pixel one
+uniform float u_reflect_mix;   // reflection mode: 1 the environment alone, 0 the lit colour
+uniform mat3 u_eye_to_world;   // cube maps are indexed by world directions
+uniform samplerCube u_environment;
+uniform samplerCube u_light_diffuse;   // the light map (paper §4.5), by the normal
+uniform samplerCube u_light_specular;  // and by the reflection vector
 
 layout(location = 0) out vec4 f_color;
 layout(location = 1) out float f_eye_depth;
+
+const int MODE_COLOR = 0, MODE_GOURAUD = 1, MODE_NORMAL = 2, MODE_REFLECTION = 3;
+
+bool mode_needs_normal() { return u_mode >= MODE_NORMAL; }
 
 vec3 srgb_to_linear(vec3 c) {
     return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), step(0.04045, c));
@@ -23,8 +39,25 @@ void write_depth(vec3 p_eye) {
     f_eye_depth = -p_eye.z;
 }
 
-vec3 shade(vec3 stored, vec3 gouraud_light) {
-    if (u_mode == 0) return stored;
+// stored: the colour as stored; gouraud_light: the per-vertex lighting (gouraud mode);
+// p_eye: the surface point; n_eye: its normal (modes from normal on), eye space.
+vec3 shade(vec3 stored, vec3 gouraud_light, vec3 p_eye, vec3 n_eye) {
+    if (u_mode == MODE_COLOR) return stored;
     vec3 albedo = u_color_linear ? stored : srgb_to_linear(stored);
-    return linear_to_srgb(albedo * gouraud_light);
+    if (u_mode == MODE_GOURAUD) return linear_to_srgb(albedo * gouraud_light);
+    vec3 n = normalize(n_eye);
+    vec3 v = u_constant_eye ? vec3(0.0, 0.0, 1.0) : normalize(-p_eye);
+    float lambert = max(dot(n, u_light_eye), 0.0);
+    vec3 diffuse = albedo * (vec3(u_ambient) + (1.0 - u_ambient) * lambert * u_light_color);
+    if (u_mode == MODE_NORMAL) {
+        vec3 h = normalize(u_light_eye + v);
+        float spec = lambert > 0.0 ? pow(max(dot(n, h), 0.0), u_shininess) : 0.0;
+        return linear_to_srgb(diffuse + u_specular * spec * u_light_color);
+    }
+    vec3 r_world = u_eye_to_world * reflect(-v, n);
+    if (u_mode == MODE_REFLECTION)
+        return linear_to_srgb(mix(diffuse, texture(u_environment, r_world).rgb, u_reflect_mix));
+    vec3 n_world = u_eye_to_world * n;
+    return linear_to_srgb(albedo * texture(u_light_diffuse, n_world).rgb
+                          + texture(u_light_specular, r_world).rgb);
 }

@@ -1,0 +1,11 @@
+// A relief's normal map is tangent-space (DESIGN.md): x along u_axis, y along v_axis, z
+// toward the viewer side, stored as 0.5*n + 0.5. The same frame as relief_core.normals.
+
+uniform mat3 u_tangent_eye;    // tangent space → eye space (columns T, B, N)
+uniform float u_depth_scale;   // the viewer's depth scale: a height field's slopes scale with it
+
+vec3 eye_normal(vec3 stored) {
+    vec3 t = stored * 2.0 - 1.0;
+    t.xy *= u_depth_scale;
+    return normalize(u_tangent_eye * t);
+}

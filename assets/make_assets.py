@@ -267,6 +267,51 @@ size = [{bs}]
 """
 
 
+HIGHLIGHTS_SCENE = """\
+# The paper's Figure 12: light mapping with green highlights. The courtyard's two relief
+# textures (the paper's Table 1 scene: two 256² reliefs) lit by a light map whose specular
+# lobe is green. `relief render assets/highlights/scene.toml --mode lightmap --out x.png`.
+# Made by assets/make_assets.py.
+
+[camera]
+eye = [0.9, -2.6, 1.5]
+target = [0.0, 0.1, 0.25]
+up = [0.0, 0.0, 1.0]
+fov = 45.0
+
+[light]
+direction = [0.3, 0.9, 0.7]     # from behind the wall: highlights face the viewer
+color = [1.0, 0.97, 0.9]
+ambient = 0.25
+
+[lightmap]
+source = "light"
+exponent = 24.0
+specular = [0.15, 0.9, 0.2]     # green highlights
+
+[render]
+background = [0.05, 0.06, 0.08]
+
+[[relief]]
+name = "cobbles"
+color = "../courtyard/cobbles_color.png"
+depth = "../courtyard/cobbles_depth.png"
+origin = [-1.0, -1.0, 0.0]
+u_axis = [2.0, 0.0, 0.0]
+v_axis = [0.0, 2.0, 0.0]
+depth_axis = [0.0, 0.0, -0.12]
+
+[[relief]]
+name = "bricks"
+color = "../courtyard/bricks_color.png"
+depth = "../courtyard/bricks_depth.png"
+origin = [-1.0, 0.88, -0.12]
+u_axis = [2.0, 0.0, 0.0]
+v_axis = [0.0, 0.0, 1.2]
+depth_axis = [0.0, 0.12, 0.0]
+"""
+
+
 def main() -> None:
     courtyard = HERE / "courtyard"
     courtyard.mkdir(exist_ok=True)
@@ -275,6 +320,10 @@ def main() -> None:
         write_image(courtyard / f"{name}_depth.png", depth, dtype="uint16")
     (courtyard / "scene.toml").write_text(SCENE, encoding="utf-8")
     print(f"wrote {courtyard}")
+    highlights = HERE / "highlights"
+    highlights.mkdir(exist_ok=True)
+    (highlights / "scene.toml").write_text(HIGHLIGHTS_SCENE, encoding="utf-8")
+    print(f"wrote {highlights}")
 
     from relief_core.bake import bake
     from relief_core.scene import load_scene

@@ -145,3 +145,95 @@ def bench_object(scene_path, runs: int = 30) -> ObjectResult:  # type: ignore[no
         canvas_texels=stats[-1].canvas_texels,
         texture_texels=tex,
     )
+
+
+# --- the paper's Table 1 ----------------------------------------------------------------------
+
+# Fujita & Kanai, Table 1: two 256² relief textures, Pentium III 1 GHz + GeForce3 (fps).
+PAPER_TABLE1 = {
+    ("gouraud", "software"): 14.0,
+    ("gouraud", "offset"): 13.0,
+    ("reflection", "software"): 8.3,
+    ("reflection", "offset"): 10.4,
+}
+# The rows measured: (label, mode, reflect_mix). "reflection" shows the environment alone,
+# so `software` warps the normals instead of the colour — the same cost as gouraud;
+# "reflection+colour" mixes in the lit colour, so `software` warps both maps, which is
+# where the offset map saves a whole map's warp and upload.
+TABLE1_ROWS = (
+    ("gouraud", "gouraud", 1.0),
+    ("reflection", "reflection", 1.0),
+    ("reflection+colour", "reflection", 0.5),
+)
+
+
+@dataclass
+class Table1Row:
+    mode: str  # a TABLE1_ROWS label
+    method: str
+    ms: float  # median whole frame: pre-warp + upload + draw (GPU finished)
+    prewarp_ms: float
+    upload_ms: float
+    draw_ms: float
+
+    @property
+    def fps(self) -> float:
+        return 1000.0 / self.ms
+
+    def as_json(self) -> dict[str, object]:
+        return {
+            "mode": self.mode,
+            "method": self.method,
+            "fps": self.fps,
+            "ms": self.ms,
+            "prewarp_ms": self.prewarp_ms,
+            "upload_ms": self.upload_ms,
+            "draw_ms": self.draw_ms,
+            "paper_fps": PAPER_TABLE1.get((self.mode, self.method)),
+        }
+
+
+def bench_table1(
+    scene_path,  # type: ignore[no-untyped-def]
+    runs: int = 30,
+    size: tuple[int, int] = (512, 512),
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[list[Table1Row], str]:
+    """software vs offset × gouraud vs reflection on one scene, all four in one run: each
+    round renders one frame of every configuration, so the machine's noise hits all alike.
+    Returns the rows and the GL renderer's name."""
+    from relief_core.camera import default_camera_spec, default_light, make_camera
+    from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
+    from relief_core.scene import load_scene
+
+    scene = load_scene(scene_path)
+    ctx = create_context()
+    renderer = Renderer(ctx)
+    renderer.set_scene(scene)
+    target = OffscreenTarget(ctx, *size)
+    camera = make_camera(default_camera_spec(scene), *size)
+    light = default_light(scene)
+    configs = [(row, method) for row in TABLE1_ROWS for method in ("software", "offset")]
+    samples: dict[tuple[str, str], list[tuple[float, float, float, float]]] = {
+        (row[0], method): [] for row, method in configs
+    }
+    for rnd in range(-3, runs):  # three warm-up rounds: kernels, shaders, cube maps
+        for (label, mode, mix), method in configs:
+            settings = RenderSettings(mode=mode, method=method, reflect_mix=mix)
+            target.begin(scene.background)
+            t0 = time.perf_counter()
+            s = renderer.render(camera, light, settings)
+            total = (time.perf_counter() - t0) * 1e3
+            if rnd >= 0:
+                samples[(label, method)].append((total, s.prewarp_ms, s.upload_ms, s.draw_ms))
+        if progress is not None and rnd >= 0:
+            progress(rnd + 1, runs)
+    rows = []
+    for (mode, method), vals in samples.items():
+        med = np.median(np.array(vals), axis=0)
+        rows.append(Table1Row(mode, method, *(float(v) for v in med)))
+    gl = str(ctx.info["GL_RENDERER"])
+    target.release()
+    renderer.release()
+    ctx.release()
+    return rows, gl

@@ -35,6 +35,7 @@ class Relief:
     v_axis: Vec3
     depth_axis: Vec3
     normal: np.ndarray | None = None  # float32 H×W×3 tangent-space, 0.5*n+0.5
+    normal_bits: int = 32  # 8: the normal map came from an 8-bit image (RGBA8 is exact)
     color_is_linear: bool = False
     color_bits: int = 8
     depth_bits: int = 32  # 8 means the quantised-depth tables are exact
@@ -338,10 +339,11 @@ def _face(
     color_img, depth_img, depth = _read_maps(folder / f"{face}_color.png", depth_file)
     px = color_img.pixels
     mask = px[:, :, 3] > 0.5 if px.shape[2] == 4 else None  # alpha: which texels hold surface
-    normal = None
+    normal, normal_bits = None, 32
     nfile = folder / f"{face}_normal.png"
     if nfile.is_file():
-        normal = np.ascontiguousarray(read_image(nfile).pixels[:, :, :3])
+        nimg = read_image(nfile)
+        normal, normal_bits = np.ascontiguousarray(nimg.pixels[:, :, :3]), nimg.bits
     o, u, v, d = box_face_axes(np.zeros(3), size, face)
     o, u, v, d = center + rotation @ o, rotation @ u, rotation @ v, rotation @ d
     h, w = depth.shape
@@ -355,6 +357,7 @@ def _face(
         v_axis=v,
         depth_axis=d,
         normal=normal,
+        normal_bits=normal_bits,
         color_is_linear=color_img.is_float,
         color_bits=color_img.bits,
         depth_bits=depth_img.bits if not depth_img.is_float else 32,
@@ -540,9 +543,10 @@ def _relief(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> Relief:
 
     color_img, depth_img, depth = _read_maps(files["color"], files["depth"])
     color = _rgb(color_img.pixels)
-    normal = None
+    normal, normal_bits = None, 32
     if "normal" in files:
         nimg = read_image(files["normal"])
+        normal_bits = 32 if nimg.is_float else nimg.bits
         if nimg.pixels.shape[2] < 3:
             raise InputError(str(files["normal"]), "a normal map needs 3 channels (x, y, z)")
         if nimg.pixels.shape[:2] != depth.shape:
@@ -556,6 +560,7 @@ def _relief(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> Relief:
         color=color,
         depth=depth,
         normal=normal,
+        normal_bits=normal_bits,
         color_is_linear=color_img.is_float,
         color_bits=color_img.bits,
         depth_bits=depth_img.bits if not depth_img.is_float else 32,

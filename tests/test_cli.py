@@ -140,6 +140,9 @@ def _bad_cases(tmp: Path) -> list[tuple[str, list[str], str]]:
     key = _good(tmp / "key", extra="orign = [0.0, 0.0, 0.0]")
     (tmp / "coplanar").mkdir()
     cop = _good(tmp / "coplanar", daxis="[1.0, 1.0, 0.0]")
+    (tmp / "env").mkdir()
+    env = _good(tmp / "env", extra="")
+    env.write_text("[environment]\nlatlong = 'sky.exr'\n" + env.read_text())
     return [
         ("missing image", ["render", str(miss), "--out", "OUT"], "nope.png"),
         ("size mismatch", ["render", str(size), "--out", "OUT"], "must match"),
@@ -156,6 +159,10 @@ def _bad_cases(tmp: Path) -> list[tuple[str, list[str], str]]:
         ),
         ("absurd size", ["render", str(s), "--out", "OUT", "--size", "100000x2"], "--size"),
         ("missing scene", ["render", str(tmp / "none.toml"), "--out", "OUT"], "none.toml"),
+        ("missing environment", ["render", str(env), "--out", "OUT"], "sky.exr"),
+        ("reflect mix", ["render", str(s), "--out", "OUT", "--reflect-mix", "1.5"], "[0, 1]"),
+        ("eye model", ["render", str(s), "--out", "OUT", "--eye-model", "x"], "--eye-model"),
+        ("exponent", ["render", str(s), "--out", "OUT", "--exponent", "0"], "--exponent"),
         (
             "unwritable folder",
             ["render", str(s), "--out", str(tmp / "no" / "such" / "x.png")],
@@ -233,3 +240,20 @@ def test_bench_prewarp_json(tmp_path: Path) -> None:
         and data["copy_ms"] > 0
         and abs(data["ratio"] - data["ms"] / data["copy_ms"]) < 1e-9
     )
+
+
+def test_bench_table1_json(tmp_path: Path) -> None:
+    import json
+
+    out = tmp_path / "t.json"
+    r = relief("bench", "table1", "--runs", "1", "--size", "64x64", "--json", str(out))
+    assert r.returncode == 0, r.stderr
+    data = json.loads(out.read_text())
+    rows = {(row["mode"], row["method"]): row for row in data["table1"]}
+    for mode in ("gouraud", "reflection", "reflection+colour"):
+        for method in ("software", "offset"):
+            row = rows[(mode, method)]
+            assert row["ms"] > 0 and abs(row["fps"] * row["ms"] - 1000.0) < 1e-6
+            assert row["prewarp_ms"] + row["upload_ms"] + row["draw_ms"] <= row["ms"] + 1e-6
+    assert rows[("gouraud", "offset")]["paper_fps"] == 13.0
+    assert "paper" in r.stdout and "offset/software" in r.stdout

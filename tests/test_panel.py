@@ -108,3 +108,22 @@ def test_light_sliders_round_trip(ui) -> None:  # type: ignore[no-untyped-def]
     d0 = st.light.direction.copy()
     st.light_from_sliders()
     assert np.allclose(st.light.direction, d0, atol=1e-9)
+
+
+def test_lit_modes_show_their_own_controls(ui) -> None:  # type: ignore[no-untyped-def]
+    st = make_state()
+    for _ in range(2):
+        frame(st)
+    assert "eye:constant" not in st.rects  # gouraud has no eye vector to choose
+    click(st, "mode:reflection")
+    st.rects.clear()
+    frame(st)
+    assert st.settings.mode == "reflection" and "reflect_mix" in st.rects
+    click(st, "eye:constant")
+    assert st.settings.eye_model == "constant"
+    click(st, "mode:lightmap")
+    st.rects.clear()
+    frame(st)
+    assert "reflect_mix" not in st.rects
+    click(st, "lightmap:environment")
+    assert st.settings.lightmap_source == "environment"

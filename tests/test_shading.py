@@ -230,17 +230,26 @@ def test_flat_mirror_reflects_the_exact_per_pixel_vector(gl_ctx, tmp_path, metho
 
 
 def test_lightmap_diffuse_of_a_directional_light_is_lambert(gl_ctx) -> None:  # type: ignore[no-untyped-def]
+    """One renderer while the light moves: each frame's light map is rebuilt for its light."""
     relief = make_relief(np.zeros((8, 8)), color=np.ones((8, 8, 3)))
     camera = cam((0.0, -0.5, 2.5), target=(0.0, 0.0, 0.0), w=64, h=64, fov=40.0)
     spec = LightMapSpec(source="light", specular=np.zeros(3))
+    r = Renderer(gl_ctx)
+    r.set_scene(Scene(reliefs=[relief], lightmap=spec))
+    target = OffscreenTarget(gl_ctx, 64, 64)
     for tilt in (0.0, 30.0, 60.0, 80.0):
         t = math.radians(tilt)
         light = Light(direction=np.array([math.sin(t), 0.0, math.cos(t)]), ambient=0.1)
-        frame = _render(gl_ctx, [relief], camera, light, lightmap=spec, mode="lightmap")
+        frame = render_frame(r, target, camera, light, RenderSettings(mode="lightmap"), BLACK)
+        assert frame.stats.lightmap_ms > 0.0  # rebuilt, not the last light's
         covered = frame.eye_depth < np.inf
         got = srgb_to_linear(frame.color[covered].astype(float) / 255.0)
         truth = 0.1 + 0.9 * math.cos(t)
         assert np.abs(got - truth).max() <= 0.01 * truth + 0.5 / 255  # 1 %, 8-bit output
+    frame = render_frame(r, target, camera, light, RenderSettings(mode="lightmap"), BLACK)
+    assert frame.stats.lightmap_ms == 0.0  # the same light: reused
+    target.release()
+    r.release()
 
 
 def _smooth_relief(n: int = 96):  # type: ignore[no-untyped-def]

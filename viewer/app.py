@@ -23,6 +23,7 @@ from relief_core.imageio import write_image
 from relief_core.render import Renderer, RenderSettings
 from relief_core.render.method_view import MethodView
 from relief_core.scene import CameraSpec, Scene, load_scene
+from viewer.cli import shading_settings
 from viewer.controls import CameraControl, Keys
 from viewer.imgui_renderer import ImGuiRenderer
 from viewer.panel import ViewerState, draw_panel
@@ -96,6 +97,8 @@ class Viewer:
         s = self.state.settings
         s.mode = getattr(args, "mode", None) or s.mode
         s.method = getattr(args, "method", None) or s.method
+        for key, value in shading_settings(args).items():
+            setattr(s, key, value)
         self.state.show_panel = not getattr(args, "hide_panel", False)
         self.state.vsync = not getattr(args, "no_vsync", False)
         glfw.swap_interval(1 if self.state.vsync else 0)
@@ -306,6 +309,8 @@ class Viewer:
         stats = self.renderer.render(camera, st.light, st.settings)
         self.gui.render(imgui.get_draw_data(), screen)
         st.timings.add(now, stats.prewarp_ms, stats.upload_ms, stats.draw_ms, dt * 1e3)
+        if stats.lightmap_ms > 0.0:
+            st.lightmap_ms = stats.lightmap_ms
         recent = list(st.timings.frame)[-30:]  # the median of recent frames: steady, honest
         st.fps = 1000.0 / max(float(np.median(recent)), 1e-6)
         if self._want_screenshot or act.screenshot:

@@ -128,6 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"rendering method (default offset). {methods}",
     )
     _view_options(r)
+    _shading_options(r)
     r.add_argument(
         "--depth-out",
         type=Path,
@@ -175,6 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--size", type=_size, default=(512, 512), metavar="WxH", help="image size")
     _view_options(c)
+    _shading_options(c)
     c.add_argument(
         "--out",
         type=Path,
@@ -236,6 +238,22 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bo.add_argument("--runs", type=int, default=30, help="timed frames (default 30)")
     bo.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
+    bt = bsub.add_parser(
+        "table1",
+        help="the paper's Table 1: software vs offset, gouraud vs reflection",
+        description="Frames per second of the paper's Table 1 scene (two 256² relief "
+        "textures: the courtyard) for software and offset (hardware-assisted) in gouraud and "
+        "reflection, all four measured in the same run (medians), printed beside the paper's "
+        "figures with the ratios and the per-stage breakdown.",
+    )
+    bt.add_argument(
+        "scene", type=Path, nargs="?", default=None, help="scene (default: the courtyard)"
+    )
+    bt.add_argument("--runs", type=int, default=30, help="timed rounds (default 30)")
+    bt.add_argument(
+        "--size", type=_size, default=(512, 512), metavar="WxH", help="image size (default 512x512)"
+    )
+    bt.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
 
     v = sub.add_parser(
         "view",
@@ -261,6 +279,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     v.add_argument("--mode", choices=list(MODE_HELP), help="starting shading mode")
     v.add_argument("--method", choices=list(METHOD_HELP), help="starting method")
+    _shading_options(v)
     v.add_argument("--eye", type=_vec3, metavar="X,Y,Z", help="starting eye position")
     v.add_argument("--target", type=_vec3, metavar="X,Y,Z", help="starting look-at point")
     v.add_argument("--up", type=_vec3, metavar="X,Y,Z", help="up vector")
@@ -286,6 +305,70 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --frames: write the window's last frame to FILE",
     )
     return p
+
+
+def _unit_interval(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}") from None
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"must lie in [0, 1], got {text!r}")
+    return v
+
+
+def _exponent(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not 1.0 <= v <= 10000.0:
+        raise argparse.ArgumentTypeError(f"must lie in [1, 10000], got {text!r}")
+    return v
+
+
+def _shading_options(p: argparse.ArgumentParser) -> None:
+    """What the lit modes read beyond the mode itself (the viewer's panel has the same)."""
+    from relief_core.render.shading import EYE_MODEL_HELP, EYE_MODELS
+
+    models = "; ".join(f"{k}: {v}" for k, v in EYE_MODEL_HELP.items())
+    p.add_argument(
+        "--eye-model",
+        choices=list(EYE_MODELS),
+        help=f"eye vector of the reflection and highlights (default per-pixel). {models}",
+    )
+    p.add_argument(
+        "--reflect-mix",
+        type=_unit_interval,
+        metavar="F",
+        help="reflection mode: 1 the environment alone (default), 0 the lit colour alone",
+    )
+    p.add_argument(
+        "--lightmap",
+        choices=["light", "environment"],
+        help="lightmap mode: light map from the scene's [light] or convolved from its "
+        "environment (default: the scene's [lightmap], else light)",
+    )
+    p.add_argument(
+        "--exponent",
+        type=_exponent,
+        metavar="E",
+        help="lightmap mode: the specular lobe's Phong exponent (default: the scene's, else 32)",
+    )
+
+
+def shading_settings(args: Any) -> dict[str, Any]:
+    """RenderSettings fields from the shading options that were given."""
+    out: dict[str, Any] = {}
+    for arg, key in (
+        ("eye_model", "eye_model"),
+        ("reflect_mix", "reflect_mix"),
+        ("lightmap", "lightmap_source"),
+        ("exponent", "lightmap_exponent"),
+    ):
+        if getattr(args, arg, None) is not None:
+            out[key] = getattr(args, arg)
+    return out
 
 
 def _view_options(p: argparse.ArgumentParser) -> None:
@@ -365,7 +448,7 @@ def cmd_compare(args: Any) -> int:
             target,
             camera,
             default_light(scene),
-            RenderSettings(mode=args.mode, method=m),
+            RenderSettings(mode=args.mode, method=m, **shading_settings(args)),
             scene.background,
         )
         for m in (args.method, args.vs)
@@ -412,7 +495,11 @@ def cmd_render(args: Any) -> int:
     renderer.set_scene(scene)
     target = OffscreenTarget(ctx, width, height)
     settings = RenderSettings(
-        mode=args.mode, method=args.method, join_threshold=args.threshold, depth_tables=args.tables
+        mode=args.mode,
+        method=args.method,
+        join_threshold=args.threshold,
+        depth_tables=args.tables,
+        **shading_settings(args),
     )
     # The first frame loads the compiled kernels and compiles shaders: time a second one.
     t0 = time.perf_counter()
@@ -462,6 +549,15 @@ def cmd_bake(args: Any) -> int:
 def cmd_bench(args: Any) -> int:
     from relief_core.bench import bench_object, bench_prewarp
 
+    if args.runs < 1:
+        raise InputError("--runs", f"must be at least 1, got {args.runs}")
+    if (
+        args.json is not None
+        and not (args.json.parent if str(args.json.parent) else Path(".")).is_dir()
+    ):
+        raise InputError(f"--json {args.json}", "the folder does not exist")
+    if args.bench == "table1":
+        return _bench_table1(args)
     if args.bench == "object":
         scene = args.scene or DEFAULT_SCENE.parent.parent / "objects" / "blob" / "object.toml"
         o = bench_object(scene, args.runs)
@@ -478,13 +574,6 @@ def cmd_bench(args: Any) -> int:
     if args.bench == "prewarp":
         if not 1 <= args.size <= 8192:
             raise InputError("--size", f"must lie in 1..8192, got {args.size}")
-        if args.runs < 1:
-            raise InputError("--runs", f"must be at least 1, got {args.runs}")
-        if (
-            args.json is not None
-            and not (args.json.parent if str(args.json.parent) else Path(".")).is_dir()
-        ):
-            raise InputError(f"--json {args.json}", "the folder does not exist")
         r = bench_prewarp(args.size, args.runs)
         print(
             f"pre-warp {r.size}² face → {r.canvas[0]}x{r.canvas[1]} offset map: "
@@ -493,6 +582,52 @@ def cmd_bench(args: Any) -> int:
         )
         if args.json is not None:
             _write_json(args.json, r.as_json())
+    return 0
+
+
+def _bench_table1(args: Any) -> int:
+    from relief_core.bench import PAPER_TABLE1, TABLE1_ROWS, bench_table1
+    from relief_core.scene import load_scene
+
+    scene = args.scene or DEFAULT_SCENE.parent.parent / "courtyard" / "scene.toml"
+    load_scene(scene)  # bad input: one line before any GL work
+
+    def progress(done: int, total: int) -> None:
+        if sys.stderr.isatty():
+            bar = "#" * (30 * done // total)
+            print(f"\r[{bar:<30}] {done}/{total} rounds", end="", file=sys.stderr, flush=True)
+
+    rows, gl = bench_table1(scene, args.runs, args.size, progress)
+    if sys.stderr.isatty():
+        print(file=sys.stderr)
+    w, h = args.size
+    print(f"Table 1 ({scene}, {w}x{h}, median of {args.runs} rounds, {gl}):")
+    print(f"  {'mode':<19}{'method':<10}{'fps':>7}{'ms':>8}  pre-warp  upload    draw  paper fps")
+    by = {(r.mode, r.method): r for r in rows}
+    for r in rows:
+        paper_fps = PAPER_TABLE1.get((r.mode, r.method))
+        print(
+            f"  {r.mode:<19}{r.method:<10}{r.fps:7.1f}{r.ms:8.2f}{r.prewarp_ms:10.2f}"
+            f"{r.upload_ms:8.2f}{r.draw_ms:8.2f}{'' if paper_fps is None else paper_fps:>11}"
+        )
+    ratios = {}
+    for label, _, _ in TABLE1_ROWS:
+        ours = by[(label, "offset")].fps / by[(label, "software")].fps
+        ratios[label] = ours
+        mode = label.split("+")[0]
+        paper = PAPER_TABLE1[(mode, "offset")] / PAPER_TABLE1[(mode, "software")]
+        print(f"  {label}: offset/software speed {ours:.2f}x (paper's {mode}: {paper:.2f}x)")
+    if args.json is not None:
+        _write_json(
+            args.json,
+            {
+                "scene": str(scene),
+                "size": [w, h],
+                "gl_renderer": gl,
+                "table1": [r.as_json() for r in rows],
+                "ratios": ratios,
+            },
+        )
     return 0
 
 

@@ -15,8 +15,16 @@ from pathlib import Path
 import numpy as np
 from imgui_bundle import imgui, implot
 
-from relief_core.render import METHOD_HELP, METHODS, MODE_HELP, MODES, RenderSettings
-from relief_core.scene import Light, Scene
+from relief_core.render import (
+    EYE_MODEL_HELP,
+    EYE_MODELS,
+    METHOD_HELP,
+    METHODS,
+    MODE_HELP,
+    MODES,
+    RenderSettings,
+)
+from relief_core.scene import LIGHTMAP_SOURCES, Light, Scene
 
 HELP = (
     "W/A/S/D/Q/E fly (Shift faster) · right-drag look · left-drag orbit · wheel zoom · "
@@ -68,6 +76,7 @@ class ViewerState:
     path_input: str = ""
     method_view: bool = False
     method_view_relief: int = 0
+    lightmap_ms: float = 0.0  # the last light-map rebuild
     rects: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
 
     def set_light(self, light: Light) -> None:
@@ -113,6 +122,7 @@ def draw_panel(
     imgui.text(f"{state.fps:5.1f} fps   {state.scene_path.name}")
     s = state.settings
     s.mode = _radio_group(state, "Shading mode", "mode", MODES, MODE_HELP, s.mode)
+    _draw_shading_controls(state)
     s.method = _radio_group(state, "Method", "method", METHODS, METHOD_HELP, s.method)
     _draw_relief_controls(state)
     _draw_light_controls(state)
@@ -137,17 +147,50 @@ def _radio_group(
     help_text: dict[str, str],
     current: str,
 ) -> str:
-    """One line of radio buttons with tooltips; returns the choice."""
-    imgui.separator_text(title)
-    for m in options:
+    """Radio buttons with tooltips, three to a line; returns the choice."""
+    if title:
+        imgui.separator_text(title)
+    for k, m in enumerate(options):
         if imgui.radio_button(m, current == m):
             current = m
         _remember(state, f"{key}:{m}")
         if imgui.is_item_hovered():
             imgui.set_tooltip(help_text[m])
-        imgui.same_line()
-    imgui.new_line()
+        if k % 3 != 2 and k != len(options) - 1:
+            imgui.same_line()
     return current
+
+
+LIGHTMAP_HELP = {
+    "light": "from the scene's light: rebuilt as the light moves",
+    "environment": "convolved from the environment cube map (irradiance and a Phong lobe)",
+}
+
+
+def _draw_shading_controls(state: ViewerState) -> None:
+    """The lit modes' own settings, shown only for the mode that reads them."""
+    s = state.settings
+    if s.mode in ("normal", "reflection", "lightmap"):
+        s.eye_model = _radio_group(state, "", "eye", EYE_MODELS, EYE_MODEL_HELP, s.eye_model)
+    if s.mode == "normal":
+        _, s.shininess = imgui.slider_float("shininess", s.shininess, 1.0, 256.0, "%.0f")
+        _, s.specular = imgui.slider_float("highlight", s.specular, 0.0, 1.0)
+    if s.mode == "reflection":
+        _, s.reflect_mix = imgui.slider_float("reflection mix", s.reflect_mix, 0.0, 1.0)
+        _remember(state, "reflect_mix")
+    if s.mode == "lightmap":
+        spec = state.scene.lightmap
+        source = s.lightmap_source or spec.source
+        s.lightmap_source = _radio_group(
+            state, "", "lightmap", LIGHTMAP_SOURCES, LIGHTMAP_HELP, source
+        )
+        exponent = spec.exponent if s.lightmap_exponent is None else s.lightmap_exponent
+        changed, exponent = imgui.slider_float(
+            "lobe exponent", exponent, 1.0, 1000.0, "%.0f", imgui.SliderFlags_.logarithmic
+        )
+        if changed:
+            s.lightmap_exponent = exponent
+        imgui.text(f"light map: {spec.size}² faces, last built in {state.lightmap_ms:.1f} ms")
 
 
 def _draw_relief_controls(state: ViewerState) -> None:

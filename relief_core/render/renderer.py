@@ -137,8 +137,14 @@ class _ReliefGPU:
     def normal_texture(self) -> moderngl.Texture:
         if self.normal is None:
             h, w = self.relief.depth.shape
-            data = np.ascontiguousarray(self.normal_map(), dtype=np.float32)
-            self.normal = self.ctx.texture((w, h), 3, data, dtype="f4")
+            rgba = np.ones((h, w, 4), np.float32)
+            rgba[:, :, :3] = self.normal_map()
+            if self.relief.normal_bits <= 8:  # an 8-bit image: RGBA8 holds it exactly, and
+                # llvmpipe filters it faster than floats (Table 1 reflection draw: 12.3 → 10.5 ms)
+                data = np.round(rgba * 255.0).astype(np.uint8)
+                self.normal = self.ctx.texture((w, h), 4, data, dtype="f1")
+            else:  # derived from depth: keep its precision
+                self.normal = self.ctx.texture((w, h), 4, rgba, dtype="f4")
             self.normal.filter = (moderngl.LINEAR, moderngl.LINEAR)
             self.normal.repeat_x = self.normal.repeat_y = False
         return self.normal

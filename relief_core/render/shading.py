@@ -63,7 +63,8 @@ def _cube_texture(ctx: moderngl.Context, cube: CubeMap, old: moderngl.TextureCub
     n = cube.size
     data = np.ascontiguousarray(cube.faces, dtype=np.float32)
     if old is not None and old.size == (n, n):
-        old.write(data.tobytes())
+        for face in range(6):
+            old.write(face, data[face].tobytes())
         return old
     if old is not None:
         old.release()

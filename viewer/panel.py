@@ -171,7 +171,9 @@ def _draw_shading_controls(state: ViewerState) -> None:
     """The lit modes' own settings, shown only for the mode that reads them."""
     s = state.settings
     if s.mode in ("normal", "reflection", "lightmap"):
-        s.eye_model = _radio_group(state, "", "eye", EYE_MODELS, EYE_MODEL_HELP, s.eye_model)
+        s.eye_model = _radio_group(
+            state, "Eye vector", "eye", EYE_MODELS, EYE_MODEL_HELP, s.eye_model
+        )
     if s.mode == "normal":
         _, s.shininess = imgui.slider_float("shininess", s.shininess, 1.0, 256.0, "%.0f")
         _, s.specular = imgui.slider_float("highlight", s.specular, 0.0, 1.0)
@@ -182,7 +184,7 @@ def _draw_shading_controls(state: ViewerState) -> None:
         spec = state.scene.lightmap
         source = s.lightmap_source or spec.source
         s.lightmap_source = _radio_group(
-            state, "", "lightmap", LIGHTMAP_SOURCES, LIGHTMAP_HELP, source
+            state, "Light map", "lightmap", LIGHTMAP_SOURCES, LIGHTMAP_HELP, source
         )
         exponent = spec.exponent if s.lightmap_exponent is None else s.lightmap_exponent
         changed, exponent = imgui.slider_float(

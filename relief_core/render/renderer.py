@@ -139,11 +139,12 @@ class _ReliefGPU:
             h, w = self.relief.depth.shape
             rgba = np.ones((h, w, 4), np.float32)
             rgba[:, :, :3] = self.normal_map()
-            if self.relief.normal_bits <= 8:  # an 8-bit image: RGBA8 holds it exactly, and
-                # llvmpipe filters it faster than floats (Table 1 reflection draw: 12.3 → 10.5 ms)
+            if self.relief.normal is None or self.relief.normal_bits <= 8:
+                # 8-bit normals (an image's, or derived ones, quantised): RGBA8 holds them
+                # exactly, and is filtered faster than floats.
                 data = np.round(rgba * 255.0).astype(np.uint8)
                 self.normal = self.ctx.texture((w, h), 4, data, dtype="f1")
-            else:  # derived from depth: keep its precision
+            else:  # a 16-bit or float normal map: keep its precision
                 self.normal = self.ctx.texture((w, h), 4, rgba, dtype="f4")
             self.normal.filter = (moderngl.LINEAR, moderngl.LINEAR)
             self.normal.repeat_x = self.normal.repeat_y = False

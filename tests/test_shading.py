@@ -120,6 +120,19 @@ def test_latlong_and_six_faces_give_the_same_cube(tmp_path: Path) -> None:
     assert np.sqrt(np.mean((b.faces - faces) ** 2)) < 1e-6
 
 
+def test_latlong_hdr_reads_like_exr(tmp_path: Path) -> None:
+    """Radiance (RGBE) files are float images too: the same cube as from an EXR, within
+    RGBE's 8-bit mantissa."""
+    from relief_core.envmap import load_latlong
+
+    sky = _smooth_env(latlong_directions(128, 64)) * 4.0
+    write_image(tmp_path / "sky.exr", sky, dtype="float")
+    write_image(tmp_path / "sky.hdr", sky, dtype="float")
+    a = load_latlong(tmp_path / "sky.exr", "exr").faces
+    b = load_latlong(tmp_path / "sky.hdr", "hdr").faces
+    assert np.abs(a - b).max() <= 0.01 * a.max()
+
+
 def test_cube_texel_solid_angles_cover_the_sphere() -> None:
     assert abs(6 * texel_solid_angles(32).sum() - 4 * math.pi) < 1e-3
 

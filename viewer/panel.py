@@ -180,6 +180,7 @@ def _draw_shading_controls(state: ViewerState) -> None:
     if s.mode == "reflection":
         _, s.reflect_mix = imgui.slider_float("reflection mix", s.reflect_mix, 0.0, 1.0)
         _remember(state, "reflect_mix")
+        imgui.text(f"environment: {state.scene.environment_name}")
     if s.mode == "lightmap":
         spec = state.scene.lightmap
         source = s.lightmap_source or spec.source

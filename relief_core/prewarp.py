@@ -24,7 +24,8 @@ Everything is computed in float64 relative to the relief's origin.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -178,7 +179,12 @@ def face_warp(
 class SurfaceExtent:
     """Where a relief's surface can be: a rectangle of the source (texel units, the
     half-texel border included) and a depth range. The whole quad and [0, 1] always do;
-    an object face's coverage and depths are usually far smaller."""
+    an object face's coverage and depths are usually far smaller.
+
+    ``lines``, when known, holds each padded sample column's and row's depth range over its
+    valid samples — (col_lo, col_hi, row_lo, row_hi), NaN where a line has none — from
+    which the pre-warped samples' bounding box follows exactly (see ``warp_bounds``).
+    """
 
     x0: float
     y0: float
@@ -186,6 +192,9 @@ class SurfaceExtent:
     y1: float
     d0: float
     d1: float
+    lines: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = field(
+        default=None, compare=False
+    )
 
     @staticmethod
     def whole(w: int, h: int) -> SurfaceExtent:
@@ -199,6 +208,16 @@ def surface_extent(depth: np.ndarray, mask: np.ndarray | None = None) -> Surface
     if not valid.any():
         return SurfaceExtent(-0.5, -0.5, -0.5, -0.5, 0.0, 0.0)
     rows, cols = np.nonzero(valid.any(axis=1))[0], np.nonzero(valid.any(axis=0))[0]
+    # The padded samples the kernel warps: the border ones carry the edge texels' depth.
+    dp = np.where(np.pad(valid, 1, mode="edge"), np.pad(depth, 1, mode="edge"), np.nan)
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN lines: no samples there
+        lines = (
+            np.nanmin(dp, axis=0),
+            np.nanmax(dp, axis=0),
+            np.nanmin(dp, axis=1),
+            np.nanmax(dp, axis=1),
+        )
     # A valid texel's surface reaches half a texel beyond its centre (to the next
     # centre, or the quad's clamped border).
     d = depth[valid]
@@ -209,6 +228,7 @@ def surface_extent(depth: np.ndarray, mask: np.ndarray | None = None) -> Surface
         min(rows[-1] + 1.0, h - 0.5),
         float(d.min()),
         float(d.max()),
+        lines,
     )
 
 
@@ -223,6 +243,8 @@ def warp_bounds(
     infinity; the bound then stops at a large finite scale and the canvas cap does the rest.)
     """
     e = extent or SurfaceExtent.whole(w, h)
+    if e.lines is not None:
+        return _exact_warp_bounds(k, w, h, e.lines)
     xs = np.array([e.x0, e.x1])
     ys = np.array([e.y0, e.y1])
     ax = w * k.k1 - k.k3 * (xs + 0.5)
@@ -234,6 +256,38 @@ def warp_bounds(
         py.append(ys + ay * dr)
     px_a, py_a = np.concatenate(px), np.concatenate(py)
     return float(px_a.min()), float(py_a.min()), float(px_a.max()), float(py_a.max())
+
+
+# Half a level of 8-bit depth: the quantised-depth tables may move a sample by that much.
+_TABLE_SLACK = 0.5 / 255.0
+
+
+def _exact_warp_bounds(
+    k: Coefficients, w: int, h: int, lines: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+) -> tuple[float, float, float, float]:
+    """The bounding box of the pre-warped samples themselves.
+
+    A sample of padded column a lands at x = xs[a] + ax[a]·r(d), r(d) = d/(1 + k3 d)
+    monotone in d: over the column's samples x is extreme at its shallowest or deepest one.
+    Likewise y per row. The fills interpolate between samples, so nothing lands outside —
+    for an object face about half the canvas of the slab corners' bound.
+    """
+    col_lo, col_hi, row_lo, row_hi = lines
+    xs, ys = padded_positions(w), padded_positions(h)
+    ax = w * k.k1 - k.k3 * (xs + 0.5)
+    ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
+
+    def r(d: np.ndarray) -> np.ndarray:
+        return d / np.maximum(1.0 + k.k3 * d, 1e-6)
+
+    lo = np.clip(col_lo - _TABLE_SLACK, 0.0, 1.0), np.clip(row_lo - _TABLE_SLACK, 0.0, 1.0)
+    hi = np.clip(col_hi + _TABLE_SLACK, 0.0, 1.0), np.clip(row_hi + _TABLE_SLACK, 0.0, 1.0)
+    px = np.concatenate([xs + ax * r(lo[0]), xs + ax * r(hi[0])])
+    py = np.concatenate([ys + ay * r(lo[1]), ys + ay * r(hi[1])])
+    px, py = px[np.isfinite(px)], py[np.isfinite(py)]
+    if px.size == 0 or py.size == 0:
+        return -0.5, -0.5, -0.5, -0.5
+    return float(px.min()), float(py.min()), float(px.max()), float(py.max())
 
 
 def enlarged_canvas(

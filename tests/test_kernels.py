@@ -90,7 +90,12 @@ def test_two_pass_agrees_with_zbuffer_splat(eye) -> None:  # type: ignore[no-unt
     assert hidden.mean() >= 0.02, "the view does not self-occlude"
     agree = _agreement(out, covered, src, 48)
     assert agree >= 0.99, f"only {agree:.4f} of pixels agree"
-    assert np.mean(covered == (out[:, :, 3] > 0.5)) >= 0.98
+    # Coverage: the warp never covers a pixel where there is no surface; it misses a few
+    # the splat covers (two-pass fold-over loss at silhouettes: 0.8–3.2 % of the union in
+    # these views, measured).
+    cov = out[:, :, 3] > 0.5
+    assert not np.any(cov & ~covered)
+    assert np.sum(covered & ~cov) <= 0.035 * np.sum(covered | cov)
 
 
 def test_pass_order_matters_in_side_views() -> None:

@@ -12,6 +12,7 @@ from relief_core.kernels import COVERAGE, Prewarper, offset_samples
 from relief_core.prewarp import (
     coefficients,
     coefficients_triple,
+    depth_table,
     face_warp,
     padded_positions,
     prewarp_st,
@@ -171,8 +172,8 @@ def test_culling_follows_design(eye, visible) -> None:  # type: ignore[no-untype
 
 
 def test_tight_canvas_of_a_masked_relief_loses_no_sample() -> None:
-    """The canvas bounded by the coverage's rectangle and depth range holds exactly what the
-    whole-quad canvas does: the same covered texels with the same values."""
+    """The canvas bounded by the warped samples (each column's and row's depth range) holds
+    exactly what the whole-quad canvas does: the same covered texels with the same values."""
     from relief_core.prewarp import SurfaceExtent, enlarged_canvas, surface_extent
 
     depth = bumpy_depth(60, 40) * 0.5 + 0.2
@@ -192,10 +193,13 @@ def test_tight_canvas_of_a_masked_relief_loses_no_sample() -> None:
         whole = type(tight)(**{**tight.__dict__, "canvas": whole_canvas})
         assert tight.canvas.width * tight.canvas.height <= whole_canvas.width * whole_canvas.height
         samples = offset_samples(relief.depth, mask)
-        a = Prewarper(samples, 2, [[0, 1, 2, COVERAGE]]).run(tight, np.inf, order="rows").plane(0)
-        b = Prewarper(samples, 2, [[0, 1, 2, COVERAGE]]).run(whole, np.inf, order="rows").plane(0)
-        dx = int(tight.canvas.ox - whole_canvas.ox)
-        dy = int(tight.canvas.oy - whole_canvas.oy)
-        inner = b[dy : dy + a.shape[0], dx : dx + a.shape[1]]
-        assert b[:, :, 3].sum() == a[:, :, 3].sum() == inner[:, :, 3].sum()
-        assert np.allclose(inner, a, atol=1e-6)
+        pw = Prewarper(samples, 2, [[0, 1, 2, COVERAGE]])
+        # Both pass orders, and the quantised-depth tables (which move samples slightly).
+        for order, table in (("rows", None), ("columns", None), ("rows", depth_table(tight.k3))):
+            a = pw.run(tight, np.inf, table, order=order).plane(0).copy()
+            b = pw.run(whole, np.inf, table, order=order).plane(0).copy()
+            dx = int(tight.canvas.ox - whole_canvas.ox)
+            dy = int(tight.canvas.oy - whole_canvas.oy)
+            inner = b[dy : dy + a.shape[0], dx : dx + a.shape[1]]
+            assert b[:, :, 3].sum() == a[:, :, 3].sum() == inner[:, :, 3].sum()
+            assert np.allclose(inner, a, atol=1e-6)

@@ -44,13 +44,17 @@ from relief_core.render.shading import (
 from relief_core.render.textures import StreamTexture
 from relief_core.scene import BoxObject, Light, LightMapSpec, Relief, Scene
 
-METHODS = ("offset", "software", "mesh")
+METHODS = ("offset", "software", "mesh", "relief-mapping", "pom")
+PEERS = {"relief-mapping": 0, "pom": 1}  # per-pixel ray marching: no pre-warp at all
 # What a user picks from: the viewer lists these, later methods add themselves here.
 METHOD_HELP = {
     "offset": "hardware-assisted: CPU pre-warps an offset map, GPU dependent reads",
     "software": "CPU pre-warps the colour itself; GPU only texture-maps it",
     "mesh": "polygon ground truth: the source mesh of baked objects, a dense height-field "
     "mesh of each relief",
+    "relief-mapping": "peer: per-pixel linear + binary search of the height field "
+    "(Policarpo, Oliveira & Comba 2005)",
+    "pom": "peer: parallax occlusion mapping, steps by N·V, linear intersection (Tatarchuk 2006)",
 }
 _BIG = 1e30  # GLSL has no portable infinity: "join everything" as a huge threshold
 
@@ -69,6 +73,9 @@ class RenderSettings:
     specular: float = 0.4  # normal mode: highlight strength
     lightmap_source: str | None = None  # None: the scene's [lightmap]
     lightmap_exponent: float | None = None
+    march_steps: int = 32  # the peers' linear search (POM: at grazing angles)
+    march_min_steps: int = 8  # POM, looking straight down
+    refine_steps: int = 6  # relief mapping's binary search
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -121,12 +128,25 @@ class _ReliefGPU:
         self.color.filter = (moderngl.LINEAR, moderngl.LINEAR)
         self.color.repeat_x = self.color.repeat_y = False
         self.normal: moderngl.Texture | None = None  # made when a mode first needs it
+        self._depth_tex: moderngl.Texture | None = None
         self._normal_map: np.ndarray | None = None
         self._prewarpers: dict[tuple[str, tuple[str, ...]], Prewarper] = {}
         # What the last frame drew: its planes' key and the maps its mode read.
         self.last_key: tuple[str, tuple[str, ...]] | None = None
         self.last_maps: tuple[str, ...] = ()
         self.planes: dict[tuple[str, tuple[str, ...]], list[StreamTexture]] = {}
+
+    def depth_texture(self) -> moderngl.Texture:
+        """The depth as a filtered texture, for the ray-marching peers (8 where empty: deeper
+        than the slab, so a ray never meets it)."""
+        if self._depth_tex is None:
+            r = self.relief
+            h, w = r.depth.shape
+            d = r.depth if r.mask is None else np.where(r.mask, r.depth, 8.0)
+            self._depth_tex = self.ctx.texture((w, h), 1, np.ascontiguousarray(d, "f4"), dtype="f4")
+            self._depth_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            self._depth_tex.repeat_x = self._depth_tex.repeat_y = False
+        return self._depth_tex
 
     def normal_map(self) -> np.ndarray:
         """The stored (tangent-space) normal map: the file's, or derived from depth."""
@@ -177,8 +197,9 @@ class _ReliefGPU:
 
     def release(self) -> None:
         self.color.release()
-        if self.normal is not None:
-            self.normal.release()
+        for t in (self.normal, self._depth_tex):
+            if t is not None:
+                t.release()
         for planes in self.planes.values():
             for t in planes:
                 t.release()
@@ -192,10 +213,16 @@ class Renderer:
         self._programs = {
             "offset": program(ctx, "relief.vert.glsl", "relief_offset.frag.glsl"),
             "software": program(ctx, "relief.vert.glsl", "relief_software.frag.glsl"),
+            "march": program(ctx, "relief.vert.glsl", "relief_march.frag.glsl"),
         }
         self._vbo = ctx.buffer(reserve=4 * 5 * 4)
         self._vaos = {
-            k: ctx.vertex_array(p, [(self._vbo, "3f 2f", "in_pos_eye", "in_canvas")])
+            k: ctx.vertex_array(
+                p,
+                [(self._vbo, "3f 2f", "in_pos_eye", "in_canvas")]
+                if "in_canvas" in p
+                else [(self._vbo, "3f 8x", "in_pos_eye")],  # (the peers march, no canvas)
+            )
             for k, p in self._programs.items()
         }
         self._reliefs: list[_ReliefGPU] = []
@@ -295,25 +322,33 @@ class Renderer:
                 continue
             faces.append((i, gpu, relief, fw))
 
-        # 2. CPU pre-warp of each visible face into its canvas (offset map or image).
+        # 2. CPU pre-warp of each visible face into its canvas (offset map or image); the
+        # ray-marching peers skip it and the upload.
         t0 = time.perf_counter()
         maps = settings.maps()
-        warped: list[Warped] = []
+        warped: list[Warped | None] = []
         for _, gpu, relief, fw in faces:
+            stats.canvas_texels += fw.canvas.width * fw.canvas.height
+            if settings.method in PEERS:
+                warped.append(None)
+                continue
             table = depth_table(fw.k3) if settings.depth_tables else None
             warped.append(
                 gpu.prewarper(settings.method, maps).run(fw, _threshold(relief, settings), table)
             )
-            stats.canvas_texels += fw.canvas.width * fw.canvas.height
         t1 = time.perf_counter()
 
         # 3. Upload.
         for (_, gpu, _, _), result in zip(faces, warped, strict=True):
+            if result is None:
+                continue
             gpu.last_key, gpu.last_maps = gpu.key(settings.method, maps), maps
             for tex, data in zip(gpu.planes[gpu.last_key], result.planes, strict=True):
                 tex.write(data)
         t2 = time.perf_counter()
-        self.last_warps = [(i, fw, w) for (i, _, _, fw), w in zip(faces, warped, strict=True)]
+        self.last_warps = [
+            (i, fw, w) for (i, _, _, fw), w in zip(faces, warped, strict=True) if w is not None
+        ]
 
         # 4. Draw each face's canvas quad; the fragment shader does the rest. Polygons share
         # the depth buffer: the scene's meshes always, the ground truth for method `mesh`.
@@ -329,7 +364,7 @@ class Renderer:
             self._shading.apply(self._mesh_pass.prog, camera, light, shading)
             self._mesh_pass.draw(meshes, camera, proj)
         if faces:
-            prog = self._programs[settings.method]
+            prog = self._programs["march" if settings.method in PEERS else settings.method]
             self._shading.apply(prog, camera, light, shading)
             self._draw_faces(prog, faces, warped, settings, camera, proj, rot)
         self.ctx.finish()
@@ -344,7 +379,7 @@ class Renderer:
         self,
         prog: moderngl.Program,
         faces: list[tuple[int, _ReliefGPU, Relief, FaceWarp]],
-        warped: list[Warped],
+        warped: list[Warped | None],
         settings: RenderSettings,
         camera: Camera,
         proj: np.ndarray,
@@ -352,8 +387,14 @@ class Renderer:
     ) -> None:
         prog["u_proj"].write(proj.T.astype("f4").tobytes())
         _set(prog, "u_depth_scale", settings.depth_scale)
+        if settings.method in PEERS:
+            _set(prog, "u_peer", PEERS[settings.method])
+            _set(prog, "u_steps", settings.march_steps)
+            _set(prog, "u_min_steps", min(settings.march_min_steps, settings.march_steps))
+            _set(prog, "u_refine_steps", settings.refine_steps)
         for (_, gpu, relief, fw), result in zip(faces, warped, strict=True):
-            _set(prog, "u_transposed", result.transposed)
+            if result is not None:
+                _set(prog, "u_transposed", result.transposed)
             self._draw_face(prog, settings, gpu, relief, fw, camera, rot)
 
     def _draw_face(
@@ -390,12 +431,23 @@ class Renderer:
         _set(prog, "u_threshold", min(thr, _BIG))
         _set(prog, "u_color_linear", relief.color_is_linear)
         maps = settings.maps()
-        planes = gpu.planes[gpu.key(settings.method, maps)]
         _set(prog, "u_k3", fw.k3)
         if "normal" in maps:
             # Tangent space → eye space, columns T, B, N (GLSL is column-major: write M^T).
             tbn = rot @ tangent_frame(relief)
             prog["u_tangent_eye"].write(tbn.T.astype("f4").tobytes())
+        if settings.method in PEERS:
+            to_eye = np.column_stack([u, v, d])  # (s, t, d) → eye space, about the origin
+            prog["u_tex_to_eye"].write(to_eye.T.astype("f4").tobytes())
+            prog["u_eye_to_tex"].write(np.linalg.inv(to_eye).T.astype("f4").tobytes())
+            _set(prog, "u_origin_eye", tuple(o))
+            _bind(prog, "u_depth", gpu.depth_texture(), 0)
+            _bind(prog, "u_color", gpu.color, 1)
+            if "normal" in maps:
+                _bind(prog, "u_normal", gpu.normal_texture(), 2)
+            self._vaos["march"].render(moderngl.TRIANGLE_STRIP)
+            return
+        planes = gpu.planes[gpu.key(settings.method, maps)]
         if settings.method == "offset":
             _set(prog, "u_texels", (float(w), float(h)))
             _bind(prog, "u_offset", planes[0].texture, 0)

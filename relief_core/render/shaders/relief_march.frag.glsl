@@ -1,0 +1,87 @@
+#version 330 core
+// The per-pixel peers, for comparison: the eye ray through this pixel is marched through
+// the relief's slab in texture space until it meets the height field.
+//   u_peer 0 — relief mapping (Policarpo, Oliveira & Comba 2005): a linear search of fixed
+//              steps, then a binary search between the last two samples.
+//   u_peer 1 — parallax occlusion mapping (Tatarchuk 2006): the step count mixed by N·V,
+//              then the linear intersection of the last two samples.
+// Both correct the depth: the hit point is written to gl_FragDepth. The drawn quad is the
+// same enlarged canvas the pre-warp uses, so surface seen beyond the quad's edge is reached.
+in vec2 v_canvas;
+in vec3 v_pos_eye;
+in vec3 v_light;
+
+uniform sampler2D u_depth;     // R32F depth, LINEAR: DESIGN.md's bilinear surface; 8 where empty
+uniform sampler2D u_color;
+uniform sampler2D u_normal;
+uniform mat3 u_eye_to_tex;     // eye-space vector → (s, t, d) along (u_axis, v_axis, depth_axis)
+uniform vec3 u_origin_eye;
+uniform mat3 u_tex_to_eye;
+uniform vec3 u_normal_eye;     // the capture plane's normal on the viewer side
+uniform int u_peer;
+uniform int u_steps;           // linear search steps (POM: the most, at grazing angles)
+uniform int u_min_steps;       // POM: the fewest, looking straight down
+uniform int u_refine_steps;    // relief mapping: binary search steps
+
+#include "surface.glsl"
+#include "tangent_normal.glsl"
+
+// Depth of the surface below (s, t); none (1e9: never crossed) off the quad — it has no
+// side walls — nor over an object face's empty texels (stored as 8, blended up past 1).
+float surface_depth(vec2 st) {
+    if (any(lessThan(st, vec2(0.0))) || any(greaterThan(st, vec2(1.0)))) return 1e9;
+    float h = texture(u_depth, vec2(st.x, 1.0 - st.y)).r;
+    return h > 1.0 ? 1e9 : h;
+}
+
+void main() {
+    vec3 start = u_eye_to_tex * (v_pos_eye - u_origin_eye);  // on the capture plane: d = 0
+    vec3 dir = u_eye_to_tex * v_pos_eye;                     // the eye ray, eye at 0
+    if (dir.z <= 0.0) discard;
+    vec2 slope = dir.xy / dir.z;                             // (s, t) per unit of d
+    int steps = u_steps;
+    if (u_peer == 1) {
+        float ndotv = clamp(dot(u_normal_eye, -normalize(v_pos_eye)), 0.0, 1.0);
+        steps = int(mix(float(u_steps), float(u_min_steps), ndotv) + 0.5);
+    }
+    float step_d = 1.0 / float(steps);
+    // The surface is where h(s, t) − d changes sign between two samples over the quad —
+    // either way: a ray that entered the quad's column below the surface (through a side
+    // wall, which DESIGN.md's surface does not have) sees its underside, as the ground
+    // truth mesh and the pre-warp do.
+    float d_prev = 0.0, f_prev = surface_depth(start.xy);  // f = h − d: > 0 above
+    float d_hit = (f_prev == 0.0) ? 0.0 : -1.0;
+    for (int i = 1; i <= steps && d_hit < 0.0; ++i) {
+        float d = float(i) * step_d;
+        float h = surface_depth(start.xy + d * slope);
+        float f = h - d;
+        bool both_on = h < 1e8 && f_prev + d_prev < 1e8;
+        if (both_on && (f <= 0.0) != (f_prev <= 0.0)) {
+            if (u_peer == 0) {  // binary search of the sign change in (d_prev, d]
+                float lo = d_prev, hi = d;
+                bool below_hi = f <= 0.0;
+                for (int k = 0; k < u_refine_steps; ++k) {
+                    float mid = 0.5 * (lo + hi);
+                    bool below = surface_depth(start.xy + mid * slope) <= mid;
+                    if (below == below_hi) hi = mid; else lo = mid;
+                }
+                d_hit = hi;
+            } else {            // where the ray crosses the line between the two samples
+                d_hit = d_prev + (d - d_prev) * f_prev / (f_prev - f);
+            }
+        }
+        d_prev = d;
+        f_prev = f;
+    }
+    if (d_hit < 0.0) discard;
+    vec2 st = start.xy + d_hit * slope;
+    if (surface_depth(st) >= 1e8) discard;
+    vec3 p_eye = u_origin_eye + u_tex_to_eye * vec3(st, d_hit);
+    write_depth(p_eye);
+    vec2 uv = vec2(st.x, 1.0 - st.y);
+    vec3 n_eye = vec3(0.0, 0.0, 1.0);
+    if (mode_needs_normal()) n_eye = eye_normal(texture(u_normal, uv).xyz);
+    vec3 stored = vec3(1.0);
+    if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0) stored = texture(u_color, uv).rgb;
+    f_color = vec4(shade(stored, v_light, p_eye, n_eye), 1.0);
+}

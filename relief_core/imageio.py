@@ -110,3 +110,21 @@ def write_image(path: str | os.PathLike[str], pixels: np.ndarray, *, dtype: str 
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def write_text(path: str | os.PathLike[str], text: str | bytes) -> None:
+    """Write an output (JSON, CSV, an encoded plot) atomically, like the images: all of it
+    or nothing."""
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.stem}.", suffix=p.suffix, dir=parent)
+    data = text.encode("utf-8") if isinstance(text, str) else text
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, p)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise

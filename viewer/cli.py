@@ -209,10 +209,25 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser(
         "bench",
         help="benchmarks (speed and error)",
-        description="Benchmarks report figures; they never pass or fail.",
+        description="Benchmarks report figures; they never pass or fail. Without BENCH: the "
+        "whole suite — the pre-warp of one face, the paper's Table 1, and the sweep of methods "
+        "(offset, software, relief-mapping, pom) x shading modes x texture sizes (64..1024) x "
+        "settings (tables, offset-map storage, threshold, the peers' steps) along a fixed camera "
+        "path through the courtyard, each with its median frame time (CPU pre-warp, upload, GPU) "
+        "and its error against the mesh ground truth (PSNR, depth RMSE, silhouette).",
+    )
+    b.add_argument("--quick", action="store_true", help="a sub-minute run of a few settings")
+    b.add_argument(
+        "--json", dest="suite_json", type=Path, metavar="FILE", help="write every figure as JSON"
+    )
+    b.add_argument("--csv", type=Path, metavar="FILE", help="write the sweep's rows as CSV")
+    b.add_argument(
+        "--plots",
+        type=Path,
+        metavar="DIR",
+        help="write time-vs-error.png and time-vs-size.png into DIR",
     )
     bsub = b.add_subparsers(dest="bench", metavar="BENCH", parser_class=_Parser)
-    bsub.required = True
     bp = bsub.add_parser(
         "prewarp",
         help="time the CPU pre-warp of one N² face",
@@ -549,6 +564,8 @@ def cmd_bake(args: Any) -> int:
 def cmd_bench(args: Any) -> int:
     from relief_core.bench import bench_object, bench_prewarp
 
+    if args.bench is None:
+        return _bench_suite(args)
     if args.runs < 1:
         raise InputError("--runs", f"must be at least 1, got {args.runs}")
     if (
@@ -582,6 +599,77 @@ def cmd_bench(args: Any) -> int:
         )
         if args.json is not None:
             _write_json(args.json, r.as_json())
+    return 0
+
+
+def _folder_of(path: Path, option: str) -> None:
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"{option} {path}", f"the folder {parent} does not exist")
+
+
+def _progress_bar(done: int, total: int, label: str) -> None:
+    if sys.stderr.isatty():
+        bar = "#" * (30 * done // total)
+        print(f"\r[{bar:<30}] {done}/{total} {label:<50.50}", end="", file=sys.stderr, flush=True)
+        if done == total:
+            print(file=sys.stderr)
+
+
+def _bench_suite(args: Any) -> int:
+    """`relief bench`: pre-warp, Table 1, the sweep; JSON, CSV and plots."""
+    from relief_core import plots
+    from relief_core.bench import bench_prewarp, bench_table1
+    from relief_core.sweep import COURTYARD, plan, run_sweep, write_csv
+
+    for path, option in ((args.suite_json, "--json"), (args.csv, "--csv")):
+        if path is not None:
+            _folder_of(path, option)
+    if args.plots is not None and not args.plots.is_dir():
+        raise InputError(f"--plots {args.plots}", "is not a folder")
+    quick = args.quick
+    pre = bench_prewarp(256, 20 if quick else 100)
+    print(
+        f"pre-warp of one 256² face: {pre.ms:.3f} ms median (plain copy {pre.copy_ms:.3f} ms, "
+        f"ratio {pre.ratio:.1f})"
+    )
+    t1, _ = bench_table1(COURTYARD, 5 if quick else 30, (256, 256) if quick else (512, 512))
+    for r in t1:
+        print(f"Table 1: {r.mode:<18} {r.method:<9} {r.fps:7.1f} fps ({r.ms:.2f} ms)")
+    sweep_plan = plan(quick)
+    rows, machine = run_sweep(sweep_plan, COURTYARD, _progress_bar)
+    print(
+        f"sweep: {len(rows)} configurations, {sweep_plan.views} views each, {machine['cpu']}, "
+        f"{machine['gl_renderer']}"
+    )
+    print(
+        f"  {'method':<15}{'mode':<11}{'size':>5}  {'ms':>7} {'pre-warp':>8} {'upload':>6} "
+        f"{'gpu':>6} {'PSNR':>6} {'depth':>8} {'silh.':>6}  settings"
+    )
+    for r in rows:
+        extra = ", ".join(f"{k}={v}" for k, v in r.settings.items())
+        print(
+            f"  {r.method:<15}{r.mode:<11}{r.size:>5}  {r.ms:7.2f} {r.prewarp_ms:8.2f} "
+            f"{r.upload_ms:6.2f} {r.gpu_ms:6.2f} {r.psnr:6.1f} {r.depth_rmse:8.5f} "
+            f"{100 * r.silhouette:5.2f}%  {extra}"
+        )
+    if args.suite_json is not None:
+        _write_json(
+            args.suite_json,
+            {
+                "machine": machine,
+                "table1": [r.as_json() for r in t1],
+                "prewarp": {k: pre.as_json()[k] for k in ("size", "ms", "copy_ms", "ratio")},
+                "sweep": [r.as_json() for r in rows],
+            },
+        )
+    if args.csv is not None:
+        write_csv(args.csv, rows)
+    if args.plots is not None:
+        who = f"{machine['cpu']}, {machine['gl_renderer']}"
+        plots.time_against_error(rows, args.plots / "time-vs-error.png", who)
+        plots.time_against_size(rows, args.plots / "time-vs-size.png", who)
+        print(f"plots: {args.plots / 'time-vs-error.png'}, {args.plots / 'time-vs-size.png'}")
     return 0
 
 
@@ -632,13 +720,9 @@ def _bench_table1(args: Any) -> int:
 
 
 def _write_json(path: Path, data: dict[str, object]) -> None:
-    import os
-    import tempfile
+    from relief_core.imageio import write_text
 
-    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", suffix=".json")
-    with os.fdopen(fd, "w") as f:
-        json.dump(data, f, indent=2)
-    os.replace(tmp, path)
+    write_text(path, json.dumps(data, indent=2) + "\n")
 
 
 def cmd_view(args: Any) -> int:

@@ -11,6 +11,7 @@ the viewer and headless rendering share every line of drawing code.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import time
@@ -41,7 +42,7 @@ from relief_core.render.shading import (
     ShadingOptions,
     maps_needed,
 )
-from relief_core.render.textures import StreamTexture
+from relief_core.render.textures import STORAGES, StreamTexture
 from relief_core.scene import BoxObject, Light, LightMapSpec, Relief, Scene
 
 METHODS = ("offset", "software", "mesh", "relief-mapping", "pom")
@@ -73,6 +74,7 @@ class RenderSettings:
     specular: float = 0.4  # normal mode: highlight strength
     lightmap_source: str | None = None  # None: the scene's [lightmap]
     lightmap_exponent: float | None = None
+    offset_storage: str = "f32"  # the offset map's texture: f32, f16, u16 or u8 (STORAGES)
     march_steps: int = 32  # the peers' linear search (POM: at grazing angles)
     march_min_steps: int = 8  # POM, looking straight down
     refine_steps: int = 6  # relief mapping's binary search
@@ -82,6 +84,8 @@ class RenderSettings:
             raise ValueError(f"unknown mode {self.mode!r}; modes: {', '.join(MODES)}")
         if self.method not in METHODS:
             raise ValueError(f"unknown method {self.method!r}; methods: {', '.join(METHODS)}")
+        if self.offset_storage not in STORAGES:
+            raise ValueError(f"unknown storage {self.offset_storage!r}: {', '.join(STORAGES)}")
         if self.eye_model not in EYE_MODELS:
             raise ValueError(f"unknown eye model {self.eye_model!r}: {', '.join(EYE_MODELS)}")
 
@@ -109,6 +113,7 @@ class FrameStats:
     culled: int = 0  # seen from behind their capture plane
     canvas_texels: int = 0
     lightmap_ms: float = 0.0  # rebuilding the light map (0 when it was reused)
+    gpu_ms: float | None = None  # the draw's GPU time from a timer query, where there is one
 
 
 class _ReliefGPU:
@@ -227,6 +232,16 @@ class Renderer:
         }
         self._reliefs: list[_ReliefGPU] = []
         self._shading = Shading(ctx)
+        # GPU time of the draw, where the driver has timer queries that mean something.
+        # llvmpipe's answered 0.01 ms for a 12 ms draw (its "GPU" is the CPU, working at
+        # ctx.finish): there the finish-timed draw is the GPU time.
+        self._timer: moderngl.Query | None = None
+        renderer_name = str(ctx.info.get("GL_RENDERER", "")).lower()
+        if not any(k in renderer_name for k in ("llvmpipe", "softpipe", "swrast")):
+            try:
+                self._timer = ctx.query(time=True)
+            except Exception:  # moderngl raises plain Exception types
+                self._timer = None
         self._lightmap_spec = LightMapSpec()
         self._mesh_pass = MeshPass(ctx)
         self._meshes: list[MeshGPU] = []  # the scene's [[mesh]] geometry, drawn by every method
@@ -343,8 +358,9 @@ class Renderer:
             if result is None:
                 continue
             gpu.last_key, gpu.last_maps = gpu.key(settings.method, maps), maps
+            storage = settings.offset_storage if settings.method == "offset" else "f32"
             for tex, data in zip(gpu.planes[gpu.last_key], result.planes, strict=True):
-                tex.write(data)
+                tex.write(data, storage)
         t2 = time.perf_counter()
         self.last_warps = [
             (i, fw, w) for (i, _, _, fw), w in zip(faces, warped, strict=True) if w is not None
@@ -360,15 +376,18 @@ class Renderer:
         proj = perspective(camera.fov, camera.aspect, *self._clip_planes(camera, faces, meshes))
         self.ctx.enable(moderngl.DEPTH_TEST)
         self.ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
-        if meshes:
-            self._shading.apply(self._mesh_pass.prog, camera, light, shading)
-            self._mesh_pass.draw(meshes, camera, proj)
-        if faces:
-            prog = self._programs["march" if settings.method in PEERS else settings.method]
-            self._shading.apply(prog, camera, light, shading)
-            self._draw_faces(prog, faces, warped, settings, camera, proj, rot)
+        with self._timer if self._timer is not None else contextlib.nullcontext():
+            if meshes:
+                self._shading.apply(self._mesh_pass.prog, camera, light, shading)
+                self._mesh_pass.draw(meshes, camera, proj)
+            if faces:
+                prog = self._programs["march" if settings.method in PEERS else settings.method]
+                self._shading.apply(prog, camera, light, shading)
+                self._draw_faces(prog, faces, warped, settings, camera, proj, rot)
         self.ctx.finish()
         t3 = time.perf_counter()
+        if self._timer is not None:
+            stats.gpu_ms = self._timer.elapsed / 1e6
         stats.prewarp_ms = (t1 - t0) * 1e3
         stats.upload_ms = (t2 - t1) * 1e3
         stats.draw_ms = (t3 - t2) * 1e3

@@ -13,17 +13,43 @@ import numpy as np
 _ROUND = 64
 
 
+# How a pre-warped map may be stored (the offset map's precision against its bandwidth):
+# moderngl dtype, and the conversion from the kernel's float32 (values in [0, 1]).
+STORAGES = {
+    "f32": ("f4", None),
+    "f16": ("f2", np.float16),
+    "u16": ("nu2", np.uint16),  # 16-bit normalised integers
+    "u8": ("f1", np.uint8),  # the paper's 8-bit positions
+}
+
+
+def _converted(data: np.ndarray, storage: str) -> np.ndarray:
+    kind = STORAGES[storage][1]
+    if kind is None:
+        return data
+    if kind is np.float16:
+        return data.astype(np.float16)
+    top = float(np.iinfo(kind).max)
+    return np.round(np.clip(data, 0.0, 1.0) * top).astype(kind)
+
+
 class StreamTexture:
     def __init__(self, ctx: moderngl.Context, components: int) -> None:
         self.ctx = ctx
         self.components = components
         self.texture: moderngl.Texture | None = None
         self.size = (0, 0)
+        self.storage = "f32"
 
-    def write(self, data: np.ndarray) -> None:
-        """Upload an (H, W, C) float32 C-contiguous array to the texture's top-left corner."""
+    def write(self, data: np.ndarray, storage: str = "f32") -> None:
+        """Upload an (H, W, C) float32 C-contiguous array to the texture's top-left corner,
+        stored as ``storage`` (STORAGES; anything but f32 needs values in [0, 1])."""
         h, w = data.shape[:2]
         cap = self.texture.size if self.texture is not None else (0, 0)
+        if storage != self.storage and self.texture is not None:
+            self.texture.release()
+            self.texture, cap = None, (0, 0)
+        self.storage = storage
         if w > cap[0] or h > cap[1]:
             if self.texture is not None:
                 self.texture.release()
@@ -31,11 +57,11 @@ class StreamTexture:
                 (max(w, cap[0]) + _ROUND - 1) // _ROUND * _ROUND,
                 (max(h, cap[1]) + _ROUND - 1) // _ROUND * _ROUND,
             )
-            self.texture = self.ctx.texture(new, self.components, dtype="f4")
+            self.texture = self.ctx.texture(new, self.components, dtype=STORAGES[storage][0])
             self.texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
             self.texture.repeat_x = self.texture.repeat_y = False
         assert self.texture is not None
-        self.texture.write(data, viewport=(0, 0, w, h))
+        self.texture.write(np.ascontiguousarray(_converted(data, storage)), viewport=(0, 0, w, h))
         self.size = (w, h)
 
     def release(self) -> None:

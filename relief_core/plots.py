@@ -1,0 +1,126 @@
+"""The benchmark's pictures (matplotlib, headless): time against error, and time against
+texture size — what a person reads at a glance."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+
+from relief_core.imageio import write_text
+from relief_core.sweep import SweepRow
+
+COLORS = {
+    "offset": "#1f77b4",
+    "software": "#ff7f0e",
+    "relief-mapping": "#2ca02c",
+    "pom": "#d62728",
+}
+MARKERS = {"gouraud": "o", "normal": "s", "reflection": "^", "lightmap": "D", "color": "v"}
+
+
+def _figure():  # type: ignore[no-untyped-def]
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> None:  # type: ignore[no-untyped-def]
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    write_text(path, buf.getvalue())
+
+
+def _plain_ticks(axis) -> None:  # type: ignore[no-untyped-def]
+    """Log-scale ticks as plain numbers (2, 5, 10, 20), not powers of ten."""
+    from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
+
+    axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    fmt = ScalarFormatter()
+    fmt.set_scientific(False)
+    axis.set_major_formatter(fmt)
+    axis.set_minor_formatter(NullFormatter())
+
+
+def _no_ticks():  # type: ignore[no-untyped-def]
+    from matplotlib.ticker import NullLocator
+
+    return NullLocator()
+
+
+def _pareto(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The (time, psnr) points no other point beats on both: faster and more accurate."""
+    front, best = [], -np.inf
+    for t, q in sorted(points):
+        if q > best:
+            front.append((t, q))
+            best = q
+    return front
+
+
+def time_against_error(rows: list[SweepRow], path: Path, machine: str) -> None:
+    plt = _figure()
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    for method, color in COLORS.items():
+        mine = [r for r in rows if r.method == method and np.isfinite(r.psnr)]
+        if not mine:
+            continue
+        for mode, marker in MARKERS.items():
+            pts = [(r.ms, r.psnr) for r in mine if r.mode == mode]
+            if pts:
+                ax.scatter(*zip(*pts, strict=True), c=color, marker=marker, s=28, alpha=0.75)
+        for r in mine:  # each point's texture size (and a changed setting, if any)
+            note = f"{r.size}" + ("*" if r.settings else "")
+            ax.annotate(note, (r.ms, r.psnr), fontsize=6, xytext=(3, 2), textcoords="offset points")
+        front = _pareto([(r.ms, r.psnr) for r in mine])
+        ax.plot(*zip(*front, strict=True), c=color, lw=1.5, marker="|", ms=10, label=method)
+    for mode, marker in MARKERS.items():
+        if any(r.mode == mode for r in rows):
+            ax.scatter([], [], c="grey", marker=marker, label=mode)
+    ax.set_xscale("log")
+    _plain_ticks(ax.xaxis)
+    ax.set_xlabel("frame time, ms (median; log scale; labels: texture size, * a setting)")
+    ax.set_ylabel("colour PSNR against the mesh ground truth, dB")
+    ax.set_title(f"Speed against error (lines: each method's Pareto front)\n{machine}", fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8, ncol=2)
+    _save(fig, path)
+    plt.close(fig)
+
+
+def time_against_size(rows: list[SweepRow], path: Path, machine: str) -> None:
+    plt = _figure()
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    base = [r for r in rows if not r.settings and r.mode == "color"]
+    for method, color in COLORS.items():
+        mine = sorted((r for r in base if r.method == method), key=lambda r: r.size)
+        if not mine:
+            continue
+        sizes = [r.size for r in mine]
+        ax.plot(sizes, [r.ms for r in mine], c=color, marker="o", label=f"{method}: frame")
+        if method in ("offset", "software"):
+            ax.plot(
+                sizes,
+                [r.prewarp_ms for r in mine],
+                c=color,
+                ls="--",
+                marker=".",
+                label=f"{method}: CPU pre-warp",
+            )
+    ax.set_xscale("log", base=2)
+    ax.set_yscale("log")
+    sizes_seen = sorted({r.size for r in base})
+    ax.set_xticks(sizes_seen, [f"{n}²" for n in sizes_seen])
+    ax.xaxis.set_minor_locator(_no_ticks())
+    _plain_ticks(ax.yaxis)
+    ax.set_xlabel("relief texture size (texels per side)")
+    ax.set_ylabel("ms (median)")
+    ax.set_title(f"Time against texture size (mode color, two reliefs)\n{machine}", fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, path)
+    plt.close(fig)

@@ -1,0 +1,290 @@
+"""Speed against error: the benchmark sweep behind ``relief bench``.
+
+Every configuration — a method, a shading mode, a texture size and its settings — renders
+the same fixed camera path through a bundled scene; its median frame time (with the
+CPU pre-warp, upload and GPU parts) is reported beside its error against the polygon
+ground truth of the same textures (method ``mesh``), pooled over the path's views.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from relief_core.camera import Camera, make_camera
+from relief_core.metrics import compare
+from relief_core.scene import CameraSpec, Relief, Scene, load_scene
+
+COURTYARD = Path(__file__).resolve().parent.parent / "assets" / "courtyard" / "scene.toml"
+SIZES = (64, 128, 256, 512, 1024)
+RELIEF_METHODS = ("offset", "software", "relief-mapping", "pom")
+
+
+@dataclass(frozen=True)
+class Config:
+    method: str
+    mode: str
+    size: int
+    settings: tuple[tuple[str, Any], ...] = ()  # RenderSettings fields beyond the defaults
+
+    def settings_dict(self) -> dict[str, Any]:
+        return dict(self.settings)
+
+    def label(self) -> str:
+        extra = ", ".join(f"{k}={v}" for k, v in self.settings)
+        return f"{self.method} {self.mode} {self.size}²" + (f" ({extra})" if extra else "")
+
+
+@dataclass
+class SweepRow:
+    method: str
+    mode: str
+    size: int
+    settings: dict[str, Any]
+    ms: float  # median frame: pre-warp + upload + draw, GPU finished
+    prewarp_ms: float
+    upload_ms: float
+    gpu_ms: float  # timer query where the driver has a real one, else the finish-timed draw
+    psnr: float
+    depth_rmse: float
+    silhouette: float
+
+    def as_json(self) -> dict[str, Any]:
+        out = dataclasses.asdict(self)
+        return {
+            k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in out.items()
+        }
+
+
+@dataclass
+class SweepPlan:
+    configs: list[Config]
+    views: int  # camera positions along the path
+    image: tuple[int, int]
+    runs: int  # timed frames per view (after one warm-up)
+
+
+def plan(quick: bool) -> SweepPlan:
+    """The full sweep (a few minutes here) or ``--quick`` (under a minute)."""
+    configs: list[Config] = []
+    if quick:
+        for size in (64, 256):
+            configs += [Config(m, "color", size) for m in RELIEF_METHODS]
+        configs += [
+            Config("offset", "color", 256, (("offset_storage", "u8"),)),
+            Config("offset", "color", 256, (("depth_tables", True),)),
+            Config("relief-mapping", "color", 256, (("march_steps", 8),)),
+        ]
+        return SweepPlan(configs, views=2, image=(192, 192), runs=2)
+    for size in SIZES:
+        for mode in ("color", "normal", "reflection"):
+            configs += [Config(m, mode, size) for m in RELIEF_METHODS]
+        for storage in ("f16", "u16", "u8"):
+            configs.append(Config("offset", "color", size, (("offset_storage", storage),)))
+    configs.append(Config("offset", "color", 256, (("depth_tables", True),)))
+    for thr in (0.02, 0.1):
+        configs.append(Config("offset", "color", 256, (("join_threshold", thr),)))
+    for peer in ("relief-mapping", "pom"):
+        for steps in (8, 16, 64):
+            configs.append(Config(peer, "color", 256, (("march_steps", steps),)))
+    return SweepPlan(configs, views=6, image=(384, 384), runs=3)
+
+
+def camera_path(scene: Scene, views: int, image: tuple[int, int]) -> list[Camera]:
+    """Fixed views around the scene's starting camera: an orbit from low and grazing to
+    high, every one of them seeing the reliefs from their capture side."""
+    spec = scene.camera
+    assert spec is not None
+    target = spec.target
+    offset = spec.eye - target
+    radius = float(np.linalg.norm(offset))
+    base = math.atan2(offset[1], offset[0])
+    cams = []
+    for i in range(views):
+        f = i / max(views - 1, 1)
+        azimuth = base + math.radians(-35.0 + 70.0 * f)
+        elevation = math.radians(12.0 + 50.0 * ((i * 0.618) % 1.0))
+        eye = target + radius * np.array(
+            [
+                math.cos(elevation) * math.cos(azimuth),
+                math.cos(elevation) * math.sin(azimuth),
+                math.sin(elevation),
+            ]
+        )
+        cams.append(make_camera(CameraSpec(eye, target, spec.up, spec.fov), *image))
+    return cams
+
+
+def resized_relief(relief: Relief, n: int) -> Relief:
+    """The relief with n² textures (box-filtered depth: no ringing outside [0, 1])."""
+    import OpenImageIO as oiio
+
+    def resize(px: np.ndarray, filt: str) -> np.ndarray:
+        src = oiio.ImageBuf(np.ascontiguousarray(px, np.float32))
+        dst = oiio.ImageBufAlgo.resize(
+            src, filtername=filt, roi=oiio.ROI(0, n, 0, n, 0, 1, 0, px.shape[2])
+        )
+        return np.asarray(dst.get_pixels(oiio.FLOAT), np.float32).reshape(n, n, px.shape[2])
+
+    color = np.clip(resize(relief.color, "lanczos3"), 0.0, 1.0)
+    depth = np.clip(resize(relief.depth[:, :, None], "box")[:, :, 0], 0.0, 1.0)
+    out = dataclasses.replace(relief, color=color, depth=depth, normal=None, mask=None)
+    out.__dict__.pop("_extent", None)
+    return out
+
+
+def scene_at(scene: Scene, n: int) -> Scene:
+    return dataclasses.replace(scene, reliefs=[resized_relief(r, n) for r in scene.reliefs])
+
+
+@dataclass
+class _Frames:
+    colors: list[np.ndarray] = field(default_factory=list)
+    depths: list[np.ndarray] = field(default_factory=list)
+
+    def pooled(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.concatenate(self.colors, axis=1), np.concatenate(self.depths, axis=1)
+
+
+def run_sweep(
+    sweep_plan: SweepPlan,
+    scene_path: Path = COURTYARD,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> tuple[list[SweepRow], dict[str, str]]:
+    """Run every configuration; returns the rows and the machine (cpu, gl_renderer,
+    gl_version)."""
+    from relief_core.camera import default_light
+    from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
+    from relief_core.render.offscreen import render_frame
+
+    base = load_scene(scene_path)
+    ctx = create_context()
+    machine = machine_info(ctx)
+    target = OffscreenTarget(ctx, *sweep_plan.image)
+    cams = camera_path(base, sweep_plan.views, sweep_plan.image)
+    light = default_light(base)
+    rows: list[SweepRow] = []
+    by_size: dict[int, list[Config]] = {}
+    for c in sweep_plan.configs:
+        by_size.setdefault(c.size, []).append(c)
+    done = 0
+    for size, configs in by_size.items():
+        renderer = Renderer(ctx)
+        renderer.set_scene(scene_at(base, size))
+        truths: dict[str, _Frames] = {}
+        for cfg in configs:
+            if cfg.mode not in truths:
+                truths[cfg.mode] = _Frames()
+                for cam in cams:
+                    f = render_frame(
+                        renderer,
+                        target,
+                        cam,
+                        light,
+                        RenderSettings(mode=cfg.mode, method="mesh"),
+                        base.background,
+                    )
+                    truths[cfg.mode].colors.append(f.color)
+                    truths[cfg.mode].depths.append(f.eye_depth)
+            settings = RenderSettings(mode=cfg.mode, method=cfg.method, **cfg.settings_dict())
+            frames, stats = _Frames(), []
+            for cam in cams:
+                render_frame(
+                    renderer, target, cam, light, settings, base.background, want_depth=False
+                )
+                for _ in range(sweep_plan.runs):
+                    target.begin(base.background)
+                    t0 = time.perf_counter()
+                    s = renderer.render(cam, light, settings)
+                    stats.append(((time.perf_counter() - t0) * 1e3, s))
+                frames.colors.append(target.read_color())
+                frames.depths.append(target.read_eye_depth())
+            result = compare(*frames.pooled(), *truths[cfg.mode].pooled())
+
+            def med(values: list[float]) -> float:
+                return float(np.median(values))
+
+            rows.append(
+                SweepRow(
+                    method=cfg.method,
+                    mode=cfg.mode,
+                    size=size,
+                    settings=cfg.settings_dict(),
+                    ms=med([t for t, _ in stats]),
+                    prewarp_ms=med([s.prewarp_ms for _, s in stats]),
+                    upload_ms=med([s.upload_ms for _, s in stats]),
+                    gpu_ms=med([s.draw_ms if s.gpu_ms is None else s.gpu_ms for _, s in stats]),
+                    psnr=result.psnr,
+                    depth_rmse=result.depth_rmse,
+                    silhouette=result.silhouette,
+                )
+            )
+            done += 1
+            if progress is not None:
+                progress(done, len(sweep_plan.configs), cfg.label())
+        renderer.release()
+    target.release()
+    ctx.release()
+    return rows, machine
+
+
+def machine_info(ctx: Any) -> dict[str, str]:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    import os
+
+    return {
+        "cpu": f"{cpu} ({os.cpu_count()} cores)",
+        "gl_renderer": str(ctx.info["GL_RENDERER"]),
+        "gl_version": str(ctx.info["GL_VERSION"]),
+    }
+
+
+CSV_FIELDS = (
+    "method",
+    "mode",
+    "size",
+    "settings",
+    "ms",
+    "prewarp_ms",
+    "upload_ms",
+    "gpu_ms",
+    "psnr",
+    "depth_rmse",
+    "silhouette",
+)
+
+
+def write_csv(path: Path, rows: list[SweepRow]) -> None:
+    import csv
+    import io
+
+    from relief_core.imageio import write_text
+
+    def settings_text(s: dict[str, Any]) -> str:
+        return ";".join(f"{k}={v}" for k, v in s.items())
+
+    lines: list[list[str]] = [list(CSV_FIELDS)]
+    for r in rows:
+        d = r.as_json()
+        d["settings"] = settings_text(r.settings)
+        lines.append(["" if d[k] is None else str(d[k]) for k in CSV_FIELDS])
+    buf = io.StringIO()
+    csv.writer(buf).writerows(lines)
+    write_text(path, buf.getvalue())

@@ -127,3 +127,14 @@ def test_lit_modes_show_their_own_controls(ui) -> None:  # type: ignore[no-untyp
     assert "reflect_mix" not in st.rects
     click(st, "lightmap:environment")
     assert st.settings.lightmap_source == "environment"
+
+
+def test_peers_show_their_step_count(ui) -> None:  # type: ignore[no-untyped-def]
+    st = make_state()
+    for _ in range(2):
+        frame(st)
+    assert "march_steps" not in st.rects
+    click(st, "method:pom")
+    st.rects.clear()
+    frame(st)
+    assert st.settings.method == "pom" and "march_steps" in st.rects

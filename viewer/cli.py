@@ -129,6 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _view_options(r)
     _shading_options(r)
+    _peer_options(r)
     r.add_argument(
         "--depth-out",
         type=Path,
@@ -177,6 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--size", type=_size, default=(512, 512), metavar="WxH", help="image size")
     _view_options(c)
     _shading_options(c)
+    _peer_options(c)
     c.add_argument(
         "--out",
         type=Path,
@@ -295,6 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--mode", choices=list(MODE_HELP), help="starting shading mode")
     v.add_argument("--method", choices=list(METHOD_HELP), help="starting method")
     _shading_options(v)
+    _peer_options(v)
     v.add_argument("--eye", type=_vec3, metavar="X,Y,Z", help="starting eye position")
     v.add_argument("--target", type=_vec3, metavar="X,Y,Z", help="starting look-at point")
     v.add_argument("--up", type=_vec3, metavar="X,Y,Z", help="up vector")
@@ -372,14 +375,48 @@ def _shading_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _steps(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 1 <= v <= 1024:
+        raise argparse.ArgumentTypeError(f"must lie in 1..1024, got {text!r}")
+    return v
+
+
+def _peer_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--steps",
+        type=_steps,
+        metavar="N",
+        help="relief-mapping, pom: linear search steps (default 32; pom: at grazing angles)",
+    )
+    p.add_argument(
+        "--refine",
+        type=_steps,
+        metavar="N",
+        help="relief-mapping: binary search steps after the linear search (default 6)",
+    )
+    p.add_argument(
+        "--storage",
+        choices=["f32", "f16", "u16", "u8"],
+        help="offset: how the offset map is stored on the GPU (default f32; u8 is the "
+        "paper's 8-bit positions, which address 256 texels)",
+    )
+
+
 def shading_settings(args: Any) -> dict[str, Any]:
-    """RenderSettings fields from the shading options that were given."""
+    """RenderSettings fields from the shading and method options that were given."""
     out: dict[str, Any] = {}
     for arg, key in (
         ("eye_model", "eye_model"),
         ("reflect_mix", "reflect_mix"),
         ("lightmap", "lightmap_source"),
         ("exponent", "lightmap_exponent"),
+        ("steps", "march_steps"),
+        ("refine", "refine_steps"),
+        ("storage", "offset_storage"),
     ):
         if getattr(args, arg, None) is not None:
             out[key] = getattr(args, arg)

@@ -124,6 +124,11 @@ def draw_panel(
     s.mode = _radio_group(state, "Shading mode", "mode", MODES, MODE_HELP, s.mode)
     _draw_shading_controls(state)
     s.method = _radio_group(state, "Method", "method", METHODS, METHOD_HELP, s.method)
+    if s.method in ("relief-mapping", "pom"):
+        _, s.march_steps = imgui.slider_int("search steps", s.march_steps, 2, 256)
+        _remember(state, "march_steps")
+        if s.method == "relief-mapping":
+            _, s.refine_steps = imgui.slider_int("binary steps", s.refine_steps, 0, 16)
     _draw_relief_controls(state)
     _draw_light_controls(state)
     _draw_timings(state)

@@ -1,0 +1,70 @@
+"""The benchmark harness on tiny configurations: what it reports, and that its error
+measures can tell a good setting from a bad one."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from test_cli import relief
+
+from relief_core.sweep import Config, SweepPlan, run_sweep
+
+
+def test_mesh_against_itself_and_8bit_offsets_at_1024() -> None:
+    configs = [
+        Config("mesh", "color", 64),
+        Config("offset", "color", 1024),
+        Config("offset", "color", 1024, (("offset_storage", "u8"),)),
+    ]
+    rows, machine = run_sweep(SweepPlan(configs, views=1, image=(128, 128), runs=1))
+    assert set(machine) == {"cpu", "gl_renderer", "gl_version"}
+    mesh, f32, u8 = rows
+    assert mesh.psnr == np.inf and mesh.depth_rmse == 0.0 and mesh.silhouette == 0.0
+    # 8-bit positions address 256 texels: at 1024² they point up to 2 texels off.
+    assert u8.settings == {"offset_storage": "u8"} and f32.settings == {}
+    assert u8.psnr < f32.psnr - 1.0
+    assert u8.depth_rmse > f32.depth_rmse
+    for r in rows:
+        assert r.ms > 0 and r.ms >= r.prewarp_ms + r.upload_ms
+
+
+def test_bench_suite_writes_every_key(tmp_path: Path) -> None:
+    out, csv, plots = tmp_path / "b.json", tmp_path / "b.csv", tmp_path / "plots"
+    plots.mkdir()
+    r = relief("bench", "--quick", "--json", str(out), "--csv", str(csv), "--plots", str(plots))
+    assert r.returncode == 0, r.stderr
+    data = json.loads(out.read_text())
+    assert set(data) >= {"machine", "table1", "prewarp", "sweep"}
+    assert set(data["machine"]) == {"cpu", "gl_renderer", "gl_version"}
+    assert set(data["prewarp"]) == {"size", "ms", "copy_ms", "ratio"}
+    assert all({"mode", "method", "fps", "ms"} <= set(row) for row in data["table1"])
+    keys = {
+        "method",
+        "mode",
+        "size",
+        "settings",
+        "ms",
+        "prewarp_ms",
+        "upload_ms",
+        "gpu_ms",
+        "psnr",
+        "depth_rmse",
+        "silhouette",
+    }
+    assert data["sweep"] and all(set(row) == keys for row in data["sweep"])
+    methods = {row["method"] for row in data["sweep"]}
+    assert {"offset", "software", "relief-mapping", "pom"} <= methods
+    lines = csv.read_text().splitlines()
+    assert lines[0].split(",")[:3] == ["method", "mode", "size"]
+    assert len(lines) == len(data["sweep"]) + 1
+    for name in ("time-vs-error.png", "time-vs-size.png"):
+        assert (plots / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bench_bad_output_folder_is_one_line(tmp_path: Path) -> None:
+    r = relief("bench", "--quick", "--json", str(tmp_path / "no" / "x.json"))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--json" in r.stderr
+    r = relief("bench", "--quick", "--plots", str(tmp_path / "missing"))
+    assert r.returncode == 2 and "--plots" in r.stderr

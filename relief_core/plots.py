@@ -76,7 +76,11 @@ def time_against_error(rows: list[SweepRow], path: Path, machine: str) -> None:
         for r in mine:  # each point's texture size (and a changed setting, if any)
             note = f"{r.size}" + ("*" if r.settings else "")
             ax.annotate(note, (r.ms, r.psnr), fontsize=6, xytext=(3, 2), textcoords="offset points")
-        front = _pareto([(r.ms, r.psnr) for r in mine])
+        # Modes differ in how far their shading is from the truth's; the front compares
+        # like with like: mode color, geometry and resampling alone.
+        front = _pareto([(r.ms, r.psnr) for r in mine if r.mode == "color"]) or _pareto(
+            [(r.ms, r.psnr) for r in mine]
+        )
         ax.plot(*zip(*front, strict=True), c=color, lw=1.5, marker="|", ms=10, label=method)
     for mode, marker in MARKERS.items():
         if any(r.mode == mode for r in rows):
@@ -85,7 +89,10 @@ def time_against_error(rows: list[SweepRow], path: Path, machine: str) -> None:
     _plain_ticks(ax.xaxis)
     ax.set_xlabel("frame time, ms (median; log scale; labels: texture size, * a setting)")
     ax.set_ylabel("colour PSNR against the mesh ground truth, dB")
-    ax.set_title(f"Speed against error (lines: each method's Pareto front)\n{machine}", fontsize=9)
+    ax.set_title(
+        f"Speed against error (lines: each method's Pareto front in mode color)\n{machine}",
+        fontsize=9,
+    )
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8, ncol=2)
     _save(fig, path)

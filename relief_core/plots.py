@@ -63,6 +63,7 @@ def _pareto(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
 
 
 def time_against_error(rows: list[SweepRow], path: Path, machine: str) -> None:
+    rows = [r for r in rows if r.scene == "courtyard"]  # one scene: comparable errors
     plt = _figure()
     fig, ax = plt.subplots(figsize=(7.5, 5))
     for method, color in COLORS.items():
@@ -90,7 +91,8 @@ def time_against_error(rows: list[SweepRow], path: Path, machine: str) -> None:
     ax.set_xlabel("frame time, ms (median; log scale; labels: texture size, * a setting)")
     ax.set_ylabel("colour PSNR against the mesh ground truth, dB")
     ax.set_title(
-        f"Speed against error (lines: each method's Pareto front in mode color)\n{machine}",
+        f"Speed against error, the courtyard (lines: each method's Pareto front in mode "
+        f"color)\n{machine}",
         fontsize=9,
     )
     ax.grid(True, which="both", alpha=0.3)
@@ -102,7 +104,7 @@ def time_against_error(rows: list[SweepRow], path: Path, machine: str) -> None:
 def time_against_size(rows: list[SweepRow], path: Path, machine: str) -> None:
     plt = _figure()
     fig, ax = plt.subplots(figsize=(7.5, 5))
-    base = [r for r in rows if not r.settings and r.mode == "color"]
+    base = [r for r in rows if not r.settings and r.mode == "color" and r.scene == "courtyard"]
     for method, color in COLORS.items():
         mine = sorted((r for r in base if r.method == method), key=lambda r: r.size)
         if not mine:

@@ -23,7 +23,11 @@ from relief_core.camera import Camera, make_camera
 from relief_core.metrics import compare
 from relief_core.scene import CameraSpec, Relief, Scene, load_scene
 
-COURTYARD = Path(__file__).resolve().parent.parent / "assets" / "courtyard" / "scene.toml"
+ASSETS = Path(__file__).resolve().parent.parent / "assets"
+COURTYARD = ASSETS / "courtyard" / "scene.toml"
+# The scenes the sweep walks through: the courtyard's two reliefs are resampled to every
+# size; the default scene's objects are measured at their baked 256².
+SCENES = {"courtyard": COURTYARD, "default": ASSETS / "default" / "scene.toml"}
 SIZES = (64, 128, 256, 512, 1024)
 RELIEF_METHODS = ("offset", "software", "relief-mapping", "pom")
 
@@ -34,13 +38,15 @@ class Config:
     mode: str
     size: int
     settings: tuple[tuple[str, Any], ...] = ()  # RenderSettings fields beyond the defaults
+    scene: str = "courtyard"  # a SCENES key
 
     def settings_dict(self) -> dict[str, Any]:
         return dict(self.settings)
 
     def label(self) -> str:
         extra = ", ".join(f"{k}={v}" for k, v in self.settings)
-        return f"{self.method} {self.mode} {self.size}²" + (f" ({extra})" if extra else "")
+        where = "" if self.scene == "courtyard" else f" [{self.scene}]"
+        return f"{self.method} {self.mode} {self.size}²{where}" + (f" ({extra})" if extra else "")
 
 
 @dataclass
@@ -56,6 +62,7 @@ class SweepRow:
     psnr: float
     depth_rmse: float
     silhouette: float
+    scene: str = "courtyard"
 
     def as_json(self) -> dict[str, Any]:
         out = dataclasses.asdict(self)
@@ -96,6 +103,8 @@ def plan(quick: bool) -> SweepPlan:
     for peer in ("relief-mapping", "pom"):
         for steps in (8, 16, 64):
             configs.append(Config(peer, "color", 256, (("march_steps", steps),)))
+    for mode in ("color", "normal"):  # relief objects on a polygon floor
+        configs += [Config(m, mode, 256, scene="default") for m in RELIEF_METHODS]
     return SweepPlan(configs, views=6, image=(384, 384), runs=3)
 
 
@@ -143,7 +152,10 @@ def resized_relief(relief: Relief, n: int) -> Relief:
 
 
 def scene_at(scene: Scene, n: int) -> Scene:
-    return dataclasses.replace(scene, reliefs=[resized_relief(r, n) for r in scene.reliefs])
+    """The scene with its [[relief]] quads at n² (objects keep their baked faces)."""
+    return dataclasses.replace(
+        scene, reliefs=[r if r.size == (n, n) else resized_relief(r, n) for r in scene.reliefs]
+    )
 
 
 @dataclass
@@ -157,7 +169,6 @@ class _Frames:
 
 def run_sweep(
     sweep_plan: SweepPlan,
-    scene_path: Path = COURTYARD,
     progress: Callable[[int, int, str], None] | None = None,
 ) -> tuple[list[SweepRow], dict[str, str]]:
     """Run every configuration; returns the rows and the machine (cpu, gl_renderer,
@@ -166,18 +177,18 @@ def run_sweep(
     from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
     from relief_core.render.offscreen import render_frame
 
-    base = load_scene(scene_path)
     ctx = create_context()
     machine = machine_info(ctx)
     target = OffscreenTarget(ctx, *sweep_plan.image)
-    cams = camera_path(base, sweep_plan.views, sweep_plan.image)
-    light = default_light(base)
     rows: list[SweepRow] = []
-    by_size: dict[int, list[Config]] = {}
+    groups: dict[tuple[str, int], list[Config]] = {}
     for c in sweep_plan.configs:
-        by_size.setdefault(c.size, []).append(c)
+        groups.setdefault((c.scene, c.size), []).append(c)
     done = 0
-    for size, configs in by_size.items():
+    for (scene_name, size), configs in groups.items():
+        base = load_scene(SCENES[scene_name])
+        cams = camera_path(base, sweep_plan.views, sweep_plan.image)
+        light = default_light(base)
         renderer = Renderer(ctx)
         renderer.set_scene(scene_at(base, size))
         truths: dict[str, _Frames] = {}
@@ -226,6 +237,7 @@ def run_sweep(
                     psnr=result.psnr,
                     depth_rmse=result.depth_rmse,
                     silhouette=result.silhouette,
+                    scene=scene_name,
                 )
             )
             done += 1
@@ -257,6 +269,7 @@ def machine_info(ctx: Any) -> dict[str, str]:
 
 
 CSV_FIELDS = (
+    "scene",
     "method",
     "mode",
     "size",

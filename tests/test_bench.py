@@ -41,6 +41,7 @@ def test_bench_suite_writes_every_key(tmp_path: Path) -> None:
     assert set(data["prewarp"]) == {"size", "ms", "copy_ms", "ratio"}
     assert all({"mode", "method", "fps", "ms"} <= set(row) for row in data["table1"])
     keys = {
+        "scene",
         "method",
         "mode",
         "size",
@@ -57,7 +58,7 @@ def test_bench_suite_writes_every_key(tmp_path: Path) -> None:
     methods = {row["method"] for row in data["sweep"]}
     assert {"offset", "software", "relief-mapping", "pom"} <= methods
     lines = csv.read_text().splitlines()
-    assert lines[0].split(",")[:3] == ["method", "mode", "size"]
+    assert lines[0].split(",")[:4] == ["scene", "method", "mode", "size"]
     assert len(lines) == len(data["sweep"]) + 1
     for name in ("time-vs-error.png", "time-vs-size.png"):
         assert (plots / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

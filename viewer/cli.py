@@ -674,7 +674,7 @@ def _bench_suite(args: Any) -> int:
     for r in t1:
         print(f"Table 1: {r.mode:<18} {r.method:<9} {r.fps:7.1f} fps ({r.ms:.2f} ms)")
     sweep_plan = plan(quick)
-    rows, machine = run_sweep(sweep_plan, COURTYARD, _progress_bar)
+    rows, machine = run_sweep(sweep_plan, _progress_bar)
     print(
         f"sweep: {len(rows)} configurations, {sweep_plan.views} views each, {machine['cpu']}, "
         f"{machine['gl_renderer']}"
@@ -688,7 +688,7 @@ def _bench_suite(args: Any) -> int:
         print(
             f"  {r.method:<15}{r.mode:<11}{r.size:>5}  {r.ms:7.2f} {r.prewarp_ms:8.2f} "
             f"{r.upload_ms:6.2f} {r.gpu_ms:6.2f} {r.psnr:6.1f} {r.depth_rmse:8.5f} "
-            f"{100 * r.silhouette:5.2f}%  {extra}"
+            f"{100 * r.silhouette:5.2f}%  {extra}{'' if r.scene == 'courtyard' else r.scene}"
         )
     if args.suite_json is not None:
         _write_json(

@@ -219,6 +219,41 @@ class Warped:
         return p.transpose(1, 0, 2) if self.transposed else p
 
 
+class Workspace:
+    """Memory the pre-warps of one frame share.
+
+    ``scratch``: the intermediate image between the passes, needed only during one warp:
+    one grow-only buffer for every face. ``output``: each face's planes, carved one after
+    another from a per-frame arena (they must live until the upload) and reused by the next
+    frame. Without it every pre-warper kept its own buffers at the size of its last canvas:
+    measured, 160 MiB for the default scene's 19 faces × methods, drifting up as the camera
+    moved; with it the frame holds what its canvases need.
+    """
+
+    def __init__(self) -> None:
+        self._scratch = np.empty(0, np.float32)
+        self._arena = np.empty(0, np.float32)
+        self._used = 0
+
+    def new_frame(self) -> None:
+        self._used = 0  # last frame's planes may now be overwritten
+
+    def scratch(self, shape: tuple[int, ...]) -> np.ndarray:
+        n = int(np.prod(shape))
+        if self._scratch.size < n:
+            self._scratch = np.empty(n, np.float32)
+        return self._scratch[:n].reshape(shape)
+
+    def output(self, n: int) -> np.ndarray:
+        if self._used + n > self._arena.size:
+            # Grow; planes already handed out this frame keep the old block alive.
+            self._arena = np.empty(max(2 * self._arena.size, self._used + n), np.float32)
+            self._used = 0
+        out = self._arena[self._used : self._used + n]
+        self._used += n
+        return out
+
+
 class Prewarper:
     """Pre-warps one relief's attributes; owns the reusable per-relief buffers.
 
@@ -266,9 +301,17 @@ class Prewarper:
             )
 
     def run(
-        self, fw: FaceWarp, thr: float, table: np.ndarray | None = None, order: str = "auto"
+        self,
+        fw: FaceWarp,
+        thr: float,
+        table: np.ndarray | None = None,
+        order: str = "auto",
+        workspace: Workspace | None = None,
     ) -> Warped:
         """Pre-warp into the view's canvas; uncovered texels are all zero.
+
+        With a ``workspace`` the result's planes live in it until its next frame; without,
+        in this pre-warper's own buffers until its next run.
 
         ``order``: "rows" (Oliveira's horizontal pass first), "columns", or "auto". The
         first pass decides visibility from its own axis' motion alone, so samples that fold
@@ -294,11 +337,16 @@ class Prewarper:
             samples, first, second = self.samples, (self.xs, ax, cv.ox), (self.ys, ay, cv.oy)
             splits, lines, length = (split_x, split_y), cv.width, cv.height
         n1, c = samples.shape[0], self.channels
-        if self._inter.shape[:2] != (n1, lines):
-            self._inter = np.empty((n1, lines, c + 2), np.float32)
         texels = cv.width * cv.height
-        if self._buf.size != texels * (c + 1):
-            self._buf = np.empty(texels * (c + 1), np.float32)
+        if workspace is not None:
+            inter = workspace.scratch((n1, lines, c + 2))
+            buf = workspace.output(texels * (c + 1))
+        else:
+            if self._inter.shape[:2] != (n1, lines):
+                self._inter = np.empty((n1, lines, c + 2), np.float32)
+            if self._buf.size != texels * (c + 1):
+                self._buf = np.empty(texels * (c + 1), np.float32)
+            inter, buf = self._inter, self._buf
         dst_off = self._plane_start[self._dst_plane] * texels
         tab = np.empty(0) if table is None else table
         _pass_rows(
@@ -315,16 +363,16 @@ class Prewarper:
             thr,
             tab,
             splits[0],
-            self._inter,
+            inter,
         )
         _pass_columns(
-            self._inter,
+            inter,
             self.dch,
             thr,
             splits[1],
             fw.k3 < 0.0,
             length,
-            self._buf,
+            buf,
             dst_off,
             self._dst_n,
             self._dst_c,
@@ -333,7 +381,7 @@ class Prewarper:
         for pi, plane in enumerate(self.planes):
             start = int(self._plane_start[pi]) * texels
             planes.append(
-                self._buf[start : start + texels * len(plane)].reshape(length, lines, len(plane))
+                buf[start : start + texels * len(plane)].reshape(length, lines, len(plane))
             )
         return Warped(planes=planes, transposed=transposed)
 

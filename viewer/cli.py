@@ -272,6 +272,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bt.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
 
+    sk = sub.add_parser(
+        "soak",
+        help="render many headless frames, watching for leaks and NaNs",
+        description="Render N headless frames of a moving camera through every mode and "
+        "method (the light and the depth scale moving too). After one warm-up round of every "
+        "configuration, resident memory may grow at most 5 %, the GL objects must not "
+        "accumulate, and no frame may hold a NaN; exit status 1 if any fails.",
+    )
+    sk.add_argument(
+        "scene", type=Path, nargs="?", default=None, help="scene (default: the bundled one)"
+    )
+    sk.add_argument("--frames", type=int, default=10_000, help="frames after warm-up (10000)")
+    sk.add_argument(
+        "--size", type=_size, default=(160, 120), metavar="WxH", help="image size (160x120)"
+    )
+    sk.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
+
     v = sub.add_parser(
         "view",
         help="open the interactive viewer window",
@@ -444,6 +461,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cmd_compare(args)
         if args.command == "view":
             return cmd_view(args)
+        if args.command == "soak":
+            return cmd_soak(args)
     except InputError as e:
         print(f"relief: {e}", file=sys.stderr)
         return 2
@@ -760,6 +779,38 @@ def _write_json(path: Path, data: dict[str, object]) -> None:
     from relief_core.imageio import write_text
 
     write_text(path, json.dumps(data, indent=2) + "\n")
+
+
+def cmd_soak(args: Any) -> int:
+    from relief_core.scene import load_scene
+    from relief_core.soak import run_soak
+
+    if args.frames < 1:
+        raise InputError("--frames", f"must be at least 1, got {args.frames}")
+    if args.json is not None:
+        _folder_of(args.json, "--json")
+    scene = args.scene or DEFAULT_SCENE
+    load_scene(scene)  # bad input: one line before any GL work
+
+    def progress(done: int, total: int) -> None:
+        if sys.stderr.isatty():
+            bar = "#" * (30 * done // total)
+            print(f"\r[{bar:<30}] {done}/{total} frames", end="", file=sys.stderr, flush=True)
+
+    r = run_soak(scene, args.frames, args.size, progress)
+    if sys.stderr.isatty():
+        print(file=sys.stderr)
+    print(
+        f"soak {scene}: {r.frames} frames after a warm-up of {r.configurations} configurations; "
+        f"resident {r.rss_after_warmup_mb:.0f} → {r.rss_end_mb:.0f} MiB "
+        f"({100 * r.growth:+.1f} %); live GL objects {r.objects_after_warmup} → {r.objects_end}; "
+        f"{r.nan_frames} frame(s) with NaN"
+    )
+    if args.json is not None:
+        _write_json(args.json, r.as_json())
+    for p in r.problems:
+        print(f"relief soak: {p}", file=sys.stderr)
+    return 1 if r.problems else 0
 
 
 def cmd_view(args: Any) -> int:

@@ -26,6 +26,7 @@ from relief_core.kernels import (
     COVERAGE,
     Prewarper,
     Warped,
+    Workspace,
     edge_padded,
     masked_depth,
     offset_samples,
@@ -140,6 +141,9 @@ class _ReliefGPU:
         self.last_key: tuple[str, tuple[str, ...]] | None = None
         self.last_maps: tuple[str, ...] = ()
         self.planes: dict[tuple[str, tuple[str, ...]], list[StreamTexture]] = {}
+        # A face draws one method per frame, so its methods share upload textures by
+        # (plane, components): each grows to the largest canvas once, not once per method.
+        self._streams: dict[tuple[int, int], StreamTexture] = {}
 
     def depth_texture(self) -> moderngl.Texture:
         """The depth as a filtered texture, for the ray-marching peers (8 where empty: deeper
@@ -180,6 +184,11 @@ class _ReliefGPU:
         """The offset map serves every mode; `software` warps the maps the mode reads."""
         return (method, ()) if method == "offset" else (method, maps)
 
+    def _stream(self, plane: int, components: int) -> StreamTexture:
+        if (plane, components) not in self._streams:
+            self._streams[(plane, components)] = StreamTexture(self.ctx, components)
+        return self._streams[(plane, components)]
+
     def prewarper(self, method: str, maps: tuple[str, ...]) -> Prewarper:
         key = self.key(method, maps)
         if key not in self._prewarpers:
@@ -197,7 +206,7 @@ class _ReliefGPU:
                 planes = [[0, 1, 2, COVERAGE], [3, 4, 5, 6] if dch == 6 else [3]]
                 pw = Prewarper(samples, dch, planes)
             self._prewarpers[key] = pw
-            self.planes[key] = [StreamTexture(self.ctx, len(p)) for p in pw.planes]
+            self.planes[key] = [self._stream(i, len(p)) for i, p in enumerate(pw.planes)]
         return self._prewarpers[key]
 
     def release(self) -> None:
@@ -205,9 +214,8 @@ class _ReliefGPU:
         for t in (self.normal, self._depth_tex):
             if t is not None:
                 t.release()
-        for planes in self.planes.values():
-            for t in planes:
-                t.release()
+        for t in self._streams.values():
+            t.release()
 
 
 class Renderer:
@@ -232,6 +240,7 @@ class Renderer:
         }
         self._reliefs: list[_ReliefGPU] = []
         self._shading = Shading(ctx)
+        self._workspace = Workspace()  # the frame's pre-warp memory, shared by every face
         # GPU time of the draw, where the driver has timer queries that mean something.
         # llvmpipe's answered 0.01 ms for a 12 ms draw (its "GPU" is the CPU, working at
         # ctx.finish): there the finish-timed draw is the GPU time.
@@ -340,6 +349,7 @@ class Renderer:
         # 2. CPU pre-warp of each visible face into its canvas (offset map or image); the
         # ray-marching peers skip it and the upload.
         t0 = time.perf_counter()
+        self._workspace.new_frame()
         maps = settings.maps()
         warped: list[Warped | None] = []
         for _, gpu, relief, fw in faces:
@@ -348,8 +358,9 @@ class Renderer:
                 warped.append(None)
                 continue
             table = depth_table(fw.k3) if settings.depth_tables else None
+            pw = gpu.prewarper(settings.method, maps)
             warped.append(
-                gpu.prewarper(settings.method, maps).run(fw, _threshold(relief, settings), table)
+                pw.run(fw, _threshold(relief, settings), table, workspace=self._workspace)
             )
         t1 = time.perf_counter()
 

@@ -1,0 +1,40 @@
+"""The soak: many frames through every mode and method, and the leak detectors it uses."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from test_cli import relief
+
+from relief_core.render import create_context
+from relief_core.soak import RSS_GROWTH_LIMIT, live_gl_objects
+
+
+def test_a_thousand_frames_hold_memory_gl_objects_and_no_nan(tmp_path: Path) -> None:
+    out = tmp_path / "soak.json"
+    r = relief("soak", "--frames", "1000", "--size", "96x72", "--json", str(out))
+    data = json.loads(out.read_text())
+    assert r.returncode == 0, r.stderr + r.stdout
+    assert data["frames"] == 1000 and data["configurations"] == 25  # 5 modes × 5 methods
+    assert data["nan_frames"] == 0 and data["problems"] == []
+    assert data["rss_growth"] <= RSS_GROWTH_LIMIT
+    assert data["gl_objects_end"] == data["gl_objects_after_warmup"]
+    assert data["gl_objects_end"]["dropped unreleased"] == 0
+
+
+def test_the_leak_detector_sees_a_dropped_texture() -> None:
+    ctx = create_context()
+    ctx.gc_mode = "context_gc"
+    before = live_gl_objects(ctx)
+    kept = ctx.texture((2, 2), 4)
+    assert live_gl_objects(ctx)["texture"] == before["texture"] + 1
+    kept.release()
+    assert live_gl_objects(ctx) == before
+
+    def leak() -> None:
+        ctx.buffer(reserve=16)  # dropped without release()
+
+    leak()
+    assert live_gl_objects(ctx)["dropped unreleased"] == before["dropped unreleased"] + 1
+    ctx.release()

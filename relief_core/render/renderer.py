@@ -85,6 +85,8 @@ class RenderSettings:
             raise ValueError(f"unknown mode {self.mode!r}; modes: {', '.join(MODES)}")
         if self.method not in METHODS:
             raise ValueError(f"unknown method {self.method!r}; methods: {', '.join(METHODS)}")
+        if not (math.isfinite(self.depth_scale) and self.depth_scale >= 0.0):
+            raise ValueError(f"depth_scale must be finite and >= 0, got {self.depth_scale}")
         if self.offset_storage not in STORAGES:
             raise ValueError(f"unknown storage {self.offset_storage!r}: {', '.join(STORAGES)}")
         if self.eye_model not in EYE_MODELS:
@@ -255,6 +257,7 @@ class Renderer:
         self._mesh_pass = MeshPass(ctx)
         self._meshes: list[MeshGPU] = []  # the scene's [[mesh]] geometry, drawn by every method
         self._truth: list[MeshGPU] | None = None  # the `mesh` method's, built on first use
+        self._truth_scale = 1.0
         self._truth_scene: Scene | None = None
         # The last frame's pre-warps, for whoever wants to look at them (the viewer).
         self.last_warps: list[tuple[int, FaceWarp, Warped]] = []
@@ -291,12 +294,22 @@ class Renderer:
             m.release()
         self._truth = None
 
-    def _ground_truth(self) -> list[MeshGPU]:
-        """The `mesh` method's geometry, built the first time that method draws."""
+    def _ground_truth(self, depth_scale: float) -> list[MeshGPU]:
+        """The `mesh` method's geometry, built the first time that method draws (and again
+        when the depth scale changes: the reliefs' height fields scale with it; an object's
+        source mesh does not)."""
+        if self._truth is not None and self._truth_scale != depth_scale:
+            self._release_truth()
         if self._truth is None:
             scene = self._truth_scene
+            self._truth_scale = depth_scale
             sources = (
-                [(heightfield_mesh(r), r.color_is_linear) for r in scene.reliefs] if scene else []
+                [
+                    (heightfield_mesh(_scaled(r, depth_scale)), r.color_is_linear)
+                    for r in scene.reliefs
+                ]
+                if scene
+                else []
             )
             sources += [
                 (m, False)
@@ -333,13 +346,7 @@ class Renderer:
         for i, gpu in enumerate(self._reliefs if settings.method != "mesh" else []):
             if i in settings.hidden:
                 continue
-            relief = gpu.relief
-            if settings.depth_scale != 1.0:
-                scaled = dataclasses.replace(
-                    relief, depth_axis=relief.depth_axis * settings.depth_scale
-                )
-                scaled.__dict__["_extent"] = relief.extent()  # d itself is unchanged
-                relief = scaled
+            relief = _scaled(gpu.relief, settings.depth_scale)
             fw = face_warp(relief, camera.eye)
             if fw is None or _edge_on(relief, camera.eye):
                 stats.culled += 1
@@ -383,7 +390,9 @@ class Renderer:
         shading = settings.shading(self._lightmap_spec)
         self._shading.prepare(light, shading)
         stats.lightmap_ms = self._shading.lightmap_ms
-        meshes = self._meshes + (self._ground_truth() if settings.method == "mesh" else [])
+        meshes = self._meshes + (
+            self._ground_truth(settings.depth_scale) if settings.method == "mesh" else []
+        )
         proj = perspective(camera.fov, camera.aspect, *self._clip_planes(camera, faces, meshes))
         self.ctx.enable(moderngl.DEPTH_TEST)
         self.ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
@@ -537,6 +546,16 @@ class Renderer:
         far = max(far * 1.01, 1e-6)
         near = min(max(near * 0.5, far * 1e-6), far * 0.5)
         return near, far
+
+
+def _scaled(relief: Relief, depth_scale: float) -> Relief:
+    """The relief with its depth_axis scaled (a viewer control). At 0 it is flat, but still
+    seen only from its capture side: a vanishing depth keeps the axis' direction."""
+    if depth_scale == 1.0:
+        return relief
+    scaled = dataclasses.replace(relief, depth_axis=relief.depth_axis * max(depth_scale, 1e-9))
+    scaled.__dict__["_extent"] = relief.extent()  # d itself is unchanged
+    return scaled
 
 
 def _threshold(relief: Relief, settings: RenderSettings) -> float:

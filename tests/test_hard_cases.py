@@ -1,0 +1,218 @@
+"""The hard cases, each through every relief method: no crash, no NaN or inf in the offset
+maps, the depth or the image, and — where a float64 ray caster gives the truth — a bounded
+error against it."""
+
+from __future__ import annotations
+
+import math
+import resource
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import bumpy_depth, make_relief
+from test_render import BLACK, cam, interior
+
+from relief_core.camera import Camera
+from relief_core.kernels import COVERAGE, Prewarper, offset_samples
+from relief_core.prewarp import face_warp
+from relief_core.reference import raycast
+from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
+from relief_core.scene import Light, Relief, Scene
+
+METHODS = ["offset", "software", "relief-mapping", "pom"]
+LIGHT = Light(direction=np.array([0.3, -0.4, 0.87]) / np.linalg.norm([0.3, -0.4, 0.87]))
+
+
+def render_checked(ctx, reliefs: list[Relief], camera: Camera, **settings):  # type: ignore[no-untyped-def]
+    """Render, and check what every hard case must hold: no NaN or inf in any pre-warped
+    map, depth +inf or finite and in front of the eye."""
+    r = Renderer(ctx)
+    r.set_scene(Scene(reliefs=reliefs))
+    target = OffscreenTarget(ctx, camera.width, camera.height)
+    try:
+        frame = render_frame(r, target, camera, LIGHT, RenderSettings(**settings), BLACK)
+        for _, _, warped in r.last_warps:
+            for plane in warped.planes:
+                assert np.isfinite(plane).all(), "a pre-warped map holds NaN or inf"
+        d = frame.eye_depth
+        assert not np.isnan(d).any()
+        assert (d[np.isfinite(d)] > 0).all()
+        return frame
+    finally:
+        target.release()
+        r.release()
+
+
+def agrees_with_raycast(frame, relief: Relief, camera: Camera, coverage: float, depth: float):  # type: ignore[no-untyped-def]
+    truth = raycast(relief, camera)
+    got, want = np.isfinite(frame.eye_depth), np.isfinite(truth.eye_depth)
+    away = interior(got, 2) | interior(~got, 2)
+    if away.any():
+        assert np.mean((got == want)[away]) >= coverage
+    both = got & want
+    if both.sum() > 20:
+        err = np.abs(frame.eye_depth[both] - truth.eye_depth[both])
+        # A fraction of the relief's depth, but never below float32's own resolution.
+        floor = 2e-6 * float(np.linalg.norm(camera.eye - relief.origin))
+        assert np.median(err) <= max(depth * np.linalg.norm(relief.depth_axis), floor)
+
+
+def _eye_over_texel(relief: Relief, x: float, y: float, height: float) -> np.ndarray:
+    """An eye whose epipole is at texel coordinates (x, y): straight above it, since the
+    depth axis is the plane's normal here."""
+    w, h = relief.size
+    s, t = (x + 0.5) / w, 1.0 - (y + 0.5) / h
+    return relief.origin + s * relief.u_axis + t * relief.v_axis + np.array([0.0, 0.0, height])
+
+
+# --- the eye and the plane --------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("where", ["on the plane", "1e-9 above, beside", "behind"])
+def test_eye_on_near_or_behind_the_capture_plane(gl_ctx, method, where) -> None:  # type: ignore[no-untyped-def]
+    relief = make_relief(bumpy_depth(24, 24))
+    eye = {"on the plane": (3.0, 0.2, 0.0), "1e-9 above, beside": (3.0, 0.2, 1e-9)}.get(
+        where, (0.3, 0.2, -1.5)
+    )
+    camera = cam(eye, target=(0.0, 0.0, 0.0), w=96, h=72)
+    frame = render_checked(gl_ctx, [relief], camera, method=method)
+    if where != "1e-9 above, beside":
+        assert not np.isfinite(frame.eye_depth).any()  # culled: nothing from behind
+        assert (frame.color == 0).all()
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("angle", [89.0, 89.9])
+def test_grazing_views(gl_ctx, method, angle) -> None:  # type: ignore[no-untyped-def]
+    """Seen 1° and 0.1° off the plane the quad is a sliver a few pixels high, and along a
+    view ray one pixel spans ~60× (~600×) its width in depth: the bounds are loose there
+    and tight on what must hold — no NaN, and the sliver where the truth has it."""
+    relief = make_relief(bumpy_depth(32, 32), d=(0.0, 0.0, -0.1))
+    a = math.radians(angle)
+    eye = np.array([0.0, -3.0 * math.sin(a), 3.0 * math.cos(a)])
+    camera = cam(eye, target=(0.0, 0.0, 0.0), w=128, h=96)
+    frame = render_checked(gl_ctx, [relief], camera, method=method)
+    agrees_with_raycast(frame, relief, camera, coverage=0.9, depth=0.75)
+
+
+# --- the epipole ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize(
+    "where",
+    [
+        ("texel centre", 11.0, 7.0),
+        ("on a row", -9.0, 7.0),
+        ("on a column", 11.0, 40.0),
+        ("at a corner", -0.5, -0.5),
+        ("corner texel", 0.0, 31.0),
+    ],
+)
+def test_epipole_on_texel_centres_rows_columns_and_corners(gl_ctx, method, where) -> None:  # type: ignore[no-untyped-def]
+    relief = make_relief(bumpy_depth(32, 32), d=(0.0, 0.0, -0.3))
+    _, x, y = where
+    eye = _eye_over_texel(relief, x, y, 1.4)
+    fw = face_warp(relief, eye)
+    assert fw is not None
+    ex, ey = fw.epipole
+    assert abs(ex - x) < 1e-9 and abs(ey - y) < 1e-9
+    camera = cam(eye, target=(0.05, -0.02, -0.3), w=128, h=96, fov=100.0)
+    frame = render_checked(gl_ctx, [relief], camera, method=method)
+    agrees_with_raycast(frame, relief, camera, coverage=0.97, depth=0.01)
+
+
+def test_denominator_approaching_zero_from_above_and_below() -> None:
+    """Seen from behind (k3 < 0; the renderer culls this, the kernel must still cope),
+    1 + k3·d reaches 0⁺ at the deepest texels and goes below 0 beyond: no NaN, no inf, and a
+    bounded canvas."""
+    relief = make_relief(np.linspace(0.0, 1.0, 32 * 32).reshape(32, 32))
+    for k3_target in (-1.0 + 1e-7, -1.0, -1.5):
+        # Eye behind the plane at height h: k3 = f_n / c_n with f_n = −0.3, c_n = h.
+        eye = np.array([0.2, 0.1, 0.3 / k3_target])
+        fw = face_warp(relief, eye, cull=False)
+        assert fw is not None and abs(fw.k3 - k3_target) < 1e-9
+        assert fw.canvas.width * fw.canvas.height <= 4 * 32 * 32 * 64
+        out = Prewarper(offset_samples(relief.depth), 2, [[0, 1, 2, COVERAGE]]).run(fw, np.inf)
+        assert np.isfinite(out.plane(0)).all()
+
+
+# --- depth and size extremes ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("scale", [0.0, 1e6])
+def test_depth_scale_zero_and_huge(gl_ctx, method, scale) -> None:  # type: ignore[no-untyped-def]
+    relief = make_relief(bumpy_depth(24, 24))
+    camera = cam((0.4, -2.2, 1.6), w=96, h=72)
+    frame = render_checked(gl_ctx, [relief], camera, method=method, depth_scale=scale)
+    scaled = make_relief(relief.depth, d=tuple(relief.depth_axis * max(scale, 1e-9)))
+    agrees_with_raycast(frame, scaled, camera, coverage=0.99, depth=0.01)
+    if scale == 0.0:  # flat: exactly the quad, at the plane's depth
+        assert np.isfinite(frame.eye_depth).mean() > 0.2
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("shape", [(1, 1), (1, 9), (9, 1)])
+def test_one_texel_and_one_line_textures(gl_ctx, method, shape) -> None:  # type: ignore[no-untyped-def]
+    relief = make_relief(np.full(shape, 0.4))
+    camera = cam((0.3, -1.8, 1.7), w=96, h=72)
+    frame = render_checked(gl_ctx, [relief], camera, method=method)
+    agrees_with_raycast(frame, relief, camera, coverage=0.99, depth=0.01)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("kind", ["constant", "single spike"])
+def test_constant_and_single_spike_depth(gl_ctx, method, kind) -> None:  # type: ignore[no-untyped-def]
+    # (The floor at 0.9, not 1: the ray caster clips rays to the slab, so a surface lying on
+    # its bottom face would be a tie it cannot see.)
+    depth = np.full((33, 33), 0.5 if kind == "constant" else 0.9)
+    if kind == "single spike":
+        depth[16, 16] = 0.0  # one texel reaching the capture plane: a thin pyramid
+    relief = make_relief(depth, d=(0.0, 0.0, -0.4))
+    camera = cam((0.5, -1.9, 1.2), target=(0.0, 0.0, -0.2), w=128, h=96)
+    frame = render_checked(gl_ctx, [relief], camera, method=method)
+    agrees_with_raycast(frame, relief, camera, coverage=0.98, depth=0.01)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_a_scene_a_million_units_from_the_origin(gl_ctx, method) -> None:  # type: ignore[no-untyped-def]
+    """Float32 on the GPU, float64 where it matters (every face relative to its origin, the
+    eye relative to itself): the depth error against the float64 ray caster stays that of a
+    scene at the origin."""
+    far = np.array([1e6, -2e6, 5e5])
+    errors = []
+    for shift in (np.zeros(3), far):
+        relief = make_relief(bumpy_depth(32, 32), origin=tuple(np.array([-1.0, -1.0, 0.0]) + shift))
+        camera = cam(tuple(np.array([0.4, -2.2, 1.6]) + shift), target=tuple(shift), w=128, h=96)
+        frame = render_checked(gl_ctx, [relief], camera, method=method)
+        truth = raycast(relief, camera)
+        both = np.isfinite(frame.eye_depth) & np.isfinite(truth.eye_depth)
+        errors.append(float(np.median(np.abs(frame.eye_depth[both] - truth.eye_depth[both]))))
+    assert errors[1] <= max(2.0 * errors[0], 1e-4), errors
+
+
+def test_a_4096_texture_is_bounded_in_memory() -> None:
+    """A 4096² face pre-warps within a stated memory bound: the padded samples (4098² × 3
+    floats, 201 MB), the intermediate image and the offset map (each about one canvas of
+    4–5 floats per texel) — measured in a fresh process, peak resident under 1.5 GB."""
+    code = (
+        "import numpy as np, resource\n"
+        "from relief_core.bench import synthetic_face, BENCH_EYE\n"
+        "from relief_core.prewarp import face_warp\n"
+        "from relief_core.kernels import Prewarper, offset_samples, COVERAGE\n"
+        "r = synthetic_face(4096)\n"
+        "fw = face_warp(r, BENCH_EYE)\n"
+        "pw = Prewarper(offset_samples(r.depth), 2, [[0, 1, 2, COVERAGE]])\n"
+        "out = pw.run(fw, np.inf).plane(0)\n"
+        "assert np.isfinite(out).all() and out[:, :, 3].mean() > 0.5\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, out.shape)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    peak_kib = int(r.stdout.split()[0])
+    assert peak_kib < 1.5 * 1024 * 1024, f"peak resident {peak_kib / 1024:.0f} MiB"
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss > 0  # (Linux reports KiB)

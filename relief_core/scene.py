@@ -414,10 +414,18 @@ def _number(ctx: _Ctx, value: Any, key: str) -> float:
     return v
 
 
+# Beyond this, float64 positions no longer resolve a texel of a unit-sized relief well, and
+# products of coordinates (cross products, triple products) overflow.
+MAX_COORDINATE = 1e9
+
+
 def _vec3(ctx: _Ctx, value: Any, key: str) -> np.ndarray:
     if not isinstance(value, list) or len(value) != 3:
         raise ctx.err(key, f"expected 3 numbers like [0.0, 1.0, 2.0], got {value!r}")
-    return np.array([_number(ctx, v, key) for v in value], dtype=np.float64)
+    v = np.array([_number(ctx, x, key) for x in value], dtype=np.float64)
+    if np.any(np.abs(v) > MAX_COORDINATE):
+        raise ctx.err(key, f"components must lie within ±{MAX_COORDINATE:g}, got {value!r}")
+    return v
 
 
 def _camera(ctx: _Ctx, t: dict[str, Any]) -> CameraSpec:
@@ -437,6 +445,9 @@ def _camera(ctx: _Ctx, t: dict[str, Any]) -> CameraSpec:
 
 def check_camera(eye: Vec3, target: Vec3, up: Vec3, err: Any) -> None:
     """Shared by the scene loader and the command line: a view must be well defined."""
+    for name, vec in (("eye", eye), ("target", target), ("up", up)):
+        if not np.all(np.abs(vec) <= MAX_COORDINATE):
+            raise err(name, f"components must be finite and within ±{MAX_COORDINATE:g}")
     view = target - eye
     scale = max(np.linalg.norm(eye), np.linalg.norm(target), 1.0)
     if np.linalg.norm(view) <= 1e-12 * scale:

@@ -43,6 +43,8 @@ def _vec3(text: str) -> np.ndarray:
         vals = []
     if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
         raise argparse.ArgumentTypeError(f"expected three numbers X,Y,Z like 0,-3,2, got {text!r}")
+    if any(abs(v) > 1e9 for v in vals):
+        raise argparse.ArgumentTypeError(f"components must lie within ±1e9, got {text!r}")
     return np.array(vals, dtype=np.float64)
 
 
@@ -480,6 +482,7 @@ def _check_output(path: Path, option: str) -> None:
     if not parent.is_dir():
         raise InputError(f"{option} {path}", f"the folder {parent} does not exist")
     if oiio.ImageOutput.create(str(path)) is None:
+        oiio.geterror()  # consumed: OIIO would print it again at exit
         raise InputError(f"{option} {path}", f"cannot write images with suffix {path.suffix!r}")
 
 

@@ -79,9 +79,80 @@ def screenshot_is_the_window(v: Viewer, tmp: Path) -> None:
     np.testing.assert_allclose(img, v.read_screen())
 
 
+def resize_storm(v: Viewer, tmp: Path) -> None:
+    """Sixty sizes in quick succession, down to 1×1: every frame renders at the size the
+    window has, and the GL objects the viewer holds do not pile up."""
+    import glfw
+
+    from relief_core.soak import live_gl_objects
+
+    rng = np.random.default_rng(7)
+    sizes = [(int(w), int(h)) for w, h in rng.integers(1, 700, size=(60, 2))] + [(1, 1)]
+    counts = []
+    for storm in range(2):
+        for w, h in [*sizes, (320, 240)]:
+            glfw.set_window_size(v.window, w, h)
+            glfw.poll_events()
+            v.frame(1 / 60, float(storm))
+            assert glfw.get_framebuffer_size(v.window) == (w, h)
+        counts.append(live_gl_objects(v.ctx))
+        shot = v.read_screen()
+        assert shot.shape == (240, 320, 3) and np.isfinite(shot).all()
+    assert counts[0] == counts[1], counts
+
+
+def minimise_and_restore(v: Viewer, tmp: Path) -> None:
+    """Iconify, wait, restore: the same picture as before, no error."""
+    import glfw
+
+    v.state.show_panel = False
+    _frames(v, 3)
+    before = v.read_screen()
+    glfw.iconify_window(v.window)
+    for _ in range(5):
+        glfw.poll_events()
+    glfw.restore_window(v.window)
+    for _ in range(5):
+        glfw.poll_events()
+    _frames(v, 3)
+    assert glfw.get_framebuffer_size(v.window) == (320, 240)
+    np.testing.assert_allclose(v.read_screen(), before, atol=1.0 / 255)
+
+
+def focus_loss_mid_drag(v: Viewer, tmp: Path) -> None:
+    """A left-drag orbits; when the window loses focus mid-drag the drag ends — moving the
+    mouse afterwards moves nothing — and a later click starts afresh."""
+    import glfw
+
+    v.state.show_panel = False  # the drag must not start over the panel
+    _frames(v)
+    w = v.window
+    v._on_cursor(w, 200.0, 120.0)
+    v._on_mouse_button(w, glfw.MOUSE_BUTTON_LEFT, glfw.PRESS, 0)
+    start = v.control.spec().eye.copy()
+    v._on_cursor(w, 240.0, 130.0)
+    moved = v.control.spec().eye.copy()
+    assert np.linalg.norm(moved - start) > 1e-3  # the drag orbits
+    v._on_focus(w, 0)
+    v._on_cursor(w, 300.0, 160.0)
+    _frames(v)
+    assert np.allclose(v.control.spec().eye, moved)  # nothing sticks after focus loss
+    v._on_focus(w, 1)
+    v._on_mouse_button(w, glfw.MOUSE_BUTTON_LEFT, glfw.RELEASE, 0)  # a stray release
+    v._on_cursor(w, 310.0, 170.0)
+    assert np.allclose(v.control.spec().eye, moved)
+
+
 CHECKS = {
     f.__name__: f
-    for f in (failed_load_keeps_the_scene, minimised_window_waits, screenshot_is_the_window)
+    for f in (
+        failed_load_keeps_the_scene,
+        minimised_window_waits,
+        screenshot_is_the_window,
+        resize_storm,
+        minimise_and_restore,
+        focus_loss_mid_drag,
+    )
 }
 
 if __name__ == "__main__":

@@ -274,6 +274,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bt.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
 
+    ss = sub.add_parser(
+        "screenshots",
+        help="check (or --update) the screenshot regression references",
+        description="Render every bundled scene x mode x method from the named views "
+        "(front, oblique, grazing, closeup) headless and compare each with its reference in "
+        "screenshots/reference/ (OpenImageIO compare: fail when over 0.1 %% of pixels differ "
+        "by more than 2/255 or any pixel by more than 0.1; looser — 3 %% over 8/255, none over "
+        "0.5 — when the GL renderer is not the one the references were made with). Failures "
+        "are written as result | reference | difference x8 into test-artifacts/screenshots/.",
+    )
+    ss.add_argument(
+        "--update", action="store_true", help="rewrite the references and list what changed"
+    )
+
     sk = sub.add_parser(
         "soak",
         help="render many headless frames, watching for leaks and NaNs",
@@ -465,11 +479,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cmd_view(args)
         if args.command == "soak":
             return cmd_soak(args)
+        if args.command == "screenshots":
+            return cmd_screenshots(args)
     except InputError as e:
         print(f"relief: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # `relief ... | head`: the reader left, nothing is wrong
+        sys.stderr.close()
+        return 0
     return 1
 
 
@@ -782,6 +801,36 @@ def _write_json(path: Path, data: dict[str, object]) -> None:
     from relief_core.imageio import write_text
 
     write_text(path, json.dumps(data, indent=2) + "\n")
+
+
+def cmd_screenshots(args: Any) -> int:
+    import os
+
+    # The references are llvmpipe's; softpipe silently changes pixels (FIELD-NOTES).
+    os.environ.setdefault("GALLIUM_DRIVER", "llvmpipe")
+    from relief_core import screenshots as shots
+
+    def progress(done: int, total: int) -> None:
+        if sys.stderr.isatty():
+            bar = "#" * (30 * done // total)
+            print(f"\r[{bar:<30}] {done}/{total}", end="", file=sys.stderr, flush=True)
+            if done == total:
+                print(file=sys.stderr)
+
+    if args.update:
+        changed, total = shots.update(progress)
+        print(f"{len(changed)} of {total} references changed in {shots.REFERENCE_DIR}")
+        for name in changed:
+            print(f"  {name}")
+        return 0
+    failures, tol, total = shots.check(progress)
+    which = "strict" if tol == shots.STRICT else "loose (another GL renderer)"
+    print(f"{total - len(failures)} of {total} screenshots match ({which} tolerance)")
+    for name, why in failures:
+        print(f"  {name}: {why}")
+    if failures:
+        print(f"pictures of the failures: {shots.FAILURE_DIR}")
+    return 1 if failures else 0
 
 
 def cmd_soak(args: Any) -> int:

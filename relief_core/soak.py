@@ -171,8 +171,9 @@ def run_soak(
             for _, _, warped in renderer.last_warps:
                 bad = bad or any(not np.isfinite(p).all() for p in warped.planes)
             bad_frames += bad
-            if progress is not None and rss is not None and (i - start + 1) % 50 == 0:
-                progress(i - start + 1, count)
+            done = i - start + 1
+            if progress is not None and rss is not None and (done % 50 == 0 or done == count):
+                progress(done, count)
         return bad_frames
 
     # Warm-up: every configuration at spread-out points of the path, so every face that the

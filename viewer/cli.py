@@ -686,7 +686,8 @@ def _folder_of(path: Path, option: str) -> None:
         raise InputError(f"{option} {path}", f"the folder {parent} does not exist")
 
 
-def _progress_bar(done: int, total: int, label: str) -> None:
+def _progress_bar(done: int, total: int, label: str = "") -> None:
+    """A progress bar on stderr when it is a terminal (CI logs stay clean)."""
     if sys.stderr.isatty():
         bar = "#" * (30 * done // total)
         print(f"\r[{bar:<30}] {done}/{total} {label:<50.50}", end="", file=sys.stderr, flush=True)
@@ -758,14 +759,7 @@ def _bench_table1(args: Any) -> int:
     scene = args.scene or DEFAULT_SCENE.parent.parent / "courtyard" / "scene.toml"
     load_scene(scene)  # bad input: one line before any GL work
 
-    def progress(done: int, total: int) -> None:
-        if sys.stderr.isatty():
-            bar = "#" * (30 * done // total)
-            print(f"\r[{bar:<30}] {done}/{total} rounds", end="", file=sys.stderr, flush=True)
-
-    rows, gl = bench_table1(scene, args.runs, args.size, progress)
-    if sys.stderr.isatty():
-        print(file=sys.stderr)
+    rows, gl = bench_table1(scene, args.runs, args.size, _progress_bar)
     w, h = args.size
     print(f"Table 1 ({scene}, {w}x{h}, median of {args.runs} rounds, {gl}):")
     print(f"  {'mode':<19}{'method':<10}{'fps':>7}{'ms':>8}  pre-warp  upload    draw  paper fps")
@@ -810,20 +804,13 @@ def cmd_screenshots(args: Any) -> int:
     os.environ.setdefault("GALLIUM_DRIVER", "llvmpipe")
     from relief_core import screenshots as shots
 
-    def progress(done: int, total: int) -> None:
-        if sys.stderr.isatty():
-            bar = "#" * (30 * done // total)
-            print(f"\r[{bar:<30}] {done}/{total}", end="", file=sys.stderr, flush=True)
-            if done == total:
-                print(file=sys.stderr)
-
     if args.update:
-        changed, total = shots.update(progress)
+        changed, total = shots.update(_progress_bar)
         print(f"{len(changed)} of {total} references changed in {shots.REFERENCE_DIR}")
         for name in changed:
             print(f"  {name}")
         return 0
-    failures, tol, total = shots.check(progress)
+    failures, tol, total = shots.check(_progress_bar)
     which = "strict" if tol == shots.STRICT else "loose (another GL renderer)"
     print(f"{total - len(failures)} of {total} screenshots match ({which} tolerance)")
     for name, why in failures:
@@ -844,14 +831,7 @@ def cmd_soak(args: Any) -> int:
     scene = args.scene or DEFAULT_SCENE
     load_scene(scene)  # bad input: one line before any GL work
 
-    def progress(done: int, total: int) -> None:
-        if sys.stderr.isatty():
-            bar = "#" * (30 * done // total)
-            print(f"\r[{bar:<30}] {done}/{total} frames", end="", file=sys.stderr, flush=True)
-
-    r = run_soak(scene, args.frames, args.size, progress)
-    if sys.stderr.isatty():
-        print(file=sys.stderr)
+    r = run_soak(scene, args.frames, args.size, _progress_bar)
     print(
         f"soak {scene}: {r.frames} frames after a warm-up of {r.configurations} configurations; "
         f"resident {r.rss_after_warmup_mb:.0f} → {r.rss_end_mb:.0f} MiB "

@@ -44,6 +44,16 @@ def measure_live_memory() -> None:
         ctypes.CDLL(name).mallopt(-3, 128 * 1024)  # M_MMAP_THRESHOLD
 
 
+def _forget_released(ctx) -> None:  # type: ignore[no-untyped-def]
+    """context_gc queues released objects too (as InvalidObject, holding nothing) and only
+    ctx.gc() would empty the queue — which would also release, and so hide, real leaks.
+    Drop just the empty entries, or the queue itself grows by one per released object."""
+    queue = ctx.objects
+    keep = [o for o in queue if type(o).__name__ != "InvalidObject"]
+    queue.clear()
+    queue.extend(keep)
+
+
 def live_gl_objects(ctx) -> dict[str, int]:  # type: ignore[no-untyped-def]
     """The context's live GL objects by kind: moderngl objects not yet released, plus any
     dropped without release (with gc_mode "context_gc" moderngl queues those in
@@ -165,6 +175,8 @@ def run_soak(
         for i in range(start, start + count):
             if rss is not None and i % 25 == 0:
                 rss.append(resident_mb())
+            if i % 100 == 0:
+                _forget_released(ctx)
             mode, method = configs[(i // per_config) % len(configs)]
             frame = frame_at(i, mode, method)
             bad = bool(np.isnan(frame.eye_depth).any())

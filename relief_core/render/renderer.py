@@ -257,6 +257,7 @@ class Renderer:
         self._mesh_pass = MeshPass(ctx)
         self._meshes: list[MeshGPU] = []  # the scene's [[mesh]] geometry, drawn by every method
         self._truth: list[MeshGPU] | None = None  # the `mesh` method's, built on first use
+        self._object_truth: list[MeshGPU] | None = None
         self._truth_scale = 1.0
         self._truth_scene: Scene | None = None
         # The last frame's pre-warps, for whoever wants to look at them (the viewer).
@@ -290,34 +291,30 @@ class Renderer:
         return self._shading
 
     def _release_truth(self) -> None:
-        for m in self._truth or []:
+        for m in (self._truth or []) + (self._object_truth or []):
             m.release()
-        self._truth = None
+        self._truth = self._object_truth = None
 
     def _ground_truth(self, depth_scale: float) -> list[MeshGPU]:
-        """The `mesh` method's geometry, built the first time that method draws (and again
-        when the depth scale changes: the reliefs' height fields scale with it; an object's
-        source mesh does not)."""
+        """The `mesh` method's geometry, built the first time that method draws. The
+        reliefs' height fields scale with the depth scale and are rebuilt when it changes;
+        the objects' source meshes do not, and are loaded once."""
+        scene = self._truth_scene
+        if self._object_truth is None:
+            meshes = map(object_truth_mesh, scene.objects if scene else [])
+            self._object_truth = [self._mesh_pass.upload(m) for m in meshes if m is not None]
         if self._truth is not None and self._truth_scale != depth_scale:
-            self._release_truth()
+            for m in self._truth:
+                m.release()
+            self._truth = None
         if self._truth is None:
-            scene = self._truth_scene
             self._truth_scale = depth_scale
-            sources = (
-                [
-                    (heightfield_mesh(_scaled(r, depth_scale)), r.color_is_linear)
-                    for r in scene.reliefs
-                ]
-                if scene
-                else []
-            )
-            sources += [
-                (m, False)
-                for m in map(object_truth_mesh, scene.objects if scene else [])
-                if m is not None
+            reliefs = scene.reliefs if scene else []
+            self._truth = [
+                self._mesh_pass.upload(heightfield_mesh(_scaled(r, depth_scale)), r.color_is_linear)
+                for r in reliefs
             ]
-            self._truth = [self._mesh_pass.upload(m, lin) for m, lin in sources]
-        return self._truth
+        return self._truth + self._object_truth
 
     def relief_gpu(self, index: int) -> _ReliefGPU:
         return self._reliefs[index]

@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 
@@ -34,6 +35,7 @@ from relief_core.kernels import (
 from relief_core.meshes import Mesh, heightfield_mesh
 from relief_core.normals import normal_map, tangent_frame
 from relief_core.prewarp import FaceWarp, depth_table, face_warp
+from relief_core.render.gpu_prewarp import GpuPrewarp, compute_supported
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
 from relief_core.render.programs import program
 from relief_core.render.shading import (
@@ -46,7 +48,8 @@ from relief_core.render.shading import (
 from relief_core.render.textures import STORAGES, StreamTexture
 from relief_core.scene import BoxObject, Light, LightMapSpec, Relief, Scene
 
-METHODS = ("offset", "software", "mesh", "relief-mapping", "pom")
+METHODS = ("offset", "software", "mesh", "relief-mapping", "pom", "offset-gpu")
+OFFSET_METHODS = ("offset", "offset-gpu")  # the same offset map, pre-warped on CPU or GPU
 PEERS = {"relief-mapping": 0, "pom": 1}  # per-pixel ray marching: no pre-warp at all
 # What a user picks from: the viewer lists these, later methods add themselves here.
 METHOD_HELP = {
@@ -57,6 +60,8 @@ METHOD_HELP = {
     "relief-mapping": "peer: per-pixel linear + binary search of the height field "
     "(Policarpo, Oliveira & Comba 2005)",
     "pom": "peer: parallax occlusion mapping, steps by N·V, linear intersection (Tatarchuk 2006)",
+    "offset-gpu": "the offset map pre-warped on the GPU by compute shaders (the step the "
+    "paper hoped for), nothing uploaded",
 }
 _BIG = 1e30  # GLSL has no portable infinity: "join everything" as a huge threshold
 
@@ -137,6 +142,7 @@ class _ReliefGPU:
         self.color.repeat_x = self.color.repeat_y = False
         self.normal: moderngl.Texture | None = None  # made when a mode first needs it
         self._depth_tex: moderngl.Texture | None = None
+        self._samples_buffer: moderngl.Buffer | None = None
         self._normal_map: np.ndarray | None = None
         self._prewarpers: dict[tuple[str, tuple[str, ...]], Prewarper] = {}
         # What the last frame drew: its planes' key and the maps its mode read.
@@ -183,13 +189,22 @@ class _ReliefGPU:
 
     @staticmethod
     def key(method: str, maps: tuple[str, ...]) -> tuple[str, tuple[str, ...]]:
-        """The offset map serves every mode; `software` warps the maps the mode reads."""
-        return (method, ()) if method == "offset" else (method, maps)
+        """The offset map serves every mode, pre-warped on the CPU or the GPU; `software`
+        warps the maps the mode reads."""
+        return ("offset", ()) if method in OFFSET_METHODS else (method, maps)
 
     def _stream(self, plane: int, components: int) -> StreamTexture:
         if (plane, components) not in self._streams:
             self._streams[(plane, components)] = StreamTexture(self.ctx, components)
         return self._streams[(plane, components)]
+
+    def offset_samples_buffer(self) -> moderngl.Buffer:
+        """The padded (u_s, v_s, d) samples as a storage buffer, for offset-gpu (made once)."""
+        if self._samples_buffer is None:
+            r = self.relief
+            self._samples_buffer = self.ctx.buffer(offset_samples(r.depth, r.mask).tobytes())
+            self.planes.setdefault(self.key("offset-gpu", ()), [self._stream(0, 4)])
+        return self._samples_buffer
 
     def prewarper(self, method: str, maps: tuple[str, ...]) -> Prewarper:
         key = self.key(method, maps)
@@ -213,7 +228,7 @@ class _ReliefGPU:
 
     def release(self) -> None:
         self.color.release()
-        for t in (self.normal, self._depth_tex):
+        for t in (self.normal, self._depth_tex, self._samples_buffer):
             if t is not None:
                 t.release()
         for t in self._streams.values():
@@ -230,6 +245,8 @@ class Renderer:
             "software": program(ctx, "relief.vert.glsl", "relief_software.frag.glsl"),
             "march": program(ctx, "relief.vert.glsl", "relief_march.frag.glsl"),
         }
+        self._gpu_prewarp: GpuPrewarp | None = None  # made when offset-gpu first draws
+        self.gpu_prewarp_note = ""  # why offset-gpu fell back to the CPU, if it did
         self._vbo = ctx.buffer(reserve=4 * 5 * 4)
         self._vaos = {
             k: ctx.vertex_array(
@@ -290,6 +307,31 @@ class Renderer:
         """The cube maps in use (the environment, the last light map)."""
         return self._shading
 
+    def _gpu_prewarper(self) -> GpuPrewarp | None:
+        """The compute-shader pre-warp, or None (and one line saying so) without GL 4.3."""
+        if self._gpu_prewarp is None and not self.gpu_prewarp_note:
+            if compute_supported(self.ctx):
+                self._gpu_prewarp = GpuPrewarp(self.ctx)
+            else:
+                self.gpu_prewarp_note = (
+                    f"offset-gpu: compute shaders need OpenGL 4.3, this context has "
+                    f"{self.ctx.version_code / 100:.1f}; pre-warping on the CPU instead"
+                )
+                print(f"relief: {self.gpu_prewarp_note}", file=sys.stderr)
+        return self._gpu_prewarp
+
+    def _prewarp_on_gpu(
+        self, gpu: _ReliefGPU, relief: Relief, fw: FaceWarp, settings: RenderSettings
+    ) -> Warped:
+        assert self._gpu_prewarp is not None
+        samples = gpu.offset_samples_buffer()
+        h, w = relief.depth.shape
+        target = gpu.planes[gpu.key("offset-gpu", ())][0]
+        transposed = self._gpu_prewarp.run(
+            samples, (h + 2, w + 2), fw, _threshold(relief, settings), target
+        )
+        return Warped(planes=[], transposed=transposed)
+
     def _release_truth(self) -> None:
         for m in (self._truth or []) + (self._object_truth or []):
             m.release()
@@ -325,6 +367,8 @@ class Renderer:
             m.release()
         self._mesh_pass.release()
         self._shading.release()
+        if self._gpu_prewarp is not None:
+            self._gpu_prewarp.release()
         for v in self._vaos.values():
             v.release()
         for p in self._programs.values():
@@ -361,19 +405,28 @@ class Renderer:
             if settings.method in PEERS:
                 warped.append(None)
                 continue
+            if settings.method == "offset-gpu" and self._gpu_prewarper() is not None:
+                warped.append(self._prewarp_on_gpu(gpu, relief, fw, settings))
+                continue
             table = depth_table(fw.k3) if settings.depth_tables else None
-            pw = gpu.prewarper(settings.method, maps)
+            pw = gpu.prewarper(
+                "offset" if settings.method in OFFSET_METHODS else settings.method, maps
+            )
             warped.append(
                 pw.run(fw, _threshold(relief, settings), table, workspace=self._workspace)
             )
+        if settings.method == "offset-gpu":
+            self.ctx.finish()  # the GPU's pre-warp is this stage's time
         t1 = time.perf_counter()
 
-        # 3. Upload.
+        # 3. Upload (nothing for offset-gpu: the GPU wrote the offset maps in place).
         for (_, gpu, _, _), result in zip(faces, warped, strict=True):
             if result is None:
                 continue
             gpu.last_key, gpu.last_maps = gpu.key(settings.method, maps), maps
-            storage = settings.offset_storage if settings.method == "offset" else "f32"
+            if not result.planes:
+                continue
+            storage = settings.offset_storage if settings.method in OFFSET_METHODS else "f32"
             for tex, data in zip(gpu.planes[gpu.last_key], result.planes, strict=True):
                 tex.write(data, storage)
         t2 = time.perf_counter()
@@ -398,7 +451,7 @@ class Renderer:
                 self._shading.apply(self._mesh_pass.prog, camera, light, shading)
                 self._mesh_pass.draw(meshes, camera, proj)
             if faces:
-                prog = self._programs["march" if settings.method in PEERS else settings.method]
+                prog = self._programs[_program_of(settings.method)]
                 self._shading.apply(prog, camera, light, shading)
                 self._draw_faces(prog, faces, warped, settings, camera, proj, rot)
         self.ctx.finish()
@@ -484,7 +537,7 @@ class Renderer:
             self._vaos["march"].render(moderngl.TRIANGLE_STRIP)
             return
         planes = gpu.planes[gpu.key(settings.method, maps)]
-        if settings.method == "offset":
+        if settings.method in OFFSET_METHODS:
             _set(prog, "u_texels", (float(w), float(h)))
             _bind(prog, "u_offset", planes[0].texture, 0)
             _bind(prog, "u_color", gpu.color, 1)
@@ -494,7 +547,7 @@ class Renderer:
             _set(prog, "u_layout", 1 if len(maps) == 2 else (2 if maps == ("normal",) else 0))
             _bind(prog, "u_image", planes[0].texture, 0)
             _bind(prog, "u_extra", planes[1].texture, 1)
-        self._vaos[settings.method].render(moderngl.TRIANGLE_STRIP)
+        self._vaos[_program_of(settings.method)].render(moderngl.TRIANGLE_STRIP)
 
     def _clip_planes(
         self,
@@ -543,6 +596,12 @@ class Renderer:
         far = max(far * 1.01, 1e-6)
         near = min(max(near * 0.5, far * 1e-6), far * 0.5)
         return near, far
+
+
+def _program_of(method: str) -> str:
+    if method in PEERS:
+        return "march"
+    return "offset" if method in OFFSET_METHODS else method
 
 
 def _scaled(relief: Relief, depth_scale: float) -> Relief:

@@ -64,6 +64,22 @@ class StreamTexture:
         self.texture.write(np.ascontiguousarray(_converted(data, storage)), viewport=(0, 0, w, h))
         self.size = (w, h)
 
+    def ensure(self, w: int, h: int) -> None:
+        """Make room for a (w, h) float32 canvas that the GPU itself will write (offset-gpu)."""
+        cap = self.texture.size if self.texture is not None else (0, 0)
+        if self.storage != "f32" or w > cap[0] or h > cap[1]:
+            if self.texture is not None:
+                self.texture.release()
+            new = (
+                (max(w, cap[0]) + _ROUND - 1) // _ROUND * _ROUND,
+                (max(h, cap[1]) + _ROUND - 1) // _ROUND * _ROUND,
+            )
+            self.texture = self.ctx.texture(new, self.components, dtype="f4")
+            self.texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self.texture.repeat_x = self.texture.repeat_y = False
+        self.storage = "f32"
+        self.size = (w, h)
+
     def release(self) -> None:
         if self.texture is not None:
             self.texture.release()

@@ -1,0 +1,117 @@
+"""Method ``offset-gpu``: the pre-warp itself on the GPU (compute shaders, OpenGL 4.3).
+
+The paper's conclusion hoped for this and could not (no floating point on the GeForce3).
+Pass 1 walks every padded source line in one invocation, pass 2 every canvas line, with
+the CPU kernel's walker (``prewarp_walk.glsl`` is ``kernels.walk_line``), its interpolation
+and threshold, and writes the offset map straight into the texture the fragment shader
+reads: nothing is uploaded. Positions are float32 here (float64 on the CPU), which the
+tests bound at 1e-3 texel.
+"""
+
+from __future__ import annotations
+
+import moderngl
+import numpy as np
+
+from relief_core.prewarp import FaceWarp
+from relief_core.render.programs import shader_source
+from relief_core.render.textures import StreamTexture
+
+_GROUP = 64
+
+
+def compute_supported(ctx: moderngl.Context) -> bool:
+    return ctx.version_code >= 430
+
+
+class GpuPrewarp:
+    def __init__(self, ctx: moderngl.Context) -> None:
+        self.ctx = ctx
+        self.rows = ctx.compute_shader(shader_source("prewarp_rows.comp.glsl"))
+        self.columns = ctx.compute_shader(shader_source("prewarp_columns.comp.glsl"))
+        self._inter: moderngl.Buffer | None = None
+
+    def _intermediate(self, floats: int) -> moderngl.Buffer:
+        if self._inter is None or self._inter.size < floats * 4:
+            if self._inter is not None:
+                self._inter.release()
+            self._inter = self.ctx.buffer(reserve=max(floats * 4, 4))
+        return self._inter
+
+    def run(
+        self,
+        samples: moderngl.Buffer,
+        shape: tuple[int, int],
+        fw: FaceWarp,
+        thr: float,
+        target: StreamTexture,
+        order: str = "auto",
+    ) -> bool:
+        """Pre-warp one face's offset samples (an SSBO of the padded (u_s, v_s, d) grid of
+        ``shape`` = (H+2, W+2)) into ``target``; returns whether it is stored transposed
+        (the same choice as the CPU: the pass along which samples move less goes first)."""
+        assert fw.k3 > 0.0, "the GPU walk is for faces seen from their capture side"
+        h2, w2 = shape
+        cv = fw.canvas
+        k = fw.coeffs
+        if order == "auto":
+            transposed = float(np.max(np.abs(fw.ax))) > float(np.max(np.abs(fw.ay)))
+        else:
+            transposed = order == "columns"
+        split_x = int(np.count_nonzero(fw.ax > 0.0))
+        split_y = int(np.count_nonzero(fw.ay > 0.0))
+        kx, ky = (k.k1, k.k3), (k.k3 - k.k2, k.k3)
+        if transposed:  # columns first: lines are source columns, samples down them
+            lines, n, length, length2 = w2, h2, cv.height, cv.width
+            stride, texels, k_this, k_other = (1, w2), (fw.height, fw.width), ky, kx
+            origin, splits = (cv.oy, cv.ox), (split_y, split_x)
+        else:
+            lines, n, length, length2 = h2, w2, cv.width, cv.height
+            stride, texels, k_this, k_other = (w2, 1), (fw.width, fw.height), kx, ky
+            origin, splits = (cv.ox, cv.oy), (split_x, split_y)
+        target.ensure(length, length2)
+        inter = self._intermediate(lines * length * 5)
+        big = 1e30  # GLSL has no portable infinity: "join everything"
+        r = self.rows
+        for name, value in (
+            ("u_lines", lines),
+            ("u_n", n),
+            ("u_length", length),
+            ("u_stride", stride),
+            ("u_texels", texels[0]),
+            ("u_texels2", texels[1]),
+            ("u_k", k_this),
+            ("u_k2", k_other),
+            ("u_origin", origin),
+            ("u_inv_pitch", 1.0 / cv.pitch),
+            ("u_k3", k.k3),
+            ("u_threshold", min(thr, big)),
+            ("u_split", splits[0]),
+        ):
+            if name in r:
+                r[name].value = value  # type: ignore[union-attr]
+        samples.bind_to_storage_buffer(0)
+        inter.bind_to_storage_buffer(1)
+        r.run((lines + _GROUP - 1) // _GROUP)
+        self.ctx.memory_barrier()
+        c = self.columns
+        for name, value in (
+            ("u_lines", length),
+            ("u_n", lines),
+            ("u_length", length2),
+            ("u_threshold", min(thr, big)),
+            ("u_split", splits[1]),
+        ):
+            if name in c:
+                c[name].value = value  # type: ignore[union-attr]
+        assert target.texture is not None
+        target.texture.bind_to_image(0, read=False, write=True)
+        c["u_offset_map"].value = 0  # type: ignore[union-attr]
+        c.run((length + _GROUP - 1) // _GROUP)
+        self.ctx.memory_barrier()
+        return transposed
+
+    def release(self) -> None:
+        for o in (self.rows, self.columns, self._inter):
+            if o is not None:
+                o.release()

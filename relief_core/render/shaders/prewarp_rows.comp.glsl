@@ -1,0 +1,60 @@
+#version 430
+// GPU pre-warp, pass 1: each padded source line → the same line of the intermediate image,
+// every sample moved to its pre-warped position along this pass' axis; the position along
+// the other axis travels as a channel for pass 2. (Offset map: channels u_s, v_s, d.)
+layout(local_size_x = 64) in;
+
+layout(std430, binding = 0) readonly buffer Samples { float samples[]; };  // (u_s, v_s, d)
+layout(std430, binding = 1) writeonly buffer Inter { float inter[]; };     // u, v, d, pos2, cov
+
+uniform int u_lines;          // source lines walked (rows, or columns when transposed)
+uniform int u_n;              // samples per line
+uniform int u_length;         // canvas positions along this pass
+uniform ivec2 u_stride;       // samples[] index step per line, per sample
+uniform int u_texels;         // W (H when transposed): this axis' texture size
+uniform int u_texels2;        // the other axis' size
+uniform vec2 u_k;             // (k_this, k3): ax = texels·k_this − k3·(x + ½) (sign folded in)
+uniform vec2 u_k2;            // the same for the other axis
+uniform vec2 u_origin;        // canvas origin (this axis, the other), source texel units
+uniform float u_inv_pitch;
+uniform float u_k3;
+
+int LINE = 0;
+int LINE_N = 0;
+int LINE_LENGTH = 0;
+
+float padded(int a, int texels) { return a == 0 ? -0.5 : (a == texels + 1 ? float(texels) - 0.5 : float(a - 1)); }
+
+float depth_of(int a) { return samples[(LINE * u_stride.x + a * u_stride.y) * 3 + 2]; }
+float ratio(float d) { return d / (1.0 + u_k3 * d); }   // k3 > 0: never divides by ≤ 0
+bool line_ok(int a) { return depth_of(a) >= 0.0; }
+float line_key(int a) { return depth_of(a); }
+float line_pos(int a) {
+    float x = padded(a, u_texels);
+    float ax = float(u_texels) * u_k.x - u_k.y * (x + 0.5);
+    float dr = line_ok(a) ? ratio(depth_of(a)) : 0.0;
+    return (x + ax * dr - u_origin.x) * u_inv_pitch;
+}
+vec4 line_vals(int a) {
+    int s = (LINE * u_stride.x + a * u_stride.y) * 3;
+    float y = padded(LINE, u_texels2);
+    float ay = float(u_texels2) * u_k2.x - u_k2.y * (y + 0.5);
+    float dr = line_ok(a) ? ratio(samples[s + 2]) : 0.0;
+    return vec4(samples[s], samples[s + 1], samples[s + 2], (y + ay * dr - u_origin.y) * u_inv_pitch);
+}
+void line_write(int i, vec4 v) {
+    int o = (LINE * u_length + i) * 5;
+    inter[o] = v.x; inter[o + 1] = v.y; inter[o + 2] = v.z; inter[o + 3] = v.w;
+    inter[o + 4] = 1.0;
+}
+
+#include "prewarp_walk.glsl"
+
+void main() {
+    LINE = int(gl_GlobalInvocationID.x);
+    if (LINE >= u_lines) return;
+    LINE_N = u_n;
+    LINE_LENGTH = u_length;
+    for (int i = 0; i < u_length; ++i) inter[(LINE * u_length + i) * 5 + 4] = 0.0;
+    walk_line();
+}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -235,5 +236,117 @@ def bench_table1(
     gl = str(ctx.info["GL_RENDERER"])
     target.release()
     renderer.release()
+    ctx.release()
+    return rows, gl
+
+
+# --- GPU pre-warp and view-limited pre-warp ---------------------------------------------------
+
+
+def close_up_wall(folder, n: int = 1024):  # type: ignore[no-untyped-def]
+    """A scene of one n² bumpy wall (2 × 2 units, written into ``folder``) and a close-up
+    camera that sees about a tenth of it."""
+    from relief_core.camera import make_camera
+    from relief_core.imageio import write_image
+    from relief_core.scene import CameraSpec, load_scene
+
+    face = synthetic_face(n)
+    y, x = np.mgrid[0:n, 0:n] / n
+    color = np.stack([0.5 + 0.4 * np.sin(40 * x), 0.5 + 0.4 * np.cos(30 * y), 0.5 + 0 * x], -1)
+    write_image(folder / "wall_color.png", color, dtype="uint8")
+    write_image(folder / "wall_depth.exr", face.depth, dtype="float")
+    (folder / "wall.toml").write_text(
+        '[[relief]]\ncolor = "wall_color.png"\ndepth = "wall_depth.exr"\n'
+        "origin = [-1.0, -1.0, 0.0]\nu_axis = [2.0, 0.0, 0.0]\nv_axis = [0.0, 2.0, 0.0]\n"
+        "depth_axis = [0.0, 0.0, -0.3]\n",
+        encoding="utf-8",
+    )
+    scene = load_scene(folder / "wall.toml")
+    spec = CameraSpec(
+        eye=np.array([0.25, -0.35, 0.45]),
+        target=np.array([0.3, -0.2, -0.1]),
+        up=np.array([0.0, 1.0, 0.0]),
+        fov=40.0,
+    )
+    return scene, make_camera(spec, 512, 384)
+
+
+@dataclass
+class GpuRow:
+    what: str
+    method: str
+    ms: float
+    prewarp_ms: float
+    upload_ms: float
+    draw_ms: float
+    canvas_texels: int
+
+    def as_json(self) -> dict[str, object]:
+        return dataclasses.asdict(self)
+
+
+def bench_gpu(runs: int = 20) -> tuple[list[GpuRow], str]:
+    """In one run: CPU offset vs offset-gpu on the Table 1 scene and on a 1024² wall, and
+    the wall's close-up with and without view-limited pre-warping."""
+    import tempfile
+    from pathlib import Path
+
+    from relief_core.camera import default_camera_spec, default_light, make_camera
+    from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
+    from relief_core.scene import load_scene
+    from relief_core.sweep import COURTYARD
+
+    ctx = create_context()
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        wall, close = close_up_wall(Path(tmp), 1024)
+        courtyard = load_scene(COURTYARD)
+        wall_far = make_camera(default_camera_spec(wall), 512, 384)
+        cases = [
+            ("Table 1 scene", courtyard, make_camera(default_camera_spec(courtyard), 512, 512)),
+            ("1024² wall", wall, wall_far),
+            ("1024² wall, close-up", wall, close),
+        ]
+        for what, scene, camera in cases:
+            r = Renderer(ctx)
+            r.set_scene(scene)
+            target = OffscreenTarget(ctx, camera.width, camera.height)
+            light = default_light(scene)
+            configs = [("offset", True), ("offset-gpu", True)]
+            if "close-up" in what:
+                configs = [
+                    ("offset", False),
+                    ("offset", True),
+                    ("offset-gpu", False),
+                    ("offset-gpu", True),
+                ]
+            samples: dict[tuple[str, bool], list] = {c: [] for c in configs}
+            for i in range(runs + 2):
+                for method, limited in configs:
+                    target.begin(scene.background)
+                    t0 = time.perf_counter()
+                    s = r.render(camera, light, RenderSettings(method=method, view_limited=limited))
+                    if i >= 2:
+                        samples[(method, limited)].append(((time.perf_counter() - t0) * 1e3, s))
+            for (method, limited), vals in samples.items():
+                label = what + (
+                    ""
+                    if "close-up" not in what
+                    else (", view-limited" if limited else ", whole canvas")
+                )
+                rows.append(
+                    GpuRow(
+                        what=label,
+                        method=method,
+                        ms=float(np.median([t for t, _ in vals])),
+                        prewarp_ms=float(np.median([v.prewarp_ms for _, v in vals])),
+                        upload_ms=float(np.median([v.upload_ms for _, v in vals])),
+                        draw_ms=float(np.median([v.draw_ms for _, v in vals])),
+                        canvas_texels=vals[-1][1].canvas_texels,
+                    )
+                )
+            target.release()
+            r.release()
+    gl = str(ctx.info["GL_RENDERER"])
     ctx.release()
     return rows, gl

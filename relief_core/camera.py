@@ -89,6 +89,14 @@ class Camera:
         d = d_eye @ rot.T
         return d / np.linalg.norm(d, axis=-1, keepdims=True), self.eye.copy()
 
+    def corner_rays(self) -> np.ndarray:
+        """The view frustum's four corner directions (world, unit), at the image's edges."""
+        t = math.tan(math.radians(self.fov) / 2.0)
+        rot = self.view()[:3, :3].T  # eye → world
+        d = np.array([[x * t * self.aspect, y * t, -1.0] for x in (-1.0, 1.0) for y in (-1.0, 1.0)])
+        d = d @ rot.T
+        return d / np.linalg.norm(d, axis=1, keepdims=True)
+
     def forward(self) -> np.ndarray:
         return _normalize(self.target - self.eye)
 

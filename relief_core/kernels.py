@@ -16,12 +16,13 @@ reference of the same warp is ``kernels_ref``; the tests compare the two.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
 
-from relief_core.prewarp import DENOMINATOR_EPS, FaceWarp, padded_positions
+from relief_core.prewarp import DENOMINATOR_EPS, Canvas, FaceWarp, padded_positions
 
 # Pass 2 walks this many canvas columns at a time, copied into a cache-resident
 # transposed block, so both passes run the same walker over contiguous lines.
@@ -113,8 +114,13 @@ def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv):  # ty
 
 
 @njit(parallel=True, **_JIT)
-def _pass_rows(samples, dch, xs, ys, ax, ay, k3, ox, oy, inv_pitch, thr, table, split, inter):  # type: ignore[no-untyped-def]
+def _pass_rows(samples, dch, xs, ys, ax, ay, k3, ox, oy, inv_pitch, sx, thr, table, split, inter):  # type: ignore[no-untyped-def]
     """Pass 1: each padded source row → the same row of the intermediate image.
+
+    Positions are in texels of the drawn canvas (origin ox, oy), then shifted by the whole
+    texels sx where the view-cut canvas starts: an exact shift in float64, so a cut canvas
+    holds bit for bit what the whole one holds there. The carried target row stays in the
+    drawn canvas' texels (float32 rounding is not shift-invariant); pass 2 shifts it.
 
     inter[j, x] = (attributes…, target canvas row, coverage): the target row is carried
     as one more interpolated channel, and pass 2 moves the sample there.
@@ -145,15 +151,15 @@ def _pass_rows(samples, dch, xs, ys, ax, ay, k3, ox, oy, inv_pitch, thr, table, 
                 good = den > DENOMINATOR_EPS
                 dr = d / den if good else 0.0
             ok[a] = good
-            pos[a] = (xs[a] + ax[a] * dr - ox) * inv_pitch
+            pos[a] = (xs[a] + ax[a] * dr - ox) * inv_pitch - sx
             for ch in range(c):
                 vals[a, ch] = samples[j, a, ch]
-            vals[a, c] = (ys[j] + ayj * dr - oy) * inv_pitch
+            vals[a, c] = (ys[j] + ayj * dr - oy) * inv_pitch  # pass 2 shifts it by sy
         walk_line(pos, ok, samples[j, :, dch], vals, line, split, reverse, thr, joined, inv)
 
 
 @njit(parallel=True, **_JIT)
-def _pass_columns(inter, dch, thr, split, reverse, hc, dst, dst_off, dst_n, dst_c):  # type: ignore[no-untyped-def]
+def _pass_columns(inter, dch, thr, split, reverse, hc, shift, dst, dst_off, dst_n, dst_c):  # type: ignore[no-untyped-def]
     """Pass 2: each canvas column of the intermediate image → the same canvas column.
 
     A bundle of columns is copied into a transposed block that stays in cache, walked
@@ -179,7 +185,7 @@ def _pass_columns(inter, dch, thr, split, reverse, hc, dst, dst_off, dst_n, dst_
             for q in range(nb):
                 for ch in range(c):
                     block[q, k, ch] = inter[k, c0 + q, ch]
-                pos[q, k] = inter[k, c0 + q, c]
+                pos[q, k] = inter[k, c0 + q, c] - shift  # float64: exact
                 ok[q, k] = inter[k, c0 + q, c + 1] > 0.5
         for q in range(nb):
             walk_line(
@@ -276,6 +282,12 @@ class Prewarper:
         self._rows = slice(int(rows[0]), int(rows[-1]) + 1)
         self._cols = slice(int(cols[0]), int(cols[-1]) + 1)
         self.samples = np.ascontiguousarray(padded[self._rows, self._cols], dtype=np.float32)
+        dv = np.where(valid[self._rows, self._cols], self.samples[:, :, dch], np.nan)
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # lines without a sample
+            # Each cropped row's and column's depth range: where pass 1 can send its samples.
+            self._row_d = (np.nanmin(dv, axis=1), np.nanmax(dv, axis=1))
+            self._col_d = (np.nanmin(dv, axis=0), np.nanmax(dv, axis=0))
         self._samples_t: np.ndarray | None = None  # columns-first copy, made when first needed
         self.dch = dch
         self.planes = planes
@@ -318,7 +330,8 @@ class Prewarper:
         over in it but move apart along the other axis are lost; "auto" runs first the pass
         along which samples move less (in a side view, columns), which loses the fewest.
         """
-        cv = fw.canvas
+        cv, drawn = fw.canvas, fw.drawn_canvas
+        shift = fw.canvas_offset
         if order == "auto":
             transposed = float(np.max(np.abs(fw.ax))) > float(np.max(np.abs(fw.ay)))
         else:
@@ -331,11 +344,25 @@ class Prewarper:
         if transposed:
             if self._samples_t is None:
                 self._samples_t = np.ascontiguousarray(self.samples.transpose(1, 0, 2))
-            samples, first, second = self._samples_t, (self.ys, ay, cv.oy), (self.xs, ax, cv.ox)
+            samples, first, second = (
+                self._samples_t,
+                (self.ys, ay, drawn.oy),
+                (self.xs, ax, drawn.ox),
+            )
             splits, lines, length = (split_y, split_x), cv.height, cv.width
+            shifts, cut_origin = (shift[1], shift[0]), cv.ox
         else:
-            samples, first, second = self.samples, (self.xs, ax, cv.ox), (self.ys, ay, cv.oy)
+            samples, first, second = self.samples, (self.xs, ax, drawn.ox), (self.ys, ay, drawn.oy)
             splits, lines, length = (split_x, split_y), cv.width, cv.height
+            shifts, cut_origin = shift, cv.oy
+        # Only the source lines whose samples — or the fills to their neighbours — can land
+        # on the canvas lines pass 2 produces: all of them for the face's whole canvas, a few
+        # when the view clipped the canvas to what it sees.
+        depth_range = self._col_d if transposed else self._row_d
+        lo, hi = _needed_lines(second[0], second[1], cut_origin, depth_range, fw.k3, cv, length)
+        samples = samples[lo:hi]
+        second = (second[0][lo:hi], second[1][lo:hi], second[2])
+        splits = (splits[0], min(max(splits[1] - lo, 0), hi - lo))
         n1, c = samples.shape[0], self.channels
         texels = cv.width * cv.height
         if workspace is not None:
@@ -360,6 +387,7 @@ class Prewarper:
             first[2],
             second[2],
             1.0 / cv.pitch,
+            shifts[0],
             thr,
             tab,
             splits[0],
@@ -372,6 +400,7 @@ class Prewarper:
             splits[1],
             fw.k3 < 0.0,
             length,
+            shifts[1],
             buf,
             dst_off,
             self._dst_n,
@@ -384,6 +413,43 @@ class Prewarper:
                 buf[start : start + texels * len(plane)].reshape(length, lines, len(plane))
             )
         return Warped(planes=planes, transposed=transposed)
+
+
+def _needed_lines(
+    pos: np.ndarray,
+    disp: np.ndarray,
+    origin: float,
+    depth_range: tuple[np.ndarray, np.ndarray],
+    k3: float,
+    cv: Canvas,
+    length: int,
+) -> tuple[int, int]:
+    """[lo, hi) of the source lines pass 2 needs: a line's samples land, along pass 2's axis,
+    at (pos + disp·r(d) − origin)/pitch with r(d) = d/(1 + k3 d) monotone in d, so between its
+    shallowest and deepest sample's; it is needed when that interval — or its hull with a
+    neighbour's, which pass 2 fills between — meets the canvas."""
+    n = len(pos)
+    if n == 0:
+        return 0, 0
+    d_lo, d_hi = depth_range
+    with np.errstate(all="ignore"):
+        r_lo = np.clip(d_lo - 0.5 / 255, 0.0, 1.0)  # (the tables move samples by ≤ half a level)
+        r_hi = np.clip(d_hi + 0.5 / 255, 0.0, 1.0)
+        a = (pos + disp * (r_lo / np.maximum(1.0 + k3 * r_lo, 1e-6)) - origin) / cv.pitch
+        b = (pos + disp * (r_hi / np.maximum(1.0 + k3 * r_hi, 1e-6)) - origin) / cv.pitch
+    lo_p, hi_p = np.fmin(a, b), np.fmax(a, b)  # NaN: a line without samples
+    prev_lo, prev_hi = np.r_[np.nan, lo_p[:-1]], np.r_[np.nan, hi_p[:-1]]
+    next_lo, next_hi = np.r_[lo_p[1:], np.nan], np.r_[hi_p[1:], np.nan]
+    top = length + 0.5
+    with np.errstate(invalid="ignore"):
+        hits = (np.fmax(hi_p, np.fmax(prev_hi, next_hi)) >= -1.5) & (
+            np.fmin(lo_p, np.fmin(prev_lo, next_lo)) <= top
+        )
+        # (Conservative: the hull of a line with both neighbours.)
+    idx = np.nonzero(hits)[0]
+    if idx.size == 0:
+        return 0, 1
+    return int(idx[0]), int(idx[-1]) + 1
 
 
 EMPTY = -1.0  # the depth of a sample where there is no surface (an empty texel)

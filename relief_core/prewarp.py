@@ -131,6 +131,19 @@ class FaceWarp:
     canvas: Canvas
     split_x: int  # number of padded columns left of the epipole (walked left → right)
     split_y: int  # number of padded rows above the epipole (walked top → down)
+    # With the canvas cut to the view (clip_canvas): the whole canvas, which is still the
+    # quad drawn, so every fragment interpolates exactly what it would without the cut.
+    drawn: Canvas | None = None
+
+    @property
+    def drawn_canvas(self) -> Canvas:
+        return self.canvas if self.drawn is None else self.drawn
+
+    @property
+    def canvas_offset(self) -> tuple[float, float]:
+        """Where the pre-warped canvas starts within the drawn one, in canvas texels."""
+        d = self.drawn_canvas
+        return ((self.canvas.ox - d.ox) / d.pitch, (self.canvas.oy - d.oy) / d.pitch)
 
     @property
     def k3(self) -> float:
@@ -336,3 +349,59 @@ def depth_table(k3: float, levels: int = 256) -> np.ndarray:
 
 # A sample whose 1 + k3·d is at most this is at or behind the eye's plane: dropped.
 DENOMINATOR_EPS = 1e-12
+
+
+# --- only what the view needs -----------------------------------------------------------------
+
+
+def frustum_footprint(
+    relief: Relief, eye: np.ndarray, corner_rays: np.ndarray
+) -> tuple[float, float, float, float] | None:
+    """Where the view frustum meets the capture plane, as a box in source texel units
+    (x right, y down, like the canvas); None when some edge of the frustum never meets the
+    plane in front of the eye (the footprint is unbounded: nothing to clip by).
+
+    ``corner_rays``: the frustum's four corner directions (world). The frustum is convex,
+    so its section by the plane is the hull of where those four rays meet it.
+    """
+    u, v = relief.u_axis, relief.v_axis
+    n = np.cross(u, v)
+    w, h = relief.size
+    o = relief.origin - eye
+    pts = []
+    for ray in corner_rays:
+        den = float(ray @ n)
+        if den == 0.0:
+            return None
+        t = float(o @ n) / den
+        if not t > 0.0:
+            return None
+        rel = eye + t * ray - relief.origin
+        s, tt = np.linalg.lstsq(np.column_stack([u, v]), rel, rcond=None)[0]
+        pts.append((s * w - 0.5, (1.0 - tt) * h - 0.5))
+    xs, ys = zip(*pts, strict=True)
+    return min(xs), min(ys), max(xs), max(ys)
+
+
+# Canvas texels kept beyond the footprint: the reconstruction reads a texel's neighbours.
+_FOOTPRINT_MARGIN = 2
+
+
+def clip_canvas(cv: Canvas, box: tuple[float, float, float, float]) -> Canvas | None:
+    """The canvas cut down to the texels a view of ``box`` can read (same pitch, same grid,
+    so every kept texel holds what it held); None when nothing is left."""
+    x0, y0, x1, y1 = box
+    m = _FOOTPRINT_MARGIN
+    c0 = max(0, math.floor((x0 - cv.ox) / cv.pitch) - m)
+    r0 = max(0, math.floor((y0 - cv.oy) / cv.pitch) - m)
+    c1 = min(cv.width - 1, math.ceil((x1 - cv.ox) / cv.pitch) + m)
+    r1 = min(cv.height - 1, math.ceil((y1 - cv.oy) / cv.pitch) + m)
+    if c1 < c0 or r1 < r0:
+        return None
+    return Canvas(
+        ox=cv.ox + c0 * cv.pitch,
+        oy=cv.oy + r0 * cv.pitch,
+        pitch=cv.pitch,
+        width=c1 - c0 + 1,
+        height=r1 - r0 + 1,
+    )

@@ -257,6 +257,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bo.add_argument("--runs", type=int, default=30, help="timed frames (default 30)")
     bo.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
+    bg = bsub.add_parser(
+        "gpu",
+        help="CPU offset vs offset-gpu, and view-limited pre-warping of a close-up",
+        description="In one run: the CPU offset method against offset-gpu (compute-shader "
+        "pre-warp) per frame on the Table 1 scene and on a 1024² wall, and a close-up of "
+        "that wall with and without view-limited pre-warping (medians).",
+    )
+    bg.add_argument("--runs", type=int, default=20, help="timed frames per row (default 20)")
+    bg.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
     bt = bsub.add_parser(
         "table1",
         help="the paper's Table 1: software vs offset, gouraud vs reflection",
@@ -653,6 +662,23 @@ def cmd_bench(args: Any) -> int:
         raise InputError(f"--json {args.json}", "the folder does not exist")
     if args.bench == "table1":
         return _bench_table1(args)
+    if args.bench == "gpu":
+        from relief_core.bench import bench_gpu
+
+        rows, gl = bench_gpu(args.runs)
+        print(f"offset vs offset-gpu, view-limited pre-warp (median of {args.runs}, {gl}):")
+        print(
+            f"  {'what':<36}{'method':<12}{'ms':>8}{'pre-warp':>10}{'upload':>8}{'draw':>8}"
+            f"{'canvas texels':>15}"
+        )
+        for r in rows:
+            print(
+                f"  {r.what:<36}{r.method:<12}{r.ms:8.2f}{r.prewarp_ms:10.2f}"
+                f"{r.upload_ms:8.2f}{r.draw_ms:8.2f}{r.canvas_texels:15d}"
+            )
+        if args.json is not None:
+            _write_json(args.json, {"gl_renderer": gl, "rows": [r.as_json() for r in rows]})
+        return 0
     if args.bench == "object":
         scene = args.scene or DEFAULT_SCENE.parent.parent / "objects" / "blob" / "object.toml"
         o = bench_object(scene, args.runs)

@@ -52,7 +52,8 @@ class GpuPrewarp:
         (the same choice as the CPU: the pass along which samples move less goes first)."""
         assert fw.k3 > 0.0, "the GPU walk is for faces seen from their capture side"
         h2, w2 = shape
-        cv = fw.canvas
+        cv, drawn = fw.canvas, fw.drawn_canvas
+        shift = fw.canvas_offset
         k = fw.coeffs
         if order == "auto":
             transposed = float(np.max(np.abs(fw.ax))) > float(np.max(np.abs(fw.ay)))
@@ -64,11 +65,11 @@ class GpuPrewarp:
         if transposed:  # columns first: lines are source columns, samples down them
             lines, n, length, length2 = w2, h2, cv.height, cv.width
             stride, texels, k_this, k_other = (1, w2), (fw.height, fw.width), ky, kx
-            origin, splits = (cv.oy, cv.ox), (split_y, split_x)
+            origin, splits, shifts = (drawn.oy, drawn.ox), (split_y, split_x), shift[::-1]
         else:
             lines, n, length, length2 = h2, w2, cv.width, cv.height
             stride, texels, k_this, k_other = (w2, 1), (fw.width, fw.height), kx, ky
-            origin, splits = (cv.ox, cv.oy), (split_x, split_y)
+            origin, splits, shifts = (drawn.ox, drawn.oy), (split_x, split_y), shift
         target.ensure(length, length2)
         inter = self._intermediate(lines * length * 5)
         big = 1e30  # GLSL has no portable infinity: "join everything"
@@ -87,6 +88,7 @@ class GpuPrewarp:
             ("u_k3", k.k3),
             ("u_threshold", min(thr, big)),
             ("u_split", splits[0]),
+            ("u_shift", shifts[0]),
         ):
             if name in r:
                 r[name].value = value  # type: ignore[union-attr]
@@ -101,6 +103,7 @@ class GpuPrewarp:
             ("u_length", length2),
             ("u_threshold", min(thr, big)),
             ("u_split", splits[1]),
+            ("u_shift", shifts[1]),
         ):
             if name in c:
                 c[name].value = value  # type: ignore[union-attr]

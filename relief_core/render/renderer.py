@@ -34,7 +34,7 @@ from relief_core.kernels import (
 )
 from relief_core.meshes import Mesh, heightfield_mesh
 from relief_core.normals import normal_map, tangent_frame
-from relief_core.prewarp import FaceWarp, depth_table, face_warp
+from relief_core.prewarp import FaceWarp, clip_canvas, depth_table, face_warp, frustum_footprint
 from relief_core.render.gpu_prewarp import GpuPrewarp, compute_supported
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
 from relief_core.render.programs import program
@@ -81,6 +81,7 @@ class RenderSettings:
     lightmap_source: str | None = None  # None: the scene's [lightmap]
     lightmap_exponent: float | None = None
     offset_storage: str = "f32"  # the offset map's texture: f32, f16, u16 or u8 (STORAGES)
+    view_limited: bool = True  # pre-warp only the canvas part the view frustum can see
     march_steps: int = 32  # the peers' linear search (POM: at grazing angles)
     march_min_steps: int = 8  # POM, looking straight down
     refine_steps: int = 6  # relief mapping's binary search
@@ -389,6 +390,8 @@ class Renderer:
                 continue
             relief = _scaled(gpu.relief, settings.depth_scale)
             fw = face_warp(relief, camera.eye)
+            if fw is not None and settings.view_limited:
+                fw = _view_limited(fw, relief, camera)
             if fw is None or _edge_on(relief, camera.eye):
                 stats.culled += 1
                 continue
@@ -500,7 +503,7 @@ class Renderer:
         o = rot @ (relief.origin - camera.eye)
         u, v, d = rot @ relief.u_axis, rot @ relief.v_axis, rot @ relief.depth_axis
         w, h = fw.width, fw.height
-        cv = fw.canvas
+        cv = fw.drawn_canvas  # the quad drawn: the whole canvas, also when the view cut it
         x0, y0, x1, y1 = cv.extent()
         corners = []
         for x, y, col, row in (
@@ -516,7 +519,8 @@ class Renderer:
         n = -n * math.copysign(1.0, float(np.dot(n, d))) / np.linalg.norm(n)
         thr = _threshold(relief, settings)
         _set(prog, "u_normal_eye", tuple(n))
-        _set(prog, "u_canvas_size", (cv.width, cv.height))
+        _set(prog, "u_canvas_size", (fw.canvas.width, fw.canvas.height))
+        _set(prog, "u_canvas_offset", fw.canvas_offset)
         _set(prog, "u_threshold", min(thr, _BIG))
         _set(prog, "u_color_linear", relief.color_is_linear)
         maps = settings.maps()
@@ -596,6 +600,17 @@ class Renderer:
         far = max(far * 1.01, 1e-6)
         near = min(max(near * 0.5, far * 1e-6), far * 0.5)
         return near, far
+
+
+def _view_limited(fw: FaceWarp, relief: Relief, camera: Camera) -> FaceWarp | None:
+    """The face's canvas cut to what the view frustum meets on the capture plane (a pixel
+    reads the canvas where its own ray crosses the plane, and its neighbours); None when the
+    face's canvas is entirely out of view."""
+    box = frustum_footprint(relief, camera.eye, camera.corner_rays())
+    if box is None:
+        return fw
+    canvas = clip_canvas(fw.canvas, box)
+    return None if canvas is None else dataclasses.replace(fw, canvas=canvas, drawn=fw.canvas)
 
 
 def _program_of(method: str) -> str:

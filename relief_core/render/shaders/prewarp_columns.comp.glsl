@@ -10,6 +10,7 @@ layout(rgba32f, binding = 0) writeonly uniform image2D u_offset_map;
 uniform int u_lines;    // canvas lines (pass 1's positions)
 uniform int u_n;        // pass 1's lines: the samples of each canvas line here
 uniform int u_length;   // canvas positions along this pass
+uniform float u_shift;  // where the view-cut canvas starts along this axis (whole texels)
 
 int LINE = 0;
 int LINE_N = 0;
@@ -18,7 +19,7 @@ int LINE_LENGTH = 0;
 int at(int a) { return (a * u_lines + LINE) * 5; }
 bool line_ok(int a) { return inter[at(a) + 4] > 0.5; }
 float line_key(int a) { return inter[at(a) + 2]; }
-float line_pos(int a) { return inter[at(a) + 3]; }
+float line_pos(int a) { return inter[at(a) + 3] - u_shift; }  // pass 1 kept the drawn frame
 vec4 line_vals(int a) { int o = at(a); return vec4(inter[o], inter[o + 1], inter[o + 2], 1.0); }
 void line_write(int i, vec4 v) { imageStore(u_offset_map, ivec2(LINE, i), vec4(v.xyz, 1.0)); }
 

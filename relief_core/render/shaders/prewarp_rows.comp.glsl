@@ -15,7 +15,8 @@ uniform int u_texels;         // W (H when transposed): this axis' texture size
 uniform int u_texels2;        // the other axis' size
 uniform vec2 u_k;             // (k_this, k3): ax = texels·k_this − k3·(x + ½) (sign folded in)
 uniform vec2 u_k2;            // the same for the other axis
-uniform vec2 u_origin;        // canvas origin (this axis, the other), source texel units
+uniform vec2 u_origin;        // the drawn canvas' origin (this axis, the other), texel units
+uniform float u_shift;        // where the view-cut canvas starts along this axis (whole texels)
 uniform float u_inv_pitch;
 uniform float u_k3;
 
@@ -33,7 +34,7 @@ float line_pos(int a) {
     float x = padded(a, u_texels);
     float ax = float(u_texels) * u_k.x - u_k.y * (x + 0.5);
     float dr = line_ok(a) ? ratio(depth_of(a)) : 0.0;
-    return (x + ax * dr - u_origin.x) * u_inv_pitch;
+    return (x + ax * dr - u_origin.x) * u_inv_pitch - u_shift;
 }
 vec4 line_vals(int a) {
     int s = (LINE * u_stride.x + a * u_stride.y) * 3;

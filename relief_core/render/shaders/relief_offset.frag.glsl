@@ -11,6 +11,7 @@ in vec3 v_light;
 
 uniform sampler2D u_offset;    // RGBA32F: u_s, v_s (from the top), d, coverage
 uniform ivec2 u_canvas_size;
+uniform vec2 u_canvas_offset;  // where the pre-warped (view-cut) canvas starts in the drawn one
 uniform float u_threshold;
 uniform sampler2D u_color;
 uniform sampler2D u_normal;    // the normal map: through the same offset map (paper Fig. 7)
@@ -23,7 +24,7 @@ uniform float u_k3;
 #include "tangent_normal.glsl"
 
 void main() {
-    vec2 pc = storage_pos(v_canvas);
+    vec2 pc = storage_pos(v_canvas - u_canvas_offset);
     ivec2 size = storage_size(u_canvas_size);
     Quad4 q = fetch4(u_offset, pc, size);
     vec4 w = reconstruction_weights(pc, vec4(q.t00.w, q.t10.w, q.t01.w, q.t11.w),

@@ -14,6 +14,7 @@ uniform sampler2D u_image;
 uniform sampler2D u_extra;
 uniform int u_layout;
 uniform ivec2 u_canvas_size;
+uniform vec2 u_canvas_offset;  // where the pre-warped (view-cut) canvas starts in the drawn one
 uniform float u_threshold;
 uniform float u_k3;
 
@@ -22,7 +23,7 @@ uniform float u_k3;
 #include "tangent_normal.glsl"
 
 void main() {
-    vec2 pc = storage_pos(v_canvas);
+    vec2 pc = storage_pos(v_canvas - u_canvas_offset);
     ivec2 size = storage_size(u_canvas_size);
     Quad4 qi = fetch4(u_image, pc, size);
     Quad4 qe = fetch4(u_extra, pc, size);

@@ -1,0 +1,72 @@
+"""Pre-warping only what the view needs: the canvas cut to the view frustum's footprint on
+each face's plane, and only the source lines that can land on it. It must never change a
+pixel."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from relief_core.camera import make_camera
+from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
+from relief_core.scene import CameraSpec, Light, load_scene
+from viewer.cli import DEFAULT_SCENE
+
+LIGHT = Light(direction=np.array([0.3, -0.4, 0.87]) / np.linalg.norm([0.3, -0.4, 0.87]))
+
+
+def _path(n: int = 10):  # type: ignore[no-untyped-def]
+    """Low over the floor, grazing the wall, then in among the objects and into a box."""
+    cams = []
+    for i in range(n):
+        f = i / (n - 1)
+        eye = np.array([2.5 - 3.2 * f, -2.5 + 3.4 * f, 0.12 + 1.2 * math.sin(3 * f)])
+        target = eye + np.array([-0.3 + 0.5 * f, 1.0, -0.25])
+        cams.append(make_camera(CameraSpec(eye, target, np.array([0.0, 0.0, 1.0]), 60.0), 160, 120))
+    return cams
+
+
+@pytest.mark.parametrize("method", ["offset", "software", "offset-gpu"])
+def test_cutting_to_the_view_changes_no_pixel(gl_ctx, method) -> None:  # type: ignore[no-untyped-def]
+    scene = load_scene(DEFAULT_SCENE)
+    r = Renderer(gl_ctx)
+    r.set_scene(scene)
+    target = OffscreenTarget(gl_ctx, 160, 120)
+    whole = cut = 0
+    for camera in _path():
+        frames = [
+            render_frame(
+                r,
+                target,
+                camera,
+                LIGHT,
+                RenderSettings(mode="normal", method=method, view_limited=v),
+                scene.background,
+            )
+            for v in (False, True)
+        ]
+        a, b = frames
+        assert np.array_equal(a.color, b.color)
+        assert np.array_equal(np.isfinite(a.eye_depth), np.isfinite(b.eye_depth))
+        whole += a.stats.canvas_texels
+        cut += b.stats.canvas_texels
+    assert cut < 0.9 * whole  # and the path does look past some of the canvases
+    target.release()
+    r.release()
+
+
+def test_a_close_up_prewarps_in_proportion_to_what_it_sees(gl_ctx, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from relief_core.bench import close_up_wall
+
+    scene, camera = close_up_wall(tmp_path, 512)
+    r = Renderer(gl_ctx)
+    r.set_scene(scene)
+    target = OffscreenTarget(gl_ctx, camera.width, camera.height)
+    a = render_frame(r, target, camera, LIGHT, RenderSettings(view_limited=False), scene.background)
+    b = render_frame(r, target, camera, LIGHT, RenderSettings(view_limited=True), scene.background)
+    assert np.array_equal(a.color, b.color)
+    assert b.stats.canvas_texels < 0.25 * a.stats.canvas_texels
+    target.release()
+    r.release()

@@ -16,6 +16,7 @@ COLORS = {
     "software": "#ff7f0e",
     "relief-mapping": "#2ca02c",
     "pom": "#d62728",
+    "offset-gpu": "#9467bd",
 }
 MARKERS = {"gouraud": "o", "normal": "s", "reflection": "^", "lightmap": "D", "color": "v"}
 

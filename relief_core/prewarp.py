@@ -168,7 +168,12 @@ def padded_positions(n: int) -> np.ndarray:
 
 
 def face_warp(
-    relief: Relief, eye: np.ndarray, *, canvas_cap: int | None = None, cull: bool = True
+    relief: Relief,
+    eye: np.ndarray,
+    *,
+    canvas_cap: int | None = None,
+    cull: bool = True,
+    grid: float = 1.0,
 ) -> FaceWarp | None:
     """Coefficients, displacement factors, sheet splits and the enlarged canvas; None if culled."""
     k = coefficients(relief, eye, cull)
@@ -178,7 +183,7 @@ def face_warp(
     xs, ys = padded_positions(w), padded_positions(h)
     ax = w * k.k1 - k.k3 * (xs + 0.5)
     ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
-    canvas = enlarged_canvas(k, w, h, canvas_cap, relief.extent())
+    canvas = enlarged_canvas(k, w, h, canvas_cap, relief.extent(), grid)
     # Occlusion-compatible order: samples far from the epipole first. Left of e_x,
     # ax·k3 > 0 (displacement toward +x); the walk flips for k3 < 0 in the kernel.
     sx = int(np.count_nonzero(ax * np.sign(k.k3) > 0.0))
@@ -304,26 +309,33 @@ def _exact_warp_bounds(
 
 
 def enlarged_canvas(
-    k: Coefficients, w: int, h: int, cap: int | None = None, extent: SurfaceExtent | None = None
+    k: Coefficients,
+    w: int,
+    h: int,
+    cap: int | None = None,
+    extent: SurfaceExtent | None = None,
+    grid: float = 1.0,
 ) -> Canvas:
     """The canvas that holds the pre-warped surface.
 
-    Normally source-sized texels aligned to the source grid (so a view straight on is the
-    identity). Tiny textures get finer texels — at least MIN_CANVAS_TEXELS across — or a
-    surface warped to less than a texel would fall between texel centres and vanish; a
-    canvas that would exceed the cap gets coarser ones.
+    Normally texels of ``grid`` source texels (1; ½ in close-ups, 2 or 4 far away: see
+    ``grid_for_view``) aligned to the source grid, so a view straight on is the identity.
+    Tiny textures get finer texels — at least MIN_CANVAS_TEXELS across — or a surface
+    warped to less than a texel would fall between texel centres and vanish; a canvas that
+    would exceed the cap gets coarser ones.
     """
     x0, y0, x1, y1 = warp_bounds(k, w, h, extent)
     if cap is None:
         cap = min(max(CANVAS_SCALE_CAP * max(w, h), 64), CANVAS_MAX_TEXELS)
     small = min(w, h)
     if small >= MIN_CANVAS_TEXELS:
-        # Texel col covers [col-0.5, col+0.5]: take every texel whose cell meets [x0, x1].
-        cx0, cx1 = math.floor(x0 + 0.5), math.ceil(x1 - 0.5)
-        cy0, cy1 = math.floor(y0 + 0.5), math.ceil(y1 - 0.5)
+        # Texel col covers [(col-½)g, (col+½)g]: take every texel whose cell meets [x0, x1].
+        g = grid
+        cx0, cx1 = math.floor(x0 / g + 0.5), math.ceil(x1 / g - 0.5)
+        cy0, cy1 = math.floor(y0 / g + 0.5), math.ceil(y1 / g - 0.5)
         nw, nh = cx1 - cx0 + 1, cy1 - cy0 + 1
         if nw <= cap and nh <= cap:
-            return Canvas(ox=float(cx0), oy=float(cy0), pitch=1.0, width=int(nw), height=int(nh))
+            return Canvas(ox=cx0 * g, oy=cy0 * g, pitch=g, width=int(nw), height=int(nh))
         pitch = max((x1 - x0) / cap, (y1 - y0) / cap)
     else:
         pitch = max(small / MIN_CANVAS_TEXELS, (x1 - x0) / cap, (y1 - y0) / cap)
@@ -405,3 +417,27 @@ def clip_canvas(cv: Canvas, box: tuple[float, float, float, float]) -> Canvas | 
         width=c1 - c0 + 1,
         height=r1 - r0 + 1,
     )
+
+
+GRIDS = (0.5, 1.0, 2.0, 4.0)  # canvas texels per source texel the view may choose
+
+
+def grid_for_view(relief: Relief, eye: np.ndarray, pixels_per_radian: float) -> float:
+    """The canvas grid for this view, from the face's on-screen texel size where it is
+    nearest the eye: ½ (twice as fine, interpolated) when a source texel covers 2 pixels or
+    more, 1 down to ¼ pixel, then 2 and (below ⅛ pixel) 4 — a finer grid in close-ups so
+    the offset map is not blocky, a coarser one for a face small on screen. (Coarser costs
+    accuracy — it decimates the warped samples — so it starts only well below a pixel.)"""
+    u, v = relief.u_axis, relief.v_axis
+    w, h = relief.size
+    st = np.linalg.lstsq(np.column_stack([u, v]), eye - relief.origin, rcond=None)[0]
+    s, t = np.clip(st, 0.0, 1.0)
+    nearest = relief.origin + s * u + t * v
+    dist = float(np.linalg.norm(eye - nearest))
+    texel = min(float(np.linalg.norm(u)) / w, float(np.linalg.norm(v)) / h)
+    ppt = pixels_per_radian * texel / max(dist, 1e-12)
+    if ppt >= 2.0:
+        return 0.5
+    if ppt >= 0.25:
+        return 1.0
+    return 2.0 if ppt >= 0.125 else 4.0

@@ -90,6 +90,8 @@ def plan(quick: bool) -> SweepPlan:
             Config("offset", "color", 256, (("offset_storage", "u8"),)),
             Config("offset", "color", 256, (("depth_tables", True),)),
             Config("relief-mapping", "color", 256, (("march_steps", 8),)),
+            Config("offset-gpu", "color", 256),
+            Config("offset", "color", 256, (("view_limited", False),)),
         ]
         return SweepPlan(configs, views=2, image=(192, 192), runs=2)
     for size in SIZES:
@@ -97,6 +99,9 @@ def plan(quick: bool) -> SweepPlan:
             configs += [Config(m, mode, size) for m in RELIEF_METHODS]
         for storage in ("f16", "u16", "u8"):
             configs.append(Config("offset", "color", size, (("offset_storage", storage),)))
+        configs.append(Config("offset-gpu", "color", size))  # the pre-warp on the GPU
+        configs.append(Config("offset", "color", size, (("adaptive_grid", True),)))
+        configs.append(Config("offset", "color", size, (("view_limited", False),)))
     configs.append(Config("offset", "color", 256, (("depth_tables", True),)))
     for thr in (0.02, 0.1):
         configs.append(Config("offset", "color", 256, (("join_threshold", thr),)))

@@ -13,17 +13,18 @@ from relief_core.sweep import Config, SweepPlan, run_sweep
 
 
 def test_mesh_against_itself_and_8bit_offsets_at_1024() -> None:
+    fixed = ("adaptive_grid", False)  # at 128² a coarser grid would hide the storage's error
     configs = [
         Config("mesh", "color", 64),
-        Config("offset", "color", 1024),
-        Config("offset", "color", 1024, (("offset_storage", "u8"),)),
+        Config("offset", "color", 1024, (fixed,)),
+        Config("offset", "color", 1024, (("offset_storage", "u8"), fixed)),
     ]
     rows, machine = run_sweep(SweepPlan(configs, views=1, image=(128, 128), runs=1))
     assert set(machine) == {"cpu", "gl_renderer", "gl_version"}
     mesh, f32, u8 = rows
     assert mesh.psnr == np.inf and mesh.depth_rmse == 0.0 and mesh.silhouette == 0.0
     # 8-bit positions address 256 texels: at 1024² they point up to 2 texels off.
-    assert u8.settings == {"offset_storage": "u8"} and f32.settings == {}
+    assert u8.settings == {"offset_storage": "u8", "adaptive_grid": False}
     assert u8.psnr < f32.psnr - 1.0
     assert u8.depth_rmse > f32.depth_rmse
     for r in rows:

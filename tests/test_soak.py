@@ -7,7 +7,7 @@ from pathlib import Path
 
 from test_cli import relief
 
-from relief_core.render import create_context
+from relief_core.render import METHODS, MODES, create_context
 from relief_core.soak import RSS_GROWTH_LIMIT, live_gl_objects
 
 
@@ -16,7 +16,7 @@ def test_a_thousand_frames_hold_memory_gl_objects_and_no_nan(tmp_path: Path) -> 
     r = relief("soak", "--frames", "1000", "--size", "96x72", "--json", str(out))
     data = json.loads(out.read_text())
     assert r.returncode == 0, r.stderr + r.stdout
-    assert data["frames"] == 1000 and data["configurations"] == 25  # 5 modes × 5 methods
+    assert data["frames"] == 1000 and data["configurations"] == len(MODES) * len(METHODS)
     assert data["nan_frames"] == 0 and data["problems"] == []
     assert data["rss_growth"] <= RSS_GROWTH_LIMIT
     assert data["gl_objects_end"] == data["gl_objects_after_warmup"]

@@ -70,3 +70,30 @@ def test_a_close_up_prewarps_in_proportion_to_what_it_sees(gl_ctx, tmp_path) -> 
     assert b.stats.canvas_texels < 0.25 * a.stats.canvas_texels
     target.release()
     r.release()
+
+
+def test_the_adaptive_grid_lowers_the_error_of_a_close_up(gl_ctx, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Twice as fine a canvas where a texel covers two pixels or more: closer to the mesh
+    (measured at 512²: 49.5 → 50.9 dB, depth RMSE 0.0022 → 0.0018)."""
+    from relief_core.bench import close_up_wall
+    from relief_core.metrics import compare
+
+    scene, camera = close_up_wall(tmp_path, 256)
+    r = Renderer(gl_ctx)
+    r.set_scene(scene)
+    target = OffscreenTarget(gl_ctx, camera.width, camera.height)
+
+    def frame(**kw):  # type: ignore[no-untyped-def]
+        return render_frame(
+            r, target, camera, LIGHT, RenderSettings(mode="color", **kw), scene.background
+        )
+
+    truth = frame(method="mesh")
+    for method in ("offset", "software"):
+        fixed, adaptive = frame(method=method), frame(method=method, adaptive_grid=True)
+        assert adaptive.stats.canvas_texels > 3 * fixed.stats.canvas_texels  # ½-texel grid
+        a = compare(fixed.color, fixed.eye_depth, truth.color, truth.eye_depth)
+        b = compare(adaptive.color, adaptive.eye_depth, truth.color, truth.eye_depth)
+        assert b.psnr > a.psnr + 0.5 and b.depth_rmse < a.depth_rmse
+    target.release()
+    r.release()

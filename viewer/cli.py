@@ -441,6 +441,17 @@ def _peer_options(p: argparse.ArgumentParser) -> None:
         help="relief-mapping: binary search steps after the linear search (default 6)",
     )
     p.add_argument(
+        "--whole-canvas",
+        action="store_true",
+        help="pre-warp every face's whole canvas, not only what the view sees (for comparison)",
+    )
+    p.add_argument(
+        "--adaptive-grid",
+        action="store_true",
+        help="choose each canvas' grid from the face's on-screen size: twice as fine in "
+        "close-ups, coarser far away",
+    )
+    p.add_argument(
         "--storage",
         choices=["f32", "f16", "u16", "u8"],
         help="offset: how the offset map is stored on the GPU (default f32; u8 is the "
@@ -462,6 +473,10 @@ def shading_settings(args: Any) -> dict[str, Any]:
     ):
         if getattr(args, arg, None) is not None:
             out[key] = getattr(args, arg)
+    if getattr(args, "whole_canvas", False):
+        out["view_limited"] = False
+    if getattr(args, "adaptive_grid", False):
+        out["adaptive_grid"] = True
     return out
 
 

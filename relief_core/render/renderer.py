@@ -34,7 +34,14 @@ from relief_core.kernels import (
 )
 from relief_core.meshes import Mesh, heightfield_mesh
 from relief_core.normals import normal_map, tangent_frame
-from relief_core.prewarp import FaceWarp, clip_canvas, depth_table, face_warp, frustum_footprint
+from relief_core.prewarp import (
+    FaceWarp,
+    clip_canvas,
+    depth_table,
+    face_warp,
+    frustum_footprint,
+    grid_for_view,
+)
 from relief_core.render.gpu_prewarp import GpuPrewarp, compute_supported
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
 from relief_core.render.programs import program
@@ -50,6 +57,7 @@ from relief_core.scene import BoxObject, Light, LightMapSpec, Relief, Scene
 
 METHODS = ("offset", "software", "mesh", "relief-mapping", "pom", "offset-gpu")
 OFFSET_METHODS = ("offset", "offset-gpu")  # the same offset map, pre-warped on CPU or GPU
+PREWARPED = (*OFFSET_METHODS, "software")
 PEERS = {"relief-mapping": 0, "pom": 1}  # per-pixel ray marching: no pre-warp at all
 # What a user picks from: the viewer lists these, later methods add themselves here.
 METHOD_HELP = {
@@ -82,6 +90,7 @@ class RenderSettings:
     lightmap_exponent: float | None = None
     offset_storage: str = "f32"  # the offset map's texture: f32, f16, u16 or u8 (STORAGES)
     view_limited: bool = True  # pre-warp only the canvas part the view frustum can see
+    adaptive_grid: bool = False  # opt-in: the canvas grid from the face's on-screen size
     march_steps: int = 32  # the peers' linear search (POM: at grazing angles)
     march_min_steps: int = 8  # POM, looking straight down
     refine_steps: int = 6  # relief mapping's binary search
@@ -389,7 +398,10 @@ class Renderer:
             if i in settings.hidden:
                 continue
             relief = _scaled(gpu.relief, settings.depth_scale)
-            fw = face_warp(relief, camera.eye)
+            grid = 1.0
+            if settings.adaptive_grid and settings.method in PREWARPED:
+                grid = grid_for_view(relief, camera.eye, _pixels_per_radian(camera))
+            fw = face_warp(relief, camera.eye, grid=grid)
             if fw is not None and settings.view_limited:
                 fw = _view_limited(fw, relief, camera)
             if fw is None or _edge_on(relief, camera.eye):
@@ -600,6 +612,10 @@ class Renderer:
         far = max(far * 1.01, 1e-6)
         near = min(max(near * 0.5, far * 1e-6), far * 0.5)
         return near, far
+
+
+def _pixels_per_radian(camera: Camera) -> float:
+    return camera.height / 2.0 / math.tan(math.radians(camera.fov) / 2.0)
 
 
 def _view_limited(fw: FaceWarp, relief: Relief, camera: Camera) -> FaceWarp | None:

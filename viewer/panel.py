@@ -214,8 +214,7 @@ def _draw_relief_controls(state: ViewerState) -> None:
             "discontinuity |Δd|", s.join_threshold, 0.0, 1.0, "%.3f", imgui.SliderFlags_.logarithmic
         )
     _, s.view_limited = imgui.checkbox("pre-warp only what the view sees", s.view_limited)
-    imgui.same_line()
-    _, s.adaptive_grid = imgui.checkbox("adaptive grid", s.adaptive_grid)
+    _, s.adaptive_grid = imgui.checkbox("adaptive grid (finer close up)", s.adaptive_grid)
     if imgui.radio_button("exact float", not s.depth_tables):
         s.depth_tables = False
     imgui.same_line()

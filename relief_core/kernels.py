@@ -359,7 +359,7 @@ class Prewarper:
         # on the canvas lines pass 2 produces: all of them for the face's whole canvas, a few
         # when the view clipped the canvas to what it sees.
         depth_range = self._col_d if transposed else self._row_d
-        lo, hi = _needed_lines(second[0], second[1], cut_origin, depth_range, fw.k3, cv, length)
+        lo, hi = needed_lines(second[0], second[1], cut_origin, depth_range, fw.k3, cv, length)
         samples = samples[lo:hi]
         second = (second[0][lo:hi], second[1][lo:hi], second[2])
         splits = (splits[0], min(max(splits[1] - lo, 0), hi - lo))
@@ -415,7 +415,7 @@ class Prewarper:
         return Warped(planes=planes, transposed=transposed)
 
 
-def _needed_lines(
+def needed_lines(
     pos: np.ndarray,
     disp: np.ndarray,
     origin: float,

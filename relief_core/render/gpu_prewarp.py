@@ -13,7 +13,8 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-from relief_core.prewarp import FaceWarp
+from relief_core.kernels import needed_lines
+from relief_core.prewarp import FaceWarp, padded_positions
 from relief_core.render.programs import shader_source
 from relief_core.render.textures import StreamTexture
 
@@ -46,10 +47,15 @@ class GpuPrewarp:
         thr: float,
         target: StreamTexture,
         order: str = "auto",
+        line_depths: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
     ) -> bool:
         """Pre-warp one face's offset samples (an SSBO of the padded (u_s, v_s, d) grid of
         ``shape`` = (H+2, W+2)) into ``target``; returns whether it is stored transposed
-        (the same choice as the CPU: the pass along which samples move less goes first)."""
+        (the same choice as the CPU: the pass along which samples move less goes first).
+
+        ``line_depths`` ({"rows": (lo, hi), "columns": (lo, hi)}, each padded line's depth
+        range) lets pass 1 walk only the lines that can reach the (view-cut) canvas, as on
+        the CPU."""
         assert fw.k3 > 0.0, "the GPU walk is for faces seen from their capture side"
         h2, w2 = shape
         cv, drawn = fw.canvas, fw.drawn_canvas
@@ -70,12 +76,24 @@ class GpuPrewarp:
             lines, n, length, length2 = h2, w2, cv.width, cv.height
             stride, texels, k_this, k_other = (w2, 1), (fw.width, fw.height), kx, ky
             origin, splits, shifts = (drawn.ox, drawn.oy), (split_x, split_y), shift
+        line0, line1 = 0, lines
+        if line_depths is not None:
+            if transposed:
+                pos, disp, cut = padded_positions(fw.width), fw.ax, cv.ox
+                ranges = line_depths["columns"]
+            else:
+                pos, disp, cut = padded_positions(fw.height), fw.ay, cv.oy
+                ranges = line_depths["rows"]
+            line0, line1 = needed_lines(pos, disp, cut, ranges, k.k3, cv, length2)
+        walked = line1 - line0
+        splits = (splits[0], min(max(splits[1] - line0, 0), walked))
         target.ensure(length, length2)
-        inter = self._intermediate(lines * length * 5)
+        inter = self._intermediate(max(walked, 1) * length * 5)
         big = 1e30  # GLSL has no portable infinity: "join everything"
         r = self.rows
         for name, value in (
-            ("u_lines", lines),
+            ("u_lines", walked),
+            ("u_line0", line0),
             ("u_n", n),
             ("u_length", length),
             ("u_stride", stride),
@@ -94,12 +112,12 @@ class GpuPrewarp:
                 r[name].value = value  # type: ignore[union-attr]
         samples.bind_to_storage_buffer(0)
         inter.bind_to_storage_buffer(1)
-        r.run((lines + _GROUP - 1) // _GROUP)
+        r.run(max((walked + _GROUP - 1) // _GROUP, 1))
         self.ctx.memory_barrier()
         c = self.columns
         for name, value in (
             ("u_lines", length),
-            ("u_n", lines),
+            ("u_n", walked),
             ("u_length", length2),
             ("u_threshold", min(thr, big)),
             ("u_split", splits[1]),

@@ -8,6 +8,7 @@ layout(std430, binding = 0) readonly buffer Samples { float samples[]; };  // (u
 layout(std430, binding = 1) writeonly buffer Inter { float inter[]; };     // u, v, d, pos2, cov
 
 uniform int u_lines;          // source lines walked (rows, or columns when transposed)
+uniform int u_line0;          // the first of them (the view may need only some)
 uniform int u_n;              // samples per line
 uniform int u_length;         // canvas positions along this pass
 uniform ivec2 u_stride;       // samples[] index step per line, per sample
@@ -44,7 +45,7 @@ vec4 line_vals(int a) {
     return vec4(samples[s], samples[s + 1], samples[s + 2], (y + ay * dr - u_origin.y) * u_inv_pitch);
 }
 void line_write(int i, vec4 v) {
-    int o = (LINE * u_length + i) * 5;
+    int o = ((LINE - u_line0) * u_length + i) * 5;
     inter[o] = v.x; inter[o + 1] = v.y; inter[o + 2] = v.z; inter[o + 3] = v.w;
     inter[o + 4] = 1.0;
 }
@@ -52,10 +53,11 @@ void line_write(int i, vec4 v) {
 #include "prewarp_walk.glsl"
 
 void main() {
-    LINE = int(gl_GlobalInvocationID.x);
-    if (LINE >= u_lines) return;
+    int index = int(gl_GlobalInvocationID.x);
+    if (index >= u_lines) return;
+    LINE = u_line0 + index;
     LINE_N = u_n;
     LINE_LENGTH = u_length;
-    for (int i = 0; i < u_length; ++i) inter[(LINE * u_length + i) * 5 + 4] = 0.0;
+    for (int i = 0; i < u_length; ++i) inter[(index * u_length + i) * 5 + 4] = 0.0;
     walk_line();
 }

@@ -215,10 +215,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="benchmarks (speed and error)",
         description="Benchmarks report figures; they never pass or fail. Without BENCH: the "
         "whole suite — the pre-warp of one face, the paper's Table 1, and the sweep of methods "
-        "(offset, software, relief-mapping, pom) x shading modes x texture sizes (64..1024) x "
-        "settings (tables, offset-map storage, threshold, the peers' steps) along a fixed camera "
-        "path through the courtyard, each with its median frame time (CPU pre-warp, upload, GPU) "
-        "and its error against the mesh ground truth (PSNR, depth RMSE, silhouette).",
+        "(offset, software, relief-mapping, pom, offset-gpu) x shading modes x texture sizes "
+        "(64..1024) x settings (tables, offset-map storage, threshold, the peers' steps, "
+        "view-limited pre-warp, adaptive grid) along fixed camera paths through the courtyard "
+        "and the default scene, each with its median frame time (CPU pre-warp, upload, GPU) and "
+        "its error against the mesh ground truth (PSNR, depth RMSE, silhouette).",
     )
     b.add_argument("--quick", action="store_true", help="a sub-minute run of a few settings")
     b.add_argument(

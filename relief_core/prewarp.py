@@ -329,13 +329,21 @@ def enlarged_canvas(
         cap = min(max(CANVAS_SCALE_CAP * max(w, h), 64), CANVAS_MAX_TEXELS)
     small = min(w, h)
     if small >= MIN_CANVAS_TEXELS:
-        # Texel col covers [(col-½)g, (col+½)g]: take every texel whose cell meets [x0, x1].
+        # Texel col covers [c·g − ½, (c+1)·g − ½]: cell edges fall on the quad's edges (and,
+        # for g = 1, centres on the source texels), so coverage — decided by the nearest
+        # texel — ends exactly at the quad's edge on any grid. Take every cell meeting [x0, x1].
         g = grid
-        cx0, cx1 = math.floor(x0 / g + 0.5), math.ceil(x1 / g - 0.5)
-        cy0, cy1 = math.floor(y0 / g + 0.5), math.ceil(y1 / g - 0.5)
+        cx0, cx1 = math.floor((x0 + 0.5) / g), math.ceil((x1 + 0.5) / g) - 1
+        cy0, cy1 = math.floor((y0 + 0.5) / g), math.ceil((y1 + 0.5) / g) - 1
         nw, nh = cx1 - cx0 + 1, cy1 - cy0 + 1
         if nw <= cap and nh <= cap:
-            return Canvas(ox=cx0 * g, oy=cy0 * g, pitch=g, width=int(nw), height=int(nh))
+            return Canvas(
+                ox=(cx0 + 0.5) * g - 0.5,
+                oy=(cy0 + 0.5) * g - 0.5,
+                pitch=g,
+                width=int(nw),
+                height=int(nh),
+            )
         pitch = max((x1 - x0) / cap, (y1 - y0) / cap)
     else:
         pitch = max(small / MIN_CANVAS_TEXELS, (x1 - x0) / cap, (y1 - y0) / cap)

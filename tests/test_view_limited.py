@@ -74,7 +74,7 @@ def test_a_close_up_prewarps_in_proportion_to_what_it_sees(gl_ctx, tmp_path) -> 
 
 def test_the_adaptive_grid_lowers_the_error_of_a_close_up(gl_ctx, tmp_path) -> None:  # type: ignore[no-untyped-def]
     """Twice as fine a canvas where a texel covers two pixels or more: closer to the mesh
-    (measured at 512²: 49.5 → 50.9 dB, depth RMSE 0.0022 → 0.0018)."""
+    (measured at 512²: 49.5 → 50.6 dB, depth RMSE 0.0022 → 0.0019)."""
     from relief_core.bench import close_up_wall
     from relief_core.metrics import compare
 

@@ -97,3 +97,24 @@ def test_the_adaptive_grid_lowers_the_error_of_a_close_up(gl_ctx, tmp_path) -> N
         assert b.psnr > a.psnr + 0.5 and b.depth_rmse < a.depth_rmse
     target.release()
     r.release()
+
+
+def test_the_fine_grid_keeps_zero_depth_plain_texture_mapping(gl_ctx) -> None:  # type: ignore[no-untyped-def]
+    """On a ½ grid the canvas cells' edges still fall on the quad's edges: no rim of extra
+    coverage (a quarter texel wide before the fix), the interior exact."""
+    from conftest import make_relief
+    from test_render import BLACK, cam, draw
+
+    from relief_core.reference import render_plain_quad
+
+    relief = make_relief(np.zeros((48, 64)))
+    for eye in [(0.4, -2.2, 1.6), (-1.5, 0.8, 0.6)]:
+        camera = cam(eye)
+        frame = draw(gl_ctx, [relief], camera, method="offset", adaptive_grid=True)
+        assert frame.stats.canvas_texels > 3 * 50 * 66  # the ½ grid is in use
+        target = OffscreenTarget(gl_ctx, camera.width, camera.height)
+        target.begin(BLACK)
+        render_plain_quad(gl_ctx, relief, camera, 0.01, 100.0)
+        ref = target.read_color()
+        target.release()
+        assert np.abs(frame.color.astype(int) - ref.astype(int)).max() <= 1

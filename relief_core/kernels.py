@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from relief_core.prewarp import DENOMINATOR_EPS, Canvas, FaceWarp, padded_positions
+from relief_core.prewarp import DENOMINATOR_EPS, Canvas, FaceWarp, line_reach, padded_positions
 
 # Pass 2 walks this many canvas columns at a time, copied into a cache-resident
 # transposed block, so both passes run the same walker over contiguous lines.
@@ -358,8 +358,10 @@ class Prewarper:
         # Only the source lines whose samples — or the fills to their neighbours — can land
         # on the canvas lines pass 2 produces: all of them for the face's whole canvas, a few
         # when the view clipped the canvas to what it sees.
-        depth_range = self._col_d if transposed else self._row_d
-        lo, hi = needed_lines(second[0], second[1], cut_origin, depth_range, fw.k3, cv, length)
+        lo, hi = 0, samples.shape[0]
+        if fw.drawn is not None:  # an uncut canvas holds every sample: all lines are needed
+            depth_range = self._col_d if transposed else self._row_d
+            lo, hi = needed_lines(second[0], second[1], cut_origin, depth_range, fw.k3, cv, length)
         samples = samples[lo:hi]
         second = (second[0][lo:hi], second[1][lo:hi], second[2])
         splits = (splits[0], min(max(splits[1] - lo, 0), hi - lo))
@@ -431,13 +433,8 @@ def needed_lines(
     n = len(pos)
     if n == 0:
         return 0, 0
-    d_lo, d_hi = depth_range
-    with np.errstate(all="ignore"):
-        r_lo = np.clip(d_lo - 0.5 / 255, 0.0, 1.0)  # (the tables move samples by ≤ half a level)
-        r_hi = np.clip(d_hi + 0.5 / 255, 0.0, 1.0)
-        a = (pos + disp * (r_lo / np.maximum(1.0 + k3 * r_lo, 1e-6)) - origin) / cv.pitch
-        b = (pos + disp * (r_hi / np.maximum(1.0 + k3 * r_hi, 1e-6)) - origin) / cv.pitch
-    lo_p, hi_p = np.fmin(a, b), np.fmax(a, b)  # NaN: a line without samples
+    reach_lo, reach_hi = line_reach(pos, disp, *depth_range, k3)  # NaN: a line without samples
+    lo_p, hi_p = (reach_lo - origin) / cv.pitch, (reach_hi - origin) / cv.pitch
     prev_lo, prev_hi = np.r_[np.nan, lo_p[:-1]], np.r_[np.nan, hi_p[:-1]]
     next_lo, next_hi = np.r_[lo_p[1:], np.nan], np.r_[hi_p[1:], np.nan]
     top = length + 0.5

@@ -294,18 +294,30 @@ def _exact_warp_bounds(
     xs, ys = padded_positions(w), padded_positions(h)
     ax = w * k.k1 - k.k3 * (xs + 0.5)
     ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
-
-    def r(d: np.ndarray) -> np.ndarray:
-        return d / np.maximum(1.0 + k.k3 * d, 1e-6)
-
-    lo = np.clip(col_lo - _TABLE_SLACK, 0.0, 1.0), np.clip(row_lo - _TABLE_SLACK, 0.0, 1.0)
-    hi = np.clip(col_hi + _TABLE_SLACK, 0.0, 1.0), np.clip(row_hi + _TABLE_SLACK, 0.0, 1.0)
-    px = np.concatenate([xs + ax * r(lo[0]), xs + ax * r(hi[0])])
-    py = np.concatenate([ys + ay * r(lo[1]), ys + ay * r(hi[1])])
-    px, py = px[np.isfinite(px)], py[np.isfinite(py)]
-    if px.size == 0 or py.size == 0:
+    x_lo, x_hi = line_reach(xs, ax, col_lo, col_hi, k.k3)
+    y_lo, y_hi = line_reach(ys, ay, row_lo, row_hi, k.k3)
+    if not (np.isfinite(x_lo).any() and np.isfinite(y_lo).any()):
         return -0.5, -0.5, -0.5, -0.5
-    return float(px.min()), float(py.min()), float(px.max()), float(py.max())
+    return (
+        float(np.nanmin(x_lo)),
+        float(np.nanmin(y_lo)),
+        float(np.nanmax(x_hi)),
+        float(np.nanmax(y_hi)),
+    )
+
+
+def line_reach(
+    pos: np.ndarray, disp: np.ndarray, d_lo: np.ndarray, d_hi: np.ndarray, k3: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where each line's samples can land along one axis (source texel units, NaN for a
+    line without samples): at pos + disp·r(d), r(d) = d/(1 + k3 d) monotone in d, so
+    between its shallowest sample's and its deepest's (widened by _TABLE_SLACK)."""
+    with np.errstate(all="ignore"):
+        r_lo = np.clip(d_lo - _TABLE_SLACK, 0.0, 1.0)
+        r_hi = np.clip(d_hi + _TABLE_SLACK, 0.0, 1.0)
+        a = pos + disp * (r_lo / np.maximum(1.0 + k3 * r_lo, 1e-6))
+        b = pos + disp * (r_hi / np.maximum(1.0 + k3 * r_hi, 1e-6))
+    return np.fmin(a, b), np.fmax(a, b)
 
 
 def enlarged_canvas(

@@ -47,15 +47,15 @@ class GpuPrewarp:
         thr: float,
         target: StreamTexture,
         order: str = "auto",
-        line_depths: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
+        line_depths: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> bool:
         """Pre-warp one face's offset samples (an SSBO of the padded (u_s, v_s, d) grid of
         ``shape`` = (H+2, W+2)) into ``target``; returns whether it is stored transposed
         (the same choice as the CPU: the pass along which samples move less goes first).
 
-        ``line_depths`` ({"rows": (lo, hi), "columns": (lo, hi)}, each padded line's depth
-        range) lets pass 1 walk only the lines that can reach the (view-cut) canvas, as on
-        the CPU."""
+        ``line_depths`` — each padded column's and row's depth range, (col_lo, col_hi,
+        row_lo, row_hi) as in ``SurfaceExtent.lines`` — lets pass 1 walk only the lines that
+        can reach the (view-cut) canvas, as on the CPU."""
         assert fw.k3 > 0.0, "the GPU walk is for faces seen from their capture side"
         h2, w2 = shape
         cv, drawn = fw.canvas, fw.drawn_canvas
@@ -77,13 +77,13 @@ class GpuPrewarp:
             stride, texels, k_this, k_other = (w2, 1), (fw.width, fw.height), kx, ky
             origin, splits, shifts = (drawn.ox, drawn.oy), (split_x, split_y), shift
         line0, line1 = 0, lines
-        if line_depths is not None:
+        if line_depths is not None and fw.drawn is not None:  # (uncut: every line is needed)
             if transposed:
                 pos, disp, cut = padded_positions(fw.width), fw.ax, cv.ox
-                ranges = line_depths["columns"]
+                ranges = line_depths[0], line_depths[1]
             else:
                 pos, disp, cut = padded_positions(fw.height), fw.ay, cv.oy
-                ranges = line_depths["rows"]
+                ranges = line_depths[2], line_depths[3]
             line0, line1 = needed_lines(pos, disp, cut, ranges, k.k3, cv, length2)
         walked = line1 - line0
         splits = (splits[0], min(max(splits[1] - line0, 0), walked))

@@ -16,7 +16,6 @@ import dataclasses
 import math
 import sys
 import time
-import warnings
 from dataclasses import dataclass, field
 
 import moderngl
@@ -154,7 +153,6 @@ class _ReliefGPU:
         self.normal: moderngl.Texture | None = None  # made when a mode first needs it
         self._depth_tex: moderngl.Texture | None = None
         self._samples_buffer: moderngl.Buffer | None = None
-        self.line_depths: dict[str, tuple[np.ndarray, np.ndarray]] | None = None
         self._normal_map: np.ndarray | None = None
         self._prewarpers: dict[tuple[str, tuple[str, ...]], Prewarper] = {}
         # What the last frame drew: its planes' key and the maps its mode read.
@@ -211,19 +209,10 @@ class _ReliefGPU:
         return self._streams[(plane, components)]
 
     def offset_samples_buffer(self) -> moderngl.Buffer:
-        """The padded (u_s, v_s, d) samples as a storage buffer, for offset-gpu (made once),
-        and each padded line's depth range (``line_depths``)."""
+        """The padded (u_s, v_s, d) samples as a storage buffer, for offset-gpu (made once)."""
         if self._samples_buffer is None:
             r = self.relief
-            samples = offset_samples(r.depth, r.mask)
-            self._samples_buffer = self.ctx.buffer(samples.tobytes())
-            d = np.where(samples[:, :, 2] >= 0.0, samples[:, :, 2], np.nan)
-            with np.errstate(all="ignore"), warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)  # lines without surface
-                self.line_depths = {
-                    "rows": (np.nanmin(d, axis=1), np.nanmax(d, axis=1)),
-                    "columns": (np.nanmin(d, axis=0), np.nanmax(d, axis=0)),
-                }
+            self._samples_buffer = self.ctx.buffer(offset_samples(r.depth, r.mask).tobytes())
             self.planes.setdefault(self.key("offset-gpu", ()), [self._stream(0, 4)])
         return self._samples_buffer
 
@@ -354,7 +343,7 @@ class Renderer:
             fw,
             _threshold(relief, settings),
             target,
-            line_depths=gpu.line_depths,
+            line_depths=relief.extent().lines,
         )
         return Warped(planes=[], transposed=transposed)
 

@@ -522,9 +522,7 @@ def _check_output(path: Path, option: str) -> None:
 
     if path.is_dir():
         raise InputError(f"{option} {path}", "is a folder, not a file")
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError(f"{option} {path}", f"the folder {parent} does not exist")
+    _folder_of(path, option)
     if oiio.ImageOutput.create(str(path)) is None:
         oiio.geterror()  # consumed: OIIO would print it again at exit
         raise InputError(f"{option} {path}", f"cannot write images with suffix {path.suffix!r}")
@@ -671,11 +669,8 @@ def cmd_bench(args: Any) -> int:
         return _bench_suite(args)
     if args.runs < 1:
         raise InputError("--runs", f"must be at least 1, got {args.runs}")
-    if (
-        args.json is not None
-        and not (args.json.parent if str(args.json.parent) else Path(".")).is_dir()
-    ):
-        raise InputError(f"--json {args.json}", "the folder does not exist")
+    if args.json is not None:
+        _folder_of(args.json, "--json")
     if args.bench == "table1":
         return _bench_table1(args)
     if args.bench == "gpu":

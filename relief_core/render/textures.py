@@ -41,10 +41,10 @@ class StreamTexture:
         self.size = (0, 0)
         self.storage = "f32"
 
-    def write(self, data: np.ndarray, storage: str = "f32") -> None:
-        """Upload an (H, W, C) float32 C-contiguous array to the texture's top-left corner,
-        stored as ``storage`` (STORAGES; anything but f32 needs values in [0, 1])."""
-        h, w = data.shape[:2]
+    def ensure(self, w: int, h: int, storage: str = "f32") -> None:
+        """Make room for a (w, h) canvas stored as ``storage``: the texture grows (rounded
+        up) when it is too small, and is remade when the storage changes. Used alone by
+        offset-gpu, whose compute shader writes the texture itself."""
         cap = self.texture.size if self.texture is not None else (0, 0)
         if storage != self.storage and self.texture is not None:
             self.texture.release()
@@ -60,25 +60,15 @@ class StreamTexture:
             self.texture = self.ctx.texture(new, self.components, dtype=STORAGES[storage][0])
             self.texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
             self.texture.repeat_x = self.texture.repeat_y = False
-        assert self.texture is not None
-        self.texture.write(np.ascontiguousarray(_converted(data, storage)), viewport=(0, 0, w, h))
         self.size = (w, h)
 
-    def ensure(self, w: int, h: int) -> None:
-        """Make room for a (w, h) float32 canvas that the GPU itself will write (offset-gpu)."""
-        cap = self.texture.size if self.texture is not None else (0, 0)
-        if self.storage != "f32" or w > cap[0] or h > cap[1]:
-            if self.texture is not None:
-                self.texture.release()
-            new = (
-                (max(w, cap[0]) + _ROUND - 1) // _ROUND * _ROUND,
-                (max(h, cap[1]) + _ROUND - 1) // _ROUND * _ROUND,
-            )
-            self.texture = self.ctx.texture(new, self.components, dtype="f4")
-            self.texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            self.texture.repeat_x = self.texture.repeat_y = False
-        self.storage = "f32"
-        self.size = (w, h)
+    def write(self, data: np.ndarray, storage: str = "f32") -> None:
+        """Upload an (H, W, C) float32 C-contiguous array to the texture's top-left corner,
+        stored as ``storage`` (STORAGES; anything but f32 needs values in [0, 1])."""
+        h, w = data.shape[:2]
+        self.ensure(w, h, storage)
+        assert self.texture is not None
+        self.texture.write(np.ascontiguousarray(_converted(data, storage)), viewport=(0, 0, w, h))
 
     def release(self) -> None:
         if self.texture is not None:

@@ -148,6 +148,42 @@ def bench_object(scene_path, runs: int = 30) -> ObjectResult:  # type: ignore[no
     )
 
 
+def interleaved_frames(
+    renderer,  # type: ignore[no-untyped-def]
+    target,
+    camera,
+    light,
+    background: np.ndarray,
+    settings: list,
+    runs: int,
+    warmup: int,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[list]:
+    """(ms, FrameStats) of ``runs`` frames per settings, in rounds of one frame of each, so
+    the machine's noise hits all alike; ``warmup`` rounds first, not kept."""
+    out: list[list] = [[] for _ in settings]
+    for rnd in range(-warmup, runs):
+        for kept, s in zip(out, settings, strict=True):
+            target.begin(background)
+            t0 = time.perf_counter()
+            stats = renderer.render(camera, light, s)
+            if rnd >= 0:
+                kept.append(((time.perf_counter() - t0) * 1e3, stats))
+        if progress is not None and rnd >= 0:
+            progress(rnd + 1, runs)
+    return out
+
+
+def median_stages(frames: list) -> tuple[float, float, float, float]:
+    """Medians of the whole frame, the pre-warp, the upload and the draw (ms)."""
+    return (
+        float(np.median([t for t, _ in frames])),
+        float(np.median([s.prewarp_ms for _, s in frames])),
+        float(np.median([s.upload_ms for _, s in frames])),
+        float(np.median([s.draw_ms for _, s in frames])),
+    )
+
+
 # --- the paper's Table 1 ----------------------------------------------------------------------
 
 # Fujita & Kanai, Table 1: two 256² relief textures, Pentium III 1 GHz + GeForce3 (fps).
@@ -215,24 +251,18 @@ def bench_table1(
     camera = make_camera(default_camera_spec(scene), *size)
     light = default_light(scene)
     configs = [(row, method) for row in TABLE1_ROWS for method in ("software", "offset")]
-    samples: dict[tuple[str, str], list[tuple[float, float, float, float]]] = {
-        (row[0], method): [] for row, method in configs
-    }
-    for rnd in range(-3, runs):  # three warm-up rounds: kernels, shaders, cube maps
-        for (label, mode, mix), method in configs:
-            settings = RenderSettings(mode=mode, method=method, reflect_mix=mix)
-            target.begin(scene.background)
-            t0 = time.perf_counter()
-            s = renderer.render(camera, light, settings)
-            total = (time.perf_counter() - t0) * 1e3
-            if rnd >= 0:
-                samples[(label, method)].append((total, s.prewarp_ms, s.upload_ms, s.draw_ms))
-        if progress is not None and rnd >= 0:
-            progress(rnd + 1, runs)
-    rows = []
-    for (mode, method), vals in samples.items():
-        med = np.median(np.array(vals), axis=0)
-        rows.append(Table1Row(mode, method, *(float(v) for v in med)))
+    settings = [
+        RenderSettings(mode=mode, method=method, reflect_mix=mix)
+        for (_, mode, mix), method in configs
+    ]
+    # Three warm-up rounds: kernels, shaders, cube maps.
+    frames = interleaved_frames(
+        renderer, target, camera, light, scene.background, settings, runs, 3, progress
+    )
+    rows = [
+        Table1Row(row[0], method, *median_stages(f))
+        for (row, method), f in zip(configs, frames, strict=True)
+    ]
     gl = str(ctx.info["GL_RENDERER"])
     target.release()
     renderer.release()
@@ -320,31 +350,17 @@ def bench_gpu(runs: int = 20) -> tuple[list[GpuRow], str]:
                     ("offset-gpu", False),
                     ("offset-gpu", True),
                 ]
-            samples: dict[tuple[str, bool], list] = {c: [] for c in configs}
-            for i in range(runs + 2):
-                for method, limited in configs:
-                    target.begin(scene.background)
-                    t0 = time.perf_counter()
-                    s = r.render(camera, light, RenderSettings(method=method, view_limited=limited))
-                    if i >= 2:
-                        samples[(method, limited)].append(((time.perf_counter() - t0) * 1e3, s))
-            for (method, limited), vals in samples.items():
+            settings = [RenderSettings(method=m, view_limited=lim) for m, lim in configs]
+            frames = interleaved_frames(
+                r, target, camera, light, scene.background, settings, runs, 2
+            )
+            for (method, limited), f in zip(configs, frames, strict=True):
                 label = what + (
                     ""
                     if "close-up" not in what
                     else (", view-limited" if limited else ", whole canvas")
                 )
-                rows.append(
-                    GpuRow(
-                        what=label,
-                        method=method,
-                        ms=float(np.median([t for t, _ in vals])),
-                        prewarp_ms=float(np.median([v.prewarp_ms for _, v in vals])),
-                        upload_ms=float(np.median([v.upload_ms for _, v in vals])),
-                        draw_ms=float(np.median([v.draw_ms for _, v in vals])),
-                        canvas_texels=vals[-1][1].canvas_texels,
-                    )
-                )
+                rows.append(GpuRow(label, method, *median_stages(f), f[-1][1].canvas_texels))
             target.release()
             r.release()
     gl = str(ctx.info["GL_RENDERER"])

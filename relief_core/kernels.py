@@ -20,189 +20,217 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import get_num_threads, njit, prange
 
 from relief_core.prewarp import DENOMINATOR_EPS, Canvas, FaceWarp, line_reach, padded_positions
 
-# Pass 2 walks this many canvas columns at a time, copied into a cache-resident
-# transposed block, so both passes run the same walker over contiguous lines.
-_BUNDLE = 32
 _JIT = {"cache": True, "error_model": "numpy", "fastmath": {"contract", "arcp", "nsz"}}
 
 
-@njit(inline="always", **_JIT)
-def _fill(pos, vals, out, a, b, inv, k):  # type: ignore[no-untyped-def]
-    """Write positions ceil(min)..floor(max) of [pos[a], pos[b]], interpolating k channels;
-    inv = 1/(pos[b] - pos[a]) (0 where they coincide)."""
-    length = out.shape[0]
-    pa, pb = pos[a], pos[b]
-    lo = min(pa, pb)
-    hi = max(pa, pb)
-    if hi < 0.0 or lo > length - 1.0:
-        return
-    i0 = int(math.ceil(lo)) if lo > 0.0 else 0
-    i1 = int(math.floor(hi)) if hi < length - 1.0 else length - 1
-    for i in range(i0, i1 + 1):
-        t = (i - pa) * inv
-        for c in range(k):
-            va = vals[a, c]
-            out[i, c] = va + t * (vals[b, c] - va)
-        out[i, k] = 1.0
+def _walker(k: int):  # type: ignore[no-untyped-def]
+    """``walk_line`` for lines carrying k interpolated channels (then coverage); k = 0:
+    any number, read from ``out``. With k a compile-time constant numba unrolls the
+    per-texel channel loops into vector loads and stores."""
+
+    @njit(inline="always", **_JIT)
+    def fill(pos, vals, out, a, b, inv):  # type: ignore[no-untyped-def]
+        """Write positions ceil(min)..floor(max) of [pos[a], pos[b]], interpolating the k
+        channels; inv = 1/(pos[b] - pos[a]) (0 where they coincide)."""
+        length = out.shape[0]
+        kk = k if k else out.shape[1] - 1
+        pa, pb = pos[a], pos[b]
+        lo = min(pa, pb)
+        hi = max(pa, pb)
+        if hi < 0.0 or lo > length - 1.0:
+            return
+        i0 = int(math.ceil(lo)) if lo > 0.0 else 0
+        i1 = int(math.floor(hi)) if hi < length - 1.0 else length - 1
+        for i in range(i0, i1 + 1):
+            t = (i - pa) * inv
+            for c in range(kk):
+                va = vals[a, c]
+                out[i, c] = va + t * (vals[b, c] - va)
+            out[i, kk] = 1.0
+
+    @njit(inline="always", **_JIT)
+    def splat(pos, vals, out, a):  # type: ignore[no-untyped-def]
+        """Write sample a to its nearest position (a sample joined to neither neighbour)."""
+        p = pos[a]
+        if p < -0.5 or p >= out.shape[0] - 0.5:
+            return
+        i = int(math.floor(p + 0.5))
+        kk = k if k else out.shape[1] - 1
+        for c in range(kk):
+            out[i, c] = vals[a, c]
+        out[i, kk] = 1.0
+
+    @njit(**_JIT)
+    def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv):  # type: ignore[no-untyped-def]
+        """One 1-D forward warp of n samples into ``out`` (L positions × (k+1): k channels,
+        coverage).
+
+        pos: target positions; ok: sample valid; dkey: depth, the joining key; vals: (n, ≥k)
+        the channels interpolated (the first k); joined, inv: scratch (n,). The walk is
+        occlusion-compatible: the left sheet (samples 0..split−1) from sample 0 toward the
+        epipole, the right sheet (split..n−1) from n−1 toward it, then the segment
+        straddling the epipole; a later write wins. ``reverse`` (k3 < 0, eye behind the
+        plane) runs the same walk backwards.
+        """
+        # (The lone-sample test is written out at each call: as an inlined helper numba
+        # compiled it three times slower.)
+        n = pos.shape[0]
+        for a in range(n - 1):
+            joined[a] = ok[a] and ok[a + 1] and abs(dkey[a] - dkey[a + 1]) <= thr
+        joined[n - 1] = False
+        # Every segment's reciprocal span at once: this loop vectorises, a division per
+        # fill would not.
+        for a in range(n - 1):
+            span = pos[a + 1] - pos[a]
+            inv[a] = 1.0 / span if span != 0.0 else 0.0
+        straddle = 1 <= split <= n - 1 and joined[split - 1]
+        if not reverse:
+            for a in range(split):
+                if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
+                    splat(pos, vals, out, a)
+                if a + 1 < split and joined[a]:
+                    fill(pos, vals, out, a, a + 1, inv[a])
+            for a in range(n - 1, split - 1, -1):
+                if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
+                    splat(pos, vals, out, a)
+                if a - 1 >= split and joined[a - 1]:
+                    fill(pos, vals, out, a, a - 1, -inv[a - 1])
+            if straddle:
+                fill(pos, vals, out, split - 1, split, inv[split - 1])
+        else:
+            if straddle:
+                fill(pos, vals, out, split - 1, split, inv[split - 1])
+            for a in range(split, n):
+                if a - 1 >= split and joined[a - 1]:
+                    fill(pos, vals, out, a, a - 1, -inv[a - 1])
+                if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
+                    splat(pos, vals, out, a)
+            for a in range(split - 1, -1, -1):
+                if a + 1 < split and joined[a]:
+                    fill(pos, vals, out, a, a + 1, inv[a])
+                if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
+                    splat(pos, vals, out, a)
+
+    return walk_line
 
 
-@njit(inline="always", **_JIT)
-def _splat(pos, vals, out, a, k):  # type: ignore[no-untyped-def]
-    """Write sample a to its nearest position (for a sample joined to neither neighbour)."""
-    p = pos[a]
-    if p < -0.5 or p >= out.shape[0] - 0.5:
-        return
-    i = int(math.floor(p + 0.5))
-    for c in range(k):
-        out[i, c] = vals[a, c]
-    out[i, k] = 1.0
+# The channel counts the renderer warps — the offset map (u_s, v_s, d) and the software
+# method's pre-warped maps (colour or normals, + d; both + d) — each with the target row
+# in pass 1; measured −13 % on a 256² face against the one walker for any count.
+_WALK3, _WALK4, _WALK5, _WALK7, _WALK8, _WALK_ANY = (_walker(k) for k in (3, 4, 5, 7, 8, 0))
 
 
 @njit(**_JIT)
 def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv):  # type: ignore[no-untyped-def]
-    """One 1-D forward warp of n samples into ``out`` (L positions × (k+1): k channels, coverage).
-
-    pos: target positions; ok: sample valid; dkey: depth, the joining key; vals (n, k):
-    the channels interpolated; joined, inv: scratch (n,). The walk is occlusion-compatible:
-    the left sheet (samples 0..split−1) from sample 0 toward the epipole, the right sheet
-    (split..n−1) from n−1 toward it, then the segment straddling the epipole; a later
-    write wins. ``reverse`` (k3 < 0, eye behind the plane) runs the same walk backwards.
-    """
-    # (The lone-sample test is written out at each call: as an inlined helper numba
-    # compiled it three times slower.)
-    n = pos.shape[0]
-    k = vals.shape[1]
-    for a in range(n - 1):
-        joined[a] = ok[a] and ok[a + 1] and abs(dkey[a] - dkey[a + 1]) <= thr
-    joined[n - 1] = False
-    # Every segment's reciprocal span at once: this loop vectorises, a division per fill
-    # would not.
-    for a in range(n - 1):
-        span = pos[a + 1] - pos[a]
-        inv[a] = 1.0 / span if span != 0.0 else 0.0
-    straddle = 1 <= split <= n - 1 and joined[split - 1]
-    if not reverse:
-        for a in range(split):
-            if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
-                _splat(pos, vals, out, a, k)
-            if a + 1 < split and joined[a]:
-                _fill(pos, vals, out, a, a + 1, inv[a], k)
-        for a in range(n - 1, split - 1, -1):
-            if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
-                _splat(pos, vals, out, a, k)
-            if a - 1 >= split and joined[a - 1]:
-                _fill(pos, vals, out, a, a - 1, -inv[a - 1], k)
-        if straddle:
-            _fill(pos, vals, out, split - 1, split, inv[split - 1], k)
+    """The 1-D warp of one line into ``out`` (L, k+1), by the walker made for its k."""
+    k = out.shape[1] - 1
+    if k == 3:
+        _WALK3(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv)
+    elif k == 4:
+        _WALK4(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv)
+    elif k == 5:
+        _WALK5(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv)
+    elif k == 7:
+        _WALK7(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv)
+    elif k == 8:
+        _WALK8(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv)
     else:
-        if straddle:
-            _fill(pos, vals, out, split - 1, split, inv[split - 1], k)
-        for a in range(split, n):
-            if a - 1 >= split and joined[a - 1]:
-                _fill(pos, vals, out, a, a - 1, -inv[a - 1], k)
-            if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
-                _splat(pos, vals, out, a, k)
-        for a in range(split - 1, -1, -1):
-            if a + 1 < split and joined[a]:
-                _fill(pos, vals, out, a, a + 1, inv[a], k)
-            if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
-                _splat(pos, vals, out, a, k)
+        _WALK_ANY(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv)
 
 
 @njit(parallel=True, **_JIT)
-def _pass_rows(samples, dch, xs, ys, ax, ay, k3, ox, oy, inv_pitch, sx, thr, table, split, inter):  # type: ignore[no-untyped-def]
-    """Pass 1: each padded source row → the same row of the intermediate image.
+def _pass_rows(
+    samples, dch, xs, ys, ax, ay, k3, ox, oy, inv_pitch, sx, thr, table, split, inter, nt
+):  # type: ignore[no-untyped-def]
+    """Pass 1: each padded source row j → line j of the intermediate image, stored
+    line-major: inter[x, j] = (attributes…, target canvas row, coverage), so that
+    pass 2 reads each canvas column contiguously. (Writes of neighbouring rows share
+    cache lines, and each thread takes a contiguous block of rows: written this way
+    round it is faster than a transpose between the passes.) ``inter`` must arrive all
+    zero — what pass 1 does not write is uncovered — and pass 2 leaves it so, zeroing each
+    line once it has walked it, while the line is in cache: a separate clearing sweep
+    cost 5 % of the pre-warp, and the scratch is all zero from allocation on.
 
-    Positions are in texels of the drawn canvas (origin ox, oy), then shifted by the whole
-    texels sx where the view-cut canvas starts: an exact shift in float64, so a cut canvas
-    holds bit for bit what the whole one holds there. The carried target row stays in the
-    drawn canvas' texels (float32 rounding is not shift-invariant); pass 2 shifts it.
-
-    inter[j, x] = (attributes…, target canvas row, coverage): the target row is carried
-    as one more interpolated channel, and pass 2 moves the sample there.
+    Positions are in texels of the drawn canvas (origin ox, oy), then shifted by the
+    whole texels sx where the view-cut canvas starts: an exact shift in float64, so a
+    cut canvas holds bit for bit what the whole one holds there. The carried target
+    row stays in the drawn canvas' texels (float32 rounding is not shift-invariant);
+    pass 2 shifts it. The target row is carried as one more interpolated channel, and
+    pass 2 moves the sample there.
     """
     h2, w2, c = samples.shape
     use_table = table.shape[0] > 0
     levels = table.shape[0] - 1
     reverse = k3 < 0.0
-    for j in prange(h2):
-        line = inter[j]
-        line[:, c + 1] = 0.0
+    for t in prange(nt):
+        # Scratch once per thread, not per row (an allocation per line cost ~0.1 ms).
         pos = np.empty(w2)
         ok = np.empty(w2, np.bool_)
         joined = np.empty(w2, np.bool_)
         inv = np.empty(w2)
         vals = np.empty((w2, c + 1), np.float32)
-        ayj = ay[j]
-        for a in range(w2):
-            d = samples[j, a, dch]
-            if d < 0.0:  # an empty texel (an object face's background): no surface here
-                good = False
-                dr = 0.0
-            elif use_table:
-                dr = table[int(d * levels + 0.5)]
-                good = dr >= 0.0
-            else:
-                den = 1.0 + k3 * d
-                good = den > DENOMINATOR_EPS
-                dr = d / den if good else 0.0
-            ok[a] = good
-            pos[a] = (xs[a] + ax[a] * dr - ox) * inv_pitch - sx
-            for ch in range(c):
-                vals[a, ch] = samples[j, a, ch]
-            vals[a, c] = (ys[j] + ayj * dr - oy) * inv_pitch  # pass 2 shifts it by sy
-        walk_line(pos, ok, samples[j, :, dch], vals, line, split, reverse, thr, joined, inv)
+        for j in range(t * h2 // nt, (t + 1) * h2 // nt):
+            line = inter[:, j, :]
+            ayj = ay[j]
+            for a in range(w2):
+                d = samples[j, a, dch]
+                if d < 0.0:  # an empty texel (an object face's background): no surface
+                    good = False
+                    dr = 0.0
+                elif use_table:
+                    dr = table[int(d * levels + 0.5)]
+                    good = dr >= 0.0
+                else:
+                    den = 1.0 + k3 * d
+                    good = den > DENOMINATOR_EPS
+                    dr = d / den if good else 0.0
+                ok[a] = good
+                pos[a] = (xs[a] + ax[a] * dr - ox) * inv_pitch - sx
+                for ch in range(c):
+                    vals[a, ch] = samples[j, a, ch]
+                vals[a, c] = (ys[j] + ayj * dr - oy) * inv_pitch  # pass 2 shifts it by sy
+            walk_line(pos, ok, samples[j, :, dch], vals, line, split, reverse, thr, joined, inv)
 
 
 @njit(parallel=True, **_JIT)
-def _pass_columns(inter, dch, thr, split, reverse, hc, shift, dst, dst_off, dst_n, dst_c):  # type: ignore[no-untyped-def]
-    """Pass 2: each canvas column of the intermediate image → the same canvas column.
-
-    A bundle of columns is copied into a transposed block that stays in cache, walked
-    column by column with the same walker as pass 1, and written out into texture-ready
-    planes: channel ch (coverage is the last) of canvas texel p goes to
-    dst[dst_off[ch] + p*dst_n[ch] + dst_c[ch]].
+def _pass_columns(inter, dch, thr, split, reverse, hc, shift, dst, dst_off, dst_n, dst_c, nt):  # type: ignore[no-untyped-def]
+    """Pass 2: each line x of the intermediate image → line x of the canvas, written as
+    it comes (line-major) into texture-ready planes: channel ch (coverage is the last)
+    of texel i of line x goes to dst[dst_off[ch] + (x*hc + i)*dst_n[ch] + dst_c[ch]].
+    The offset map, one plane of (attributes, coverage), is walked straight into place.
     """
-    h2, wc, c2 = inter.shape
+    wc, h2, c2 = inter.shape
     c = c2 - 2  # attributes, then target row and coverage
     single_plane = dst_n[0] == c + 1
     for ch in range(c + 1):
         single_plane = single_plane and dst_n[ch] == c + 1 and dst_c[ch] == ch and dst_off[ch] == 0
-    for b in prange((wc + _BUNDLE - 1) // _BUNDLE):
-        c0 = b * _BUNDLE
-        nb = min(wc, c0 + _BUNDLE) - c0
-        block = np.empty((nb, h2, c), np.float32)
-        pos = np.empty((nb, h2))
-        ok = np.empty((nb, h2), np.bool_)
-        res = np.zeros((nb, hc, c + 1), np.float32)
+    for t in prange(nt):
+        pos = np.empty(h2)
+        ok = np.empty(h2, np.bool_)
         joined = np.empty(h2, np.bool_)
         inv = np.empty(h2)
-        for k in range(h2):
-            for q in range(nb):
-                for ch in range(c):
-                    block[q, k, ch] = inter[k, c0 + q, ch]
-                pos[q, k] = inter[k, c0 + q, c] - shift  # float64: exact
-                ok[q, k] = inter[k, c0 + q, c + 1] > 0.5
-        for q in range(nb):
-            walk_line(
-                pos[q], ok[q], block[q, :, dch], block[q], res[q], split, reverse, thr, joined, inv
-            )
-        if single_plane:  # the offset map: (attributes, coverage) as they are
-            for i in range(hc):
-                at = (i * wc + c0) * (c + 1)
-                for q in range(nb):
+        res = np.empty((hc, c + 1), np.float32)
+        for x in range(t * wc // nt, (t + 1) * wc // nt):
+            src = inter[x]
+            for i in range(h2):
+                pos[i] = src[i, c] - shift  # float64: exact
+                ok[i] = src[i, c + 1] > 0.5
+            if single_plane:
+                out = dst[x * hc * (c + 1) : (x + 1) * hc * (c + 1)].reshape((hc, c + 1))
+            else:
+                out = res
+            out[:, :] = 0.0
+            walk_line(pos, ok, src[:, dch], src, out, split, reverse, thr, joined, inv)
+            src[:, :] = 0.0  # leave the scratch all zero for the next pass 1 (its doc says why)
+            if not single_plane:
+                for i in range(hc):
+                    p = x * hc + i
                     for ch in range(c + 1):
-                        dst[at + q * (c + 1) + ch] = res[q, i, ch]
-        else:
-            for i in range(hc):
-                for q in range(nb):
-                    p = i * wc + c0 + q
-                    for ch in range(c + 1):
-                        dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = res[q, i, ch]
+                        dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = res[i, ch]
 
 
 COVERAGE = -1  # in a plane layout: the coverage channel
@@ -212,8 +240,10 @@ COVERAGE = -1  # in a plane layout: the coverage channel
 class Warped:
     """The pre-warped planes of one face, as stored for upload.
 
-    With ``transposed`` the warp ran columns first (see ``Prewarper.run``) and each plane
-    is stored (Wc, Hc, n): the shaders swap canvas coordinates instead of the CPU copying.
+    Each plane is stored line by line as the second pass wrote it: with ``transposed``
+    (the warp ran rows first, see ``Prewarper.run``, so its second pass walked canvas
+    columns) as (Wc, Hc, n), else (Hc, Wc, n). The shaders swap canvas coordinates instead
+    of the CPU copying.
     """
 
     planes: list[np.ndarray]
@@ -228,7 +258,8 @@ class Warped:
 class Workspace:
     """Memory the pre-warps of one frame share.
 
-    ``scratch``: the intermediate image between the passes, needed only during one warp:
+    ``scratch``: the intermediate image between the passes, needed only during one warp
+    (all zero between warps: pass 2 clears what pass 1 wrote):
     one grow-only buffer for every face. ``output``: each face's planes, carved one after
     another from a per-frame arena (they must live until the upload) and reused by the next
     frame. Without it every pre-warper kept its own buffers at the size of its last canvas:
@@ -247,7 +278,7 @@ class Workspace:
     def scratch(self, shape: tuple[int, ...]) -> np.ndarray:
         n = int(np.prod(shape))
         if self._scratch.size < n:
-            self._scratch = np.empty(n, np.float32)
+            self._scratch = np.zeros(n, np.float32)  # zero: what pass 1 expects
         return self._scratch[:n].reshape(shape)
 
     def output(self, n: int) -> np.ndarray:
@@ -333,15 +364,15 @@ class Prewarper:
         cv, drawn = fw.canvas, fw.drawn_canvas
         shift = fw.canvas_offset
         if order == "auto":
-            transposed = float(np.max(np.abs(fw.ax))) > float(np.max(np.abs(fw.ay)))
+            columns_first = float(np.max(np.abs(fw.ax))) > float(np.max(np.abs(fw.ay)))
         else:
-            transposed = order == "columns"
+            columns_first = order == "columns"
         ax, ay = fw.ax[self._cols], fw.ay[self._rows]
         # The sheets' split within the crop: samples left of (above) the epipole stay a prefix.
         sign = 1.0 if fw.k3 >= 0.0 else -1.0
         split_x = int(np.count_nonzero(ax * sign > 0.0))
         split_y = int(np.count_nonzero(ay * sign > 0.0))
-        if transposed:
+        if columns_first:
             if self._samples_t is None:
                 self._samples_t = np.ascontiguousarray(self.samples.transpose(1, 0, 2))
             samples, first, second = (
@@ -360,7 +391,7 @@ class Prewarper:
         # when the view clipped the canvas to what it sees.
         lo, hi = 0, samples.shape[0]
         if fw.drawn is not None:  # an uncut canvas holds every sample: all lines are needed
-            depth_range = self._col_d if transposed else self._row_d
+            depth_range = self._col_d if columns_first else self._row_d
             lo, hi = needed_lines(second[0], second[1], cut_origin, depth_range, fw.k3, cv, length)
         samples = samples[lo:hi]
         second = (second[0][lo:hi], second[1][lo:hi], second[2])
@@ -368,11 +399,11 @@ class Prewarper:
         n1, c = samples.shape[0], self.channels
         texels = cv.width * cv.height
         if workspace is not None:
-            inter = workspace.scratch((n1, lines, c + 2))
+            inter = workspace.scratch((lines, n1, c + 2))
             buf = workspace.output(texels * (c + 1))
         else:
-            if self._inter.shape[:2] != (n1, lines):
-                self._inter = np.empty((n1, lines, c + 2), np.float32)
+            if self._inter.shape[:2] != (lines, n1):
+                self._inter = np.zeros((lines, n1, c + 2), np.float32)
             if self._buf.size != texels * (c + 1):
                 self._buf = np.empty(texels * (c + 1), np.float32)
             inter, buf = self._inter, self._buf
@@ -394,6 +425,7 @@ class Prewarper:
             tab,
             splits[0],
             inter,
+            get_num_threads(),  # (called in a kernel it makes numba refuse to cache it)
         )
         _pass_columns(
             inter,
@@ -407,14 +439,16 @@ class Prewarper:
             dst_off,
             self._dst_n,
             self._dst_c,
+            get_num_threads(),
         )
         planes = []
         for pi, plane in enumerate(self.planes):
             start = int(self._plane_start[pi]) * texels
             planes.append(
-                buf[start : start + texels * len(plane)].reshape(length, lines, len(plane))
+                buf[start : start + texels * len(plane)].reshape(lines, length, len(plane))
             )
-        return Warped(planes=planes, transposed=transposed)
+        # Pass 2 writes canvas columns (rows first) or rows (columns first) as they come.
+        return Warped(planes=planes, transposed=not columns_first)
 
 
 def needed_lines(

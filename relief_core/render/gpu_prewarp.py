@@ -51,7 +51,8 @@ class GpuPrewarp:
     ) -> bool:
         """Pre-warp one face's offset samples (an SSBO of the padded (u_s, v_s, d) grid of
         ``shape`` = (H+2, W+2)) into ``target``; returns whether it is stored transposed
-        (the same choice as the CPU: the pass along which samples move less goes first).
+        (the same choice and layout as the CPU: the pass along which samples move less goes
+        first, and the texture holds pass 2's lines as its rows).
 
         ``line_depths`` — each padded column's and row's depth range, (col_lo, col_hi,
         row_lo, row_hi) as in ``SurfaceExtent.lines`` — lets pass 1 walk only the lines that
@@ -62,13 +63,13 @@ class GpuPrewarp:
         shift = fw.canvas_offset
         k = fw.coeffs
         if order == "auto":
-            transposed = float(np.max(np.abs(fw.ax))) > float(np.max(np.abs(fw.ay)))
+            columns_first = float(np.max(np.abs(fw.ax))) > float(np.max(np.abs(fw.ay)))
         else:
-            transposed = order == "columns"
+            columns_first = order == "columns"
         split_x = int(np.count_nonzero(fw.ax > 0.0))
         split_y = int(np.count_nonzero(fw.ay > 0.0))
         kx, ky = (k.k1, k.k3), (k.k3 - k.k2, k.k3)
-        if transposed:  # columns first: lines are source columns, samples down them
+        if columns_first:  # lines are source columns, samples down them
             lines, n, length, length2 = w2, h2, cv.height, cv.width
             stride, texels, k_this, k_other = (1, w2), (fw.height, fw.width), ky, kx
             origin, splits, shifts = (drawn.oy, drawn.ox), (split_y, split_x), shift[::-1]
@@ -78,7 +79,7 @@ class GpuPrewarp:
             origin, splits, shifts = (drawn.ox, drawn.oy), (split_x, split_y), shift
         line0, line1 = 0, lines
         if line_depths is not None and fw.drawn is not None:  # (uncut: every line is needed)
-            if transposed:
+            if columns_first:
                 pos, disp, cut = padded_positions(fw.width), fw.ax, cv.ox
                 ranges = line_depths[0], line_depths[1]
             else:
@@ -87,7 +88,7 @@ class GpuPrewarp:
             line0, line1 = needed_lines(pos, disp, cut, ranges, k.k3, cv, length2)
         walked = line1 - line0
         splits = (splits[0], min(max(splits[1] - line0, 0), walked))
-        target.ensure(length, length2)
+        target.ensure(length2, length)  # a texture row per pass-2 line
         inter = self._intermediate(max(walked, 1) * length * 5)
         big = 1e30  # GLSL has no portable infinity: "join everything"
         r = self.rows
@@ -130,7 +131,7 @@ class GpuPrewarp:
         c["u_offset_map"].value = 0  # type: ignore[union-attr]
         c.run((length + _GROUP - 1) // _GROUP)
         self.ctx.memory_barrier()
-        return transposed
+        return not columns_first  # stored transposed when pass 2 walked canvas columns
 
     def release(self) -> None:
         for o in (self.rows, self.columns, self._inter):

@@ -1,7 +1,8 @@
 #version 430
 // GPU pre-warp, pass 2: each canvas line of the intermediate image → the offset map,
 // samples moved along the other axis to the position pass 1 carried; written straight
-// into the texture the fragment shader reads (stored as the CPU stores it: x = line).
+// into the texture the fragment shader reads (stored as the CPU stores it: line by line,
+// texture row = line).
 layout(local_size_x = 64) in;
 
 layout(std430, binding = 1) readonly buffer Inter { float inter[]; };  // u, v, d, pos2, cov
@@ -21,7 +22,7 @@ bool line_ok(int a) { return inter[at(a) + 4] > 0.5; }
 float line_key(int a) { return inter[at(a) + 2]; }
 float line_pos(int a) { return inter[at(a) + 3] - u_shift; }  // pass 1 kept the drawn frame
 vec4 line_vals(int a) { int o = at(a); return vec4(inter[o], inter[o + 1], inter[o + 2], 1.0); }
-void line_write(int i, vec4 v) { imageStore(u_offset_map, ivec2(LINE, i), vec4(v.xyz, 1.0)); }
+void line_write(int i, vec4 v) { imageStore(u_offset_map, ivec2(i, LINE), vec4(v.xyz, 1.0)); }
 
 #include "prewarp_walk.glsl"
 
@@ -30,6 +31,6 @@ void main() {
     if (LINE >= u_lines) return;
     LINE_N = u_n;
     LINE_LENGTH = u_length;
-    for (int i = 0; i < u_length; ++i) imageStore(u_offset_map, ivec2(LINE, i), vec4(0.0));
+    for (int i = 0; i < u_length; ++i) imageStore(u_offset_map, ivec2(i, LINE), vec4(0.0));
     walk_line();
 }

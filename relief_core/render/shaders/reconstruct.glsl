@@ -7,8 +7,8 @@
 
 struct Quad4 { vec4 t00; vec4 t10; vec4 t01; vec4 t11; };
 
-// When the CPU warped columns first it stored the canvas transposed; swap to storage
-// coordinates once, and every fetch and weight below works in storage order.
+// A pre-warp may store the canvas transposed (column by column, as its second pass
+// walked it); swap to storage coordinates once, and every fetch and weight below works in storage order.
 uniform bool u_transposed;
 
 vec2 storage_pos(vec2 canvas_pos) { return u_transposed ? canvas_pos.yx : canvas_pos; }

@@ -11,6 +11,15 @@ later write wins, which resolves visibility without a z-buffer.
 The attributes carried are generic: (u_s, v_s, d) for the offset map, (r, g, b, d)
 for the software method — one kernel, so both have the same quality. The numpy
 reference of the same warp is ``kernels_ref``; the tests compare the two.
+
+Pass 1 decides from its own axis alone, and on an object's faces — which fold over at
+every silhouette — it loses samples that pass 2 would have moved apart: those a later
+sample of the walk lands on (a fold) and those squeezed between two integer positions
+while their neighbours lie apart along the other axis (Catmull and Smith's bottleneck).
+Such a sample, if its surface faces the eye, is listed (``_overrun``) and drawn after
+pass 2 into the texels the two passes left uncovered, as the triangles of the source grid
+between lost neighbours, nearest first (``_rescue``). A ball's silhouettes went from
+0.9–2.1 % to 0.7–0.9 % mismatch; the tests check it against a z-buffered splat.
 """
 
 from __future__ import annotations
@@ -144,7 +153,24 @@ def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv):  # ty
 
 @njit(parallel=True, **_JIT)
 def _pass_rows(
-    samples, dch, xs, ys, ax, ay, k3, ox, oy, inv_pitch, sx, thr, table, split, inter, nt
+    samples,
+    dch,
+    xs,
+    ys,
+    ax,
+    ay,
+    k3,
+    ox,
+    oy,
+    inv_pitch,
+    sx,
+    thr,
+    table,
+    split,
+    inter,
+    nt,
+    lost,
+    nlost,
 ):  # type: ignore[no-untyped-def]
     """Pass 1: each padded source row j → line j of the intermediate image, stored
     line-major: inter[x, j] = (attributes…, target canvas row, coverage), so that
@@ -194,14 +220,281 @@ def _pass_rows(
                     vals[a, ch] = samples[j, a, ch]
                 vals[a, c] = (ys[j] + ayj * dr - oy) * inv_pitch  # pass 2 shifts it by sy
             walk_line(pos, ok, samples[j, :, dch], vals, line, split, reverse, thr, joined, inv)
+            if lost.shape[0] > 0:
+                nlost[j] = _overrun(
+                    samples,
+                    j,
+                    dch,
+                    xs,
+                    ys,
+                    ax,
+                    ay,
+                    k3,
+                    ox,
+                    oy,
+                    inv_pitch,
+                    sx,
+                    table,
+                    pos,
+                    ok,
+                    vals,
+                    split,
+                    joined,
+                    lost[j],
+                )
+
+
+@njit(inline="always", **_JIT)
+def _depth_ratio(d, k3, table, levels):  # type: ignore[no-untyped-def]
+    """r(d) = d/(1 + k3·d), from the table when there is one; −1 where no point is there."""
+    if d < 0.0:
+        return -1.0
+    if table.shape[0] > 0:
+        return table[int(d * levels + 0.5)]
+    den = 1.0 + k3 * d
+    return d / den if den > DENOMINATOR_EPS else -1.0
+
+
+@njit(**_JIT)
+def _overrun(
+    samples,
+    j,
+    dch,
+    xs,
+    ys,
+    ax,
+    ay,
+    k3,
+    ox,
+    oy,
+    inv_pitch,
+    sx,
+    table,
+    pos,
+    ok,
+    vals,
+    split,
+    joined,
+    out,
+):  # type: ignore[no-untyped-def]
+    """Samples of source line j that a later sample of the walk lands on or behind: where
+    the surface folds over along this axis pass 1 overwrites them, though along the other
+    axis they may go elsewhere. Only those whose surface faces the eye are kept — the warp
+    keeps the orientation of the source grid there (a positive Jacobian: the eye and the
+    capture direction see the same side); a sample seen from behind is hidden on a closed
+    object. Each is listed in ``out`` as (attributes…, position, target row, index along
+    the line); returns how many."""
+    n = pos.shape[0]
+    c = vals.shape[1]
+    h2 = samples.shape[0]
+    levels = table.shape[0] - 1
+    m = 0
+    extreme_lo = math.inf  # left sheet, walked 0 → split−1: later = higher index
+    extreme_hi = -math.inf  # right sheet, walked n−1 → split: later = lower index
+    for step in range(n):
+        left = step < split
+        a = split - 1 - step if left else step
+        if not ok[a]:
+            continue
+        overrun = extreme_lo <= pos[a] if left else extreme_hi >= pos[a]
+        if left:
+            extreme_lo = min(extreme_lo, pos[a])
+        else:
+            extreme_hi = max(extreme_hi, pos[a])
+        # Unrepresented: compressed so much that no integer position lies nearer to it than
+        # to a neighbour, so pass 1 writes nothing of it (Catmull and Smith's bottleneck:
+        # it can be needed where pass 2 stretches the line out again).
+        unrepresented = False
+        jl, jr = a > 0 and joined[a - 1], joined[a]
+        if jl or jr:
+            lo = 0.5 * (pos[a - 1] + pos[a]) if jl else pos[a]
+            hi = 0.5 * (pos[a] + pos[a + 1]) if jr else pos[a]
+            unrepresented = math.ceil(min(lo, hi)) > math.floor(max(lo, hi))
+            # ... and only if it matters: its joined neighbours lie apart along pass 2's
+            # axis (else the one that is written stands for it).
+            ya = vals[a, c - 1]
+            spread = 0.0
+            if jl:
+                spread = abs(vals[a - 1, c - 1] - ya)
+            if jr:
+                spread = max(spread, abs(vals[a + 1, c - 1] - ya))
+            unrepresented = unrepresented and spread >= 0.5
+        if not (overrun or unrepresented):
+            continue
+        # The warped grid's orientation at sample a, from a neighbour along the line and
+        # one across it (recomputed: the next line is another thread's).
+        b, sb = (a + 1, 1.0) if a + 1 < n and ok[a + 1] else (a - 1, -1.0)
+        if b < 0 or not ok[b]:
+            b = -1
+        jn, sj = (j + 1, 1.0) if j + 1 < h2 else (j - 1, -1.0)
+        r = _depth_ratio(samples[jn, a, dch], k3, table, levels) if jn >= 0 else -1.0
+        if r < 0.0 and j - 1 >= 0 and jn != j - 1:
+            jn, sj = j - 1, -1.0
+            r = _depth_ratio(samples[jn, a, dch], k3, table, levels)
+        if b >= 0 and r >= 0.0:
+            xn = (xs[a] + ax[a] * r - ox) * inv_pitch - sx
+            yn = (ys[jn] + ay[jn] * r - oy) * inv_pitch
+            ya = vals[a, c - 1]
+            det = (pos[b] - pos[a]) * (yn - ya) - (vals[b, c - 1] - ya) * (xn - pos[a])
+            if det * sb * sj <= 0.0:
+                continue  # seen from behind
+        for ch in range(c - 1):
+            out[m, ch] = vals[a, ch]
+        out[m, c - 1] = pos[a]
+        out[m, c] = vals[a, c - 1]
+        out[m, c + 1] = a
+        m += 1
+    return m
+
+
+_COVERED, _FREE, _RESCUED = 0, 1, 2  # a canvas texel's state during the rescue
+
+
+@njit(inline="always", **_JIT)
+def _rescue_texel(dst, dst_off, dst_n, dst_c, state, c, dch, p, vals, w0, w1, w2, e0, e1, e2):  # type: ignore[no-untyped-def]
+    """Write the blend w0·e0 + w1·e1 + w2·e2 of three lost entries (attributes first) into
+    canvas texel p, if the two passes left it uncovered and no nearer rescue is there."""
+    if state[p] == _COVERED:
+        return  # the two passes covered it
+    d = w0 * vals[e0, dch] + w1 * vals[e1, dch] + w2 * vals[e2, dch]
+    if state[p] == _RESCUED and dst[dst_off[dch] + p * dst_n[dch] + dst_c[dch]] <= d:
+        return  # a nearer rescued surface is there
+    for ch in range(c):
+        dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = (
+            w0 * vals[e0, ch] + w1 * vals[e1, ch] + w2 * vals[e2, ch]
+        )
+    dst[dst_off[c] + p * dst_n[c] + dst_c[c]] = 1.0
+    state[p] = _RESCUED
+
+
+@njit(inline="always", **_JIT)
+def _rescue_triangle(
+    flat, t0, t1, t2, c, dch, thr, shift, hc, wc, x_lo, x_hi, dst, dst_off, dst_n, dst_c, state
+):  # type: ignore[no-untyped-def]
+    """Rasterise the triangle of entries t0, t1, t2 (canvas positions at channels c, c+1)
+    into the texel centres it covers on canvas lines x_lo..x_hi−1, if its corners are
+    joined; returns whether it is a triangle of the surface at all (whatever the lines, so
+    that what is drawn does not depend on how they are shared out)."""
+    if t0 < 0 or t1 < 0 or t2 < 0:
+        return False
+    d0, d1, d2 = flat[t0, dch], flat[t1, dch], flat[t2, dch]
+    if abs(d0 - d1) > thr or abs(d1 - d2) > thr or abs(d0 - d2) > thr:
+        return False  # not joined: a gap, not one surface
+    x0, y0 = flat[t0, c], flat[t0, c + 1] - shift
+    x1, y1 = flat[t1, c], flat[t1, c + 1] - shift
+    x2, y2 = flat[t2, c], flat[t2, c + 1] - shift
+    area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+    if area == 0.0:
+        return False
+    min_x, max_x = min(x0, x1, x2), max(x0, x1, x2)
+    min_y, max_y = min(y0, y1, y2), max(y0, y1, y2)
+    if max_x - min_x > 8.0 or max_y - min_y > 8.0:
+        return False  # a skin across a gap, not a fold
+    if max_x < x_lo - 0.5 or min_x >= x_hi - 0.5:
+        return True  # on another thread's lines
+    lo_x, hi_x = max(int(math.ceil(min_x)), x_lo), min(int(math.floor(max_x)), x_hi - 1)
+    lo_y, hi_y = max(int(math.ceil(min_y)), 0), min(int(math.floor(max_y)), hc - 1)
+    inv = 1.0 / area
+    for x in range(lo_x, hi_x + 1):
+        for y in range(lo_y, hi_y + 1):
+            w1 = ((x - x0) * (y2 - y0) - (x2 - x0) * (y - y0)) * inv
+            w2 = ((x1 - x0) * (y - y0) - (x - x0) * (y1 - y0)) * inv
+            w0 = 1.0 - w1 - w2
+            if w0 < -1e-6 or w1 < -1e-6 or w2 < -1e-6:
+                continue
+            _rescue_texel(
+                dst,
+                dst_off,
+                dst_n,
+                dst_c,
+                state,
+                c,
+                dch,
+                x * hc + y,
+                flat,
+                w0,
+                w1,
+                w2,
+                t0,
+                t1,
+                t2,
+            )
+    return True
+
+
+@njit(**_JIT)
+def _rescue(
+    lost, nlost, dch, thr, shift, hc, wc, x_lo, x_hi, dst, dst_off, dst_n, dst_c, at, state
+):  # type: ignore[no-untyped-def]
+    """Draw the samples pass 1 lost into the canvas texels the two passes left uncovered,
+    the nearest (smallest d) winning: as the triangles of the source grid between them
+    where four (or three) neighbours are lost and joined, so a folded or squeezed region
+    comes back without holes; a lost sample with no such neighbours goes to its nearest
+    texel.
+
+    Only canvas lines x_lo..x_hi−1 are written — pass 2's thread that wrote them calls
+    this while they are in its cache (measured: across cores the rescue took 4× as long).
+    ``lost[j]``: line j's entries (attributes…, position, target row, index along the
+    line); ``at`` (2, n) all −1 and ``state`` (a byte per canvas texel): scratch.
+    """
+    n1, w2, c3 = lost.shape
+    c = c3 - 3
+    flat = lost.reshape((n1 * w2, c3))  # entry m of line j is flat[j*w2 + m]
+    # Which texels are free, once, from the lines' coverage: a byte each stays in cache
+    # where the canvas does not (the test at every texel of every triangle was most of
+    # the time).
+    for p in range(x_lo * hc, x_hi * hc):
+        state[p] = _COVERED if dst[dst_off[c] + p * dst_n[c] + dst_c[c]] > 0.5 else _FREE
+    for m in range(nlost[0]):
+        at[0, int(lost[0, m, c + 2])] = m
+    for j in range(n1):
+        cur, nxt = j % 2, (j + 1) % 2
+        if j + 1 < n1:
+            for m in range(nlost[j + 1]):
+                at[nxt, int(lost[j + 1, m, c + 2])] = (j + 1) * w2 + m
+        for m in range(nlost[j]):
+            a = int(lost[j, m, c + 2])
+            e00 = j * w2 + m
+            if not (x_lo - 10.0 < flat[e00, c] < x_hi + 10.0):
+                continue  # its triangles (at most 8 texels wide) miss this thread's lines
+            e10 = at[cur, a + 1] if a + 1 < w2 else -1
+            e01 = at[nxt, a] if j + 1 < n1 else -1
+            e11 = at[nxt, a + 1] if j + 1 < n1 and a + 1 < w2 else -1
+            # The quad (a, a+1) × (j, j+1) as two triangles, or the one its lost corners make.
+            if e10 >= 0 and e01 >= 0:
+                t0, t1, t2, t3, t4, t5 = e00, e10, e01, e10, e11, e01
+            else:
+                t0, t1, t2, t3, t4, t5 = e00, max(e10, e01), e11, -1, -1, -1
+            drew = False
+            for tri in range(2):
+                q0, q1, q2 = (t0, t1, t2) if tri == 0 else (t3, t4, t5)
+                hit = _rescue_triangle(
+                    flat, q0, q1, q2, c, dch, thr, shift, hc, wc, x_lo, x_hi,
+                    dst, dst_off, dst_n, dst_c, state,
+                )  # fmt: skip
+                drew = drew or hit
+            if not drew:
+                x = int(math.floor(flat[e00, c] + 0.5))
+                y = int(math.floor(flat[e00, c + 1] - shift + 0.5))
+                if x_lo <= x < x_hi and 0 <= y < hc:
+                    _rescue_texel(
+                        dst, dst_off, dst_n, dst_c, state, c, dch, x * hc + y,
+                        flat, 1.0, 0.0, 0.0, e00, e00, e00,
+                    )  # fmt: skip
+        for m in range(nlost[j]):  # line j is done with: forget its entries
+            at[cur, int(lost[j, m, c + 2])] = -1
 
 
 @njit(parallel=True, **_JIT)
-def _pass_columns(inter, dch, thr, split, reverse, hc, shift, dst, dst_off, dst_n, dst_c, nt):  # type: ignore[no-untyped-def]
+def _pass_columns(
+    inter, dch, thr, split, reverse, hc, shift, dst, dst_off, dst_n, dst_c, nt, lost, nlost
+):  # type: ignore[no-untyped-def]
     """Pass 2: each line x of the intermediate image → line x of the canvas, written as
     it comes (line-major) into texture-ready planes: channel ch (coverage is the last)
     of texel i of line x goes to dst[dst_off[ch] + (x*hc + i)*dst_n[ch] + dst_c[ch]].
     The offset map, one plane of (attributes, coverage), is walked straight into place.
+    Then each thread draws into its lines what pass 1 lost (``_rescue``; ``lost`` empty:
+    nothing).
     """
     wc, h2, c2 = inter.shape
     c = c2 - 2  # attributes, then target row and coverage
@@ -231,6 +524,14 @@ def _pass_columns(inter, dch, thr, split, reverse, hc, shift, dst, dst_off, dst_
                     p = x * hc + i
                     for ch in range(c + 1):
                         dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = res[i, ch]
+        if lost.shape[0] > 0:
+            at = np.full((2, lost.shape[1]), -1, np.int64)
+            state = np.empty(hc * wc, np.uint8)
+            x_lo, x_hi = t * wc // nt, (t + 1) * wc // nt
+            _rescue(
+                lost, nlost, dch, thr, shift, hc, wc, x_lo, x_hi, dst, dst_off, dst_n, dst_c,
+                at, state,
+            )  # fmt: skip
 
 
 COVERAGE = -1  # in a plane layout: the coverage channel
@@ -325,6 +626,7 @@ class Prewarper:
         self.xs = padded_positions(w2 - 2)[self._cols]
         self.ys = padded_positions(h2 - 2)[self._rows]
         self._inter = np.empty((0, 0, 0), np.float32)
+        self._lost = np.empty(0, np.float32)  # pass 1's lost samples (objects)
         self._buf = np.empty(0, np.float32)
         counts = [len(p) for p in planes]
         self._plane_start = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
@@ -350,6 +652,7 @@ class Prewarper:
         table: np.ndarray | None = None,
         order: str = "auto",
         workspace: Workspace | None = None,
+        rescue: bool | None = None,
     ) -> Warped:
         """Pre-warp into the view's canvas; uncovered texels are all zero.
 
@@ -360,6 +663,12 @@ class Prewarper:
         first pass decides visibility from its own axis' motion alone, so samples that fold
         over in it but move apart along the other axis are lost; "auto" runs first the pass
         along which samples move less (in a side view, columns), which loses the fewest.
+
+        ``rescue``: draw what pass 1 still lost into the holes it left (``_overrun``,
+        ``_rescue``); by default for faces with a joining threshold — objects, whose faces
+        fold over at every silhouette — seen from their capture side. A [[relief]] joins
+        every neighbour, and its two passes are compared with the numpy reference as they
+        are.
         """
         cv, drawn = fw.canvas, fw.drawn_canvas
         shift = fw.canvas_offset
@@ -409,6 +718,19 @@ class Prewarper:
             inter, buf = self._inter, self._buf
         dst_off = self._plane_start[self._dst_plane] * texels
         tab = np.empty(0) if table is None else table
+        if rescue is None:
+            rescue = thr < np.inf
+        rescue = rescue and fw.k3 > 0.0  # (seen from behind, nothing is drawn anyway)
+        if rescue:
+            # (Kept between runs: a fresh 1.6 MB list every frame cost its page faults.)
+            size = n1 * samples.shape[1] * (c + 3)
+            if self._lost.size < size:
+                self._lost = np.empty(size, np.float32)
+            lost = self._lost[:size].reshape((n1, samples.shape[1], c + 3))
+            nlost = np.zeros(n1, np.int64)
+        else:
+            lost = np.empty((0, 1, c + 3), np.float32)
+            nlost = np.zeros(1, np.int64)
         _pass_rows(
             samples,
             self.dch,
@@ -426,6 +748,8 @@ class Prewarper:
             splits[0],
             inter,
             get_num_threads(),  # (called in a kernel it makes numba refuse to cache it)
+            lost,
+            nlost,
         )
         _pass_columns(
             inter,
@@ -440,6 +764,8 @@ class Prewarper:
             self._dst_n,
             self._dst_c,
             get_num_threads(),
+            lost,
+            nlost,
         )
         planes = []
         for pi, plane in enumerate(self.planes):

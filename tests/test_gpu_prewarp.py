@@ -83,8 +83,9 @@ def test_gpu_offset_map_is_the_cpu_one(gl_ctx, view, order) -> None:  # type: ig
     fw = face_warp(relief, eye)
     assert fw is not None
     gpu, transposed = _gpu_map(gl_ctx, relief, fw, thr, order)
+    # (The GPU walk has no rescue of what pass 1 loses: the two passes are compared.)
     cpu = Prewarper(offset_samples(relief.depth, relief.mask), 2, [[0, 1, 2, COVERAGE]]).run(
-        fw, thr, order=order
+        fw, thr, order=order, rescue=False
     )
     assert transposed == cpu.transposed
     ref = cpu.planes[0]

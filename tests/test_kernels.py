@@ -9,17 +9,18 @@ from conftest import bumpy_depth, make_relief
 from relief_core.kernels import COVERAGE, Prewarper, edge_padded, offset_samples
 from relief_core.kernels_ref import two_pass_reference
 from relief_core.prewarp import depth_table, face_warp
-from relief_core.reference import zbuffer_splat
+from relief_core.reference import bilinear_depth, zbuffer_splat
 
 OFFSET = [[0, 1, 2, COVERAGE]]
 
 
 def warp(relief, eye, thr=np.inf, tables=False, cull=True, order="auto"):  # type: ignore[no-untyped-def]
+    """The two passes alone (no rescue of what pass 1 loses: tested on its own below)."""
     fw = face_warp(relief, np.asarray(eye, float), cull=cull)
     assert fw is not None
     table = depth_table(fw.k3) if tables else None
-    out = Prewarper(offset_samples(relief.depth), 2, OFFSET).run(fw, thr, table, order).plane(0)
-    return fw, out
+    pw = Prewarper(offset_samples(relief.depth), 2, OFFSET)
+    return fw, pw.run(fw, thr, table, order, rescue=False).plane(0)
 
 
 EYES = [(0.4, -2.5, 1.5), (0.1, 0.2, 0.8), (3.0, -0.2, 0.3), (-0.3, 0.25, 0.05), (-4, 3, 0.4)]
@@ -222,3 +223,62 @@ def test_reference_splat_respects_coverage() -> None:
     )
     out = Prewarper(offset_samples(relief.depth, relief.mask), 2, OFFSET).run(fw, np.inf).plane(0)
     assert _agreement(out, covered, src, 40) >= 0.99
+
+
+def _hemisphere_face(n: int = 128):  # type: ignore[no-untyped-def]
+    """An object face seeing a ball of diameter 1 from above: a disc of depth, empty
+    outside, joined like an object's faces (slope 3)."""
+    yy, xx = (np.mgrid[0:n, 0:n] + 0.5) / n - 0.5
+    r2 = xx**2 + yy**2
+    mask = r2 < 0.25
+    depth = np.where(mask, 0.5 - np.sqrt(np.maximum(0.25 - r2, 0.0)), 0.0)
+    rel = make_relief(depth, origin=(-0.5, -0.5, 0.5), u=(1, 0, 0), v=(0, 1, 0), d=(0, 0, -1))
+    rel.mask, rel.join_threshold = mask, 3.0 / n
+    return rel
+
+
+def _dilated(m: np.ndarray) -> np.ndarray:
+    out = m.copy()
+    out[1:] |= m[:-1]
+    out[:-1] |= m[1:]
+    wide = out.copy()
+    wide[:, 1:] |= out[:, :-1]
+    wide[:, :-1] |= out[:, 1:]
+    return wide
+
+
+@pytest.mark.parametrize("eye", [(1.3, 1.3, 1.3), (0.0, -1.6, 1.6), (1.2, 0.3, 0.9)])
+def test_the_rescue_draws_what_pass_1_lost(eye) -> None:  # type: ignore[no-untyped-def]
+    """Oblique views of a ball's face, where the ball's side folds over and squeezes in
+    pass 1: against a z-buffered splat of the same face (which needs no order), the two
+    passes miss over 5 % of what it covers; the rescue draws a fifth of that back or more,
+    nothing where the surface is not (within a texel), and only surface the eye sees: each
+    rescued texel's point projects into its texel and lies at the truth's depth (a sample
+    from the far side of the fold would be ≥ 0.1 off)."""
+    rel = _hemisphere_face()
+    n = rel.size[0]
+    fw = face_warp(rel, np.array(eye, float))
+    assert fw is not None
+    truth, src = zbuffer_splat(rel, fw, supersample=4, footprint=0.5)
+    pw = Prewarper(offset_samples(rel.depth, rel.mask), 2, OFFSET)
+    plain = pw.run(fw, rel.join_threshold, rescue=False).plane(0).copy()
+    out = pw.run(fw, rel.join_threshold).plane(0).copy()
+    got0, got = plain[..., 3] > 0.5, out[..., 3] > 0.5
+    miss0, miss = np.mean(truth[truth] & ~got0[truth]), np.mean(~got[truth])
+    assert miss0 >= 0.05, miss0  # the case is hard for the two passes
+    assert miss <= 0.8 * miss0, (miss0, miss)
+    assert not np.any(got & ~_dilated(truth))
+    assert np.array_equal(out[got0], plain[got0])  # what the two passes drew is kept
+    new = got & ~got0 & truth
+    assert new.sum() >= 200
+    x, y, d = out[..., 0] * n - 0.5, out[..., 1] * n - 0.5, out[..., 2]
+    k3 = fw.k3
+    r = d / (1 + k3 * d)
+    fx = (x + (n * fw.coeffs.k1 - k3 * (x + 0.5)) * r - fw.canvas.ox) / fw.canvas.pitch
+    fy = (y + (n * (k3 - fw.coeffs.k2) - k3 * (y + 0.5)) * r - fw.canvas.oy) / fw.canvas.pitch
+    rows, cols = np.mgrid[0 : fx.shape[0], 0 : fx.shape[1]]
+    assert np.hypot(fx - cols, fy - rows)[new].max() <= 0.75
+    s, t = (src[..., 0] + 0.5) / n, 1.0 - (src[..., 1] + 0.5) / n
+    d_truth = bilinear_depth(rel.depth, np.where(new, s, 0.5), np.where(new, t, 0.5), rel.mask)
+    err = np.abs(d - d_truth)[new]
+    assert err.max() < 0.1 and np.median(err) <= 2.0 / n, (err.max(), np.median(err))

@@ -104,10 +104,10 @@ DIRECTIONS = [
 def test_sphere_object_against_its_mesh_and_the_analytic_sphere(sphere: Path) -> None:
     """From the 26 directions of the view cube (faces, edges, corners), 256² faces, 512² view:
     depth RMSE within one texel and colour within 28 dB of the mesh where both cover;
-    silhouettes against the analytic sphere within 3 % (symmetric difference over union).
+    silhouettes against the analytic sphere within 1 % (symmetric difference over union).
 
-    The target is 1 %; measured 0.9–2.1 %: where every visible face sees the surface
-    edge-on, the two-pass warp loses samples (see the issue notes)."""
+    Measured 0.71–0.93 %; without the rescue of what pass 1 loses, 0.9–2.1 % (a crescent
+    missing wherever the ball folds over or squeezes in a face's first pass)."""
     scene = load_scene(sphere)
     texel = 1.0 / 256
     worst = {"sil": 0.0, "rmse": 0.0, "psnr": 99.0}
@@ -128,7 +128,7 @@ def test_sphere_object_against_its_mesh_and_the_analytic_sphere(sphere: Path) ->
         }
     assert worst["rmse"] <= texel, worst
     assert worst["psnr"] >= 28.0, worst
-    assert worst["sil"] <= 0.03, worst
+    assert worst["sil"] <= 0.01, worst
 
 
 def test_object_half_sunk_into_a_polygon_floor(sphere: Path, tmp_path: Path) -> None:

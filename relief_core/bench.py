@@ -95,6 +95,7 @@ class ObjectResult:
     upload_ms: float
     canvas_texels: int
     texture_texels: int
+    no_rescue_ms: float  # the same without the rescue of what pass 1 loses
 
     def as_json(self) -> dict[str, object]:
         return {
@@ -102,6 +103,7 @@ class ObjectResult:
             "ms": self.ms,
             "prewarp_ms": self.prewarp_ms,
             "upload_ms": self.upload_ms,
+            "no_rescue_ms": self.no_rescue_ms,
             "canvas_texels": self.canvas_texels,
             "texture_texels": self.texture_texels,
             "canvas_over_texture": self.canvas_texels / max(self.texture_texels, 1),
@@ -128,15 +130,21 @@ def bench_object(scene_path, runs: int = 30) -> ObjectResult:  # type: ignore[no
         CameraSpec(eye=eye, target=c, up=np.array([0.0, 0.0, 1.0]), fov=35.0), 512, 512
     )
     light = Light(direction=np.array([0.0, 0.0, 1.0]))
-    stats = []
-    for i in range(runs + 3):
-        target.begin(np.zeros(3))
-        st = r.render(cam, light, RenderSettings(mode="color"))
-        if i >= 3:
-            stats.append(st)
+    with_rescue, without = interleaved_frames(
+        r,
+        target,
+        cam,
+        light,
+        np.zeros(3),
+        [RenderSettings(mode="color"), RenderSettings(mode="color", rescue=False)],
+        runs,
+        3,
+    )
+    stats = [st for _, st in with_rescue]
     pre = float(np.median([s.prewarp_ms for s in stats]))
     up = float(np.median([s.upload_ms for s in stats]))
     both = float(np.median([s.prewarp_ms + s.upload_ms for s in stats]))
+    bare = float(np.median([st.prewarp_ms + st.upload_ms for _, st in without]))
     tex = sum(f.size[0] * f.size[1] for o in scene.objects for f in o.faces) // 2
     return ObjectResult(
         faces=stats[-1].faces,
@@ -145,6 +153,7 @@ def bench_object(scene_path, runs: int = 30) -> ObjectResult:  # type: ignore[no
         upload_ms=up,
         canvas_texels=stats[-1].canvas_texels,
         texture_texels=tex,
+        no_rescue_ms=bare,
     )
 
 

@@ -244,17 +244,6 @@ def _pass_rows(
                 )
 
 
-@njit(inline="always", **_JIT)
-def _depth_ratio(d, k3, table, levels):  # type: ignore[no-untyped-def]
-    """r(d) = d/(1 + k3·d), from the table when there is one; −1 where no point is there."""
-    if d < 0.0:
-        return -1.0
-    if table.shape[0] > 0:
-        return table[int(d * levels + 0.5)]
-    den = 1.0 + k3 * d
-    return d / den if den > DENOMINATOR_EPS else -1.0
-
-
 @njit(**_JIT)
 def _overrun(
     samples,
@@ -326,11 +315,20 @@ def _overrun(
         b, sb = (a + 1, 1.0) if a + 1 < n and ok[a + 1] else (a - 1, -1.0)
         if b < 0 or not ok[b]:
             b = -1
-        jn, sj = (j + 1, 1.0) if j + 1 < h2 else (j - 1, -1.0)
-        r = _depth_ratio(samples[jn, a, dch], k3, table, levels) if jn >= 0 else -1.0
-        if r < 0.0 and j - 1 >= 0 and jn != j - 1:
-            jn, sj = j - 1, -1.0
-            r = _depth_ratio(samples[jn, a, dch], k3, table, levels)
+        r = -1.0
+        jn, sj = j, 1.0
+        for side in range(2):  # the next line, else the previous one
+            jn, sj = (j + 1, 1.0) if side == 0 else (j - 1, -1.0)
+            if 0 <= jn < h2:
+                dn = samples[jn, a, dch]
+                if dn >= 0.0:  # r(d) = d/(1 + k3 d), as pass 1 computes it; −1: no point
+                    if levels >= 0:
+                        r = table[int(dn * levels + 0.5)]
+                    else:
+                        den = 1.0 + k3 * dn
+                        r = dn / den if den > DENOMINATOR_EPS else -1.0
+            if r >= 0.0:
+                break
         if b >= 0 and r >= 0.0:
             xn = (xs[a] + ax[a] * r - ox) * inv_pitch - sx
             yn = (ys[jn] + ay[jn] * r - oy) * inv_pitch
@@ -350,100 +348,26 @@ def _overrun(
 _COVERED, _FREE, _RESCUED = 0, 1, 2  # a canvas texel's state during the rescue
 
 
-@njit(inline="always", **_JIT)
-def _rescue_texel(dst, dst_off, dst_n, dst_c, state, c, dch, p, vals, w0, w1, w2, e0, e1, e2):  # type: ignore[no-untyped-def]
-    """Write the blend w0·e0 + w1·e1 + w2·e2 of three lost entries (attributes first) into
-    canvas texel p, if the two passes left it uncovered and no nearer rescue is there."""
-    if state[p] == _COVERED:
-        return  # the two passes covered it
-    d = w0 * vals[e0, dch] + w1 * vals[e1, dch] + w2 * vals[e2, dch]
-    if state[p] == _RESCUED and dst[dst_off[dch] + p * dst_n[dch] + dst_c[dch]] <= d:
-        return  # a nearer rescued surface is there
-    for ch in range(c):
-        dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = (
-            w0 * vals[e0, ch] + w1 * vals[e1, ch] + w2 * vals[e2, ch]
-        )
-    dst[dst_off[c] + p * dst_n[c] + dst_c[c]] = 1.0
-    state[p] = _RESCUED
-
-
-@njit(inline="always", **_JIT)
-def _rescue_triangle(
-    flat, t0, t1, t2, c, dch, thr, shift, hc, wc, x_lo, x_hi, dst, dst_off, dst_n, dst_c, state
-):  # type: ignore[no-untyped-def]
-    """Rasterise the triangle of entries t0, t1, t2 (canvas positions at channels c, c+1)
-    into the texel centres it covers on canvas lines x_lo..x_hi−1, if its corners are
-    joined; returns whether it is a triangle of the surface at all (whatever the lines, so
-    that what is drawn does not depend on how they are shared out)."""
-    if t0 < 0 or t1 < 0 or t2 < 0:
-        return False
-    d0, d1, d2 = flat[t0, dch], flat[t1, dch], flat[t2, dch]
-    if abs(d0 - d1) > thr or abs(d1 - d2) > thr or abs(d0 - d2) > thr:
-        return False  # not joined: a gap, not one surface
-    x0, y0 = flat[t0, c], flat[t0, c + 1] - shift
-    x1, y1 = flat[t1, c], flat[t1, c + 1] - shift
-    x2, y2 = flat[t2, c], flat[t2, c + 1] - shift
-    area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
-    if area == 0.0:
-        return False
-    min_x, max_x = min(x0, x1, x2), max(x0, x1, x2)
-    min_y, max_y = min(y0, y1, y2), max(y0, y1, y2)
-    if max_x - min_x > 8.0 or max_y - min_y > 8.0:
-        return False  # a skin across a gap, not a fold
-    if max_x < x_lo - 0.5 or min_x >= x_hi - 0.5:
-        return True  # on another thread's lines
-    lo_x, hi_x = max(int(math.ceil(min_x)), x_lo), min(int(math.floor(max_x)), x_hi - 1)
-    lo_y, hi_y = max(int(math.ceil(min_y)), 0), min(int(math.floor(max_y)), hc - 1)
-    inv = 1.0 / area
-    for x in range(lo_x, hi_x + 1):
-        for y in range(lo_y, hi_y + 1):
-            w1 = ((x - x0) * (y2 - y0) - (x2 - x0) * (y - y0)) * inv
-            w2 = ((x1 - x0) * (y - y0) - (x - x0) * (y1 - y0)) * inv
-            w0 = 1.0 - w1 - w2
-            if w0 < -1e-6 or w1 < -1e-6 or w2 < -1e-6:
-                continue
-            _rescue_texel(
-                dst,
-                dst_off,
-                dst_n,
-                dst_c,
-                state,
-                c,
-                dch,
-                x * hc + y,
-                flat,
-                w0,
-                w1,
-                w2,
-                t0,
-                t1,
-                t2,
-            )
-    return True
-
-
 @njit(**_JIT)
 def _rescue(
-    lost, nlost, dch, thr, shift, hc, wc, x_lo, x_hi, dst, dst_off, dst_n, dst_c, at, state
+    lost, nlost, dch, thr, shift, hc, wc, x_lo, x_hi, dst, dst_off, dst_n, dst_c, at, state, best
 ):  # type: ignore[no-untyped-def]
     """Draw the samples pass 1 lost into the canvas texels the two passes left uncovered,
     the nearest (smallest d) winning: as the triangles of the source grid between them
     where four (or three) neighbours are lost and joined, so a folded or squeezed region
-    comes back without holes; a lost sample with no such neighbours goes to its nearest
-    texel.
+    comes back without holes; a lost sample in no such triangle goes to its nearest texel.
 
     Only canvas lines x_lo..x_hi−1 are written — pass 2's thread that wrote them calls
-    this while they are in its cache (measured: across cores the rescue took 4× as long).
-    ``lost[j]``: line j's entries (attributes…, position, target row, index along the
-    line); ``at`` (2, n) all −1 and ``state`` (a byte per canvas texel): scratch.
+    this while they are in its cache. ``lost[j]``: line j's entries (attributes…,
+    position, target row, index along the line); ``at`` (2, n) all −1, ``state`` (a byte
+    per canvas texel) and ``best`` (the depth rescued there): scratch. (One function with
+    no helpers: numba counts references on every array handed to an inlined helper, and
+    that was four fifths of the time.)
     """
     n1, w2, c3 = lost.shape
     c = c3 - 3
     flat = lost.reshape((n1 * w2, c3))  # entry m of line j is flat[j*w2 + m]
-    # Which texels are free, once, from the lines' coverage: a byte each stays in cache
-    # where the canvas does not (the test at every texel of every triangle was most of
-    # the time).
-    for p in range(x_lo * hc, x_hi * hc):
+    for p in range(x_lo * hc, x_hi * hc):  # which texels are free: a byte each, in cache
         state[p] = _COVERED if dst[dst_off[c] + p * dst_n[c] + dst_c[c]] > 0.5 else _FREE
     for m in range(nlost[0]):
         at[0, int(lost[0, m, c + 2])] = m
@@ -453,34 +377,75 @@ def _rescue(
             for m in range(nlost[j + 1]):
                 at[nxt, int(lost[j + 1, m, c + 2])] = (j + 1) * w2 + m
         for m in range(nlost[j]):
-            a = int(lost[j, m, c + 2])
             e00 = j * w2 + m
             if not (x_lo - 10.0 < flat[e00, c] < x_hi + 10.0):
                 continue  # its triangles (at most 8 texels wide) miss this thread's lines
+            a = int(lost[j, m, c + 2])
             e10 = at[cur, a + 1] if a + 1 < w2 else -1
             e01 = at[nxt, a] if j + 1 < n1 else -1
             e11 = at[nxt, a + 1] if j + 1 < n1 and a + 1 < w2 else -1
-            # The quad (a, a+1) × (j, j+1) as two triangles, or the one its lost corners make.
+            # The quad (a, a+1) × (j, j+1) as two triangles, or the one its lost corners
+            # make; then, if it is in no triangle of the surface, the sample alone.
             if e10 >= 0 and e01 >= 0:
                 t0, t1, t2, t3, t4, t5 = e00, e10, e01, e10, e11, e01
             else:
                 t0, t1, t2, t3, t4, t5 = e00, max(e10, e01), e11, -1, -1, -1
-            drew = False
-            for tri in range(2):
-                q0, q1, q2 = (t0, t1, t2) if tri == 0 else (t3, t4, t5)
-                hit = _rescue_triangle(
-                    flat, q0, q1, q2, c, dch, thr, shift, hc, wc, x_lo, x_hi,
-                    dst, dst_off, dst_n, dst_c, state,
-                )  # fmt: skip
-                drew = drew or hit
-            if not drew:
-                x = int(math.floor(flat[e00, c] + 0.5))
-                y = int(math.floor(flat[e00, c + 1] - shift + 0.5))
-                if x_lo <= x < x_hi and 0 <= y < hc:
-                    _rescue_texel(
-                        dst, dst_off, dst_n, dst_c, state, c, dch, x * hc + y,
-                        flat, 1.0, 0.0, 0.0, e00, e00, e00,
-                    )  # fmt: skip
+            surface = False
+            for shape in range(3):
+                if shape < 2:
+                    q0, q1, q2 = (t0, t1, t2) if shape == 0 else (t3, t4, t5)
+                    if q0 < 0 or q1 < 0 or q2 < 0:
+                        continue
+                    d0, d1, d2 = flat[q0, dch], flat[q1, dch], flat[q2, dch]
+                    if abs(d0 - d1) > thr or abs(d1 - d2) > thr or abs(d0 - d2) > thr:
+                        continue  # not joined: a gap, not one surface
+                    x0, y0 = flat[q0, c], flat[q0, c + 1] - shift
+                    x1, y1 = flat[q1, c], flat[q1, c + 1] - shift
+                    x2, y2 = flat[q2, c], flat[q2, c + 1] - shift
+                    area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+                    min_x, max_x = min(x0, x1, x2), max(x0, x1, x2)
+                    min_y, max_y = min(y0, y1, y2), max(y0, y1, y2)
+                    if area == 0.0 or max_x - min_x > 8.0 or max_y - min_y > 8.0:
+                        continue  # degenerate, or a skin across a gap
+                    surface = True
+                    lo_x = max(int(math.ceil(min_x)), x_lo)
+                    hi_x = min(int(math.floor(max_x)), x_hi - 1)
+                    lo_y = max(int(math.ceil(min_y)), 0)
+                    hi_y = min(int(math.floor(max_y)), hc - 1)
+                    inv = 1.0 / area
+                else:
+                    if surface:
+                        break
+                    q0 = q1 = q2 = e00
+                    x0, y0 = flat[e00, c], flat[e00, c + 1] - shift
+                    x1 = x2 = x0
+                    y1 = y2 = y0
+                    lo_x = hi_x = int(math.floor(x0 + 0.5))
+                    lo_y = hi_y = int(math.floor(y0 + 0.5))
+                    if lo_x < x_lo or lo_x >= x_hi or lo_y < 0 or lo_y >= hc:
+                        break
+                    inv = 0.0
+                for x in range(lo_x, hi_x + 1):
+                    for y in range(lo_y, hi_y + 1):
+                        w1 = ((x - x0) * (y2 - y0) - (x2 - x0) * (y - y0)) * inv
+                        w2_ = ((x1 - x0) * (y - y0) - (x - x0) * (y1 - y0)) * inv
+                        w0 = 1.0 - w1 - w2_
+                        if w0 < -1e-6 or w1 < -1e-6 or w2_ < -1e-6:
+                            continue
+                        p = x * hc + y
+                        here = state[p]
+                        if here == _COVERED:
+                            continue  # the two passes covered it
+                        d = w0 * flat[q0, dch] + w1 * flat[q1, dch] + w2_ * flat[q2, dch]
+                        if here == _RESCUED and best[p] <= d:
+                            continue  # a nearer rescued surface is there
+                        for ch in range(c):
+                            dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = (
+                                w0 * flat[q0, ch] + w1 * flat[q1, ch] + w2_ * flat[q2, ch]
+                            )
+                        dst[dst_off[c] + p * dst_n[c] + dst_c[c]] = 1.0
+                        state[p] = _RESCUED
+                        best[p] = d
         for m in range(nlost[j]):  # line j is done with: forget its entries
             at[cur, int(lost[j, m, c + 2])] = -1
 
@@ -527,10 +492,11 @@ def _pass_columns(
         if lost.shape[0] > 0:
             at = np.full((2, lost.shape[1]), -1, np.int64)
             state = np.empty(hc * wc, np.uint8)
+            best = np.empty(hc * wc, np.float32)
             x_lo, x_hi = t * wc // nt, (t + 1) * wc // nt
             _rescue(
                 lost, nlost, dch, thr, shift, hc, wc, x_lo, x_hi, dst, dst_off, dst_n, dst_c,
-                at, state,
+                at, state, best,
             )  # fmt: skip
 
 

@@ -269,3 +269,28 @@ def test_rotated_object_matches_its_rotated_mesh(tmp_path: Path) -> None:
         both = a & b
         assert np.sqrt(np.mean((relief.eye_depth[both] - mesh.eye_depth[both]) ** 2)) <= texel
         assert np.sum(c ^ b) / np.sum(c | b) > 0.1  # without the turn it is another box
+
+
+def test_the_rescue_closes_the_silhouette_and_can_be_turned_off(sphere: Path) -> None:
+    """From a corner, the sphere's faces fold over in their first pass: without the rescue
+    a crescent of the ball is missing (over 1 % of it), with it the silhouette is within
+    the 1 % target; `--no-rescue` reaches the renderer."""
+    from viewer.cli import build_parser, shading_settings
+
+    scene = load_scene(sphere)
+    cam = _cam(np.array([1.0, 1.0, 1.0]) / np.sqrt(3) * 2.25)
+    truth, _ = _analytic_sphere(cam)
+    r = Renderer(scene_ctx())
+    r.set_scene(scene)
+    t = OffscreenTarget(scene_ctx(), cam.width, cam.height)
+    try:
+        missing = {}
+        for rescue in (True, False):
+            f = render_frame(r, t, cam, LIGHT, RenderSettings(rescue=rescue), BLACK)
+            missing[rescue] = np.sum(truth & ~np.isfinite(f.eye_depth)) / np.sum(truth)
+    finally:
+        t.release()
+        r.release()
+    assert missing[False] > 0.01 and missing[True] < 0.005, missing
+    args = build_parser().parse_args(["render", str(sphere), "--out", "x.png", "--no-rescue"])
+    assert shading_settings(args)["rescue"] is False

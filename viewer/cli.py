@@ -447,6 +447,12 @@ def _peer_options(p: argparse.ArgumentParser) -> None:
         help="pre-warp every face's whole canvas, not only what the view sees (for comparison)",
     )
     p.add_argument(
+        "--no-rescue",
+        action="store_true",
+        help="objects: do not draw what the first pass of the warp loses (folds, squeezed "
+        "samples) into the holes it leaves (for comparison: silhouettes open up)",
+    )
+    p.add_argument(
         "--adaptive-grid",
         action="store_true",
         help="choose each canvas' grid from the face's on-screen size: twice as fine in "
@@ -478,6 +484,8 @@ def shading_settings(args: Any) -> dict[str, Any]:
         out["view_limited"] = False
     if getattr(args, "adaptive_grid", False):
         out["adaptive_grid"] = True
+    if getattr(args, "no_rescue", False):
+        out["rescue"] = False
     return out
 
 
@@ -697,7 +705,7 @@ def cmd_bench(args: Any) -> int:
             f"object {scene}: {o.faces} faces, pre-warp + upload {o.ms:.3f} ms median of "
             f"{args.runs} (pre-warp {o.prewarp_ms:.3f}, upload {o.upload_ms:.3f}); canvases "
             f"{o.canvas_texels} texels = {o.canvas_texels / o.texture_texels:.2f}x the three "
-            "faces' textures"
+            f"faces' textures; without the rescue of what pass 1 loses {o.no_rescue_ms:.3f} ms"
         )
         if args.json is not None:
             _write_json(args.json, o.as_json())

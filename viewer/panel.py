@@ -215,6 +215,7 @@ def _draw_relief_controls(state: ViewerState) -> None:
         )
     _, s.view_limited = imgui.checkbox("pre-warp only what the view sees", s.view_limited)
     _, s.adaptive_grid = imgui.checkbox("adaptive grid (finer close up)", s.adaptive_grid)
+    _, s.rescue = imgui.checkbox("objects: rescue what pass 1 loses", s.rescue)
     if imgui.radio_button("exact float", not s.depth_tables):
         s.depth_tables = False
     imgui.same_line()

@@ -91,6 +91,7 @@ class RenderSettings:
     offset_storage: str = "f32"  # the offset map's texture: f32, f16, u16 or u8 (STORAGES)
     view_limited: bool = True  # pre-warp only the canvas part the view frustum can see
     adaptive_grid: bool = False  # opt-in: the canvas grid from the face's on-screen size
+    rescue: bool = True  # objects: draw what the first pass loses into the holes it leaves
     march_steps: int = 32  # the peers' linear search (POM: at grazing angles)
     march_min_steps: int = 8  # POM, looking straight down
     refine_steps: int = 6  # relief mapping's binary search
@@ -433,7 +434,13 @@ class Renderer:
                 "offset" if settings.method in OFFSET_METHODS else settings.method, maps
             )
             warped.append(
-                pw.run(fw, _threshold(relief, settings), table, workspace=self._workspace)
+                pw.run(
+                    fw,
+                    _threshold(relief, settings),
+                    table,
+                    workspace=self._workspace,
+                    rescue=None if settings.rescue else False,
+                )
             )
         if settings.method == "offset-gpu":
             self.ctx.finish()  # the GPU's pre-warp is this stage's time

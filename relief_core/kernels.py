@@ -186,7 +186,8 @@ def _pass_rows(
     cut canvas holds bit for bit what the whole one holds there. The carried target
     row stays in the drawn canvas' texels (float32 rounding is not shift-invariant);
     pass 2 shifts it. The target row is carried as one more interpolated channel, and
-    pass 2 moves the sample there.
+    pass 2 moves the sample there. With a non-empty ``lost`` (objects' faces) each line's
+    samples that pass 1 lost are listed in lost[j], nlost[j] of them (``_overrun``).
     """
     h2, w2, c = samples.shape
     use_table = table.shape[0] > 0
@@ -266,9 +267,10 @@ def _overrun(
     joined,
     out,
 ):  # type: ignore[no-untyped-def]
-    """Samples of source line j that a later sample of the walk lands on or behind: where
-    the surface folds over along this axis pass 1 overwrites them, though along the other
-    axis they may go elsewhere. Only those whose surface faces the eye are kept — the warp
+    """Samples of source line j that pass 1 loses though pass 2 could need them: those a
+    later sample of the walk lands on or behind (the surface folds over along this axis),
+    and those squeezed between two integer positions while their neighbours lie apart
+    along the other axis. Only those whose surface faces the eye are kept — the warp
     keeps the orientation of the source grid there (a positive Jacobian: the eye and the
     capture direction see the same side); a sample seen from behind is hidden on a closed
     object. Each is listed in ``out`` as (attributes…, position, target row, index along

@@ -24,6 +24,7 @@ between lost neighbours, nearest first (``_rescue``). A ball's silhouettes went 
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from dataclasses import dataclass
@@ -34,6 +35,18 @@ from numba import get_num_threads, njit, prange
 from relief_core.prewarp import DENOMINATOR_EPS, Canvas, FaceWarp, line_reach, padded_positions
 
 _JIT = {"cache": True, "error_model": "numpy", "fastmath": {"contract", "arcp", "nsz"}}
+
+
+def _cached_as(fn, name: str, parallel: bool = False):  # type: ignore[no-untyped-def]
+    """``njit`` a function made by a factory under a name of its own. Numba keys its disk
+    cache by qualified name (plus closure contents, which for a closed-over dispatcher is
+    little more than its name): with a name per variant each walker and pass has its own
+    cache files, and one channel count's compiled kernel cannot be served for another's.
+    (During development a run once drew garbled `software` normal maps until the cache was
+    cleared; not reproduced since — this makes that mix-up impossible.)"""
+    fn.__qualname__ = f"{fn.__qualname__.rsplit('.', 1)[0]}.{name}"
+    fn.__name__ = name
+    return njit(parallel=parallel, **_JIT)(fn)
 
 
 def _walker(k: int):  # type: ignore[no-untyped-def]
@@ -73,7 +86,6 @@ def _walker(k: int):  # type: ignore[no-untyped-def]
             out[i, c] = vals[a, c]
         out[i, kk] = 1.0
 
-    @njit(**_JIT)
     def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv):  # type: ignore[no-untyped-def]
         """One 1-D forward warp of n samples into ``out`` (L positions × (k+1): k channels,
         coverage).
@@ -124,125 +136,15 @@ def _walker(k: int):  # type: ignore[no-untyped-def]
                 if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
                     splat(pos, vals, out, a)
 
-    return walk_line
+    return _cached_as(walk_line, f"walk_line_k{k}")
 
 
 # The channel counts the renderer warps — the offset map (u_s, v_s, d) and the software
 # method's pre-warped maps (colour or normals, + d; both + d) — each with the target row
-# in pass 1; measured −13 % on a 256² face against the one walker for any count.
+# in pass 1; measured −13 % on a 256² face against the one walker for any count. Each
+# pass picks its walker by a closure constant (``_passes``), so numba compiles only that
+# one: all of them behind a run-time branch took 40 s to compile on a fresh clone.
 _WALK3, _WALK4, _WALK5, _WALK7, _WALK8, _WALK_ANY = (_walker(k) for k in (3, 4, 5, 7, 8, 0))
-
-
-@njit(**_JIT)
-def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv):  # type: ignore[no-untyped-def]
-    """The 1-D warp of one line into ``out`` (L, k+1), by the walker made for its k."""
-    k = out.shape[1] - 1
-    if k == 3:
-        _WALK3(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv)
-    elif k == 4:
-        _WALK4(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv)
-    elif k == 5:
-        _WALK5(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv)
-    elif k == 7:
-        _WALK7(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv)
-    elif k == 8:
-        _WALK8(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv)
-    else:
-        _WALK_ANY(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv)
-
-
-@njit(parallel=True, **_JIT)
-def _pass_rows(
-    samples,
-    dch,
-    xs,
-    ys,
-    ax,
-    ay,
-    k3,
-    ox,
-    oy,
-    inv_pitch,
-    sx,
-    thr,
-    table,
-    split,
-    inter,
-    nt,
-    lost,
-    nlost,
-):  # type: ignore[no-untyped-def]
-    """Pass 1: each padded source row j → line j of the intermediate image, stored
-    line-major: inter[x, j] = (attributes…, target canvas row, coverage), so that
-    pass 2 reads each canvas column contiguously. (Writes of neighbouring rows share
-    cache lines, and each thread takes a contiguous block of rows: written this way
-    round it is faster than a transpose between the passes.) ``inter`` must arrive all
-    zero — what pass 1 does not write is uncovered — and pass 2 leaves it so, zeroing each
-    line once it has walked it, while the line is in cache: a separate clearing sweep
-    cost 5 % of the pre-warp, and the scratch is all zero from allocation on.
-
-    Positions are in texels of the drawn canvas (origin ox, oy), then shifted by the
-    whole texels sx where the view-cut canvas starts: an exact shift in float64, so a
-    cut canvas holds bit for bit what the whole one holds there. The carried target
-    row stays in the drawn canvas' texels (float32 rounding is not shift-invariant);
-    pass 2 shifts it. The target row is carried as one more interpolated channel, and
-    pass 2 moves the sample there. With a non-empty ``lost`` (objects' faces) each line's
-    samples that pass 1 lost are listed in lost[j], nlost[j] of them (``_overrun``).
-    """
-    h2, w2, c = samples.shape
-    use_table = table.shape[0] > 0
-    levels = table.shape[0] - 1
-    reverse = k3 < 0.0
-    for t in prange(nt):
-        # Scratch once per thread, not per row (an allocation per line cost ~0.1 ms).
-        pos = np.empty(w2)
-        ok = np.empty(w2, np.bool_)
-        joined = np.empty(w2, np.bool_)
-        inv = np.empty(w2)
-        vals = np.empty((w2, c + 1), np.float32)
-        for j in range(t * h2 // nt, (t + 1) * h2 // nt):
-            line = inter[:, j, :]
-            ayj = ay[j]
-            for a in range(w2):
-                d = samples[j, a, dch]
-                if d < 0.0:  # an empty texel (an object face's background): no surface
-                    good = False
-                    dr = 0.0
-                elif use_table:
-                    dr = table[int(d * levels + 0.5)]
-                    good = dr >= 0.0
-                else:
-                    den = 1.0 + k3 * d
-                    good = den > DENOMINATOR_EPS
-                    dr = d / den if good else 0.0
-                ok[a] = good
-                pos[a] = (xs[a] + ax[a] * dr - ox) * inv_pitch - sx
-                for ch in range(c):
-                    vals[a, ch] = samples[j, a, ch]
-                vals[a, c] = (ys[j] + ayj * dr - oy) * inv_pitch  # pass 2 shifts it by sy
-            walk_line(pos, ok, samples[j, :, dch], vals, line, split, reverse, thr, joined, inv)
-            if lost.shape[0] > 0:
-                nlost[j] = _overrun(
-                    samples,
-                    j,
-                    dch,
-                    xs,
-                    ys,
-                    ax,
-                    ay,
-                    k3,
-                    ox,
-                    oy,
-                    inv_pitch,
-                    sx,
-                    table,
-                    pos,
-                    ok,
-                    vals,
-                    split,
-                    joined,
-                    lost[j],
-                )
 
 
 @njit(**_JIT)
@@ -452,54 +354,175 @@ def _rescue(
             at[cur, int(lost[j, m, c + 2])] = -1
 
 
-@njit(parallel=True, **_JIT)
-def _pass_columns(
-    inter, dch, thr, split, reverse, hc, shift, dst, dst_off, dst_n, dst_c, nt, lost, nlost
-):  # type: ignore[no-untyped-def]
-    """Pass 2: each line x of the intermediate image → line x of the canvas, written as
-    it comes (line-major) into texture-ready planes: channel ch (coverage is the last)
-    of texel i of line x goes to dst[dst_off[ch] + (x*hc + i)*dst_n[ch] + dst_c[ch]].
-    The offset map, one plane of (attributes, coverage), is walked straight into place.
-    Then each thread draws into its lines what pass 1 lost (``_rescue``; ``lost`` empty:
-    nothing).
-    """
-    wc, h2, c2 = inter.shape
-    c = c2 - 2  # attributes, then target row and coverage
-    single_plane = dst_n[0] == c + 1
-    for ch in range(c + 1):
-        single_plane = single_plane and dst_n[ch] == c + 1 and dst_c[ch] == ch and dst_off[ch] == 0
-    for t in prange(nt):
-        pos = np.empty(h2)
-        ok = np.empty(h2, np.bool_)
-        joined = np.empty(h2, np.bool_)
-        inv = np.empty(h2)
-        res = np.empty((hc, c + 1), np.float32)
-        for x in range(t * wc // nt, (t + 1) * wc // nt):
-            src = inter[x]
-            for i in range(h2):
-                pos[i] = src[i, c] - shift  # float64: exact
-                ok[i] = src[i, c + 1] > 0.5
-            if single_plane:
-                out = dst[x * hc * (c + 1) : (x + 1) * hc * (c + 1)].reshape((hc, c + 1))
-            else:
-                out = res
-            out[:, :] = 0.0
-            walk_line(pos, ok, src[:, dch], src, out, split, reverse, thr, joined, inv)
-            src[:, :] = 0.0  # leave the scratch all zero for the next pass 1 (its doc says why)
-            if not single_plane:
-                for i in range(hc):
-                    p = x * hc + i
-                    for ch in range(c + 1):
-                        dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = res[i, ch]
-        if lost.shape[0] > 0:
-            at = np.full((2, lost.shape[1]), -1, np.int64)
-            state = np.empty(hc * wc, np.uint8)
-            best = np.empty(hc * wc, np.float32)
-            x_lo, x_hi = t * wc // nt, (t + 1) * wc // nt
-            _rescue(
-                lost, nlost, dch, thr, shift, hc, wc, x_lo, x_hi, dst, dst_off, dst_n, dst_c,
-                at, state, best,
-            )  # fmt: skip
+@functools.cache
+def _passes(c: int):  # type: ignore[no-untyped-def]
+    """The two passes for samples of c channels, (pass_rows, pass_columns), each calling
+    the walker for its channel count (c + 1 in pass 1: the target row rides along). The
+    counts are closure constants: numba prunes the other branches and caches the result."""
+    k1, k2 = c + 1, c
+
+    def pass_rows(
+        samples,
+        dch,
+        xs,
+        ys,
+        ax,
+        ay,
+        k3,
+        ox,
+        oy,
+        inv_pitch,
+        sx,
+        thr,
+        table,
+        split,
+        inter,
+        nt,
+        lost,
+        nlost,
+    ):  # type: ignore[no-untyped-def]
+        """Pass 1: each padded source row j → line j of the intermediate image, stored
+        line-major: inter[x, j] = (attributes…, target canvas row, coverage), so that
+        pass 2 reads each canvas column contiguously. (Writes of neighbouring rows share
+        cache lines, and each thread takes a contiguous block of rows: written this way
+        round it is faster than a transpose between the passes.) ``inter`` must arrive all
+        zero — what pass 1 does not write is uncovered — and pass 2 leaves it so, zeroing each
+        line once it has walked it, while the line is in cache: a separate clearing sweep
+        cost 5 % of the pre-warp, and the scratch is all zero from allocation on.
+
+        Positions are in texels of the drawn canvas (origin ox, oy), then shifted by the
+        whole texels sx where the view-cut canvas starts: an exact shift in float64, so a
+        cut canvas holds bit for bit what the whole one holds there. The carried target
+        row stays in the drawn canvas' texels (float32 rounding is not shift-invariant);
+        pass 2 shifts it. The target row is carried as one more interpolated channel, and
+        pass 2 moves the sample there. With a non-empty ``lost`` (objects' faces) each line's
+        samples that pass 1 lost are listed in lost[j], nlost[j] of them (``_overrun``).
+        """
+        h2, w2, c = samples.shape
+        use_table = table.shape[0] > 0
+        levels = table.shape[0] - 1
+        reverse = k3 < 0.0
+        for t in prange(nt):
+            # Scratch once per thread, not per row (an allocation per line cost ~0.1 ms).
+            pos = np.empty(w2)
+            ok = np.empty(w2, np.bool_)
+            joined = np.empty(w2, np.bool_)
+            inv = np.empty(w2)
+            vals = np.empty((w2, c + 1), np.float32)
+            for j in range(t * h2 // nt, (t + 1) * h2 // nt):
+                line = inter[:, j, :]
+                ayj = ay[j]
+                for a in range(w2):
+                    d = samples[j, a, dch]
+                    if d < 0.0:  # an empty texel (an object face's background): no surface
+                        good = False
+                        dr = 0.0
+                    elif use_table:
+                        dr = table[int(d * levels + 0.5)]
+                        good = dr >= 0.0
+                    else:
+                        den = 1.0 + k3 * d
+                        good = den > DENOMINATOR_EPS
+                        dr = d / den if good else 0.0
+                    ok[a] = good
+                    pos[a] = (xs[a] + ax[a] * dr - ox) * inv_pitch - sx
+                    for ch in range(c):
+                        vals[a, ch] = samples[j, a, ch]
+                    vals[a, c] = (ys[j] + ayj * dr - oy) * inv_pitch  # pass 2 shifts it by sy
+                args1 = (pos, ok, samples[j, :, dch], vals, line, split, reverse, thr, joined, inv)
+                if k1 == 4:
+                    _WALK4(*args1)
+                elif k1 == 5:
+                    _WALK5(*args1)
+                elif k1 == 8:
+                    _WALK8(*args1)
+                else:
+                    _WALK_ANY(*args1)
+                if lost.shape[0] > 0:
+                    nlost[j] = _overrun(
+                        samples,
+                        j,
+                        dch,
+                        xs,
+                        ys,
+                        ax,
+                        ay,
+                        k3,
+                        ox,
+                        oy,
+                        inv_pitch,
+                        sx,
+                        table,
+                        pos,
+                        ok,
+                        vals,
+                        split,
+                        joined,
+                        lost[j],
+                    )
+
+    def pass_columns(
+        inter, dch, thr, split, reverse, hc, shift, dst, dst_off, dst_n, dst_c, nt, lost, nlost
+    ):  # type: ignore[no-untyped-def]
+        """Pass 2: each line x of the intermediate image → line x of the canvas, written as
+        it comes (line-major) into texture-ready planes: channel ch (coverage is the last)
+        of texel i of line x goes to dst[dst_off[ch] + (x*hc + i)*dst_n[ch] + dst_c[ch]].
+        The offset map, one plane of (attributes, coverage), is walked straight into place.
+        Then each thread draws into its lines what pass 1 lost (``_rescue``; ``lost`` empty:
+        nothing).
+        """
+        wc, h2, c2 = inter.shape
+        c = c2 - 2  # attributes, then target row and coverage
+        single_plane = dst_n[0] == c + 1
+        for ch in range(c + 1):
+            single_plane = (
+                single_plane and dst_n[ch] == c + 1 and dst_c[ch] == ch and dst_off[ch] == 0
+            )
+        for t in prange(nt):
+            pos = np.empty(h2)
+            ok = np.empty(h2, np.bool_)
+            joined = np.empty(h2, np.bool_)
+            inv = np.empty(h2)
+            res = np.empty((hc, c + 1), np.float32)
+            for x in range(t * wc // nt, (t + 1) * wc // nt):
+                src = inter[x]
+                for i in range(h2):
+                    pos[i] = src[i, c] - shift  # float64: exact
+                    ok[i] = src[i, c + 1] > 0.5
+                if single_plane:
+                    out = dst[x * hc * (c + 1) : (x + 1) * hc * (c + 1)].reshape((hc, c + 1))
+                else:
+                    out = res
+                out[:, :] = 0.0
+                args2 = (pos, ok, src[:, dch], src, out, split, reverse, thr, joined, inv)
+                if k2 == 3:
+                    _WALK3(*args2)
+                elif k2 == 4:
+                    _WALK4(*args2)
+                elif k2 == 7:
+                    _WALK7(*args2)
+                else:
+                    _WALK_ANY(*args2)
+                src[:, :] = 0.0  # leave the scratch all zero for the next pass 1 (its doc says why)
+                if not single_plane:
+                    for i in range(hc):
+                        p = x * hc + i
+                        for ch in range(c + 1):
+                            dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = res[i, ch]
+            if lost.shape[0] > 0:
+                at = np.full((2, lost.shape[1]), -1, np.int64)
+                state = np.empty(hc * wc, np.uint8)
+                best = np.empty(hc * wc, np.float32)
+                x_lo, x_hi = t * wc // nt, (t + 1) * wc // nt
+                _rescue(
+                    lost, nlost, dch, thr, shift, hc, wc, x_lo, x_hi, dst, dst_off, dst_n, dst_c,
+                    at, state, best,
+                )  # fmt: skip
+
+    return (
+        _cached_as(pass_rows, f"pass_rows_c{c}", parallel=True),
+        _cached_as(pass_columns, f"pass_columns_c{c}", parallel=True),
+    )
 
 
 COVERAGE = -1  # in a plane layout: the coverage channel
@@ -699,7 +722,8 @@ class Prewarper:
         else:
             lost = np.empty((0, 1, c + 3), np.float32)
             nlost = np.zeros(1, np.int64)
-        _pass_rows(
+        pass_rows, pass_columns = _passes(c)
+        pass_rows(
             samples,
             self.dch,
             first[0],
@@ -719,7 +743,7 @@ class Prewarper:
             lost,
             nlost,
         )
-        _pass_columns(
+        pass_columns(
             inter,
             self.dch,
             thr,

@@ -282,3 +282,44 @@ def test_the_rescue_draws_what_pass_1_lost(eye) -> None:  # type: ignore[no-unty
     d_truth = bilinear_depth(rel.depth, np.where(new, s, 0.5), np.where(new, t, 0.5), rel.mask)
     err = np.abs(d - d_truth)[new]
     assert err.max() < 0.1 and np.median(err) <= 2.0 / n, (err.max(), np.median(err))
+
+
+_WARP_IN_A_FRESH_PROCESS = """
+import sys
+import numpy as np
+sys.path.insert(0, "tests")
+from conftest import bumpy_depth, make_relief
+from relief_core.kernels import COVERAGE, Prewarper, edge_padded
+from relief_core.kernels_ref import two_pass_reference
+from relief_core.prewarp import face_warp
+rel = make_relief(bumpy_depth(37, 29))
+fw = face_warp(rel, np.array([0.4, -2.5, 1.5]))
+c = int(sys.argv[1])
+rng = np.random.default_rng(c)
+data = np.concatenate([rng.random((29, 37, c - 1)), rel.depth[:, :, None]], 2)
+samples = edge_padded(data.astype(np.float32))
+out = Prewarper(samples, c - 1, [list(range(c)) + [COVERAGE]]).run(fw, np.inf, order="rows")
+ref = two_pass_reference(samples, c - 1, fw, np.inf, None, "rows")
+print(float(np.abs(out.plane(0) - ref).max()))
+"""
+
+
+def test_cached_kernels_for_other_channel_counts_are_not_mixed_up(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Kernels compiled in one process and loaded from numba's disk cache by another must
+    be the ones for that channel count: a process warps 4 channels, a second — sharing the
+    cache directory — 7, each checked against the numpy reference."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    for c in (4, 7):
+        r = subprocess.run(
+            [sys.executable, "-c", _WARP_IN_A_FRESH_PROCESS, str(c)],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=600,
+        )
+        assert r.returncode == 0, r.stderr[-2000:]
+        assert float(r.stdout.strip().splitlines()[-1]) <= 1e-5, (c, r.stdout)

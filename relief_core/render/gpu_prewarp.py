@@ -2,7 +2,7 @@
 
 The paper's conclusion hoped for this and could not (no floating point on the GeForce3).
 Pass 1 walks every padded source line in one invocation, pass 2 every canvas line, with
-the CPU kernel's walker (``prewarp_walk.glsl`` is ``kernels.walk_line``), its interpolation
+the CPU kernel's walker (``prewarp_walk.glsl`` is ``kernels._walker``'s), its interpolation
 and threshold, and writes the offset map straight into the texture the fragment shader
 reads: nothing is uploaded. Positions are float32 here (float64 on the CPU), which the
 tests bound at 1e-3 texel.

@@ -141,7 +141,7 @@ def _walker(k: int):  # type: ignore[no-untyped-def]
 
 # The channel counts the renderer warps — the offset map (u_s, v_s, d) and the software
 # method's pre-warped maps (colour or normals, + d; both + d) — each with the target row
-# in pass 1; measured −13 % on a 256² face against the one walker for any count. Each
+# in pass 1; with pass 2 writing straight into place, 1.20 → 1.04 ms on a 256² face. Each
 # pass picks its walker by a closure constant (``_passes``), so numba compiles only that
 # one: all of them behind a run-time branch took 40 s to compile on a fresh clone.
 _WALK3, _WALK4, _WALK5, _WALK7, _WALK8, _WALK_ANY = (_walker(k) for k in (3, 4, 5, 7, 8, 0))

@@ -395,10 +395,13 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
         cut canvas holds bit for bit what the whole one holds there. The carried target
         row stays in the drawn canvas' texels (float32 rounding is not shift-invariant);
         pass 2 shifts it. The target row is carried as one more interpolated channel, and
-        pass 2 moves the sample there. With a non-empty ``lost`` (objects' faces) each line's
+        pass 2 moves the sample there: ``samples`` has one channel more than the attributes,
+        which this pass fills, and each row is walked in place. With a non-empty ``lost``
+        (objects' faces) each line's
         samples that pass 1 lost are listed in lost[j], nlost[j] of them (``_overrun``).
         """
-        h2, w2, c = samples.shape
+        h2, w2, c1 = samples.shape
+        c = c1 - 1  # the last channel: a slot for the target row, written here
         use_table = table.shape[0] > 0
         levels = table.shape[0] - 1
         reverse = k3 < 0.0
@@ -408,9 +411,9 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
             ok = np.empty(w2, np.bool_)
             joined = np.empty(w2, np.bool_)
             inv = np.empty(w2)
-            vals = np.empty((w2, c + 1), np.float32)
             for j in range(t * h2 // nt, (t + 1) * h2 // nt):
                 line = inter[:, j, :]
+                vals = samples[j]
                 ayj = ay[j]
                 for a in range(w2):
                     d = samples[j, a, dch]
@@ -426,9 +429,7 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                         dr = d / den if good else 0.0
                     ok[a] = good
                     pos[a] = (xs[a] + ax[a] * dr - ox) * inv_pitch - sx
-                    for ch in range(c):
-                        vals[a, ch] = samples[j, a, ch]
-                    vals[a, c] = (ys[j] + ayj * dr - oy) * inv_pitch  # pass 2 shifts it by sy
+                    samples[j, a, c] = (ys[j] + ayj * dr - oy) * inv_pitch  # pass 2 shifts it
                 args1 = (pos, ok, samples[j, :, dch], vals, line, split, reverse, thr, joined, inv)
                 if k1 == 4:
                     _WALK4(*args1)
@@ -604,7 +605,11 @@ class Prewarper:
             rows = cols = np.array([0])
         self._rows = slice(int(rows[0]), int(rows[-1]) + 1)
         self._cols = slice(int(cols[0]), int(cols[-1]) + 1)
-        self.samples = np.ascontiguousarray(padded[self._rows, self._cols], dtype=np.float32)
+        cropped = padded[self._rows, self._cols]
+        # One more channel: pass 1 writes each sample's target row there and walks the line
+        # as it is (no copy of its attributes per frame).
+        self.samples = np.empty((*cropped.shape[:2], self.channels + 1), np.float32)
+        self.samples[:, :, : self.channels] = cropped
         dv = np.where(valid[self._rows, self._cols], self.samples[:, :, dch], np.nan)
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # lines without a sample

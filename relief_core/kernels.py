@@ -147,6 +147,18 @@ def _walker(k: int):  # type: ignore[no-untyped-def]
 _WALK3, _WALK4, _WALK5, _WALK7, _WALK8, _WALK_ANY = (_walker(k) for k in (3, 4, 5, 7, 8, 0))
 
 
+@njit(inline="always", **_JIT)
+def _depth_ratio(d, k3, table, levels):  # type: ignore[no-untyped-def]
+    """r(d) = d/(1 + k3·d) — from the quantised-depth table when there is one (levels ≥ 0)
+    — by which a sample at depth d moves; −1 where there is no point."""
+    if d < 0.0:
+        return -1.0  # an empty texel (an object face's background): no surface
+    if levels >= 0:
+        return table[int(d * levels + 0.5)]
+    den = 1.0 + k3 * d
+    return d / den if den > DENOMINATOR_EPS else -1.0
+
+
 @njit(**_JIT)
 def _overrun(
     samples,
@@ -224,13 +236,7 @@ def _overrun(
         for side in range(2):  # the next line, else the previous one
             jn, sj = (j + 1, 1.0) if side == 0 else (j - 1, -1.0)
             if 0 <= jn < h2:
-                dn = samples[jn, a, dch]
-                if dn >= 0.0:  # r(d) = d/(1 + k3 d), as pass 1 computes it; −1: no point
-                    if levels >= 0:
-                        r = table[int(dn * levels + 0.5)]
-                    else:
-                        den = 1.0 + k3 * dn
-                        r = dn / den if den > DENOMINATOR_EPS else -1.0
+                r = _depth_ratio(samples[jn, a, dch], k3, table, levels)
             if r >= 0.0:
                 break
         if b >= 0 and r >= 0.0:
@@ -402,8 +408,7 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
         """
         h2, w2, c1 = samples.shape
         c = c1 - 1  # the last channel: a slot for the target row, written here
-        use_table = table.shape[0] > 0
-        levels = table.shape[0] - 1
+        levels = table.shape[0] - 1  # −1: no table (see _depth_ratio)
         reverse = k3 < 0.0
         for t in prange(nt):
             # Scratch once per thread, not per row (an allocation per line cost ~0.1 ms).
@@ -416,17 +421,9 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                 vals = samples[j]
                 ayj = ay[j]
                 for a in range(w2):
-                    d = samples[j, a, dch]
-                    if d < 0.0:  # an empty texel (an object face's background): no surface
-                        good = False
-                        dr = 0.0
-                    elif use_table:
-                        dr = table[int(d * levels + 0.5)]
-                        good = dr >= 0.0
-                    else:
-                        den = 1.0 + k3 * d
-                        good = den > DENOMINATOR_EPS
-                        dr = d / den if good else 0.0
+                    dr = _depth_ratio(samples[j, a, dch], k3, table, levels)
+                    good = dr >= 0.0
+                    dr = max(dr, 0.0)
                     ok[a] = good
                     pos[a] = (xs[a] + ax[a] * dr - ox) * inv_pitch - sx
                     samples[j, a, c] = (ys[j] + ayj * dr - oy) * inv_pitch  # pass 2 shifts it

@@ -130,6 +130,21 @@ def raycast(
     )
 
 
+def canvas_position(
+    fw: FaceWarp, size: tuple[int, int], x: np.ndarray, y: np.ndarray, d: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the surface point at source texel position (x, y) (texel centres at integers)
+    and depth d lands on the canvas, in canvas texels: equations 1–2 in displacement form,
+    float64. ``size``: the relief's (width, height) in texels."""
+    w, h = size
+    k3 = fw.k3
+    dr = d / (1.0 + k3 * d)
+    ax = w * fw.coeffs.k1 - k3 * (x + 0.5)
+    ay = h * (k3 - fw.coeffs.k2) - k3 * (y + 0.5)
+    cv = fw.canvas
+    return (x + ax * dr - cv.ox) / cv.pitch, (y + ay * dr - cv.oy) / cv.pitch
+
+
 def zbuffer_splat(
     relief: Relief, fw: FaceWarp, supersample: int = 8, footprint: float = 0.2, nearest: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -151,13 +166,8 @@ def zbuffer_splat(
     d = bilinear_depth(relief.depth, s, t, relief.mask)
     present = np.isfinite(d)  # no surface where the mask says so
     d = np.where(present, d, 0.0)
-    k3 = fw.k3
-    dr = d / (1.0 + k3 * d)
-    ax = w * fw.coeffs.k1 - k3 * (x + 0.5)
-    ay = h * (k3 - fw.coeffs.k2) - k3 * (y + 0.5)
     cv = fw.canvas
-    fx = (x + ax * dr - cv.ox) / cv.pitch
-    fy = (y + ay * dr - cv.oy) / cv.pitch
+    fx, fy = canvas_position(fw, (w, h), x, y, d)
     col = np.floor(fx + 0.5).astype(np.int64)
     row = np.floor(fy + 0.5).astype(np.int64)
     near = np.maximum(np.abs(fx - col), np.abs(fy - row)) <= footprint

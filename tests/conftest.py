@@ -69,6 +69,17 @@ def bumpy_depth(w: int, h: int, spikes: bool = False) -> np.ndarray:
     return np.clip(d, 0.0, 1.0).astype(np.float32)
 
 
+def dilate(m: np.ndarray, r: int) -> np.ndarray:
+    """A boolean image grown by r pixels in every direction (a (2r+1)² square), no wrap."""
+    h, w = m.shape
+    padded = np.pad(m, r)
+    out = np.zeros_like(m)
+    for dy in range(2 * r + 1):
+        for dx in range(2 * r + 1):
+            out |= padded[dy : dy + h, dx : dx + w]
+    return out
+
+
 def need_tool(tool: str) -> None:
     """Skip without a tool outside CI; in CI (.ci/run installs it) its absence fails."""
     if shutil.which(tool) is None:

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import bumpy_depth, make_relief
+from conftest import bumpy_depth, dilate, make_relief
 
 from relief_core.kernels import COVERAGE, Prewarper, edge_padded, offset_samples
 from relief_core.kernels_ref import two_pass_reference
 from relief_core.prewarp import depth_table, face_warp
-from relief_core.reference import bilinear_depth, zbuffer_splat
+from relief_core.reference import bilinear_depth, canvas_position, zbuffer_splat
 
 OFFSET = [[0, 1, 2, COVERAGE]]
 
@@ -237,16 +237,6 @@ def _hemisphere_face(n: int = 128):  # type: ignore[no-untyped-def]
     return rel
 
 
-def _dilated(m: np.ndarray) -> np.ndarray:
-    out = m.copy()
-    out[1:] |= m[:-1]
-    out[:-1] |= m[1:]
-    wide = out.copy()
-    wide[:, 1:] |= out[:, :-1]
-    wide[:, :-1] |= out[:, 1:]
-    return wide
-
-
 @pytest.mark.parametrize("eye", [(1.3, 1.3, 1.3), (0.0, -1.6, 1.6), (1.2, 0.3, 0.9)])
 def test_the_rescue_draws_what_pass_1_lost(eye) -> None:  # type: ignore[no-untyped-def]
     """Oblique views of a ball's face, where the ball's side folds over and squeezes in
@@ -267,15 +257,12 @@ def test_the_rescue_draws_what_pass_1_lost(eye) -> None:  # type: ignore[no-unty
     miss0, miss = np.mean(truth[truth] & ~got0[truth]), np.mean(~got[truth])
     assert miss0 >= 0.05, miss0  # the case is hard for the two passes
     assert miss <= 0.8 * miss0, (miss0, miss)
-    assert not np.any(got & ~_dilated(truth))
+    assert not np.any(got & ~dilate(truth, 1))
     assert np.array_equal(out[got0], plain[got0])  # what the two passes drew is kept
     new = got & ~got0 & truth
     assert new.sum() >= 200
     x, y, d = out[..., 0] * n - 0.5, out[..., 1] * n - 0.5, out[..., 2]
-    k3 = fw.k3
-    r = d / (1 + k3 * d)
-    fx = (x + (n * fw.coeffs.k1 - k3 * (x + 0.5)) * r - fw.canvas.ox) / fw.canvas.pitch
-    fy = (y + (n * (k3 - fw.coeffs.k2) - k3 * (y + 0.5)) * r - fw.canvas.oy) / fw.canvas.pitch
+    fx, fy = canvas_position(fw, rel.size, x, y, d.astype(float))
     rows, cols = np.mgrid[0 : fx.shape[0], 0 : fx.shape[1]]
     assert np.hypot(fx - cols, fy - rows)[new].max() <= 0.75
     s, t = (src[..., 0] + 0.5) / n, 1.0 - (src[..., 1] + 0.5) / n
@@ -288,7 +275,7 @@ _WARP_IN_A_FRESH_PROCESS = """
 import sys
 import numpy as np
 sys.path.insert(0, "tests")
-from conftest import bumpy_depth, make_relief
+from conftest import bumpy_depth, dilate, make_relief
 from relief_core.kernels import COVERAGE, Prewarper, edge_padded
 from relief_core.kernels_ref import two_pass_reference
 from relief_core.prewarp import face_warp

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from conftest import dilate
 
 from relief_core.bake import bake
 from relief_core.camera import make_camera
@@ -154,17 +155,9 @@ def test_object_half_sunk_into_a_polygon_floor(sphere: Path, tmp_path: Path) -> 
         curve_a = _intersection_curve(sa, a.eye_depth)
         curve_b = _intersection_curve(sb, b.eye_depth)
         assert curve_b.sum() > 50
-        near = _dilate(curve_b, 1)
+        near = dilate(curve_b, 1)
         assert np.mean(near[curve_a]) >= 0.97
-        assert np.mean(_dilate(curve_a, 1)[curve_b]) >= 0.97
-
-
-def _dilate(m: np.ndarray, r: int) -> np.ndarray:
-    out = m.copy()
-    for dy in range(-r, r + 1):
-        for dx in range(-r, r + 1):
-            out |= np.roll(m, (dy, dx), axis=(0, 1))
-    return out
+        assert np.mean(dilate(curve_a, 1)[curve_b]) >= 0.97
 
 
 def _intersection_curve(obj: np.ndarray, depth: np.ndarray) -> np.ndarray:

@@ -638,6 +638,8 @@ def _view_limited(fw: FaceWarp, relief: Relief, camera: Camera) -> FaceWarp | No
     if box is None:
         return fw
     canvas = clip_canvas(fw.canvas, box)
+    if canvas == fw.canvas:
+        return fw  # the view sees all of it: no cut, so no search for the lines it needs
     return None if canvas is None else dataclasses.replace(fw, canvas=canvas, drawn=fw.canvas)
 
 

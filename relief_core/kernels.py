@@ -17,9 +17,9 @@ every silhouette — it loses samples that pass 2 would have moved apart: those 
 sample of the walk lands on (a fold) and those squeezed between two integer positions
 while their neighbours lie apart along the other axis (Catmull and Smith's bottleneck).
 Such a sample, if its surface faces the eye, is listed (``_overrun``) and drawn after
-pass 2 into the texels the two passes left uncovered, as the triangles of the source grid
-between lost neighbours, nearest first (``_rescue``). A ball's silhouettes went from
-0.9–2.1 % to 0.7–0.9 % mismatch; the tests check it against a z-buffered splat.
+pass 2 at its nearest texel where the two passes left that uncovered, nearest first
+(``_rescue``). A ball's silhouettes went from 0.9–2.1 % to 0.7–0.9 % mismatch; the tests
+check it against a z-buffered splat.
 """
 
 from __future__ import annotations
@@ -179,6 +179,8 @@ def _overrun(
     vals,
     split,
     joined,
+    first,
+    end,
     out,
 ):  # type: ignore[no-untyped-def]
     """Samples of source line j that pass 1 loses though pass 2 could need them: those a
@@ -187,18 +189,19 @@ def _overrun(
     along the other axis. Only those whose surface faces the eye are kept — the warp
     keeps the orientation of the source grid there (a positive Jacobian: the eye and the
     capture direction see the same side); a sample seen from behind is hidden on a closed
-    object. Each is listed in ``out`` as (attributes…, position, target row, index along
-    the line); returns how many."""
-    n = pos.shape[0]
+    object. Each is listed in ``out`` as (attributes…, position, target row); returns how
+    many. Only the line's span [first, end) was walked: outside it
+    ``pos``, ``ok`` and ``joined`` hold another line's values."""
     c = vals.shape[1]
     h2 = samples.shape[0]
     levels = table.shape[0] - 1
     m = 0
     extreme_lo = math.inf  # left sheet, walked 0 → split−1: later = higher index
     extreme_hi = -math.inf  # right sheet, walked n−1 → split: later = lower index
-    for step in range(n):
+    split = min(max(split, first), end)
+    for step in range(first, end):
         left = step < split
-        a = split - 1 - step if left else step
+        a = split - 1 - (step - first) if left else step
         if not ok[a]:
             continue
         overrun = extreme_lo <= pos[a] if left else extreme_hi >= pos[a]
@@ -210,7 +213,7 @@ def _overrun(
         # to a neighbour, so pass 1 writes nothing of it (Catmull and Smith's bottleneck:
         # it can be needed where pass 2 stretches the line out again).
         unrepresented = False
-        jl, jr = a > 0 and joined[a - 1], joined[a]
+        jl, jr = a > first and joined[a - 1], joined[a]
         if jl or jr:
             lo = 0.5 * (pos[a - 1] + pos[a]) if jl else pos[a]
             hi = 0.5 * (pos[a] + pos[a + 1]) if jr else pos[a]
@@ -228,8 +231,8 @@ def _overrun(
             continue
         # The warped grid's orientation at sample a, from a neighbour along the line and
         # one across it (recomputed: the next line is another thread's).
-        b, sb = (a + 1, 1.0) if a + 1 < n and ok[a + 1] else (a - 1, -1.0)
-        if b < 0 or not ok[b]:
+        b, sb = (a + 1, 1.0) if a + 1 < end and ok[a + 1] else (a - 1, -1.0)
+        if b < first or not ok[b]:
             b = -1
         r = -1.0
         jn, sj = j, 1.0
@@ -250,114 +253,73 @@ def _overrun(
             out[m, ch] = vals[a, ch]
         out[m, c - 1] = pos[a]
         out[m, c] = vals[a, c - 1]
-        out[m, c + 1] = a
         m += 1
     return m
 
 
-_COVERED, _FREE, _RESCUED = 0, 1, 2  # a canvas texel's state during the rescue
-
-
 @njit(**_JIT)
 def _rescue(
-    lost, nlost, dch, thr, shift, hc, wc, x_lo, x_hi, dst, dst_off, dst_n, dst_c, at, state, best
+    lost, nlost, dch, shift, hc, x_lo, x_hi, dst, dst_off, dst_n, dst_c, best, stamp, frame
 ):  # type: ignore[no-untyped-def]
-    """Draw the samples pass 1 lost into the canvas texels the two passes left uncovered,
-    the nearest (smallest d) winning: as the triangles of the source grid between them
-    where four (or three) neighbours are lost and joined, so a folded or squeezed region
-    comes back without holes; a lost sample in no such triangle goes to its nearest texel.
+    """Draw the samples pass 1 lost, each at its nearest canvas texel, where the two passes
+    left the texel uncovered; the nearest (smallest d) wins among them.
 
-    Only canvas lines x_lo..x_hi−1 are written — pass 2's thread that wrote them calls
-    this while they are in its cache. ``lost[j]``: line j's entries (attributes…,
-    position, target row, index along the line); ``at`` (2, n) all −1, ``state`` (a byte
-    per canvas texel) and ``best`` (the depth rescued there): scratch. (One function with
-    no helpers: numba counts references on every array handed to an inlined helper, and
-    that was four fifths of the time.)
+    Only canvas lines x_lo..x_hi−1 are written: one thread's block (``_rescue_lines``).
+    ``lost[j]``: line j's entries (attributes…, position, target row). ``best`` holds the
+    depth rescued at a texel where ``stamp`` equals ``frame`` (a number new for each run, so
+    neither needs clearing). (Drawing the source grid's triangles between lost neighbours
+    instead filled 1–4 % more texels on the blob's faces, and on the ball the same
+    silhouettes within 0.1 %, at 3.5 times the cost: 60 % of an object face's
+    two passes.)
     """
-    n1, w2, c3 = lost.shape
-    c = c3 - 3
-    flat = lost.reshape((n1 * w2, c3))  # entry m of line j is flat[j*w2 + m]
-    for p in range(x_lo * hc, x_hi * hc):  # which texels are free: a byte each, in cache
-        state[p] = _COVERED if dst[dst_off[c] + p * dst_n[c] + dst_c[c]] > 0.5 else _FREE
-    for m in range(nlost[0]):
-        at[0, int(lost[0, m, c + 2])] = m
-    for j in range(n1):
-        cur, nxt = j % 2, (j + 1) % 2
-        if j + 1 < n1:
-            for m in range(nlost[j + 1]):
-                at[nxt, int(lost[j + 1, m, c + 2])] = (j + 1) * w2 + m
+    c = lost.shape[2] - 2
+    for j in range(lost.shape[0]):
         for m in range(nlost[j]):
-            e00 = j * w2 + m
-            if not (x_lo - 10.0 < flat[e00, c] < x_hi + 10.0):
-                continue  # its triangles (at most 8 texels wide) miss this thread's lines
-            a = int(lost[j, m, c + 2])
-            e10 = at[cur, a + 1] if a + 1 < w2 else -1
-            e01 = at[nxt, a] if j + 1 < n1 else -1
-            e11 = at[nxt, a + 1] if j + 1 < n1 and a + 1 < w2 else -1
-            # The quad (a, a+1) × (j, j+1) as two triangles, or the one its lost corners
-            # make; then, if it is in no triangle of the surface, the sample alone.
-            if e10 >= 0 and e01 >= 0:
-                t0, t1, t2, t3, t4, t5 = e00, e10, e01, e10, e11, e01
-            else:
-                t0, t1, t2, t3, t4, t5 = e00, max(e10, e01), e11, -1, -1, -1
-            surface = False
-            for shape in range(3):
-                if shape < 2:
-                    q0, q1, q2 = (t0, t1, t2) if shape == 0 else (t3, t4, t5)
-                    if q0 < 0 or q1 < 0 or q2 < 0:
-                        continue
-                    d0, d1, d2 = flat[q0, dch], flat[q1, dch], flat[q2, dch]
-                    if abs(d0 - d1) > thr or abs(d1 - d2) > thr or abs(d0 - d2) > thr:
-                        continue  # not joined: a gap, not one surface
-                    x0, y0 = flat[q0, c], flat[q0, c + 1] - shift
-                    x1, y1 = flat[q1, c], flat[q1, c + 1] - shift
-                    x2, y2 = flat[q2, c], flat[q2, c + 1] - shift
-                    area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
-                    min_x, max_x = min(x0, x1, x2), max(x0, x1, x2)
-                    min_y, max_y = min(y0, y1, y2), max(y0, y1, y2)
-                    if area == 0.0 or max_x - min_x > 8.0 or max_y - min_y > 8.0:
-                        continue  # degenerate, or a skin across a gap
-                    surface = True
-                    lo_x = max(int(math.ceil(min_x)), x_lo)
-                    hi_x = min(int(math.floor(max_x)), x_hi - 1)
-                    lo_y = max(int(math.ceil(min_y)), 0)
-                    hi_y = min(int(math.floor(max_y)), hc - 1)
-                    inv = 1.0 / area
-                else:
-                    if surface:
-                        break
-                    q0 = q1 = q2 = e00
-                    x0, y0 = flat[e00, c], flat[e00, c + 1] - shift
-                    x1 = x2 = x0
-                    y1 = y2 = y0
-                    lo_x = hi_x = int(math.floor(x0 + 0.5))
-                    lo_y = hi_y = int(math.floor(y0 + 0.5))
-                    if lo_x < x_lo or lo_x >= x_hi or lo_y < 0 or lo_y >= hc:
-                        break
-                    inv = 0.0
-                for x in range(lo_x, hi_x + 1):
-                    for y in range(lo_y, hi_y + 1):
-                        w1 = ((x - x0) * (y2 - y0) - (x2 - x0) * (y - y0)) * inv
-                        w2_ = ((x1 - x0) * (y - y0) - (x - x0) * (y1 - y0)) * inv
-                        w0 = 1.0 - w1 - w2_
-                        if w0 < -1e-6 or w1 < -1e-6 or w2_ < -1e-6:
-                            continue
-                        p = x * hc + y
-                        here = state[p]
-                        if here == _COVERED:
-                            continue  # the two passes covered it
-                        d = w0 * flat[q0, dch] + w1 * flat[q1, dch] + w2_ * flat[q2, dch]
-                        if here == _RESCUED and best[p] <= d:
-                            continue  # a nearer rescued surface is there
-                        for ch in range(c):
-                            dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = (
-                                w0 * flat[q0, ch] + w1 * flat[q1, ch] + w2_ * flat[q2, ch]
-                            )
-                        dst[dst_off[c] + p * dst_n[c] + dst_c[c]] = 1.0
-                        state[p] = _RESCUED
-                        best[p] = d
-        for m in range(nlost[j]):  # line j is done with: forget its entries
-            at[cur, int(lost[j, m, c + 2])] = -1
+            x = int(math.floor(lost[j, m, c] + 0.5))
+            y = int(math.floor(lost[j, m, c + 1] - shift + 0.5))
+            if x < x_lo or x >= x_hi or y < 0 or y >= hc:
+                continue
+            p = x * hc + y
+            rescued = stamp[p] == frame
+            if not rescued and dst[dst_off[c] + p * dst_n[c] + dst_c[c]] > 0.5:
+                continue  # the two passes covered it
+            d = lost[j, m, dch]
+            if rescued and best[p] <= d:
+                continue  # a nearer lost sample is there
+            for ch in range(c):
+                dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = lost[j, m, ch]
+            dst[dst_off[c] + p * dst_n[c] + dst_c[c]] = 1.0
+            stamp[p] = frame
+            best[p] = d
+
+
+@njit(parallel=True, **_JIT)
+def _rescue_lines(
+    lost, nlost, dch, shift, hc, wc, dst, dst_off, dst_n, dst_c, best, stamp, frame, nt
+):  # type: ignore[no-untyped-def]
+    """After pass 2: draw what pass 1 lost (``_rescue``), the canvas lines cut into nt
+    contiguous blocks holding equal numbers of lost samples, one per thread. (Cut evenly by
+    lines instead, one thread drew nearly all: the samples a fold loses lie on one side.)"""
+    c = lost.shape[2] - 2
+    per_line = np.zeros(wc, np.int64)
+    total = 0
+    for j in range(lost.shape[0]):
+        for m in range(nlost[j]):
+            per_line[min(max(int(math.floor(lost[j, m, c] + 0.5)), 0), wc - 1)] += 1
+            total += 1
+    cuts = np.empty(nt + 1, np.int64)
+    cuts[0], cuts[nt] = 0, wc
+    x, seen = 0, 0
+    for t in range(1, nt):
+        while x < wc and seen + per_line[x] <= t * total // nt:
+            seen += per_line[x]
+            x += 1
+        cuts[t] = x
+    for t in prange(nt):
+        _rescue(
+            lost, nlost, dch, shift, hc, cuts[t], cuts[t + 1], dst, dst_off, dst_n, dst_c,
+            best, stamp, frame,
+        )  # fmt: skip
 
 
 @functools.cache
@@ -382,6 +344,7 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
         thr,
         table,
         split,
+        spans,
         inter,
         nt,
         lost,
@@ -402,7 +365,9 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
         row stays in the drawn canvas' texels (float32 rounding is not shift-invariant);
         pass 2 shifts it. The target row is carried as one more interpolated channel, and
         pass 2 moves the sample there: ``samples`` has one channel more than the attributes,
-        which this pass fills, and each row is walked in place. With a non-empty ``lost``
+        which this pass fills, and each row is walked in place — only from its first valid
+        sample to its last (``spans[j]``, [lo, hi)): empty texels never write, and an
+        object face's rows are a fifth to two fifths empty. With a non-empty ``lost``
         (objects' faces) each line's
         samples that pass 1 lost are listed in lost[j], nlost[j] of them (``_overrun``).
         """
@@ -417,17 +382,33 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
             joined = np.empty(w2, np.bool_)
             inv = np.empty(w2)
             for j in range(t * h2 // nt, (t + 1) * h2 // nt):
+                lo, hi = spans[j, 0], spans[j, 1]
+                if hi <= lo:
+                    continue  # a row without surface
                 line = inter[:, j, :]
                 vals = samples[j]
                 ayj = ay[j]
-                for a in range(w2):
+                for a in range(lo, hi):
                     dr = _depth_ratio(samples[j, a, dch], k3, table, levels)
                     good = dr >= 0.0
                     dr = max(dr, 0.0)
                     ok[a] = good
                     pos[a] = (xs[a] + ax[a] * dr - ox) * inv_pitch - sx
                     samples[j, a, c] = (ys[j] + ayj * dr - oy) * inv_pitch  # pass 2 shifts it
-                args1 = (pos, ok, samples[j, :, dch], vals, line, split, reverse, thr, joined, inv)
+                # The walk sees the span alone; outside it nothing is valid, so nothing is
+                # joined across its ends and the sheets' split just clamps to it.
+                args1 = (
+                    pos[lo:hi],
+                    ok[lo:hi],
+                    samples[j, lo:hi, dch],
+                    vals[lo:hi],
+                    line,
+                    min(max(split - lo, 0), hi - lo),
+                    reverse,
+                    thr,
+                    joined[lo:hi],
+                    inv[lo:hi],
+                )
                 if k1 == 4:
                     _WALK4(*args1)
                 elif k1 == 5:
@@ -456,18 +437,16 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                         vals,
                         split,
                         joined,
+                        lo,
+                        hi,
                         lost[j],
                     )
 
-    def pass_columns(
-        inter, dch, thr, split, reverse, hc, shift, dst, dst_off, dst_n, dst_c, nt, lost, nlost
-    ):  # type: ignore[no-untyped-def]
+    def pass_columns(inter, dch, thr, split, reverse, hc, shift, dst, dst_off, dst_n, dst_c, nt):  # type: ignore[no-untyped-def]
         """Pass 2: each line x of the intermediate image → line x of the canvas, written as
         it comes (line-major) into texture-ready planes: channel ch (coverage is the last)
         of texel i of line x goes to dst[dst_off[ch] + (x*hc + i)*dst_n[ch] + dst_c[ch]].
         The offset map, one plane of (attributes, coverage), is walked straight into place.
-        Then each thread draws into its lines what pass 1 lost (``_rescue``; ``lost`` empty:
-        nothing).
         """
         wc, h2, c2 = inter.shape
         c = c2 - 2  # attributes, then target row and coverage
@@ -484,15 +463,32 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
             res = np.empty((hc, c + 1), np.float32)
             for x in range(t * wc // nt, (t + 1) * wc // nt):
                 src = inter[x]
+                lo, hi = h2, 0  # the covered span of this line: all pass 1 wrote
                 for i in range(h2):
                     pos[i] = src[i, c] - shift  # float64: exact
                     ok[i] = src[i, c + 1] > 0.5
+                    if ok[i]:
+                        lo = min(lo, i)
+                        hi = i + 1
                 if single_plane:
                     out = dst[x * hc * (c + 1) : (x + 1) * hc * (c + 1)].reshape((hc, c + 1))
                 else:
                     out = res
                 out[:, :] = 0.0
-                args2 = (pos, ok, src[:, dch], src, out, split, reverse, thr, joined, inv)
+                if hi <= lo:
+                    lo, hi = 0, 1  # nothing reached this line: one uncovered sample, a no-op
+                args2 = (
+                    pos[lo:hi],
+                    ok[lo:hi],
+                    src[lo:hi, dch],
+                    src[lo:hi],
+                    out,
+                    min(max(split - lo, 0), hi - lo),
+                    reverse,
+                    thr,
+                    joined[lo:hi],
+                    inv[lo:hi],
+                )
                 if k2 == 3:
                     _WALK3(*args2)
                 elif k2 == 4:
@@ -501,21 +497,12 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                     _WALK7(*args2)
                 else:
                     _WALK_ANY(*args2)
-                src[:, :] = 0.0  # leave the scratch all zero for the next pass 1 (its doc says why)
+                src[lo:hi, :] = 0.0  # leave the scratch all zero for pass 1 (its doc says why)
                 if not single_plane:
                     for i in range(hc):
                         p = x * hc + i
                         for ch in range(c + 1):
                             dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = res[i, ch]
-            if lost.shape[0] > 0:
-                at = np.full((2, lost.shape[1]), -1, np.int64)
-                state = np.empty(hc * wc, np.uint8)
-                best = np.empty(hc * wc, np.float32)
-                x_lo, x_hi = t * wc // nt, (t + 1) * wc // nt
-                _rescue(
-                    lost, nlost, dch, thr, shift, hc, wc, x_lo, x_hi, dst, dst_off, dst_n, dst_c,
-                    at, state, best,
-                )  # fmt: skip
 
     return (
         _cached_as(pass_rows, f"pass_rows_c{c}", parallel=True),
@@ -613,6 +600,9 @@ class Prewarper:
             # Each cropped row's and column's depth range: where pass 1 can send its samples.
             self._row_d = (np.nanmin(dv, axis=1), np.nanmax(dv, axis=1))
             self._col_d = (np.nanmin(dv, axis=0), np.nanmax(dv, axis=0))
+        # Each line's [first, last + 1) valid sample, rows and columns: what pass 1 walks.
+        self._row_spans = _valid_spans(valid[self._rows, self._cols])
+        self._col_spans = _valid_spans(valid[self._rows, self._cols].T)
         self._samples_t: np.ndarray | None = None  # columns-first copy, made when first needed
         self.dch = dch
         self.planes = planes
@@ -620,6 +610,10 @@ class Prewarper:
         self.ys = padded_positions(h2 - 2)[self._rows]
         self._inter = np.empty((0, 0, 0), np.float32)
         self._lost = np.empty(0, np.float32)  # pass 1's lost samples (objects)
+        # The rescue's per-texel depth and the run that wrote it (see ``_rescue``).
+        self._rescued_d = np.empty(0, np.float32)
+        self._rescued_at = np.zeros(0, np.int32)
+        self._runs = 0
         self._buf = np.empty(0, np.float32)
         counts = [len(p) for p in planes]
         self._plane_start = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
@@ -696,6 +690,7 @@ class Prewarper:
             depth_range = self._col_d if columns_first else self._row_d
             lo, hi = needed_lines(second[0], second[1], cut_origin, depth_range, fw.k3, cv, length)
         samples = samples[lo:hi]
+        spans = (self._col_spans if columns_first else self._row_spans)[lo:hi]
         second = (second[0][lo:hi], second[1][lo:hi], second[2])
         splits = (splits[0], min(max(splits[1] - lo, 0), hi - lo))
         n1, c = samples.shape[0], self.channels
@@ -716,13 +711,13 @@ class Prewarper:
         rescue = rescue and fw.k3 > 0.0  # (seen from behind, nothing is drawn anyway)
         if rescue:
             # (Kept between runs: a fresh 1.6 MB list every frame cost its page faults.)
-            size = n1 * samples.shape[1] * (c + 3)
+            size = n1 * samples.shape[1] * (c + 2)
             if self._lost.size < size:
                 self._lost = np.empty(size, np.float32)
-            lost = self._lost[:size].reshape((n1, samples.shape[1], c + 3))
+            lost = self._lost[:size].reshape((n1, samples.shape[1], c + 2))
             nlost = np.zeros(n1, np.int64)
         else:
-            lost = np.empty((0, 1, c + 3), np.float32)
+            lost = np.empty((0, 1, c + 2), np.float32)
             nlost = np.zeros(1, np.int64)
         pass_rows, pass_columns = _passes(c)
         pass_rows(
@@ -740,6 +735,7 @@ class Prewarper:
             thr,
             tab,
             splits[0],
+            spans,
             inter,
             get_num_threads(),  # (called in a kernel it makes numba refuse to cache it)
             lost,
@@ -758,9 +754,20 @@ class Prewarper:
             self._dst_n,
             self._dst_c,
             get_num_threads(),
-            lost,
-            nlost,
         )
+        if rescue:
+            if self._rescued_at.size < texels:
+                self._rescued_d = np.empty(texels, np.float32)
+                self._rescued_at = np.zeros(texels, np.int32)
+                self._runs = 0
+            self._runs = self._runs % (2**31 - 1) + 1  # never 0: what the stamps start as
+            if self._runs == 1:
+                self._rescued_at[:] = 0  # (once in 2³¹ runs: a wrapped stamp could match)
+            _rescue_lines(
+                lost, nlost, self.dch, shifts[1], length, lines, buf, dst_off,
+                self._dst_n, self._dst_c, self._rescued_d, self._rescued_at, self._runs,
+                get_num_threads(),
+            )  # fmt: skip
         planes = []
         for pi, plane in enumerate(self.planes):
             start = int(self._plane_start[pi]) * texels
@@ -769,6 +776,15 @@ class Prewarper:
             )
         # Pass 2 writes canvas columns (rows first) or rows (columns first) as they come.
         return Warped(planes=planes, transposed=not columns_first)
+
+
+def _valid_spans(valid: np.ndarray) -> np.ndarray:
+    """(lines, 2) int64: each line's [first, last + 1) valid sample; [0, 0) if none."""
+    n = valid.shape[1]
+    anyv = valid.any(axis=1)
+    first = np.where(anyv, np.argmax(valid, axis=1), 0)
+    last = np.where(anyv, n - np.argmax(valid[:, ::-1], axis=1), 0)
+    return np.ascontiguousarray(np.stack([first, last], axis=1), dtype=np.int64)
 
 
 def needed_lines(

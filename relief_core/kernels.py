@@ -18,7 +18,7 @@ sample of the walk lands on (a fold) and those squeezed between two integer posi
 while their neighbours lie apart along the other axis (Catmull and Smith's bottleneck).
 Such a sample, if its surface faces the eye, is listed (``_overrun``) and drawn after
 pass 2 at its nearest texel where the two passes left that uncovered, nearest first
-(``_rescue``). A ball's silhouettes went from 0.9–2.1 % to 0.7–0.9 % mismatch; the tests
+(``_rescue``). A ball's silhouettes: up to 1.8 % mismatch without, 0.8 % with; the tests
 check it against a z-buffered splat.
 """
 

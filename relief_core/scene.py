@@ -177,8 +177,13 @@ _LIGHTMAP_KEYS = {"source", "size", "exponent", "specular"}
 _OBJECT_KEYS = {"textures", "center", "size", "rotation", "name", "mesh", "join_slope"}
 _MESH_KEYS = {"file", "name"}
 # Object faces hold real discontinuities: neighbours whose depth differs by more than this
-# many texel widths (a slope steeper than ~72°) are not joined.
-DEFAULT_JOIN_SLOPE = 3.0
+# many texel widths (a slope steeper than ~85°) are not joined. Measured on the bundled
+# figure against its mesh from the 26 view-cube directions (pixels missing / at a wrong
+# depth, means): slope 3: 10.5 % / 3.4 % (steep but continuous surfaces — the collar's
+# and the base's tops seen from the side — fall apart into lone samples); 12: 8.0 % /
+# 2.8 %; 16–24: the same; 60: skins begin (5.6 % at a wrong depth); every neighbour:
+# 17 %. The ball and the blob improve too (silhouettes 0.93 → 0.78 %, 1.5 → 0.8 %).
+DEFAULT_JOIN_SLOPE = 12.0
 OBJECT_FACE_MIN_ANGLE = 2.0  # degrees: see Relief.min_view_angle
 _CAMERA_KEYS = {"eye", "target", "up", "fov"}
 _LIGHT_KEYS = {"direction", "color", "ambient"}

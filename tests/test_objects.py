@@ -107,8 +107,9 @@ def test_sphere_object_against_its_mesh_and_the_analytic_sphere(sphere: Path) ->
     depth RMSE within one texel and colour within 28 dB of the mesh where both cover;
     silhouettes against the analytic sphere within 1 % (symmetric difference over union).
 
-    Measured 0.71–0.93 %; without the rescue of what pass 1 loses, 0.9–2.1 % (a crescent
-    missing wherever the ball folds over or squeezes in a face's first pass)."""
+    Measured 0.41–0.78 % (depth RMSE ≤ 0.46 texel); without the rescue of what pass 1
+    loses, up to 1.8 % (a crescent missing wherever the ball folds over or squeezes in a
+    face's first pass)."""
     scene = load_scene(sphere)
     texel = 1.0 / 256
     worst = {"sil": 0.0, "rmse": 0.0, "psnr": 99.0}
@@ -287,3 +288,58 @@ def test_the_rescue_closes_the_silhouette_and_can_be_turned_off(sphere: Path) ->
     assert missing[False] > 0.01 and missing[True] < 0.005, missing
     args = build_parser().parse_args(["render", str(sphere), "--out", "x.png", "--no-rescue"])
     assert shading_settings(args)["rescue"] is False
+
+
+FIGURE = Path(__file__).resolve().parents[1] / "assets" / "objects" / "figure"
+
+
+def _figure_errors(scene, settings: RenderSettings) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+    """Means over the 26 view-cube directions of the fraction of pixels (of the union of
+    both coverages) the object misses, and of those it draws at a depth off the mesh's by
+    more than 0.01 (2.4 depth texels): a skin, or a surface where another should be."""
+    lo, hi = scene.bounds()
+    c = (lo + hi) / 2
+    r = Renderer(scene_ctx())
+    r.set_scene(scene)
+    t = OffscreenTarget(scene_ctx(), 256, 256)
+    miss, wrong = [], []
+    try:
+        for d in DIRECTIONS:
+            cam = _cam(c + d * 2.8, target=c, n=256)
+            got, truth = (
+                render_frame(r, t, cam, LIGHT, s, BLACK).eye_depth
+                for s in (settings, RenderSettings(method="mesh"))
+            )
+            a, b = np.isfinite(got), np.isfinite(truth)
+            both = a & b
+            off = np.abs(np.where(both, got, 0.0) - np.where(both, truth, 0.0)) > 0.01
+            union = np.sum(a | b)
+            miss.append(np.sum(b & ~a) / union)
+            wrong.append(np.sum(off) / union)
+    finally:
+        t.release()
+        r.release()
+    return float(np.mean(miss)), float(np.mean(wrong))
+
+
+def test_the_joining_slope_keeps_steep_surfaces_and_grows_no_skins(tmp_path: Path) -> None:
+    """The bundled figure (collar, ring, arms, a hole through the base) against its mesh,
+    256² views: joining every neighbour grows skins (measured 16.6 % of pixels at a wrong
+    depth); the default slope (12 texel widths per texel) grows none (2.8 %) and keeps
+    steep surfaces whole that slope 3 — the old default — broke into lone samples (misses
+    10.4 → 7.8 %). What is still missing is surface no face sees from its capture side
+    (the box representation's limit)."""
+    default = load_scene(FIGURE / "object.toml")
+    toml = (FIGURE / "object.toml").read_text()
+    steep = tmp_path / "object.toml"
+    steep.write_text(
+        toml.replace('textures = "."', f'textures = "{FIGURE.as_posix()}"\njoin_slope = 3').replace(
+            'mesh = "../figure.ply"', f'mesh = "{(FIGURE.parent / "figure.ply").as_posix()}"'
+        )
+    )
+    miss, wrong = _figure_errors(default, RenderSettings())
+    _, wrong_all = _figure_errors(default, RenderSettings(join_threshold=np.inf))
+    miss_3, wrong_3 = _figure_errors(load_scene(steep), RenderSettings())
+    assert wrong <= 0.04 and wrong_all >= 3 * wrong, (wrong, wrong_all)
+    assert miss <= 0.09 and miss_3 >= miss + 0.015, (miss, miss_3)
+    assert wrong_3 >= wrong, (wrong, wrong_3)

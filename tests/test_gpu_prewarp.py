@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from conftest import bumpy_depth, make_relief
 from test_hard_cases import LIGHT, render_checked
+from test_kernels import _hemisphere_face
 from test_render import cam, psnr
 
 from relief_core.kernels import COVERAGE, Prewarper, offset_samples
@@ -17,12 +18,12 @@ from relief_core.render.gpu_prewarp import GpuPrewarp
 from relief_core.render.textures import StreamTexture
 
 
-def _gpu_map(ctx, relief, fw, thr, order):  # type: ignore[no-untyped-def]
+def _gpu_map(ctx, relief, fw, thr, order, rescue=False):  # type: ignore[no-untyped-def]
     samples = offset_samples(relief.depth, relief.mask)
     buf = ctx.buffer(samples.tobytes())
     target = StreamTexture(ctx, 4)
     g = GpuPrewarp(ctx)
-    transposed = g.run(buf, samples.shape[:2], fw, thr, target, order=order)
+    transposed = g.run(buf, samples.shape[:2], fw, thr, target, order=order, rescue=rescue)
     assert target.texture is not None
     cw, ch = target.texture.size
     w, h = target.size
@@ -83,7 +84,7 @@ def test_gpu_offset_map_is_the_cpu_one(gl_ctx, view, order) -> None:  # type: ig
     fw = face_warp(relief, eye)
     assert fw is not None
     gpu, transposed = _gpu_map(gl_ctx, relief, fw, thr, order)
-    # (The GPU walk has no rescue of what pass 1 loses: the two passes are compared.)
+    # (The two passes alone; the rescue of what pass 1 loses has a test of its own.)
     cpu = Prewarper(offset_samples(relief.depth, relief.mask), 2, [[0, 1, 2, COVERAGE]]).run(
         fw, thr, order=order, rescue=False
     )
@@ -125,3 +126,33 @@ def test_without_compute_shaders_it_falls_back_with_one_line(gl_ctx, monkeypatch
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "OpenGL 4.3" in err[0] and "CPU" in err[0]
     assert LIGHT is not None
+
+
+@pytest.mark.parametrize("order", ["rows", "columns"])
+@pytest.mark.parametrize("eye", [(1.3, 1.3, 1.3), (0.0, -1.6, 1.6), (1.2, 0.3, 0.9)])
+def test_gpu_rescue_is_the_cpu_one(gl_ctx, eye, order) -> None:  # type: ignore[no-untyped-def]
+    """An object-like face (a ball's, joined by slope) seen obliquely, where pass 1 loses
+    samples: the GPU lists and draws back the same ones as the CPU — the same texels
+    covered, and each holding the same sample (d exact; u, v within 1e-3 texel) but for
+    ties between lost samples of equal depth, which either device may break its own way."""
+    relief = _hemisphere_face()
+    fw = face_warp(relief, np.array(eye, float))
+    assert fw is not None
+    thr = relief.join_threshold
+    pw = Prewarper(offset_samples(relief.depth, relief.mask), 2, [[0, 1, 2, COVERAGE]])
+    plain = pw.run(fw, thr, order=order, rescue=False).planes[0].copy()
+    cpu = pw.run(fw, thr, order=order, rescue=True).planes[0]
+    gpu, _ = _gpu_map(gl_ctx, relief, fw, thr, order, rescue=True)
+    gpu_plain, _ = _gpu_map(gl_ctx, relief, fw, thr, order, rescue=False)
+    cg, cc = gpu[:, :, 3] > 0.5, cpu[:, :, 3] > 0.5
+    assert np.mean(cg == cc) >= 0.9995
+    assert np.array_equal(gpu_plain[:, :, 3] > 0.5, plain[:, :, 3] > 0.5)
+    both = cg & cc
+    w, h = relief.size
+    assert np.abs(gpu[:, :, 2] - cpu[:, :, 2])[both].max() <= 1e-4
+    same = (np.abs(gpu[:, :, 0] - cpu[:, :, 0]) * w <= 1e-3) & (
+        np.abs(gpu[:, :, 1] - cpu[:, :, 1]) * h <= 1e-3
+    )
+    assert np.mean(same[both]) >= 0.999
+    if (eye, order) != ((0.0, -1.6, 1.6), "columns"):  # (from there columns first loses none)
+        assert (cc & ~(plain[:, :, 3] > 0.5)).sum() >= 20  # the case exercises the rescue

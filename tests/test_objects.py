@@ -268,7 +268,8 @@ def test_rotated_object_matches_its_rotated_mesh(tmp_path: Path) -> None:
 def test_the_rescue_closes_the_silhouette_and_can_be_turned_off(sphere: Path) -> None:
     """From a corner, the sphere's faces fold over in their first pass: without the rescue
     a crescent of the ball is missing (over 1 % of it), with it the silhouette is within
-    the 1 % target; `--no-rescue` reaches the renderer."""
+    the 1 % target — for the CPU's pre-warp and the GPU's alike, which draw the same
+    pixels; `--no-rescue` reaches the renderer."""
     from viewer.cli import build_parser, shading_settings
 
     scene = load_scene(sphere)
@@ -278,14 +279,19 @@ def test_the_rescue_closes_the_silhouette_and_can_be_turned_off(sphere: Path) ->
     r.set_scene(scene)
     t = OffscreenTarget(scene_ctx(), cam.width, cam.height)
     try:
-        missing = {}
-        for rescue in (True, False):
-            f = render_frame(r, t, cam, LIGHT, RenderSettings(rescue=rescue), BLACK)
-            missing[rescue] = np.sum(truth & ~np.isfinite(f.eye_depth)) / np.sum(truth)
+        missing, drawn = {}, {}
+        for method in ("offset", "offset-gpu"):
+            for rescue in (True, False):
+                s = RenderSettings(method=method, rescue=rescue)
+                f = render_frame(r, t, cam, LIGHT, s, BLACK)
+                drawn[method, rescue] = np.isfinite(f.eye_depth)
+                missing[method, rescue] = np.sum(truth & ~drawn[method, rescue]) / np.sum(truth)
     finally:
         t.release()
         r.release()
-    assert missing[False] > 0.01 and missing[True] < 0.005, missing
+    for method in ("offset", "offset-gpu"):
+        assert missing[method, False] > 0.01 and missing[method, True] < 0.005, missing
+    assert np.mean(drawn["offset", True] != drawn["offset-gpu", True]) <= 1e-4
     args = build_parser().parse_args(["render", str(sphere), "--out", "x.png", "--no-rescue"])
     assert shading_settings(args)["rescue"] is False
 

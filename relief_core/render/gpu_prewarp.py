@@ -4,7 +4,9 @@ The paper's conclusion hoped for this and could not (no floating point on the Ge
 Pass 1 walks every padded source line in one invocation, pass 2 every canvas line, with
 the CPU kernel's walker (``prewarp_walk.glsl`` is ``kernels._walker``'s), its interpolation
 and threshold, and writes the offset map straight into the texture the fragment shader
-reads: nothing is uploaded. Positions are float32 here (float64 on the CPU), which the
+reads: nothing is uploaded. On objects' faces pass 1 also lists what it lost
+(``prewarp_lost.glsl``, the CPU's ``_overrun``) and a third shader draws it into the holes
+(``prewarp_rescue.comp.glsl``, the CPU's ``_rescue``). Positions are float32 here (float64 on the CPU), which the
 tests bound at 1e-3 texel.
 """
 
@@ -30,14 +32,19 @@ class GpuPrewarp:
         self.ctx = ctx
         self.rows = ctx.compute_shader(shader_source("prewarp_rows.comp.glsl"))
         self.columns = ctx.compute_shader(shader_source("prewarp_columns.comp.glsl"))
+        self.rescue = ctx.compute_shader(shader_source("prewarp_rescue.comp.glsl"))
         self._inter: moderngl.Buffer | None = None
+        self._lost: moderngl.Buffer | None = None  # pass 1's lost samples, 5 floats each
+        self._nearest: moderngl.Buffer | None = None  # the rescue's depth per texel
+        self._count = ctx.buffer(reserve=4)  # how many were lost
 
-    def _intermediate(self, floats: int) -> moderngl.Buffer:
-        if self._inter is None or self._inter.size < floats * 4:
-            if self._inter is not None:
-                self._inter.release()
-            self._inter = self.ctx.buffer(reserve=max(floats * 4, 4))
-        return self._inter
+    def _grown(self, buf: moderngl.Buffer | None, size: int) -> moderngl.Buffer:
+        """``buf``, or a new buffer of at least ``size`` bytes when it is smaller."""
+        if buf is None or buf.size < size:
+            if buf is not None:
+                buf.release()
+            buf = self.ctx.buffer(reserve=max(size, 4))
+        return buf
 
     def run(
         self,
@@ -48,6 +55,7 @@ class GpuPrewarp:
         target: StreamTexture,
         order: str = "auto",
         line_depths: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+        rescue: bool = False,
     ) -> bool:
         """Pre-warp one face's offset samples (an SSBO of the padded (u_s, v_s, d) grid of
         ``shape`` = (H+2, W+2)) into ``target``; returns whether it is stored transposed
@@ -56,7 +64,8 @@ class GpuPrewarp:
 
         ``line_depths`` — each padded column's and row's depth range, (col_lo, col_hi,
         row_lo, row_hi) as in ``SurfaceExtent.lines`` — lets pass 1 walk only the lines that
-        can reach the (view-cut) canvas, as on the CPU."""
+        can reach the (view-cut) canvas, as on the CPU. ``rescue``: draw what pass 1 lost
+        into the holes it left (an object's face; see ``kernels.Prewarper.run``)."""
         assert fw.k3 > 0.0, "the GPU walk is for faces seen from their capture side"
         h2, w2 = shape
         cv, drawn = fw.canvas, fw.drawn_canvas
@@ -89,7 +98,11 @@ class GpuPrewarp:
         walked = line1 - line0
         splits = (splits[0], min(max(splits[1] - line0, 0), walked))
         target.ensure(length2, length)  # a texture row per pass-2 line
-        inter = self._intermediate(max(walked, 1) * length * 5)
+        self._inter = inter = self._grown(self._inter, max(walked, 1) * length * 5 * 4)
+        capacity = max(walked, 1) * n
+        if rescue:
+            self._lost = self._grown(self._lost, capacity * 5 * 4)
+            self._count.write(np.zeros(1, np.uint32).tobytes())
         big = 1e30  # GLSL has no portable infinity: "join everything"
         r = self.rows
         for name, value in (
@@ -108,11 +121,17 @@ class GpuPrewarp:
             ("u_threshold", min(thr, big)),
             ("u_split", splits[0]),
             ("u_shift", shifts[0]),
+            ("u_rescue", bool(rescue)),
+            ("u_lost_capacity", capacity),
         ):
             if name in r:
                 r[name].value = value  # type: ignore[union-attr]
         samples.bind_to_storage_buffer(0)
         inter.bind_to_storage_buffer(1)
+        if rescue:
+            assert self._lost is not None
+            self._lost.bind_to_storage_buffer(2)
+            self._count.bind_to_storage_buffer(3)
         r.run(max((walked + _GROUP - 1) // _GROUP, 1))
         self.ctx.memory_barrier()
         c = self.columns
@@ -131,9 +150,46 @@ class GpuPrewarp:
         c["u_offset_map"].value = 0  # type: ignore[union-attr]
         c.run((length + _GROUP - 1) // _GROUP)
         self.ctx.memory_barrier()
+        if rescue:
+            self._rescue(length, length2, shifts[1], capacity, target)
         return not columns_first  # stored transposed when pass 2 walked canvas columns
 
+    def _rescue(
+        self, lines: int, length: int, shift: float, capacity: int, target: StreamTexture
+    ) -> None:
+        """Draw pass 1's lost samples into the offset map's holes, nearest first."""
+        self._nearest = self._grown(self._nearest, lines * length * 4)
+        self._nearest.write(np.full(lines * length, 0xFFFFFFFF, np.uint32).tobytes())
+        p = self.rescue
+        for name, value in (
+            ("u_lines", lines),
+            ("u_length", length),
+            ("u_shift", shift),
+            ("u_lost_capacity", capacity),
+        ):
+            p[name].value = value  # type: ignore[union-attr]
+        assert self._lost is not None and target.texture is not None
+        self._lost.bind_to_storage_buffer(2)
+        self._count.bind_to_storage_buffer(3)
+        self._nearest.bind_to_storage_buffer(4)
+        target.texture.bind_to_image(0, read=True, write=True)
+        p["u_offset_map"].value = 0  # type: ignore[union-attr]
+        # Each invocation strides over the list (its length stays on the GPU).
+        groups = min((capacity + _GROUP - 1) // _GROUP, 64)
+        for stage in (0, 1):
+            p["u_stage"].value = stage  # type: ignore[union-attr]
+            p.run(groups)
+            self.ctx.memory_barrier()
+
     def release(self) -> None:
-        for o in (self.rows, self.columns, self._inter):
+        for o in (
+            self.rows,
+            self.columns,
+            self.rescue,
+            self._inter,
+            self._lost,
+            self._nearest,
+            self._count,
+        ):
             if o is not None:
                 o.release()

@@ -338,13 +338,15 @@ class Renderer:
         samples = gpu.offset_samples_buffer()
         h, w = relief.depth.shape
         target = gpu.planes[gpu.key("offset-gpu", ())][0]
+        thr = _threshold(relief, settings)
         transposed = self._gpu_prewarp.run(
             samples,
             (h + 2, w + 2),
             fw,
-            _threshold(relief, settings),
+            thr,
             target,
             line_depths=relief.extent().lines,
+            rescue=settings.rescue and thr < math.inf,  # as on the CPU: objects' faces
         )
         return Warped(planes=[], transposed=transposed)
 

@@ -51,6 +51,9 @@ void line_write(int i, vec4 v) {
 }
 
 #include "prewarp_walk.glsl"
+#include "prewarp_lost.glsl"
+
+uniform bool u_rescue;  // an object's face: list what the walk lost
 
 void main() {
     int index = int(gl_GlobalInvocationID.x);
@@ -60,4 +63,5 @@ void main() {
     LINE_LENGTH = u_length;
     for (int i = 0; i < u_length; ++i) inter[(index * u_length + i) * 5 + 4] = 0.0;
     walk_line();
+    if (u_rescue) list_lost();
 }

@@ -6,8 +6,8 @@ the CPU kernel's walker (``prewarp_walk.glsl`` is ``kernels._walker``'s), its in
 and threshold, and writes the offset map straight into the texture the fragment shader
 reads: nothing is uploaded. On objects' faces pass 1 also lists what it lost
 (``prewarp_lost.glsl``, the CPU's ``_overrun``) and a third shader draws it into the holes
-(``prewarp_rescue.comp.glsl``, the CPU's ``_rescue``). Positions are float32 here (float64 on the CPU), which the
-tests bound at 1e-3 texel.
+(``prewarp_rescue.comp.glsl``, the CPU's ``_rescue``). Positions are float32 here (float64
+on the CPU), which the tests bound at 1e-3 texel.
 """
 
 from __future__ import annotations

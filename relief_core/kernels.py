@@ -463,13 +463,14 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
             res = np.empty((hc, c + 1), np.float32)
             for x in range(t * wc // nt, (t + 1) * wc // nt):
                 src = inter[x]
-                lo, hi = h2, 0  # the covered span of this line: all pass 1 wrote
                 for i in range(h2):
                     pos[i] = src[i, c] - shift  # float64: exact
                     ok[i] = src[i, c + 1] > 0.5
-                    if ok[i]:
-                        lo = min(lo, i)
-                        hi = i + 1
+                lo, hi = 0, h2  # the covered span of this line: all pass 1 wrote
+                while lo < h2 and not ok[lo]:
+                    lo += 1
+                while hi > lo and not ok[hi - 1]:
+                    hi -= 1
                 if single_plane:
                     out = dst[x * hc * (c + 1) : (x + 1) * hc * (c + 1)].reshape((hc, c + 1))
                 else:

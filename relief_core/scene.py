@@ -46,6 +46,8 @@ class Relief:
     # surface through a sliver that the box's other faces see far better (a quad, with
     # no other faces, is never skipped).
     min_view_angle: float = 0.0  # degrees
+    # A face of an object's box (its surface is closed, and other faces see it too).
+    closed: bool = False
 
     def extent(self):  # type: ignore[no-untyped-def]
         """Where the surface can be (prewarp.SurfaceExtent), computed once."""
@@ -370,6 +372,7 @@ def _face(
         name=name,
         mask=mask,
         min_view_angle=OBJECT_FACE_MIN_ANGLE,
+        closed=True,
     )
 
 

@@ -349,3 +349,29 @@ def test_the_joining_slope_keeps_steep_surfaces_and_grows_no_skins(tmp_path: Pat
     assert wrong <= 0.04 and wrong_all >= 3 * wrong, (wrong, wrong_all)
     assert miss <= 0.09 and miss_3 >= miss + 0.015, (miss, miss_3)
     assert wrong_3 >= wrong, (wrong, wrong_3)
+
+
+@pytest.mark.parametrize("direction", [(1.0, 1.0, 1.0), (1.0, -0.6, 0.4)])
+def test_overlapping_faces_do_not_flicker(sphere: Path, direction) -> None:  # type: ignore[no-untyped-def]
+    """Where an object's faces overlap they rebuild the same surface within a fraction of a
+    texel, and the depth test must not pick between them pixel by pixel: in gouraud mode,
+    where each face is lit by its own quad's normal (one colour per face on a one-colour
+    ball), that was a speckle over the whole ball — 6.5–7 % of its pixels unlike six or
+    more of their eight neighbours. The face that sees the surface more frontally is
+    preferred (surface.glsl): measured 2.0–3.3 %, what is left along the seams and the rim."""
+    scene = load_scene(sphere)
+    cam = _cam(np.array(direction) / np.linalg.norm(direction) * 2.25)
+    (frame,) = _frames(scene, cam, methods=("offset",), mode="gouraud")
+    drawn = np.isfinite(frame.eye_depth)
+    inside = drawn & ~dilate(~drawn, 2)
+    c = frame.color.astype(np.int64)
+    key = np.pad((c[..., 0] << 16) | (c[..., 1] << 8) | c[..., 2], 1, mode="edge")
+    h, w = drawn.shape
+    unlike = sum(
+        (key[1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w] != key[1:-1, 1:-1]).astype(int)
+        for dy in (-1, 0, 1)
+        for dx in (-1, 0, 1)
+        if dy or dx
+    )
+    assert len(np.unique(c[inside].reshape(-1, 3), axis=0)) <= 8  # lit by the quads
+    assert np.mean(unlike[inside] >= 6) <= 0.045

@@ -545,6 +545,10 @@ class Renderer:
         n = -n * math.copysign(1.0, float(np.dot(n, d))) / np.linalg.norm(n)
         thr = _threshold(relief, settings)
         _set(prog, "u_normal_eye", tuple(n))
+        _set(prog, "u_face_normal_eye", tuple(n))
+        # An object's overlapping faces: the most frontal wins the depth test (surface.glsl).
+        texel = min(np.linalg.norm(relief.u_axis) / w, np.linalg.norm(relief.v_axis) / h)
+        _set(prog, "u_tie_bias", float(texel) if relief.closed else 0.0)
         _set(prog, "u_canvas_size", (fw.canvas.width, fw.canvas.height))
         _set(prog, "u_canvas_offset", fw.canvas_offset)
         _set(prog, "u_threshold", min(thr, _BIG))

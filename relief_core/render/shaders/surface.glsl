@@ -32,9 +32,23 @@ vec3 linear_to_srgb(vec3 c) {
     return mix(c * 12.92, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, step(0.0031308, c));
 }
 
-// The depth buffer gets the rebuilt surface point's depth, not the quad's.
+uniform float u_tie_bias;      // an object's face: see write_depth (0 elsewhere)
+uniform vec3 u_face_normal_eye;  // its capture plane's unit normal, eye space
+
+// The depth buffer gets the rebuilt surface point's depth, not the quad's. Where an
+// object's faces overlap they rebuild the same surface within a fraction of a texel, and
+// which one wins would flicker pixel by pixel (in gouraud mode, where each face is lit by
+// its own quad's normal, a speckle); so for the depth test each face's point is pushed
+// back along its ray by u_tie_bias (a texel) times 1 − |cos| of the angle between
+// the surface (its normal from the rebuilt points' screen derivatives) and the face: the
+// face that sees the surface most frontally — the best sampled — wins, with a clean seam.
+// The eye depth written for measurements is the point's own.
 void write_depth(vec3 p_eye) {
-    vec4 clip = u_proj * vec4(p_eye, 1.0);
+    vec3 ray = normalize(p_eye);
+    vec3 n = cross(dFdx(p_eye), dFdy(p_eye));
+    float facing = dot(n, n) > 0.0 ? abs(dot(normalize(n), u_face_normal_eye)) : 1.0;
+    vec3 p = p_eye + ray * (u_tie_bias * (1.0 - facing));
+    vec4 clip = u_proj * vec4(p, 1.0);
     gl_FragDepth = clamp(0.5 * clip.z / clip.w + 0.5, 0.0, 1.0);
     f_eye_depth = -p_eye.z;
 }

@@ -205,10 +205,14 @@ def _draw_relief_controls(state: ViewerState) -> None:
     s = state.settings
     imgui.separator_text("Relief")
     _, s.depth_scale = imgui.slider_float("depth scale", s.depth_scale, 0.0, 2.0)
-    join_all = s.join_threshold is None
-    changed, join_all = imgui.checkbox("join every neighbour (scene default)", join_all)
+    # Checked: each face's own rule — a [[relief]] joins every neighbour, an object's
+    # faces join by slope (join_slope); unchecked: one |Δd| for all, from the slider.
+    own = s.join_threshold is None
+    changed, own = imgui.checkbox("scene's joining rule", own)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("reliefs join every neighbour, objects' faces by slope (join_slope)")
     if changed:
-        s.join_threshold = None if join_all else 0.05
+        s.join_threshold = None if own else 0.05
     if s.join_threshold is not None:
         _, s.join_threshold = imgui.slider_float(
             "discontinuity |Δd|", s.join_threshold, 0.0, 1.0, "%.3f", imgui.SliderFlags_.logarithmic

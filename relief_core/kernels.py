@@ -269,8 +269,8 @@ def _rescue(
     depth rescued at a texel where ``stamp`` equals ``frame`` (a number new for each run, so
     neither needs clearing). (Drawing the source grid's triangles between lost neighbours
     instead filled 1–4 % more texels on the blob's faces, and on the ball the same
-    silhouettes within 0.1 %, at 3.5 times the cost: 60 % of an object face's
-    two passes.)
+    silhouettes within 0.1 %, at 3.5 times the cost: 1.28 vs 0.37 ms single-threaded for
+    the blob's three faces.)
     """
     c = lost.shape[2] - 2
     for j in range(lost.shape[0]):

@@ -545,7 +545,6 @@ class Renderer:
         n = -n * math.copysign(1.0, float(np.dot(n, d))) / np.linalg.norm(n)
         thr = _threshold(relief, settings)
         _set(prog, "u_normal_eye", tuple(n))
-        _set(prog, "u_face_normal_eye", tuple(n))
         # An object's overlapping faces: the most frontal wins the depth test (surface.glsl).
         texel = min(np.linalg.norm(relief.u_axis) / w, np.linalg.norm(relief.v_axis) / h)
         _set(prog, "u_tie_bias", float(texel) if relief.closed else 0.0)

@@ -17,7 +17,6 @@ uniform sampler2D u_normal;
 uniform mat3 u_eye_to_tex;     // eye-space vector → (s, t, d) along (u_axis, v_axis, depth_axis)
 uniform vec3 u_origin_eye;
 uniform mat3 u_tex_to_eye;
-uniform vec3 u_normal_eye;     // the capture plane's normal on the viewer side
 uniform int u_peer;
 uniform int u_steps;           // linear search steps (POM: the most, at grazing angles)
 uniform int u_min_steps;       // POM: the fewest, looking straight down

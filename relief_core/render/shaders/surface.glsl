@@ -33,7 +33,7 @@ vec3 linear_to_srgb(vec3 c) {
 }
 
 uniform float u_tie_bias;      // an object's face: see write_depth (0 elsewhere)
-uniform vec3 u_face_normal_eye;  // its capture plane's unit normal, eye space
+uniform vec3 u_normal_eye;     // a relief's capture plane's unit normal, viewer side, eye space
 
 // The depth buffer gets the rebuilt surface point's depth, not the quad's. Where an
 // object's faces overlap they rebuild the same surface within a fraction of a texel, and
@@ -46,7 +46,7 @@ uniform vec3 u_face_normal_eye;  // its capture plane's unit normal, eye space
 void write_depth(vec3 p_eye) {
     vec3 ray = normalize(p_eye);
     vec3 n = cross(dFdx(p_eye), dFdy(p_eye));
-    float facing = dot(n, n) > 0.0 ? abs(dot(normalize(n), u_face_normal_eye)) : 1.0;
+    float facing = dot(n, n) > 0.0 ? abs(dot(normalize(n), u_normal_eye)) : 1.0;
     vec3 p = p_eye + ray * (u_tie_bias * (1.0 - facing));
     vec4 clip = u_proj * vec4(p, 1.0);
     gl_FragDepth = clamp(0.5 * clip.z / clip.w + 0.5, 0.0, 1.0);

@@ -102,7 +102,7 @@ class GpuPrewarp:
         capacity = max(walked, 1) * n
         if rescue:
             self._lost = self._grown(self._lost, capacity * 5 * 4)
-            self._count.write(np.zeros(1, np.uint32).tobytes())
+            self._count.clear()
         big = 1e30  # GLSL has no portable infinity: "join everything"
         r = self.rows
         for name, value in (
@@ -159,7 +159,7 @@ class GpuPrewarp:
     ) -> None:
         """Draw pass 1's lost samples into the offset map's holes, nearest first."""
         self._nearest = self._grown(self._nearest, lines * length * 4)
-        self._nearest.write(np.full(lines * length, 0xFFFFFFFF, np.uint32).tobytes())
+        self._nearest.clear(lines * length * 4, chunk=b"\xff\xff\xff\xff")  # all ones
         p = self.rescue
         for name, value in (
             ("u_lines", lines),

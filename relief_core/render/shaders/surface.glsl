@@ -47,6 +47,8 @@ void write_depth(vec3 p_eye) {
     vec3 ray = normalize(p_eye);
     vec3 n = cross(dFdx(p_eye), dFdy(p_eye));
     float facing = dot(n, n) > 0.0 ? abs(dot(normalize(n), u_normal_eye)) : 1.0;
+    // (Derivatives next to a discarded or degenerate neighbour can be anything: no bias.)
+    if (!(facing >= 0.0 && facing <= 1.0)) facing = 1.0;
     vec3 p = p_eye + ray * (u_tie_bias * (1.0 - facing));
     vec4 clip = u_proj * vec4(p, 1.0);
     gl_FragDepth = clamp(0.5 * clip.z / clip.w + 0.5, 0.0, 1.0);

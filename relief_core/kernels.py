@@ -159,6 +159,13 @@ def _depth_ratio(d, k3, table, levels):  # type: ignore[no-untyped-def]
     return d / den if den > DENOMINATOR_EPS else -1.0
 
 
+@njit(inline="always", **_JIT)
+def _on_canvas(p, disp, r, origin, inv_pitch):  # type: ignore[no-untyped-def]
+    """Equations 1–2 in displacement form along one axis: where a sample at source
+    position p, moved by disp·r(d), lands, in texels of the drawn canvas."""
+    return (p + disp * r - origin) * inv_pitch
+
+
 @njit(**_JIT)
 def _overrun(
     samples,
@@ -243,8 +250,8 @@ def _overrun(
             if r >= 0.0:
                 break
         if b >= 0 and r >= 0.0:
-            xn = (xs[a] + ax[a] * r - ox) * inv_pitch - sx
-            yn = (ys[jn] + ay[jn] * r - oy) * inv_pitch
+            xn = _on_canvas(xs[a], ax[a], r, ox, inv_pitch) - sx
+            yn = _on_canvas(ys[jn], ay[jn], r, oy, inv_pitch)
             ya = vals[a, c - 1]
             det = (pos[b] - pos[a]) * (yn - ya) - (vals[b, c - 1] - ya) * (xn - pos[a])
             if det * sb * sj <= 0.0:
@@ -393,8 +400,8 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                     good = dr >= 0.0
                     dr = max(dr, 0.0)
                     ok[a] = good
-                    pos[a] = (xs[a] + ax[a] * dr - ox) * inv_pitch - sx
-                    samples[j, a, c] = (ys[j] + ayj * dr - oy) * inv_pitch  # pass 2 shifts it
+                    pos[a] = _on_canvas(xs[a], ax[a], dr, ox, inv_pitch) - sx
+                    samples[j, a, c] = _on_canvas(ys[j], ayj, dr, oy, inv_pitch)  # pass 2 shifts it
                 # The walk sees the span alone; outside it nothing is valid, so nothing is
                 # joined across its ends and the sheets' split just clamps to it.
                 args1 = (
@@ -653,10 +660,8 @@ class Prewarper:
         along which samples move less (in a side view, columns), which loses the fewest.
 
         ``rescue``: draw what pass 1 still lost into the holes it left (``_overrun``,
-        ``_rescue``); by default for faces with a joining threshold — objects, whose faces
-        fold over at every silhouette — seen from their capture side. A [[relief]] joins
-        every neighbour, and its two passes are compared with the numpy reference as they
-        are.
+        ``_rescue``); by default as ``rescued_by_default`` says, for faces seen from their
+        capture side.
         """
         cv, drawn = fw.canvas, fw.drawn_canvas
         shift = fw.canvas_offset
@@ -708,7 +713,7 @@ class Prewarper:
         dst_off = self._plane_start[self._dst_plane] * texels
         tab = np.empty(0) if table is None else table
         if rescue is None:
-            rescue = thr < np.inf
+            rescue = rescued_by_default(thr)
         rescue = rescue and fw.k3 > 0.0  # (seen from behind, nothing is drawn anyway)
         if rescue:
             # (Kept between runs: a fresh 1.6 MB list every frame cost its page faults.)
@@ -777,6 +782,14 @@ class Prewarper:
             )
         # Pass 2 writes canvas columns (rows first) or rows (columns first) as they come.
         return Warped(planes=planes, transposed=not columns_first)
+
+
+def rescued_by_default(thr: float) -> bool:
+    """Whether a face joined by threshold ``thr`` gets the rescue when none is asked for:
+    a joining threshold marks an object's face, which folds over at every silhouette (a
+    [[relief]] joins every neighbour, and its two passes are compared with the reference
+    as they are). The CPU and the GPU pre-warp both go by it."""
+    return thr < math.inf
 
 
 def _valid_spans(valid: np.ndarray) -> np.ndarray:

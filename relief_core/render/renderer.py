@@ -31,6 +31,7 @@ from relief_core.kernels import (
     edge_padded,
     masked_depth,
     offset_samples,
+    rescued_by_default,
 )
 from relief_core.meshes import Mesh, heightfield_mesh
 from relief_core.normals import normal_map, tangent_frame
@@ -346,7 +347,7 @@ class Renderer:
             thr,
             target,
             line_depths=relief.extent().lines,
-            rescue=settings.rescue and thr < math.inf,  # as on the CPU: objects' faces
+            rescue=settings.rescue and rescued_by_default(thr),
         )
         return Warped(planes=[], transposed=transposed)
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from relief_core.kernels import needed_lines
 from relief_core.prewarp import FaceWarp, padded_positions
-from relief_core.render.programs import shader_source
+from relief_core.render.programs import set_uniform, shader_source
 from relief_core.render.textures import StreamTexture
 
 _GROUP = 64
@@ -124,8 +124,7 @@ class GpuPrewarp:
             ("u_rescue", bool(rescue)),
             ("u_lost_capacity", capacity),
         ):
-            if name in r:
-                r[name].value = value  # type: ignore[union-attr]
+            set_uniform(r, name, value)
         samples.bind_to_storage_buffer(0)
         inter.bind_to_storage_buffer(1)
         if rescue:
@@ -143,8 +142,7 @@ class GpuPrewarp:
             ("u_split", splits[1]),
             ("u_shift", shifts[1]),
         ):
-            if name in c:
-                c[name].value = value  # type: ignore[union-attr]
+            set_uniform(c, name, value)
         assert target.texture is not None
         target.texture.bind_to_image(0, read=False, write=True)
         c["u_offset_map"].value = 0  # type: ignore[union-attr]
@@ -167,7 +165,7 @@ class GpuPrewarp:
             ("u_shift", shift),
             ("u_lost_capacity", capacity),
         ):
-            p[name].value = value  # type: ignore[union-attr]
+            set_uniform(p, name, value)
         assert self._lost is not None and target.texture is not None
         self._lost.bind_to_storage_buffer(2)
         self._count.bind_to_storage_buffer(3)

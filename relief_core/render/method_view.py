@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import moderngl
 
-from relief_core.render.programs import program
+from relief_core.render.programs import program, set_uniform
 from relief_core.render.renderer import Renderer
 
 
@@ -79,8 +79,7 @@ class MethodView:
                 ("u_kind", kind),
                 ("u_depth_channel", 3 if len(maps) == 2 else 0),
             ):
-                if name in self.prog:  # GLSL drops uniforms a program does not use
-                    self.prog[name].value = value
+                set_uniform(self.prog, name, value)
             self.vao.render(moderngl.TRIANGLES, vertices=3)
             out.append((label, tex, size))
         return out

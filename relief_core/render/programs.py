@@ -21,3 +21,10 @@ def shader_source(name: str) -> str:
 
 def program(ctx: moderngl.Context, vertex: str, fragment: str) -> moderngl.Program:
     return ctx.program(vertex_shader=shader_source(vertex), fragment_shader=shader_source(fragment))
+
+
+def set_uniform(prog: moderngl.Program | moderngl.ComputeShader, name: str, value: object) -> None:
+    """Set a uniform if the program uses it (GLSL drops unused ones, so one program's
+    settings can be handed to another that reads only some of them)."""
+    if name in prog:
+        prog[name].value = value  # type: ignore[union-attr]

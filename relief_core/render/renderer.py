@@ -45,7 +45,7 @@ from relief_core.prewarp import (
 )
 from relief_core.render.gpu_prewarp import GpuPrewarp, compute_supported
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
-from relief_core.render.programs import program
+from relief_core.render.programs import program, set_uniform
 from relief_core.render.shading import (
     EYE_MODELS,
     MODES,
@@ -505,15 +505,15 @@ class Renderer:
         rot: np.ndarray,
     ) -> None:
         prog["u_proj"].write(proj.T.astype("f4").tobytes())
-        _set(prog, "u_depth_scale", settings.depth_scale)
+        set_uniform(prog, "u_depth_scale", settings.depth_scale)
         if settings.method in PEERS:
-            _set(prog, "u_peer", PEERS[settings.method])
-            _set(prog, "u_steps", settings.march_steps)
-            _set(prog, "u_min_steps", min(settings.march_min_steps, settings.march_steps))
-            _set(prog, "u_refine_steps", settings.refine_steps)
+            set_uniform(prog, "u_peer", PEERS[settings.method])
+            set_uniform(prog, "u_steps", settings.march_steps)
+            set_uniform(prog, "u_min_steps", min(settings.march_min_steps, settings.march_steps))
+            set_uniform(prog, "u_refine_steps", settings.refine_steps)
         for (_, gpu, relief, fw), result in zip(faces, warped, strict=True):
             if result is not None:
-                _set(prog, "u_transposed", result.transposed)
+                set_uniform(prog, "u_transposed", result.transposed)
             self._draw_face(prog, settings, gpu, relief, fw, camera, rot)
 
     def _draw_face(
@@ -545,16 +545,16 @@ class Renderer:
         n = np.cross(u, v)
         n = -n * math.copysign(1.0, float(np.dot(n, d))) / np.linalg.norm(n)
         thr = _threshold(relief, settings)
-        _set(prog, "u_normal_eye", tuple(n))
+        set_uniform(prog, "u_normal_eye", tuple(n))
         # An object's overlapping faces: the most frontal wins the depth test (surface.glsl).
         texel = min(np.linalg.norm(relief.u_axis) / w, np.linalg.norm(relief.v_axis) / h)
-        _set(prog, "u_tie_bias", float(texel) if relief.closed else 0.0)
-        _set(prog, "u_canvas_size", (fw.canvas.width, fw.canvas.height))
-        _set(prog, "u_canvas_offset", fw.canvas_offset)
-        _set(prog, "u_threshold", min(thr, _BIG))
-        _set(prog, "u_color_linear", relief.color_is_linear)
+        set_uniform(prog, "u_tie_bias", float(texel) if relief.closed else 0.0)
+        set_uniform(prog, "u_canvas_size", (fw.canvas.width, fw.canvas.height))
+        set_uniform(prog, "u_canvas_offset", fw.canvas_offset)
+        set_uniform(prog, "u_threshold", min(thr, _BIG))
+        set_uniform(prog, "u_color_linear", relief.color_is_linear)
         maps = settings.maps()
-        _set(prog, "u_k3", fw.k3)
+        set_uniform(prog, "u_k3", fw.k3)
         if "normal" in maps:
             # Tangent space → eye space, columns T, B, N (GLSL is column-major: write M^T).
             tbn = rot @ tangent_frame(relief)
@@ -563,7 +563,7 @@ class Renderer:
             to_eye = np.column_stack([u, v, d])  # (s, t, d) → eye space, about the origin
             prog["u_tex_to_eye"].write(to_eye.T.astype("f4").tobytes())
             prog["u_eye_to_tex"].write(np.linalg.inv(to_eye).T.astype("f4").tobytes())
-            _set(prog, "u_origin_eye", tuple(o))
+            set_uniform(prog, "u_origin_eye", tuple(o))
             _bind(prog, "u_depth", gpu.depth_texture(), 0)
             _bind(prog, "u_color", gpu.color, 1)
             if "normal" in maps:
@@ -572,13 +572,15 @@ class Renderer:
             return
         planes = gpu.planes[gpu.key(settings.method, maps)]
         if settings.method in OFFSET_METHODS:
-            _set(prog, "u_texels", (float(w), float(h)))
+            set_uniform(prog, "u_texels", (float(w), float(h)))
             _bind(prog, "u_offset", planes[0].texture, 0)
             _bind(prog, "u_color", gpu.color, 1)
             if "normal" in maps:
                 _bind(prog, "u_normal", gpu.normal_texture(), 2)
         else:
-            _set(prog, "u_layout", 1 if len(maps) == 2 else (2 if maps == ("normal",) else 0))
+            set_uniform(
+                prog, "u_layout", 1 if len(maps) == 2 else (2 if maps == ("normal",) else 0)
+            )
             _bind(prog, "u_image", planes[0].texture, 0)
             _bind(prog, "u_extra", planes[1].texture, 1)
         self._vaos[_program_of(settings.method)].render(moderngl.TRIANGLE_STRIP)
@@ -670,16 +672,10 @@ def _threshold(relief: Relief, settings: RenderSettings) -> float:
     return relief.join_threshold if settings.join_threshold is None else settings.join_threshold
 
 
-def _set(prog: moderngl.Program, name: str, value: object) -> None:
-    """Set a uniform if the program uses it (GLSL drops unused ones)."""
-    if name in prog:
-        prog[name].value = value  # type: ignore[union-attr]
-
-
 def _bind(prog: moderngl.Program, name: str, tex: moderngl.Texture | None, unit: int) -> None:
     assert tex is not None
     tex.use(unit)
-    _set(prog, name, unit)
+    set_uniform(prog, name, unit)
 
 
 def object_truth_mesh(obj: BoxObject) -> Mesh | None:

@@ -18,6 +18,7 @@ from relief_core.envmap import (
     lightmap_from_light,
     procedural_sky,
 )
+from relief_core.render.programs import set_uniform
 from relief_core.scene import Light, LightMapSpec
 
 MODES = ("color", "gouraud", "normal", "reflection", "lightmap")
@@ -151,8 +152,7 @@ class Shading:
             "u_light_specular": LIGHT_SPECULAR_UNIT,
         }
         for name, value in values.items():
-            if name in prog:
-                prog[name].value = value  # type: ignore[union-attr]
+            set_uniform(prog, name, value)
         if "u_eye_to_world" in prog:
             # Eye → world is the view rotation's transpose; GLSL wants column-major.
             prog["u_eye_to_world"].write(rot.astype("f4").tobytes())

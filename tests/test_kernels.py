@@ -254,7 +254,7 @@ def test_the_rescue_draws_what_pass_1_lost(eye) -> None:  # type: ignore[no-unty
     plain = pw.run(fw, rel.join_threshold, rescue=False).plane(0).copy()
     out = pw.run(fw, rel.join_threshold).plane(0).copy()
     got0, got = plain[..., 3] > 0.5, out[..., 3] > 0.5
-    miss0, miss = np.mean(truth[truth] & ~got0[truth]), np.mean(~got[truth])
+    miss0, miss = np.mean(~got0[truth]), np.mean(~got[truth])
     assert miss0 >= 0.05, miss0  # the case is hard for the two passes
     assert miss <= 0.8 * miss0, (miss0, miss)
     assert not np.any(got & ~dilate(truth, 1))
@@ -275,7 +275,7 @@ _WARP_IN_A_FRESH_PROCESS = """
 import sys
 import numpy as np
 sys.path.insert(0, "tests")
-from conftest import bumpy_depth, dilate, make_relief
+from conftest import bumpy_depth, make_relief
 from relief_core.kernels import COVERAGE, Prewarper, edge_padded
 from relief_core.kernels_ref import two_pass_reference
 from relief_core.prewarp import face_warp

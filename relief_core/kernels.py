@@ -49,18 +49,25 @@ def _cached_as(fn, name: str, parallel: bool = False):  # type: ignore[no-untype
     return njit(parallel=parallel, **_JIT)(fn)
 
 
+JOINED, LONE = np.uint8(1), np.uint8(2)  # a sample's links (see walk_line)
+
+
 def _walker(k: int):  # type: ignore[no-untyped-def]
     """``walk_line`` for lines carrying k interpolated channels (then coverage); k = 0:
     any number, read from ``out``. With k a compile-time constant numba unrolls the
     per-texel channel loops into vector loads and stores."""
 
+    # Indices are cast to unsigned where the walk reads and writes: with a signed index
+    # numba adds a wrap-around test for negative ones to every access (with the float32
+    # channel arithmetic below, 15 % of pass 1).
     @njit(inline="always", **_JIT)
     def fill(pos, vals, out, a, b, inv):  # type: ignore[no-untyped-def]
         """Write positions ceil(min)..floor(max) of [pos[a], pos[b]], interpolating the k
         channels; inv = 1/(pos[b] - pos[a]) (0 where they coincide)."""
         length = out.shape[0]
         kk = k if k else out.shape[1] - 1
-        pa, pb = pos[a], pos[b]
+        ua, ub = np.uint64(a), np.uint64(b)
+        pa, pb = pos[ua], pos[ub]
         lo = min(pa, pb)
         hi = max(pa, pb)
         if hi < 0.0 or lo > length - 1.0:
@@ -68,72 +75,87 @@ def _walker(k: int):  # type: ignore[no-untyped-def]
         i0 = int(math.ceil(lo)) if lo > 0.0 else 0
         i1 = int(math.floor(hi)) if hi < length - 1.0 else length - 1
         for i in range(i0, i1 + 1):
-            t = (i - pa) * inv
+            # The channels are float32: interpolated in float64 each was converted there
+            # and back.
+            t = np.float32((i - pa) * inv)
+            ui = np.uint64(i)
             for c in range(kk):
-                va = vals[a, c]
-                out[i, c] = va + t * (vals[b, c] - va)
-            out[i, kk] = 1.0
+                va = vals[ua, c]
+                out[ui, c] = va + t * (vals[ub, c] - va)
+            out[ui, kk] = 1.0
 
     @njit(inline="always", **_JIT)
     def splat(pos, vals, out, a):  # type: ignore[no-untyped-def]
         """Write sample a to its nearest position (a sample joined to neither neighbour)."""
-        p = pos[a]
+        ua = np.uint64(a)
+        p = pos[ua]
         if p < -0.5 or p >= out.shape[0] - 0.5:
             return
-        i = int(math.floor(p + 0.5))
+        i = np.uint64(int(math.floor(p + 0.5)))
         kk = k if k else out.shape[1] - 1
         for c in range(kk):
-            out[i, c] = vals[a, c]
+            out[i, c] = vals[ua, c]
         out[i, kk] = 1.0
 
-    def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, joined, inv):  # type: ignore[no-untyped-def]
+    def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, links, inv):  # type: ignore[no-untyped-def]
         """One 1-D forward warp of n samples into ``out`` (L positions × (k+1): k channels,
         coverage).
 
         pos: target positions; ok: sample valid; dkey: depth, the joining key; vals: (n, ≥k)
-        the channels interpolated (the first k); joined, inv: scratch (n,). The walk is
-        occlusion-compatible: the left sheet (samples 0..split−1) from sample 0 toward the
-        epipole, the right sheet (split..n−1) from n−1 toward it, then the segment
-        straddling the epipole; a later write wins. ``reverse`` (k3 < 0, eye behind the
-        plane) runs the same walk backwards.
+        the channels interpolated (the first k); links, inv: scratch (n,), links written
+        as JOINED (sample a is joined to a + 1) | LONE (valid, joined to neither
+        neighbour: splatted). The walk is occlusion-compatible: the left sheet (samples
+        0..split−1) from sample 0 toward the epipole, the right sheet (split..n−1) from n−1
+        toward it, then the segment straddling the epipole; a later write wins.
+        ``reverse`` (k3 < 0, eye behind the plane) runs the same walk backwards.
         """
-        # (The lone-sample test is written out at each call: as an inlined helper numba
-        # compiled it three times slower.)
         n = pos.shape[0]
         for a in range(n - 1):
-            joined[a] = ok[a] and ok[a + 1] and abs(dkey[a] - dkey[a + 1]) <= thr
-        joined[n - 1] = False
+            links[a] = ok[a] & ok[a + 1] & (abs(dkey[a] - dkey[a + 1]) <= thr)
+        links[n - 1] = 0
         # Every segment's reciprocal span at once: this loop vectorises, a division per
         # fill would not.
         for a in range(n - 1):
             span = pos[a + 1] - pos[a]
             inv[a] = 1.0 / span if span != 0.0 else 0.0
-        straddle = 1 <= split <= n - 1 and joined[split - 1]
+        # The lone samples marked once, so that the walk tests one flag per sample.
+        before = np.uint8(0)
+        for a in range(n):
+            after = links[a]
+            lone = ok[a] & (after == 0) & (before == 0)
+            links[a] = after | (LONE if lone else np.uint8(0))
+            before = after
+        straddle = 1 <= split <= n - 1 and (links[split - 1] & JOINED) != 0
+        one = np.uint64(1)
         if not reverse:
             for a in range(split):
-                if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
+                ua = np.uint64(a)
+                if links[ua] & LONE:
                     splat(pos, vals, out, a)
-                if a + 1 < split and joined[a]:
-                    fill(pos, vals, out, a, a + 1, inv[a])
+                if a + 1 < split and links[ua] & JOINED:
+                    fill(pos, vals, out, a, a + 1, inv[ua])
             for a in range(n - 1, split - 1, -1):
-                if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
+                ua = np.uint64(a)
+                if links[ua] & LONE:
                     splat(pos, vals, out, a)
-                if a - 1 >= split and joined[a - 1]:
-                    fill(pos, vals, out, a, a - 1, -inv[a - 1])
+                if a - 1 >= split and links[ua - one] & JOINED:
+                    fill(pos, vals, out, a, a - 1, -inv[ua - one])
             if straddle:
                 fill(pos, vals, out, split - 1, split, inv[split - 1])
         else:
             if straddle:
                 fill(pos, vals, out, split - 1, split, inv[split - 1])
             for a in range(split, n):
-                if a - 1 >= split and joined[a - 1]:
-                    fill(pos, vals, out, a, a - 1, -inv[a - 1])
-                if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
+                ua = np.uint64(a)
+                if a - 1 >= split and links[ua - one] & JOINED:
+                    fill(pos, vals, out, a, a - 1, -inv[ua - one])
+                if links[ua] & LONE:
                     splat(pos, vals, out, a)
             for a in range(split - 1, -1, -1):
-                if a + 1 < split and joined[a]:
-                    fill(pos, vals, out, a, a + 1, inv[a])
-                if ok[a] and not joined[a] and not (a > 0 and joined[a - 1]):
+                ua = np.uint64(a)
+                if a + 1 < split and links[ua] & JOINED:
+                    fill(pos, vals, out, a, a + 1, inv[ua])
+                if links[ua] & LONE:
                     splat(pos, vals, out, a)
 
     return _cached_as(walk_line, f"walk_line_k{k}")
@@ -166,6 +188,24 @@ def _on_canvas(p, disp, r, origin, inv_pitch):  # type: ignore[no-untyped-def]
     return (p + disp * r - origin) * inv_pitch
 
 
+@njit(inline="always", **_JIT)
+def _unrepresented(pos, links, vals, a, first, end, ry):  # type: ignore[no-untyped-def]
+    """Whether sample a is compressed so much that no integer position lies nearer to it
+    than to a neighbour, so that pass 1 writes nothing of it (Catmull and Smith's
+    bottleneck: it can be needed where pass 2 stretches the line out again) — and that
+    matters: its joined neighbours lie apart along pass 2's axis (channel ry, else the one
+    that is written stands for it). Branch-free: it is asked of every sample."""
+    ua = np.uint64(a)
+    am, ap = np.uint64(max(a - 1, first)), np.uint64(min(a + 1, end - 1))
+    jl = (a > first) & ((links[am] & JOINED) != 0)
+    jr = (links[ua] & JOINED) != 0
+    pa, ya = pos[ua], vals[ua, ry]
+    lo = 0.5 * (pos[am] + pa) if jl else pa
+    hi = 0.5 * (pa + pos[ap]) if jr else pa
+    spread = max(abs(vals[am, ry] - ya) if jl else 0.0, abs(vals[ap, ry] - ya) if jr else 0.0)
+    return (math.ceil(min(lo, hi)) > math.floor(max(lo, hi))) & (spread >= 0.5)
+
+
 @njit(**_JIT)
 def _overrun(
     samples,
@@ -185,57 +225,47 @@ def _overrun(
     ok,
     vals,
     split,
-    joined,
+    links,
     first,
     end,
+    cand,
     out,
 ):  # type: ignore[no-untyped-def]
     """Samples of source line j that pass 1 loses though pass 2 could need them: those a
     later sample of the walk lands on or behind (the surface folds over along this axis),
-    and those squeezed between two integer positions while their neighbours lie apart
-    along the other axis. Only those whose surface faces the eye are kept — the warp
-    keeps the orientation of the source grid there (a positive Jacobian: the eye and the
-    capture direction see the same side); a sample seen from behind is hidden on a closed
-    object. Each is listed in ``out`` as (attributes…, position, target row); returns how
-    many. Only the line's span [first, end) was walked: outside it
-    ``pos``, ``ok`` and ``joined`` hold another line's values."""
+    and those ``_unrepresented``. Only those whose surface faces the eye are kept — the
+    warp keeps the orientation of the source grid there (a positive Jacobian: the eye and
+    the capture direction see the same side); a sample seen from behind is hidden on a
+    closed object. Each is listed in ``out`` as (attributes…, position, target row);
+    returns how many. Only the line's span [first, end) was walked: outside it ``pos``,
+    ``ok`` and ``links`` hold another line's values. ``cand``: scratch for the candidates'
+    indices — found first by a branch-free sweep (most samples are none), then tested."""
     c = vals.shape[1]
     h2 = samples.shape[0]
     levels = table.shape[0] - 1
-    m = 0
-    extreme_lo = math.inf  # left sheet, walked 0 → split−1: later = higher index
-    extreme_hi = -math.inf  # right sheet, walked n−1 → split: later = lower index
     split = min(max(split, first), end)
-    for step in range(first, end):
-        left = step < split
-        a = split - 1 - (step - first) if left else step
-        if not ok[a]:
-            continue
-        overrun = extreme_lo <= pos[a] if left else extreme_hi >= pos[a]
-        if left:
-            extreme_lo = min(extreme_lo, pos[a])
-        else:
-            extreme_hi = max(extreme_hi, pos[a])
-        # Unrepresented: compressed so much that no integer position lies nearer to it than
-        # to a neighbour, so pass 1 writes nothing of it (Catmull and Smith's bottleneck:
-        # it can be needed where pass 2 stretches the line out again).
-        unrepresented = False
-        jl, jr = a > first and joined[a - 1], joined[a]
-        if jl or jr:
-            lo = 0.5 * (pos[a - 1] + pos[a]) if jl else pos[a]
-            hi = 0.5 * (pos[a] + pos[a + 1]) if jr else pos[a]
-            unrepresented = math.ceil(min(lo, hi)) > math.floor(max(lo, hi))
-            # ... and only if it matters: its joined neighbours lie apart along pass 2's
-            # axis (else the one that is written stands for it).
-            ya = vals[a, c - 1]
-            spread = 0.0
-            if jl:
-                spread = abs(vals[a - 1, c - 1] - ya)
-            if jr:
-                spread = max(spread, abs(vals[a + 1, c - 1] - ya))
-            unrepresented = unrepresented and spread >= 0.5
-        if not (overrun or unrepresented):
-            continue
+    # Candidates, each sheet from its last-walked sample back: a sample is overrun when
+    # one walked after it lands at or beyond it.
+    n = 0
+    extreme = math.inf  # left sheet, walked first → split−1: later = higher index
+    for a in range(split - 1, first - 1, -1):
+        ua = np.uint64(a)
+        pa, good = pos[ua], ok[ua]
+        overrun = extreme <= pa
+        extreme = min(extreme, pa) if good else extreme
+        cand[n] = a
+        n += good & (overrun | _unrepresented(pos, links, vals, a, first, end, c - 1))
+    extreme = -math.inf  # right sheet, walked end−1 → split: later = lower index
+    for a in range(split, end):
+        ua = np.uint64(a)
+        pa, good = pos[ua], ok[ua]
+        overrun = extreme >= pa
+        extreme = max(extreme, pa) if good else extreme
+        cand[n] = a
+        n += good & (overrun | _unrepresented(pos, links, vals, a, first, end, c - 1))
+    m = 0
+    for q in range(n):
+        a = cand[q]
         # The warped grid's orientation at sample a, from a neighbour along the line and
         # one across it (recomputed: the next line is another thread's).
         b, sb = (a + 1, 1.0) if a + 1 < end and ok[a + 1] else (a - 1, -1.0)
@@ -386,8 +416,9 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
             # Scratch once per thread, not per row (an allocation per line cost ~0.1 ms).
             pos = np.empty(w2)
             ok = np.empty(w2, np.bool_)
-            joined = np.empty(w2, np.bool_)
+            links = np.empty(w2, np.uint8)
             inv = np.empty(w2)
+            cand = np.empty(w2, np.int64)
             for j in range(t * h2 // nt, (t + 1) * h2 // nt):
                 lo, hi = spans[j, 0], spans[j, 1]
                 if hi <= lo:
@@ -413,7 +444,7 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                     min(max(split - lo, 0), hi - lo),
                     reverse,
                     thr,
-                    joined[lo:hi],
+                    links[lo:hi],
                     inv[lo:hi],
                 )
                 if k1 == 4:
@@ -443,9 +474,10 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                         ok,
                         vals,
                         split,
-                        joined,
+                        links,
                         lo,
                         hi,
+                        cand,
                         lost[j],
                     )
 
@@ -465,7 +497,7 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
         for t in prange(nt):
             pos = np.empty(h2)
             ok = np.empty(h2, np.bool_)
-            joined = np.empty(h2, np.bool_)
+            links = np.empty(h2, np.uint8)
             inv = np.empty(h2)
             res = np.empty((hc, c + 1), np.float32)
             for x in range(t * wc // nt, (t + 1) * wc // nt):
@@ -494,7 +526,7 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                     min(max(split - lo, 0), hi - lo),
                     reverse,
                     thr,
-                    joined[lo:hi],
+                    links[lo:hi],
                     inv[lo:hi],
                 )
                 if k2 == 3:

@@ -58,8 +58,9 @@ def _walker(k: int):  # type: ignore[no-untyped-def]
     per-texel channel loops into vector loads and stores."""
 
     # Indices are cast to unsigned where the walk reads and writes: with a signed index
-    # numba adds a wrap-around test for negative ones to every access (with the float32
-    # channel arithmetic below, 15 % of pass 1).
+    # numba adds a wrap-around test for negative ones to every access. That, the float32
+    # channel arithmetic below and the lone samples flagged once per line: 0.87-0.89x
+    # the time of an object's three faces (paired runs in one process).
     @njit(inline="always", **_JIT)
     def fill(pos, vals, out, a, b, inv):  # type: ignore[no-untyped-def]
         """Write positions ceil(min)..floor(max) of [pos[a], pos[b]], interpolating the k

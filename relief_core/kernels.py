@@ -245,8 +245,8 @@ def _overrun(
     h2 = samples.shape[0]
     levels = table.shape[0] - 1
     split = min(max(split, first), end)
-    # Candidates, each sheet from its last-walked sample back: a sample is overrun when
-    # one walked after it lands at or beyond it.
+    # Candidates, each sheet swept from its last-walked sample back: a sample is overrun
+    # when one walked after it lands on it or back past it.
     n = 0
     extreme = math.inf  # left sheet, walked first → split−1: later = higher index
     for a in range(split - 1, first - 1, -1):

@@ -246,24 +246,22 @@ def _overrun(
     levels = table.shape[0] - 1
     split = min(max(split, first), end)
     # Candidates, each sheet swept from its last-walked sample back: a sample is overrun
-    # when one walked after it lands on it or back past it.
+    # when one walked after it lands on it or back past it. The left sheet is walked
+    # first → split−1 (later = higher index), the right one end−1 → split (later = lower
+    # index, positions mirrored so that one test serves both).
     n = 0
-    extreme = math.inf  # left sheet, walked first → split−1: later = higher index
-    for a in range(split - 1, first - 1, -1):
-        ua = np.uint64(a)
-        pa, good = pos[ua], ok[ua]
-        overrun = extreme <= pa
-        extreme = min(extreme, pa) if good else extreme
-        cand[n] = a
-        n += good & (overrun | _unrepresented(pos, links, vals, a, first, end, c - 1))
-    extreme = -math.inf  # right sheet, walked end−1 → split: later = lower index
-    for a in range(split, end):
-        ua = np.uint64(a)
-        pa, good = pos[ua], ok[ua]
-        overrun = extreme >= pa
-        extreme = max(extreme, pa) if good else extreme
-        cand[n] = a
-        n += good & (overrun | _unrepresented(pos, links, vals, a, first, end, c - 1))
+    for sheet in range(2):
+        a0, a1, step, mirror = (
+            (split - 1, first - 1, -1, 1.0) if sheet == 0 else (split, end, 1, -1.0)
+        )
+        extreme = math.inf
+        for a in range(a0, a1, step):
+            ua = np.uint64(a)
+            pa, good = mirror * pos[ua], ok[ua]
+            overrun = extreme <= pa
+            extreme = min(extreme, pa) if good else extreme
+            cand[n] = a
+            n += good & (overrun | _unrepresented(pos, links, vals, a, first, end, c - 1))
     m = 0
     for q in range(n):
         a = cand[q]
@@ -406,8 +404,8 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
         which this pass fills, and each row is walked in place — only from its first valid
         sample to its last (``spans[j]``, [lo, hi)): empty texels never write, and an
         object face's rows are a fifth to two fifths empty. With a non-empty ``lost``
-        (objects' faces) each line's
-        samples that pass 1 lost are listed in lost[j], nlost[j] of them (``_overrun``).
+        (objects' faces) each line's samples that pass 1 lost are listed in lost[j],
+        nlost[j] of them (``_overrun``).
         """
         h2, w2, c1 = samples.shape
         c = c1 - 1  # the last channel: a slot for the target row, written here

@@ -96,6 +96,10 @@ class ObjectResult:
     canvas_texels: int
     texture_texels: int
     no_rescue_ms: float  # the same without the rescue of what pass 1 loses
+    # Medians of the pre-warp's stages over the faces (FrameStats): with the rescue, pass 1
+    # (listing what it loses), pass 2, the rescue's drawing; without it, the two passes.
+    stages_ms: tuple[float, float, float]
+    no_rescue_stages_ms: tuple[float, float]
 
     def as_json(self) -> dict[str, object]:
         return {
@@ -104,6 +108,11 @@ class ObjectResult:
             "prewarp_ms": self.prewarp_ms,
             "upload_ms": self.upload_ms,
             "no_rescue_ms": self.no_rescue_ms,
+            "pass1_ms": self.stages_ms[0],
+            "pass2_ms": self.stages_ms[1],
+            "rescue_ms": self.stages_ms[2],
+            "no_rescue_pass1_ms": self.no_rescue_stages_ms[0],
+            "no_rescue_pass2_ms": self.no_rescue_stages_ms[1],
             "canvas_texels": self.canvas_texels,
             "texture_texels": self.texture_texels,
             "canvas_over_texture": self.canvas_texels / max(self.texture_texels, 1),
@@ -145,6 +154,11 @@ def bench_object(scene_path, runs: int = 30) -> ObjectResult:  # type: ignore[no
     up = float(np.median([s.upload_ms for s in stats]))
     both = float(np.median([s.prewarp_ms + s.upload_ms for s in stats]))
     bare = float(np.median([st.prewarp_ms + st.upload_ms for _, st in without]))
+    bare_stats = [st for _, st in without]
+
+    def med(rows: list, key: str) -> float:
+        return float(np.median([getattr(st, key) for st in rows]))
+
     tex = sum(f.size[0] * f.size[1] for o in scene.objects for f in o.faces) // 2
     return ObjectResult(
         faces=stats[-1].faces,
@@ -154,6 +168,8 @@ def bench_object(scene_path, runs: int = 30) -> ObjectResult:  # type: ignore[no
         canvas_texels=stats[-1].canvas_texels,
         texture_texels=tex,
         no_rescue_ms=bare,
+        stages_ms=(med(stats, "pass1_ms"), med(stats, "pass2_ms"), med(stats, "rescue_ms")),
+        no_rescue_stages_ms=(med(bare_stats, "pass1_ms"), med(bare_stats, "pass2_ms")),
     )
 
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 import warnings
 from dataclasses import dataclass
 
@@ -560,10 +561,14 @@ class Warped:
     (the warp ran rows first, see ``Prewarper.run``, so its second pass walked canvas
     columns) as (Wc, Hc, n), else (Hc, Wc, n). The shaders swap canvas coordinates instead
     of the CPU copying.
+
+    ``stage_ms``: how long this warp's stages took — pass 1 (with the listing of what it
+    loses, when rescued), pass 2, the rescue's drawing — for the benchmarks' breakdown.
     """
 
     planes: list[np.ndarray]
     transposed: bool
+    stage_ms: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def plane(self, i: int) -> np.ndarray:
         """Plane i as (Hc, Wc, n), rows of the canvas first (a view, no copy)."""
@@ -757,6 +762,7 @@ class Prewarper:
             lost = np.empty((0, 1, c + 2), np.float32)
             nlost = np.zeros(1, np.int64)
         pass_rows, pass_columns = _passes(c)
+        t0 = time.perf_counter()
         pass_rows(
             samples,
             self.dch,
@@ -778,6 +784,7 @@ class Prewarper:
             lost,
             nlost,
         )
+        t1 = time.perf_counter()
         pass_columns(
             inter,
             self.dch,
@@ -792,6 +799,7 @@ class Prewarper:
             self._dst_c,
             get_num_threads(),
         )
+        t2 = t3 = time.perf_counter()
         if rescue:
             if self._rescued_at.size < texels:
                 self._rescued_d = np.empty(texels, np.float32)
@@ -805,6 +813,7 @@ class Prewarper:
                 self._dst_n, self._dst_c, self._rescued_d, self._rescued_at, self._runs,
                 get_num_threads(),
             )  # fmt: skip
+            t3 = time.perf_counter()
         planes = []
         for pi, plane in enumerate(self.planes):
             start = int(self._plane_start[pi]) * texels
@@ -812,7 +821,8 @@ class Prewarper:
                 buf[start : start + texels * len(plane)].reshape(lines, length, len(plane))
             )
         # Pass 2 writes canvas columns (rows first) or rows (columns first) as they come.
-        return Warped(planes=planes, transposed=not columns_first)
+        stage_ms = ((t1 - t0) * 1e3, (t2 - t1) * 1e3, (t3 - t2) * 1e3)
+        return Warped(planes=planes, transposed=not columns_first, stage_ms=stage_ms)
 
 
 def rescued_by_default(thr: float) -> bool:

@@ -269,7 +269,7 @@ def test_the_rescue_closes_the_silhouette_and_can_be_turned_off(sphere: Path) ->
     """From a corner, the sphere's faces fold over in their first pass: without the rescue
     a crescent of the ball is missing (over 1 % of it), with it the silhouette is within
     the 1 % target — for the CPU's pre-warp and the GPU's alike, which draw the same
-    pixels; `--no-rescue` reaches the renderer."""
+    pixels; `--no-rescue` reaches the renderer, and the frame's stage times say what ran."""
     from viewer.cli import build_parser, shading_settings
 
     scene = load_scene(sphere)
@@ -279,12 +279,12 @@ def test_the_rescue_closes_the_silhouette_and_can_be_turned_off(sphere: Path) ->
     r.set_scene(scene)
     t = OffscreenTarget(scene_ctx(), cam.width, cam.height)
     try:
-        missing, drawn = {}, {}
+        missing, drawn, stats = {}, {}, {}
         for method in ("offset", "offset-gpu"):
             for rescue in (True, False):
                 s = RenderSettings(method=method, rescue=rescue)
                 f = render_frame(r, t, cam, LIGHT, s, BLACK)
-                drawn[method, rescue] = np.isfinite(f.eye_depth)
+                drawn[method, rescue], stats[method, rescue] = np.isfinite(f.eye_depth), f.stats
                 missing[method, rescue] = np.sum(truth & ~drawn[method, rescue]) / np.sum(truth)
     finally:
         t.release()
@@ -292,6 +292,15 @@ def test_the_rescue_closes_the_silhouette_and_can_be_turned_off(sphere: Path) ->
     for method in ("offset", "offset-gpu"):
         assert missing[method, False] > 0.01 and missing[method, True] < 0.005, missing
     assert np.mean(drawn["offset", True] != drawn["offset-gpu", True]) <= 1e-4
+    # The CPU's stages are parts of its pre-warp; the rescue's only when it ran; the GPU's
+    # pre-warp has none of them.
+    for rescue in (True, False):
+        st = stats["offset", rescue]
+        assert st.pass1_ms > 0.0 and st.pass2_ms > 0.0
+        assert st.pass1_ms + st.pass2_ms + st.rescue_ms <= st.prewarp_ms
+        assert (st.rescue_ms > 0.0) == rescue
+        gpu = stats["offset-gpu", rescue]
+        assert gpu.pass1_ms == gpu.pass2_ms == gpu.rescue_ms == 0.0 < gpu.prewarp_ms
     args = build_parser().parse_args(["render", str(sphere), "--out", "x.png", "--no-rescue"])
     assert shading_settings(args)["rescue"] is False
 

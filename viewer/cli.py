@@ -246,8 +246,10 @@ def build_parser() -> argparse.ArgumentParser:
         "object",
         help="time pre-warp + upload of a relief object",
         description="Median CPU pre-warp + upload per frame of an object seen "
-        "from a corner direction (three faces), and the enlarged canvases' "
-        "size against the faces' textures.",
+        "from a corner direction (three faces), with and without the rescue of "
+        "what pass 1 loses, split into its stages (pass 1, pass 2, the rescue's "
+        "drawing, upload), and the enlarged canvases' size against the faces' "
+        "textures.",
     )
     bo.add_argument(
         "scene",
@@ -701,11 +703,15 @@ def cmd_bench(args: Any) -> int:
     if args.bench == "object":
         scene = args.scene or DEFAULT_SCENE.parent.parent / "objects" / "blob" / "object.toml"
         o = bench_object(scene, args.runs)
+        p1, p2, rescue = o.stages_ms
         print(
             f"object {scene}: {o.faces} faces, pre-warp + upload {o.ms:.3f} ms median of "
             f"{args.runs} (pre-warp {o.prewarp_ms:.3f}, upload {o.upload_ms:.3f}); canvases "
             f"{o.canvas_texels} texels = {o.canvas_texels / o.texture_texels:.2f}x the three "
-            f"faces' textures; without the rescue of what pass 1 loses {o.no_rescue_ms:.3f} ms"
+            f"faces' textures; without the rescue of what pass 1 loses {o.no_rescue_ms:.3f} ms\n"
+            f"  stages, summed over the faces (medians, ms): pass 1 {p1:.3f} (with the listing "
+            f"of what it loses), pass 2 {p2:.3f}, rescue {rescue:.3f}; without the rescue: "
+            f"pass 1 {o.no_rescue_stages_ms[0]:.3f}, pass 2 {o.no_rescue_stages_ms[1]:.3f}"
         )
         if args.json is not None:
             _write_json(args.json, o.as_json())

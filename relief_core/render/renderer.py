@@ -129,6 +129,11 @@ class FrameStats:
     prewarp_ms: float = 0.0
     upload_ms: float = 0.0
     draw_ms: float = 0.0
+    # The CPU pre-warp's stages summed over the faces (Warped.stage_ms): pass 1 (with the
+    # listing of what it loses), pass 2, the rescue's drawing.
+    pass1_ms: float = 0.0
+    pass2_ms: float = 0.0
+    rescue_ms: float = 0.0
     faces: int = 0  # pre-warped and drawn
     culled: int = 0  # seen from behind their capture plane
     canvas_texels: int = 0
@@ -448,6 +453,11 @@ class Renderer:
         if settings.method == "offset-gpu":
             self.ctx.finish()  # the GPU's pre-warp is this stage's time
         t1 = time.perf_counter()
+        for result in warped:
+            if result is not None:
+                stats.pass1_ms += result.stage_ms[0]
+                stats.pass2_ms += result.stage_ms[1]
+                stats.rescue_ms += result.stage_ms[2]
 
         # 3. Upload (nothing for offset-gpu: the GPU wrote the offset maps in place).
         for (_, gpu, _, _), result in zip(faces, warped, strict=True):

@@ -295,26 +295,26 @@ def _overrun(
 
 
 @njit(**_JIT)
-def _rescue(
-    lost, nlost, dch, shift, hc, x_lo, x_hi, dst, dst_off, dst_n, dst_c, best, stamp, frame
-):  # type: ignore[no-untyped-def]
-    """Draw the samples pass 1 lost, each at its nearest canvas texel, where the two passes
-    left the texel uncovered; the nearest (smallest d) wins among them.
+def _rescue(lost, nlost, dch, shift, hc, wc, dst, dst_off, dst_n, dst_c, best, stamp, frame):  # type: ignore[no-untyped-def]
+    """After pass 2: draw the samples pass 1 lost, each at its nearest canvas texel (wc
+    lines of hc), where the two passes left the texel uncovered; the nearest (smallest d)
+    wins among them.
 
-    Only canvas lines x_lo..x_hi−1 are written: one thread's block (``_rescue_lines``).
     ``lost[j]``: line j's entries (attributes…, position, target row). ``best`` holds the
     depth rescued at a texel where ``stamp`` equals ``frame`` (a number new for each run, so
-    neither needs clearing). (Drawing the source grid's triangles between lost neighbours
-    instead filled 1–4 % more texels on the blob's faces, and on the ball the same
-    silhouettes within 0.1 %, at 3.5 times the cost: 1.28 vs 0.37 ms single-threaded for
-    the blob's three faces.)
+    neither needs clearing). One thread: cut into blocks of canvas lines holding equal
+    numbers of lost samples, one per thread, it was no faster on two (0.40 vs 0.39 ms for the
+    blob's three faces, paired) — each thread still read every entry. (Drawing the source
+    grid's triangles between lost neighbours instead filled 1–4 % more texels on the blob's
+    faces, and on the ball the same silhouettes within 0.1 %, at 3.5 times the cost: 1.28
+    vs 0.37 ms single-threaded for the blob's three faces.)
     """
     c = lost.shape[2] - 2
     for j in range(lost.shape[0]):
         for m in range(nlost[j]):
             x = int(math.floor(lost[j, m, c] + 0.5))
             y = int(math.floor(lost[j, m, c + 1] - shift + 0.5))
-            if x < x_lo or x >= x_hi or y < 0 or y >= hc:
+            if x < 0 or x >= wc or y < 0 or y >= hc:
                 continue
             p = x * hc + y
             rescued = stamp[p] == frame
@@ -328,35 +328,6 @@ def _rescue(
             dst[dst_off[c] + p * dst_n[c] + dst_c[c]] = 1.0
             stamp[p] = frame
             best[p] = d
-
-
-@njit(parallel=True, **_JIT)
-def _rescue_lines(
-    lost, nlost, dch, shift, hc, wc, dst, dst_off, dst_n, dst_c, best, stamp, frame, nt
-):  # type: ignore[no-untyped-def]
-    """After pass 2: draw what pass 1 lost (``_rescue``), the canvas lines cut into nt
-    contiguous blocks holding equal numbers of lost samples, one per thread. (Cut evenly by
-    lines instead, one thread drew nearly all: the samples a fold loses lie on one side.)"""
-    c = lost.shape[2] - 2
-    per_line = np.zeros(wc, np.int64)
-    total = 0
-    for j in range(lost.shape[0]):
-        for m in range(nlost[j]):
-            per_line[min(max(int(math.floor(lost[j, m, c] + 0.5)), 0), wc - 1)] += 1
-            total += 1
-    cuts = np.empty(nt + 1, np.int64)
-    cuts[0], cuts[nt] = 0, wc
-    x, seen = 0, 0
-    for t in range(1, nt):
-        while x < wc and seen + per_line[x] <= t * total // nt:
-            seen += per_line[x]
-            x += 1
-        cuts[t] = x
-    for t in prange(nt):
-        _rescue(
-            lost, nlost, dch, shift, hc, cuts[t], cuts[t + 1], dst, dst_off, dst_n, dst_c,
-            best, stamp, frame,
-        )  # fmt: skip
 
 
 @functools.cache
@@ -808,10 +779,9 @@ class Prewarper:
             self._runs = self._runs % (2**31 - 1) + 1  # never 0: what the stamps start as
             if self._runs == 1:
                 self._rescued_at[:] = 0  # (once in 2³¹ runs: a wrapped stamp could match)
-            _rescue_lines(
+            _rescue(
                 lost, nlost, self.dch, shifts[1], length, lines, buf, dst_off,
                 self._dst_n, self._dst_c, self._rescued_d, self._rescued_at, self._runs,
-                get_num_threads(),
             )  # fmt: skip
             t3 = time.perf_counter()
         planes = []

@@ -310,22 +310,27 @@ def _rescue(lost, nlost, dch, shift, hc, wc, dst, dst_off, dst_n, dst_c, best, s
     vs 0.37 ms single-threaded for the blob's three faces.)
     """
     c = lost.shape[2] - 2
+    # Unsigned indices, as in the walk: numba tests every signed one for wrap-around.
+    u = np.uint64
+    cov = u(dst_off[c] + dst_c[c])
     for j in range(lost.shape[0]):
+        entries = lost[j]
         for m in range(nlost[j]):
-            x = int(math.floor(lost[j, m, c] + 0.5))
-            y = int(math.floor(lost[j, m, c + 1] - shift + 0.5))
+            e = entries[u(m)]
+            x = int(math.floor(e[c] + 0.5))
+            y = int(math.floor(e[c + 1] - shift + 0.5))
             if x < 0 or x >= wc or y < 0 or y >= hc:
                 continue
-            p = x * hc + y
+            p = u(x * hc + y)
             rescued = stamp[p] == frame
-            if not rescued and dst[dst_off[c] + p * dst_n[c] + dst_c[c]] > 0.5:
+            if not rescued and dst[cov + p * u(dst_n[c])] > 0.5:
                 continue  # the two passes covered it
-            d = lost[j, m, dch]
+            d = e[dch]
             if rescued and best[p] <= d:
                 continue  # a nearer lost sample is there
             for ch in range(c):
-                dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = lost[j, m, ch]
-            dst[dst_off[c] + p * dst_n[c] + dst_c[c]] = 1.0
+                dst[u(dst_off[ch] + dst_c[ch]) + p * u(dst_n[ch])] = e[ch]
+            dst[cov + p * u(dst_n[c])] = 1.0
             stamp[p] = frame
             best[p] = d
 

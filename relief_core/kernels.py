@@ -302,9 +302,9 @@ def _rescue(lost, nlost, dch, shift, hc, wc, dst, dst_off, dst_n, dst_c, best, s
 
     ``lost[j]``: line j's entries (attributes…, position, target row). ``best`` holds the
     depth rescued at a texel where ``stamp`` equals ``frame`` (a number new for each run, so
-    neither needs clearing). One thread: cut into blocks of canvas lines holding equal
-    numbers of lost samples, one per thread, it was no faster on two (0.40 vs 0.39 ms for the
-    blob's three faces, paired) — each thread still read every entry. (Drawing the source
+    neither needs clearing). It runs on one thread: cut into per-thread blocks of canvas
+    lines holding equal numbers of lost samples, it was no faster on two (0.40 vs 0.38 ms for
+    the blob's three faces, paired), for each thread still read every entry. (Drawing the source
     grid's triangles between lost neighbours instead filled 1–4 % more texels on the blob's
     faces, and on the ball the same silhouettes within 0.1 %, at 3.5 times the cost: 1.28
     vs 0.37 ms single-threaded for the blob's three faces.)

@@ -150,26 +150,25 @@ def bench_object(scene_path, runs: int = 30) -> ObjectResult:  # type: ignore[no
         3,
     )
     stats = [st for _, st in with_rescue]
-    pre = float(np.median([s.prewarp_ms for s in stats]))
-    up = float(np.median([s.upload_ms for s in stats]))
-    both = float(np.median([s.prewarp_ms + s.upload_ms for s in stats]))
-    bare = float(np.median([st.prewarp_ms + st.upload_ms for _, st in without]))
-    bare_stats = [st for _, st in without]
+    bare = [st for _, st in without]
 
     def med(rows: list, key: str) -> float:
         return float(np.median([getattr(st, key) for st in rows]))
 
+    def med_cpu(rows: list) -> float:  # pre-warp + upload, per frame
+        return float(np.median([st.prewarp_ms + st.upload_ms for st in rows]))
+
     tex = sum(f.size[0] * f.size[1] for o in scene.objects for f in o.faces) // 2
     return ObjectResult(
         faces=stats[-1].faces,
-        ms=both,
-        prewarp_ms=pre,
-        upload_ms=up,
+        ms=med_cpu(stats),
+        prewarp_ms=med(stats, "prewarp_ms"),
+        upload_ms=med(stats, "upload_ms"),
         canvas_texels=stats[-1].canvas_texels,
         texture_texels=tex,
-        no_rescue_ms=bare,
+        no_rescue_ms=med_cpu(bare),
         stages_ms=(med(stats, "pass1_ms"), med(stats, "pass2_ms"), med(stats, "rescue_ms")),
-        no_rescue_stages_ms=(med(bare_stats, "pass1_ms"), med(bare_stats, "pass2_ms")),
+        no_rescue_stages_ms=(med(bare, "pass1_ms"), med(bare, "pass2_ms")),
     )
 
 

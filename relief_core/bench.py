@@ -72,7 +72,7 @@ def bench_prewarp(size: int = 256, runs: int = 50) -> PrewarpResult:
     assert fw is not None
     pw = Prewarper(offset_samples(relief.depth), 2, [[0, 1, 2, COVERAGE]])
     ms = median_ms(lambda: pw.run(fw, np.inf), runs)
-    table = depth_table(fw.k3)
+    table = depth_table(fw.coeffs)
     tables_ms = median_ms(lambda: pw.run(fw, np.inf, table), runs)
     src = np.random.default_rng(0).random((fw.canvas.height, fw.canvas.width, 4), dtype=np.float32)
     dst = np.empty_like(src)
@@ -390,3 +390,103 @@ def bench_gpu(runs: int = 20) -> tuple[list[GpuRow], str]:
     gl = str(ctx.info["GL_RENDERER"])
     ctx.release()
     return rows, gl
+
+
+SPHERE_METHODS = ("offset", "software", "offset-gpu", "relief-mapping", "pom")
+
+
+@dataclass
+class SphereRow:
+    """One object by one method over the view sphere (``viewsphere``), against its mesh."""
+
+    object: str
+    layers: int
+    method: str
+    summary: dict[str, float]
+    ms: float  # median frame time (pre-warp, upload and draw) over the directions
+
+    def as_json(self) -> dict[str, object]:
+        return dataclasses.asdict(self)
+
+
+def bench_sphere(
+    objects: list[tuple[str, object]],
+    count: int = 50,
+    size: int = 256,
+    layers: int = 3,
+    methods: tuple[str, ...] = SPHERE_METHODS,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> tuple[list[SphereRow], str]:
+    """Every object of ``objects`` ((name, object.toml)) and every mesh of ``shapes.SHAPES``
+    (baked here, 256² faces, ``layers`` per face) measured from ``count`` directions
+    (``viewsphere.sphere_directions``) at size² pixels by each method against its mesh."""
+    import tempfile
+    from pathlib import Path
+
+    from relief_core.bake import bake
+    from relief_core.render import create_context
+    from relief_core.shapes import SHAPES
+
+    ctx = create_context()
+    rows: list[SphereRow] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        todo = [(name, Path(str(path))) for name, path in objects]
+        for name, make in SHAPES.items():
+            mesh = Path(tmp) / f"{name}.ply"
+            make().export(mesh)
+            todo.append((name, bake(mesh, Path(tmp) / name, 256, ctx=ctx, progress=False,
+                                    layers=layers)))  # fmt: skip
+        for k, (name, toml) in enumerate(todo):
+
+            def step(done: int, total: int, label: str, k: int = k, name: str = name) -> None:
+                if progress is not None:
+                    progress(k * total + done, len(todo) * total, f"{name} {label}")
+
+            rows += _sphere_rows(ctx, name, toml, count, size, methods, step)
+    gl = str(ctx.info["GL_RENDERER"])
+    ctx.release()
+    return rows, gl
+
+
+def _sphere_rows(
+    ctx: object,
+    name: str,
+    toml: object,
+    count: int,
+    size: int,
+    methods: tuple[str, ...],
+    progress: Callable[[int, int, str], None],
+) -> list[SphereRow]:
+    """One object's rows of ``bench_sphere``."""
+    from relief_core.camera import default_light
+    from relief_core.render import OffscreenTarget, Renderer, RenderSettings
+    from relief_core.render import render_frame as frame_of
+    from relief_core.scene import load_scene
+    from relief_core.viewsphere import measure_sphere, sphere_directions
+
+    scene = load_scene(toml)  # type: ignore[arg-type]
+    renderer = Renderer(ctx)  # type: ignore[arg-type]
+    renderer.set_scene(scene)
+    target = OffscreenTarget(ctx, size, size)  # type: ignore[arg-type]
+    light = default_light(scene)
+    times: dict[str, list[float]] = {m: [] for m in methods}
+
+    def frame(camera, method):  # type: ignore[no-untyped-def]
+        settings = RenderSettings(mode="color", method=method)
+        f = frame_of(renderer, target, camera, light, settings, scene.background)
+        if method in times:
+            times[method].append(f.stats.prewarp_ms + f.stats.upload_ms + f.stats.draw_ms)
+        return f.color, f.eye_depth
+
+    try:
+        results = measure_sphere(
+            scene, sphere_directions(count), (size, size), frame, methods, progress=progress
+        )
+    finally:
+        target.release()
+        renderer.release()
+    layers = max((o.layer_count for o in scene.objects), default=1)
+    return [
+        SphereRow(name, layers, m, results[m].summary(), float(np.median(times[m])))
+        for m in methods
+    ]

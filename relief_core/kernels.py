@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import get_num_threads, njit, prange
 
-from relief_core.prewarp import DENOMINATOR_EPS, Canvas, FaceWarp, line_reach, padded_positions
+from relief_core.prewarp import Canvas, Coefficients, FaceWarp, line_reach, padded_positions
 
 _JIT = {"cache": True, "error_model": "numpy", "fastmath": {"contract", "arcp", "nsz"}}
 
@@ -172,15 +172,17 @@ _WALK3, _WALK4, _WALK5, _WALK7, _WALK8, _WALK_ANY = (_walker(k) for k in (3, 4, 
 
 
 @njit(inline="always", **_JIT)
-def _depth_ratio(d, k3, table, levels):  # type: ignore[no-untyped-def]
-    """r(d) = d/(1 + k3·d) — from the quantised-depth table when there is one (levels ≥ 0)
-    — by which a sample at depth d moves; −1 where there is no point."""
+def _depth_ratio(d, k3, base, min_den, table, levels):  # type: ignore[no-untyped-def]
+    """r(d) = (d − base)/(1 + k3·(d − base)) — from the quantised-depth table when there is
+    one (levels ≥ 0) — by which a sample at depth d moves (prewarp.Coefficients.ratio);
+    NaN where there is no point: an empty texel, or a dropped sample."""
     if d < 0.0:
-        return -1.0  # an empty texel (an object face's background): no surface
+        return math.nan  # an empty texel (an object face's background): no surface
     if levels >= 0:
         return table[int(d * levels + 0.5)]
-    den = 1.0 + k3 * d
-    return d / den if den > DENOMINATOR_EPS else -1.0
+    dd = d - base
+    den = 1.0 + k3 * dd
+    return dd / den if den > min_den else math.nan
 
 
 @njit(inline="always", **_JIT)
@@ -218,6 +220,8 @@ def _overrun(
     ax,
     ay,
     k3,
+    base,
+    min_den,
     ox,
     oy,
     inv_pitch,
@@ -271,15 +275,15 @@ def _overrun(
         b, sb = (a + 1, 1.0) if a + 1 < end and ok[a + 1] else (a - 1, -1.0)
         if b < first or not ok[b]:
             b = -1
-        r = -1.0
+        r = math.nan
         jn, sj = j, 1.0
         for side in range(2):  # the next line, else the previous one
             jn, sj = (j + 1, 1.0) if side == 0 else (j - 1, -1.0)
             if 0 <= jn < h2:
-                r = _depth_ratio(samples[jn, a, dch], k3, table, levels)
-            if r >= 0.0:
+                r = _depth_ratio(samples[jn, a, dch], k3, base, min_den, table, levels)
+            if r == r:  # (not NaN: a point there)
                 break
-        if b >= 0 and r >= 0.0:
+        if b >= 0 and r == r:
             xn = _on_canvas(xs[a], ax[a], r, ox, inv_pitch) - sx
             yn = _on_canvas(ys[jn], ay[jn], r, oy, inv_pitch)
             ya = vals[a, c - 1]
@@ -335,6 +339,64 @@ def _rescue(lost, nlost, dch, shift, hc, wc, dst, dst_off, dst_n, dst_c, best, s
             best[p] = d
 
 
+# Coverage written where _close_pinholes filled a texel: covered for the shaders (> ½), but
+# never itself a neighbour that lets another texel be filled (< 1), so the result does not
+# depend on the order the texels are visited in (the GPU visits them all at once).
+FILLED = 0.75
+
+
+@njit(**_JIT)
+def _close_pinholes(lost, nlost, shift, hc, wc, dst, dst_off, dst_n, dst_c, dch, thr, stamp, frame):  # type: ignore[no-untyped-def]
+    """After the rescue: fill the pinholes it left where it drew a region of lost samples
+    one texel each. An uncovered texel next to a rescued one is filled with the mean of its
+    two neighbours along a canvas axis when both are covered, joined (|Δd| ≤ thr) and one
+    of them was rescued — along the axis whose pair differs less in depth; coverage FILLED.
+    Only the rescued texels' neighbours are looked at (the lost list says where they are)."""
+    c = dst_n.shape[0] - 1
+    u = np.uint64
+    cov = u(dst_off[c] + dst_c[c])
+    dd = u(dst_off[dch] + dst_c[dch])
+    step_c, step_d = u(dst_n[c]), u(dst_n[dch])
+    for j in range(lost.shape[0]):
+        entries = lost[j]
+        for m in range(nlost[j]):
+            e = entries[u(m)]
+            x0 = int(math.floor(e[c] + 0.5))
+            y0 = int(math.floor(e[c + 1] - shift + 0.5))
+            if x0 < 0 or x0 >= wc or y0 < 0 or y0 >= hc or stamp[u(x0 * hc + y0)] != frame:
+                continue  # off the canvas, or not what the rescue drew there
+            for k in range(4):
+                x = x0 + (1 if k == 0 else (-1 if k == 1 else 0))
+                y = y0 + (1 if k == 2 else (-1 if k == 3 else 0))
+                if x < 0 or x >= wc or y < 0 or y >= hc:
+                    continue
+                p = u(x * hc + y)
+                if dst[cov + p * step_c] > 0.5:
+                    continue  # covered (or filled already)
+                best, a, b = math.inf, u(0), u(0)
+                for axis in range(2):  # along the line first, as the GPU does
+                    if axis == 0 and not 0 < y < hc - 1:
+                        continue
+                    if axis == 1 and not 0 < x < wc - 1:
+                        continue
+                    step = u(1) if axis == 0 else u(hc)
+                    pa, pb = p - step, p + step
+                    if dst[cov + pa * step_c] != 1.0 or dst[cov + pb * step_c] != 1.0:
+                        continue
+                    if stamp[pa] != frame and stamp[pb] != frame:
+                        continue
+                    gap = abs(dst[dd + pa * step_d] - dst[dd + pb * step_d])
+                    if gap <= thr and gap < best:
+                        best, a, b = gap, pa, pb
+                if best == math.inf:
+                    continue
+                for ch in range(c):
+                    base = u(dst_off[ch] + dst_c[ch])
+                    n = u(dst_n[ch])
+                    dst[base + p * n] = 0.5 * (dst[base + a * n] + dst[base + b * n])
+                dst[cov + p * step_c] = FILLED
+
+
 @functools.cache
 def _passes(c: int):  # type: ignore[no-untyped-def]
     """The two passes for samples of c channels, (pass_rows, pass_columns), each calling
@@ -350,6 +412,8 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
         ax,
         ay,
         k3,
+        base,
+        min_den,
         ox,
         oy,
         inv_pitch,
@@ -362,6 +426,8 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
         nt,
         lost,
         nlost,
+        lines,
+        d_min,
     ):  # type: ignore[no-untyped-def]
         """Pass 1: each padded source row j → line j of the intermediate image, stored
         line-major: inter[x, j] = (attributes…, target canvas row, coverage), so that
@@ -383,11 +449,17 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
         object face's rows are a fifth to two fifths empty. With a non-empty ``lost``
         (objects' faces) each line's samples that pass 1 lost are listed in lost[j],
         nlost[j] of them (``_overrun``).
+
+        With a non-empty ``lines`` the face is warped onto an adjacent face's plane
+        (``prewarp.CrossPlane``): sample a of row j goes to lines[j, 0]·xs[a] + lines[j, 1]
+        and its carried position is lines[j, 2]·d + lines[j, 3]; samples at d ≤ d_min are
+        dropped, and equations 1–2 (ax, ay, k3, ...) are not used.
         """
         h2, w2, c1 = samples.shape
         c = c1 - 1  # the last channel: a slot for the target row, written here
         levels = table.shape[0] - 1  # −1: no table (see _depth_ratio)
         reverse = k3 < 0.0
+        cross = lines.shape[0] > 0
         for t in prange(nt):
             # Scratch once per thread, not per row (an allocation per line cost ~0.1 ms).
             pos = np.empty(w2)
@@ -402,10 +474,19 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                 line = inter[:, j, :]
                 vals = samples[j]
                 ayj = ay[j]
+                if cross:
+                    la, lb, lc, ld = lines[j, 0], lines[j, 1], lines[j, 2], lines[j, 3]
+                    for a in range(lo, hi):
+                        d = samples[j, a, dch]
+                        ok[a] = (d >= 0.0) & (d > d_min)
+                        pos[a] = la * xs[a] + lb - sx
+                        samples[j, a, c] = lc * d + ld
                 for a in range(lo, hi):
-                    dr = _depth_ratio(samples[j, a, dch], k3, table, levels)
-                    good = dr >= 0.0
-                    dr = max(dr, 0.0)
+                    if cross:
+                        break
+                    dr = _depth_ratio(samples[j, a, dch], k3, base, min_den, table, levels)
+                    good = dr == dr  # (not NaN)
+                    dr = dr if good else 0.0
                     ok[a] = good
                     pos[a] = _on_canvas(xs[a], ax[a], dr, ox, inv_pitch) - sx
                     samples[j, a, c] = _on_canvas(ys[j], ayj, dr, oy, inv_pitch)  # pass 2 shifts it
@@ -441,6 +522,8 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                         ax,
                         ay,
                         k3,
+                        base,
+                        min_den,
                         ox,
                         oy,
                         inv_pitch,
@@ -677,7 +760,10 @@ class Prewarper:
         """
         cv, drawn = fw.canvas, fw.drawn_canvas
         shift = fw.canvas_offset
-        if order == "auto":
+        cross = fw.cross
+        if cross is not None:  # onto a neighbour's plane: its lines are the ones to walk first
+            columns_first = cross.columns_first
+        elif order == "auto":
             columns_first = float(np.max(np.abs(fw.ax))) > float(np.max(np.abs(fw.ay)))
         else:
             columns_first = order == "columns"
@@ -700,13 +786,22 @@ class Prewarper:
             samples, first, second = self.samples, (self.xs, ax, drawn.ox), (self.ys, ay, drawn.oy)
             splits, lines, length = (split_x, split_y), cv.width, cv.height
             shifts, cut_origin = shift, cv.oy
+        line_coeffs = np.empty((0, 4))
+        if cross is not None:
+            # Pass 1 writes the canvas' x, pass 2 its y, whichever source lines went first.
+            crop = self._cols if columns_first else self._rows
+            line_coeffs = np.ascontiguousarray(cross.lines[crop])
+            splits = (0, min(max(cross.split - crop.start, 0), line_coeffs.shape[0]))
+            lines, length = cv.width, cv.height
         # Only the source lines whose samples — or the fills to their neighbours — can land
         # on the canvas lines pass 2 produces: all of them for the face's whole canvas, a few
         # when the view clipped the canvas to what it sees.
         lo, hi = 0, samples.shape[0]
         if fw.drawn is not None:  # an uncut canvas holds every sample: all lines are needed
             depth_range = self._col_d if columns_first else self._row_d
-            lo, hi = needed_lines(second[0], second[1], cut_origin, depth_range, fw.k3, cv, length)
+            lo, hi = needed_lines(
+                second[0], second[1], cut_origin, depth_range, fw.coeffs, cv, length
+            )
         samples = samples[lo:hi]
         spans = (self._col_spans if columns_first else self._row_spans)[lo:hi]
         second = (second[0][lo:hi], second[1][lo:hi], second[2])
@@ -726,7 +821,9 @@ class Prewarper:
         tab = np.empty(0) if table is None else table
         if rescue is None:
             rescue = rescued_by_default(thr)
-        rescue = rescue and fw.k3 > 0.0  # (seen from behind, nothing is drawn anyway)
+        # (Seen from behind nothing is drawn anyway; onto a neighbour's plane pass 1 loses
+        # nothing: no sample moves along it with its depth.)
+        rescue = rescue and fw.k3 > 0.0 and cross is None
         if rescue:
             # (Kept between runs: a fresh 1.6 MB list every frame cost its page faults.)
             size = n1 * samples.shape[1] * (c + 2)
@@ -747,6 +844,8 @@ class Prewarper:
             first[1],
             second[1],
             fw.k3,
+            fw.base,
+            fw.coeffs.min_den,
             first[2],
             second[2],
             1.0 / cv.pitch,
@@ -759,6 +858,8 @@ class Prewarper:
             get_num_threads(),  # (called in a kernel it makes numba refuse to cache it)
             lost,
             nlost,
+            line_coeffs,
+            cross.d_min if cross is not None else 0.0,
         )
         t1 = time.perf_counter()
         pass_columns(
@@ -788,6 +889,10 @@ class Prewarper:
                 lost, nlost, self.dch, shifts[1], length, lines, buf, dst_off,
                 self._dst_n, self._dst_c, self._rescued_d, self._rescued_at, self._runs,
             )  # fmt: skip
+            _close_pinholes(
+                lost, nlost, shifts[1], length, lines, buf, dst_off, self._dst_n, self._dst_c,
+                self.dch, thr, self._rescued_at, self._runs,
+            )  # fmt: skip
             t3 = time.perf_counter()
         planes = []
         for pi, plane in enumerate(self.planes):
@@ -797,7 +902,8 @@ class Prewarper:
             )
         # Pass 2 writes canvas columns (rows first) or rows (columns first) as they come.
         stage_ms = ((t1 - t0) * 1e3, (t2 - t1) * 1e3, (t3 - t2) * 1e3)
-        return Warped(planes=planes, transposed=not columns_first, stage_ms=stage_ms)
+        transposed = cross is not None or not columns_first  # (stored as pass 2 walked it)
+        return Warped(planes=planes, transposed=transposed, stage_ms=stage_ms)
 
 
 def rescued_by_default(thr: float) -> bool:
@@ -822,18 +928,18 @@ def needed_lines(
     disp: np.ndarray,
     origin: float,
     depth_range: tuple[np.ndarray, np.ndarray],
-    k3: float,
+    k: Coefficients,
     cv: Canvas,
     length: int,
 ) -> tuple[int, int]:
     """[lo, hi) of the source lines pass 2 needs: a line's samples land, along pass 2's axis,
-    at (pos + disp·r(d) − origin)/pitch with r(d) = d/(1 + k3 d) monotone in d, so between its
+    at (pos + disp·r(d) − origin)/pitch with r(d) monotone in d (``line_reach``), so between its
     shallowest and deepest sample's; it is needed when that interval — or its hull with a
     neighbour's, which pass 2 fills between — meets the canvas."""
     n = len(pos)
     if n == 0:
         return 0, 0
-    reach_lo, reach_hi = line_reach(pos, disp, *depth_range, k3)  # NaN: a line without samples
+    reach_lo, reach_hi = line_reach(pos, disp, *depth_range, k)  # NaN: a line without samples
     lo_p, hi_p = (reach_lo - origin) / cv.pitch, (reach_hi - origin) / cv.pitch
     prev_lo, prev_hi = np.r_[np.nan, lo_p[:-1]], np.r_[np.nan, hi_p[:-1]]
     next_lo, next_hi = np.r_[lo_p[1:], np.nan], np.r_[hi_p[1:], np.nan]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from relief_core.prewarp import DENOMINATOR_EPS, FaceWarp, padded_positions
+from relief_core.prewarp import FaceWarp, padded_positions
 
 
 def _walk_ranks(n: int, split: int) -> tuple[np.ndarray, np.ndarray]:
@@ -108,6 +108,8 @@ def two_pass_reference(
 ) -> np.ndarray:
     """The whole pre-warp of one face, (Hc, Wc, C+1) with coverage last, as
     ``kernels.Prewarper.run`` computes it with the same ``order`` ("rows" or "columns")."""
+    if fw.cross is not None:
+        return _cross_reference(padded, dch, fw, thr)
     if order == "columns":
         # Columns first is rows first of the transposed problem.
         swapped = FaceWarp(
@@ -134,15 +136,13 @@ def two_pass_reference(
     d = padded[:, :, dch].astype(np.float64)
     present = d >= 0.0  # EMPTY texels hold no surface
     if table is None:
-        den = 1.0 + fw.k3 * d
-        ok = (den > DENOMINATOR_EPS) & present
-        dr = np.where(ok, d / np.where(ok, den, 1.0), 0.0)
+        dr = np.where(present, fw.coeffs.ratio(d), np.nan)
     else:
         dr = np.where(
-            present, table[(np.maximum(d, 0.0) * (table.size - 1) + 0.5).astype(np.int64)], -1.0
+            present, table[(np.maximum(d, 0.0) * (table.size - 1) + 0.5).astype(np.int64)], np.nan
         )
-        ok = dr >= 0.0
-        dr = np.where(ok, dr, 0.0)
+    ok = np.isfinite(dr)
+    dr = np.where(ok, dr, 0.0)
     pos = (xs[None, :] + fw.ax[None, :] * dr - cv.ox) / cv.pitch
     target_row = ((ys[:, None] + fw.ay[:, None] * dr - cv.oy) / cv.pitch).astype(np.float32)
     vals = np.concatenate([padded, target_row[:, :, None]], axis=2)
@@ -156,6 +156,37 @@ def two_pass_reference(
         cols[:, :, :c],
         fw.split_y,
         reverse,
+        thr,
+        cv.height,
+    )
+    return np.ascontiguousarray(out_t.transpose(1, 0, 2))
+
+
+def _cross_reference(padded: np.ndarray, dch: int, fw: FaceWarp, thr: float) -> np.ndarray:
+    """The pre-warp onto a neighbouring face's plane (``prewarp.CrossPlane``): each source
+    line parallel to that plane moved by its own affine map (nothing hides in it), then
+    each canvas column walked over the source lines from far to near the epipole."""
+    cross = fw.cross
+    assert cross is not None
+    h2, w2, c = padded.shape
+    src = padded.transpose(1, 0, 2) if cross.columns_first else padded
+    along = padded_positions((h2 if cross.columns_first else w2) - 2)
+    d = src[:, :, dch].astype(np.float64)
+    ok = (d >= 0.0) & (d > cross.d_min)
+    k = cross.lines
+    pos = k[:, 0:1] * along[None, :] + k[:, 1:2]
+    carried = (k[:, 2:3] * d + k[:, 3:4]).astype(np.float32)
+    vals = np.concatenate([src, carried[:, :, None]], axis=2)
+    cv = fw.canvas
+    inter = warp_lines(pos, ok, src[:, :, dch], vals, 0, False, thr, cv.width)
+    cols = inter.transpose(1, 0, 2)  # (Wc, source lines, C+2)
+    out_t = warp_lines(
+        cols[:, :, c].astype(np.float64),
+        cols[:, :, c + 1] > 0.5,
+        cols[:, :, dch],
+        cols[:, :, :c],
+        cross.split,
+        False,
         thr,
         cv.height,
     )

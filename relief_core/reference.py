@@ -138,7 +138,7 @@ def canvas_position(
     float64. ``size``: the relief's (width, height) in texels."""
     w, h = size
     k3 = fw.k3
-    dr = d / (1.0 + k3 * d)
+    dr = fw.coeffs.ratio(d)
     ax = w * fw.coeffs.k1 - k3 * (x + 0.5)
     ay = h * (k3 - fw.coeffs.k2) - k3 * (y + 0.5)
     cv = fw.canvas

@@ -90,6 +90,13 @@ class Light:
 
 # The faces of a box object, in this order; each file set is FACE_color/_depth/_normal.
 FACES = ("px", "nx", "py", "ny", "pz", "nz")
+MAX_LAYERS = 8  # surfaces per face an object folder may hold (relief bake --layers)
+
+
+def layer_stem(face: str, layer: int) -> str:
+    """The file-name stem of one layer of a face: ``px`` for the first (as before layers
+    existed), ``px_layer2`` for the second, and so on."""
+    return face if layer == 1 else f"{face}_layer{layer}"
 
 
 def box_face_axes(center: Vec3, size: Vec3, face: str) -> tuple[Vec3, Vec3, Vec3, Vec3]:
@@ -116,12 +123,15 @@ def box_face_axes(center: Vec3, size: Vec3, face: str) -> tuple[Vec3, Vec3, Vec3
 
 @dataclass
 class BoxObject:
-    """A box of six relief textures (the paper's Figure 3)."""
+    """A box of six relief textures (the paper's Figure 3), each face with its later layers:
+    the surfaces behind its first one, masked relief textures of the same face."""
 
     name: str
     center: Vec3
     size: Vec3
-    faces: list[Relief]  # in FACES order
+    faces: list[Relief]  # in FACES order: each face's first layer
+    layers: list[Relief] = field(default_factory=list)  # layers 2.. of every face that has them
+    layer_count: int = 1  # layers per face in the folder (those without surface not loaded)
     rotation: np.ndarray = field(default_factory=lambda: np.eye(3))  # box → world, about center
     source_mesh: Path | None = None  # what it was baked from: the `mesh` ground truth
     baked_center: Vec3 | None = None  # where that mesh's box was when baked
@@ -162,7 +172,7 @@ class Scene:
 
     def all_reliefs(self) -> list[Relief]:
         """Every relief texture drawn: the [[relief]] quads, then each object's six faces."""
-        return self.reliefs + [f for o in self.objects for f in o.faces]
+        return self.reliefs + [f for o in self.objects for f in o.faces + o.layers]
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         pts = [r.corners() for r in self.all_reliefs()]
@@ -176,7 +186,7 @@ class Scene:
 _TOP_KEYS = {"camera", "light", "environment", "lightmap", "render", "relief", "object", "mesh"}
 _ENVIRONMENT_KEYS = {"latlong", "faces"}
 _LIGHTMAP_KEYS = {"source", "size", "exponent", "specular"}
-_OBJECT_KEYS = {"textures", "center", "size", "rotation", "name", "mesh", "join_slope"}
+_OBJECT_KEYS = {"textures", "center", "size", "rotation", "name", "mesh", "join_slope", "layers"}
 _MESH_KEYS = {"file", "name"}
 # Object faces hold real discontinuities: neighbours whose depth differs by more than this
 # many texel widths (a slope steeper than ~85°) are not joined. Measured on the bundled
@@ -300,16 +310,58 @@ def _object(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> BoxObject:
     rotation = np.eye(3)
     if "rotation" in t:
         rotation = rotation_xyz(_vec3(ctx, t["rotation"], where + "rotation"))
-    faces = [_face(folder, f, center, size, rotation, slope, f"{name}.{f}") for f in FACES]
-    obj = BoxObject(name=str(name), center=center, size=size, faces=faces, rotation=rotation)
+    folder_meta = _folder_meta(folder)
+    layers = _layer_count(ctx, t, where, folder_meta, folder)
+    stack = [
+        _face(folder, f, k, center, size, rotation, slope, f"{name}.{layer_stem(f, k)}")
+        for k in range(1, layers + 1)
+        for f in FACES
+    ]
+    obj = BoxObject(
+        name=str(name),
+        center=center,
+        size=size,
+        faces=stack[: len(FACES)],
+        layers=[r for r in stack[len(FACES) :] if r.mask is None or r.mask.any()],
+        layer_count=layers,
+        rotation=rotation,
+    )
     # Where the bake put the source mesh: this table's own keys or the folder's object.toml.
-    meta = t if "mesh" in t else _folder_meta(folder)
+    meta = t if "mesh" in t else folder_meta
     if meta is not None and "mesh" in meta:
         mesh_base = base if meta is t else folder
         obj.source_mesh = mesh_base / str(meta["mesh"])
         obj.baked_center = np.asarray(meta.get("center", center), float)
         obj.baked_size = np.asarray(meta.get("size", size), float)
     return obj
+
+
+def _layer_count(
+    ctx: _Ctx, t: dict[str, Any], where: str, meta: dict[str, Any] | None, folder: Path
+) -> int:
+    """How many layers of each face to load: the [[object]]'s ``layers`` (at most what the
+    folder holds), else what the folder's object.toml records, else 1 (a folder baked
+    before layers existed)."""
+    recorded: Any = 1 if meta is None else meta.get("layers", 1)
+    if (
+        isinstance(recorded, bool)
+        or not isinstance(recorded, int)
+        or not 1 <= recorded <= MAX_LAYERS
+    ):
+        raise InputError(
+            f"{folder / 'object.toml'}: object[0].layers",
+            f"expected a whole number in 1..{MAX_LAYERS}, got {recorded!r}",
+        )
+    if "layers" not in t:
+        return recorded
+    asked = t["layers"]
+    if isinstance(asked, bool) or not isinstance(asked, int) or not 1 <= asked <= MAX_LAYERS:
+        raise ctx.err(
+            where + "layers", f"expected a whole number in 1..{MAX_LAYERS}, got {asked!r}"
+        )
+    if asked > recorded:
+        raise ctx.err(where + "layers", f"{folder} holds {recorded} layer(s) per face, not {asked}")
+    return asked
 
 
 def _folder_meta(folder: Path) -> dict[str, Any] | None:
@@ -333,28 +385,51 @@ def rotation_xyz(degrees: Vec3) -> np.ndarray:
 
 
 def _face(
-    folder: Path, face: str, center: Vec3, size: Vec3, rotation: np.ndarray, slope: float, name: str
+    folder: Path,
+    face: str,
+    layer: int,
+    center: Vec3,
+    size: Vec3,
+    rotation: np.ndarray,
+    slope: float,
+    name: str,
 ) -> Relief:
+    stem = layer_stem(face, layer)
     depth_file = next(
         (
-            folder / f"{face}_depth{ext}"
+            folder / f"{stem}_depth{ext}"
             for ext in (".png", ".exr", ".tif")
-            if (folder / f"{face}_depth{ext}").is_file()
+            if (folder / f"{stem}_depth{ext}").is_file()
         ),
-        folder / f"{face}_depth.png",
+        folder / f"{stem}_depth.png",
     )
-    color_img, depth_img, depth = _read_maps(folder / f"{face}_color.png", depth_file)
+    color_img, depth_img, depth = _read_maps(folder / f"{stem}_color.png", depth_file)
     px = color_img.pixels
     mask = px[:, :, 3] > 0.5 if px.shape[2] == 4 else None  # alpha: which texels hold surface
+    if layer > 1 and mask is None:
+        raise InputError(
+            str(folder / f"{stem}_color.png"),
+            "a later layer needs an alpha channel saying which texels hold surface",
+        )
     normal, normal_bits = None, 32
-    nfile = folder / f"{face}_normal.png"
+    nfile = folder / f"{stem}_normal.png"
     if nfile.is_file():
         nimg = read_image(nfile)
+        if nimg.pixels.shape[:2] != depth.shape or nimg.pixels.shape[2] < 3:
+            raise InputError(
+                str(nfile),
+                f"normal map must be {depth.shape[1]}x{depth.shape[0]} with 3 channels like "
+                f"its depth, got {nimg.pixels.shape[1]}x{nimg.pixels.shape[0]}x"
+                f"{nimg.pixels.shape[2]}",
+            )
         normal, normal_bits = np.ascontiguousarray(nimg.pixels[:, :, :3]), nimg.bits
     o, u, v, d = box_face_axes(np.zeros(3), size, face)
     o, u, v, d = center + rotation @ o, rotation @ u, rotation @ v, rotation @ d
     h, w = depth.shape
-    color = _rgb(px) if mask is None else spread_into_empty(_rgb(px), mask)
+    color = _rgb(px)
+    if mask is not None:  # a bilinear read at the coverage's edge must not blend in the void
+        color = spread_into_empty(color, mask)
+        normal = None if normal is None else spread_into_empty(normal, mask)
     texel = min(np.linalg.norm(u) / w, np.linalg.norm(v) / h)
     return Relief(
         color=color,
@@ -377,8 +452,9 @@ def _face(
 
 
 def spread_into_empty(color: np.ndarray, mask: np.ndarray, steps: int = 4) -> np.ndarray:
-    """Give empty texels the mean colour of their covered neighbours, a few texels deep, so
-    a bilinear read at the edge of the coverage never blends in the background's black."""
+    """Give empty texels the mean colour (or normal) of their covered neighbours, a few
+    texels deep, so a bilinear read at the edge of the coverage never blends in the
+    background's black (or a normal of nothing)."""
     out = color.copy()
     have = mask.copy()
     for _ in range(steps):

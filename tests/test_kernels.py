@@ -18,7 +18,7 @@ def warp(relief, eye, thr=np.inf, tables=False, cull=True, order="auto"):  # typ
     """The two passes alone (no rescue of what pass 1 loses: tested on its own below)."""
     fw = face_warp(relief, np.asarray(eye, float), cull=cull)
     assert fw is not None
-    table = depth_table(fw.k3) if tables else None
+    table = depth_table(fw.coeffs) if tables else None
     pw = Prewarper(offset_samples(relief.depth), 2, OFFSET)
     return fw, pw.run(fw, thr, table, order, rescue=False).plane(0)
 
@@ -34,7 +34,7 @@ def test_numba_matches_numpy_reference(eye, thr, tables, order) -> None:  # type
     relief = make_relief(bumpy_depth(37, 29, spikes=True))
     fw, out = warp(relief, eye, thr, tables, order=order)
     ref = two_pass_reference(
-        offset_samples(relief.depth), 2, fw, thr, depth_table(fw.k3) if tables else None, order
+        offset_samples(relief.depth), 2, fw, thr, depth_table(fw.coeffs) if tables else None, order
     )
     assert np.array_equal(out[:, :, 3] > 0.5, ref[:, :, 3] > 0.5)
     assert np.allclose(out, ref, atol=1e-5)

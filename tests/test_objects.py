@@ -186,7 +186,15 @@ def test_eye_inside_on_a_face_or_at_a_corner(sphere: Path, where: str) -> None:
     (frame,) = _frames(scene, cam, methods=("offset",))
     assert not np.isnan(frame.eye_depth).any() and not np.isnan(frame.color).any()
     if where == "inside":
-        assert frame.stats.faces == 0 and np.isinf(frame.eye_depth).all()
+        # From inside the ball its faces still show the surface in front of the eye along
+        # their axes — from behind — each sample where the ray out of the ball meets it.
+        dirs, e = cam.pixel_rays()
+        b = dirs @ e
+        lam = -b + np.sqrt(b * b - (e @ e - 0.25))
+        drawn = np.isfinite(frame.eye_depth)
+        assert frame.stats.faces >= 1 and drawn.any()
+        off = np.abs(frame.eye_depth - lam * (dirs @ cam.forward()))[drawn]
+        assert np.mean(off <= 2.0 / 256) >= 0.95
     else:
         assert frame.stats.faces >= 1 and np.isfinite(frame.eye_depth).any()
         assert frame.stats.faces + frame.stats.culled == 6
@@ -338,12 +346,11 @@ def _figure_errors(scene, settings: RenderSettings) -> tuple[float, float]:  # t
 
 
 def test_the_joining_slope_keeps_steep_surfaces_and_grows_no_skins(tmp_path: Path) -> None:
-    """The bundled figure (collar, ring, arms, a hole through the base) against its mesh,
-    256² views: joining every neighbour grows skins (measured 16.6 % of pixels at a wrong
-    depth); the default slope (12 texel widths per texel) grows none (2.8 %) and keeps
-    steep surfaces whole that slope 3 — the old default — broke into lone samples (misses
-    10.4 → 7.8 %). What is still missing is surface no face sees from its capture side
-    (the box representation's limit)."""
+    """The bundled figure (collar, ring, arms, a hole through the base; three layers) against
+    its mesh, 256² views from the 26 view-cube directions: joining every neighbour grows
+    skins (measured 23.4 % of pixels at a wrong depth); the default slope (12 texel widths
+    per texel) grows none (1.7 %) and keeps steep surfaces whole that slope 3 — the old
+    default — breaks into lone samples (missing 0.74 → 0.95 %, wrong depth 1.7 → 2.3 %)."""
     default = load_scene(FIGURE / "object.toml")
     toml = (FIGURE / "object.toml").read_text()
     steep = tmp_path / "object.toml"
@@ -355,32 +362,28 @@ def test_the_joining_slope_keeps_steep_surfaces_and_grows_no_skins(tmp_path: Pat
     miss, wrong = _figure_errors(default, RenderSettings())
     _, wrong_all = _figure_errors(default, RenderSettings(join_threshold=np.inf))
     miss_3, wrong_3 = _figure_errors(load_scene(steep), RenderSettings())
-    assert wrong <= 0.04 and wrong_all >= 3 * wrong, (wrong, wrong_all)
-    assert miss <= 0.09 and miss_3 >= miss + 0.015, (miss, miss_3)
-    assert wrong_3 >= wrong, (wrong, wrong_3)
+    assert wrong <= 0.025 and wrong_all >= 5 * wrong, (wrong, wrong_all)
+    assert miss <= 0.012 and miss_3 >= 1.15 * miss, (miss, miss_3)
+    assert wrong_3 >= wrong + 0.003, (wrong, wrong_3)
 
 
 @pytest.mark.parametrize("direction", [(1.0, 1.0, 1.0), (1.0, -0.6, 0.4)])
 def test_overlapping_faces_do_not_flicker(sphere: Path, direction) -> None:  # type: ignore[no-untyped-def]
     """Where an object's faces overlap they rebuild the same surface within a fraction of a
-    texel, and the depth test must not pick between them pixel by pixel: in gouraud mode,
-    where each face is lit by its own quad's normal (one colour per face on a one-colour
-    ball), that was a speckle over the whole ball — 6.5–7 % of its pixels unlike six or
-    more of their eight neighbours. The face that sees the surface more frontally is
-    preferred (surface.glsl): measured 2.0–3.3 %, what is left along the seams and the rim."""
+    texel, and the picture must not depend on which one wins the depth test. Lit by each
+    face's own plane (the paper's per-quad Gouraud) a one-colour ball was a speckle of
+    its faces' colours; lit by its baked normals it is one smooth surface: within a few
+    levels of the mesh's own Gouraud shading, with no pixel unlike all eight neighbours."""
+    from relief_core.viewsphere import speckles
+
     scene = load_scene(sphere)
     cam = _cam(np.array(direction) / np.linalg.norm(direction) * 2.25)
-    (frame,) = _frames(scene, cam, methods=("offset",), mode="gouraud")
-    drawn = np.isfinite(frame.eye_depth)
-    inside = drawn & ~dilate(~drawn, 2)
-    c = frame.color.astype(np.int64)
-    key = np.pad((c[..., 0] << 16) | (c[..., 1] << 8) | c[..., 2], 1, mode="edge")
-    h, w = drawn.shape
-    unlike = sum(
-        (key[1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w] != key[1:-1, 1:-1]).astype(int)
-        for dy in (-1, 0, 1)
-        for dx in (-1, 0, 1)
-        if dy or dx
+    relief, mesh = _frames(scene, cam, mode="gouraud")
+    both = np.isfinite(relief.eye_depth) & np.isfinite(mesh.eye_depth)
+    inside = both & ~dilate(~both, 2)
+    diff = np.abs(relief.color.astype(int) - mesh.color.astype(int)).max(axis=2)[inside]
+    assert np.percentile(diff, 99) <= 6 and np.mean(diff) <= 1.5, (
+        np.percentile(diff, 99),
+        diff.mean(),
     )
-    assert len(np.unique(c[inside].reshape(-1, 3), axis=0)) <= 8  # lit by the quads
-    assert np.mean(unlike[inside] >= 6) <= 0.045
+    assert not speckles(relief.color, mesh.color, both).any()

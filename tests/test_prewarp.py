@@ -195,7 +195,11 @@ def test_tight_canvas_of_a_masked_relief_loses_no_sample() -> None:
         samples = offset_samples(relief.depth, mask)
         pw = Prewarper(samples, 2, [[0, 1, 2, COVERAGE]])
         # Both pass orders, and the quantised-depth tables (which move samples slightly).
-        for order, table in (("rows", None), ("columns", None), ("rows", depth_table(tight.k3))):
+        for order, table in (
+            ("rows", None),
+            ("columns", None),
+            ("rows", depth_table(tight.coeffs)),
+        ):
             a = pw.run(tight, np.inf, table, order=order).plane(0).copy()
             b = pw.run(whole, np.inf, table, order=order).plane(0).copy()
             dx = int(tight.canvas.ox - whole_canvas.ox)

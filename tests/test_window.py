@@ -176,7 +176,7 @@ def test_scripted_input_moves_camera_and_panel_changes_mode(display, tmp_path) -
         time.sleep(0.5)
         _xdo(display, "key", "F12")
         colored = _next_shot(shots, seen)
-        assert "-color-" in colored.name and "-gouraud-" in first.name
+        assert "-color-" in colored.name and "-normal-" in first.name  # viewer.app.START_MODE
         c = read_image(colored).pixels
         assert np.abs(c - b)[~panel].mean() > 0.005, "the mode change did not show"
         # A resize is followed by the framebuffer and the screenshot.

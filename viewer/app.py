@@ -54,6 +54,12 @@ _IMGUI_KEYS = {
 }
 
 
+# The mode the window opens in: per-pixel lighting from the normal maps shows the bundled
+# scene's relief best (the bricks' bevels, the objects' highlights); `relief render` keeps
+# DESIGN.md's gouraud.
+START_MODE = "normal"
+
+
 class NoDisplayError(RuntimeError):
     pass
 
@@ -135,7 +141,7 @@ class Viewer:
         state = ViewerState(
             scene=scene,
             scene_path=path,
-            settings=old.settings if old else RenderSettings(),
+            settings=old.settings if old else RenderSettings(mode=START_MODE),
             bundled=sorted(ASSETS.glob("*/scene.toml"))
             + sorted(ASSETS.glob("objects/*/object.toml")),
         )

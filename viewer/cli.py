@@ -68,6 +68,46 @@ def _fov(text: str) -> float:
     return v
 
 
+def _sphere_count(text: str) -> int:
+    from relief_core.viewsphere import CUBE_DIRECTIONS
+
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not CUBE_DIRECTIONS <= v <= 1000:
+        raise argparse.ArgumentTypeError(
+            f"must lie in {CUBE_DIRECTIONS}..1000 (the view cube's directions come first), "
+            f"got {text!r}"
+        )
+    return v
+
+
+def _methods(text: str) -> tuple[str, ...]:
+    from relief_core.render.renderer import METHODS
+
+    names = tuple(m.strip() for m in text.split(",") if m.strip())
+    bad = [m for m in names if m not in METHODS or m == "mesh"]
+    if not names or bad:
+        raise argparse.ArgumentTypeError(
+            f"expected relief methods from {', '.join(m for m in METHODS if m != 'mesh')}, "
+            f"got {text!r}"
+        )
+    return names
+
+
+def _elevations(text: str) -> tuple[float, ...]:
+    try:
+        vals = tuple(float(p) for p in text.split(","))
+    except ValueError:
+        vals = ()
+    if not vals or not all(-90.0 < v < 90.0 for v in vals):
+        raise argparse.ArgumentTypeError(
+            f"expected degrees strictly between -90 and 90 like 0,5,15, got {text!r}"
+        )
+    return vals
+
+
 def _nonneg(text: str) -> float:
     try:
         v = float(text)
@@ -189,6 +229,22 @@ def build_parser() -> argparse.ArgumentParser:
         "silhouette mismatch cyan (method only) and blue (reference only)",
     )
     c.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
+    c.add_argument(
+        "--sphere",
+        type=_sphere_count,
+        metavar="N",
+        help="measure from N directions around the scene instead of one view: the 26 of the "
+        "view cube, then eye-level rings (--elevations); prints the missing, extra and "
+        "wrong-depth (over two texels) fractions and the speckles per direction, their mean "
+        "and worst; --out writes a contact sheet of the heat maps",
+    )
+    c.add_argument(
+        "--elevations",
+        type=_elevations,
+        metavar="DEG,...",
+        help="with --sphere: the rings' elevations above the scene's centre, degrees "
+        "(default 0,5,10,15)",
+    )
 
     bk = sub.add_parser(
         "bake",
@@ -208,6 +264,16 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["png", "exr"],
         default="png",
         help="depth as 16-bit PNG (default) or float EXR",
+    )
+    bk.add_argument(
+        "--layers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="surfaces per face (default 1): layer k > 1 holds, where there is one, the next "
+        "surface along the texel's line that faces the box face — undercuts such as the "
+        "inside of a ring or the neck under a collar — as a masked relief texture "
+        "FACE_layerK_*.png",
     )
 
     b = sub.add_parser(
@@ -260,6 +326,33 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bo.add_argument("--runs", type=int, default=30, help="timed frames (default 30)")
     bo.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
+    bsp = bsub.add_parser(
+        "sphere",
+        help="relief objects against their meshes from every direction, by every method",
+        description="The bundled figure and blob and four meshes made here (a teapot, a torus "
+        "through a sphere, a table, a rough blob; baked with --layers per face) rendered from "
+        "--count directions around each (the 26 of the view cube and eye-level rings at 0, 5, "
+        "10 and 15 degrees) by each method and by `mesh`: the mean and worst fractions of "
+        "missing, extra and wrong-depth pixels (over two texels off), the speckles, and the "
+        "median frame time.",
+    )
+    bsp.add_argument(
+        "--count", type=_sphere_count, default=50, metavar="N", help="directions (default 50)"
+    )
+    bsp.add_argument(
+        "--size", type=int, default=256, metavar="N", help="view size in pixels (default 256)"
+    )
+    bsp.add_argument(
+        "--layers", type=int, default=3, metavar="L", help="layers to bake the meshes with (3)"
+    )
+    bsp.add_argument(
+        "--methods",
+        type=_methods,
+        default=None,
+        metavar="M,...",
+        help="methods to measure (default offset,software,offset-gpu,relief-mapping,pom)",
+    )
+    bsp.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
     bg = bsub.add_parser(
         "gpu",
         help="CPU offset vs offset-gpu, and view-limited pre-warping of a close-up",
@@ -563,6 +656,10 @@ def cmd_compare(args: Any) -> int:
 
     if args.out is not None:
         _check_output(args.out, "--out")
+    if args.sphere is not None:
+        return _compare_sphere(args)
+    if args.elevations is not None:
+        raise InputError("--elevations", "needs --sphere N")
     scene, camera = _scene_and_camera(args)
     ctx = create_context()
     renderer = Renderer(ctx)
@@ -589,6 +686,79 @@ def cmd_compare(args: Any) -> int:
     if args.json is not None:
         _write_json(
             args.json, {"method": args.method, "vs": args.vs, "mode": args.mode, **result.as_json()}
+        )
+    return 0
+
+
+def _compare_sphere(args: Any) -> int:
+    """`relief compare SCENE --sphere N`: the method against the reference from N directions."""
+    from relief_core.camera import default_light
+    from relief_core.imageio import write_image
+    from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
+    from relief_core.render import render_frame as frame_of
+    from relief_core.scene import load_scene
+    from relief_core.viewsphere import (
+        DEFAULT_ELEVATIONS,
+        contact_sheet,
+        measure_sphere,
+        sphere_directions,
+    )
+
+    for option in ("eye", "target", "up", "fov"):
+        if getattr(args, option) is not None:
+            raise InputError(f"--{option}", "--sphere chooses its own views: leave it out")
+    if args.json is not None:
+        _folder_of(args.json, "--json")
+    scene = load_scene(args.scene)
+    elevations = DEFAULT_ELEVATIONS if args.elevations is None else args.elevations
+    directions = sphere_directions(args.sphere, elevations)
+    ctx = create_context()
+    renderer = Renderer(ctx)
+    renderer.set_scene(scene)
+    target = OffscreenTarget(ctx, *args.size)
+    light = default_light(scene)
+
+    def frame(camera: Any, method: str) -> tuple[np.ndarray, np.ndarray]:
+        s = RenderSettings(mode=args.mode, method=method, **shading_settings(args))
+        f = frame_of(renderer, target, camera, light, s, scene.background)
+        assert f.eye_depth is not None
+        return f.color, f.eye_depth
+
+    result = measure_sphere(
+        scene, directions, args.size, frame, [args.method], args.vs, _progress_bar
+    )[args.method]
+    w, h = args.size
+    print(
+        f"{args.method} vs {args.vs} ({args.mode}, {w}x{h}) from {len(directions)} directions; "
+        f"% of the pixels either covers:"
+    )
+    print(f"  {'direction':<20}{'missing':>9}{'extra':>8}{'depth':>8}{'speckles':>10}{'PSNR':>7}")
+    for v in result.views:
+        print(
+            f"  {v.label:<20}{100 * v.missing:9.2f}{100 * v.extra:8.2f}"
+            f"{100 * v.wrong_depth:8.2f}{v.speckles:10d}{v.psnr:7.1f}"
+        )
+    s = result.summary()
+    for what in ("mean", "worst"):
+        print(
+            f"  {what:<20}{100 * s[f'missing_{what}']:9.2f}{100 * s[f'extra_{what}']:8.2f}"
+            f"{100 * s[f'wrong_depth_{what}']:8.2f}"
+            + (f"{int(s['speckles']):10d}" if what == "mean" else "")
+        )
+    if args.out is not None:
+        write_image(args.out, contact_sheet(result))
+    if args.json is not None:
+        _write_json(
+            args.json,
+            {
+                "method": args.method,
+                "vs": args.vs,
+                "mode": args.mode,
+                "size": [w, h],
+                "elevations": list(elevations),
+                "summary": s,
+                "views": [v.as_json() for v in result.views],
+            },
         )
     return 0
 
@@ -667,8 +837,9 @@ def cmd_bake(args: Any) -> int:
 
     if not 1 <= args.size <= 4096:
         raise InputError("--size", f"must lie in 1..4096, got {args.size}")
-    target = bake(args.mesh, args.out, args.size, args.depth)
-    print(f"{target}: six {args.size}x{args.size} faces of {args.mesh.name}")
+    target = bake(args.mesh, args.out, args.size, args.depth, layers=args.layers)
+    layers = "" if args.layers == 1 else f" × {args.layers} layers"
+    print(f"{target}: six {args.size}x{args.size} faces{layers} of {args.mesh.name}")
     return 0
 
 
@@ -677,7 +848,7 @@ def cmd_bench(args: Any) -> int:
 
     if args.bench is None:
         return _bench_suite(args)
-    if args.runs < 1:
+    if getattr(args, "runs", 1) < 1:
         raise InputError("--runs", f"must be at least 1, got {args.runs}")
     if args.json is not None:
         _folder_of(args.json, "--json")
@@ -700,6 +871,8 @@ def cmd_bench(args: Any) -> int:
         if args.json is not None:
             _write_json(args.json, {"gl_renderer": gl, "rows": [r.as_json() for r in rows]})
         return 0
+    if args.bench == "sphere":
+        return _bench_sphere(args)
     if args.bench == "object":
         scene = args.scene or DEFAULT_SCENE.parent.parent / "objects" / "blob" / "object.toml"
         o = bench_object(scene, args.runs)
@@ -728,6 +901,41 @@ def cmd_bench(args: Any) -> int:
         )
         if args.json is not None:
             _write_json(args.json, r.as_json())
+    return 0
+
+
+def _bench_sphere(args: Any) -> int:
+    from relief_core.bench import SPHERE_METHODS, bench_sphere
+    from relief_core.scene import MAX_LAYERS
+
+    if not 16 <= args.size <= 2048:
+        raise InputError("--size", f"must lie in 16..2048, got {args.size}")
+    if not 1 <= args.layers <= MAX_LAYERS:
+        raise InputError("--layers", f"must lie in 1..{MAX_LAYERS}, got {args.layers}")
+    objects = DEFAULT_SCENE.parent.parent / "objects"
+    bundled = [(n, objects / n / "object.toml") for n in ("figure", "blob")]
+    rows, gl = bench_sphere(
+        bundled, args.count, args.size, args.layers, args.methods or SPHERE_METHODS, _progress_bar
+    )
+    print(
+        f"objects against their meshes from {args.count} directions, {args.size}² views "
+        f"({gl}); % of the pixels either covers, mean / worst:"
+    )
+    print(
+        f"  {'object':<22}{'L':>2} {'method':<16}{'missing':>13}{'extra':>13}"
+        f"{'depth':>13}{'speckles':>9}{'ms':>7}"
+    )
+    for r in rows:
+        s = r.summary
+        cells = "".join(
+            f"{100 * s[k + '_mean']:6.2f} /{100 * s[k + '_worst']:5.2f}"
+            for k in ("missing", "extra", "wrong_depth")
+        )
+        print(
+            f"  {r.object:<22}{r.layers:>2} {r.method:<16}{cells}{int(s['speckles']):9d}{r.ms:7.1f}"
+        )
+    if args.json is not None:
+        _write_json(args.json, {"gl_renderer": gl, "rows": [r.as_json() for r in rows]})
     return 0
 
 

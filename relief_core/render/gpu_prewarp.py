@@ -33,10 +33,12 @@ class GpuPrewarp:
         self.rows = ctx.compute_shader(shader_source("prewarp_rows.comp.glsl"))
         self.columns = ctx.compute_shader(shader_source("prewarp_columns.comp.glsl"))
         self.rescue = ctx.compute_shader(shader_source("prewarp_rescue.comp.glsl"))
+        self.close = ctx.compute_shader(shader_source("prewarp_close.comp.glsl"))
         self._inter: moderngl.Buffer | None = None
         self._lost: moderngl.Buffer | None = None  # pass 1's lost samples, 5 floats each
         self._nearest: moderngl.Buffer | None = None  # the rescue's depth per texel
         self._count = ctx.buffer(reserve=4)  # how many were lost
+        self._lines: moderngl.Buffer | None = None  # a cross warp's per-line coefficients
 
     def _grown(self, buf: moderngl.Buffer | None, size: int) -> moderngl.Buffer:
         """``buf``, or a new buffer of at least ``size`` bytes when it is smaller."""
@@ -66,12 +68,15 @@ class GpuPrewarp:
         row_lo, row_hi) as in ``SurfaceExtent.lines`` — lets pass 1 walk only the lines that
         can reach the (view-cut) canvas, as on the CPU. ``rescue``: draw what pass 1 lost
         into the holes it left (an object's face; see ``kernels.Prewarper.run``)."""
-        assert fw.k3 > 0.0, "the GPU walk is for faces seen from their capture side"
+        cross = fw.cross
+        assert fw.k3 > 0.0 or cross is not None, "the GPU walk is for faces seen from the front"
         h2, w2 = shape
         cv, drawn = fw.canvas, fw.drawn_canvas
         shift = fw.canvas_offset
         k = fw.coeffs
-        if order == "auto":
+        if cross is not None:
+            columns_first = cross.columns_first
+        elif order == "auto":
             columns_first = float(np.max(np.abs(fw.ax))) > float(np.max(np.abs(fw.ay)))
         else:
             columns_first = order == "columns"
@@ -86,6 +91,11 @@ class GpuPrewarp:
             lines, n, length, length2 = h2, w2, cv.width, cv.height
             stride, texels, k_this, k_other = (w2, 1), (fw.width, fw.height), kx, ky
             origin, splits, shifts = (drawn.ox, drawn.oy), (split_x, split_y), shift
+        if cross is not None:  # pass 1 writes the canvas' x, pass 2 its y (prewarp.CrossPlane)
+            length, length2, splits = cv.width, cv.height, (0, cross.split)
+            self._lines = self._grown(self._lines, cross.lines.size * 4)
+            self._lines.write(cross.lines.astype("f4").tobytes())
+            self._lines.bind_to_storage_buffer(5)
         line0, line1 = 0, lines
         if line_depths is not None and fw.drawn is not None:  # (uncut: every line is needed)
             if columns_first:
@@ -94,7 +104,8 @@ class GpuPrewarp:
             else:
                 pos, disp, cut = padded_positions(fw.height), fw.ay, cv.oy
                 ranges = line_depths[2], line_depths[3]
-            line0, line1 = needed_lines(pos, disp, cut, ranges, k.k3, cv, length2)
+            line0, line1 = needed_lines(pos, disp, cut, ranges, k, cv, length2)
+        rescue = rescue and cross is None  # (onto a neighbour's plane pass 1 loses nothing)
         walked = line1 - line0
         splits = (splits[0], min(max(splits[1] - line0, 0), walked))
         target.ensure(length2, length)  # a texture row per pass-2 line
@@ -118,11 +129,15 @@ class GpuPrewarp:
             ("u_origin", origin),
             ("u_inv_pitch", 1.0 / cv.pitch),
             ("u_k3", k.k3),
+            ("u_base", k.base),
+            ("u_min_den", k.min_den),
             ("u_threshold", min(thr, big)),
             ("u_split", splits[0]),
             ("u_shift", shifts[0]),
             ("u_rescue", bool(rescue)),
             ("u_lost_capacity", capacity),
+            ("u_cross", cross is not None),
+            ("u_d_min", cross.d_min if cross is not None else 0.0),
         ):
             set_uniform(r, name, value)
         samples.bind_to_storage_buffer(0)
@@ -150,7 +165,9 @@ class GpuPrewarp:
         self.ctx.memory_barrier()
         if rescue:
             self._rescue(length, length2, shifts[1], capacity, target)
-        return not columns_first  # stored transposed when pass 2 walked canvas columns
+            self._close(length2, length, min(thr, big), target)
+        # Stored transposed when pass 2 walked canvas columns (always onto a neighbour's plane).
+        return cross is not None or not columns_first
 
     def _rescue(
         self, lines: int, length: int, shift: float, capacity: int, target: StreamTexture
@@ -179,15 +196,30 @@ class GpuPrewarp:
             p.run(groups)
             self.ctx.memory_barrier()
 
+    def _close(self, positions: int, lines: int, thr: float, target: StreamTexture) -> None:
+        """Fill the offset map's pinholes between joined neighbours (kernels._close_pinholes)."""
+        p = self.close
+        set_uniform(p, "u_size", (positions, lines))
+        set_uniform(p, "u_threshold", thr)
+        assert target.texture is not None
+        target.texture.bind_to_image(0, read=True, write=True)
+        p["u_offset_map"].value = 0  # type: ignore[union-attr]
+        assert self._nearest is not None
+        self._nearest.bind_to_storage_buffer(4)
+        p.run((positions + 7) // 8, (lines + 7) // 8)
+        self.ctx.memory_barrier()
+
     def release(self) -> None:
         for o in (
             self.rows,
             self.columns,
             self.rescue,
+            self.close,
             self._inter,
             self._lost,
             self._nearest,
             self._count,
+            self._lines,
         ):
             if o is not None:
                 o.release()

@@ -42,6 +42,7 @@ from relief_core.prewarp import (
     face_warp,
     frustum_footprint,
     grid_for_view,
+    seen_edge_on,
 )
 from relief_core.render.gpu_prewarp import GpuPrewarp, compute_supported
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
@@ -109,9 +110,9 @@ class RenderSettings:
         if self.eye_model not in EYE_MODELS:
             raise ValueError(f"unknown eye model {self.eye_model!r}: {', '.join(EYE_MODELS)}")
 
-    def maps(self) -> tuple[str, ...]:
-        """The source maps this frame's mode reads."""
-        return maps_needed(self.mode, self.reflect_mix)
+    def maps(self, closed: bool = False) -> tuple[str, ...]:
+        """The source maps this frame's mode reads (on an object's face, ``closed``)."""
+        return maps_needed(self.mode, self.reflect_mix, closed)
 
     def shading(self, scene_lightmap: LightMapSpec) -> ShadingOptions:
         lm = dataclasses.replace(scene_lightmap)
@@ -418,7 +419,9 @@ class Renderer:
             fw = face_warp(relief, camera.eye, grid=grid)
             if fw is not None and settings.view_limited:
                 fw = _view_limited(fw, relief, camera)
-            if fw is None or _edge_on(relief, camera.eye):
+            if fw is None or (
+                fw.cross is None and seen_edge_on(relief, camera.eye, fw.plane_origin(relief))
+            ):
                 stats.culled += 1
                 continue
             faces.append((i, gpu, relief, fw))
@@ -427,7 +430,6 @@ class Renderer:
         # ray-marching peers skip it and the upload.
         t0 = time.perf_counter()
         self._workspace.new_frame()
-        maps = settings.maps()
         warped: list[Warped | None] = []
         for _, gpu, relief, fw in faces:
             stats.canvas_texels += fw.canvas.width * fw.canvas.height
@@ -437,9 +439,10 @@ class Renderer:
             if settings.method == "offset-gpu" and self._gpu_prewarper() is not None:
                 warped.append(self._prewarp_on_gpu(gpu, relief, fw, settings))
                 continue
-            table = depth_table(fw.k3) if settings.depth_tables else None
+            table = depth_table(fw.coeffs) if settings.depth_tables else None
             pw = gpu.prewarper(
-                "offset" if settings.method in OFFSET_METHODS else settings.method, maps
+                "offset" if settings.method in OFFSET_METHODS else settings.method,
+                settings.maps(relief.closed),
             )
             warped.append(
                 pw.run(
@@ -460,9 +463,10 @@ class Renderer:
                 stats.rescue_ms += result.stage_ms[2]
 
         # 3. Upload (nothing for offset-gpu: the GPU wrote the offset maps in place).
-        for (_, gpu, _, _), result in zip(faces, warped, strict=True):
+        for (_, gpu, relief, _), result in zip(faces, warped, strict=True):
             if result is None:
                 continue
+            maps = settings.maps(relief.closed)
             gpu.last_key, gpu.last_maps = gpu.key(settings.method, maps), maps
             if not result.planes:
                 continue
@@ -536,26 +540,26 @@ class Renderer:
         camera: Camera,
         rot: np.ndarray,
     ) -> None:
-        # Eye-space axes, computed in float64 relative to the eye: precise at large coordinates.
-        o = rot @ (relief.origin - camera.eye)
+        # Eye-space geometry, computed in float64 relative to the eye: precise at large
+        # coordinates. The quad drawn is the whole canvas, also when the view cut it, on the
+        # plane the face was warped onto.
         u, v, d = rot @ relief.u_axis, rot @ relief.v_axis, rot @ relief.depth_axis
         w, h = fw.width, fw.height
-        cv = fw.drawn_canvas  # the quad drawn: the whole canvas, also when the view cut it
-        x0, y0, x1, y1 = cv.extent()
-        corners = []
-        for x, y, col, row in (
-            (x0, y0, -0.5, -0.5),
-            (x1, y0, cv.width - 0.5, -0.5),
-            (x0, y1, -0.5, cv.height - 0.5),
-            (x1, y1, cv.width - 0.5, cv.height - 0.5),
-        ):
-            s, t = (x + 0.5) / w, 1.0 - (y + 0.5) / h
-            corners.append([*(o + s * u + t * v), col, row])
+        cv = fw.drawn_canvas
+        texel_corners = ((-0.5, -0.5), (cv.width - 0.5, -0.5), (-0.5, cv.height - 0.5))
+        texel_corners += ((cv.width - 0.5, cv.height - 0.5),)
+        quad = fw.quad_from_eye(relief, camera.eye) @ rot.T
+        corners = [[*p, col, row] for p, (col, row) in zip(quad, texel_corners, strict=True)]
         self._vbo.write(np.array(corners, dtype="f4").tobytes())
         n = np.cross(u, v)
         n = -n * math.copysign(1.0, float(np.dot(n, d))) / np.linalg.norm(n)
         thr = _threshold(relief, settings)
         set_uniform(prog, "u_normal_eye", tuple(n))
+        # Onto a neighbour's plane the point at depth d on a pixel's ray is where the ray
+        # meets the face's parallel plane at d: p = q (o·n + d f·n) / (q·n).
+        o = rot @ (relief.origin - camera.eye)
+        set_uniform(prog, "u_cross", fw.cross is not None)
+        set_uniform(prog, "u_face_plane", (float(o @ n), float(d @ n)))
         # An object's overlapping faces: the most frontal wins the depth test (surface.glsl).
         texel = min(np.linalg.norm(relief.u_axis) / w, np.linalg.norm(relief.v_axis) / h)
         set_uniform(prog, "u_tie_bias", float(texel) if relief.closed else 0.0)
@@ -563,8 +567,11 @@ class Renderer:
         set_uniform(prog, "u_canvas_offset", fw.canvas_offset)
         set_uniform(prog, "u_threshold", min(thr, _BIG))
         set_uniform(prog, "u_color_linear", relief.color_is_linear)
-        maps = settings.maps()
+        maps = settings.maps(relief.closed)
+        # Gouraud lights an object by its baked normals: one surface, whichever face drew it.
+        set_uniform(prog, "u_lit_by_normal", relief.closed)
         set_uniform(prog, "u_k3", fw.k3)
+        set_uniform(prog, "u_base", fw.base)
         if "normal" in maps:
             # Tangent space → eye space, columns T, B, N (GLSL is column-major: write M^T).
             tbn = rot @ tangent_frame(relief)
@@ -574,6 +581,7 @@ class Renderer:
             prog["u_tex_to_eye"].write(to_eye.T.astype("f4").tobytes())
             prog["u_eye_to_tex"].write(np.linalg.inv(to_eye).T.astype("f4").tobytes())
             set_uniform(prog, "u_origin_eye", tuple(o))
+            set_uniform(prog, "u_from_eye", fw.base > 0.0 or fw.cross is not None)
             _bind(prog, "u_depth", gpu.depth_texture(), 0)
             _bind(prog, "u_color", gpu.color, 1)
             if "normal" in maps:
@@ -604,8 +612,10 @@ class Renderer:
         """Near and far planes for this frame's geometry.
 
         Far: beyond every slab corner and canvas corner. Near: closer than any point of a
-        drawn capture plane can be seen — such a point is at least the eye's distance h to
-        that plane away, at most half the frustum's diagonal angle off the view axis.
+        drawn warp plane can be seen — such a point is at least the eye's distance h to
+        that plane away, at most half the frustum's diagonal angle off the view axis — and
+        closer than the surface rebuilt from it, which lies at 1 + k3 (d − base) times its
+        distance: at least 1 on the capture plane, at least min_den on a plane beyond.
         """
         if not faces and not meshes:
             return 0.1, 100.0
@@ -618,18 +628,10 @@ class Renderer:
         for _, _, relief, fw in faces:
             pts = relief.corners()
             far = max(far, float(np.max((pts - camera.eye) @ fwd)))
-            x0, y0, x1, y1 = fw.canvas.extent()
-            w, h = fw.width, fw.height
-            for x, y in ((x0, y0), (x1, y0), (x0, y1), (x1, y1)):
-                p = (
-                    relief.origin
-                    + (x + 0.5) / w * relief.u_axis
-                    + (1 - (y + 0.5) / h) * relief.v_axis
-                )
-                far = max(far, float((p - camera.eye) @ fwd))
-            n = np.cross(relief.u_axis, relief.v_axis)
-            dist = abs(float((camera.eye - relief.origin) @ n)) / float(np.linalg.norm(n))
-            near = min(near, dist * math.cos(min(half_diag, math.radians(89.0))))
+            far = max(far, float(np.max(fw.quad_from_eye(relief, camera.eye, False) @ fwd)))
+            dist = fw.plane_distance(relief, camera.eye)
+            nearer = 1.0 if fw.base == 0.0 else min(fw.coeffs.min_den, 1.0)
+            near = min(near, nearer * dist * math.cos(min(half_diag, math.radians(89.0))))
         for m in meshes or []:
             # Any point of a mesh is at least as far as its bounding box from the eye.
             lo, hi = m.mesh.bounds()
@@ -652,7 +654,9 @@ def _view_limited(fw: FaceWarp, relief: Relief, camera: Camera) -> FaceWarp | No
     """The face's canvas cut to what the view frustum meets on the capture plane (a pixel
     reads the canvas where its own ray crosses the plane, and its neighbours); None when the
     face's canvas is entirely out of view."""
-    box = frustum_footprint(relief, camera.eye, camera.corner_rays())
+    if fw.cross is not None:
+        return fw  # (a neighbour's plane: its canvas is about the face's size, never cut)
+    box = frustum_footprint(relief, camera.eye, camera.corner_rays(), fw.plane_origin(relief))
     if box is None:
         return fw
     canvas = clip_canvas(fw.canvas, box)
@@ -699,14 +703,3 @@ def object_truth_mesh(obj: BoxObject) -> Mesh | None:
     # Baked box → unit-free box coordinates → the object's box, turned by its rotation.
     m = obj.rotation @ np.diag(obj.size / obj.baked_size)
     return mesh.transformed(m, obj.center - m @ obj.baked_center)
-
-
-def _edge_on(relief: Relief, eye: np.ndarray) -> bool:
-    """Seen within relief.min_view_angle of edge-on (from the quad's centre)."""
-    if relief.min_view_angle <= 0.0:
-        return False
-    n = np.cross(relief.u_axis, relief.v_axis)
-    centre = relief.origin + 0.5 * (relief.u_axis + relief.v_axis)
-    to_eye = eye - centre
-    sin_angle = abs(float(to_eye @ n)) / (np.linalg.norm(n) * np.linalg.norm(to_eye) + 1e-300)
-    return sin_angle < math.sin(math.radians(relief.min_view_angle))

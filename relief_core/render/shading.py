@@ -24,7 +24,9 @@ from relief_core.scene import Light, LightMapSpec
 MODES = ("color", "gouraud", "normal", "reflection", "lightmap")
 MODE_HELP = {
     "color": "the colour texture at the surface point, unlit, as stored",
-    "gouraud": "colour modulated by per-vertex lighting of the quad (the paper's Gouraud row)",
+    "gouraud": "colour modulated by per-vertex lighting of the quad (the paper's Gouraud "
+    "row); an object's faces by the diffuse light of its baked normals, so it looks like "
+    "one surface",
     "normal": "per-pixel Blinn-Phong from the warped normal map",
     "reflection": "the environment cube map reflected about the per-pixel normal",
     "lightmap": "colour times a diffuse light cube map (by the normal) plus a specular one "
@@ -39,9 +41,10 @@ EYE_MODEL_HELP = {
 ENV_UNIT, LIGHT_DIFFUSE_UNIT, LIGHT_SPECULAR_UNIT = 3, 4, 5
 
 
-def maps_needed(mode: str, reflect_mix: float) -> tuple[str, ...]:
-    """The source maps a mode reads through the offset map (what `software` must warp)."""
-    if mode in ("color", "gouraud"):
+def maps_needed(mode: str, reflect_mix: float, lit_by_normal: bool = False) -> tuple[str, ...]:
+    """The source maps a mode reads through the offset map (what `software` must warp);
+    ``lit_by_normal``: an object's face, which gouraud lights by its normal map."""
+    if mode == "color" or (mode == "gouraud" and not lit_by_normal):
         return ("color",)
     if mode == "reflection" and reflect_mix >= 1.0:
         return ("normal",)  # the environment alone: the colour is not needed at all

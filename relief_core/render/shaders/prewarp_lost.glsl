@@ -20,7 +20,8 @@ bool faces_the_eye(int a, float pa, float ya) {
     int b = (a + 1 < n && line_ok(a + 1)) ? a + 1 : a - 1;
     float sb = b > a ? 1.0 : -1.0;
     if (b < 0 || !line_ok(b)) return true;  // no neighbour along the line: keep it
-    float r = -1.0;
+    float r = 0.0;
+    bool found = false;
     int jn = LINE;
     float sj = 1.0;
     for (int side = 0; side < 2; ++side) {  // the next line, else the previous one
@@ -28,11 +29,12 @@ bool faces_the_eye(int a, float pa, float ya) {
         sj = side == 0 ? 1.0 : -1.0;
         if (jn >= u_line0 && jn < u_line0 + u_lines) {
             float d = depth_at(jn, a);
-            r = d >= 0.0 ? ratio(d) : -1.0;
+            found = kept(d);
+            if (found) r = ratio(d);
         }
-        if (r >= 0.0) break;
+        if (found) break;
     }
-    if (r < 0.0) return true;
+    if (!found) return true;
     float x = padded(a, u_texels);
     float ax = float(u_texels) * u_k.x - u_k.y * (x + 0.5);
     float xn = (x + ax * r - u_origin.x) * u_inv_pitch - u_shift;

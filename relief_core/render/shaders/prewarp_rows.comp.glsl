@@ -20,6 +20,14 @@ uniform vec2 u_origin;        // the drawn canvas' origin (this axis, the other)
 uniform float u_shift;        // where the view-cut canvas starts along this axis (whole texels)
 uniform float u_inv_pitch;
 uniform float u_k3;
+uniform float u_base;         // the depth of the plane warped onto (prewarp.Coefficients.base)
+uniform float u_min_den;      // samples with 1 + k3 (d − base) at most this are dropped
+// Onto a neighbouring face's plane (prewarp.CrossPlane): per padded source line (α, β, γ, δ),
+// a sample at in-line position p goes to α p + β, its carried position is γ d + δ; samples
+// at d ≤ u_d_min are dropped.
+uniform bool u_cross;
+uniform float u_d_min;
+layout(std430, binding = 5) readonly buffer Lines { float lines[]; };
 
 int LINE = 0;
 int LINE_N = 0;
@@ -28,17 +36,26 @@ int LINE_LENGTH = 0;
 float padded(int a, int texels) { return a == 0 ? -0.5 : (a == texels + 1 ? float(texels) - 0.5 : float(a - 1)); }
 
 float depth_of(int a) { return samples[(LINE * u_stride.x + a * u_stride.y) * 3 + 2]; }
-float ratio(float d) { return d / (1.0 + u_k3 * d); }   // k3 > 0: never divides by ≤ 0
-bool line_ok(int a) { return depth_of(a) >= 0.0; }
+float den_of(float d) { return 1.0 + u_k3 * (d - u_base); }
+bool kept(float d) { return d >= 0.0 && den_of(d) > u_min_den; }  // surface, in front of the eye
+float ratio(float d) { return (d - u_base) / den_of(d); }
+bool line_ok(int a) {
+    float d = depth_of(a);
+    return u_cross ? d >= 0.0 && d > u_d_min : kept(d);
+}
 float line_key(int a) { return depth_of(a); }
 float line_pos(int a) {
     float x = padded(a, u_texels);
+    if (u_cross) return x * lines[4 * LINE] + lines[4 * LINE + 1] - u_shift;
     float ax = float(u_texels) * u_k.x - u_k.y * (x + 0.5);
     float dr = line_ok(a) ? ratio(depth_of(a)) : 0.0;
     return (x + ax * dr - u_origin.x) * u_inv_pitch - u_shift;
 }
 vec4 line_vals(int a) {
     int s = (LINE * u_stride.x + a * u_stride.y) * 3;
+    if (u_cross)
+        return vec4(samples[s], samples[s + 1], samples[s + 2],
+                    samples[s + 2] * lines[4 * LINE + 2] + lines[4 * LINE + 3]);
     float y = padded(LINE, u_texels2);
     float ay = float(u_texels2) * u_k2.x - u_k2.y * (y + 0.5);
     float dr = line_ok(a) ? ratio(samples[s + 2]) : 0.0;

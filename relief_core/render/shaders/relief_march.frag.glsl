@@ -15,7 +15,9 @@ uniform sampler2D u_depth;     // R32F depth, LINEAR: DESIGN.md's bilinear surfa
 uniform sampler2D u_color;
 uniform sampler2D u_normal;
 uniform mat3 u_eye_to_tex;     // eye-space vector → (s, t, d) along (u_axis, v_axis, depth_axis)
-uniform vec3 u_origin_eye;
+uniform vec3 u_origin_eye;     // the capture plane's origin, eye space
+uniform bool u_from_eye;       // the plane drawn lies beyond the eye's depth (an object's face
+                               // seen from inside its slab): march from the eye's own depth
 uniform mat3 u_tex_to_eye;
 uniform int u_peer;
 uniform int u_steps;           // linear search steps (POM: the most, at grazing angles)
@@ -34,25 +36,31 @@ float surface_depth(vec2 st) {
 }
 
 void main() {
-    vec3 start = u_eye_to_tex * (v_pos_eye - u_origin_eye);  // on the capture plane: d = 0
+    vec3 start = u_eye_to_tex * (v_pos_eye - u_origin_eye);  // on the plane drawn: d = base
     vec3 dir = u_eye_to_tex * v_pos_eye;                     // the eye ray, eye at 0
     if (dir.z <= 0.0) discard;
     vec2 slope = dir.xy / dir.z;                             // (s, t) per unit of d
+    float d_start = 0.0;
+    if (u_from_eye) {
+        vec3 eye = u_eye_to_tex * (-u_origin_eye);
+        d_start = max(eye.z, 0.0);
+        start = vec3(eye.xy + (d_start - eye.z) * slope, d_start);
+    }
     int steps = u_steps;
     if (u_peer == 1) {
         float ndotv = clamp(dot(u_normal_eye, -normalize(v_pos_eye)), 0.0, 1.0);
         steps = int(mix(float(u_steps), float(u_min_steps), ndotv) + 0.5);
     }
-    float step_d = 1.0 / float(steps);
+    float step_d = (1.0 - d_start) / float(steps);
     // The surface is where h(s, t) − d changes sign between two samples over the quad —
     // either way: a ray that entered the quad's column below the surface (through a side
     // wall, which DESIGN.md's surface does not have) sees its underside, as the ground
     // truth mesh and the pre-warp do.
-    float d_prev = 0.0, f_prev = surface_depth(start.xy);  // f = h − d: > 0 above
-    float d_hit = (f_prev == 0.0) ? 0.0 : -1.0;
+    float d_prev = d_start, f_prev = surface_depth(start.xy) - d_start;  // f = h − d: > 0 above
+    float d_hit = (f_prev == 0.0) ? d_start : -1.0;
     for (int i = 1; i <= steps && d_hit < 0.0; ++i) {
-        float d = float(i) * step_d;
-        float h = surface_depth(start.xy + d * slope);
+        float d = d_start + float(i) * step_d;
+        float h = surface_depth(start.xy + (d - d_start) * slope);
         float f = h - d;
         bool both_on = h < 1e8 && f_prev + d_prev < 1e8;
         if (both_on && (f <= 0.0) != (f_prev <= 0.0)) {
@@ -61,7 +69,7 @@ void main() {
                 bool below_hi = f <= 0.0;
                 for (int k = 0; k < u_refine_steps; ++k) {
                     float mid = 0.5 * (lo + hi);
-                    bool below = surface_depth(start.xy + mid * slope) <= mid;
+                    bool below = surface_depth(start.xy + (mid - d_start) * slope) <= mid;
                     if (below == below_hi) hi = mid; else lo = mid;
                 }
                 d_hit = hi;
@@ -73,7 +81,7 @@ void main() {
         f_prev = f;
     }
     if (d_hit < 0.0) discard;
-    vec2 st = start.xy + d_hit * slope;
+    vec2 st = start.xy + (d_hit - d_start) * slope;
     if (surface_depth(st) >= 1e8) discard;
     vec3 p_eye = u_origin_eye + u_tex_to_eye * vec3(st, d_hit);
     write_depth(p_eye);

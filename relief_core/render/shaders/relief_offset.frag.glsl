@@ -2,9 +2,8 @@
 // Hardware-assisted relief texture mapping (the paper's OFFSET_TEXTURE_2D as a
 // dependent read): fetch (u_s, v_s, d) from the offset map, sample the colour there,
 // rebuild the 3-D point for per-pixel depth. The point is put on this pixel's own eye
-// ray at depth d — p = q (1 + k3 d), the inverse of the pre-warp's radial scaling about
-// the eye — so it is exact wherever d is, also where reconstruction fell back to the
-// nearest texel.
+// ray at depth d (warp_plane.glsl) — so it is exact wherever d is, also where
+// reconstruction fell back to the nearest texel.
 in vec2 v_canvas;
 in vec3 v_pos_eye;
 in vec3 v_light;
@@ -16,9 +15,9 @@ uniform float u_threshold;
 uniform sampler2D u_color;
 uniform sampler2D u_normal;    // the normal map: through the same offset map (paper Fig. 7)
 uniform vec2 u_texels;         // the source maps' size (W, H)
-uniform float u_k3;
 
 #include "surface.glsl"
+#include "warp_plane.glsl"
 #include "reconstruct.glsl"
 #include "dependent_read.glsl"
 #include "tangent_normal.glsl"
@@ -31,7 +30,7 @@ void main() {
                                     vec4(q.t00.z, q.t10.z, q.t01.z, q.t11.z), u_threshold);
     if (w == vec4(0.0)) discard;
     bool smooth_coords = coords_interpolable(q, w, u_texels);
-    vec3 p_eye = v_pos_eye * (1.0 + u_k3 * blend(q, w).z);
+    vec3 p_eye = surface_point(v_pos_eye, blend(q, w).z);
     write_depth(p_eye);
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
     if (mode_needs_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w, smooth_coords).xyz);

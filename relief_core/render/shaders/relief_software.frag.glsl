@@ -1,8 +1,7 @@
 #version 330 core
 // Software relief texture mapping: the CPU warped every map the mode needs into pre-warped
 // images (coverage in alpha); the GPU only texture-maps them. Depth d is warped beside
-// them, and the 3-D point is rebuilt on the eye ray through the capture-plane point:
-// p = q (1 + k3 d), the inverse of the pre-warp's radial scaling.
+// them, and the 3-D point is rebuilt on the eye ray at that depth (warp_plane.glsl).
 in vec2 v_canvas;
 in vec3 v_pos_eye;
 in vec3 v_light;
@@ -16,9 +15,9 @@ uniform int u_layout;
 uniform ivec2 u_canvas_size;
 uniform vec2 u_canvas_offset;  // where the pre-warped (view-cut) canvas starts in the drawn one
 uniform float u_threshold;
-uniform float u_k3;
 
 #include "surface.glsl"
+#include "warp_plane.glsl"
 #include "reconstruct.glsl"
 #include "tangent_normal.glsl"
 
@@ -33,7 +32,7 @@ void main() {
                                     u_threshold);
     if (w == vec4(0.0)) discard;
     vec4 image = blend(qi, w), extra = blend(qe, w);
-    vec3 p_eye = v_pos_eye * (1.0 + u_k3 * (u_layout == 1 ? extra.w : extra.x));
+    vec3 p_eye = surface_point(v_pos_eye, u_layout == 1 ? extra.w : extra.x);
     write_depth(p_eye);
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
     if (mode_needs_normal()) n_eye = eye_normal(u_layout == 1 ? extra.xyz : image.xyz);

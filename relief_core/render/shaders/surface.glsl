@@ -21,7 +21,9 @@ layout(location = 1) out float f_eye_depth;
 
 const int MODE_COLOR = 0, MODE_GOURAUD = 1, MODE_NORMAL = 2, MODE_REFLECTION = 3;
 
-bool mode_needs_normal() { return u_mode >= MODE_NORMAL; }
+uniform bool u_lit_by_normal;  // gouraud: an object's face, lit per pixel by its baked normal
+
+bool mode_needs_normal() { return u_mode >= MODE_NORMAL || (u_mode == MODE_GOURAUD && u_lit_by_normal); }
 
 vec3 srgb_to_linear(vec3 c) {
     return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), step(0.04045, c));
@@ -55,16 +57,23 @@ void write_depth(vec3 p_eye) {
     f_eye_depth = -p_eye.z;
 }
 
+// The ambient and diffuse light of a surface of normal n (unit, eye space).
+vec3 diffuse_light(vec3 n) {
+    return vec3(u_ambient) + (1.0 - u_ambient) * max(dot(n, u_light_eye), 0.0) * u_light_color;
+}
+
 // stored: the colour as stored; gouraud_light: the per-vertex lighting (gouraud mode);
-// p_eye: the surface point; n_eye: its normal (modes from normal on), eye space.
+// p_eye: the surface point; n_eye: its normal (modes from normal on, and gouraud with
+// u_lit_by_normal), eye space.
 vec3 shade(vec3 stored, vec3 gouraud_light, vec3 p_eye, vec3 n_eye) {
     if (u_mode == MODE_COLOR) return stored;
     vec3 albedo = u_color_linear ? stored : srgb_to_linear(stored);
-    if (u_mode == MODE_GOURAUD) return linear_to_srgb(albedo * gouraud_light);
     vec3 n = normalize(n_eye);
+    if (u_mode == MODE_GOURAUD)
+        return linear_to_srgb(albedo * (u_lit_by_normal ? diffuse_light(n) : gouraud_light));
     vec3 v = u_constant_eye ? vec3(0.0, 0.0, 1.0) : normalize(-p_eye);
     float lambert = max(dot(n, u_light_eye), 0.0);
-    vec3 diffuse = albedo * (vec3(u_ambient) + (1.0 - u_ambient) * lambert * u_light_color);
+    vec3 diffuse = albedo * diffuse_light(n);
     if (u_mode == MODE_NORMAL) {
         vec3 h = normalize(u_light_eye + v);
         float spec = lambert > 0.0 ? pow(max(dot(n, h), 0.0), u_shininess) : 0.0;

@@ -1,0 +1,325 @@
+"""Relief objects as a user flies around them: every face shows what the eye can see of its
+surface (from inside its slab too), later layers hold the undercuts, one surface has one
+look whichever face drew it — each against the mesh an object was baked from, or the
+analytic geometry of a made shape."""
+
+from __future__ import annotations
+
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from conftest import dilate
+from test_cli import relief
+
+from relief_core import shapes
+from relief_core.bake import bake
+from relief_core.camera import make_camera
+from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
+from relief_core.scene import CameraSpec, Light, load_scene
+from relief_core.viewsphere import Direction, measure_sphere, sphere_camera, sphere_directions
+
+LIGHT = Light(direction=np.array([0.3, -0.4, 0.87]) / np.linalg.norm([0.3, -0.4, 0.87]))
+BLACK = np.zeros(3)
+ASSETS = Path(__file__).resolve().parents[1] / "assets" / "objects"
+FIGURE, BLOB = ASSETS / "figure" / "object.toml", ASSETS / "blob" / "object.toml"
+
+
+@pytest.fixture(scope="module")
+def baked(tmp_path_factory):  # type: ignore[no-untyped-def]
+    """Made shapes baked once: name → object.toml, by layer count."""
+    root = tmp_path_factory.mktemp("shapes")
+    out = {}
+    for name, make, layers in (
+        ("ledge", shapes.ledge_box, 1),
+        ("ringpost", shapes.ring_on_post, 1),
+        ("ringpost", shapes.ring_on_post, 3),
+    ):
+        make().export(root / f"{name}.ply")
+        out[name, layers] = bake(
+            root / f"{name}.ply", root / f"{name}{layers}", 256, progress=False, layers=layers
+        )
+    return out
+
+
+def _frames(ctx, scene, camera, settings):  # type: ignore[no-untyped-def]
+    r = Renderer(ctx)
+    r.set_scene(scene)
+    t = OffscreenTarget(ctx, camera.width, camera.height)
+    try:
+        return [render_frame(r, t, camera, LIGHT, s, BLACK) for s in settings]
+    finally:
+        t.release()
+        r.release()
+
+
+def _eye_level(elevation: float, azimuth: float) -> Direction:
+    e, a = math.radians(elevation), math.radians(azimuth)
+    v = np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
+    return Direction(v, azimuth, elevation)
+
+
+@pytest.mark.parametrize("elevation", [0.0, 5.0, 15.0])
+def test_a_ledge_seen_at_eye_level_shows_its_top(gl_ctx, baked, elevation: float) -> None:
+    """A low block beside a tall one, seen from the low block's side with the eye below the
+    tall block's top (at 0° and 5°; at 15° just above it): the ledge's top — captured only
+    by the box's top face, which the eye is under — is drawn where the analytic ray-plane
+    intersection puts it, at its depth."""
+    scene = load_scene(baked["ledge", 1])
+    texel = 0.8 / 256
+    for azimuth in (-25.0, 0.0, 25.0):
+        cam = sphere_camera(scene, _eye_level(elevation, azimuth), (256, 256))
+        # Below the tall block's top (inside the top face's slab), but at 15°, just above.
+        assert (cam.eye[2] < 0.8) == (elevation < 15.0)
+        (frame,) = _frames(gl_ctx, scene, cam, [RenderSettings(mode="color")])
+        dirs, eye = cam.pixel_rays()
+        lam = (0.3 - eye[2]) / dirs[:, :, 2]  # the ledge's top: z = 0.3, x in [0, 0.4]
+        hit = eye + lam[:, :, None] * dirs
+        top = (lam > 0) & (hit[:, :, 0] > 0) & (hit[:, :, 0] < 0.4) & (np.abs(hit[:, :, 1]) < 0.3)
+        inner = top & ~dilate(~top, 1)
+        truth = lam * (dirs @ cam.forward())
+        assert inner.sum() > (30 if elevation == 0.0 else 300)
+        drawn = np.isfinite(frame.eye_depth) & (np.abs(frame.eye_depth - truth) <= 2 * texel)
+        assert np.mean(drawn[inner]) >= 0.99, (azimuth, np.mean(drawn[inner]))
+
+
+def _sphere(ctx, scene, methods, count=50, size=256, elevations=(0.0, 5.0, 10.0, 15.0)):  # type: ignore[no-untyped-def]
+    r = Renderer(ctx)
+    r.set_scene(scene)
+    t = OffscreenTarget(ctx, size, size)
+
+    def frame(camera, method):  # type: ignore[no-untyped-def]
+        f = render_frame(r, t, camera, LIGHT, RenderSettings(mode="color", method=method), BLACK)
+        return f.color, f.eye_depth
+
+    try:
+        return measure_sphere(
+            scene, sphere_directions(count, elevations), (size, size), frame, methods
+        )
+    finally:
+        t.release()
+        r.release()
+
+
+def test_the_figure_at_eye_level_against_its_mesh(gl_ctx) -> None:
+    """The bundled figure from eye-level rings (0°, 5°, 15° above its centre, 8 azimuths
+    each): pixels the mesh has and the object misses (the ring's top, the base under the
+    ring, the collar's top) stay under 2 % in every direction — they were 8–17 % when only
+    faces seen from their capture side were drawn."""
+    (result,) = _sphere(
+        gl_ctx, load_scene(FIGURE), ["offset"], 26 + 24, elevations=(0.0, 5.0, 15.0)
+    ).values()
+    rings = [v for v in result.views[26:]]
+    assert max(v.missing for v in rings) <= 0.02, [round(v.missing, 4) for v in rings]
+
+
+def _world_points(frame, cam) -> np.ndarray:  # type: ignore[no-untyped-def]
+    dirs, eye = cam.pixel_rays()
+    along = frame.eye_depth / (dirs @ cam.forward())
+    return eye + along[:, :, None] * dirs
+
+
+def test_layers_hold_the_inside_of_a_ring_and_the_post_under_it(gl_ctx, baked) -> None:
+    """A ring around a post, seen from above at 35°: the ring's inner wall and the post
+    between the ring and the base are in no face's first layer. With three layers they are
+    drawn (at the mesh's depth); with one they are missing."""
+    texel = 0.7 / 256
+    frac = {}
+    for layers in (1, 3):
+        scene = load_scene(baked["ringpost", layers])
+        got, want = [], []
+        for az in (20.0, 140.0, 260.0):
+            cam = sphere_camera(scene, _eye_level(35.0, az), (256, 256))
+            relief_f, mesh_f = _frames(
+                gl_ctx,
+                scene,
+                cam,
+                [RenderSettings(mode="color"), RenderSettings(mode="color", method="mesh")],
+            )
+            p = _world_points(mesh_f, cam)
+            r = np.hypot(p[:, :, 0], p[:, :, 1])
+            covered = np.isfinite(mesh_f.eye_depth)
+            post = covered & (r < 0.085) & (p[:, :, 2] > 0.42) & (p[:, :, 2] < 0.48)
+            wall = covered & (np.abs(r - 0.2) < 0.004) & (p[:, :, 2] > 0.41) & (p[:, :, 2] < 0.49)
+            undercut = (post | wall) & ~dilate(~(post | wall), 1)
+            with np.errstate(invalid="ignore"):  # (inf − inf where neither has surface)
+                ok = np.abs(relief_f.eye_depth - mesh_f.eye_depth) <= 2 * texel
+            got.append(ok[undercut])
+            want.append(undercut.sum())
+        assert min(want) > 50
+        frac[layers] = float(np.mean(np.concatenate(got)))
+    assert frac[3] >= 0.95 and frac[1] <= 0.05, frac  # measured: 0.969 and 0.012
+
+
+MODES = ("color", "gouraud", "normal", "reflection", "lightmap")
+
+
+def test_one_surface_drawn_by_two_faces_looks_the_same(gl_ctx, tmp_path: Path) -> None:
+    """A block turned 45° about y: two of its sides are seen equally well by the box's +x
+    and top faces. Drawn by one face alone and by the other alone, a pixel of such a side
+    has the same colour within 1/255 in every mode — the same colour, normal and light
+    whichever face drew it (gouraud too: an object is lit by its baked normals, not by each
+    face's own plane, which differ by 90° here)."""
+    block = trimesh.creation.box(extents=(0.5, 0.6, 0.5))
+    block.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 4, [0, 1, 0]))
+    block.visual.vertex_colors = np.tile([170, 120, 80, 255], (len(block.vertices), 1))
+    block.export(tmp_path / "b.ply")
+    scene = load_scene(bake(tmp_path / "b.ply", tmp_path / "b", 256, progress=False))
+    names = [r.name.split(".")[-1] for r in scene.all_reliefs()]
+    only = {f: set(range(len(names))) - {names.index(f)} for f in ("px", "pz")}
+    cam = make_camera(
+        CameraSpec(
+            eye=np.array([1.6, -1.1, 1.5]), target=np.zeros(3), up=np.array([0, 0, 1.0]), fov=40.0
+        ),
+        256,
+        256,
+    )
+    for mode in MODES:
+        a, b = _frames(
+            gl_ctx, scene, cam, [RenderSettings(mode=mode, hidden=only[f]) for f in ("px", "pz")]
+        )
+        both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
+        both &= ~dilate(~both, 2)
+        assert both.sum() > 2000, mode
+        diff = np.abs(a.color.astype(int) - b.color.astype(int)).max(axis=2)
+        assert diff[both].max() <= 1, (mode, int(diff[both].max()), float(np.mean(diff[both] > 1)))
+
+
+def test_old_object_folders_load_and_render_as_before(gl_ctx, tmp_path: Path) -> None:
+    """A folder baked before layers existed — no `layers` in its object.toml, 8-bit normal
+    maps — loads with one layer per face and draws the same colour picture as the same
+    folder as baked now, and its lit picture within the 8-bit normals' rounding."""
+    old = tmp_path / "blob"
+    shutil.copytree(ASSETS / "blob", old)
+    toml = (old / "object.toml").read_text()
+    (old / "object.toml").write_text(
+        "\n".join(ln for ln in toml.splitlines() if not ln.startswith("layers")).replace(
+            '"../blob.ply"', f'"{(ASSETS / "blob.ply").as_posix()}"'
+        )
+    )
+    from relief_core.imageio import read_image, write_image
+
+    for f in ("px", "nx", "py", "ny", "pz", "nz"):
+        n = read_image(old / f"{f}_normal.png").pixels
+        write_image(old / f"{f}_normal.png", n, dtype="uint8")
+    then, now = load_scene(old / "object.toml"), load_scene(BLOB)
+    assert then.objects[0].layer_count == 1 and not then.objects[0].layers
+    cam = sphere_camera(now, _eye_level(20.0, 30.0), (192, 192))
+    for mode, limit in (("color", 0), ("normal", 3)):
+        (a,) = _frames(gl_ctx, then, cam, [RenderSettings(mode=mode)])
+        (b,) = _frames(gl_ctx, now, cam, [RenderSettings(mode=mode)])
+        assert np.array_equal(np.isfinite(a.eye_depth), np.isfinite(b.eye_depth))
+        assert np.abs(a.color.astype(int) - b.color.astype(int)).max() <= limit, mode
+
+
+@pytest.mark.parametrize(
+    "case",
+    ["missing layer file", "layer count zero", "layer count text", "no alpha", "more than baked"],
+)
+def test_bad_layer_files_are_one_line_and_exit_2(tmp_path: Path, case: str) -> None:
+    folder = tmp_path / "fig"
+    shutil.copytree(ASSETS / "figure", folder)
+    toml = folder / "object.toml"
+    text = toml.read_text().replace('"../figure.ply"', f'"{(ASSETS / "figure.ply").as_posix()}"')
+    scene, word = toml, "object.toml"
+    if case == "missing layer file":
+        (folder / "py_layer2_depth.png").unlink()
+        word = "py_layer2_depth.png"
+    elif case == "layer count zero":
+        text = text.replace("layers = 3", "layers = 0")
+        word = "layers"
+    elif case == "layer count text":
+        text = text.replace("layers = 3", 'layers = "three"')
+        word = "layers"
+    elif case == "no alpha":
+        from relief_core.imageio import read_image, write_image
+
+        rgb = read_image(folder / "nz_layer3_color.png").pixels[:, :, :3]
+        write_image(folder / "nz_layer3_color.png", rgb, dtype="uint8")
+        word = "nz_layer3_color.png"
+    else:
+        scene = tmp_path / "s.toml"
+        scene.write_text(
+            f'[[object]]\ntextures = "{folder.as_posix()}"\ncenter = [0, 0, 0]\n'
+            "size = [1, 1, 1]\nlayers = 5\n"
+        )
+        word = "object[0].layers"
+    toml.write_text(text)
+    out = tmp_path / "o.png"
+    r = relief("render", str(scene), "--out", str(out), "--size", "32x32")
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and word in lines[0], r.stderr
+    assert "Traceback" not in r.stderr and not out.exists()
+
+
+# Over 50 directions (the view cube and rings at 0–15°), 256² views of 256² faces: the
+# fractions each method reached (measured; `relief bench sphere` prints them all), with a
+# little room. The issue's targets (0.5 % missing on average, 1.5 % at worst, 0.5 % extra
+# and at a wrong depth) are not all met: README, "Relief objects".
+LIMITS = {
+    # object, method: (missing mean, missing worst, extra mean, wrong-depth mean)
+    ("figure", "offset"): (0.011, 0.02, 0.007, 0.028),
+    ("blob", "offset"): (0.002, 0.005, 0.008, 0.013),
+    ("blob", "relief-mapping"): (0.004, 0.007, 0.004, 0.003),
+    ("blob", "pom"): (0.013, 0.03, 0.002, 0.06),
+}
+
+
+def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
+    """Lone pixels unlike their eight neighbours and the mesh (viewsphere.speckles), the
+    figure in gouraud from 50 directions: where two faces tie in depth they give the same
+    colour, so what is left is where no face reaches a sharp edge between two of them and
+    the surface behind shows through a pixel (measured 265 over the 50 views, about three
+    quarters of them farther than the mesh; lit by each face's own plane, as before: 2246)."""
+    scene = load_scene(FIGURE)
+    r = Renderer(gl_ctx)
+    r.set_scene(scene)
+    t = OffscreenTarget(gl_ctx, 256, 256)
+    from relief_core.viewsphere import speckles
+
+    total = 0
+    try:
+        for d in sphere_directions(50):
+            cam = sphere_camera(scene, d, (256, 256))
+            a, b = (
+                render_frame(r, t, cam, LIGHT, RenderSettings(mode="gouraud", method=m), BLACK)
+                for m in ("offset", "mesh")
+            )
+            total += int(
+                speckles(
+                    a.color, b.color, np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
+                ).sum()
+            )
+    finally:
+        t.release()
+        r.release()
+    assert total <= 320, total
+
+
+@pytest.mark.parametrize("name", ["figure", "blob"])
+def test_every_method_against_the_mesh_over_the_sphere(gl_ctx, name: str) -> None:
+    """`offset`, `software` and `offset-gpu` draw the same pixels (the same warp on the CPU
+    and in compute shaders); each, and the peers on the smooth blob (on the figure they
+    grow skins across its gaps: they were made for height fields), stay within the figures
+    measured against the mesh."""
+    scene = load_scene(FIGURE if name == "figure" else BLOB)
+    methods = ["offset", "software", "offset-gpu"] + (
+        ["relief-mapping", "pom"] if name == "blob" else []
+    )
+    results = _sphere(gl_ctx, scene, methods)
+    s = {m: results[m].summary() for m in methods}
+    for m in ("software", "offset-gpu"):
+        for key in ("missing_mean", "extra_mean", "wrong_depth_mean"):
+            assert abs(s[m][key] - s["offset"][key]) <= 2e-4, (m, key, s[m][key], s["offset"][key])
+    for m in methods:
+        limits = LIMITS.get((name, m), LIMITS[name, "offset"])
+        got = (
+            s[m]["missing_mean"],
+            s[m]["missing_worst"],
+            s[m]["extra_mean"],
+            s[m]["wrong_depth_mean"],
+        )
+        assert all(g <= lim for g, lim in zip(got, limits, strict=True)), (m, got, limits)

@@ -117,12 +117,14 @@ def overlap_layers(
     images: dict[str, list[dict[str, np.ndarray]]], join_threshold: dict[str, float]
 ) -> None:
     """Where a surface runs on from one layer of a face into a later one (under the edge of
-    what hid it), the later layer also takes the earlier one's texel across that boundary,
+    what hid it), the later layer also holds the earlier one's texel across that boundary,
     so that the reconstruction has both samples of the step between them and leaves no
-    crack along it. In place; ``join_threshold``: each face's, in its d units."""
+    crack along it. Where the later layer had another (deeper) surface at that texel, it
+    moves one layer down with everything after it (the last layer's is dropped if full).
+    In place; ``join_threshold``: each face's, in its d units."""
     for face, stack in images.items():
         for k in range(1, len(stack)):
-            _take_boundary(stack[:k], stack[k], join_threshold[face])
+            _take_boundary(stack, k, join_threshold[face])
 
 
 def _join_threshold(center: np.ndarray, box: np.ndarray, face: str, n: int) -> float:
@@ -131,18 +133,18 @@ def _join_threshold(center: np.ndarray, box: np.ndarray, face: str, n: int) -> f
     return DEFAULT_JOIN_SLOPE * min(np.linalg.norm(u), np.linalg.norm(v)) / n / np.linalg.norm(d)
 
 
-def _take_boundary(
-    earlier: list[dict[str, np.ndarray]], later: dict[str, np.ndarray], thr: float
-) -> None:
-    """Give ``later`` the texels next to its surface where an earlier layer holds the same
-    surface running on (depths within the joining threshold ``thr``)."""
+def _take_boundary(stack: list[dict[str, np.ndarray]], k: int, thr: float) -> None:
+    """Give layer ``k`` the texels next to its surface where an earlier layer holds the
+    same surface running on (depths within the joining threshold ``thr``) and layer k does
+    not, inserting them there (``overlap_layers``)."""
+    later = stack[k]
     surface = later["color"][:, :, 3] > 0.5
     depth = later["depth"].copy()
-    mask = surface.copy()
-    h, w = mask.shape
+    h, w = surface.shape
+    source = np.full((h, w), -1)  # which earlier layer's texel layer k takes
     for dy, dx in ((0, 1), (0, -1), (1, 0), (-1, 0)):
         # The neighbour at (+dy, +dx) of each texel, and whether it holds surface.
-        nb_mask = np.zeros_like(mask)
+        nb_mask = np.zeros_like(surface)
         nb_depth = np.zeros_like(depth)
         ys = slice(max(dy, 0), h + min(dy, 0))
         yt = slice(max(-dy, 0), h + min(-dy, 0))
@@ -150,12 +152,23 @@ def _take_boundary(
         xt = slice(max(-dx, 0), w + min(-dx, 0))
         nb_mask[yt, xt] = surface[ys, xs]
         nb_depth[yt, xt] = depth[ys, xs]
-        for img in earlier:
+        # Layer k already runs on there: nothing to take.
+        joined = surface & (np.abs(depth - nb_depth) <= thr)
+        for j, img in enumerate(stack[:k]):
             have = img["color"][:, :, 3] > 0.5
-            take = ~mask & nb_mask & have & (np.abs(img["depth"] - nb_depth) <= thr)
+            take = (
+                (source < 0) & nb_mask & ~joined & have & (np.abs(img["depth"] - nb_depth) <= thr)
+            )
+            source[take] = j
+    for j in range(k):
+        take = source == j
+        if not take.any():
+            continue
+        for m in range(len(stack) - 1, k, -1):  # what layer k had moves down, and so on
             for key in ("color", "depth", "normal"):
-                later[key][take] = img[key][take]
-            mask = mask | take
+                stack[m][key][take] = stack[m - 1][key][take]
+        for key in ("color", "depth", "normal"):
+            later[key][take] = stack[j][key][take]
 
 
 def _read_layer(

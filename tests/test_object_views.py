@@ -272,8 +272,8 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     """Lone pixels unlike their eight neighbours and the mesh (viewsphere.speckles), the
     figure in gouraud from 50 directions: where two faces tie in depth they give the same
     colour, so what is left is where no face reaches a sharp edge between two of them and
-    the surface behind shows through a pixel (measured 265 over the 50 views, about three
-    quarters of them farther than the mesh; lit by each face's own plane, as before: 2246)."""
+    the surface behind shows through a pixel (measured 273 over the 50 views, about three
+    quarters of them farther than the mesh; lit by each face's own plane, as before: 2314)."""
     scene = load_scene(FIGURE)
     r = Renderer(gl_ctx)
     r.set_scene(scene)

@@ -348,9 +348,9 @@ def _figure_errors(scene, settings: RenderSettings) -> tuple[float, float]:  # t
 def test_the_joining_slope_keeps_steep_surfaces_and_grows_no_skins(tmp_path: Path) -> None:
     """The bundled figure (collar, ring, arms, a hole through the base; three layers) against
     its mesh, 256² views from the 26 view-cube directions: joining every neighbour grows
-    skins (measured 23.4 % of pixels at a wrong depth); the default slope (12 texel widths
+    skins (measured 23.5 % of pixels at a wrong depth); the default slope (12 texel widths
     per texel) grows none (1.7 %) and keeps steep surfaces whole that slope 3 — the old
-    default — breaks into lone samples (missing 0.74 → 0.95 %, wrong depth 1.7 → 2.3 %)."""
+    default — breaks into lone samples (missing 0.75 → 0.98 %, wrong depth 1.7 → 2.2 %)."""
     default = load_scene(FIGURE / "object.toml")
     toml = (FIGURE / "object.toml").read_text()
     steep = tmp_path / "object.toml"

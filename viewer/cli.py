@@ -392,6 +392,11 @@ def build_parser() -> argparse.ArgumentParser:
     ss.add_argument(
         "--update", action="store_true", help="rewrite the references and list what changed"
     )
+    ss.add_argument(
+        "--pictures",
+        action="store_true",
+        help="remake the README's pictures of the bundled scenes in screenshots/ instead",
+    )
 
     sk = sub.add_parser(
         "soak",
@@ -1063,6 +1068,12 @@ def cmd_screenshots(args: Any) -> int:
     os.environ.setdefault("GALLIUM_DRIVER", "llvmpipe")
     from relief_core import screenshots as shots
 
+    if args.pictures:
+        from relief_core.readme_pictures import make_all
+
+        for path in make_all(_progress_bar):
+            print(f"wrote {path}")
+        return 0
     if args.update:
         changed, total = shots.update(_progress_bar)
         print(f"{len(changed)} of {total} references changed in {shots.REFERENCE_DIR}")

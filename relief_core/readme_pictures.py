@@ -1,0 +1,212 @@
+"""The README's pictures, made from the bundled scenes (``relief screenshots --pictures``),
+so that each can be remade when the code changes what it shows. The viewer's own pictures
+(the window, the method view) need a display and are taken with ``relief view --frames N
+--screenshot FILE``."""
+
+from __future__ import annotations
+
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from relief_core.camera import default_light, make_camera
+from relief_core.imageio import write_image
+from relief_core.metrics import heatmap
+from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
+from relief_core.render import render_frame as frame_of
+from relief_core.scene import CameraSpec, Scene, load_scene
+from relief_core.screenshots import ROOT, SCENES, view_camera
+from relief_core.viewsphere import contact_sheet, measure_sphere, sphere_directions
+
+OUT = ROOT / "screenshots"
+FIGURE = ROOT / "assets" / "objects" / "figure" / "object.toml"
+
+
+class _Frames:
+    """Renders of one scene: colour (H×W×3 float) and eye depth."""
+
+    def __init__(self, ctx, scene: Scene, size: tuple[int, int]) -> None:  # type: ignore[no-untyped-def]
+        self.scene = scene
+        self.renderer = Renderer(ctx)
+        self.renderer.set_scene(scene)
+        self.target = OffscreenTarget(ctx, *size)
+        self.size = size
+        self.light = default_light(scene)
+
+    def __call__(self, spec: CameraSpec, **settings):  # type: ignore[no-untyped-def]
+        cam = make_camera(spec, *self.size)
+        f = frame_of(
+            self.renderer,
+            self.target,
+            cam,
+            self.light,
+            RenderSettings(**settings),
+            self.scene.background,
+        )
+        return f.color, f.eye_depth
+
+    def release(self) -> None:
+        self.target.release()
+        self.renderer.release()
+
+
+def _float(img: np.ndarray) -> np.ndarray:
+    return img.astype(np.float32) / 255.0 if img.dtype == np.uint8 else img.astype(np.float32)
+
+
+def _row(*images: np.ndarray) -> np.ndarray:
+    return np.concatenate([_float(i) for i in images], axis=1)
+
+
+def make_all(progress: Callable[[int, int, str], None] | None = None) -> list[Path]:
+    """Write every picture into screenshots/; returns their paths."""
+    ctx = create_context()
+    written: list[Path] = []
+    steps = (_hero, _heatmap, _shading_modes, _figure_joining, _figure_layers, _figure_sphere)
+    try:
+        for k, make in enumerate(steps):
+            written += make(ctx)
+            if progress is not None:
+                progress(k + 1, len(steps), written[-1].name)
+    finally:
+        ctx.release()
+    return written
+
+
+def _save(name: str, image: np.ndarray) -> Path:
+    path = OUT / name
+    write_image(path, np.clip(image, 0.0, 1.0))
+    return path
+
+
+def _hero(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
+    """The bundled scene in the viewer's opening mode; the courtyard seen low."""
+    out = []
+    for scene_key, name, view, mode in (
+        ("default", "default-normal-offset.png", "oblique", "normal"),
+        ("courtyard", "courtyard-low-color-offset.png", "grazing", "color"),
+    ):
+        scene = load_scene(SCENES[scene_key])
+        frames = _Frames(ctx, scene, (640, 480))
+        color, _ = frames(view_camera(scene, view), mode=mode)
+        frames.release()
+        out.append(_save(name, _float(color)))
+    return out
+
+
+def _heatmap(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
+    """offset | mesh | their difference (metrics.heatmap), colour mode, close up."""
+    scene = load_scene(SCENES["default"])
+    frames = _Frames(ctx, scene, (480, 360))
+    spec = view_camera(scene, "closeup")
+    a, da = frames(spec, mode="color")
+    b, db = frames(spec, mode="color", method="mesh")
+    frames.release()
+    return [_save("default-offset-mesh-heatmap.png", _row(a, b, heatmap(a, da, b, db)))]
+
+
+def _shading_modes(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
+    """gouraud, normal, reflection; lightmap, the green highlights, reflection mixed."""
+    scene = load_scene(SCENES["default"])
+    frames = _Frames(ctx, scene, (400, 300))
+    spec = view_camera(scene, "closeup")
+    top = [frames(spec, mode=m)[0] for m in ("gouraud", "normal", "reflection")]
+    lightmap = frames(spec, mode="lightmap")[0]
+    mixed = frames(spec, mode="reflection", reflect_mix=0.35)[0]
+    frames.release()
+    highlights = load_scene(SCENES["highlights"])
+    hf = _Frames(ctx, highlights, (400, 300))
+    green = hf(view_camera(highlights, "oblique"), mode="lightmap")[0]
+    hf.release()
+    grid = np.concatenate([_row(*top), _row(lightmap, green, mixed)], axis=0)
+    return [_save("shading-modes.png", grid)]
+
+
+def _figure_joining(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
+    """The figure with every neighbour joined, joined up to slope 3, at the default slope
+    12, and the mesh (gouraud)."""
+    scene = load_scene(FIGURE)
+    spec = _eye_level_spec(scene, 25.0, 300.0)
+    images = []
+    with tempfile.TemporaryDirectory() as tmp:
+        steep = Path(tmp) / "steep.toml"
+        text = FIGURE.read_text().replace(
+            'textures = "."', f'textures = "{FIGURE.parent.as_posix()}"\njoin_slope = 3'
+        )
+        steep.write_text(
+            text.replace('"../figure.ply"', f'"{(FIGURE.parent.parent / "figure.ply").as_posix()}"')
+        )
+        for s, settings in (
+            (scene, {"join_threshold": float("inf")}),
+            (load_scene(steep), {}),
+            (scene, {}),
+            (scene, {"method": "mesh"}),
+        ):
+            frames = _Frames(ctx, s, (240, 300))
+            images.append(frames(spec, mode="gouraud", **settings)[0])
+            frames.release()
+    return [_save("figure-joining.png", _row(*images))]
+
+
+def _eye_level_spec(scene: Scene, elevation: float, azimuth: float) -> CameraSpec:
+    from relief_core.viewsphere import Direction, sphere_camera
+
+    e, a = np.radians(elevation), np.radians(azimuth)
+    v = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+    cam = sphere_camera(scene, Direction(v, azimuth, elevation), (8, 8))
+    return CameraSpec(cam.eye, cam.target, cam.up, cam.fov)
+
+
+def _figure_layers(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
+    """The figure at eye level (5°) and from above (35°): one layer per face, three (the
+    bundled bake), the mesh, and the heat map of three against the mesh."""
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        one = Path(tmp) / "one.toml"
+        text = FIGURE.read_text().replace(
+            'textures = "."', f'textures = "{FIGURE.parent.as_posix()}"'
+        )
+        text = text.replace(
+            '"../figure.ply"', f'"{(FIGURE.parent.parent / "figure.ply").as_posix()}"'
+        )
+        one.write_text(text.replace("layers = 3", "layers = 1"))
+        scenes = [load_scene(one), load_scene(FIGURE)]
+        for elevation, azimuth in ((5.0, 30.0), (35.0, 250.0)):
+            spec = _eye_level_spec(scenes[1], elevation, azimuth)
+            images = []
+            for scene in scenes:
+                frames = _Frames(ctx, scene, (300, 300))
+                images.append(frames(spec, mode="normal"))
+                frames.release()
+            frames = _Frames(ctx, scenes[1], (300, 300))
+            mesh = frames(spec, mode="normal", method="mesh")
+            a, da = frames(spec, mode="color")
+            b, db = frames(spec, mode="color", method="mesh")
+            frames.release()
+            rows.append(_row(images[0][0], images[1][0], mesh[0], heatmap(a, da, b, db)))
+    return [_save("figure-layers.png", np.concatenate(rows, axis=0))]
+
+
+def _figure_sphere(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
+    """The heat maps of the figure against its mesh from the 50 directions of
+    ``relief compare --sphere 50``, as its contact sheet."""
+    scene = load_scene(FIGURE)
+    r = Renderer(ctx)
+    r.set_scene(scene)
+    t = OffscreenTarget(ctx, 256, 256)
+    light = default_light(scene)
+
+    def frame(camera, method):  # type: ignore[no-untyped-def]
+        f = frame_of(
+            r, t, camera, light, RenderSettings(mode="color", method=method), scene.background
+        )
+        return f.color, f.eye_depth
+
+    try:
+        result = measure_sphere(scene, sphere_directions(50), (256, 256), frame, ["offset"])
+    finally:
+        t.release()
+        r.release()
+    return [_save("figure-sphere.png", contact_sheet(result["offset"], columns=10, tile=128))]

@@ -182,6 +182,16 @@ def test_bake_and_compare_bad_input(tmp_path: Path) -> None:
             "--size",
         ),
         (["bake", str(tmp_path / "junk.obj"), "--out", str(tmp_path / "file")], "file"),
+        (
+            ["bake", str(tmp_path / "junk.obj"), "--out", str(tmp_path / "o4"), "--layers", "0"],
+            "--layers",
+        ),
+        (
+            ["bake", str(tmp_path / "junk.obj"), "--out", str(tmp_path / "o5"), "--layers", "9"],
+            "--layers",
+        ),
+        (["bench", "sphere", "--size", "4"], "--size"),
+        (["bench", "sphere", "--methods", "mesh"], "--methods"),
         (["compare", str(DEFAULT_SCENE), "--vs", "nothing"], "--vs"),
         (
             ["compare", str(DEFAULT_SCENE), "--out", str(tmp_path / "no" / "h.png")],
@@ -192,7 +202,7 @@ def test_bake_and_compare_bad_input(tmp_path: Path) -> None:
         r = relief(*argv)
         lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
         assert r.returncode == 2 and len(lines) == 1 and word in lines[0], (argv, r.stderr)
-    assert not any((tmp_path / d).exists() for d in ("o1", "o2", "o3"))
+    assert not any((tmp_path / d).exists() for d in ("o1", "o2", "o3", "o4", "o5"))
 
 
 def test_bad_input_is_one_line_exit_2_no_output(tmp_path: Path) -> None:

@@ -51,6 +51,51 @@ def _cached_as(fn, name: str, parallel: bool = False):  # type: ignore[no-untype
 
 
 JOINED, LONE = np.uint8(1), np.uint8(2)  # a sample's links (see walk_line)
+# What wrote an output position (walk_line's ``who``): a segment's lower sample (≥ 0), or:
+NOTHING, LONE_WRITE = np.int32(-1), np.int32(-2)
+
+
+@njit(inline="always", **_JIT)
+def _mark_joins(line, who, pos, links, joins):  # type: ignore[no-untyped-def]
+    """Pass 1, after walking a line: where its positions i and i + 1 show one sheet
+    (``_line_joins``), coverage 3 instead of 1 at i (pass 2 reads > ½ as covered, > 1½ as
+    "runs on to the next line"); ``who`` is left all NOTHING again. Only the span the
+    line's samples can reach is looked at."""
+    if pos.shape[0] == 0:
+        return
+    length = line.shape[0]
+    cov = line.shape[1] - 1
+    i0 = min(max(int(math.floor(np.min(pos))), 0), length)
+    i1 = max(min(int(math.ceil(np.max(pos))) + 1, length), i0)
+    _line_joins(who, pos, links, i0, i1, joins)
+    for i in range(i0, i1):
+        if joins[i]:
+            line[i, cov] = 3.0
+        who[i] = NOTHING
+
+
+@njit(**_JIT)
+def _line_joins(who, pos, links, i0, i1, joins):  # type: ignore[no-untyped-def]
+    """After a walk: whether each output position i and i + 1 (of [i0, i1)) show one sheet —
+    both written by segments of one joined chain of samples whose samples between them all
+    land within [i, i + 1]. Compressed surface passes (its samples are squeezed between the
+    two positions); a fold does not (the samples between them — hidden there — land
+    elsewhere), nor a tear (a link in the chain is missing). joins[i]: 1 or 0."""
+    for i in range(i0, i1 - 1):
+        joins[i] = 0
+        wa, wb = who[i], who[i + 1]
+        if wa < 0 or wb < 0:
+            continue
+        lo, hi = min(wa, wb), max(wa, wb)
+        ok = True
+        for s in range(lo + 1, hi + 1):  # the samples between the two segments, and links
+            p = pos[s]
+            if (links[s - 1] & JOINED) == 0 or p < i or p > i + 1:
+                ok = False
+                break
+        joins[i] = 1 if ok else 0
+    if i1 > i0:
+        joins[i1 - 1] = 0
 
 
 def _walker(k: int):  # type: ignore[no-untyped-def]
@@ -63,9 +108,10 @@ def _walker(k: int):  # type: ignore[no-untyped-def]
     # channel arithmetic below and the lone samples flagged once per line: 0.87-0.89x
     # the time of an object's three faces (paired runs in one process).
     @njit(inline="always", **_JIT)
-    def fill(pos, vals, out, a, b, inv):  # type: ignore[no-untyped-def]
+    def fill(pos, vals, out, a, b, inv, who):  # type: ignore[no-untyped-def]
         """Write positions ceil(min)..floor(max) of [pos[a], pos[b]], interpolating the k
-        channels; inv = 1/(pos[b] - pos[a]) (0 where they coincide)."""
+        channels; inv = 1/(pos[b] - pos[a]) (0 where they coincide). ``who`` records the
+        segment (its lower sample) that wrote each position."""
         length = out.shape[0]
         kk = k if k else out.shape[1] - 1
         ua, ub = np.uint64(a), np.uint64(b)
@@ -85,10 +131,12 @@ def _walker(k: int):  # type: ignore[no-untyped-def]
                 va = vals[ua, c]
                 out[ui, c] = va + t * (vals[ub, c] - va)
             out[ui, kk] = 1.0
+            who[ui] = min(a, b)
 
     @njit(inline="always", **_JIT)
-    def splat(pos, vals, out, a):  # type: ignore[no-untyped-def]
-        """Write sample a to its nearest position (a sample joined to neither neighbour)."""
+    def splat(pos, vals, out, a, who):  # type: ignore[no-untyped-def]
+        """Write sample a to its nearest position (a sample joined to neither neighbour);
+        ``who`` there: LONE_WRITE (no segment)."""
         ua = np.uint64(a)
         p = pos[ua]
         if p < -0.5 or p >= out.shape[0] - 0.5:
@@ -98,8 +146,9 @@ def _walker(k: int):  # type: ignore[no-untyped-def]
         for c in range(kk):
             out[i, c] = vals[ua, c]
         out[i, kk] = 1.0
+        who[i] = LONE_WRITE
 
-    def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, links, inv):  # type: ignore[no-untyped-def]
+    def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, links, inv, who):  # type: ignore[no-untyped-def]
         """One 1-D forward warp of n samples into ``out`` (L positions × (k+1): k channels,
         coverage).
 
@@ -109,7 +158,8 @@ def _walker(k: int):  # type: ignore[no-untyped-def]
         neighbour: splatted). The walk is occlusion-compatible: the left sheet (samples
         0..split−1) from sample 0 toward the epipole, the right sheet (split..n−1) from n−1
         toward it, then the segment straddling the epipole; a later write wins.
-        ``reverse`` (k3 < 0, eye behind the plane) runs the same walk backwards.
+        ``reverse`` (k3 < 0, eye behind the plane) runs the same walk backwards. ``who``
+        (L,): what wrote each position (``fill``, ``splat``; the caller sets it to NOTHING).
         """
         n = pos.shape[0]
         for a in range(n - 1):
@@ -133,32 +183,32 @@ def _walker(k: int):  # type: ignore[no-untyped-def]
             for a in range(split):
                 ua = np.uint64(a)
                 if links[ua] & LONE:
-                    splat(pos, vals, out, a)
+                    splat(pos, vals, out, a, who)
                 if a + 1 < split and links[ua] & JOINED:
-                    fill(pos, vals, out, a, a + 1, inv[ua])
+                    fill(pos, vals, out, a, a + 1, inv[ua], who)
             for a in range(n - 1, split - 1, -1):
                 ua = np.uint64(a)
                 if links[ua] & LONE:
-                    splat(pos, vals, out, a)
+                    splat(pos, vals, out, a, who)
                 if a - 1 >= split and links[ua - one] & JOINED:
-                    fill(pos, vals, out, a, a - 1, -inv[ua - one])
+                    fill(pos, vals, out, a, a - 1, -inv[ua - one], who)
             if straddle:
-                fill(pos, vals, out, split - 1, split, inv[split - 1])
+                fill(pos, vals, out, split - 1, split, inv[split - 1], who)
         else:
             if straddle:
-                fill(pos, vals, out, split - 1, split, inv[split - 1])
+                fill(pos, vals, out, split - 1, split, inv[split - 1], who)
             for a in range(split, n):
                 ua = np.uint64(a)
                 if a - 1 >= split and links[ua - one] & JOINED:
-                    fill(pos, vals, out, a, a - 1, -inv[ua - one])
+                    fill(pos, vals, out, a, a - 1, -inv[ua - one], who)
                 if links[ua] & LONE:
-                    splat(pos, vals, out, a)
+                    splat(pos, vals, out, a, who)
             for a in range(split - 1, -1, -1):
                 ua = np.uint64(a)
                 if a + 1 < split and links[ua] & JOINED:
-                    fill(pos, vals, out, a, a + 1, inv[ua])
+                    fill(pos, vals, out, a, a + 1, inv[ua], who)
                 if links[ua] & LONE:
-                    splat(pos, vals, out, a)
+                    splat(pos, vals, out, a, who)
 
     return _cached_as(walk_line, f"walk_line_k{k}")
 
@@ -397,6 +447,43 @@ def _close_pinholes(lost, nlost, shift, hc, wc, dst, dst_off, dst_n, dst_c, dch,
                 dst[cov + p * step_c] = FILLED
 
 
+@njit(inline="always", **_JIT)
+def link_coverage(along, across):  # type: ignore[no-untyped-def]
+    """A covered texel's coverage: ½ + (1 + along + 2·across)/8 — above ½ like any covered
+    texel's (0 where there is none), with the two link bits in eighths, which f16, u16 and
+    u8 offset maps all keep (reconstruct.glsl reads them back)."""
+    return 0.5 + (1.0 + (1.0 if along else 0.0) + (2.0 if across else 0.0)) / 8.0
+
+
+@njit(**_JIT)
+def encode_links(hc, wc, dst, dst_off, dst_n, dst_c, came_from, runs_on):  # type: ignore[no-untyped-def]
+    """Write into each covered texel's coverage which of its neighbours it shows one sheet of
+    surface with (``link_coverage``): along — the next texel of its pass-2 line, the
+    texture's next column — where the walk's chain ran on (``_line_joins``); across — the
+    same position of the next line, the texture's next row — where both samples pass 2
+    placed it between ran on to the next line in pass 1, and the next line's texel came
+    from the same or an adjacent pair. A texel the rescue drew, or that closes a pinhole,
+    came from no chain: it runs on to nothing."""
+    c = dst_n.shape[0] - 1
+    u = np.uint64
+    cov = u(dst_off[c] + dst_c[c])
+    step = u(dst_n[c])
+    for x in range(wc):
+        for y in range(hc):
+            p = u(x * hc + y)
+            if dst[cov + p * step] <= 0.5:
+                dst[cov + p * step] = 0.0
+                continue
+            bits = runs_on[p] if came_from[p] >= 0 else np.uint8(0)
+            along = (bits & 1) != 0 and y + 1 < hc and dst[cov + (p + u(1)) * step] > 0.5
+            across = False
+            if (bits & 2) != 0 and x + 1 < wc:
+                q = p + u(hc)
+                across = dst[cov + q * step] > 0.5 and came_from[q] >= 0
+                across = across and abs(came_from[q] - came_from[p]) <= 1
+            dst[cov + p * step] = link_coverage(along, across)
+
+
 @functools.cache
 def _passes(c: int):  # type: ignore[no-untyped-def]
     """The two passes for samples of c channels, (pass_rows, pass_columns), each calling
@@ -467,6 +554,8 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
             links = np.empty(w2, np.uint8)
             inv = np.empty(w2)
             cand = np.empty(w2, np.int64)
+            who = np.full(inter.shape[0], NOTHING, np.int32)
+            joins = np.empty(inter.shape[0], np.uint8)
             for j in range(t * h2 // nt, (t + 1) * h2 // nt):
                 lo, hi = spans[j, 0], spans[j, 1]
                 if hi <= lo:
@@ -503,6 +592,7 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                     thr,
                     links[lo:hi],
                     inv[lo:hi],
+                    who,
                 )
                 if k1 == 4:
                     _WALK4(*args1)
@@ -512,6 +602,7 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                     _WALK8(*args1)
                 else:
                     _WALK_ANY(*args1)
+                _mark_joins(line, who, pos[lo:hi], links[lo:hi], joins)
                 if lost.shape[0] > 0:
                     nlost[j] = _overrun(
                         samples,
@@ -540,7 +631,22 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                         lost[j],
                     )
 
-    def pass_columns(inter, dch, thr, split, reverse, hc, shift, dst, dst_off, dst_n, dst_c, nt):  # type: ignore[no-untyped-def]
+    def pass_columns(
+        inter,
+        dch,
+        thr,
+        split,
+        reverse,
+        hc,
+        shift,
+        dst,
+        dst_off,
+        dst_n,
+        dst_c,
+        nt,
+        came_from,
+        runs_on,
+    ):  # type: ignore[no-untyped-def]
         """Pass 2: each line x of the intermediate image → line x of the canvas, written as
         it comes (line-major) into texture-ready planes: channel ch (coverage is the last)
         of texel i of line x goes to dst[dst_off[ch] + (x*hc + i)*dst_n[ch] + dst_c[ch]].
@@ -559,6 +665,8 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
             links = np.empty(h2, np.uint8)
             inv = np.empty(h2)
             res = np.empty((hc, c + 1), np.float32)
+            who = np.full(hc, NOTHING, np.int32)
+            joins = np.empty(hc, np.uint8)
             for x in range(t * wc // nt, (t + 1) * wc // nt):
                 src = inter[x]
                 for i in range(h2):
@@ -587,6 +695,7 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                     thr,
                     links[lo:hi],
                     inv[lo:hi],
+                    who,
                 )
                 if k2 == 3:
                     _WALK3(*args2)
@@ -596,6 +705,21 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                     _WALK7(*args2)
                 else:
                     _WALK_ANY(*args2)
+                _line_joins(who, pos[lo:hi], links[lo:hi], 0, hc, joins)
+                # What the shader needs to tell one sheet from a fold (``encode_links``): per
+                # texel the chain it came from and whether it runs on along the line, and
+                # across it — where both samples it lies between ran on in pass 1.
+                for i in range(hc):
+                    w = who[i]
+                    p = x * hc + i
+                    if w < 0:
+                        came_from[p] = NOTHING
+                        runs_on[p] = 0
+                    else:
+                        came_from[p] = w + lo
+                        across = (src[lo + w, c + 1] > 1.5) & (src[lo + w + 1, c + 1] > 1.5)
+                        runs_on[p] = joins[i] | (np.uint8(2) if across else np.uint8(0))
+                    who[i] = NOTHING
                 src[lo:hi, :] = 0.0  # leave the scratch all zero for pass 1 (its doc says why)
                 if not single_plane:
                     for i in range(hc):
@@ -716,6 +840,9 @@ class Prewarper:
         # The rescue's per-texel depth and the run that wrote it (see ``_rescue``).
         self._rescued_d = np.empty(0, np.float32)
         self._rescued_at = np.zeros(0, np.int32)
+        # Pass 2's record of each canvas texel (``encode_links``).
+        self._came_from = np.empty(0, np.int32)
+        self._runs_on = np.empty(0, np.uint8)
         self._runs = 0
         self._buf = np.empty(0, np.float32)
         counts = [len(p) for p in planes]
@@ -808,6 +935,9 @@ class Prewarper:
         splits = (splits[0], min(max(splits[1] - lo, 0), hi - lo))
         n1, c = samples.shape[0], self.channels
         texels = cv.width * cv.height
+        if self._came_from.size < texels:
+            self._came_from = np.empty(texels, np.int32)
+            self._runs_on = np.empty(texels, np.uint8)
         if workspace is not None:
             inter = workspace.scratch((lines, n1, c + 2))
             buf = workspace.output(texels * (c + 1))
@@ -875,6 +1005,8 @@ class Prewarper:
             self._dst_n,
             self._dst_c,
             get_num_threads(),
+            self._came_from[:texels],
+            self._runs_on[:texels],
         )
         t2 = t3 = time.perf_counter()
         if rescue:
@@ -894,6 +1026,12 @@ class Prewarper:
                 self.dch, thr, self._rescued_at, self._runs,
             )  # fmt: skip
             t3 = time.perf_counter()
+        t_encode = time.perf_counter()
+        encode_links(length, lines, buf, dst_off, self._dst_n, self._dst_c, self._came_from,
+                     self._runs_on)  # fmt: skip
+        encoding = time.perf_counter() - t_encode  # (pass 2's: what it found, written down)
+        t2 += encoding
+        t3 += encoding
         planes = []
         for pi, plane in enumerate(self.planes):
             start = int(self._plane_start[pi]) * texels

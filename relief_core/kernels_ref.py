@@ -36,19 +36,22 @@ def warp_lines(
     reverse: bool,
     thr: float,
     length: int,
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Forward-warp R lines of n samples each into R lines of ``length`` positions.
 
-    pos, ok, dkey: (R, n); vals: (R, n, K). Returns (R, length, K+1) float32, coverage last.
+    pos, ok, dkey: (R, n); vals: (R, n, K). Returns (R, length, K+1) float32, coverage last;
+    for each position the segment (its lower sample) that wrote it, −2 for a lone sample,
+    −1 for none; and ``joined`` (R, n−1), sample k joined to k + 1.
     """
     r_count, n = pos.shape
     k_ch = vals.shape[2]
     out = np.zeros((r_count, length, k_ch + 1), np.float32)
+    who = np.full((r_count, length), -1, np.int64)
     joined = ok[:, :-1] & ok[:, 1:] & (np.abs(dkey[:, :-1] - dkey[:, 1:]) <= thr)
     visit_rank, seg_rank = _walk_ranks(n, split)
     sign = -1 if reverse else 1
 
-    lines, pixels, ranks, values = [], [], [], []
+    lines, pixels, ranks, values, ids = [], [], [], [], []
     # Segments: from the sample farther from the epipole (a) to the nearer one (b).
     rr, kk = np.nonzero(joined)
     if rr.size:
@@ -71,6 +74,7 @@ def warp_lines(
         pixels.append(pix)
         ranks.append(sign * seg_rank[kk[seg]])
         values.append(va + t[:, None] * (vb - va))
+        ids.append(kk[seg])
     # Lone samples: joined to neither neighbour, splatted to the nearest position.
     jl = np.zeros_like(ok)
     jr = np.zeros_like(ok)
@@ -83,18 +87,34 @@ def warp_lines(
         pixels.append(np.floor(pos[rr, kk] + 0.5).astype(np.int64))
         ranks.append(sign * visit_rank[kk])
         values.append(vals[rr, kk].astype(np.float64))
+        ids.append(np.full(kk.size, -2))
     if not lines:
-        return out
+        return out, who, joined
     line = np.concatenate(lines)
     pix = np.concatenate(pixels)
     rank = np.concatenate(ranks)
     val = np.concatenate(values)
+    ident = np.concatenate(ids)
     order = np.lexsort((rank, pix, line))
-    line, pix, val = line[order], pix[order], val[order]
+    line, pix, val, ident = line[order], pix[order], val[order], ident[order]
     last = np.ones(line.size, bool)
     last[:-1] = (line[1:] != line[:-1]) | (pix[1:] != pix[:-1])
     out[line[last], pix[last], :k_ch] = val[last]
     out[line[last], pix[last], k_ch] = 1.0
+    who[line[last], pix[last]] = ident[last]
+    return out, who, joined
+
+
+def one_sheet(who: np.ndarray, pos: np.ndarray, joined: np.ndarray) -> np.ndarray:
+    """(R, length) bool: positions i and i + 1 of each line show one sheet of surface — the
+    samples of the chain between the two segments that wrote them all joined and all within
+    [i, i + 1] (``kernels._line_joins``, stated over the whole picture)."""
+    out = np.zeros(who.shape, bool)
+    r_idx, i_idx = np.nonzero((who[:, :-1] >= 0) & (who[:, 1:] >= 0))
+    for r, i in zip(r_idx, i_idx, strict=True):
+        lo, hi = sorted((who[r, i], who[r, i + 1]))
+        between = pos[r, lo + 1 : hi + 1]
+        out[r, i] = bool(joined[r, lo:hi].all() and np.all((between >= i) & (between <= i + 1)))
     return out
 
 
@@ -147,17 +167,34 @@ def two_pass_reference(
     target_row = ((ys[:, None] + fw.ay[:, None] * dr - cv.oy) / cv.pitch).astype(np.float32)
     vals = np.concatenate([padded, target_row[:, :, None]], axis=2)
     reverse = fw.k3 < 0.0
-    inter = warp_lines(pos, ok, padded[:, :, dch], vals, fw.split_x, reverse, thr, cv.width)
-    cols = inter.transpose(1, 0, 2)  # (Wc, H+2, C+2)
-    out_t = warp_lines(
-        cols[:, :, c].astype(np.float64),
-        cols[:, :, c + 1] > 0.5,
-        cols[:, :, dch],
-        cols[:, :, :c],
-        fw.split_y,
-        reverse,
-        thr,
-        cv.height,
+    first = warp_lines(pos, ok, padded[:, :, dch], vals, fw.split_x, reverse, thr, cv.width)
+    return _second_pass(first, pos, dch, c, fw.split_y, reverse, thr, cv.height)
+
+
+def _second_pass(first, pos, dch, c, split, reverse, thr, length):  # type: ignore[no-untyped-def]
+    """Pass 2 over pass 1's result, and the links written into the coverage
+    (``kernels.encode_links``): (Hc, Wc, C+1)."""
+    inter, who1, joined1 = first
+    runs_on_1 = one_sheet(who1, pos, joined1)  # (source lines, Wc): x to x + 1 in pass 1
+    cols = inter.transpose(1, 0, 2)  # (Wc, source lines, C+2)
+    pos2 = cols[:, :, c].astype(np.float64)
+    out_t, who2, joined2 = warp_lines(
+        pos2, cols[:, :, c + 1] > 0.5, cols[:, :, dch], cols[:, :, :c], split, reverse, thr, length
+    )
+    along = one_sheet(who2, pos2, joined2) & (out_t[:, :, c] > 0.5)  # (Wc, Hc)
+    along[:, :-1] &= out_t[:, 1:, c] > 0.5
+    # Across: the two samples (source lines r, r + 1) pass 2 placed a texel between ran on
+    # from x to x + 1 in pass 1, and the next line's texel came from r − 1, r or r + 1.
+    r = np.maximum(who2, 0)
+    flag = runs_on_1.T  # (Wc, source lines)
+    xs = np.arange(who2.shape[0])[:, None]
+    between = (who2 >= 0) & flag[xs, r] & flag[xs, np.minimum(r + 1, flag.shape[1] - 1)]
+    across = np.zeros_like(along)
+    covered = out_t[:, :, c] > 0.5
+    near = (who2[1:] >= 0) & (np.abs(who2[1:] - who2[:-1]) <= 1)
+    across[:-1] = between[:-1] & covered[1:] & near
+    out_t[:, :, c] = np.where(covered, 0.5 + (1.0 + along + 2.0 * across) / 8.0, 0.0).astype(
+        np.float32
     )
     return np.ascontiguousarray(out_t.transpose(1, 0, 2))
 
@@ -178,16 +215,5 @@ def _cross_reference(padded: np.ndarray, dch: int, fw: FaceWarp, thr: float) -> 
     carried = (k[:, 2:3] * d + k[:, 3:4]).astype(np.float32)
     vals = np.concatenate([src, carried[:, :, None]], axis=2)
     cv = fw.canvas
-    inter = warp_lines(pos, ok, src[:, :, dch], vals, 0, False, thr, cv.width)
-    cols = inter.transpose(1, 0, 2)  # (Wc, source lines, C+2)
-    out_t = warp_lines(
-        cols[:, :, c].astype(np.float64),
-        cols[:, :, c + 1] > 0.5,
-        cols[:, :, dch],
-        cols[:, :, :c],
-        cross.split,
-        False,
-        thr,
-        cv.height,
-    )
-    return np.ascontiguousarray(out_t.transpose(1, 0, 2))
+    first = warp_lines(pos, ok, src[:, :, dch], vals, 0, False, thr, cv.width)
+    return _second_pass(first, pos, dch, c, cross.split, False, thr, cv.height)

@@ -115,7 +115,7 @@ def test_pass_order_matters_in_side_views() -> None:
 def _sane(out: np.ndarray) -> None:
     assert np.isfinite(out).all()
     cov = out[:, :, 3]
-    assert set(np.unique(cov)) <= {0.0, 1.0}
+    assert set(np.unique(cov)) <= {0.0, 0.625, 0.75, 0.875, 1.0}  # (uncovered, or the links)
     u, v = out[:, :, 0][cov > 0], out[:, :, 1][cov > 0]
     assert (
         (u >= -1e-6).all()

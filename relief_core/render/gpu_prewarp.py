@@ -34,6 +34,10 @@ class GpuPrewarp:
         self.columns = ctx.compute_shader(shader_source("prewarp_columns.comp.glsl"))
         self.rescue = ctx.compute_shader(shader_source("prewarp_rescue.comp.glsl"))
         self.close = ctx.compute_shader(shader_source("prewarp_close.comp.glsl"))
+        self.links = ctx.compute_shader(shader_source("prewarp_links.comp.glsl"))
+        self._who: moderngl.Buffer | None = None  # pass 1: what wrote each position
+        self._came_from: moderngl.Buffer | None = None  # pass 2's record per texel
+        self._runs_on: moderngl.Buffer | None = None
         self._inter: moderngl.Buffer | None = None
         self._lost: moderngl.Buffer | None = None  # pass 1's lost samples, 5 floats each
         self._nearest: moderngl.Buffer | None = None  # the rescue's depth per texel
@@ -110,6 +114,9 @@ class GpuPrewarp:
         splits = (splits[0], min(max(splits[1] - line0, 0), walked))
         target.ensure(length2, length)  # a texture row per pass-2 line
         self._inter = inter = self._grown(self._inter, max(walked, 1) * length * 5 * 4)
+        self._who = self._grown(self._who, max(walked, 1) * length * 4)
+        self._came_from = self._grown(self._came_from, length * length2 * 4)
+        self._runs_on = self._grown(self._runs_on, length * length2 * 4)
         capacity = max(walked, 1) * n
         if rescue:
             self._lost = self._grown(self._lost, capacity * 5 * 4)
@@ -142,6 +149,7 @@ class GpuPrewarp:
             set_uniform(r, name, value)
         samples.bind_to_storage_buffer(0)
         inter.bind_to_storage_buffer(1)
+        self._who.bind_to_storage_buffer(6)
         if rescue:
             assert self._lost is not None
             self._lost.bind_to_storage_buffer(2)
@@ -161,11 +169,14 @@ class GpuPrewarp:
         assert target.texture is not None
         target.texture.bind_to_image(0, read=False, write=True)
         c["u_offset_map"].value = 0  # type: ignore[union-attr]
+        self._came_from.bind_to_storage_buffer(6)
+        self._runs_on.bind_to_storage_buffer(7)
         c.run((length + _GROUP - 1) // _GROUP)
         self.ctx.memory_barrier()
         if rescue:
             self._rescue(length, length2, shifts[1], capacity, target)
             self._close(length2, length, min(thr, big), target)
+        self._encode_links(length2, length, target)
         # Stored transposed when pass 2 walked canvas columns (always onto a neighbour's plane).
         return cross is not None or not columns_first
 
@@ -209,12 +220,30 @@ class GpuPrewarp:
         p.run((positions + 7) // 8, (lines + 7) // 8)
         self.ctx.memory_barrier()
 
+    def _encode_links(self, positions: int, lines: int, target: StreamTexture) -> None:
+        """Which neighbours each texel shows one sheet with, into its coverage
+        (``kernels.encode_links``)."""
+        p = self.links
+        set_uniform(p, "u_size", (positions, lines))
+        assert target.texture is not None and self._came_from is not None
+        target.texture.bind_to_image(0, read=True, write=True)
+        p["u_offset_map"].value = 0  # type: ignore[union-attr]
+        self._came_from.bind_to_storage_buffer(6)
+        assert self._runs_on is not None
+        self._runs_on.bind_to_storage_buffer(7)
+        p.run((positions + 7) // 8, (lines + 7) // 8)
+        self.ctx.memory_barrier()
+
     def release(self) -> None:
         for o in (
             self.rows,
             self.columns,
             self.rescue,
             self.close,
+            self.links,
+            self._who,
+            self._came_from,
+            self._runs_on,
             self._inter,
             self._lost,
             self._nearest,

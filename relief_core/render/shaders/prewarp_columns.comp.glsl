@@ -23,6 +23,12 @@ float line_key(int a) { return inter[at(a) + 2]; }
 float line_pos(int a) { return inter[at(a) + 3] - u_shift; }  // pass 1 kept the drawn frame
 vec4 line_vals(int a) { int o = at(a); return vec4(inter[o], inter[o + 1], inter[o + 2], 1.0); }
 void line_write(int i, vec4 v) { imageStore(u_offset_map, ivec2(i, LINE), vec4(v.xyz, 1.0)); }
+// Per canvas texel: the pair of pass-1 lines it came from (−1: none) and whether it runs on
+// along its line (1) and to the next (2), for prewarp_links.comp.glsl.
+layout(std430, binding = 6) buffer CameFrom { int came_from[]; };
+layout(std430, binding = 7) buffer RunsOn { uint runs_on[]; };
+void line_who(int i, int seg) { came_from[LINE * u_length + i] = seg; }
+int line_who_at(int i) { return came_from[LINE * u_length + i]; }
 
 #include "prewarp_walk.glsl"
 
@@ -31,6 +37,18 @@ void main() {
     if (LINE >= u_lines) return;
     LINE_N = u_n;
     LINE_LENGTH = u_length;
-    for (int i = 0; i < u_length; ++i) imageStore(u_offset_map, ivec2(i, LINE), vec4(0.0));
+    for (int i = 0; i < u_length; ++i) {
+        imageStore(u_offset_map, ivec2(i, LINE), vec4(0.0));
+        came_from[LINE * u_length + i] = -1;
+    }
     walk_line();
+    for (int i = 0; i < u_length; ++i) {
+        int w = line_who_at(i);
+        uint bits = 0u;
+        if (w >= 0) {
+            if (i + 1 < u_length && one_sheet(i)) bits |= 1u;
+            if (inter[at(w) + 4] > 1.5 && inter[at(w + 1) + 4] > 1.5) bits |= 2u;
+        }
+        runs_on[LINE * u_length + i] = bits;
+    }
 }

@@ -66,6 +66,9 @@ void line_write(int i, vec4 v) {
     inter[o] = v.x; inter[o + 1] = v.y; inter[o + 2] = v.z; inter[o + 3] = v.w;
     inter[o + 4] = 1.0;
 }
+layout(std430, binding = 6) buffer Who { int who[]; };  // per walked line and position
+void line_who(int i, int seg) { who[(LINE - u_line0) * u_length + i] = seg; }
+int line_who_at(int i) { return who[(LINE - u_line0) * u_length + i]; }
 
 #include "prewarp_walk.glsl"
 #include "prewarp_lost.glsl"
@@ -78,7 +81,14 @@ void main() {
     LINE = u_line0 + index;
     LINE_N = u_n;
     LINE_LENGTH = u_length;
-    for (int i = 0; i < u_length; ++i) inter[(index * u_length + i) * 5 + 4] = 0.0;
+    for (int i = 0; i < u_length; ++i) {
+        inter[(index * u_length + i) * 5 + 4] = 0.0;
+        who[index * u_length + i] = -1;
+    }
     walk_line();
+    // Where the line runs on from i to i + 1 (one sheet), coverage 3: pass 2 reads > ½ as
+    // covered, > 1½ as "runs on to the next line" (the CPU kernel's _mark_joins).
+    for (int i = 0; i + 1 < u_length; ++i)
+        if (one_sheet(i)) inter[(index * u_length + i) * 5 + 4] = 3.0;
     if (u_rescue) list_lost();
 }

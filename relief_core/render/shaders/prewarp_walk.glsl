@@ -7,6 +7,8 @@
 //   float line_key(int a);              its depth, the joining key
 //   vec4  line_vals(int a);             the channels carried (up to four)
 //   void  line_write(int i, vec4 v);    write position i (coverage is implied)
+//   void  line_who(int i, int seg);     record what wrote it: a segment's lower sample, −2 alone
+//   int   line_who_at(int i);           what last wrote position i (−1: nothing)
 //   int   LINE_LENGTH;                  the positions on the output line
 // and the walk is for k3 > 0 (the eye on the capture side), as the renderer only draws.
 
@@ -28,13 +30,18 @@ void fill(int a, int b) {
     float span = pb - pa;
     float inv = span != 0.0 ? 1.0 / span : 0.0;
     vec4 va = line_vals(a), vb = line_vals(b);
-    for (int i = i0; i <= i1; ++i) line_write(i, va + ((float(i) - pa) * inv) * (vb - va));
+    for (int i = i0; i <= i1; ++i) {
+        line_write(i, va + ((float(i) - pa) * inv) * (vb - va));
+        line_who(i, min(a, b));
+    }
 }
 
 void splat(int a) {
     float p = line_pos(a);
     if (p < -0.5 || p >= float(LINE_LENGTH) - 0.5) return;
-    line_write(int(floor(p + 0.5)), line_vals(a));
+    int i = int(floor(p + 0.5));
+    line_write(i, line_vals(a));
+    line_who(i, -2);
 }
 
 bool lone(int a) { return line_ok(a) && !joined(a) && !(a > 0 && joined(a - 1)); }
@@ -50,4 +57,18 @@ void walk_line() {
         if (a - 1 >= split && joined(a - 1)) fill(a, a - 1);
     }
     if (split >= 1 && split <= n - 1 && joined(split - 1)) fill(split - 1, split);
+}
+
+// After the walk: whether positions i and i + 1 show one sheet of surface — both written
+// by segments of one joined chain whose samples between them all land within [i, i + 1]
+// (the CPU kernel's _line_joins): compressed surface passes, a fold or a tear does not.
+bool one_sheet(int i) {
+    int wa = line_who_at(i), wb = line_who_at(i + 1);
+    if (wa < 0 || wb < 0) return false;
+    int lo = min(wa, wb), hi = max(wa, wb);
+    for (int s = lo + 1; s <= hi; ++s) {
+        float p = line_pos(s);
+        if (!joined(s - 1) || p < float(i) || p > float(i + 1)) return false;
+    }
+    return true;
 }

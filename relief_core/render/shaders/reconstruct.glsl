@@ -49,3 +49,38 @@ vec4 reconstruction_weights(vec2 pc, vec4 coverage, vec4 depth, float threshold)
 }
 
 vec4 blend(Quad4 q, vec4 w) { return q.t00 * w.x + q.t10 * w.y + q.t01 * w.z + q.t11 * w.w; }
+
+// A covered texel of the four (w > ½), or one with w = 0 where none is.
+vec4 any_covered(Quad4 q) {
+    return q.t00.w > 0.5 ? q.t00 : (q.t10.w > 0.5 ? q.t10 : (q.t01.w > 0.5 ? q.t01 : q.t11));
+}
+
+// The texel of the four nearest canvas position pc.
+vec4 nearest(Quad4 q, vec2 pc) {
+    vec2 f = pc - floor(pc);
+    return f.y < 0.5 ? (f.x < 0.5 ? q.t00 : q.t10) : (f.x < 0.5 ? q.t01 : q.t11);
+}
+
+// The links the warp recorded in a covered texel's coverage (kernels.link_coverage:
+// ½ + (1 + along + 2·across)/8): whether it shows one sheet of surface with its neighbour
+// along the stored row (+x) and with the one in the next stored row (+y).
+ivec2 links_of(float coverage) {
+    if (!(coverage > 0.5)) return ivec2(0);  // uncovered: no links
+    int bits = int(floor((coverage - 0.5) * 8.0 + 0.5)) - 1;
+    return ivec2(bits & 1, (bits >> 1) & 1);
+}
+
+// Whether the texels the weights w use are one sheet: every edge of the 2×2 quad between
+// two of them is a link the warp recorded.
+bool one_sheet(Quad4 q, vec4 w) {
+    ivec2 l00 = links_of(q.t00.w), l10 = links_of(q.t10.w), l01 = links_of(q.t01.w);
+    bool ok = true;
+    if (w.x > 0.0 && w.y > 0.0) ok = ok && l00.x == 1;
+    if (w.z > 0.0 && w.w > 0.0) ok = ok && l01.x == 1;
+    if (w.x > 0.0 && w.z > 0.0) ok = ok && l00.y == 1;
+    if (w.y > 0.0 && w.w > 0.0) ok = ok && l10.y == 1;
+    // Two diagonal texels alone have no edge between them: no link says they are one.
+    bool diagonal = (w.x > 0.0 && w.w > 0.0 && w.y == 0.0 && w.z == 0.0)
+                 || (w.y > 0.0 && w.z > 0.0 && w.x == 0.0 && w.w == 0.0);
+    return ok && !diagonal;
+}

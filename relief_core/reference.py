@@ -17,6 +17,7 @@ import numpy as np
 from relief_core.camera import Camera, perspective
 from relief_core.prewarp import FaceWarp
 from relief_core.render.programs import program
+from relief_core.render.textures import filtered
 from relief_core.scene import Relief
 
 
@@ -188,9 +189,17 @@ def zbuffer_splat(
 
 
 def render_plain_quad(
-    ctx: moderngl.Context, relief: Relief, camera: Camera, near: float, far: float
+    ctx: moderngl.Context,
+    relief: Relief,
+    camera: Camera,
+    near: float,
+    far: float,
+    mipmaps: bool = False,
+    anisotropy: float = 1.0,
 ) -> None:
-    """Draw the relief's quad with plain texture mapping into the bound framebuffer."""
+    """Draw the relief's quad with plain texture mapping into the bound framebuffer:
+    bilinear on the full map, or (``mipmaps``) filtered as the renderer's maps are, with
+    the hardware's own derivatives of the quad's texture coordinates."""
     prog = program(ctx, "plain_quad.vert.glsl", "plain_quad.frag.glsl")
     rot = camera.view()[:3, :3]
     o = rot @ (relief.origin - camera.eye)
@@ -204,9 +213,10 @@ def render_plain_quad(
     rgba = np.ones((h, w, 4), np.float32)
     rgba[:, :, :3] = relief.color
     tex = ctx.texture((w, h), 4, np.round(rgba * 255).astype(np.uint8), dtype="f1")
-    tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
     tex.repeat_x = tex.repeat_y = False
-    tex.use(0)
+    if mipmaps:
+        tex.build_mipmaps()
+    filtered(tex, mipmaps, anisotropy).use(0)
     prog["u_color"].value = 0
     prog["u_proj"].write(perspective(camera.fov, camera.aspect, near, far).T.astype("f4").tobytes())
     ctx.disable(moderngl.DEPTH_TEST)

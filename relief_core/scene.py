@@ -451,10 +451,12 @@ def _face(
     )
 
 
-def spread_into_empty(color: np.ndarray, mask: np.ndarray, steps: int = 4) -> np.ndarray:
-    """Give empty texels the mean colour (or normal) of their covered neighbours, a few
-    texels deep, so a bilinear read at the edge of the coverage never blends in the
-    background's black (or a normal of nothing)."""
+def spread_into_empty(color: np.ndarray, mask: np.ndarray, steps: int = 16) -> np.ndarray:
+    """Give empty texels the mean colour (or normal) of their covered neighbours, up to
+    ``steps`` texels deep, so a read at the edge of the coverage never blends in the
+    background's black (or a normal of nothing): bilinear needs one texel, a mip level k
+    2^k (four deep left dark dots along the blob's seams at 128×96, where its faces are
+    read four levels down)."""
     out = color.copy()
     have = mask.copy()
     for _ in range(steps):

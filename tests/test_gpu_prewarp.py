@@ -102,17 +102,27 @@ def test_gpu_offset_map_is_the_cpu_one(gl_ctx, view, order) -> None:  # type: ig
     assert np.isfinite(gpu).all()
 
 
-def test_offset_gpu_renders_what_offset_renders(gl_ctx) -> None:  # type: ignore[no-untyped-def]
+@pytest.mark.parametrize("refine", [0, 4])
+def test_offset_gpu_renders_what_offset_renders(gl_ctx, refine: int) -> None:  # type: ignore[no-untyped-def]
+    """The same picture from the GPU's offset map as from the CPU's. Refined, each pixel's
+    search starts from its map's guess, which differs by a thousandth of a texel: the
+    settled hits agree to the settling's own precision (measured: at most 0.25 % of the
+    relief's depth, the median exact)."""
     relief = make_relief(bumpy_depth(48, 48), d=(0.0, 0.0, -0.3))
     camera = cam((0.4, -2.2, 1.3), w=160, h=120)
     for mode in ("color", "normal"):
-        a = render_checked(gl_ctx, [relief], camera, method="offset", mode=mode)
-        b = render_checked(gl_ctx, [relief], camera, method="offset-gpu", mode=mode)
+        kw = {"mode": mode, "offset_refine": refine}
+        a = render_checked(gl_ctx, [relief], camera, method="offset", **kw)
+        b = render_checked(gl_ctx, [relief], camera, method="offset-gpu", **kw)
         assert b.stats.upload_ms < a.stats.upload_ms + 0.5  # nothing is uploaded
         assert psnr(a.color, b.color) >= 60.0
         both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
         assert np.mean(np.isfinite(a.eye_depth) == np.isfinite(b.eye_depth)) >= 0.999
-        assert np.abs(a.eye_depth[both] - b.eye_depth[both]).max() < 1e-4
+        diff = np.abs(a.eye_depth[both] - b.eye_depth[both])
+        if refine == 0:
+            assert diff.max() < 1e-4
+        else:
+            assert np.median(diff) < 1e-5 and diff.max() < 0.005 * 0.3, diff.max()
 
 
 def test_without_compute_shaders_it_falls_back_with_one_line(gl_ctx, monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]

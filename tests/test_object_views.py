@@ -162,7 +162,8 @@ def test_one_surface_drawn_by_two_faces_looks_the_same(gl_ctx, tmp_path: Path) -
     and top faces. Drawn by one face alone and by the other alone, a pixel of such a side
     has the same colour within 1/255 in every mode — the same colour, normal and light
     whichever face drew it (gouraud too: an object is lit by its baked normals, not by each
-    face's own plane, which differ by 90° here)."""
+    face's own plane, which differ by 90° here) — read from the full maps; mip-mapped, all
+    but the pixels next to the block's creases."""
     block = trimesh.creation.box(extents=(0.5, 0.6, 0.5))
     block.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 4, [0, 1, 0]))
     block.visual.vertex_colors = np.tile([170, 120, 80, 255], (len(block.vertices), 1))
@@ -178,20 +179,31 @@ def test_one_surface_drawn_by_two_faces_looks_the_same(gl_ctx, tmp_path: Path) -
         256,
     )
     for mode in MODES:
-        a, b = _frames(
-            gl_ctx, scene, cam, [RenderSettings(mode=mode, hidden=only[f]) for f in ("px", "pz")]
-        )
-        both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
-        both &= ~dilate(~both, 2)
-        assert both.sum() > 2000, mode
-        diff = np.abs(a.color.astype(int) - b.color.astype(int)).max(axis=2)
-        assert diff[both].max() <= 1, (mode, int(diff[both].max()), float(np.mean(diff[both] > 1)))
+        for mipmaps in (False, True):
+            a, b = _frames(
+                gl_ctx,
+                scene,
+                cam,
+                [RenderSettings(mode=mode, hidden=only[f], mipmaps=mipmaps) for f in ("px", "pz")],
+            )
+            both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
+            both &= ~dilate(~both, 2)
+            assert both.sum() > 2000, mode
+            diff = np.abs(a.color.astype(int) - b.color.astype(int)).max(axis=2)[both]
+            if not mipmaps:
+                assert diff.max() <= 1, (mode, int(diff.max()), float(np.mean(diff > 1)))
+            else:
+                # Minified (2.5 texels a pixel here), each face's mip-maps average a crease
+                # of the block over their own footprint: next to the creases the normal —
+                # and the light — differ (measured: 1 % of the pixels in the lit modes).
+                assert np.mean(diff <= 1) >= 0.98, (mode, float(np.mean(diff > 1)))
 
 
 def test_old_object_folders_load_and_render_as_before(gl_ctx, tmp_path: Path) -> None:
     """A folder baked before layers existed — no `layers` in its object.toml, 8-bit normal
     maps — loads with one layer per face and draws the same colour picture as the same
-    folder as baked now, and its lit picture within the 8-bit normals' rounding."""
+    folder as baked now, and its lit picture within the 8-bit normals' rounding (4/255:
+    the mip-maps of the 8-bit map round once more)."""
     old = tmp_path / "blob"
     shutil.copytree(ASSETS / "blob", old)
     toml = (old / "object.toml").read_text()
@@ -208,7 +220,7 @@ def test_old_object_folders_load_and_render_as_before(gl_ctx, tmp_path: Path) ->
     then, now = load_scene(old / "object.toml"), load_scene(BLOB)
     assert then.objects[0].layer_count == 1 and not then.objects[0].layers
     cam = sphere_camera(now, _eye_level(20.0, 30.0), (192, 192))
-    for mode, limit in (("color", 0), ("normal", 3)):
+    for mode, limit in (("color", 0), ("normal", 4)):
         (a,) = _frames(gl_ctx, then, cam, [RenderSettings(mode=mode)])
         (b,) = _frames(gl_ctx, now, cam, [RenderSettings(mode=mode)])
         assert np.array_equal(np.isfinite(a.eye_depth), np.isfinite(b.eye_depth))
@@ -272,8 +284,10 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     """Lone pixels unlike their eight neighbours and the mesh (viewsphere.speckles), the
     figure in gouraud from 50 directions: where two faces tie in depth they give the same
     colour, so what is left is where no face reaches a sharp edge between two of them and
-    the surface behind shows through a pixel (measured 273 over the 50 views, about three
-    quarters of them farther than the mesh; lit by each face's own plane, as before: 2314)."""
+    the surface behind shows through a pixel (measured 283 over the 50 views without
+    mip-maps, about three quarters of them farther than the mesh; lit by each face's own
+    plane, as before: 2314). Mip-mapped (the default), 325: on the thin rods a pixel here
+    and there reads the normal map a level coarser than its neighbours, brighter."""
     scene = load_scene(FIGURE)
     r = Renderer(gl_ctx)
     r.set_scene(scene)
@@ -296,7 +310,7 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     finally:
         t.release()
         r.release()
-    assert total <= 320, total
+    assert total <= 360, total
 
 
 @pytest.mark.parametrize("name", ["figure", "blob"])

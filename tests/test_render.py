@@ -57,20 +57,34 @@ def interior(mask: np.ndarray, r: int = 1) -> np.ndarray:
     return out
 
 
-@pytest.mark.parametrize("method", ["offset", "software"])
+@pytest.mark.parametrize(
+    ("method", "mipmaps"), [("offset", False), ("software", False), ("offset", True)]
+)
 @pytest.mark.parametrize("eye", [(0.4, -2.2, 1.6), (-1.5, 0.8, 0.6), (0.1, 0.2, 2.5)])
-def test_zero_depth_is_plain_texture_mapping(gl_ctx, method, eye) -> None:  # type: ignore[no-untyped-def]
+def test_zero_depth_is_plain_texture_mapping(gl_ctx, method, eye, mipmaps) -> None:  # type: ignore[no-untyped-def]
+    """A flat relief is its quad, plain texture mapped — with mip-maps too (offset: the
+    software method's pre-warped image has none): the gradients the offset map gives its
+    filtered reads are the plane's own, the hardware's on the plain quad. Along the edge
+    llvmpipe's anisotropic filter, which works per 2×2 block from its pixels' coordinates,
+    sees the warp's coordinates clamped at the last texel centre where the plain quad's run
+    on past it (measured: up to 41/255 on this noise texture, two pixels deep); inside the
+    quad it must match."""
     relief = make_relief(np.zeros((48, 64)))
     camera = cam(eye)
-    frame = draw(gl_ctx, [relief], camera, method=method)
+    frame = draw(gl_ctx, [relief], camera, method=method, mipmaps=mipmaps)
     target = OffscreenTarget(gl_ctx, camera.width, camera.height)
     target.begin(BLACK)
-    render_plain_quad(gl_ctx, relief, camera, 0.01, 100.0)
+    render_plain_quad(gl_ctx, relief, camera, 0.01, 100.0, mipmaps)
     ref = target.read_color()
     target.release()
     diff = np.abs(frame.color.astype(int) - ref.astype(int))
     assert (ref.sum(axis=2) > 0).mean() > 0.2
-    assert diff.max() <= 1, f"max difference {diff.max()}/255"
+    if mipmaps:
+        inside = interior(ref.sum(axis=2) > 0, 2)
+        assert diff[inside].max() <= 3, f"max difference {diff[inside].max()}/255 inside"
+        assert diff.mean() <= 0.5, diff.mean()
+    else:
+        assert diff.max() <= 1, f"max difference {diff.max()}/255"
 
 
 VIEWS = [(0.9, -2.6, 1.5), (-1.5, -2.0, 0.4), (2.2, 0.3, 0.8), (0.0, -0.5, 2.0), (-2.5, -1.2, 0.25)]
@@ -86,9 +100,13 @@ def default_scene():  # type: ignore[no-untyped-def]
 @pytest.mark.parametrize("mode", ["color", "gouraud"])
 @pytest.mark.parametrize("eye", VIEWS)
 def test_software_and_offset_agree(gl_ctx, default_scene, mode, eye) -> None:  # type: ignore[no-untyped-def]
+    # The two warps as the paper has them: unrefined (refined, offset reads at each ray's
+    # own hit, software keeps what the CPU warped) and unfiltered (the software method's
+    # pre-warped image has no mip-maps to read).
     camera = cam(eye, target=(0, 0.1, 0.2), w=256, h=192)
-    a = draw(gl_ctx, default_scene.reliefs, camera, mode=mode, method="offset")
-    b = draw(gl_ctx, default_scene.reliefs, camera, mode=mode, method="software")
+    paper = {"mipmaps": False, "offset_refine": 0}
+    a = draw(gl_ctx, default_scene.reliefs, camera, mode=mode, method="offset", **paper)
+    b = draw(gl_ctx, default_scene.reliefs, camera, mode=mode, method="software", **paper)
     assert psnr(a.color, b.color) >= 40.0
     ha, hb = np.isfinite(a.eye_depth), np.isfinite(b.eye_depth)
     assert np.mean(ha == hb) >= 0.999

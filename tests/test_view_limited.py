@@ -110,7 +110,8 @@ def test_the_fine_grid_keeps_zero_depth_plain_texture_mapping(gl_ctx) -> None:  
     relief = make_relief(np.zeros((48, 64)))
     for eye in [(0.4, -2.2, 1.6), (-1.5, 0.8, 0.6)]:
         camera = cam(eye)
-        frame = draw(gl_ctx, [relief], camera, method="offset", adaptive_grid=True)
+        # (Unfiltered, as the plain quad reads: test_render has the mip-mapped comparison.)
+        frame = draw(gl_ctx, [relief], camera, method="offset", adaptive_grid=True, mipmaps=False)
         assert frame.stats.canvas_texels > 3 * 50 * 66  # the ½ grid is in use
         target = OffscreenTarget(gl_ctx, camera.width, camera.height)
         target.begin(BLACK)

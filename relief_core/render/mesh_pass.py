@@ -8,6 +8,7 @@ import numpy as np
 from relief_core.camera import Camera
 from relief_core.meshes import Mesh
 from relief_core.render.programs import program
+from relief_core.render.textures import filtered
 
 
 class MeshGPU:
@@ -40,8 +41,8 @@ class MeshGPU:
             rgba = np.ones((h, w, 4), np.float32)
             rgba[:, :, :3] = mesh.texture
             self.texture = ctx.texture((w, h), 4, rgba, dtype="f4")
-            self.texture.filter = (moderngl.LINEAR, moderngl.LINEAR)
             self.texture.repeat_x = self.texture.repeat_y = False
+            self.texture.build_mipmaps()
 
     def release(self) -> None:
         for o in (self.vao, self.vbo, self.ibo, self.texture):
@@ -57,8 +58,17 @@ class MeshPass:
     def upload(self, mesh: Mesh, color_linear: bool = False) -> MeshGPU:
         return MeshGPU(self.ctx, self.prog, mesh, color_linear)
 
-    def draw(self, meshes: list[MeshGPU], camera: Camera, proj: np.ndarray) -> None:
-        """Draw into the bound framebuffer; the caller has set the shading uniforms."""
+    def draw(
+        self,
+        meshes: list[MeshGPU],
+        camera: Camera,
+        proj: np.ndarray,
+        mipmaps: bool = True,
+        anisotropy: float = 1.0,
+    ) -> None:
+        """Draw into the bound framebuffer; the caller has set the shading uniforms.
+        ``mipmaps``, ``anisotropy``: textured meshes filtered like the reliefs' maps
+        (textures.filtered)."""
         p = self.prog
         p["u_proj"].write(proj.T.astype("f4").tobytes())
         view = camera.view()
@@ -72,7 +82,7 @@ class MeshPass:
             if "u_textured" in p:
                 p["u_textured"].value = m.texture is not None
             if m.texture is not None:
-                m.texture.use(0)
+                filtered(m.texture, mipmaps, anisotropy).use(0)
                 p["u_texture"].value = 0
             m.vao.render(moderngl.TRIANGLES)
 

@@ -54,7 +54,13 @@ from relief_core.render.shading import (
     ShadingOptions,
     maps_needed,
 )
-from relief_core.render.textures import STORAGES, StreamTexture
+from relief_core.render.textures import (
+    STORAGES,
+    StreamTexture,
+    default_anisotropy,
+    filtered,
+    fold_sampler,
+)
 from relief_core.scene import BoxObject, Light, LightMapSpec, Relief, Scene
 
 METHODS = ("offset", "software", "mesh", "relief-mapping", "pom", "offset-gpu")
@@ -74,6 +80,11 @@ METHOD_HELP = {
     "paper hoped for), nothing uploaded",
 }
 _BIG = 1e30  # GLSL has no portable infinity: "join everything" as a huge threshold
+# The height field the refinement steps against: a unit beside the maps (0-2) and the cube
+# maps (shading.ENV_UNIT and after).
+REFINE_DEPTH_UNIT = 6
+# The colour and normal maps again, through a sampler without anisotropy: read across folds.
+COLOR_FOLD_UNIT, NORMAL_FOLD_UNIT = 7, 8
 
 
 @dataclass
@@ -94,9 +105,19 @@ class RenderSettings:
     view_limited: bool = True  # pre-warp only the canvas part the view frustum can see
     adaptive_grid: bool = False  # opt-in: the canvas grid from the face's on-screen size
     rescue: bool = True  # objects: draw what the first pass loses into the holes it leaves
+    # For comparison: tell a fold from one sheet by how far apart neighbours' coordinates
+    # are (dependent_read.glsl's span rule), not by the links the warp recorded.
+    span_rule: bool = False
+    # Mip-mapped reads of the colour and normal maps (False: bilinear alone), anisotropic up
+    # to `anisotropy` (None: the driver's default, textures.default_anisotropy).
+    mipmaps: bool = True
+    anisotropy: float | None = None
     march_steps: int = 32  # the peers' linear search (POM: at grazing angles)
     march_min_steps: int = 8  # POM, looking straight down
     refine_steps: int = 6  # relief mapping's binary search
+    # offset, offset-gpu, software's depth: steps along each pixel's ray from the offset
+    # map's guess to the height field (refine.glsl); 0 is the paper's method exactly.
+    offset_refine: int = 4
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -156,8 +177,8 @@ class _ReliefGPU:
             self.color = ctx.texture((w, h), 4, data, dtype="f1")
         else:
             self.color = ctx.texture((w, h), 4, rgba, dtype="f4")
-        self.color.filter = (moderngl.LINEAR, moderngl.LINEAR)
         self.color.repeat_x = self.color.repeat_y = False
+        self.color.build_mipmaps()
         self.normal: moderngl.Texture | None = None  # made when a mode first needs it
         self._depth_tex: moderngl.Texture | None = None
         self._samples_buffer: moderngl.Buffer | None = None
@@ -201,8 +222,8 @@ class _ReliefGPU:
                 self.normal = self.ctx.texture((w, h), 4, data, dtype="f1")
             else:  # a 16-bit or float normal map: keep its precision
                 self.normal = self.ctx.texture((w, h), 4, rgba, dtype="f4")
-            self.normal.filter = (moderngl.LINEAR, moderngl.LINEAR)
             self.normal.repeat_x = self.normal.repeat_y = False
+            self.normal.build_mipmaps()
         return self.normal
 
     @staticmethod
@@ -289,6 +310,8 @@ class Renderer:
             except Exception:  # moderngl raises plain Exception types
                 self._timer = None
         self._lightmap_spec = LightMapSpec()
+        self._fold_samplers = {m: fold_sampler(ctx, m) for m in (False, True)}
+        self.anisotropy = default_anisotropy(ctx)
         self._mesh_pass = MeshPass(ctx)
         self._meshes: list[MeshGPU] = []  # the scene's [[mesh]] geometry, drawn by every method
         self._truth: list[MeshGPU] | None = None  # the `mesh` method's, built on first use
@@ -383,6 +406,10 @@ class Renderer:
             ]
         return self._truth + self._object_truth
 
+    def truth_triangles(self) -> int:
+        """The triangles the `mesh` method draws (0 before it first has)."""
+        return sum(len(m.mesh.faces) for m in (self._truth or []) + (self._object_truth or []))
+
     def relief_gpu(self, index: int) -> _ReliefGPU:
         return self._reliefs[index]
 
@@ -392,6 +419,8 @@ class Renderer:
             m.release()
         self._mesh_pass.release()
         self._shading.release()
+        for sampler in self._fold_samplers.values():
+            sampler.release()
         if self._gpu_prewarp is not None:
             self._gpu_prewarp.release()
         for v in self._vaos.values():
@@ -493,7 +522,9 @@ class Renderer:
         with self._timer if self._timer is not None else contextlib.nullcontext():
             if meshes:
                 self._shading.apply(self._mesh_pass.prog, camera, light, shading)
-                self._mesh_pass.draw(meshes, camera, proj)
+                self._mesh_pass.draw(
+                    meshes, camera, proj, settings.mipmaps, self._anisotropy(settings)
+                )
             if faces:
                 prog = self._programs[_program_of(settings.method)]
                 self._shading.apply(prog, camera, light, shading)
@@ -520,6 +551,7 @@ class Renderer:
     ) -> None:
         prog["u_proj"].write(proj.T.astype("f4").tobytes())
         set_uniform(prog, "u_depth_scale", settings.depth_scale)
+        set_uniform(prog, "u_span_rule", settings.span_rule)
         if settings.method in PEERS:
             set_uniform(prog, "u_peer", PEERS[settings.method])
             set_uniform(prog, "u_steps", settings.march_steps)
@@ -529,6 +561,9 @@ class Renderer:
             if result is not None:
                 set_uniform(prog, "u_transposed", result.transposed)
             self._draw_face(prog, settings, gpu, relief, fw, camera, rot)
+
+    def _anisotropy(self, settings: RenderSettings) -> float:
+        return self.anisotropy if settings.anisotropy is None else settings.anisotropy
 
     def _draw_face(
         self,
@@ -543,6 +578,7 @@ class Renderer:
         # Eye-space geometry, computed in float64 relative to the eye: precise at large
         # coordinates. The quad drawn is the whole canvas, also when the view cut it, on the
         # plane the face was warped onto.
+        aniso = self._anisotropy(settings)
         u, v, d = rot @ relief.u_axis, rot @ relief.v_axis, rot @ relief.depth_axis
         w, h = fw.width, fw.height
         cv = fw.drawn_canvas
@@ -576,26 +612,50 @@ class Renderer:
             # Tangent space → eye space, columns T, B, N (GLSL is column-major: write M^T).
             tbn = rot @ tangent_frame(relief)
             prog["u_tangent_eye"].write(tbn.T.astype("f4").tobytes())
-        if settings.method in PEERS:
+        # Not on an object's face: measured on the figure over the view sphere, refining
+        # within one sheet raised the pixels at a wrong depth from 2.5 to 3.7 %.
+        refine = settings.offset_refine if settings.method in PREWARPED and not relief.closed else 0
+        set_uniform(prog, "u_refine", refine)
+        if settings.method in PEERS or refine > 0:
+            # The march (peers) and the refinement (offset) step along the eye ray in the
+            # relief's (s, t, d), against its height field.
             to_eye = np.column_stack([u, v, d])  # (s, t, d) → eye space, about the origin
             prog["u_tex_to_eye"].write(to_eye.T.astype("f4").tobytes())
             prog["u_eye_to_tex"].write(np.linalg.inv(to_eye).T.astype("f4").tobytes())
             set_uniform(prog, "u_origin_eye", tuple(o))
+            set_uniform(prog, "u_refine_sheet", relief.closed)
+            set_uniform(prog, "u_depth_min", relief.extent().d0)
+        if refine > 0:
+            _bind(prog, "u_depth", gpu.depth_texture(), REFINE_DEPTH_UNIT)
+        if settings.method in PEERS:
             set_uniform(prog, "u_from_eye", fw.base > 0.0 or fw.cross is not None)
             _bind(prog, "u_depth", gpu.depth_texture(), 0)
-            _bind(prog, "u_color", gpu.color, 1)
+            _bind(prog, "u_color", filtered(gpu.color, settings.mipmaps, aniso), 1)
             if "normal" in maps:
-                _bind(prog, "u_normal", gpu.normal_texture(), 2)
+                _bind(prog, "u_normal", filtered(gpu.normal_texture(), settings.mipmaps, aniso), 2)
             self._vaos["march"].render(moderngl.TRIANGLE_STRIP)
             return
         planes = gpu.planes[gpu.key(settings.method, maps)]
         if settings.method in OFFSET_METHODS:
             set_uniform(prog, "u_texels", (float(w), float(h)))
             _bind(prog, "u_offset", planes[0].texture, 0)
-            _bind(prog, "u_color", gpu.color, 1)
+            fold = self._fold_samplers[settings.mipmaps]
+            _bind(prog, "u_color", filtered(gpu.color, settings.mipmaps, aniso), 1)
+            _bind(prog, "u_color_fold", gpu.color, COLOR_FOLD_UNIT, fold)
             if "normal" in maps:
-                _bind(prog, "u_normal", gpu.normal_texture(), 2)
+                normal = gpu.normal_texture()
+                _bind(prog, "u_normal", filtered(normal, settings.mipmaps, aniso), 2)
+                _bind(prog, "u_normal_fold", normal, NORMAL_FOLD_UNIT, fold)
+            # One canvas texel in source coordinates (u_s, v_s), along the canvas' axes: the
+            # footprint the reads fall back on across a fold.
+            set_uniform(
+                prog, "u_canvas_texel", (fw.drawn_canvas.pitch / w, fw.drawn_canvas.pitch / h)
+            )
+            c = fw.canvas
+            plain = ((c.ox + 0.5) / w, (c.oy + 0.5) / h, c.pitch / w, c.pitch / h)
+            set_uniform(prog, "u_canvas_source", plain)
         else:
+            set_uniform(prog, "u_texels", (float(w), float(h)))
             set_uniform(
                 prog, "u_layout", 1 if len(maps) == 2 else (2 if maps == ("normal",) else 0)
             )
@@ -686,9 +746,19 @@ def _threshold(relief: Relief, settings: RenderSettings) -> float:
     return relief.join_threshold if settings.join_threshold is None else settings.join_threshold
 
 
-def _bind(prog: moderngl.Program, name: str, tex: moderngl.Texture | None, unit: int) -> None:
+def _bind(
+    prog: moderngl.Program,
+    name: str,
+    tex: moderngl.Texture | None,
+    unit: int,
+    sampler: moderngl.Sampler | None = None,
+) -> None:
+    """Bind a texture to a unit (through a sampler object there, if given: it overrides
+    the texture's own filtering on that unit alone)."""
     assert tex is not None
     tex.use(unit)
+    if sampler is not None:
+        sampler.use(unit)
     set_uniform(prog, name, unit)
 
 

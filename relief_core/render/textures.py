@@ -74,3 +74,42 @@ class StreamTexture:
         if self.texture is not None:
             self.texture.release()
             self.texture = None
+
+
+# Anisotropic filtering where the driver offers it well; moderngl clamps to the driver's
+# limit. llvmpipe offers it but filters each 2×2 block of pixels from its pixels'
+# coordinates, whatever gradients textureGrad is given: where the pixels of a block read
+# different sheets or faces, or one is empty, it blurs across them. Measured on the figure
+# over 50 directions (gouraud, lone pixels unlike their neighbours and the mesh): 283
+# without mip-maps, 2996 anisotropic, 14 in one view where anisotropic gave 133 — so the
+# software rasterizers get trilinear filtering by default.
+MAX_ANISOTROPY = 16.0
+SOFTWARE_RASTERIZERS = ("llvmpipe", "softpipe", "swrast")
+
+
+def default_anisotropy(ctx: moderngl.Context) -> float:
+    """The anisotropy of the maps' filtered reads on this context's driver."""
+    renderer = str(ctx.info.get("GL_RENDERER", "")).lower()
+    return 1.0 if any(k in renderer for k in SOFTWARE_RASTERIZERS) else MAX_ANISOTROPY
+
+
+def filtered(tex: moderngl.Texture, mipmaps: bool, anisotropy: float = 1.0) -> moderngl.Texture:
+    """Set a source map's minification filter: trilinear over its mip-maps, anisotropic up
+    to ``anisotropy``, or (``mipmaps`` False) bilinear on the full map alone, as before
+    mip-maps existed."""
+    if mipmaps:
+        tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+        tex.anisotropy = anisotropy
+    else:
+        tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        tex.anisotropy = 1.0
+    return tex
+
+
+def fold_sampler(ctx: moderngl.Context, mipmaps: bool) -> moderngl.Sampler:
+    """The sampler of a map's reads across an offset map's folds: the same filter as
+    ``filtered`` without anisotropy (dependent_read.glsl says why), clamped at the edges."""
+    minify = moderngl.LINEAR_MIPMAP_LINEAR if mipmaps else moderngl.LINEAR
+    return ctx.sampler(
+        repeat_x=False, repeat_y=False, filter=(minify, moderngl.LINEAR), anisotropy=1.0
+    )

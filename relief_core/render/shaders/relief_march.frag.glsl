@@ -86,9 +86,18 @@ void main() {
     vec3 p_eye = u_origin_eye + u_tex_to_eye * vec3(st, d_hit);
     write_depth(p_eye);
     vec2 uv = vec2(st.x, 1.0 - st.y);
+    // Filtered reads: the hit's own screen derivatives, which explode where the pixels of
+    // a 2×2 block hit different surfaces, held to four times those of the quad's plain
+    // texture mapping (the plane's point under the pixel, a smooth varying).
+    vec2 plain = (u_eye_to_tex * (v_pos_eye - u_origin_eye)).xy;
+    vec2 gx = dFdx(uv), gy = dFdy(uv);
+    float limit = 4.0 * max(length(dFdx(plain)), length(dFdy(plain)));
+    gx *= min(1.0, limit / max(length(gx), 1e-12));
+    gy *= min(1.0, limit / max(length(gy), 1e-12));
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
-    if (mode_needs_normal()) n_eye = eye_normal(texture(u_normal, uv).xyz);
+    if (mode_needs_normal()) n_eye = eye_normal(textureGrad(u_normal, uv, gx, gy).xyz);
     vec3 stored = vec3(1.0);
-    if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0) stored = texture(u_color, uv).rgb;
+    if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0)
+        stored = textureGrad(u_color, uv, gx, gy).rgb;
     f_color = vec4(shade(stored, v_light, p_eye, n_eye), 1.0);
 }

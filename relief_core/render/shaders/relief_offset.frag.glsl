@@ -14,6 +14,7 @@ uniform vec2 u_canvas_offset;  // where the pre-warped (view-cut) canvas starts 
 uniform float u_threshold;
 uniform sampler2D u_color;
 uniform sampler2D u_normal;    // the normal map: through the same offset map (paper Fig. 7)
+uniform sampler2D u_color_fold, u_normal_fold;  // the same maps, read across folds
 uniform vec2 u_texels;         // the source maps' size (W, H)
 
 #include "surface.glsl"
@@ -21,6 +22,9 @@ uniform vec2 u_texels;         // the source maps' size (W, H)
 #include "reconstruct.glsl"
 #include "dependent_read.glsl"
 #include "tangent_normal.glsl"
+#include "refine.glsl"
+
+uniform bool u_refine_sheet;   // an object's face: refine only within one sheet (no skins)
 
 void main() {
     vec2 pc = storage_pos(v_canvas - u_canvas_offset);
@@ -28,14 +32,29 @@ void main() {
     Quad4 q = fetch4(u_offset, pc, size);
     vec4 w = reconstruction_weights(pc, vec4(q.t00.w, q.t10.w, q.t01.w, q.t11.w),
                                     vec4(q.t00.z, q.t10.z, q.t01.z, q.t11.z), u_threshold);
-    if (w == vec4(0.0)) discard;
-    bool smooth_coords = coords_interpolable(q, w, u_texels);
-    vec3 p_eye = surface_point(v_pos_eye, blend(q, w).z);
+    bool covered = w != vec4(0.0);
+    source_gradients(q, pc);
+    plain_coordinates(v_canvas - u_canvas_offset);
+    bool smooth_coords = covered && coords_interpolable(q, w, u_texels);
+    // Refined, the point is exact and the maps are read there, once; on a relief quad the
+    // ray also decides the silhouette, a texel either side of the warp's coverage. An
+    // object's face (u_refine_sheet) is refined only within one sheet, keeping its
+    // coverage: its height field steps across its gaps, which the bilinear one would skin.
+    vec3 hit = vec3(-1.0);
+    if (u_refine > 0 && (!u_refine_sheet || (covered && one_sheet(q, w)))) {
+        vec4 guess = covered ? (smooth_coords ? blend(q, w) : nearest(q, pc)) : any_covered(q);
+        if (guess.w > 0.5) hit = refine_hit(v_pos_eye, guess.z, u_texels);
+        if (hit.z < 0.0 && !u_refine_sheet && (!covered || ray_misses(guess.z))) discard;
+    }
+    if (!covered && hit.z < 0.0) discard;
+    vec3 p_eye = hit.z >= 0.0 ? u_origin_eye + u_tex_to_eye * hit
+                              : surface_point(v_pos_eye, blend(q, w).z);
     write_depth(p_eye);
+    READ_UV = hit.z >= 0.0 ? vec2(hit.x, 1.0 - hit.y) : (smooth_coords ? blend(q, w).xy : vec2(-1.0));
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
-    if (mode_needs_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w, smooth_coords).xyz);
+    if (mode_needs_normal()) n_eye = eye_normal(dependent_read(u_normal, u_normal_fold, q, w).xyz);
     vec3 stored = vec3(1.0);
     if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0)
-        stored = dependent_read(u_color, q, w, smooth_coords).rgb;
+        stored = dependent_read(u_color, u_color_fold, q, w).rgb;
     f_color = vec4(shade(stored, v_light, p_eye, n_eye), 1.0);
 }

@@ -20,6 +20,10 @@ uniform float u_threshold;
 #include "warp_plane.glsl"
 #include "reconstruct.glsl"
 #include "tangent_normal.glsl"
+#include "refine.glsl"
+
+uniform bool u_refine_sheet;   // an object's face: refine only within one sheet (no skins)
+uniform vec2 u_texels;         // the source maps' size (W, H)
 
 void main() {
     vec2 pc = storage_pos(v_canvas - u_canvas_offset);
@@ -33,6 +37,13 @@ void main() {
     if (w == vec4(0.0)) discard;
     vec4 image = blend(qi, w), extra = blend(qe, w);
     vec3 p_eye = surface_point(v_pos_eye, u_layout == 1 ? extra.w : extra.x);
+    // The depth refined on the pixel's ray (refine.glsl): the colour is what the CPU warped.
+    if (u_refine > 0 && (!u_refine_sheet || one_sheet(qi, w))) {
+        vec3 q_eye = v_pos_eye;
+        float d0 = u_layout == 1 ? extra.w : extra.x;
+        vec3 hit = refine_hit(q_eye, d0, u_texels);
+        if (hit.z >= 0.0) p_eye = u_origin_eye + u_tex_to_eye * hit;
+    }
     write_depth(p_eye);
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
     if (mode_needs_normal()) n_eye = eye_normal(u_layout == 1 ? extra.xyz : image.xyz);

@@ -113,6 +113,8 @@ class Viewer:
         self._cursor = (0.0, 0.0)
         self._want_screenshot = False
         self._dropped: list[str] = []
+        self._msaa: tuple[Any, ...] | None = None  # (size and samples, fbo, colour, depth)
+        self.state.samples = getattr(args, "samples", None) or 1
         self._quit = False
         self._install_callbacks()
 
@@ -304,15 +306,21 @@ class Viewer:
             self.control.toggle_mode()
         if act.vsync_changed:
             glfw.swap_interval(1 if st.vsync else 0)
-        # The scene, then the panel over it, in the window's framebuffer.
+        # The scene — multisampled and resolved into the window, if asked — then the panel
+        # over it, in the window's framebuffer.
         screen = self.screen
-        screen.viewport = (0, 0, fw, fh)
-        screen.use()
+        target = self._scene_target(fw, fh, st.samples)
+        target.viewport = (0, 0, fw, fh)
+        target.use()
         bg = st.scene.background
-        screen.clear(float(bg[0]), float(bg[1]), float(bg[2]), 1.0, depth=1.0)
+        target.clear(float(bg[0]), float(bg[1]), float(bg[2]), 1.0, depth=1.0)
         assert st.light is not None
         camera = make_camera(self.control.spec(), fw, fh)
         stats = self.renderer.render(camera, st.light, st.settings)
+        if target is not screen:
+            self.ctx.copy_framebuffer(screen, target)
+        screen.viewport = (0, 0, fw, fh)
+        screen.use()
         self.gui.render(imgui.get_draw_data(), screen)
         st.timings.add(now, stats.prewarp_ms, stats.upload_ms, stats.draw_ms, dt * 1e3)
         if stats.lightmap_ms > 0.0:
@@ -322,6 +330,22 @@ class Viewer:
         if self._want_screenshot or act.screenshot:
             self._want_screenshot = False
             self.save_screenshot()
+
+    def _scene_target(self, fw: int, fh: int, samples: int) -> moderngl.Framebuffer:
+        """The window's framebuffer, or (samples > 1) a multisampled one of its size, made
+        anew when the size or the count changes."""
+        samples = min(samples, self.ctx.max_samples)
+        if samples <= 1:
+            return self.screen
+        key = (fw, fh, samples)
+        if self._msaa is None or self._msaa[0] != key:
+            if self._msaa is not None:
+                for o in self._msaa[1:]:
+                    o.release()
+            color = self.ctx.renderbuffer((fw, fh), 4, samples=samples)
+            depth = self.ctx.depth_renderbuffer((fw, fh), samples=samples)
+            self._msaa = (key, self.ctx.framebuffer([color], depth), color, depth)
+        return self._msaa[1]
 
     def read_screen(self) -> np.ndarray:
         """The window's framebuffer as H×W×3 floats, top row first (read before the swap)."""

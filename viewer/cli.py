@@ -170,6 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"rendering method (default offset). {methods}",
     )
     _view_options(r)
+    _samples_option(r)
     _shading_options(r)
     _peer_options(r)
     r.add_argument(
@@ -219,6 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--size", type=_size, default=(512, 512), metavar="WxH", help="image size")
     _view_options(c)
+    _samples_option(c)
     _shading_options(c)
     _peer_options(c)
     c.add_argument(
@@ -280,12 +282,14 @@ def build_parser() -> argparse.ArgumentParser:
         "bench",
         help="benchmarks (speed and error)",
         description="Benchmarks report figures; they never pass or fail. Without BENCH: the "
-        "whole suite — the pre-warp of one face, the paper's Table 1, and the sweep of methods "
-        "(offset, software, relief-mapping, pom, offset-gpu) x shading modes x texture sizes "
-        "(64..1024) x settings (tables, offset-map storage, threshold, the peers' steps, "
-        "view-limited pre-warp, adaptive grid) along fixed camera paths through the courtyard "
-        "and the default scene, each with its median frame time (CPU pre-warp, upload, GPU) and "
-        "its error against the mesh ground truth (PSNR, depth RMSE, silhouette).",
+        "whole suite — the pre-warp of one face, the paper's Table 1, the sweep of methods "
+        "(offset, software, relief-mapping, pom, offset-gpu, and mesh itself with its triangle "
+        "count) x shading modes x texture sizes (64..1024) x settings (refinement steps, "
+        "mip-maps, tables, offset-map storage, threshold, the peers' steps, view-limited "
+        "pre-warp, adaptive grid) along fixed camera paths through the courtyard and the "
+        "default scene, each with its median frame time (CPU pre-warp, upload, GPU) and its "
+        "error against the mesh ground truth (PSNR, depth RMSE, silhouette), and the flicker "
+        "of a distant relief on a slow orbit (see bench flicker).",
     )
     b.add_argument("--quick", action="store_true", help="a sub-minute run of a few settings")
     b.add_argument(
@@ -326,6 +330,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bo.add_argument("--runs", type=int, default=30, help="timed frames (default 30)")
     bo.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
+    bf = bsub.add_parser(
+        "flicker",
+        help="shimmer of a distant relief on a slow orbit, per method, mip-maps on and off",
+        description="The courtyard seen from three times its starting distance while the "
+        "camera turns a quarter of a degree a frame: the mean absolute change of a pixel's "
+        "colour from one frame to the next (of 255, where both frames have surface), per "
+        "method with mip-mapped reads and without. `mesh` is what a textured polygon does.",
+    )
+    bf.add_argument("--frames", type=int, default=24, metavar="N", help="frames (default 24)")
+    bf.add_argument(
+        "--size", type=_size, default=(256, 256), metavar="WxH", help="view (default 256x256)"
+    )
+    bf.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
     bsp = bsub.add_parser(
         "sphere",
         help="relief objects against their meshes from every direction, by every method",
@@ -440,6 +457,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--mode", choices=list(MODE_HELP), help="starting shading mode")
     v.add_argument("--method", choices=list(METHOD_HELP), help="starting method")
     _shading_options(v)
+    _samples_option(v)
     _peer_options(v)
     v.add_argument("--eye", type=_vec3, metavar="X,Y,Z", help="starting eye position")
     v.add_argument("--target", type=_vec3, metavar="X,Y,Z", help="starting look-at point")
@@ -528,6 +546,16 @@ def _steps(text: str) -> int:
     return v
 
 
+def _refine_steps(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 0 <= v <= 64:
+        raise argparse.ArgumentTypeError(f"must lie in 0..64, got {text!r}")
+    return v
+
+
 def _peer_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--steps",
@@ -537,9 +565,11 @@ def _peer_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--refine",
-        type=_steps,
+        type=_refine_steps,
         metavar="N",
-        help="relief-mapping: binary search steps after the linear search (default 6)",
+        help="offset, offset-gpu, software's depth: steps along each pixel's ray from the offset "
+        "map's guess to the height field (default 4; 0: the paper's method exactly); "
+        "relief-mapping: binary search steps after the linear search (default 6)",
     )
     p.add_argument(
         "--whole-canvas",
@@ -551,6 +581,18 @@ def _peer_options(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="objects: do not draw what the first pass of the warp loses (folds, squeezed "
         "samples) into the holes it leaves (for comparison: silhouettes open up)",
+    )
+    p.add_argument(
+        "--no-mipmaps",
+        action="store_true",
+        help="read the colour and normal maps bilinearly on the full map alone (no mip-maps, "
+        "no anisotropic filtering): they alias when minified",
+    )
+    p.add_argument(
+        "--span-rule",
+        action="store_true",
+        help="for comparison: tell a fold from one sheet of surface by how far apart the offset "
+        "map's neighbouring coordinates are (the rule before the warp recorded its links)",
     )
     p.add_argument(
         "--adaptive-grid",
@@ -576,6 +618,7 @@ def shading_settings(args: Any) -> dict[str, Any]:
         ("exponent", "lightmap_exponent"),
         ("steps", "march_steps"),
         ("refine", "refine_steps"),
+        ("refine", "offset_refine"),
         ("storage", "offset_storage"),
     ):
         if getattr(args, arg, None) is not None:
@@ -586,7 +629,35 @@ def shading_settings(args: Any) -> dict[str, Any]:
         out["adaptive_grid"] = True
     if getattr(args, "no_rescue", False):
         out["rescue"] = False
+    if getattr(args, "span_rule", False):
+        out["span_rule"] = True
+    if getattr(args, "no_mipmaps", False):
+        out["mipmaps"] = False
     return out
+
+
+def _samples(text: str) -> int:
+    from relief_core.render.offscreen import MAX_SAMPLES
+
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v not in (1, 2, 4, 8, 16) or v > MAX_SAMPLES:
+        raise argparse.ArgumentTypeError(f"expected 1, 2, 4, 8 or 16, got {text!r}")
+    return v
+
+
+def _samples_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--samples",
+        type=_samples,
+        default=None,
+        metavar="N",
+        help="multisample anti-aliasing with N samples a pixel (default 1: none; at most what "
+        "the GL context offers). Polygon edges are smoothed, a relief's contours are where its "
+        "pixels keep or drop their fragment; a depth output holds sample 0's exact depth",
+    )
 
 
 def _view_options(p: argparse.ArgumentParser) -> None:
@@ -669,7 +740,7 @@ def cmd_compare(args: Any) -> int:
     ctx = create_context()
     renderer = Renderer(ctx)
     renderer.set_scene(scene)
-    target = OffscreenTarget(ctx, camera.width, camera.height)
+    target = OffscreenTarget(ctx, camera.width, camera.height, args.samples or 1)
     frames = [
         frame_of(
             renderer,
@@ -720,7 +791,7 @@ def _compare_sphere(args: Any) -> int:
     ctx = create_context()
     renderer = Renderer(ctx)
     renderer.set_scene(scene)
-    target = OffscreenTarget(ctx, *args.size)
+    target = OffscreenTarget(ctx, *args.size, args.samples or 1)
     light = default_light(scene)
 
     def frame(camera: Any, method: str) -> tuple[np.ndarray, np.ndarray]:
@@ -794,7 +865,7 @@ def cmd_render(args: Any) -> int:
         return 1
     renderer = Renderer(ctx)
     renderer.set_scene(scene)
-    target = OffscreenTarget(ctx, width, height)
+    target = OffscreenTarget(ctx, width, height, args.samples or 1)
     settings = RenderSettings(
         mode=args.mode,
         method=args.method,
@@ -878,6 +949,8 @@ def cmd_bench(args: Any) -> int:
         return 0
     if args.bench == "sphere":
         return _bench_sphere(args)
+    if args.bench == "flicker":
+        return _bench_flicker(args)
     if args.bench == "object":
         scene = args.scene or DEFAULT_SCENE.parent.parent / "objects" / "blob" / "object.toml"
         o = bench_object(scene, args.runs)
@@ -944,6 +1017,32 @@ def _bench_sphere(args: Any) -> int:
     return 0
 
 
+def _bench_flicker(args: Any) -> int:
+    from relief_core.sweep import run_flicker
+
+    if not 2 <= args.frames <= 1000:
+        raise InputError("--frames", f"must lie in 2..1000, got {args.frames}")
+    rows = run_flicker(args.frames, args.size)
+    _print_flicker(rows)
+    if args.json is not None:
+        _write_json(args.json, {"flicker": [r.as_json() for r in rows]})
+    return 0
+
+
+def _print_flicker(rows: list[Any]) -> None:
+    print(
+        f"flicker on a slow orbit of the distant courtyard ({rows[0].frames} frames): mean "
+        "|change| of a pixel's colour frame to frame, of 255"
+    )
+    print(f"  {'method':<16}{'mip-maps':>9}{'none':>7}")
+    for method in dict.fromkeys(r.method for r in rows):
+        on, off = (
+            next(r.flicker for r in rows if r.method == method and r.mipmaps == m)
+            for m in (True, False)
+        )
+        print(f"  {method:<16}{on:9.2f}{off:7.2f}")
+
+
 def _folder_of(path: Path, option: str) -> None:
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
@@ -963,7 +1062,7 @@ def _bench_suite(args: Any) -> int:
     """`relief bench`: pre-warp, Table 1, the sweep; JSON, CSV and plots."""
     from relief_core import plots
     from relief_core.bench import bench_prewarp, bench_table1
-    from relief_core.sweep import COURTYARD, plan, run_sweep, write_csv
+    from relief_core.sweep import COURTYARD, plan, run_flicker, run_sweep, write_csv
 
     for path, option in ((args.suite_json, "--json"), (args.csv, "--csv")):
         if path is not None:
@@ -981,6 +1080,7 @@ def _bench_suite(args: Any) -> int:
         print(f"Table 1: {r.mode:<18} {r.method:<9} {r.fps:7.1f} fps ({r.ms:.2f} ms)")
     sweep_plan = plan(quick)
     rows, machine = run_sweep(sweep_plan, _progress_bar)
+    flicker = run_flicker(6 if quick else 24)
     print(
         f"sweep: {len(rows)} configurations, {sweep_plan.views} views each, {machine['cpu']}, "
         f"{machine['gl_renderer']}"
@@ -995,7 +1095,9 @@ def _bench_suite(args: Any) -> int:
             f"  {r.method:<15}{r.mode:<11}{r.size:>5}  {r.ms:7.2f} {r.prewarp_ms:8.2f} "
             f"{r.upload_ms:6.2f} {r.gpu_ms:6.2f} {r.psnr:6.1f} {r.depth_rmse:8.5f} "
             f"{100 * r.silhouette:5.2f}%  {extra}{'' if r.scene == 'courtyard' else r.scene}"
+            + (f"{r.triangles} triangles" if r.triangles else "")
         )
+    _print_flicker(flicker)
     if args.suite_json is not None:
         _write_json(
             args.suite_json,
@@ -1004,6 +1106,7 @@ def _bench_suite(args: Any) -> int:
                 "table1": [r.as_json() for r in t1],
                 "prewarp": {k: pre.as_json()[k] for k in ("size", "ms", "copy_ms", "ratio")},
                 "sweep": [r.as_json() for r in rows],
+                "flicker": [r.as_json() for r in flicker],
             },
         )
     if args.csv is not None:

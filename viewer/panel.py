@@ -76,6 +76,7 @@ class ViewerState:
     path_input: str = ""
     method_view: bool = False
     method_view_relief: int = 0
+    samples: int = 1  # multisampling of the scene (1: none)
     lightmap_ms: float = 0.0  # the last light-map rebuild
     rects: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
 
@@ -129,6 +130,14 @@ def draw_panel(
         _remember(state, "march_steps")
         if s.method == "relief-mapping":
             _, s.refine_steps = imgui.slider_int("binary steps", s.refine_steps, 0, 16)
+    else:
+        _, s.offset_refine = imgui.slider_int("refine steps", s.offset_refine, 0, 16)
+        _remember(state, "offset_refine")
+        if imgui.is_item_hovered():
+            imgui.set_tooltip(
+                "steps along each pixel's ray from the offset map's guess to the height "
+                "field; 0 is the paper's method"
+            )
     _draw_relief_controls(state)
     _draw_light_controls(state)
     _draw_timings(state)
@@ -225,12 +234,24 @@ def _draw_relief_controls(state: ViewerState) -> None:
     imgui.same_line()
     if imgui.radio_button("quantised-depth tables", s.depth_tables):
         s.depth_tables = True
-    # One checkbox per relief quad and per object (all six of its faces), in the renderer's
-    # order: the quads, then each object's faces.
+    _, s.mipmaps = imgui.checkbox("mip-maps (filtered reads)", s.mipmaps)
+    _, s.span_rule = imgui.checkbox("folds by coordinate span (old rule)", s.span_rule)
+    samples = tuple(sorted({1, 2, 4, 8, state.samples}))  # (and what --samples asked for)
+    changed, pick = imgui.combo(
+        "multisampling",
+        samples.index(state.samples),
+        [f"{n}x" if n > 1 else "off" for n in samples],
+    )
+    if changed:
+        state.samples = samples[pick]
+    # One checkbox per relief quad and per object (its faces and their layers), in the
+    # renderer's order: the quads, then each object's faces and layers.
     groups = [(r.name, [i]) for i, r in enumerate(state.scene.reliefs)]
     start = len(state.scene.reliefs)
-    for k, o in enumerate(state.scene.objects):
-        groups.append((o.name, list(range(start + 6 * k, start + 6 * k + 6))))
+    for o in state.scene.objects:
+        count = len(o.faces) + len(o.layers)
+        groups.append((o.name, list(range(start, start + count))))
+        start += count
     for g, (name, indices) in enumerate(groups):
         shown = not set(indices) <= s.hidden
         changed, shown = imgui.checkbox(f"{name}##show{g}", shown)

@@ -63,6 +63,18 @@ def _pareto(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
     return front
 
 
+MESH_COLOR = "#444444"
+
+
+def _size(row: SweepRow) -> int:
+    return row.size
+
+
+def _triangles(row: SweepRow) -> str:
+    n = row.triangles or 0
+    return f"{n / 1e6:.1f} M triangles" if n >= 1e6 else f"{n / 1e3:.0f} k triangles"
+
+
 def time_against_error(rows: list[SweepRow], path: Path, machine: str) -> None:
     rows = [r for r in rows if r.scene == "courtyard"]  # one scene: comparable errors
     plt = _figure()
@@ -84,6 +96,19 @@ def time_against_error(rows: list[SweepRow], path: Path, machine: str) -> None:
             [(r.ms, r.psnr) for r in mine]
         )
         ax.plot(*zip(*front, strict=True), c=color, lw=1.5, marker="|", ms=10, label=method)
+    # The polygon truth has no error against itself: its frame time, a line per size.
+    for r in sorted((r for r in rows if r.method == "mesh" and r.mode == "color"), key=_size):
+        ax.axvline(r.ms, c=MESH_COLOR, lw=0.8, ls=":")
+        ax.annotate(
+            f"mesh {r.size}² ({_triangles(r)})",
+            (r.ms, 1.0),
+            xycoords=("data", "axes fraction"),
+            rotation=90,
+            fontsize=6,
+            va="top",
+            ha="right",
+            color=MESH_COLOR,
+        )
     for mode, marker in MARKERS.items():
         if any(r.mode == mode for r in rows):
             ax.scatter([], [], c="grey", marker=marker, label=mode)
@@ -106,8 +131,8 @@ def time_against_size(rows: list[SweepRow], path: Path, machine: str) -> None:
     plt = _figure()
     fig, ax = plt.subplots(figsize=(7.5, 5))
     base = [r for r in rows if not r.settings and r.mode == "color" and r.scene == "courtyard"]
-    for method, color in COLORS.items():
-        mine = sorted((r for r in base if r.method == method), key=lambda r: r.size)
+    for method, color in [*COLORS.items(), ("mesh", MESH_COLOR)]:
+        mine = sorted((r for r in base if r.method == method), key=_size)
         if not mine:
             continue
         sizes = [r.size for r in mine]

@@ -63,6 +63,7 @@ class SweepRow:
     depth_rmse: float
     silhouette: float
     scene: str = "courtyard"
+    triangles: int | None = None  # the mesh row's: the polygon alternative's size
 
     def as_json(self) -> dict[str, Any]:
         out = dataclasses.asdict(self)
@@ -87,6 +88,8 @@ def plan(quick: bool) -> SweepPlan:
         for size in (64, 256):
             configs += [Config(m, "color", size) for m in RELIEF_METHODS]
         configs += [
+            Config("mesh", "color", 256),
+            Config("offset", "color", 256, (("offset_refine", 0),)),
             Config("offset", "color", 256, (("offset_storage", "u8"),)),
             Config("offset", "color", 256, (("depth_tables", True),)),
             Config("relief-mapping", "color", 256, (("march_steps", 8),)),
@@ -102,6 +105,14 @@ def plan(quick: bool) -> SweepPlan:
         configs.append(Config("offset-gpu", "color", size))  # the pre-warp on the GPU
         configs.append(Config("offset", "color", size, (("adaptive_grid", True),)))
         configs.append(Config("offset", "color", size, (("view_limited", False),)))
+        configs.append(Config("mesh", "color", size))  # the polygon alternative itself
+    # The refinement's steps (the default is 4; 0 is the paper's method exactly), and the
+    # error without filtered reads (the truth filters too: the error is resampling alone).
+    for steps in (0, 2, 8, 16):
+        configs.append(Config("offset", "color", 256, (("offset_refine", steps),)))
+    configs.append(Config("offset-gpu", "color", 256, (("offset_refine", 0),)))
+    for m in ("offset", "relief-mapping"):
+        configs.append(Config(m, "color", 256, (("mipmaps", False),)))
     configs.append(Config("offset", "color", 256, (("depth_tables", True),)))
     for thr in (0.02, 0.1):
         configs.append(Config("offset", "color", 256, (("join_threshold", thr),)))
@@ -196,21 +207,23 @@ def run_sweep(
         light = default_light(base)
         renderer = Renderer(ctx)
         renderer.set_scene(scene_at(base, size))
-        truths: dict[str, _Frames] = {}
+        truths: dict[tuple[str, bool], _Frames] = {}
         for cfg in configs:
-            if cfg.mode not in truths:
-                truths[cfg.mode] = _Frames()
+            mipmaps = bool(cfg.settings_dict().get("mipmaps", True))
+            if (cfg.mode, mipmaps) not in truths:
+                # The truth reads its texture as the configuration does: filtered or not.
+                truth = truths[(cfg.mode, mipmaps)] = _Frames()
                 for cam in cams:
                     f = render_frame(
                         renderer,
                         target,
                         cam,
                         light,
-                        RenderSettings(mode=cfg.mode, method="mesh"),
+                        RenderSettings(mode=cfg.mode, method="mesh", mipmaps=mipmaps),
                         base.background,
                     )
-                    truths[cfg.mode].colors.append(f.color)
-                    truths[cfg.mode].depths.append(f.eye_depth)
+                    truth.colors.append(f.color)
+                    truth.depths.append(f.eye_depth)
             settings = RenderSettings(mode=cfg.mode, method=cfg.method, **cfg.settings_dict())
             frames, stats = _Frames(), []
             for cam in cams:
@@ -224,7 +237,7 @@ def run_sweep(
                     stats.append(((time.perf_counter() - t0) * 1e3, s))
                 frames.colors.append(target.read_color())
                 frames.depths.append(target.read_eye_depth())
-            result = compare(*frames.pooled(), *truths[cfg.mode].pooled())
+            result = compare(*frames.pooled(), *truths[(cfg.mode, mipmaps)].pooled())
 
             def med(values: list[float]) -> float:
                 return float(np.median(values))
@@ -243,6 +256,7 @@ def run_sweep(
                     depth_rmse=result.depth_rmse,
                     silhouette=result.silhouette,
                     scene=scene_name,
+                    triangles=renderer.truth_triangles() if cfg.method == "mesh" else None,
                 )
             )
             done += 1
@@ -286,6 +300,7 @@ CSV_FIELDS = (
     "psnr",
     "depth_rmse",
     "silhouette",
+    "triangles",
 )
 
 
@@ -306,3 +321,76 @@ def write_csv(path: Path, rows: list[SweepRow]) -> None:
     buf = io.StringIO()
     csv.writer(buf).writerows(lines)
     write_text(path, buf.getvalue())
+
+
+# --- temporal flicker ------------------------------------------------------------------------
+
+FLICKER_METHODS = ("offset", "software", "relief-mapping", "pom", "mesh")
+
+
+@dataclass
+class FlickerRow:
+    method: str
+    mipmaps: bool
+    flicker: float  # mean |Δ| of a pixel's colour from one frame to the next, of 255
+    frames: int
+
+    def as_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def flicker_orbit(scene: Scene, frames: int, image: tuple[int, int]) -> list[Camera]:
+    """A slow orbit of a distant view: the scene's camera pulled back three times as far
+    (its reliefs minified several times), turning a quarter of a degree a frame."""
+    spec = scene.camera
+    assert spec is not None
+    offset = (spec.eye - spec.target) * 3.0
+    cams = []
+    for k in range(frames):
+        a = math.radians(0.25 * k)
+        rot = np.array(
+            [[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0, 0, 1]]
+        )
+        eye = spec.target + rot @ offset
+        cams.append(make_camera(CameraSpec(eye, spec.target, spec.up, spec.fov), *image))
+    return cams
+
+
+def run_flicker(
+    frames: int = 24,
+    image: tuple[int, int] = (256, 256),
+    methods: tuple[str, ...] = FLICKER_METHODS,
+) -> list[FlickerRow]:
+    """Shimmer of a distant relief as the camera moves slowly: the mean absolute change of a
+    pixel's colour from frame to frame (where both frames have surface), per method, with
+    mip-maps and without. The mesh's own figure is what a textured polygon does."""
+    from relief_core.camera import default_light
+    from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
+    from relief_core.render.offscreen import render_frame
+
+    ctx = create_context()
+    scene = load_scene(COURTYARD)
+    renderer = Renderer(ctx)
+    renderer.set_scene(scene)
+    target = OffscreenTarget(ctx, *image)
+    light = default_light(scene)
+    cams = flicker_orbit(scene, frames, image)
+    rows = []
+    try:
+        for method in methods:
+            for mipmaps in (True, False):
+                settings = RenderSettings(mode="color", method=method, mipmaps=mipmaps)
+                prev, changes = None, []
+                for cam in cams:
+                    f = render_frame(renderer, target, cam, light, settings, scene.background)
+                    cur = (f.color.astype(np.float64), np.isfinite(f.eye_depth))
+                    if prev is not None:
+                        both = cur[1] & prev[1]
+                        changes.append(float(np.abs(cur[0] - prev[0])[both].mean()))
+                    prev = cur
+                rows.append(FlickerRow(method, mipmaps, float(np.mean(changes)), frames))
+    finally:
+        target.release()
+        renderer.release()
+        ctx.release()
+    return rows

@@ -14,21 +14,33 @@ from relief_core.sweep import Config, SweepPlan, run_sweep
 
 def test_mesh_against_itself_and_8bit_offsets_at_1024() -> None:
     fixed = ("adaptive_grid", False)  # at 128² a coarser grid would hide the storage's error
+    paper = ("offset_refine", 0)  # the paper's method: the map's coordinates are the read
+    # (Mip-mapped, the reads' gradients come from the map's own coordinates, which 8 bits
+    # make too coarse beyond 256²: measured 26.3 against 33.7 dB refined at 1024².)
+    unfiltered = ("mipmaps", False)
     configs = [
         Config("mesh", "color", 64),
-        Config("offset", "color", 1024, (fixed,)),
-        Config("offset", "color", 1024, (("offset_storage", "u8"), fixed)),
+        Config("offset", "color", 1024, (fixed, paper)),
+        Config("offset", "color", 1024, (("offset_storage", "u8"), fixed, paper)),
+        Config("offset", "color", 1024, (fixed, unfiltered)),
+        Config("offset", "color", 1024, (("offset_storage", "u8"), fixed, unfiltered)),
     ]
     rows, machine = run_sweep(SweepPlan(configs, views=1, image=(128, 128), runs=1))
     assert set(machine) == {"cpu", "gl_renderer", "gl_version"}
-    mesh, f32, u8 = rows
+    mesh, f32, u8, f32_refined, u8_refined = rows
     assert mesh.psnr == np.inf and mesh.depth_rmse == 0.0 and mesh.silhouette == 0.0
+    # The courtyard's two 64² height fields: a vertex at each texel centre and on the edge.
+    assert mesh.triangles == 2 * 2 * 65 * 65
     # 8-bit positions address 256 texels: at 1024² they point up to 2 texels off.
-    assert u8.settings == {"offset_storage": "u8", "adaptive_grid": False}
+    assert u8.settings == {"offset_storage": "u8", "adaptive_grid": False, "offset_refine": 0}
     assert u8.psnr < f32.psnr - 1.0
     assert u8.depth_rmse > f32.depth_rmse
+    # Refined, the map is only a guess: the read is at the ray's own hit, whatever the
+    # storage held (measured: 34.42 against 34.51 dB; unrefined 31.11 against 33.65).
+    assert abs(u8_refined.psnr - f32_refined.psnr) < 0.3
     for r in rows:
         assert r.ms > 0 and r.ms >= r.prewarp_ms + r.upload_ms
+        assert (r.triangles is not None) == (r.method == "mesh")
 
 
 def test_bench_suite_writes_every_key(tmp_path: Path) -> None:
@@ -37,7 +49,7 @@ def test_bench_suite_writes_every_key(tmp_path: Path) -> None:
     r = relief("bench", "--quick", "--json", str(out), "--csv", str(csv), "--plots", str(plots))
     assert r.returncode == 0, r.stderr
     data = json.loads(out.read_text())
-    assert set(data) >= {"machine", "table1", "prewarp", "sweep"}
+    assert set(data) >= {"machine", "table1", "prewarp", "sweep", "flicker"}
     assert set(data["machine"]) == {"cpu", "gl_renderer", "gl_version"}
     assert set(data["prewarp"]) == {"size", "ms", "copy_ms", "ratio"}
     assert all({"mode", "method", "fps", "ms"} <= set(row) for row in data["table1"])
@@ -54,10 +66,14 @@ def test_bench_suite_writes_every_key(tmp_path: Path) -> None:
         "psnr",
         "depth_rmse",
         "silhouette",
+        "triangles",
     }
     assert data["sweep"] and all(set(row) == keys for row in data["sweep"])
     methods = {row["method"] for row in data["sweep"]}
-    assert {"offset", "software", "relief-mapping", "pom"} <= methods
+    assert {"offset", "software", "relief-mapping", "pom", "mesh"} <= methods
+    flicker = {(row["method"], row["mipmaps"]): row["flicker"] for row in data["flicker"]}
+    assert {m for m, _ in flicker} == {"offset", "software", "relief-mapping", "pom", "mesh"}
+    assert all(0.0 < v < 255.0 for v in flicker.values())
     lines = csv.read_text().splitlines()
     assert lines[0].split(",")[:4] == ["scene", "method", "mode", "size"]
     assert len(lines) == len(data["sweep"]) + 1

@@ -64,7 +64,15 @@ def make_all(progress: Callable[[int, int, str], None] | None = None) -> list[Pa
     """Write every picture into screenshots/; returns their paths."""
     ctx = create_context()
     written: list[Path] = []
-    steps = (_hero, _heatmap, _shading_modes, _figure_joining, _figure_layers, _figure_sphere)
+    steps = (
+        _hero,
+        _heatmap,
+        _shading_modes,
+        _figure_joining,
+        _figure_layers,
+        _figure_sphere,
+        _refinement,
+    )
     try:
         for k, make in enumerate(steps):
             written += make(ctx)
@@ -210,3 +218,31 @@ def _figure_sphere(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
         t.release()
         r.release()
     return [_save("figure-sphere.png", contact_sheet(result["offset"], columns=10, tile=128))]
+
+
+def _refinement(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
+    """The courtyard against its mesh (colour, 320²): the paper's method, refined by the
+    default four steps, and relief mapping — heat maps, each titled with its PSNR."""
+    import OpenImageIO as oiio
+
+    from relief_core.metrics import compare
+
+    scene = load_scene(SCENES["courtyard"])
+    frames = _Frames(ctx, scene, (320, 320))
+    spec = view_camera(scene, "oblique")
+    truth = frames(spec, mode="color", method="mesh")
+    tiles = []
+    for title, settings in (
+        ("offset, --refine 0 (the paper)", {"offset_refine": 0}),
+        ("offset, --refine 4 (default)", {}),
+        ("relief-mapping (32 + 6 steps)", {"method": "relief-mapping"}),
+    ):
+        color, depth = frames(spec, mode="color", **settings)
+        psnr = compare(color, depth, *truth).psnr
+        tile = np.full((340, 320, 3), 0.08, np.float32)
+        tile[20:] = heatmap(color, depth, *truth)
+        buf = oiio.ImageBuf(np.ascontiguousarray(tile))
+        oiio.ImageBufAlgo.render_text(buf, 6, 15, f"{title}: {psnr:.1f} dB", 13, "", (1, 1, 1))
+        tiles.append(np.asarray(buf.get_pixels(oiio.FLOAT), np.float32))
+    frames.release()
+    return [_save("courtyard-refinement.png", _row(*tiles))]

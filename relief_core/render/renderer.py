@@ -59,7 +59,6 @@ from relief_core.render.textures import (
     StreamTexture,
     default_anisotropy,
     filtered,
-    fold_sampler,
 )
 from relief_core.scene import BoxObject, Light, LightMapSpec, Relief, Scene
 
@@ -83,8 +82,6 @@ _BIG = 1e30  # GLSL has no portable infinity: "join everything" as a huge thresh
 # The height field the refinement steps against: a unit beside the maps (0-2) and the cube
 # maps (shading.ENV_UNIT and after).
 REFINE_DEPTH_UNIT = 6
-# The colour and normal maps again, through a sampler without anisotropy: read across folds.
-COLOR_FOLD_UNIT, NORMAL_FOLD_UNIT = 7, 8
 
 
 @dataclass
@@ -310,7 +307,6 @@ class Renderer:
             except Exception:  # moderngl raises plain Exception types
                 self._timer = None
         self._lightmap_spec = LightMapSpec()
-        self._fold_samplers = {m: fold_sampler(ctx, m) for m in (False, True)}
         self.anisotropy = default_anisotropy(ctx)
         self._mesh_pass = MeshPass(ctx)
         self._meshes: list[MeshGPU] = []  # the scene's [[mesh]] geometry, drawn by every method
@@ -419,8 +415,6 @@ class Renderer:
             m.release()
         self._mesh_pass.release()
         self._shading.release()
-        for sampler in self._fold_samplers.values():
-            sampler.release()
         if self._gpu_prewarp is not None:
             self._gpu_prewarp.release()
         for v in self._vaos.values():
@@ -639,13 +633,9 @@ class Renderer:
         if settings.method in OFFSET_METHODS:
             set_uniform(prog, "u_texels", (float(w), float(h)))
             _bind(prog, "u_offset", planes[0].texture, 0)
-            fold = self._fold_samplers[settings.mipmaps]
             _bind(prog, "u_color", filtered(gpu.color, settings.mipmaps, aniso), 1)
-            _bind(prog, "u_color_fold", gpu.color, COLOR_FOLD_UNIT, fold)
             if "normal" in maps:
-                normal = gpu.normal_texture()
-                _bind(prog, "u_normal", filtered(normal, settings.mipmaps, aniso), 2)
-                _bind(prog, "u_normal_fold", normal, NORMAL_FOLD_UNIT, fold)
+                _bind(prog, "u_normal", filtered(gpu.normal_texture(), settings.mipmaps, aniso), 2)
             # One canvas texel in source coordinates (u_s, v_s), along the canvas' axes: the
             # footprint the reads fall back on across a fold.
             set_uniform(
@@ -746,19 +736,9 @@ def _threshold(relief: Relief, settings: RenderSettings) -> float:
     return relief.join_threshold if settings.join_threshold is None else settings.join_threshold
 
 
-def _bind(
-    prog: moderngl.Program,
-    name: str,
-    tex: moderngl.Texture | None,
-    unit: int,
-    sampler: moderngl.Sampler | None = None,
-) -> None:
-    """Bind a texture to a unit (through a sampler object there, if given: it overrides
-    the texture's own filtering on that unit alone)."""
+def _bind(prog: moderngl.Program, name: str, tex: moderngl.Texture | None, unit: int) -> None:
     assert tex is not None
     tex.use(unit)
-    if sampler is not None:
-        sampler.use(unit)
     set_uniform(prog, name, unit)
 
 

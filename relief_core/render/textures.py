@@ -76,13 +76,13 @@ class StreamTexture:
             self.texture = None
 
 
-# Anisotropic filtering where the driver offers it well; moderngl clamps to the driver's
+# Anisotropic filtering where the driver does it well; moderngl clamps to the driver's
 # limit. llvmpipe offers it but filters each 2×2 block of pixels from its pixels'
-# coordinates, whatever gradients textureGrad is given: where the pixels of a block read
-# different sheets or faces, or one is empty, it blurs across them. Measured on the figure
-# over 50 directions (gouraud, lone pixels unlike their neighbours and the mesh): 283
-# without mip-maps, 2996 anisotropic, 14 in one view where anisotropic gave 133 — so the
-# software rasterizers get trilinear filtering by default.
+# coordinates, whatever gradients textureGrad is given: where a block's pixels read
+# different sheets or faces, or one is off the surface, it blurs across them (the lone
+# wrong pixels on the figure over 50 directions: 283 unfiltered, 2996 anisotropic), and its
+# reads on a fold's branch made the courtyard's frame 161 ms against 28 trilinear. The
+# software rasterizers get trilinear filtering by default (docs/reconstruction.md).
 MAX_ANISOTROPY = 16.0
 SOFTWARE_RASTERIZERS = ("llvmpipe", "softpipe", "swrast")
 
@@ -104,12 +104,3 @@ def filtered(tex: moderngl.Texture, mipmaps: bool, anisotropy: float = 1.0) -> m
         tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
         tex.anisotropy = 1.0
     return tex
-
-
-def fold_sampler(ctx: moderngl.Context, mipmaps: bool) -> moderngl.Sampler:
-    """The sampler of a map's reads across an offset map's folds: the same filter as
-    ``filtered`` without anisotropy (dependent_read.glsl says why), clamped at the edges."""
-    minify = moderngl.LINEAR_MIPMAP_LINEAR if mipmaps else moderngl.LINEAR
-    return ctx.sampler(
-        repeat_x=False, repeat_y=False, filter=(minify, moderngl.LINEAR), anisotropy=1.0
-    )

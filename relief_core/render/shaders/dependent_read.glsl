@@ -52,28 +52,15 @@ void source_gradients(Quad4 q, vec2 pc) {
 
 vec4 read_at(sampler2D map, vec2 uv) { return textureGrad(map, uv, GRAD_X, GRAD_Y); }
 
-// Across a fold each neighbour's own texel, through `fold` (the same map, trilinear but
-// not anisotropic: a fold is a line of pixels). On llvmpipe any read of an anisotropic
-// sampler on this branch — textureGrad, textureLod or texture — made the pass ten to a
-// hundred times slower (measured: 28 ms bilinear, 390 ms with four anisotropic reads here,
-// 3 s with one site in a branch).
-vec4 fold_read(sampler2D fold, Quad4 q, vec4 w) {
-    return w.x * textureGrad(fold, q.t00.xy, GRAD_X, GRAD_Y)
-         + w.y * textureGrad(fold, q.t10.xy, GRAD_X, GRAD_Y)
-         + w.z * textureGrad(fold, q.t01.xy, GRAD_X, GRAD_Y)
-         + w.w * textureGrad(fold, q.t11.xy, GRAD_X, GRAD_Y);
-}
-
 // The source coordinates a pixel reads at once — the refined hit, or the interpolated
 // offset map where its neighbours are one sheet — or none (x < 0): a fold, read per
 // neighbour.
 vec2 READ_UV;
 
 // Where the pixel's canvas position lies on the source grid: a coordinate continuous over
-// the drawn quad, read (and thrown away) where READ_UV has none. llvmpipe filters
-// anisotropically per 2×2 block from its pixels' coordinates, whatever gradients it is
-// given: a helper pixel beyond the surface's edge reading at (0, 0) blurred the edge's
-// pixels (up to 189/255 off a flat relief's plain texture mapping).
+// the drawn quad, read (and thrown away) where READ_UV has none. llvmpipe filters each
+// 2×2 block from its pixels' coordinates, whatever gradients it is given: a helper pixel
+// beyond the surface's edge reading at (0, 0) blurred the edge pixels beside it.
 uniform vec4 u_canvas_source;  // (u_s, v_s) of canvas texel (0, 0); per canvas texel
 vec2 PLAIN_UV;
 
@@ -81,11 +68,14 @@ void plain_coordinates(vec2 canvas_pos) {
     PLAIN_UV = u_canvas_source.xy + canvas_pos * u_canvas_source.zw;
 }
 
-vec4 dependent_read(sampler2D map, sampler2D fold, Quad4 q, vec4 w) {
-    // The anisotropic read unconditionally: llvmpipe made one behind a branch 30 times
-    // slower (2.8 s against 0.08 s a frame here).
+vec4 dependent_read(sampler2D map, Quad4 q, vec4 w) {
+    // One filtered read in uniform control flow, every pixel of a block taking part; a
+    // fold then reads each neighbour's own texel instead.
     bool once = READ_UV.x >= 0.0;
     vec4 r = read_at(map, once ? READ_UV : PLAIN_UV);
-    if (!once) r = fold_read(fold, q, w);
+    if (!once) {
+        r = w.x * read_at(map, q.t00.xy) + w.y * read_at(map, q.t10.xy)
+          + w.z * read_at(map, q.t01.xy) + w.w * read_at(map, q.t11.xy);
+    }
     return r;
 }

@@ -14,7 +14,6 @@ uniform vec2 u_canvas_offset;  // where the pre-warped (view-cut) canvas starts 
 uniform float u_threshold;
 uniform sampler2D u_color;
 uniform sampler2D u_normal;    // the normal map: through the same offset map (paper Fig. 7)
-uniform sampler2D u_color_fold, u_normal_fold;  // the same maps, read across folds
 uniform vec2 u_texels;         // the source maps' size (W, H)
 
 #include "surface.glsl"
@@ -52,9 +51,9 @@ void main() {
     write_depth(p_eye);
     READ_UV = hit.z >= 0.0 ? vec2(hit.x, 1.0 - hit.y) : (smooth_coords ? blend(q, w).xy : vec2(-1.0));
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
-    if (mode_needs_normal()) n_eye = eye_normal(dependent_read(u_normal, u_normal_fold, q, w).xyz);
+    if (mode_needs_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w).xyz);
     vec3 stored = vec3(1.0);
     if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0)
-        stored = dependent_read(u_color, u_color_fold, q, w).rgb;
+        stored = dependent_read(u_color, q, w).rgb;
     f_color = vec4(shade(stored, v_light, p_eye, n_eye), 1.0);
 }

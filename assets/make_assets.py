@@ -326,7 +326,7 @@ def main() -> None:
     print(f"wrote {highlights}")
 
     from relief_core.bake import bake
-    from relief_core.scene import load_scene
+    from relief_core.scene_file import load_scene
 
     objects = HERE / "objects"
     objects.mkdir(exist_ok=True)

@@ -23,9 +23,10 @@ import numpy as np
 
 from relief_core.errors import InputError
 from relief_core.imageio import write_image
-from relief_core.meshes import Mesh, load_mesh
+from relief_core.meshes import load_mesh
 from relief_core.render.programs import program
-from relief_core.scene import DEFAULT_JOIN_SLOPE, FACES, MAX_LAYERS, box_face_axes, layer_stem
+from relief_core.scene import FACES, MAX_LAYERS, Mesh, box_face_axes, layer_stem
+from relief_core.scene_file import DEFAULT_JOIN_SLOPE
 
 # A later layer lies at least this much deeper than the one before it (d units): the same
 # triangle rasterised again at the same texel gives the same depth, so this only has to

@@ -123,7 +123,8 @@ def bench_object(scene_path, runs: int = 30) -> ObjectResult:  # type: ignore[no
     """Pre-warp + upload of a bundled object seen from a corner direction (three faces)."""
     from relief_core.camera import make_camera
     from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
-    from relief_core.scene import CameraSpec, Light, load_scene
+    from relief_core.scene import CameraSpec, Light
+    from relief_core.scene_file import load_scene
 
     scene = load_scene(scene_path)
     lo, hi = scene.bounds()
@@ -265,7 +266,7 @@ def bench_table1(
     Returns the rows and the GL renderer's name."""
     from relief_core.camera import default_camera_spec, default_light, make_camera
     from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
-    from relief_core.scene import load_scene
+    from relief_core.scene_file import load_scene
 
     scene = load_scene(scene_path)
     ctx = create_context()
@@ -302,7 +303,8 @@ def close_up_wall(folder, n: int = 1024):  # type: ignore[no-untyped-def]
     camera that sees about a tenth of it."""
     from relief_core.camera import make_camera
     from relief_core.imageio import write_image
-    from relief_core.scene import CameraSpec, load_scene
+    from relief_core.scene import CameraSpec
+    from relief_core.scene_file import load_scene
 
     face = synthetic_face(n)
     y, x = np.mgrid[0:n, 0:n] / n
@@ -347,7 +349,7 @@ def bench_gpu(runs: int = 20) -> tuple[list[GpuRow], str]:
 
     from relief_core.camera import default_camera_spec, default_light, make_camera
     from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
-    from relief_core.scene import load_scene
+    from relief_core.scene_file import load_scene
     from relief_core.sweep import COURTYARD
 
     ctx = create_context()
@@ -461,7 +463,7 @@ def _sphere_rows(
     from relief_core.camera import default_light
     from relief_core.render import OffscreenTarget, Renderer, RenderSettings
     from relief_core.render import render_frame as frame_of
-    from relief_core.scene import load_scene
+    from relief_core.scene_file import load_scene
     from relief_core.viewsphere import measure_sphere, sphere_directions
 
     scene = load_scene(toml)  # type: ignore[arg-type]

@@ -21,18 +21,10 @@ import numpy as np
 
 from relief_core.errors import InputError
 from relief_core.imageio import read_image
+from relief_core.scene import CubeMap
 
 CUBE_FACES = ("+x", "-x", "+y", "-y", "+z", "-z")
 DEFAULT_SUN = np.array([0.4, -0.5, 1.0]) / np.linalg.norm([0.4, -0.5, 1.0])
-
-
-@dataclass
-class CubeMap:
-    faces: np.ndarray  # (6, N, N, 3) float32, linear
-
-    @property
-    def size(self) -> int:
-        return int(self.faces.shape[1])
 
 
 def _face_coords(n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -4,42 +4,13 @@ height field (the `mesh` method's ground truth for a [[relief]])."""
 from __future__ import annotations
 
 import contextlib
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from relief_core.errors import InputError
 from relief_core.prewarp import padded_positions
-
-
-@dataclass
-class Mesh:
-    vertices: np.ndarray  # float64 (N, 3), world units
-    faces: np.ndarray  # int32 (M, 3)
-    normals: np.ndarray  # float32 (N, 3)
-    colors: np.ndarray  # float32 (N, 3), sRGB-encoded like 8-bit images
-    uv: np.ndarray | None = None  # float32 (N, 2) into `texture`, v from the top row
-    texture: np.ndarray | None = None  # float32 (H, W, 3)
-    name: str = "mesh"
-
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.vertices.min(axis=0), self.vertices.max(axis=0)
-
-    def transformed(self, matrix: np.ndarray, offset: np.ndarray) -> Mesh:
-        """v → matrix·v + offset; normals by the inverse transpose, kept unit."""
-        n = self.normals @ np.linalg.inv(matrix)
-        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
-        return Mesh(
-            self.vertices @ matrix.T + offset,
-            self.faces,
-            n.astype(np.float32),
-            self.colors,
-            self.uv,
-            self.texture,
-            self.name,
-        )
-
+from relief_core.scene import Mesh
 
 DEFAULT_COLOR = np.array([0.72, 0.72, 0.70], np.float32)
 

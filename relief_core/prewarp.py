@@ -24,14 +24,11 @@ Everything is computed in float64 relative to the relief's origin.
 from __future__ import annotations
 
 import math
-import warnings
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 
-if TYPE_CHECKING:  # the maths needs no scene loader, and meshes.py imports this module
-    from relief_core.scene import Relief
+from relief_core.scene import Relief, SurfaceExtent
 
 # The pre-warped canvas never grows past this many texels per axis (nor past
 # CANVAS_SCALE_CAP times the texture); beyond, its texels grow instead. Views
@@ -141,7 +138,7 @@ def warp_plane(relief: Relief, eye: np.ndarray) -> tuple[float, float] | str | N
     de = eye_depth(relief, eye)
     if de < 0.0 and not seen_edge_on(relief, eye, relief.origin):
         return 0.0, DENOMINATOR_EPS
-    deepest = relief.extent().d1
+    deepest = relief.extent.d1
     if not de < deepest:
         return None
     if _neighbour_plane(relief, eye) is not None:
@@ -203,7 +200,7 @@ def cross_warp(relief: Relief, eye: np.ndarray) -> FaceWarp | None:
     lam = dist / qn  # in (0, 1]: every sample lies beyond the plane
     d_min = eye_depth(relief, eye)
     # The canvas: each line's samples land at λ(p + κ) along x and λ(c_f + d|f|)/τ along y.
-    extent = relief.extent()
+    extent = relief.extent
     if extent.lines is None:
         lo_d = hi_d = None
     else:
@@ -471,70 +468,13 @@ def face_warp(
     xs, ys = padded_positions(w), padded_positions(h)
     ax = w * k.k1 - k.k3 * (xs + 0.5)
     ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
-    canvas = enlarged_canvas(k, w, h, canvas_cap, relief.extent(), grid)
+    canvas = enlarged_canvas(k, w, h, canvas_cap, relief.extent, grid)
     # Occlusion-compatible order: samples far from the epipole first. Left of e_x,
     # ax·k3 > 0 (displacement toward +x); the walk flips for k3 < 0 in the kernel.
     sx = int(np.count_nonzero(ax * np.sign(k.k3) > 0.0))
     sy = int(np.count_nonzero(ay * np.sign(k.k3) > 0.0))
     return FaceWarp(
         coeffs=k, width=w, height=h, ax=ax, ay=ay, canvas=canvas, split_x=sx, split_y=sy
-    )
-
-
-@dataclass(frozen=True)
-class SurfaceExtent:
-    """Where a relief's surface can be: a rectangle of the source (texel units, the
-    half-texel border included) and a depth range. The whole quad and [0, 1] always do;
-    an object face's coverage and depths are usually far smaller.
-
-    ``lines``, when known, holds each padded sample column's and row's depth range over its
-    valid samples — (col_lo, col_hi, row_lo, row_hi), NaN where a line has none — from
-    which the pre-warped samples' bounding box follows exactly (see ``warp_bounds``).
-    """
-
-    x0: float
-    y0: float
-    x1: float
-    y1: float
-    d0: float
-    d1: float
-    lines: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = field(
-        default=None, compare=False
-    )
-
-    @staticmethod
-    def whole(w: int, h: int) -> SurfaceExtent:
-        return SurfaceExtent(-0.5, -0.5, w - 0.5, h - 0.5, 0.0, 1.0)
-
-
-def surface_extent(depth: np.ndarray, mask: np.ndarray | None = None) -> SurfaceExtent:
-    """The tightest SurfaceExtent of a relief's valid samples (computed once per relief)."""
-    h, w = depth.shape
-    valid = np.ones_like(depth, bool) if mask is None else mask
-    if not valid.any():
-        return SurfaceExtent(-0.5, -0.5, -0.5, -0.5, 0.0, 0.0)
-    rows, cols = np.nonzero(valid.any(axis=1))[0], np.nonzero(valid.any(axis=0))[0]
-    # The padded samples the kernel warps: the border ones carry the edge texels' depth.
-    dp = np.where(np.pad(valid, 1, mode="edge"), np.pad(depth, 1, mode="edge"), np.nan)
-    with np.errstate(all="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN lines: no samples there
-        lines = (
-            np.nanmin(dp, axis=0),
-            np.nanmax(dp, axis=0),
-            np.nanmin(dp, axis=1),
-            np.nanmax(dp, axis=1),
-        )
-    # A valid texel's surface reaches half a texel beyond its centre (to the next
-    # centre, or the quad's clamped border).
-    d = depth[valid]
-    return SurfaceExtent(
-        max(cols[0] - 1.0, -0.5),
-        max(rows[0] - 1.0, -0.5),
-        min(cols[-1] + 1.0, w - 0.5),
-        min(rows[-1] + 1.0, h - 0.5),
-        float(d.min()),
-        float(d.max()),
-        lines,
     )
 
 

@@ -16,7 +16,8 @@ from relief_core.imageio import write_image
 from relief_core.metrics import heatmap
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
 from relief_core.render import render_frame as frame_of
-from relief_core.scene import CameraSpec, Scene, load_scene
+from relief_core.scene import CameraSpec, Scene
+from relief_core.scene_file import load_scene
 from relief_core.screenshots import ROOT, SCENES, view_camera
 from relief_core.viewsphere import contact_sheet, measure_sphere, sphere_directions
 

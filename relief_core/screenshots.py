@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from relief_core.scene import CameraSpec, Scene, load_scene
+from relief_core.scene import CameraSpec, Scene
+from relief_core.scene_file import load_scene
 
 ROOT = Path(__file__).resolve().parent.parent
 REFERENCE_DIR = ROOT / "screenshots" / "reference"

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from relief_core.scene import CameraSpec, Light, load_scene
+from relief_core.scene import CameraSpec, Light
+from relief_core.scene_file import load_scene
 
 RSS_GROWTH_LIMIT = 0.05  # after warm-up
 WARMUP_FRAMES = 800

@@ -21,7 +21,8 @@ import numpy as np
 
 from relief_core.camera import Camera, make_camera
 from relief_core.metrics import compare
-from relief_core.scene import CameraSpec, Relief, Scene, load_scene
+from relief_core.scene import CameraSpec, Relief, Scene
+from relief_core.scene_file import load_scene
 
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
 COURTYARD = ASSETS / "courtyard" / "scene.toml"
@@ -162,9 +163,7 @@ def resized_relief(relief: Relief, n: int) -> Relief:
 
     color = np.clip(resize(relief.color, "lanczos3"), 0.0, 1.0)
     depth = np.clip(resize(relief.depth[:, :, None], "box")[:, :, 0], 0.0, 1.0)
-    out = dataclasses.replace(relief, color=color, depth=depth, normal=None, mask=None)
-    out.__dict__.pop("_extent", None)
-    return out
+    return dataclasses.replace(relief, color=color, depth=depth, normal=None, mask=None)
 
 
 def scene_at(scene: Scene, n: int) -> Scene:

@@ -18,7 +18,8 @@ from relief_core.imageio import write_image
 from relief_core.render import METHODS, MODES, OffscreenTarget, Renderer, RenderSettings
 from relief_core.render import create_context as _create
 from relief_core.render.offscreen import render_frame
-from relief_core.scene import CameraSpec, Light, check_camera, load_scene
+from relief_core.scene import CameraSpec, Light
+from relief_core.scene_file import check_camera, load_scene
 
 EXAMPLES = 500 if IN_CI else 150
 

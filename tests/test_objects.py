@@ -14,7 +14,8 @@ from conftest import dilate
 from relief_core.bake import bake
 from relief_core.camera import make_camera
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
-from relief_core.scene import FACES, CameraSpec, Light, load_scene
+from relief_core.scene import FACES, CameraSpec, Light
+from relief_core.scene_file import load_scene
 
 LIGHT = Light(direction=np.array([0.3, -0.4, 0.87]) / np.linalg.norm([0.3, -0.4, 0.87]))
 BLACK = np.zeros(3)

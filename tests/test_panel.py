@@ -8,7 +8,7 @@ import pytest
 from imgui_bundle import imgui, implot
 
 from relief_core.render import METHODS, MODES
-from relief_core.scene import load_scene
+from relief_core.scene_file import load_scene
 from viewer.cli import DEFAULT_SCENE
 from viewer.panel import Actions, ViewerState, draw_panel
 

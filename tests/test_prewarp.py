@@ -174,7 +174,8 @@ def test_culling_follows_design(eye, visible) -> None:  # type: ignore[no-untype
 def test_tight_canvas_of_a_masked_relief_loses_no_sample() -> None:
     """The canvas bounded by the warped samples (each column's and row's depth range) holds
     exactly what the whole-quad canvas does: the same covered texels with the same values."""
-    from relief_core.prewarp import SurfaceExtent, enlarged_canvas, surface_extent
+    from relief_core.prewarp import enlarged_canvas
+    from relief_core.scene import SurfaceExtent, surface_extent
 
     depth = bumpy_depth(60, 40) * 0.5 + 0.2
     mask = np.zeros_like(depth, bool)

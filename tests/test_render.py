@@ -10,7 +10,8 @@ from conftest import bumpy_depth, make_relief
 from relief_core.camera import Camera, make_camera
 from relief_core.reference import raycast, render_plain_quad
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
-from relief_core.scene import CameraSpec, Light, load_scene
+from relief_core.scene import CameraSpec, Light
+from relief_core.scene_file import load_scene
 
 LIGHT = Light(direction=np.array([0.3, -0.4, 0.87]) / np.linalg.norm([0.3, -0.4, 0.87]))
 BLACK = np.zeros(3)

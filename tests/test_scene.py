@@ -10,7 +10,7 @@ import pytest
 
 from relief_core.errors import InputError
 from relief_core.imageio import read_image, write_image
-from relief_core.scene import load_scene
+from relief_core.scene_file import load_scene
 
 BASE = """
 [[relief]]

@@ -26,7 +26,8 @@ from relief_core.errors import InputError
 from relief_core.imageio import write_image
 from relief_core.normals import decode, encode, world_normals_from_depth
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
-from relief_core.scene import Light, LightMapSpec, Scene, load_scene
+from relief_core.scene import Light, LightMapSpec, Scene
+from relief_core.scene_file import load_scene
 
 SHADED_MODES = ["gouraud", "normal", "reflection", "lightmap"]
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from test_cli import relief
 
-from relief_core.scene import load_scene
+from relief_core.scene_file import load_scene
 from relief_core.viewsphere import (
     CUBE_DIRECTIONS,
     Direction,

@@ -90,7 +90,7 @@ def _panel_rects(width: int, height: int) -> dict[str, tuple[float, float, float
     from imgui_bundle import imgui, implot
 
     from relief_core.camera import default_light
-    from relief_core.scene import load_scene
+    from relief_core.scene_file import load_scene
     from viewer.panel import ViewerState, draw_panel
 
     imgui.create_context()

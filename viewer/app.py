@@ -22,7 +22,8 @@ from relief_core.errors import InputError
 from relief_core.imageio import write_image
 from relief_core.render import Renderer, RenderSettings
 from relief_core.render.method_view import MethodView
-from relief_core.scene import CameraSpec, Scene, load_scene
+from relief_core.scene import CameraSpec, Scene
+from relief_core.scene_file import load_scene
 from viewer.cli import shading_settings
 from viewer.controls import CameraControl, Keys
 from viewer.imgui_renderer import ImGuiRenderer

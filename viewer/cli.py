@@ -709,7 +709,8 @@ def _check_output(path: Path, option: str) -> None:
 
 def _scene_and_camera(args: Any):  # type: ignore[no-untyped-def]
     from relief_core.camera import default_camera_spec, make_camera
-    from relief_core.scene import CameraSpec, check_camera, load_scene
+    from relief_core.scene import CameraSpec
+    from relief_core.scene_file import check_camera, load_scene
 
     scene = load_scene(args.scene)
     spec = default_camera_spec(scene)
@@ -772,7 +773,7 @@ def _compare_sphere(args: Any) -> int:
     from relief_core.imageio import write_image
     from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
     from relief_core.render import render_frame as frame_of
-    from relief_core.scene import load_scene
+    from relief_core.scene_file import load_scene
     from relief_core.viewsphere import (
         DEFAULT_ELEVATIONS,
         contact_sheet,
@@ -1121,7 +1122,7 @@ def _bench_suite(args: Any) -> int:
 
 def _bench_table1(args: Any) -> int:
     from relief_core.bench import PAPER_TABLE1, TABLE1_ROWS, bench_table1
-    from relief_core.scene import load_scene
+    from relief_core.scene_file import load_scene
 
     scene = args.scene or DEFAULT_SCENE.parent.parent / "courtyard" / "scene.toml"
     load_scene(scene)  # bad input: one line before any GL work
@@ -1194,7 +1195,7 @@ def cmd_screenshots(args: Any) -> int:
 
 
 def cmd_soak(args: Any) -> int:
-    from relief_core.scene import load_scene
+    from relief_core.scene_file import load_scene
     from relief_core.soak import run_soak
 
     if args.frames < 1:
@@ -1219,7 +1220,7 @@ def cmd_soak(args: Any) -> int:
 
 
 def cmd_view(args: Any) -> int:
-    from relief_core.scene import check_camera, load_scene
+    from relief_core.scene_file import check_camera, load_scene
 
     scene_path = args.scene or DEFAULT_SCENE
     load_scene(scene_path)  # bad scenes fail here, with one line, before a window opens

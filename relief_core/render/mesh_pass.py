@@ -6,9 +6,9 @@ import moderngl
 import numpy as np
 
 from relief_core.camera import Camera
-from relief_core.meshes import Mesh
 from relief_core.render.programs import program
 from relief_core.render.textures import filtered
+from relief_core.scene import Mesh
 
 
 class MeshGPU:

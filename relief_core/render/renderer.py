@@ -22,7 +22,6 @@ import moderngl
 import numpy as np
 
 from relief_core.camera import Camera, perspective
-from relief_core.envmap import CubeMap
 from relief_core.kernels import (
     COVERAGE,
     Prewarper,
@@ -33,7 +32,7 @@ from relief_core.kernels import (
     offset_samples,
     rescued_by_default,
 )
-from relief_core.meshes import Mesh, heightfield_mesh
+from relief_core.meshes import heightfield_mesh
 from relief_core.normals import normal_map, tangent_frame
 from relief_core.prewarp import (
     FaceWarp,
@@ -60,7 +59,7 @@ from relief_core.render.textures import (
     default_anisotropy,
     filtered,
 )
-from relief_core.scene import BoxObject, Light, LightMapSpec, Relief, Scene
+from relief_core.scene import BoxObject, CubeMap, Light, LightMapSpec, Mesh, Relief, Scene
 
 METHODS = ("offset", "software", "mesh", "relief-mapping", "pom", "offset-gpu")
 OFFSET_METHODS = ("offset", "offset-gpu")  # the same offset map, pre-warped on CPU or GPU
@@ -188,6 +187,13 @@ class _ReliefGPU:
         # A face draws one method per frame, so its methods share upload textures by
         # (plane, components): each grows to the largest canvas once, not once per method.
         self._streams: dict[tuple[int, int], StreamTexture] = {}
+        self._scaled: tuple[float, Relief] | None = None
+
+    def at_depth_scale(self, scale: float) -> Relief:
+        """The relief with its depth scaled (Relief.with_depth_scale), made once per scale."""
+        if self._scaled is None or self._scaled[0] != scale:
+            self._scaled = (scale, self.relief.with_depth_scale(scale))
+        return self._scaled[1]
 
     def depth_texture(self) -> moderngl.Texture:
         """The depth as a filtered texture, for the ray-marching peers (8 where empty: deeper
@@ -371,7 +377,7 @@ class Renderer:
             fw,
             thr,
             target,
-            line_depths=relief.extent().lines,
+            line_depths=relief.extent.lines,
             rescue=settings.rescue and rescued_by_default(thr),
         )
         return Warped(planes=[], transposed=transposed)
@@ -397,7 +403,9 @@ class Renderer:
             self._truth_scale = depth_scale
             reliefs = scene.reliefs if scene else []
             self._truth = [
-                self._mesh_pass.upload(heightfield_mesh(_scaled(r, depth_scale)), r.color_is_linear)
+                self._mesh_pass.upload(
+                    heightfield_mesh(r.with_depth_scale(depth_scale)), r.color_is_linear
+                )
                 for r in reliefs
             ]
         return self._truth + self._object_truth
@@ -435,7 +443,7 @@ class Renderer:
         for i, gpu in enumerate(self._reliefs if settings.method != "mesh" else []):
             if i in settings.hidden:
                 continue
-            relief = _scaled(gpu.relief, settings.depth_scale)
+            relief = gpu.at_depth_scale(settings.depth_scale)
             grid = 1.0
             if settings.adaptive_grid and settings.method in PREWARPED:
                 grid = grid_for_view(relief, camera.eye, _pixels_per_radian(camera))
@@ -618,7 +626,7 @@ class Renderer:
             prog["u_eye_to_tex"].write(np.linalg.inv(to_eye).T.astype("f4").tobytes())
             set_uniform(prog, "u_origin_eye", tuple(o))
             set_uniform(prog, "u_refine_sheet", relief.closed)
-            set_uniform(prog, "u_depth_min", relief.extent().d0)
+            set_uniform(prog, "u_depth_min", relief.extent.d0)
         if refine > 0:
             _bind(prog, "u_depth", gpu.depth_texture(), REFINE_DEPTH_UNIT)
         if settings.method in PEERS:
@@ -719,16 +727,6 @@ def _program_of(method: str) -> str:
     if method in PEERS:
         return "march"
     return "offset" if method in OFFSET_METHODS else method
-
-
-def _scaled(relief: Relief, depth_scale: float) -> Relief:
-    """The relief with its depth_axis scaled (a viewer control). At 0 it is flat, but still
-    seen only from its capture side: a vanishing depth keeps the axis' direction."""
-    if depth_scale == 1.0:
-        return relief
-    scaled = dataclasses.replace(relief, depth_axis=relief.depth_axis * max(depth_scale, 1e-9))
-    scaled.__dict__["_extent"] = relief.extent()  # d itself is unchanged
-    return scaled
 
 
 def _threshold(relief: Relief, settings: RenderSettings) -> float:

@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 
 from relief_core.scene import Relief
+from relief_core.tools import paths
 
 IN_CI = os.environ.get("CI", "").lower() in {"1", "true", "yes"}
-COURTYARD = Path(__file__).resolve().parent.parent / "assets" / "courtyard" / "scene.toml"
+COURTYARD = paths.SCENES["courtyard"]
 
 
 @pytest.fixture(scope="session")

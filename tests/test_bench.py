@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from test_cli import relief
 
-from relief_core.sweep import Config, SweepPlan, run_sweep
+from relief_core.tools.sweep import Config, SweepPlan, run_sweep
 
 
 def test_mesh_against_itself_and_8bit_offsets_at_1024() -> None:

@@ -201,7 +201,7 @@ def test_a_4096_texture_is_bounded_in_memory() -> None:
     4–5 floats per texel) — measured in a fresh process, peak resident under 1.5 GB."""
     code = (
         "import numpy as np, resource\n"
-        "from relief_core.bench import synthetic_face, BENCH_EYE\n"
+        "from relief_core.tools.bench import synthetic_face, BENCH_EYE\n"
         "from relief_core.prewarp import face_warp\n"
         "from relief_core.kernels import Prewarper, offset_samples, COVERAGE\n"
         "r = synthetic_face(4096)\n"

@@ -15,17 +15,17 @@ import trimesh
 from conftest import dilate
 from test_cli import relief
 
-from relief_core import shapes
 from relief_core.bake import bake
 from relief_core.camera import make_camera
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
 from relief_core.scene import CameraSpec, Light
 from relief_core.scene_file import load_scene
-from relief_core.viewsphere import Direction, measure_sphere, sphere_camera, sphere_directions
+from relief_core.tools import paths, shapes
+from relief_core.tools.viewsphere import Direction, measure_sphere, sphere_camera, sphere_directions
 
 LIGHT = Light(direction=np.array([0.3, -0.4, 0.87]) / np.linalg.norm([0.3, -0.4, 0.87]))
 BLACK = np.zeros(3)
-ASSETS = Path(__file__).resolve().parents[1] / "assets" / "objects"
+ASSETS = paths.ASSETS / "objects"
 FIGURE, BLOB = ASSETS / "figure" / "object.toml", ASSETS / "blob" / "object.toml"
 
 
@@ -293,7 +293,7 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     r = Renderer(gl_ctx)
     r.set_scene(scene)
     t = OffscreenTarget(gl_ctx, 256, 256)
-    from relief_core.viewsphere import speckles
+    from relief_core.tools.viewsphere import speckles
 
     total = 0
     try:

@@ -16,6 +16,7 @@ from relief_core.camera import make_camera
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
 from relief_core.scene import FACES, CameraSpec, Light
 from relief_core.scene_file import load_scene
+from relief_core.tools import paths
 
 LIGHT = Light(direction=np.array([0.3, -0.4, 0.87]) / np.linalg.norm([0.3, -0.4, 0.87]))
 BLACK = np.zeros(3)
@@ -314,7 +315,7 @@ def test_the_rescue_closes_the_silhouette_and_can_be_turned_off(sphere: Path) ->
     assert shading_settings(args)["rescue"] is False
 
 
-FIGURE = Path(__file__).resolve().parents[1] / "assets" / "objects" / "figure"
+FIGURE = paths.OBJECTS["figure"].parent
 
 
 def _figure_errors(scene, settings: RenderSettings) -> tuple[float, float]:  # type: ignore[no-untyped-def]
@@ -375,7 +376,7 @@ def test_overlapping_faces_do_not_flicker(sphere: Path, direction) -> None:  # t
     face's own plane (the paper's per-quad Gouraud) a one-colour ball was a speckle of
     its faces' colours; lit by its baked normals it is one smooth surface: within a few
     levels of the mesh's own Gouraud shading, with no pixel unlike all eight neighbours."""
-    from relief_core.viewsphere import speckles
+    from relief_core.tools.viewsphere import speckles
 
     scene = load_scene(sphere)
     cam = _cam(np.array(direction) / np.linalg.norm(direction) * 2.25)

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from relief_core import screenshots as shots
 from relief_core.kernels import Prewarper
+from relief_core.tools import screenshots as shots
 
 
 def test_every_screenshot_matches_its_reference() -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 from test_cli import relief
 
 from relief_core.render import METHODS, MODES, create_context
-from relief_core.soak import RSS_GROWTH_LIMIT, live_gl_objects
+from relief_core.tools.soak import RSS_GROWTH_LIMIT, live_gl_objects
 
 
 def test_a_thousand_frames_hold_memory_gl_objects_and_no_nan(tmp_path: Path) -> None:

@@ -59,7 +59,7 @@ def test_cutting_to_the_view_changes_no_pixel(gl_ctx, method) -> None:  # type: 
 
 
 def test_a_close_up_prewarps_in_proportion_to_what_it_sees(gl_ctx, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    from relief_core.bench import close_up_wall
+    from relief_core.tools.bench import close_up_wall
 
     scene, camera = close_up_wall(tmp_path, 512)
     r = Renderer(gl_ctx)
@@ -76,8 +76,8 @@ def test_a_close_up_prewarps_in_proportion_to_what_it_sees(gl_ctx, tmp_path) -> 
 def test_the_adaptive_grid_lowers_the_error_of_a_close_up(gl_ctx, tmp_path) -> None:  # type: ignore[no-untyped-def]
     """Twice as fine a canvas where a texel covers two pixels or more: closer to the mesh
     (measured at 512²: 49.5 → 50.6 dB, depth RMSE 0.0022 → 0.0019)."""
-    from relief_core.bench import close_up_wall
     from relief_core.metrics import compare
+    from relief_core.tools.bench import close_up_wall
 
     scene, camera = close_up_wall(tmp_path, 256)
     r = Renderer(gl_ctx)

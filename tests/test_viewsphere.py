@@ -11,7 +11,8 @@ import pytest
 from test_cli import relief
 
 from relief_core.scene_file import load_scene
-from relief_core.viewsphere import (
+from relief_core.tools import paths
+from relief_core.tools.viewsphere import (
     CUBE_DIRECTIONS,
     Direction,
     measure_view,
@@ -20,7 +21,7 @@ from relief_core.viewsphere import (
     sphere_directions,
 )
 
-FIGURE = Path(__file__).resolve().parents[1] / "assets" / "objects" / "figure" / "object.toml"
+FIGURE = paths.OBJECTS["figure"]
 
 
 def test_directions_are_the_view_cube_then_even_rings() -> None:

@@ -84,7 +84,7 @@ def resize_storm(v: Viewer, tmp: Path) -> None:
     window has, and the GL objects the viewer holds do not pile up."""
     import glfw
 
-    from relief_core.soak import live_gl_objects
+    from relief_core.tools.soak import live_gl_objects
 
     rng = np.random.default_rng(7)
     sizes = [(int(w), int(h)) for w, h in rng.integers(1, 700, size=(60, 2))] + [(1, 1)]

@@ -24,12 +24,11 @@ from relief_core.render import Renderer, RenderSettings
 from relief_core.render.method_view import MethodView
 from relief_core.scene import CameraSpec, Scene
 from relief_core.scene_file import load_scene
+from relief_core.tools import paths
 from viewer.cli import shading_settings
 from viewer.controls import CameraControl, Keys
 from viewer.imgui_renderer import ImGuiRenderer
 from viewer.panel import ViewerState, draw_panel
-
-ASSETS = Path(__file__).resolve().parent.parent / "assets"
 
 _IMGUI_KEYS = {
     glfw.KEY_TAB: imgui.Key.tab,
@@ -145,8 +144,7 @@ class Viewer:
             scene=scene,
             scene_path=path,
             settings=old.settings if old else RenderSettings(mode=START_MODE),
-            bundled=sorted(ASSETS.glob("*/scene.toml"))
-            + sorted(ASSETS.glob("objects/*/object.toml")),
+            bundled=paths.bundled_scene_files(),
         )
         state.settings.hidden = set()
         state.set_light(default_light(scene))

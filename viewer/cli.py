@@ -19,8 +19,9 @@ from typing import Any, NoReturn
 import numpy as np
 
 from relief_core.errors import InputError
+from relief_core.tools import paths
 
-DEFAULT_SCENE = Path(__file__).resolve().parent.parent / "assets" / "default" / "scene.toml"
+DEFAULT_SCENE = paths.DEFAULT_SCENE
 MAX_SIZE = 8192
 _VECTOR_OPTIONS = ("--eye", "--target", "--up")
 
@@ -69,7 +70,7 @@ def _fov(text: str) -> float:
 
 
 def _sphere_count(text: str) -> int:
-    from relief_core.viewsphere import CUBE_DIRECTIONS
+    from relief_core.tools.viewsphere import CUBE_DIRECTIONS
 
     try:
         v = int(text)
@@ -774,7 +775,7 @@ def _compare_sphere(args: Any) -> int:
     from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
     from relief_core.render import render_frame as frame_of
     from relief_core.scene_file import load_scene
-    from relief_core.viewsphere import (
+    from relief_core.tools.viewsphere import (
         DEFAULT_ELEVATIONS,
         contact_sheet,
         measure_sphere,
@@ -921,7 +922,7 @@ def cmd_bake(args: Any) -> int:
 
 
 def cmd_bench(args: Any) -> int:
-    from relief_core.bench import bench_object, bench_prewarp
+    from relief_core.tools.bench import bench_object, bench_prewarp
 
     if args.bench is None:
         return _bench_suite(args)
@@ -932,7 +933,7 @@ def cmd_bench(args: Any) -> int:
     if args.bench == "table1":
         return _bench_table1(args)
     if args.bench == "gpu":
-        from relief_core.bench import bench_gpu
+        from relief_core.tools.bench import bench_gpu
 
         rows, gl = bench_gpu(args.runs)
         print(f"offset vs offset-gpu, view-limited pre-warp (median of {args.runs}, {gl}):")
@@ -953,7 +954,7 @@ def cmd_bench(args: Any) -> int:
     if args.bench == "flicker":
         return _bench_flicker(args)
     if args.bench == "object":
-        scene = args.scene or DEFAULT_SCENE.parent.parent / "objects" / "blob" / "object.toml"
+        scene = args.scene or paths.OBJECTS["blob"]
         o = bench_object(scene, args.runs)
         p1, p2, rescue = o.stages_ms
         print(
@@ -984,15 +985,14 @@ def cmd_bench(args: Any) -> int:
 
 
 def _bench_sphere(args: Any) -> int:
-    from relief_core.bench import SPHERE_METHODS, bench_sphere
     from relief_core.scene import MAX_LAYERS
+    from relief_core.tools.bench import SPHERE_METHODS, bench_sphere
 
     if not 16 <= args.size <= 2048:
         raise InputError("--size", f"must lie in 16..2048, got {args.size}")
     if not 1 <= args.layers <= MAX_LAYERS:
         raise InputError("--layers", f"must lie in 1..{MAX_LAYERS}, got {args.layers}")
-    objects = DEFAULT_SCENE.parent.parent / "objects"
-    bundled = [(n, objects / n / "object.toml") for n in ("figure", "blob")]
+    bundled = list(paths.OBJECTS.items())
     rows, gl = bench_sphere(
         bundled, args.count, args.size, args.layers, args.methods or SPHERE_METHODS, _progress_bar
     )
@@ -1019,7 +1019,7 @@ def _bench_sphere(args: Any) -> int:
 
 
 def _bench_flicker(args: Any) -> int:
-    from relief_core.sweep import run_flicker
+    from relief_core.tools.sweep import run_flicker
 
     if not 2 <= args.frames <= 1000:
         raise InputError("--frames", f"must lie in 2..1000, got {args.frames}")
@@ -1061,9 +1061,9 @@ def _progress_bar(done: int, total: int, label: str = "") -> None:
 
 def _bench_suite(args: Any) -> int:
     """`relief bench`: pre-warp, Table 1, the sweep; JSON, CSV and plots."""
-    from relief_core import plots
-    from relief_core.bench import bench_prewarp, bench_table1
-    from relief_core.sweep import COURTYARD, plan, run_flicker, run_sweep, write_csv
+    from relief_core.tools import plots
+    from relief_core.tools.bench import bench_prewarp, bench_table1
+    from relief_core.tools.sweep import COURTYARD, plan, run_flicker, run_sweep, write_csv
 
     for path, option in ((args.suite_json, "--json"), (args.csv, "--csv")):
         if path is not None:
@@ -1121,10 +1121,10 @@ def _bench_suite(args: Any) -> int:
 
 
 def _bench_table1(args: Any) -> int:
-    from relief_core.bench import PAPER_TABLE1, TABLE1_ROWS, bench_table1
     from relief_core.scene_file import load_scene
+    from relief_core.tools.bench import PAPER_TABLE1, TABLE1_ROWS, bench_table1
 
-    scene = args.scene or DEFAULT_SCENE.parent.parent / "courtyard" / "scene.toml"
+    scene = args.scene or paths.SCENES["courtyard"]
     load_scene(scene)  # bad input: one line before any GL work
 
     rows, gl = bench_table1(scene, args.runs, args.size, _progress_bar)
@@ -1170,10 +1170,10 @@ def cmd_screenshots(args: Any) -> int:
 
     # The references are llvmpipe's; softpipe silently changes pixels (FIELD-NOTES).
     os.environ.setdefault("GALLIUM_DRIVER", "llvmpipe")
-    from relief_core import screenshots as shots
+    from relief_core.tools import screenshots as shots
 
     if args.pictures:
-        from relief_core.readme_pictures import make_all
+        from relief_core.tools.pictures import make_all
 
         for path in make_all(_progress_bar):
             print(f"wrote {path}")
@@ -1196,7 +1196,7 @@ def cmd_screenshots(args: Any) -> int:
 
 def cmd_soak(args: Any) -> int:
     from relief_core.scene_file import load_scene
-    from relief_core.soak import run_soak
+    from relief_core.tools.soak import run_soak
 
     if args.frames < 1:
         raise InputError("--frames", f"must be at least 1, got {args.frames}")

@@ -350,7 +350,7 @@ def bench_gpu(runs: int = 20) -> tuple[list[GpuRow], str]:
     from relief_core.camera import default_camera_spec, default_light, make_camera
     from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
     from relief_core.scene_file import load_scene
-    from relief_core.sweep import COURTYARD
+    from relief_core.tools.sweep import COURTYARD
 
     ctx = create_context()
     rows = []
@@ -427,7 +427,7 @@ def bench_sphere(
 
     from relief_core.bake import bake
     from relief_core.render import create_context
-    from relief_core.shapes import SHAPES
+    from relief_core.tools.shapes import SHAPES
 
     ctx = create_context()
     rows: list[SphereRow] = []
@@ -464,7 +464,7 @@ def _sphere_rows(
     from relief_core.render import OffscreenTarget, Renderer, RenderSettings
     from relief_core.render import render_frame as frame_of
     from relief_core.scene_file import load_scene
-    from relief_core.viewsphere import measure_sphere, sphere_directions
+    from relief_core.tools.viewsphere import measure_sphere, sphere_directions
 
     scene = load_scene(toml)  # type: ignore[arg-type]
     renderer = Renderer(ctx)  # type: ignore[arg-type]

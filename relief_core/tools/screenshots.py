@@ -19,15 +19,9 @@ import numpy as np
 
 from relief_core.scene import CameraSpec, Scene
 from relief_core.scene_file import load_scene
+from relief_core.tools import paths
 
-ROOT = Path(__file__).resolve().parent.parent
-REFERENCE_DIR = ROOT / "screenshots" / "reference"
-FAILURE_DIR = ROOT / "test-artifacts" / "screenshots"
-SCENES = {
-    "courtyard": ROOT / "assets" / "courtyard" / "scene.toml",
-    "default": ROOT / "assets" / "default" / "scene.toml",
-    "highlights": ROOT / "assets" / "highlights" / "scene.toml",
-}
+SCENES = {k: paths.SCENES[k] for k in ("courtyard", "default", "highlights")}
 VIEWS = ("front", "oblique", "grazing", "closeup")
 METHODS = ("offset", "software", "mesh", "relief-mapping", "pom")
 SIZE = (128, 96)
@@ -146,7 +140,7 @@ def gl_identity() -> dict[str, str]:
 
 
 def recorded_identity() -> dict[str, str] | None:
-    f = REFERENCE_DIR / "renderer.json"
+    f = paths.REFERENCE_DIR / "renderer.json"
     return json.loads(f.read_text(encoding="utf-8")) if f.is_file() else None
 
 
@@ -185,7 +179,7 @@ def failure_picture(result: np.ndarray, reference: np.ndarray, magnify: float = 
 
 
 def reference_path(case: Case) -> Path:
-    return REFERENCE_DIR / case.name
+    return paths.REFERENCE_DIR / case.name
 
 
 def read_reference(case: Case) -> np.ndarray | None:
@@ -201,7 +195,7 @@ def update(progress: Callable[[int, int], None] | None = None) -> tuple[list[str
     """Rewrite every reference; returns the names that changed (or are new) and the total."""
     from relief_core.imageio import write_image
 
-    REFERENCE_DIR.mkdir(parents=True, exist_ok=True)
+    paths.REFERENCE_DIR.mkdir(parents=True, exist_ok=True)
     changed = []
     total = 0
     for case, image in render_all(progress=progress):
@@ -212,12 +206,12 @@ def update(progress: Callable[[int, int], None] | None = None) -> tuple[list[str
             changed.append(case.name)
     from relief_core.imageio import write_text
 
-    write_text(REFERENCE_DIR / "renderer.json", json.dumps(gl_identity(), indent=2) + "\n")
+    write_text(paths.REFERENCE_DIR / "renderer.json", json.dumps(gl_identity(), indent=2) + "\n")
     write_image(GALLERY, gallery())
     return changed, total
 
 
-GALLERY = ROOT / "screenshots" / "gallery.png"
+GALLERY = paths.SCREENSHOTS / "gallery.png"
 GALLERY_VIEW = ("default", "closeup")
 
 
@@ -239,7 +233,7 @@ def gallery() -> np.ndarray:
 
 
 def check(
-    progress: Callable[[int, int], None] | None = None, out_dir: Path = FAILURE_DIR
+    progress: Callable[[int, int], None] | None = None, out_dir: Path = paths.FAILURE_DIR
 ) -> tuple[list[tuple[str, str]], Tolerance, int]:
     """Compare every case with its reference; failures (name, why) — each with its picture
     written into ``out_dir`` — the tolerance used, and the number of cases."""

@@ -8,8 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
+from relief_core.errors import InputError
 from relief_core.imageio import write_text
-from relief_core.sweep import SweepRow
+from relief_core.tools.sweep import SweepRow
 
 COLORS = {
     "offset": "#1f77b4",
@@ -22,7 +23,12 @@ MARKERS = {"gouraud": "o", "normal": "s", "reflection": "^", "lightmap": "D", "c
 
 
 def _figure():  # type: ignore[no-untyped-def]
-    import matplotlib
+    try:
+        import matplotlib
+    except ImportError:
+        raise InputError(
+            "--plots", "needs matplotlib: pip install 'relief-viewer[plots]' (./dev has it)"
+        ) from None
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

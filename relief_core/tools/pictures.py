@@ -18,11 +18,12 @@ from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create
 from relief_core.render import render_frame as frame_of
 from relief_core.scene import CameraSpec, Scene
 from relief_core.scene_file import load_scene
-from relief_core.screenshots import ROOT, SCENES, view_camera
-from relief_core.viewsphere import contact_sheet, measure_sphere, sphere_directions
+from relief_core.tools import paths
+from relief_core.tools.screenshots import SCENES, view_camera
+from relief_core.tools.viewsphere import contact_sheet, measure_sphere, sphere_directions
 
-OUT = ROOT / "screenshots"
-FIGURE = ROOT / "assets" / "objects" / "figure" / "object.toml"
+OUT = paths.SCREENSHOTS
+FIGURE = paths.OBJECTS["figure"]
 
 
 class _Frames:
@@ -160,7 +161,7 @@ def _figure_joining(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
 
 
 def _eye_level_spec(scene: Scene, elevation: float, azimuth: float) -> CameraSpec:
-    from relief_core.viewsphere import Direction, sphere_camera
+    from relief_core.tools.viewsphere import Direction, sphere_camera
 
     e, a = np.radians(elevation), np.radians(azimuth)
     v = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])

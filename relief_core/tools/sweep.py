@@ -23,12 +23,12 @@ from relief_core.camera import Camera, make_camera
 from relief_core.metrics import compare
 from relief_core.scene import CameraSpec, Relief, Scene
 from relief_core.scene_file import load_scene
+from relief_core.tools import paths
 
-ASSETS = Path(__file__).resolve().parent.parent / "assets"
-COURTYARD = ASSETS / "courtyard" / "scene.toml"
+COURTYARD = paths.SCENES["courtyard"]
 # The scenes the sweep walks through: the courtyard's two reliefs are resampled to every
 # size; the default scene's objects are measured at their baked 256².
-SCENES = {"courtyard": COURTYARD, "default": ASSETS / "default" / "scene.toml"}
+SCENES = {k: paths.SCENES[k] for k in ("courtyard", "default")}
 SIZES = (64, 128, 256, 512, 1024)
 RELIEF_METHODS = ("offset", "software", "relief-mapping", "pom")
 

@@ -341,7 +341,7 @@ def main() -> None:
         make().export(objects / f"{name}.ply")
         for old in (objects / name).glob("*_layer*_*.png"):
             old.unlink()  # a bake with fewer layers than the last one
-        toml = bake(objects / f"{name}.ply", objects / name, 256, progress=False, layers=layers)
+        toml = bake(objects / f"{name}.ply", objects / name, 256, layers=layers)
         obj = load_scene(toml).objects[0]
         centre = [where[0], where[1], float(obj.size[2]) / 2]  # standing on the floor
         placed[name] = (

@@ -14,7 +14,6 @@ the box exactly where the mesh is, records the layers, and is itself a valid sce
 from __future__ import annotations
 
 import os
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -193,10 +192,11 @@ def bake(
     size: int = 256,
     depth_format: str = "png",
     ctx: moderngl.Context | None = None,
-    progress: bool = True,
+    progress: Callable[[int, int, str], None] | None = None,
     layers: int = 1,
 ) -> Path:
-    """Bake MESH into OUT_DIR; returns the path of OUT_DIR/object.toml."""
+    """Bake MESH into OUT_DIR; returns the path of OUT_DIR/object.toml. ``progress`` is told
+    (faces done, 6, the face) as each face's layers are rendered."""
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(str(out_dir), "exists and is not a folder")
     if depth_format not in ("png", "exr"):
@@ -212,14 +212,8 @@ def bake(
         ctx = create_context()
 
     def report(done: int, face: str) -> None:
-        if progress:
-            bar = "#" * (done * 4) + "." * ((6 - done) * 4)
-            print(
-                f"\rbaking {mesh_path.name}: [{bar}] {done}/6 faces ({face})",
-                end="",
-                file=sys.stderr,
-                flush=True,
-            )
+        if progress is not None:
+            progress(done, len(FACES), face)
 
     try:
         images = render_faces(ctx, mesh, center, box, size, report, layers)
@@ -227,8 +221,6 @@ def bake(
         if own_ctx:
             ctx.release()
     overlap_layers(images, {f: _join_threshold(center, box, f, size) for f in FACES})
-    if progress:
-        print(file=sys.stderr)
     out_dir.mkdir(parents=True, exist_ok=True)
     for face, stack in images.items():
         for k, img in enumerate(stack):

@@ -13,7 +13,7 @@ from test_cli import RELIEF
 from relief_core.imageio import write_image
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
 from relief_core.scene_file import load_scene
-from viewer.cli import main
+from viewer.cli.main import main
 
 GOOD_RELIEF = RELIEF.format(depth="d.png", daxis="[0.0, 0.0, -0.2]", extra="{extra}")
 

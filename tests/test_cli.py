@@ -12,7 +12,7 @@ import OpenImageIO as oiio
 import pytest
 
 from relief_core.imageio import read_image, write_image
-from viewer.cli import DEFAULT_SCENE
+from relief_core.tools.paths import DEFAULT_SCENE
 
 ENV = {**os.environ, "GALLIUM_DRIVER": "llvmpipe"}
 

@@ -40,9 +40,7 @@ def baked(tmp_path_factory):  # type: ignore[no-untyped-def]
         ("ringpost", shapes.ring_on_post, 3),
     ):
         make().export(root / f"{name}.ply")
-        out[name, layers] = bake(
-            root / f"{name}.ply", root / f"{name}{layers}", 256, progress=False, layers=layers
-        )
+        out[name, layers] = bake(root / f"{name}.ply", root / f"{name}{layers}", 256, layers=layers)
     return out
 
 
@@ -169,7 +167,7 @@ def test_one_surface_drawn_by_two_faces_looks_the_same(gl_ctx, tmp_path: Path) -
     block.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 4, [0, 1, 0]))
     block.visual.vertex_colors = np.tile([170, 120, 80, 255], (len(block.vertices), 1))
     block.export(tmp_path / "b.ply")
-    scene = load_scene(bake(tmp_path / "b.ply", tmp_path / "b", 256, progress=False))
+    scene = load_scene(bake(tmp_path / "b.ply", tmp_path / "b", 256))
     names = [r.name.split(".")[-1] for r in scene.all_reliefs()]
     only = {f: set(range(len(names))) - {names.index(f)} for f in ("px", "pz")}
     cam = make_camera(

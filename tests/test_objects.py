@@ -31,7 +31,7 @@ def _colored(mesh: trimesh.Trimesh, rgb: tuple[int, int, int]) -> trimesh.Trimes
 def sphere(tmp_path_factory) -> Path:  # type: ignore[no-untyped-def]
     d = tmp_path_factory.mktemp("sphere")
     _colored(trimesh.creation.icosphere(5, radius=0.5), (200, 80, 60)).export(d / "sphere.ply")
-    return bake(d / "sphere.ply", d / "baked", 256, progress=False)
+    return bake(d / "sphere.ply", d / "baked", 256)
 
 
 def _cam(eye, target=(0, 0, 0), n=512, fov=40.0):  # type: ignore[no-untyped-def]
@@ -71,7 +71,7 @@ def test_baking_a_cube_gives_flat_full_faces(tmp_path: Path) -> None:
     _colored(trimesh.creation.box(extents=(1.0, 0.6, 0.8)), (90, 150, 200)).export(
         tmp_path / "c.ply"
     )
-    toml = bake(tmp_path / "c.ply", tmp_path / "cube", 64, progress=False)
+    toml = bake(tmp_path / "c.ply", tmp_path / "cube", 64)
     obj = load_scene(toml).objects[0]
     assert np.allclose(obj.center, 0, atol=1e-9) and np.allclose(obj.size, [1.0, 0.6, 0.8])
     for face in obj.faces:
@@ -255,7 +255,7 @@ def test_rotated_object_matches_its_rotated_mesh(tmp_path: Path) -> None:
     box = trimesh.creation.box(extents=(0.9, 0.5, 0.35))
     box.visual.vertex_colors = np.tile([70, 160, 210, 255], (len(box.vertices), 1))
     box.export(tmp_path / "b.ply")
-    bake(tmp_path / "b.ply", tmp_path / "baked", 128, progress=False)
+    bake(tmp_path / "b.ply", tmp_path / "baked", 128)
     for name, rot in (("turned", "[20.0, 10.0, 35.0]"), ("straight", "[0.0, 0.0, 0.0]")):
         (tmp_path / f"{name}.toml").write_text(
             f'[[object]]\ntextures = "baked"\ncenter = [0.2, -0.1, 0.4]\nsize = [0.9, 0.5, 0.35]\n'
@@ -280,7 +280,8 @@ def test_the_rescue_closes_the_silhouette_and_can_be_turned_off(sphere: Path) ->
     a crescent of the ball is missing (over 1 % of it), with it the silhouette is within
     the 1 % target — for the CPU's pre-warp and the GPU's alike, which draw the same
     pixels; `--no-rescue` reaches the renderer, and the frame's stage times say what ran."""
-    from viewer.cli import build_parser, shading_settings
+    from viewer.cli.args import shading_settings
+    from viewer.cli.main import build_parser
 
     scene = load_scene(sphere)
     cam = _cam(np.array([1.0, 1.0, 1.0]) / np.sqrt(3) * 2.25)

@@ -9,7 +9,7 @@ from imgui_bundle import imgui, implot
 
 from relief_core.render import METHODS, MODES
 from relief_core.scene_file import load_scene
-from viewer.cli import DEFAULT_SCENE
+from relief_core.tools.paths import DEFAULT_SCENE
 from viewer.panel import Actions, ViewerState, draw_panel
 
 

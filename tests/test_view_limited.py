@@ -13,7 +13,7 @@ from relief_core.camera import make_camera
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
 from relief_core.scene import CameraSpec, Light
 from relief_core.scene_file import load_scene
-from viewer.cli import DEFAULT_SCENE
+from relief_core.tools.paths import DEFAULT_SCENE
 
 LIGHT = Light(direction=np.array([0.3, -0.4, 0.87]) / np.linalg.norm([0.3, -0.4, 0.87]))
 

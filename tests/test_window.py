@@ -16,7 +16,7 @@ import pytest
 from conftest import need_tool as _need
 
 from relief_core.imageio import read_image
-from viewer.cli import DEFAULT_SCENE
+from relief_core.tools.paths import DEFAULT_SCENE
 
 pytestmark = pytest.mark.window
 VIEW = [sys.executable, "-m", "viewer.cli", "view"]

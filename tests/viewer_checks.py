@@ -7,7 +7,6 @@ Usage: python tests/viewer_checks.py CHECK TMPDIR   (exit 0 when the check holds
 from __future__ import annotations
 
 import sys
-from argparse import Namespace
 from pathlib import Path
 
 import numpy as np
@@ -16,8 +15,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from relief_core.imageio import read_image  # noqa: E402
+from relief_core.tools.paths import DEFAULT_SCENE  # noqa: E402
 from viewer.app import Viewer  # noqa: E402
-from viewer.cli import DEFAULT_SCENE  # noqa: E402
+from viewer.options import ViewerOptions  # noqa: E402
 
 
 def _frames(v: Viewer, n: int = 2) -> None:
@@ -157,19 +157,8 @@ CHECKS = {
 
 if __name__ == "__main__":
     check, tmp = CHECKS[sys.argv[1]], Path(sys.argv[2])
-    args = Namespace(
-        size=(320, 240),
-        mode=None,
-        method=None,
-        eye=None,
-        target=None,
-        up=None,
-        fov=None,
-        hide_panel=False,
-        no_vsync=True,
-        screenshot_dir=tmp,
-    )
-    viewer = Viewer(DEFAULT_SCENE, args)
+    options = ViewerOptions(size=(320, 240), vsync=False, screenshot_dir=tmp)
+    viewer = Viewer(DEFAULT_SCENE, options)
     try:
         check(viewer, tmp)
     finally:

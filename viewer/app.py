@@ -25,9 +25,9 @@ from relief_core.render.method_view import MethodView
 from relief_core.scene import CameraSpec, Scene
 from relief_core.scene_file import load_scene
 from relief_core.tools import paths
-from viewer.cli import shading_settings
 from viewer.controls import CameraControl, Keys
 from viewer.imgui_renderer import ImGuiRenderer
+from viewer.options import ViewerOptions
 from viewer.panel import ViewerState, draw_panel
 
 _IMGUI_KEYS = {
@@ -65,13 +65,13 @@ class NoDisplayError(RuntimeError):
 
 
 class Viewer:
-    def __init__(self, scene_path: Path, args: Any) -> None:
-        self.args = args
+    def __init__(self, scene_path: Path, options: ViewerOptions | None = None) -> None:
+        self.options = options = options or ViewerOptions()
         self._glfw_error = ""
         glfw.set_error_callback(self._on_glfw_error)
         if not glfw.init():
             raise NoDisplayError(self._glfw_error or "GLFW could not start")
-        width, height = getattr(args, "size", None) or (1280, 800)
+        width, height = options.size
         for hint, value in (
             (glfw.CONTEXT_VERSION_MAJOR, 3),
             (glfw.CONTEXT_VERSION_MINOR, 3),
@@ -101,20 +101,20 @@ class Viewer:
         scene = load_scene(scene_path)
         self._install(scene, scene_path)
         s = self.state.settings
-        s.mode = getattr(args, "mode", None) or s.mode
-        s.method = getattr(args, "method", None) or s.method
-        for key, value in shading_settings(args).items():
+        s.mode = options.mode or s.mode
+        s.method = options.method or s.method
+        for key, value in options.settings.items():
             setattr(s, key, value)
-        self.state.show_panel = not getattr(args, "hide_panel", False)
-        self.state.vsync = not getattr(args, "no_vsync", False)
+        self.state.show_panel = options.show_panel
+        self.state.vsync = options.vsync
         glfw.swap_interval(1 if self.state.vsync else 0)
-        self.screenshot_dir = Path(getattr(args, "screenshot_dir", None) or "screenshots")
+        self.screenshot_dir = options.screenshot_dir
         self._drag: dict[int, tuple[float, float]] = {}
         self._cursor = (0.0, 0.0)
         self._want_screenshot = False
         self._dropped: list[str] = []
         self._msaa: tuple[Any, ...] | None = None  # (size and samples, fbo, colour, depth)
-        self.state.samples = getattr(args, "samples", None) or 1
+        self.state.samples = options.samples
         self._quit = False
         self._install_callbacks()
 
@@ -128,10 +128,8 @@ class Viewer:
         old = getattr(self, "state", None)
         self.renderer.set_scene(scene)
         spec = default_camera_spec(scene)
-        a = self.args
-        if old is None and any(
-            getattr(a, k, None) is not None for k in ("eye", "target", "up", "fov")
-        ):
+        a = self.options
+        if old is None and a.camera_given():
             spec = CameraSpec(
                 eye=a.eye if a.eye is not None else spec.eye,
                 target=a.target if a.target is not None else spec.target,
@@ -377,9 +375,9 @@ class Viewer:
         glfw.terminate()
 
 
-def run_viewer(scene_path: Path, args: Any) -> int:
+def run_viewer(scene_path: Path, options: ViewerOptions) -> int:
     try:
-        viewer = Viewer(scene_path, args)
+        viewer = Viewer(scene_path, options)
     except NoDisplayError as e:
         raise InputError(
             "relief view",
@@ -387,6 +385,6 @@ def run_viewer(scene_path: Path, args: Any) -> int:
             "for frames without a window use: relief render SCENE --out FILE",
         ) from None
     try:
-        return viewer.run(getattr(args, "frames", None), getattr(args, "screenshot", None))
+        return viewer.run(options.frames, options.screenshot)
     finally:
         viewer.close()

@@ -436,7 +436,7 @@ def bench_sphere(
         for name, make in SHAPES.items():
             mesh = Path(tmp) / f"{name}.ply"
             make().export(mesh)
-            todo.append((name, bake(mesh, Path(tmp) / name, 256, ctx=ctx, progress=False,
+            todo.append((name, bake(mesh, Path(tmp) / name, 256, ctx=ctx,
                                     layers=layers)))  # fmt: skip
         for k, (name, toml) in enumerate(todo):
 
@@ -492,3 +492,87 @@ def _sphere_rows(
         SphereRow(name, layers, m, results[m].summary(), float(np.median(times[m])))
         for m in methods
     ]
+
+
+# --- the tables the command line prints ------------------------------------------------------
+
+
+def prewarp_line(r: PrewarpResult, runs: int) -> str:
+    return (
+        f"pre-warp {r.size}² face → {r.canvas[0]}x{r.canvas[1]} offset map: "
+        f"{r.ms:.3f} ms median of {runs} (quantised-depth tables {r.tables_ms:.3f} ms); "
+        f"plain copy of the output {r.copy_ms:.3f} ms; ratio {r.ratio:.1f}"
+    )
+
+
+def object_lines(o: ObjectResult, scene: object, runs: int) -> list[str]:
+    p1, p2, rescue = o.stages_ms
+    return [
+        f"object {scene}: {o.faces} faces, pre-warp + upload {o.ms:.3f} ms median of "
+        f"{runs} (pre-warp {o.prewarp_ms:.3f}, upload {o.upload_ms:.3f}); canvases "
+        f"{o.canvas_texels} texels = {o.canvas_texels / o.texture_texels:.2f}x the three "
+        f"faces' textures; without the rescue of what pass 1 loses {o.no_rescue_ms:.3f} ms",
+        f"  stages, summed over the faces (medians, ms): pass 1 {p1:.3f} (with the listing "
+        f"of what it loses), pass 2 {p2:.3f}, rescue {rescue:.3f}; without the rescue: "
+        f"pass 1 {o.no_rescue_stages_ms[0]:.3f}, pass 2 {o.no_rescue_stages_ms[1]:.3f}",
+    ]
+
+
+def gpu_table(rows: list[GpuRow], runs: int, gl: str) -> list[str]:
+    lines = [
+        f"offset vs offset-gpu, view-limited pre-warp (median of {runs}, {gl}):",
+        f"  {'what':<36}{'method':<12}{'ms':>8}{'pre-warp':>10}{'upload':>8}{'draw':>8}"
+        f"{'canvas texels':>15}",
+    ]
+    for r in rows:
+        lines.append(
+            f"  {r.what:<36}{r.method:<12}{r.ms:8.2f}{r.prewarp_ms:10.2f}"
+            f"{r.upload_ms:8.2f}{r.draw_ms:8.2f}{r.canvas_texels:15d}"
+        )
+    return lines
+
+
+def table1_ratios(rows: list[Table1Row]) -> dict[str, float]:
+    """offset's speed over software's per Table 1 row, measured in the same run."""
+    by = {(r.mode, r.method): r for r in rows}
+    return {
+        label: by[(label, "offset")].fps / by[(label, "software")].fps
+        for label, _, _ in TABLE1_ROWS
+    }
+
+
+def table1_lines(rows: list[Table1Row], header: str) -> list[str]:
+    lines = [
+        header,
+        f"  {'mode':<19}{'method':<10}{'fps':>7}{'ms':>8}  pre-warp  upload    draw  paper fps",
+    ]
+    for r in rows:
+        paper_fps = PAPER_TABLE1.get((r.mode, r.method))
+        lines.append(
+            f"  {r.mode:<19}{r.method:<10}{r.fps:7.1f}{r.ms:8.2f}{r.prewarp_ms:10.2f}"
+            f"{r.upload_ms:8.2f}{r.draw_ms:8.2f}{'' if paper_fps is None else paper_fps:>11}"
+        )
+    for label, ours in table1_ratios(rows).items():
+        mode = label.split("+")[0]
+        paper = PAPER_TABLE1[(mode, "offset")] / PAPER_TABLE1[(mode, "software")]
+        lines.append(f"  {label}: offset/software speed {ours:.2f}x (paper's {mode}: {paper:.2f}x)")
+    return lines
+
+
+def sphere_table(rows: list[SphereRow], count: int, size: int, gl: str) -> list[str]:
+    lines = [
+        f"objects against their meshes from {count} directions, {size}² views "
+        f"({gl}); % of the pixels either covers, mean / worst:",
+        f"  {'object':<22}{'L':>2} {'method':<16}{'missing':>13}{'extra':>13}"
+        f"{'depth':>13}{'speckles':>9}{'ms':>7}",
+    ]
+    for r in rows:
+        s = r.summary
+        cells = "".join(
+            f"{100 * s[k + '_mean']:6.2f} /{100 * s[k + '_worst']:5.2f}"
+            for k in ("missing", "extra", "wrong_depth")
+        )
+        lines.append(
+            f"  {r.object:<22}{r.layers:>2} {r.method:<16}{cells}{int(s['speckles']):9d}{r.ms:7.1f}"
+        )
+    return lines

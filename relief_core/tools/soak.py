@@ -101,6 +101,14 @@ class SoakResult:
     def growth(self) -> float:
         return self.rss_end_mb / self.rss_after_warmup_mb - 1.0
 
+    def line(self, scene: object) -> str:
+        return (
+            f"soak {scene}: {self.frames} frames after a warm-up of {self.configurations} "
+            f"configurations; resident {self.rss_after_warmup_mb:.0f} → {self.rss_end_mb:.0f} "
+            f"MiB ({100 * self.growth:+.1f} %); live GL objects {self.objects_after_warmup} → "
+            f"{self.objects_end}; {self.nan_frames} frame(s) with NaN"
+        )
+
     def as_json(self) -> dict[str, object]:
         return {
             "frames": self.frames,

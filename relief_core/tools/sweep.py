@@ -393,3 +393,39 @@ def run_flicker(
         renderer.release()
         ctx.release()
     return rows
+
+
+# --- the tables the command line prints ------------------------------------------------------
+
+
+def sweep_table(rows: list[SweepRow], views: int, machine: dict[str, str]) -> list[str]:
+    lines = [
+        f"sweep: {len(rows)} configurations, {views} views each, {machine['cpu']}, "
+        f"{machine['gl_renderer']}",
+        f"  {'method':<15}{'mode':<11}{'size':>5}  {'ms':>7} {'pre-warp':>8} {'upload':>6} "
+        f"{'gpu':>6} {'PSNR':>6} {'depth':>8} {'silh.':>6}  settings",
+    ]
+    for r in rows:
+        extra = ", ".join(f"{k}={v}" for k, v in r.settings.items())
+        lines.append(
+            f"  {r.method:<15}{r.mode:<11}{r.size:>5}  {r.ms:7.2f} {r.prewarp_ms:8.2f} "
+            f"{r.upload_ms:6.2f} {r.gpu_ms:6.2f} {r.psnr:6.1f} {r.depth_rmse:8.5f} "
+            f"{100 * r.silhouette:5.2f}%  {extra}{'' if r.scene == 'courtyard' else r.scene}"
+            + (f"{r.triangles} triangles" if r.triangles else "")
+        )
+    return lines
+
+
+def flicker_table(rows: list[FlickerRow]) -> list[str]:
+    lines = [
+        f"flicker on a slow orbit of the distant courtyard ({rows[0].frames} frames): mean "
+        "|change| of a pixel's colour frame to frame, of 255",
+        f"  {'method':<16}{'mip-maps':>9}{'none':>7}",
+    ]
+    for method in dict.fromkeys(r.method for r in rows):
+        on, off = (
+            next(r.flicker for r in rows if r.method == method and r.mipmaps == m)
+            for m in (True, False)
+        )
+        lines.append(f"  {method:<16}{on:9.2f}{off:7.2f}")
+    return lines

@@ -178,6 +178,25 @@ class SphereResult:
         out["speckles"] = float(sum(v.speckles for v in self.views))
         return out
 
+    def table(self) -> list[str]:
+        """Per direction, then the mean and the worst: percentages, speckles, PSNR."""
+        lines = [
+            f"  {'direction':<20}{'missing':>9}{'extra':>8}{'depth':>8}{'speckles':>10}{'PSNR':>7}"
+        ]
+        for v in self.views:
+            lines.append(
+                f"  {v.label:<20}{100 * v.missing:9.2f}{100 * v.extra:8.2f}"
+                f"{100 * v.wrong_depth:8.2f}{v.speckles:10d}{v.psnr:7.1f}"
+            )
+        s = self.summary()
+        for what in ("mean", "worst"):
+            lines.append(
+                f"  {what:<20}{100 * s[f'missing_{what}']:9.2f}{100 * s[f'extra_{what}']:8.2f}"
+                f"{100 * s[f'wrong_depth_{what}']:8.2f}"
+                + (f"{int(s['speckles']):10d}" if what == "mean" else "")
+            )
+        return lines
+
 
 FrameFn = Callable[[Camera, str], tuple[np.ndarray, np.ndarray]]
 

@@ -1,0 +1,327 @@
+"""``relief bench``: benchmarks report figures, they never pass or fail. Without a
+sub-benchmark, the whole suite; each sub-benchmark has its options and handler here."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from relief_core.errors import InputError
+from relief_core.tools import paths
+from viewer.cli import args as a
+
+
+def _methods(text: str) -> tuple[str, ...]:
+    from relief_core.render.renderer import METHODS
+
+    names = tuple(m.strip() for m in text.split(",") if m.strip())
+    bad = [m for m in names if m not in METHODS or m == "mesh"]
+    if not names or bad:
+        raise argparse.ArgumentTypeError(
+            f"expected relief methods from {', '.join(m for m in METHODS if m != 'mesh')}, "
+            f"got {text!r}"
+        )
+    return names
+
+
+def _json_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
+
+
+def add_parser(sub: Any) -> None:
+    from relief_core.scene import MAX_LAYERS
+
+    b = sub.add_parser(
+        "bench",
+        help="benchmarks (speed and error)",
+        description="Benchmarks report figures; they never pass or fail. Without BENCH: the "
+        "whole suite — the pre-warp of one face, the paper's Table 1, the sweep of methods "
+        "(offset, software, relief-mapping, pom, offset-gpu, and mesh itself with its triangle "
+        "count) x shading modes x texture sizes (64..1024) x settings (refinement steps, "
+        "mip-maps, tables, offset-map storage, threshold, the peers' steps, view-limited "
+        "pre-warp, adaptive grid) along fixed camera paths through the courtyard and the "
+        "default scene, each with its median frame time (CPU pre-warp, upload, GPU) and its "
+        "error against the mesh ground truth (PSNR, depth RMSE, silhouette), and the flicker "
+        "of a distant relief on a slow orbit (see bench flicker).",
+    )
+    b.add_argument("--quick", action="store_true", help="a sub-minute run of a few settings")
+    b.add_argument(
+        "--json", dest="suite_json", type=Path, metavar="FILE", help="write every figure as JSON"
+    )
+    b.add_argument("--csv", type=Path, metavar="FILE", help="write the sweep's rows as CSV")
+    b.add_argument(
+        "--plots",
+        type=Path,
+        metavar="DIR",
+        help="write time-vs-error.png and time-vs-size.png into DIR (needs matplotlib)",
+    )
+    b.set_defaults(func=_suite)
+    bsub = b.add_subparsers(dest="bench", metavar="BENCH", parser_class=a.Parser)
+
+    bp = bsub.add_parser(
+        "prewarp",
+        help="time the CPU pre-warp of one N² face",
+        description="Median time to pre-warp one N² face into its offset map "
+        "(both passes), beside one plain copy of an array of its output's size.",
+    )
+    bp.add_argument(
+        "--size", type=a.ranged(int, 1, 8192), default=256, metavar="N", help="face size (256)"
+    )
+    bp.add_argument("--runs", type=a.runs, default=50, help="timed runs (default 50)")
+    _json_option(bp)
+    bp.set_defaults(func=_prewarp)
+
+    bo = bsub.add_parser(
+        "object",
+        help="time pre-warp + upload of a relief object",
+        description="Median CPU pre-warp + upload per frame of an object seen "
+        "from a corner direction (three faces), with and without the rescue of "
+        "what pass 1 loses, split into its stages (pass 1, pass 2, the rescue's "
+        "drawing, upload), and the enlarged canvases' size against the faces' "
+        "textures.",
+    )
+    bo.add_argument(
+        "scene",
+        type=Path,
+        nargs="?",
+        default=None,
+        help="a scene with one object (default: the blob)",
+    )
+    bo.add_argument("--runs", type=a.runs, default=30, help="timed frames (default 30)")
+    _json_option(bo)
+    bo.set_defaults(func=_object)
+
+    bf = bsub.add_parser(
+        "flicker",
+        help="shimmer of a distant relief on a slow orbit, per method, mip-maps on and off",
+        description="The courtyard seen from three times its starting distance while the "
+        "camera turns a quarter of a degree a frame: the mean absolute change of a pixel's "
+        "colour from one frame to the next (of 255, where both frames have surface), per "
+        "method with mip-mapped reads and without. `mesh` is what a textured polygon does.",
+    )
+    bf.add_argument(
+        "--frames", type=a.ranged(int, 2, 1000), default=24, metavar="N", help="frames (default 24)"
+    )
+    bf.add_argument(
+        "--size", type=a.size, default=(256, 256), metavar="WxH", help="view (default 256x256)"
+    )
+    _json_option(bf)
+    bf.set_defaults(func=_flicker)
+
+    bsp = bsub.add_parser(
+        "sphere",
+        help="relief objects against their meshes from every direction, by every method",
+        description="The bundled figure and blob and four meshes made here (a teapot, a torus "
+        "through a sphere, a table, a rough blob; baked with --layers per face) rendered from "
+        "--count directions around each (the 26 of the view cube and eye-level rings at 0, 5, "
+        "10 and 15 degrees) by each method and by `mesh`: the mean and worst fractions of "
+        "missing, extra and wrong-depth pixels (over two texels off), the speckles, and the "
+        "median frame time.",
+    )
+    bsp.add_argument(
+        "--count", type=a.sphere_count, default=50, metavar="N", help="directions (default 50)"
+    )
+    bsp.add_argument(
+        "--size",
+        type=a.ranged(int, 16, 2048),
+        default=256,
+        metavar="N",
+        help="view size in pixels (default 256)",
+    )
+    bsp.add_argument(
+        "--layers",
+        type=a.ranged(int, 1, MAX_LAYERS),
+        default=3,
+        metavar="N",
+        help="layers per face of the meshes baked here (default 3)",
+    )
+    bsp.add_argument(
+        "--methods",
+        type=_methods,
+        metavar="M,...",
+        help="methods to measure (default offset,software,offset-gpu,relief-mapping,pom)",
+    )
+    _json_option(bsp)
+    bsp.set_defaults(func=_sphere)
+
+    bg = bsub.add_parser(
+        "gpu",
+        help="CPU offset vs offset-gpu, and view-limited pre-warping of a close-up",
+        description="In one run: the CPU offset method against offset-gpu (compute-shader "
+        "pre-warp) per frame on the Table 1 scene and on a 1024² wall, and a close-up of "
+        "that wall with and without view-limited pre-warping (medians).",
+    )
+    bg.add_argument("--runs", type=a.runs, default=20, help="timed frames per row (default 20)")
+    _json_option(bg)
+    bg.set_defaults(func=_gpu)
+
+    bt = bsub.add_parser(
+        "table1",
+        help="the paper's Table 1: software vs offset, gouraud vs reflection",
+        description="Frames per second of the paper's Table 1 scene (two 256² relief "
+        "textures: the courtyard) for software and offset (hardware-assisted) in gouraud and "
+        "reflection, all four measured in the same run (medians), printed beside the paper's "
+        "figures with the ratios and the per-stage breakdown.",
+    )
+    bt.add_argument(
+        "scene", type=Path, nargs="?", default=None, help="scene (default: the courtyard)"
+    )
+    bt.add_argument("--runs", type=a.runs, default=30, help="timed rounds (default 30)")
+    bt.add_argument(
+        "--size",
+        type=a.size,
+        default=(512, 512),
+        metavar="WxH",
+        help="image size (default 512x512)",
+    )
+    _json_option(bt)
+    bt.set_defaults(func=_table1)
+
+
+def _json_folder(args: argparse.Namespace) -> None:
+    if args.json is not None:
+        a.folder_of(args.json, "--json")
+
+
+def _prewarp(args: argparse.Namespace) -> int:
+    from relief_core.tools.bench import bench_prewarp, prewarp_line
+
+    _json_folder(args)
+    r = bench_prewarp(args.size, args.runs)
+    print(prewarp_line(r, args.runs))
+    if args.json is not None:
+        a.write_json(args.json, r.as_json())
+    return 0
+
+
+def _object(args: argparse.Namespace) -> int:
+    from relief_core.tools.bench import bench_object, object_lines
+
+    _json_folder(args)
+    scene = args.scene or paths.OBJECTS["blob"]
+    o = bench_object(scene, args.runs)
+    print("\n".join(object_lines(o, scene, args.runs)))
+    if args.json is not None:
+        a.write_json(args.json, o.as_json())
+    return 0
+
+
+def _flicker(args: argparse.Namespace) -> int:
+    from relief_core.tools.sweep import flicker_table, run_flicker
+
+    _json_folder(args)
+    rows = run_flicker(args.frames, args.size)
+    print("\n".join(flicker_table(rows)))
+    if args.json is not None:
+        a.write_json(args.json, {"flicker": [r.as_json() for r in rows]})
+    return 0
+
+
+def _sphere(args: argparse.Namespace) -> int:
+    from relief_core.tools.bench import SPHERE_METHODS, bench_sphere, sphere_table
+
+    _json_folder(args)
+    rows, gl = bench_sphere(
+        list(paths.OBJECTS.items()),
+        args.count,
+        args.size,
+        args.layers,
+        args.methods or SPHERE_METHODS,
+        a.Progress("sphere"),
+    )
+    print("\n".join(sphere_table(rows, args.count, args.size, gl)))
+    if args.json is not None:
+        a.write_json(args.json, {"gl_renderer": gl, "rows": [r.as_json() for r in rows]})
+    return 0
+
+
+def _gpu(args: argparse.Namespace) -> int:
+    from relief_core.tools.bench import bench_gpu, gpu_table
+
+    _json_folder(args)
+    rows, gl = bench_gpu(args.runs)
+    print("\n".join(gpu_table(rows, args.runs, gl)))
+    if args.json is not None:
+        a.write_json(args.json, {"gl_renderer": gl, "rows": [r.as_json() for r in rows]})
+    return 0
+
+
+def _table1(args: argparse.Namespace) -> int:
+    from relief_core.scene_file import load_scene
+    from relief_core.tools.bench import bench_table1, table1_lines, table1_ratios
+
+    _json_folder(args)
+    scene = args.scene or paths.SCENES["courtyard"]
+    load_scene(scene)  # bad input: one line before any GL work
+    rows, gl = bench_table1(scene, args.runs, args.size, a.Progress("rounds"))
+    w, h = args.size
+    header = f"Table 1 ({scene}, {w}x{h}, median of {args.runs} rounds, {gl}):"
+    print("\n".join(table1_lines(rows, header)))
+    if args.json is not None:
+        a.write_json(
+            args.json,
+            {
+                "scene": str(scene),
+                "size": [w, h],
+                "gl_renderer": gl,
+                "table1": [r.as_json() for r in rows],
+                "ratios": table1_ratios(rows),
+            },
+        )
+    return 0
+
+
+def _suite(args: argparse.Namespace) -> int:
+    """`relief bench`: pre-warp, Table 1, the sweep, the flicker; JSON, CSV and plots."""
+    from relief_core.tools.bench import bench_prewarp, bench_table1
+    from relief_core.tools.sweep import (
+        COURTYARD,
+        flicker_table,
+        plan,
+        run_flicker,
+        run_sweep,
+        sweep_table,
+        write_csv,
+    )
+
+    for path, option in ((args.suite_json, "--json"), (args.csv, "--csv")):
+        if path is not None:
+            a.folder_of(path, option)
+    if args.plots is not None and not args.plots.is_dir():
+        raise InputError(f"--plots {args.plots}", "is not a folder")
+    quick = args.quick
+    pre = bench_prewarp(256, 20 if quick else 100)
+    print(
+        f"pre-warp of one 256² face: {pre.ms:.3f} ms median (plain copy {pre.copy_ms:.3f} ms, "
+        f"ratio {pre.ratio:.1f})"
+    )
+    t1, _ = bench_table1(COURTYARD, 5 if quick else 30, (256, 256) if quick else (512, 512))
+    for r in t1:
+        print(f"Table 1: {r.mode:<18} {r.method:<9} {r.fps:7.1f} fps ({r.ms:.2f} ms)")
+    sweep_plan = plan(quick)
+    rows, machine = run_sweep(sweep_plan, a.Progress("sweep"))
+    flicker = run_flicker(6 if quick else 24)
+    print("\n".join(sweep_table(rows, sweep_plan.views, machine)))
+    print("\n".join(flicker_table(flicker)))
+    if args.suite_json is not None:
+        a.write_json(
+            args.suite_json,
+            {
+                "machine": machine,
+                "table1": [r.as_json() for r in t1],
+                "prewarp": {k: pre.as_json()[k] for k in ("size", "ms", "copy_ms", "ratio")},
+                "sweep": [r.as_json() for r in rows],
+                "flicker": [r.as_json() for r in flicker],
+            },
+        )
+    if args.csv is not None:
+        write_csv(args.csv, rows)
+    if args.plots is not None:
+        from relief_core.tools import plots
+
+        who = f"{machine['cpu']}, {machine['gl_renderer']}"
+        plots.time_against_error(rows, args.plots / "time-vs-error.png", who)
+        plots.time_against_size(rows, args.plots / "time-vs-size.png", who)
+        print(f"plots: {args.plots / 'time-vs-error.png'}, {args.plots / 'time-vs-size.png'}")
+    return 0

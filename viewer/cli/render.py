@@ -1,0 +1,132 @@
+"""``relief render``: one frame, headless (EGL), to an image file; per-stage timings."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from relief_core.errors import InputError
+from viewer.cli import args as a
+
+
+def add_parser(sub: Any) -> None:
+    from relief_core.render.renderer import METHODS
+    from relief_core.render.shading import MODES
+
+    modes, methods = a.mode_and_method_help()
+    r = sub.add_parser(
+        "render",
+        help="render one frame headless (EGL) to an image file",
+        description="Render one frame without a window and print per-stage timings.",
+    )
+    r.add_argument("scene", type=Path, help="scene file (TOML, see docs/design.md)")
+    r.add_argument("--out", type=Path, required=True, help="output image (PNG, EXR, TIFF, ...)")
+    r.add_argument(
+        "--size",
+        type=a.size,
+        default=(512, 512),
+        metavar="WxH",
+        help="image size (default 512x512)",
+    )
+    r.add_argument(
+        "--mode",
+        choices=list(MODES),
+        default="gouraud",
+        help=f"shading mode (default gouraud). {modes}",
+    )
+    r.add_argument(
+        "--method",
+        choices=list(METHODS),
+        default="offset",
+        help=f"rendering method (default offset). {methods}",
+    )
+    a.view_options(r)
+    a.samples_option(r)
+    a.shading_options(r)
+    a.method_options(r)
+    r.add_argument(
+        "--depth-out",
+        type=Path,
+        metavar="FILE.exr",
+        help="also write eye-space depth (float32 EXR, +inf where empty)",
+    )
+    r.add_argument(
+        "--threshold",
+        type=a.ranged(float, 0.0, float("inf")),
+        metavar="DEPTH",
+        help="join neighbours only when |Δd| is at most this (default: each relief's)",
+    )
+    r.add_argument(
+        "--tables",
+        action="store_true",
+        help="use the paper's quantised-depth tables (exact for 8-bit depth)",
+    )
+    r.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from relief_core.camera import default_light
+    from relief_core.imageio import write_image
+    from relief_core.render import (
+        NoGLError,
+        OffscreenTarget,
+        Renderer,
+        RenderSettings,
+        create_context,
+        render_frame,
+    )
+
+    a.check_output(args.out, "--out")
+    if args.depth_out is not None:
+        a.check_output(args.depth_out, "--depth-out")
+        if args.depth_out.suffix.lower() != ".exr":
+            raise InputError(f"--depth-out {args.depth_out}", "must be an .exr file (float32)")
+    scene, camera = a.scene_and_camera(args)
+    width, height = args.size
+    try:
+        ctx = create_context()
+    except NoGLError as e:
+        print(f"relief: {e}", file=sys.stderr)
+        return 1
+    renderer = Renderer(ctx)
+    renderer.set_scene(scene)
+    target = OffscreenTarget(ctx, width, height, args.samples or 1)
+    settings = RenderSettings(
+        mode=args.mode,
+        method=args.method,
+        join_threshold=args.threshold,
+        depth_tables=args.tables,
+        **a.shading_settings(args),
+    )
+    light = default_light(scene)
+    # The first frame loads the compiled kernels and compiles shaders: time a second one.
+    t0 = time.perf_counter()
+    render_frame(renderer, target, camera, light, settings, scene.background, want_depth=False)
+    first_ms = (time.perf_counter() - t0) * 1e3
+    want_depth = args.depth_out is not None
+    frame = render_frame(
+        renderer, target, camera, light, settings, scene.background, want_depth=want_depth
+    )
+    t0 = time.perf_counter()
+    write_image(args.out, frame.color.astype(np.float32) / 255.0)
+    if args.depth_out is not None:
+        try:
+            write_image(args.depth_out, frame.eye_depth, dtype="float")
+        except BaseException:
+            args.out.unlink(missing_ok=True)  # all outputs or none
+            raise
+    write_ms = (time.perf_counter() - t0) * 1e3
+    s = frame.stats
+    print(
+        f"{args.out}: {width}x{height} {args.mode}/{args.method}, {s.faces} face(s) drawn, "
+        f"{s.culled} culled; pre-warp {s.prewarp_ms:.2f} ms, upload {s.upload_ms:.2f} ms, "
+        f"draw {s.draw_ms:.2f} ms, read {frame.read_ms:.2f} ms, write {write_ms:.1f} ms "
+        f"(warm frame; the first, with kernel loading and shader compiles, {first_ms:.0f} ms) "
+        f"[{ctx.info['GL_RENDERER']}]"
+    )
+    return 0

@@ -1,0 +1,110 @@
+"""``relief view``: the interactive window on a scene (the bundled one by default)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from relief_core.errors import InputError
+from viewer.cli import args as a
+from viewer.options import ViewerOptions
+
+
+def add_parser(sub: Any) -> None:
+    from relief_core.render.renderer import METHODS
+    from relief_core.render.shading import MODES
+
+    v = sub.add_parser(
+        "view",
+        help="open the interactive viewer window",
+        description="Fly around a scene in a window and switch shading modes and methods. "
+        "Keys: W/A/S/D/Q/E fly (Shift faster), right-drag look, left-drag orbit, wheel zoom, "
+        "middle-drag pan, F fly/orbit, R reset, Tab panel, F12 screenshot, Ctrl+Q quit. "
+        "Drop a scene file on the window to open it.",
+    )
+    v.add_argument(
+        "scene",
+        type=Path,
+        nargs="?",
+        default=None,
+        help="scene file (default: the bundled default scene, in the repository's assets/)",
+    )
+    v.add_argument(
+        "--size",
+        type=a.size,
+        default=(1280, 800),
+        metavar="WxH",
+        help="window size (default 1280x800)",
+    )
+    v.add_argument("--mode", choices=list(MODES), help="starting shading mode")
+    v.add_argument("--method", choices=list(METHODS), help="starting method")
+    a.shading_options(v)
+    a.samples_option(v)
+    a.method_options(v)
+    v.add_argument("--eye", type=a.vec3, metavar="X,Y,Z", help="starting eye position")
+    v.add_argument("--target", type=a.vec3, metavar="X,Y,Z", help="starting look-at point")
+    v.add_argument("--up", type=a.vec3, metavar="X,Y,Z", help="up vector")
+    v.add_argument("--fov", type=a.fov, metavar="DEG", help="vertical field of view")
+    v.add_argument("--hide-panel", action="store_true", help="start with the panel hidden (Tab)")
+    v.add_argument("--no-vsync", action="store_true", help="start with vsync off")
+    v.add_argument(
+        "--screenshot-dir",
+        type=Path,
+        metavar="DIR",
+        help="where F12 writes screenshots (default: ./screenshots)",
+    )
+    v.add_argument(
+        "--frames",
+        type=a.frames,
+        metavar="N",
+        help="render N frames, then exit (with --screenshot: write it first)",
+    )
+    v.add_argument(
+        "--screenshot",
+        type=Path,
+        metavar="FILE",
+        help="with --frames: write the window's last frame to FILE",
+    )
+    v.set_defaults(func=run)
+
+
+def options(args: argparse.Namespace) -> ViewerOptions:
+    return ViewerOptions(
+        size=args.size,
+        mode=args.mode,
+        method=args.method,
+        settings=a.shading_settings(args),
+        samples=args.samples or 1,
+        eye=args.eye,
+        target=args.target,
+        up=args.up,
+        fov=args.fov,
+        show_panel=not args.hide_panel,
+        vsync=not args.no_vsync,
+        screenshot_dir=args.screenshot_dir or Path("screenshots"),
+        frames=args.frames,
+        screenshot=args.screenshot,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from relief_core.scene_file import check_camera, load_scene
+    from relief_core.tools import paths
+
+    scene_path = args.scene or paths.DEFAULT_SCENE
+    if args.scene is None and not scene_path.is_file():
+        raise InputError("relief view", paths.missing_assets_hint())
+    load_scene(scene_path)  # bad scenes fail here, with one line, before a window opens
+    if args.screenshot is not None:
+        if args.frames is None:
+            raise InputError("--screenshot", "needs --frames N (the frame to capture)")
+        a.check_output(args.screenshot, "--screenshot")
+    if args.eye is not None and args.target is not None:
+        up = args.up if args.up is not None else np.array([0, 0, 1.0])
+        check_camera(args.eye, args.target, up, a.camera_error)
+    from viewer.app import run_viewer
+
+    return run_viewer(scene_path, options(args))

@@ -1,4 +1,4 @@
-"""Pinhole camera with OpenGL conventions (DESIGN.md, "Camera and outputs").
+"""Pinhole camera with OpenGL conventions (docs/design.md, "Geometry conventions").
 
 All matrices are float64; the renderer converts to float32 only after moving
 geometry into eye space, so large world coordinates keep their precision.
@@ -102,7 +102,7 @@ class Camera:
 
 
 def default_camera_spec(scene: Scene) -> CameraSpec:
-    """Frame the scene: look at its centre from the front-right-above (like DESIGN's example)."""
+    """Frame the scene: look at its centre from the front-right-above (like the design's example)."""
     if scene.camera is not None:
         return scene.camera
     lo, hi = scene.bounds()

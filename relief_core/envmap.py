@@ -2,7 +2,7 @@
 
 A cube map is six square faces in GL's order and orientation (+x, −x, +y, −y, +z, −z; row 0
 of each face is its t = 0 row, as GL uploads it), holding linear RGB. World directions are
-the scene's: +z up, as DESIGN.md's cameras are.
+the scene's: +z up, as docs/design.md's cameras are.
 
 Sources: a built-in procedural sky (the default), a lat-long image (columns: azimuth, from
 −x at the left edge through +y, +x at the centre, −y; rows: from the zenith at the top to

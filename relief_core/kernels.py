@@ -29,6 +29,7 @@ import math
 import time
 import warnings
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import get_num_threads, njit, prange
@@ -48,6 +49,47 @@ def _cached_as(fn, name: str, parallel: bool = False):  # type: ignore[no-untype
     fn.__qualname__ = f"{fn.__qualname__.rsplit('.', 1)[0]}.{name}"
     fn.__name__ = name
     return njit(parallel=parallel, **_JIT)(fn)
+
+
+class LineWarp(NamedTuple):
+    """Equations 1–2 of one face along pass 1's lines, for the kernels: sample a of source
+    line j lands at ``_on_canvas(xs[a], ax[a], r, ox, inv_pitch) - sx`` along the line and
+    at ``_on_canvas(ys[j], ay[j], r, oy, inv_pitch)`` across it, r = ``_depth_ratio(d, k3,
+    base, min_den, table, ...)``. (xs, ax, ox) belong to pass 1's axis, (ys, ay, oy) to pass
+    2's; ``sx`` is where the view-cut canvas starts, in whole texels; ``table`` the
+    quantised-depth table, or empty."""
+
+    xs: np.ndarray
+    ys: np.ndarray
+    ax: np.ndarray
+    ay: np.ndarray
+    k3: float
+    base: float
+    min_den: float
+    ox: float
+    oy: float
+    inv_pitch: float
+    sx: float
+    table: np.ndarray
+
+
+class CrossLines(NamedTuple):
+    """A face warped onto an adjacent face's plane (``prewarp.CrossPlane``): sample a of line
+    j goes to lines[j, 0]·xs[a] + lines[j, 1], its carried position is lines[j, 2]·d +
+    lines[j, 3], and samples at d ≤ d_min are dropped. No lines: the face's own plane."""
+
+    lines: np.ndarray
+    d_min: float
+
+
+class Layout(NamedTuple):
+    """Where pass 2 writes, texture-ready: channel ch (coverage last) of canvas texel p goes
+    to dst[off[ch] + p·n[ch] + c[ch]] — n the channel count of its plane, c its place in it."""
+
+    dst: np.ndarray
+    off: np.ndarray
+    n: np.ndarray
+    c: np.ndarray
 
 
 JOINED, LONE = np.uint8(1), np.uint8(2)  # a sample's links (see walk_line)
@@ -261,32 +303,7 @@ def _unrepresented(pos, links, vals, a, first, end, ry):  # type: ignore[no-unty
 
 
 @njit(**_JIT)
-def _overrun(
-    samples,
-    j,
-    dch,
-    xs,
-    ys,
-    ax,
-    ay,
-    k3,
-    base,
-    min_den,
-    ox,
-    oy,
-    inv_pitch,
-    sx,
-    table,
-    pos,
-    ok,
-    vals,
-    split,
-    links,
-    first,
-    end,
-    cand,
-    out,
-):  # type: ignore[no-untyped-def]
+def _overrun(samples, j, dch, lw, pos, ok, vals, split, links, first, end, cand, out):  # type: ignore[no-untyped-def]
     """Samples of source line j that pass 1 loses though pass 2 could need them: those a
     later sample of the walk lands on or behind (the surface folds over along this axis),
     and those ``_unrepresented``. Only those whose surface faces the eye are kept — the
@@ -298,7 +315,7 @@ def _overrun(
     indices — found first by a branch-free sweep (most samples are none), then tested."""
     c = vals.shape[1]
     h2 = samples.shape[0]
-    levels = table.shape[0] - 1
+    levels = lw.table.shape[0] - 1
     split = min(max(split, first), end)
     # Candidates, each sheet swept from its last-walked sample back: a sample is overrun
     # when one walked after it lands on it or back past it. The left sheet is walked
@@ -330,12 +347,12 @@ def _overrun(
         for side in range(2):  # the next line, else the previous one
             jn, sj = (j + 1, 1.0) if side == 0 else (j - 1, -1.0)
             if 0 <= jn < h2:
-                r = _depth_ratio(samples[jn, a, dch], k3, base, min_den, table, levels)
+                r = _depth_ratio(samples[jn, a, dch], lw.k3, lw.base, lw.min_den, lw.table, levels)
             if r == r:  # (not NaN: a point there)
                 break
         if b >= 0 and r == r:
-            xn = _on_canvas(xs[a], ax[a], r, ox, inv_pitch) - sx
-            yn = _on_canvas(ys[jn], ay[jn], r, oy, inv_pitch)
+            xn = _on_canvas(lw.xs[a], lw.ax[a], r, lw.ox, lw.inv_pitch) - lw.sx
+            yn = _on_canvas(lw.ys[jn], lw.ay[jn], r, lw.oy, lw.inv_pitch)
             ya = vals[a, c - 1]
             det = (pos[b] - pos[a]) * (yn - ya) - (vals[b, c - 1] - ya) * (xn - pos[a])
             if det * sb * sj <= 0.0:
@@ -349,7 +366,7 @@ def _overrun(
 
 
 @njit(**_JIT)
-def _rescue(lost, nlost, dch, shift, hc, wc, dst, dst_off, dst_n, dst_c, best, stamp, frame):  # type: ignore[no-untyped-def]
+def _rescue(lost, nlost, dch, shift, hc, wc, out, best, stamp, frame):  # type: ignore[no-untyped-def]
     """After pass 2: draw the samples pass 1 lost, each at its nearest canvas texel (wc
     lines of hc), where the two passes left the texel uncovered; the nearest (smallest d)
     wins among them.
@@ -364,6 +381,7 @@ def _rescue(lost, nlost, dch, shift, hc, wc, dst, dst_off, dst_n, dst_c, best, s
     vs 0.37 ms single-threaded for the blob's three faces.)
     """
     c = lost.shape[2] - 2
+    dst, dst_off, dst_n, dst_c = out
     # Unsigned indices, as in the walk: numba tests every signed one for wrap-around.
     u = np.uint64
     cov = u(dst_off[c] + dst_c[c])
@@ -396,12 +414,13 @@ FILLED = 0.75
 
 
 @njit(**_JIT)
-def _close_pinholes(lost, nlost, shift, hc, wc, dst, dst_off, dst_n, dst_c, dch, thr, stamp, frame):  # type: ignore[no-untyped-def]
+def _close_pinholes(lost, nlost, shift, hc, wc, out, dch, thr, stamp, frame):  # type: ignore[no-untyped-def]
     """After the rescue: fill the pinholes it left where it drew a region of lost samples
     one texel each. An uncovered texel next to a rescued one is filled with the mean of its
     two neighbours along a canvas axis when both are covered, joined (|Δd| ≤ thr) and one
     of them was rescued — along the axis whose pair differs less in depth; coverage FILLED.
     Only the rescued texels' neighbours are looked at (the lost list says where they are)."""
+    dst, dst_off, dst_n, dst_c = out
     c = dst_n.shape[0] - 1
     u = np.uint64
     cov = u(dst_off[c] + dst_c[c])
@@ -456,7 +475,7 @@ def link_coverage(along, across):  # type: ignore[no-untyped-def]
 
 
 @njit(**_JIT)
-def encode_links(hc, wc, dst, dst_off, dst_n, dst_c, came_from, runs_on):  # type: ignore[no-untyped-def]
+def encode_links(hc, wc, out, came_from, runs_on):  # type: ignore[no-untyped-def]
     """Write into each covered texel's coverage which of its neighbours it shows one sheet of
     surface with (``link_coverage``): along — the next texel of its pass-2 line, the
     texture's next column — where the walk's chain ran on (``_line_joins``); across — the
@@ -464,6 +483,7 @@ def encode_links(hc, wc, dst, dst_off, dst_n, dst_c, came_from, runs_on):  # typ
     placed it between ran on to the next line in pass 1, and the next line's texel came
     from the same or an adjacent pair. A texel the rescue drew, or that closes a pinhole,
     came from no chain: it runs on to nothing."""
+    dst, dst_off, dst_n, dst_c = out
     c = dst_n.shape[0] - 1
     u = np.uint64
     cov = u(dst_off[c] + dst_c[c])
@@ -491,31 +511,7 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
     counts are closure constants: numba prunes the other branches and caches the result."""
     k1, k2 = c + 1, c
 
-    def pass_rows(
-        samples,
-        dch,
-        xs,
-        ys,
-        ax,
-        ay,
-        k3,
-        base,
-        min_den,
-        ox,
-        oy,
-        inv_pitch,
-        sx,
-        thr,
-        table,
-        split,
-        spans,
-        inter,
-        nt,
-        lost,
-        nlost,
-        lines,
-        d_min,
-    ):  # type: ignore[no-untyped-def]
+    def pass_rows(samples, dch, lw, thr, split, spans, inter, nt, lost, nlost, cross):  # type: ignore[no-untyped-def]
         """Pass 1: each padded source row j → line j of the intermediate image, stored
         line-major: inter[x, j] = (attributes…, target canvas row, coverage), so that
         pass 2 reads each canvas column contiguously. (Writes of neighbouring rows share
@@ -525,8 +521,8 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
         line once it has walked it, while the line is in cache: a separate clearing sweep
         cost 5 % of the pre-warp, and the scratch is all zero from allocation on.
 
-        Positions are in texels of the drawn canvas (origin ox, oy), then shifted by the
-        whole texels sx where the view-cut canvas starts: an exact shift in float64, so a
+        Positions are in texels of the drawn canvas (origin lw.ox, lw.oy), then shifted by
+        the whole texels lw.sx where the view-cut canvas starts: an exact shift in float64, so a
         cut canvas holds bit for bit what the whole one holds there. The carried target
         row stays in the drawn canvas' texels (float32 rounding is not shift-invariant);
         pass 2 shifts it. The target row is carried as one more interpolated channel, and
@@ -537,16 +533,16 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
         (objects' faces) each line's samples that pass 1 lost are listed in lost[j],
         nlost[j] of them (``_overrun``).
 
-        With a non-empty ``lines`` the face is warped onto an adjacent face's plane
-        (``prewarp.CrossPlane``): sample a of row j goes to lines[j, 0]·xs[a] + lines[j, 1]
-        and its carried position is lines[j, 2]·d + lines[j, 3]; samples at d ≤ d_min are
-        dropped, and equations 1–2 (ax, ay, k3, ...) are not used.
+        With ``cross`` lines the face is warped onto an adjacent face's plane (CrossLines),
+        and equations 1–2 are not used.
         """
         h2, w2, c1 = samples.shape
         c = c1 - 1  # the last channel: a slot for the target row, written here
+        xs, ys, ax, ay, k3, base, min_den, ox, oy, inv_pitch, sx, table = lw
+        lines, d_min = cross
         levels = table.shape[0] - 1  # −1: no table (see _depth_ratio)
         reverse = k3 < 0.0
-        cross = lines.shape[0] > 0
+        onto_neighbour = lines.shape[0] > 0
         for t in prange(nt):
             # Scratch once per thread, not per row (an allocation per line cost ~0.1 ms).
             pos = np.empty(w2)
@@ -563,7 +559,7 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                 line = inter[:, j, :]
                 vals = samples[j]
                 ayj = ay[j]
-                if cross:
+                if onto_neighbour:
                     la, lb, lc, ld = lines[j, 0], lines[j, 1], lines[j, 2], lines[j, 3]
                     for a in range(lo, hi):
                         d = samples[j, a, dch]
@@ -571,7 +567,7 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                         pos[a] = la * xs[a] + lb - sx
                         samples[j, a, c] = lc * d + ld
                 for a in range(lo, hi):
-                    if cross:
+                    if onto_neighbour:
                         break
                     dr = _depth_ratio(samples[j, a, dch], k3, base, min_den, table, levels)
                     good = dr == dr  # (not NaN)
@@ -605,53 +601,16 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                 _mark_joins(line, who, pos[lo:hi], links[lo:hi], joins)
                 if lost.shape[0] > 0:
                     nlost[j] = _overrun(
-                        samples,
-                        j,
-                        dch,
-                        xs,
-                        ys,
-                        ax,
-                        ay,
-                        k3,
-                        base,
-                        min_den,
-                        ox,
-                        oy,
-                        inv_pitch,
-                        sx,
-                        table,
-                        pos,
-                        ok,
-                        vals,
-                        split,
-                        links,
-                        lo,
-                        hi,
-                        cand,
-                        lost[j],
+                        samples, j, dch, lw, pos, ok, vals, split, links, lo, hi, cand, lost[j]
                     )
 
-    def pass_columns(
-        inter,
-        dch,
-        thr,
-        split,
-        reverse,
-        hc,
-        shift,
-        dst,
-        dst_off,
-        dst_n,
-        dst_c,
-        nt,
-        came_from,
-        runs_on,
-    ):  # type: ignore[no-untyped-def]
+    def pass_columns(inter, dch, thr, split, reverse, hc, shift, layout, nt, came_from, runs_on):  # type: ignore[no-untyped-def]
         """Pass 2: each line x of the intermediate image → line x of the canvas, written as
-        it comes (line-major) into texture-ready planes: channel ch (coverage is the last)
-        of texel i of line x goes to dst[dst_off[ch] + (x*hc + i)*dst_n[ch] + dst_c[ch]].
-        The offset map, one plane of (attributes, coverage), is walked straight into place.
+        it comes (line-major) into texture-ready planes (``layout``: texel i of line x is
+        canvas texel x*hc + i). The offset map, one plane of (attributes, coverage), is
+        walked straight into place.
         """
+        dst, dst_off, dst_n, dst_c = layout
         wc, h2, c2 = inter.shape
         c = c2 - 2  # attributes, then target row and coverage
         single_plane = dst_n[0] == c + 1
@@ -883,8 +842,28 @@ class Prewarper:
 
         ``rescue``: draw what pass 1 still lost into the holes it left (``_overrun``,
         ``_rescue``); by default as ``rescued_by_default`` says, for faces seen from their
-        capture side.
+        capture side. (Seen from behind nothing is drawn anyway; onto a neighbour's plane
+        pass 1 loses nothing: no sample moves along it with its depth.)
         """
+        plan = self._plan(fw, order, table)
+        if rescue is None:
+            rescue = rescued_by_default(thr)
+        rescue = rescue and fw.k3 > 0.0 and fw.cross is None
+        buffers = self._buffers(plan, workspace, rescue)
+        stage_ms = self._stages(plan, buffers, thr, fw.k3 < 0.0, rescue)
+        texels = plan.lines * plan.length
+        planes = []
+        for pi, plane in enumerate(self.planes):
+            start = int(self._plane_start[pi]) * texels
+            flat = buffers.layout.dst[start : start + texels * len(plane)]
+            planes.append(flat.reshape(plan.lines, plan.length, len(plane)))
+        # Pass 2 writes canvas columns (rows first) or rows (columns first) as they come.
+        transposed = fw.cross is not None or not plan.columns_first
+        return Warped(planes=planes, transposed=transposed, stage_ms=stage_ms)
+
+    def _plan(self, fw: FaceWarp, order: str, table: np.ndarray | None) -> _Plan:
+        """Which pass goes first, and what each pass walks: the source lines (only those
+        that can reach the canvas), the equations' terms along them, the canvas' size."""
         cv, drawn = fw.canvas, fw.drawn_canvas
         shift = fw.canvas_offset
         cross = fw.cross
@@ -929,87 +908,57 @@ class Prewarper:
             lo, hi = needed_lines(
                 second[0], second[1], cut_origin, depth_range, fw.coeffs, cv, length
             )
-        samples = samples[lo:hi]
-        spans = (self._col_spans if columns_first else self._row_spans)[lo:hi]
-        second = (second[0][lo:hi], second[1][lo:hi], second[2])
-        splits = (splits[0], min(max(splits[1] - lo, 0), hi - lo))
-        n1, c = samples.shape[0], self.channels
-        texels = cv.width * cv.height
+        lw = LineWarp(
+            first[0],
+            second[0][lo:hi],
+            first[1],
+            second[1][lo:hi],
+            float(fw.k3),
+            float(fw.base),
+            float(fw.coeffs.min_den),
+            float(first[2]),
+            float(second[2]),
+            1.0 / cv.pitch,
+            float(shifts[0]),
+            np.empty(0) if table is None else table,
+        )
+        return _Plan(
+            columns_first,
+            samples[lo:hi],
+            (self._col_spans if columns_first else self._row_spans)[lo:hi],
+            lw,
+            CrossLines(line_coeffs, cross.d_min if cross is not None else 0.0),
+            (splits[0], min(max(splits[1] - lo, 0), hi - lo)),
+            float(shifts[1]),
+            lines,
+            length,
+        )
+
+    def _buffers(self, plan: _Plan, workspace: Workspace | None, rescue: bool) -> _Buffers:
+        """The passes' memory for this canvas: the workspace's, else this pre-warper's own;
+        reallocated only when the canvas outgrows it."""
+        n1, c = plan.samples.shape[0], self.channels
+        texels = plan.lines * plan.length
         if self._came_from.size < texels:
             self._came_from = np.empty(texels, np.int32)
             self._runs_on = np.empty(texels, np.uint8)
         if workspace is not None:
-            inter = workspace.scratch((lines, n1, c + 2))
+            inter = workspace.scratch((plan.lines, n1, c + 2))
             buf = workspace.output(texels * (c + 1))
         else:
-            if self._inter.shape[:2] != (lines, n1):
-                self._inter = np.zeros((lines, n1, c + 2), np.float32)
+            if self._inter.shape[:2] != (plan.lines, n1):
+                self._inter = np.zeros((plan.lines, n1, c + 2), np.float32)
             if self._buf.size != texels * (c + 1):
                 self._buf = np.empty(texels * (c + 1), np.float32)
             inter, buf = self._inter, self._buf
-        dst_off = self._plane_start[self._dst_plane] * texels
-        tab = np.empty(0) if table is None else table
-        if rescue is None:
-            rescue = rescued_by_default(thr)
-        # (Seen from behind nothing is drawn anyway; onto a neighbour's plane pass 1 loses
-        # nothing: no sample moves along it with its depth.)
-        rescue = rescue and fw.k3 > 0.0 and cross is None
+        layout = Layout(buf, self._plane_start[self._dst_plane] * texels, self._dst_n, self._dst_c)
         if rescue:
             # (Kept between runs: a fresh 1.6 MB list every frame cost its page faults.)
-            size = n1 * samples.shape[1] * (c + 2)
+            size = n1 * plan.samples.shape[1] * (c + 2)
             if self._lost.size < size:
                 self._lost = np.empty(size, np.float32)
-            lost = self._lost[:size].reshape((n1, samples.shape[1], c + 2))
+            lost = self._lost[:size].reshape((n1, plan.samples.shape[1], c + 2))
             nlost = np.zeros(n1, np.int64)
-        else:
-            lost = np.empty((0, 1, c + 2), np.float32)
-            nlost = np.zeros(1, np.int64)
-        pass_rows, pass_columns = _passes(c)
-        t0 = time.perf_counter()
-        pass_rows(
-            samples,
-            self.dch,
-            first[0],
-            second[0],
-            first[1],
-            second[1],
-            fw.k3,
-            fw.base,
-            fw.coeffs.min_den,
-            first[2],
-            second[2],
-            1.0 / cv.pitch,
-            shifts[0],
-            thr,
-            tab,
-            splits[0],
-            spans,
-            inter,
-            get_num_threads(),  # (called in a kernel it makes numba refuse to cache it)
-            lost,
-            nlost,
-            line_coeffs,
-            cross.d_min if cross is not None else 0.0,
-        )
-        t1 = time.perf_counter()
-        pass_columns(
-            inter,
-            self.dch,
-            thr,
-            splits[1],
-            fw.k3 < 0.0,
-            length,
-            shifts[1],
-            buf,
-            dst_off,
-            self._dst_n,
-            self._dst_c,
-            get_num_threads(),
-            self._came_from[:texels],
-            self._runs_on[:texels],
-        )
-        t2 = t3 = time.perf_counter()
-        if rescue:
             if self._rescued_at.size < texels:
                 self._rescued_d = np.empty(texels, np.float32)
                 self._rescued_at = np.zeros(texels, np.int32)
@@ -1017,31 +966,72 @@ class Prewarper:
             self._runs = self._runs % (2**31 - 1) + 1  # never 0: what the stamps start as
             if self._runs == 1:
                 self._rescued_at[:] = 0  # (once in 2³¹ runs: a wrapped stamp could match)
+        else:
+            lost = np.empty((0, 1, c + 2), np.float32)
+            nlost = np.zeros(1, np.int64)
+        return _Buffers(
+            inter, layout, lost, nlost, self._came_from[:texels], self._runs_on[:texels]
+        )
+
+    def _stages(
+        self, plan: _Plan, b: _Buffers, thr: float, reverse: bool, rescue: bool
+    ) -> tuple[float, float, float]:
+        """Pass 1, pass 2 (with the links it found written down), the rescue: their times
+        in ms."""
+        pass_rows, pass_columns = _passes(self.channels)
+        dch = self.dch
+        threads = get_num_threads()  # (called in a kernel it makes numba refuse to cache it)
+        t0 = time.perf_counter()
+        pass_rows(
+            plan.samples, dch, plan.lw, thr, plan.splits[0], plan.spans, b.inter, threads,
+            b.lost, b.nlost, plan.cross,
+        )  # fmt: skip
+        t1 = time.perf_counter()
+        pass_columns(
+            b.inter, dch, thr, plan.splits[1], reverse, plan.length, plan.shift, b.layout,
+            threads, b.came_from, b.runs_on,
+        )  # fmt: skip
+        t2 = t3 = time.perf_counter()
+        if rescue:
+            length, lines = plan.length, plan.lines
             _rescue(
-                lost, nlost, self.dch, shifts[1], length, lines, buf, dst_off,
-                self._dst_n, self._dst_c, self._rescued_d, self._rescued_at, self._runs,
+                b.lost, b.nlost, dch, plan.shift, length, lines, b.layout, self._rescued_d,
+                self._rescued_at, self._runs,
             )  # fmt: skip
             _close_pinholes(
-                lost, nlost, shifts[1], length, lines, buf, dst_off, self._dst_n, self._dst_c,
-                self.dch, thr, self._rescued_at, self._runs,
+                b.lost, b.nlost, plan.shift, length, lines, b.layout, dch, thr,
+                self._rescued_at, self._runs,
             )  # fmt: skip
             t3 = time.perf_counter()
         t_encode = time.perf_counter()
-        encode_links(length, lines, buf, dst_off, self._dst_n, self._dst_c, self._came_from,
-                     self._runs_on)  # fmt: skip
+        encode_links(plan.length, plan.lines, b.layout, b.came_from, b.runs_on)
         encoding = time.perf_counter() - t_encode  # (pass 2's: what it found, written down)
-        t2 += encoding
-        t3 += encoding
-        planes = []
-        for pi, plane in enumerate(self.planes):
-            start = int(self._plane_start[pi]) * texels
-            planes.append(
-                buf[start : start + texels * len(plane)].reshape(lines, length, len(plane))
-            )
-        # Pass 2 writes canvas columns (rows first) or rows (columns first) as they come.
-        stage_ms = ((t1 - t0) * 1e3, (t2 - t1) * 1e3, (t3 - t2) * 1e3)
-        transposed = cross is not None or not columns_first  # (stored as pass 2 walked it)
-        return Warped(planes=planes, transposed=transposed, stage_ms=stage_ms)
+        return ((t1 - t0) * 1e3, (t2 - t1 + encoding) * 1e3, (t3 - t2) * 1e3)
+
+
+class _Plan(NamedTuple):
+    """What one run walks (Prewarper._plan)."""
+
+    columns_first: bool
+    samples: np.ndarray  # the source lines pass 1 walks
+    spans: np.ndarray  # each one's valid samples, [lo, hi)
+    lw: LineWarp
+    cross: CrossLines
+    splits: tuple[int, int]  # the sheets' split along pass 1's lines and pass 2's
+    shift: float  # pass 2's cut-canvas shift, whole texels
+    lines: int  # pass 2's lines (canvas columns when rows go first)
+    length: int  # the canvas texels along each
+
+
+class _Buffers(NamedTuple):
+    """One run's memory (Prewarper._buffers)."""
+
+    inter: np.ndarray  # between the passes, all zero on arrival
+    layout: Layout
+    lost: np.ndarray  # pass 1's lost samples per line (empty: no rescue)
+    nlost: np.ndarray
+    came_from: np.ndarray  # pass 2's record per canvas texel (encode_links)
+    runs_on: np.ndarray
 
 
 def rescued_by_default(thr: float) -> bool:
@@ -1106,7 +1096,7 @@ def offset_samples(depth: np.ndarray, mask: np.ndarray | None = None) -> np.ndar
 
     u_s, v_s are normalised texture coordinates (v from the top row) of each sample's
     *position*, so the border samples sit on the quad's edge (u = 0 or 1) while their
-    depth is clamped to the edge texel's, as DESIGN.md's surface says. Empty texels
+    depth is clamped to the edge texel's, as docs/design.md's surface says. Empty texels
     (mask False) get d = EMPTY and are never warped.
     """
     h, w = depth.shape

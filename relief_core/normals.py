@@ -1,6 +1,6 @@
 """Normal maps of relief textures (paper §4.3): the tangent frame, and normals from depth.
 
-DESIGN.md's normal maps are tangent-space — x along ``u_axis``, y along ``v_axis``, z toward
+docs/design.md's normal maps are tangent-space — x along ``u_axis``, y along ``v_axis``, z toward
 the viewer side (``-depth_axis``) — stored as ``0.5*n + 0.5``. The frame used to turn them
 into world vectors is T = u/|u|, B = v/|v|, N = the capture plane's unit normal on the viewer
 side; for the orthogonal axes of a box face that is exactly the bake's frame. Encoding
@@ -52,7 +52,7 @@ def _one_sided_slope(depth: np.ndarray, valid: np.ndarray, axis: int) -> np.ndar
 
 
 def world_normals_from_depth(relief) -> np.ndarray:  # type: ignore[no-untyped-def]
-    """H×W×3 unit world normals of DESIGN.md's surface, by differences of the depth.
+    """H×W×3 unit world normals of docs/design.md's surface, by differences of the depth.
 
     P(i, j) = origin + (i+½)/W·u + (1−(j+½)/H)·v + d·depth_axis, so
     ∂P/∂i = u/W + d_i·depth_axis and ∂P/∂j = −v/H + d_j·depth_axis; their cross product,

@@ -83,7 +83,7 @@ def coefficients(
     min_den: float = DENOMINATOR_EPS,
 ) -> Coefficients | None:
     """k1..k3 for the relief's plane at depth ``base``, or None when the eye does not see
-    that plane's capture side (DESIGN.md's culling rule, for base 0).
+    that plane's capture side (docs/design.md's culling rule, for base 0).
 
     With c = origin + base·depth_axis − eye decomposed on (u_axis, v_axis, n = u×v) as
     (c_u, c_v, c_n) and depth_axis as (f_u, f_v, f_n): k3 = f_n / c_n, k1 = f_u − c_u k3,
@@ -126,7 +126,7 @@ def warp_plane(relief: Relief, eye: np.ndarray) -> tuple[float, float] | str | N
     samples lies in front of the eye's parallel plane.
 
     From the capture side it is the capture plane. From inside the slab (the eye deeper
-    than the capture plane, DESIGN.md's objects rule) — or so near the capture plane that
+    than the capture plane, docs/design.md's objects rule) — or so near the capture plane that
     it is seen edge-on — the face still shows every sample deeper than the eye. They go
     onto the plane of a neighbouring face that the eye sees from outside, which holds them
     at about the density they have (an eye-level view: the box's side). Only from inside
@@ -433,7 +433,7 @@ class FaceWarp:
 def padded_positions(n: int) -> np.ndarray:
     """Sample positions along one axis: the half-texel border, every texel centre, the border.
 
-    DESIGN.md clamps the surface to the edge samples in the half-texel border, so the
+    docs/design.md clamps the surface to the edge samples in the half-texel border, so the
     border edges are samples too (with the edge depth): the warp then covers the whole quad.
     """
     xs = np.empty(n + 2)

@@ -1,6 +1,6 @@
 """Ground truth the tests and benchmarks measure against, independent of the pre-warp.
 
-- ``raycast``: per-pixel ray casting of DESIGN.md's surface (bilinear height field,
+- ``raycast``: per-pixel ray casting of docs/design.md's surface (bilinear height field,
   clamped in the half-texel border, no side walls), in float64.
 - ``zbuffer_splat``: a brute-force forward splat of a densely supersampled height field
   into the canvas with a z-buffer — visibility without any occlusion-compatible order.
@@ -24,7 +24,7 @@ from relief_core.scene import Relief
 def bilinear_depth(
     depth: np.ndarray, s: np.ndarray, t: np.ndarray, mask: np.ndarray | None = None
 ) -> np.ndarray:
-    """DESIGN.md's surface depth at (s, t): bilinear between texel centres, clamped at the edges.
+    """docs/design.md's surface depth at (s, t): bilinear between texel centres, clamped at the edges.
 
     With a mask (an object face), only texels holding surface take part (weights
     renormalised), and where the nearest texel holds none the result is NaN: no surface."""

@@ -113,7 +113,7 @@ class CubeMap:
 
 @dataclass
 class Relief:
-    """A relief texture placed in the world (DESIGN.md, "Geometry of a relief texture")."""
+    """A relief texture placed in the world (docs/design.md, "Geometry conventions")."""
 
     color: np.ndarray  # float32 H×W×3, as stored (sRGB-encoded unless color_is_linear)
     depth: np.ndarray  # float32 H×W in [0, 1]
@@ -194,7 +194,7 @@ def box_face_axes(center: Vec3, size: Vec3, face: str) -> tuple[Vec3, Vec3, Vec3
 
     The capture plane is the box's face; depth runs inward to the opposite face; seen from
     outside, u points right and v up (up = +z for the sides, +y for the top and bottom),
-    so u × v is the outward normal and DESIGN.md's culling rule shows only faces turned
+    so u × v is the outward normal and docs/design.md's culling rule shows only faces turned
     toward the eye."""
     c, (sx, sy, sz) = np.asarray(center, float), np.asarray(size, float)
     hx, hy, hz = sx / 2, sy / 2, sz / 2

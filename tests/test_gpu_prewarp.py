@@ -126,9 +126,9 @@ def test_offset_gpu_renders_what_offset_renders(gl_ctx, refine: int) -> None:  #
 
 
 def test_without_compute_shaders_it_falls_back_with_one_line(gl_ctx, monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
-    import relief_core.render.renderer as renderer_module
+    import relief_core.render.methods.offset_gpu as offset_gpu
 
-    monkeypatch.setattr(renderer_module, "compute_supported", lambda ctx: False)
+    monkeypatch.setattr(offset_gpu, "compute_supported", lambda ctx: False)
     assert gpu_prewarp.compute_supported(gl_ctx)  # (this context has them)
     relief = make_relief(bumpy_depth(24, 24))
     frame = render_checked(gl_ctx, [relief], cam((0.4, -2.2, 1.6), w=96, h=72), method="offset-gpu")

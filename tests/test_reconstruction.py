@@ -24,7 +24,7 @@ def _checker(n: int, cells: int) -> np.ndarray:
 
 
 def _raycast_color(relief, truth) -> np.ndarray:  # type: ignore[no-untyped-def]
-    """The colour at each hit, bilinear between texel centres (DESIGN.md), as 0..255."""
+    """The colour at each hit, bilinear between texel centres (docs/design.md), as 0..255."""
     s = np.where(truth.hit, truth.st[..., 0], 0.5)
     t = np.where(truth.hit, truth.st[..., 1], 0.5)
     _, _, taps = _bilinear_taps(relief.color.shape, s, t)

@@ -162,7 +162,7 @@ def test_flat_and_tilted_planes_have_analytic_depth(gl_ctx, method, eye) -> None
             p0, n = o, np.cross(u + dax, v)
         truth, hit = _plane_hit(camera, p0, n)
         # The plane is the surface only between the outer texel centres: in the half-texel
-        # border DESIGN.md clamps depth to the edge samples (a flat strip for "tilted"), and
+        # border docs/design.md clamps depth to the edge samples (a flat strip for "tilted"), and
         # reconstruction reaches about a texel either way: keep 2 texels from the edges.
         st = (hit - o) @ np.linalg.inv(np.column_stack([u, v, dax])).T
         on_plane = np.all((st[..., :2] > 2.0 / w) & (st[..., :2] < 1 - 2.0 / w), axis=-1)
@@ -214,7 +214,7 @@ def test_method_view_shows_the_frames_prewarp(gl_ctx, default_scene, method) -> 
     render_frame(r, target, camera, LIGHT, RenderSettings(mode="color", method=method), BLACK)
     mv = MethodView(gl_ctx)
     for index in (0, 1):
-        pictures = mv.update(r, index, method)
+        pictures = mv.update(r, index)
         assert next(p[0] for p in pictures) == "source colour" and len(pictures) == 3
         _, warped = next((fw, w) for i, fw, w in r.last_warps if i == index)
         _label, tex, (w, h) = pictures[1]

@@ -56,7 +56,7 @@ _IMGUI_KEYS = {
 
 # The mode the window opens in: per-pixel lighting from the normal maps shows the bundled
 # scene's relief best (the bricks' bevels, the objects' highlights); `relief render` keeps
-# DESIGN.md's gouraud.
+# docs/design.md's gouraud.
 START_MODE = "normal"
 
 
@@ -288,9 +288,7 @@ class Viewer:
         imgui.new_frame()
         images = []
         if st.method_view and st.show_panel:
-            for label, tex, size in self.method_view.update(
-                self.renderer, st.method_view_relief, st.settings.method
-            ):
+            for label, tex, size in self.method_view.update(self.renderer, st.method_view_relief):
                 images.append((label, self.gui.register(tex), size))
         act = draw_panel(st, images)
         imgui.render()

@@ -1,5 +1,6 @@
 """The moderngl renderer: it takes any context (the window's or headless EGL)."""
 
+from relief_core.render.methods import METHOD_HELP
 from relief_core.render.offscreen import (
     Frame,
     NoGLError,
@@ -7,13 +8,8 @@ from relief_core.render.offscreen import (
     create_context,
     render_frame,
 )
-from relief_core.render.renderer import (
-    METHOD_HELP,
-    METHODS,
-    FrameStats,
-    Renderer,
-    RenderSettings,
-)
+from relief_core.render.renderer import FrameStats, Renderer
+from relief_core.render.settings import METHODS, RenderSettings
 from relief_core.render.shading import EYE_MODEL_HELP, EYE_MODELS, MODE_HELP, MODES
 
 __all__ = [

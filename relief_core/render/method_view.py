@@ -32,62 +32,60 @@ class MethodView:
         self.vao = ctx.vertex_array(self.prog, [])
         self._targets: list[tuple[moderngl.Texture, moderngl.Framebuffer]] = []
 
-    def _target(self, i: int, size: tuple[int, int]) -> moderngl.Texture:
-        while len(self._targets) <= i:
-            self._targets.append((None, None))  # type: ignore[arg-type]
-        tex, fbo = self._targets[i]
-        if tex is None or tex.size != size:
-            if tex is not None:
-                fbo.release()
-                tex.release()
-            tex = self.ctx.texture(size, 4)
-            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            fbo = self.ctx.framebuffer([tex])
-            self._targets[i] = (tex, fbo)
-        return tex
+    def _target(
+        self, i: int, size: tuple[int, int]
+    ) -> tuple[moderngl.Texture, moderngl.Framebuffer]:
+        """Picture ``i``'s texture and framebuffer, (re)made at ``size``."""
+        if i < len(self._targets) and self._targets[i][0].size == size:
+            return self._targets[i]
+        tex = self.ctx.texture(size, 4)
+        tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        target = (tex, self.ctx.framebuffer([tex]))
+        if i < len(self._targets):
+            old_tex, old_fbo = self._targets[i]
+            old_fbo.release()
+            old_tex.release()
+            self._targets[i] = target
+        else:
+            self._targets.append(target)  # (pictures are asked for in order, 0 first)
+        return target
 
     def update(
-        self, renderer: Renderer, relief_index: int, method: str
+        self, renderer: Renderer, relief_index: int
     ) -> list[tuple[str, moderngl.Texture, tuple[int, int]]]:
         """(label, texture, size) for the relief's source colour and its pre-warp pictures;
         just the source when the relief was not pre-warped this frame."""
-        gpu = renderer.relief_gpu(relief_index)
+        color = renderer.source_color(relief_index)
         out: list[tuple[str, moderngl.Texture, tuple[int, int]]] = [
-            ("source colour", gpu.color, gpu.color.size)
+            ("source colour", color, color.size)
         ]
-        warp = next(((fw, w) for i, fw, w in renderer.last_warps if i == relief_index), None)
-        if warp is None or gpu.last_key is None:
+        last = renderer.last_prewarp(relief_index)
+        if last is None:
             return out
-        fw, warped = warp
-        size = (fw.canvas.width, fw.canvas.height)
-        method, maps = gpu.last_key[0], gpu.last_maps
-        planes = gpu.planes[gpu.last_key]
-        for n, (label, kind, source_name) in enumerate(_pictures(method, maps)):
-            tex = self._target(n, size)
-            fbo = self._targets[n][1]
+        for n, (label, kind, source_name) in enumerate(_pictures(last.family, last.maps)):
+            tex, fbo = self._target(n, last.canvas_size)
             fbo.use()
-            self.ctx.viewport = (0, 0, *size)
+            self.ctx.viewport = (0, 0, *last.canvas_size)
             self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND)
-            source = planes[1 if source_name == "plane1" else 0].texture
-            assert source is not None
-            source.use(0)
-            (gpu.normal_texture() if source_name == "normal" else gpu.color).use(1)
+            last.planes[1 if source_name == "plane1" else 0].use(0)
+            read = last.normal if source_name == "normal" else last.color
+            assert read is not None
+            read.use(1)
             for name, value in (
                 ("u_map", 0),
                 ("u_color", 1),
-                ("u_transposed", warped.transposed),
+                ("u_transposed", last.transposed),
                 ("u_kind", kind),
-                ("u_depth_channel", 3 if len(maps) == 2 else 0),
+                ("u_depth_channel", 3 if len(last.maps) == 2 else 0),
             ):
                 set_uniform(self.prog, name, value)
             self.vao.render(moderngl.TRIANGLES, vertices=3)
-            out.append((label, tex, size))
+            out.append((label, tex, last.canvas_size))
         return out
 
     def release(self) -> None:
         for tex, fbo in self._targets:
-            if tex is not None:
-                fbo.release()
-                tex.release()
+            fbo.release()
+            tex.release()
         self.vao.release()
         self.prog.release()

@@ -9,7 +9,8 @@ import moderngl
 import numpy as np
 
 from relief_core.camera import Camera
-from relief_core.render.renderer import FrameStats, Renderer, RenderSettings
+from relief_core.render.renderer import FrameStats, Renderer
+from relief_core.render.settings import RenderSettings
 from relief_core.scene import Light
 
 

@@ -344,7 +344,7 @@ def sphere_count(text: str) -> int:
 
 def mode_and_method_help() -> tuple[str, str]:
     """The modes' and methods' one-line descriptions, for --help."""
-    from relief_core.render.renderer import METHOD_HELP
+    from relief_core.render.methods import METHOD_HELP
     from relief_core.render.shading import MODE_HELP
 
     return (

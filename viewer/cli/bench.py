@@ -13,7 +13,7 @@ from viewer.cli import args as a
 
 
 def _methods(text: str) -> tuple[str, ...]:
-    from relief_core.render.renderer import METHODS
+    from relief_core.render.settings import METHODS
 
     names = tuple(m.strip() for m in text.split(",") if m.strip())
     bad = [m for m in names if m not in METHODS or m == "mesh"]

@@ -26,7 +26,7 @@ def _elevations(text: str) -> tuple[float, ...]:
 
 
 def add_parser(sub: Any) -> None:
-    from relief_core.render.renderer import METHODS
+    from relief_core.render.settings import METHODS
     from relief_core.render.shading import MODES
 
     c = sub.add_parser(

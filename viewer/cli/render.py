@@ -15,7 +15,7 @@ from viewer.cli import args as a
 
 
 def add_parser(sub: Any) -> None:
-    from relief_core.render.renderer import METHODS
+    from relief_core.render.settings import METHODS
     from relief_core.render.shading import MODES
 
     modes, methods = a.mode_and_method_help()

@@ -14,7 +14,7 @@ from viewer.options import ViewerOptions
 
 
 def add_parser(sub: Any) -> None:
-    from relief_core.render.renderer import METHODS
+    from relief_core.render.settings import METHODS
     from relief_core.render.shading import MODES
 
     v = sub.add_parser(

@@ -1,6 +1,6 @@
 // Offset-guided refinement: the offset map says which sheet of surface a pixel sees and a
 // point near where its ray meets it; steps along the pixel's own eye ray against the
-// height field (DESIGN.md's bilinear surface, clamped at the edges, none over empty texels)
+// height field (docs/design.md's bilinear surface, clamped at the edges, none over empty texels)
 // find the ray's first crossing — finely near the guess, coarsely elsewhere — and settle
 // it by regula falsi. Where the ray has no crossing the guess stands, or the pixel is
 // dropped (ray_misses).

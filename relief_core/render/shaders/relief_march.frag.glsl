@@ -11,7 +11,7 @@ in vec2 v_canvas;
 in vec3 v_pos_eye;
 in vec3 v_light;
 
-uniform sampler2D u_depth;     // R32F depth, LINEAR: DESIGN.md's bilinear surface; 8 where empty
+uniform sampler2D u_depth;     // R32F depth, LINEAR: docs/design.md's bilinear surface; 8 where empty
 uniform sampler2D u_color;
 uniform sampler2D u_normal;
 uniform mat3 u_eye_to_tex;     // eye-space vector → (s, t, d) along (u_axis, v_axis, depth_axis)
@@ -54,7 +54,7 @@ void main() {
     float step_d = (1.0 - d_start) / float(steps);
     // The surface is where h(s, t) − d changes sign between two samples over the quad —
     // either way: a ray that entered the quad's column below the surface (through a side
-    // wall, which DESIGN.md's surface does not have) sees its underside, as the ground
+    // wall, which docs/design.md's surface does not have) sees its underside, as the ground
     // truth mesh and the pre-warp do.
     float d_prev = d_start, f_prev = surface_depth(start.xy) - d_start;  // f = h − d: > 0 above
     float d_hit = (f_prev == 0.0) ? d_start : -1.0;

@@ -1,4 +1,4 @@
-// A relief's normal map is tangent-space (DESIGN.md): x along u_axis, y along v_axis, z
+// A relief's normal map is tangent-space (docs/design.md): x along u_axis, y along v_axis, z
 // toward the viewer side, stored as 0.5*n + 0.5. The same frame as relief_core.normals.
 
 uniform mat3 u_tangent_eye;    // tangent space → eye space (columns T, B, N)

@@ -1,0 +1,119 @@
+"""The paper's family: the CPU pre-warps each face (kernels.Prewarper), the GPU draws the
+canvas. ``offset`` warps source texel coordinates into an offset map and the fragment
+shader reads every map through it (dependent_read.glsl); ``software`` warps the maps the
+mode reads themselves, and the GPU only texture-maps the result."""
+
+from __future__ import annotations
+
+import moderngl
+import numpy as np
+
+from relief_core.kernels import (
+    COVERAGE,
+    Prewarper,
+    Warped,
+    Workspace,
+    edge_padded,
+    masked_depth,
+    offset_samples,
+)
+from relief_core.prewarp import depth_table
+from relief_core.render.methods.base import Method, bind_texture, threshold
+from relief_core.render.programs import set_uniform
+from relief_core.render.relief_gpu import Face, PlaneKey, ReliefGPU
+from relief_core.render.settings import RenderSettings
+from relief_core.render.textures import filtered
+
+# The height field the refinement steps against: a unit beside the maps (0-2) and the cube
+# maps (shading.ENV_UNIT and after).
+REFINE_DEPTH_UNIT = 6
+
+
+class CpuPrewarped(Method):
+    """A method whose faces the CPU pre-warps (kernels.Prewarper), one per relief."""
+
+    def make_prewarper(self, gpu: ReliefGPU, maps: tuple[str, ...]) -> Prewarper:
+        raise NotImplementedError
+
+    def prewarp(self, face: Face, settings: RenderSettings, workspace: Workspace) -> Warped | None:
+        maps = settings.maps(face.relief.closed)
+        pw = face.gpu.prewarper(self.plane_key(maps), lambda: self.make_prewarper(face.gpu, maps))
+        table = depth_table(face.fw.coeffs) if settings.depth_tables else None
+        rescue = None if settings.rescue else False
+        thr = threshold(face.relief, settings)
+        return pw.run(face.fw, thr, table, workspace=workspace, rescue=rescue)
+
+    def refine_steps(self, face: Face, settings: RenderSettings) -> int:
+        # Not on an object's face: measured on the figure over the view sphere, refining
+        # within one sheet raised the pixels at a wrong depth from 2.5 to 3.7 %.
+        return 0 if face.relief.closed else settings.offset_refine
+
+    def bind(
+        self, prog: moderngl.Program, face: Face, settings: RenderSettings, anisotropy: float
+    ) -> None:
+        w, h = face.fw.width, face.fw.height
+        set_uniform(prog, "u_texels", (float(w), float(h)))
+        if self.refine_steps(face, settings) > 0:
+            bind_texture(prog, "u_depth", face.gpu.depth_texture(), REFINE_DEPTH_UNIT)
+
+
+class Offset(CpuPrewarped):
+    name = "offset"
+    help = "hardware-assisted: CPU pre-warps an offset map, GPU dependent reads"
+    fragment = "relief_offset.frag.glsl"
+
+    def plane_key(self, maps: tuple[str, ...]) -> PlaneKey:
+        return ("offset", ())  # one offset map serves every mode
+
+    def make_prewarper(self, gpu: ReliefGPU, maps: tuple[str, ...]) -> Prewarper:
+        r = gpu.relief
+        # (u_s, v_s, d, coverage): the offset map.
+        return Prewarper(offset_samples(r.depth, r.mask), 2, [[0, 1, 2, COVERAGE]])
+
+    def storage(self, settings: RenderSettings) -> str:
+        return settings.offset_storage
+
+    def bind(
+        self, prog: moderngl.Program, face: Face, settings: RenderSettings, anisotropy: float
+    ) -> None:
+        super().bind(prog, face, settings, anisotropy)
+        gpu, fw = face.gpu, face.fw
+        w, h = fw.width, fw.height
+        bind_texture(prog, "u_offset", gpu.planes[self.plane_key(())][0].texture, 0)
+        bind_texture(prog, "u_color", filtered(gpu.color, settings.mipmaps, anisotropy), 1)
+        if "normal" in settings.maps(face.relief.closed):
+            normal = filtered(gpu.normal_texture(), settings.mipmaps, anisotropy)
+            bind_texture(prog, "u_normal", normal, 2)
+        # One canvas texel in source coordinates (u_s, v_s), along the canvas' axes: the
+        # footprint the reads fall back on across a fold.
+        set_uniform(prog, "u_canvas_texel", (fw.drawn_canvas.pitch / w, fw.drawn_canvas.pitch / h))
+        c = fw.canvas
+        set_uniform(
+            prog, "u_canvas_source", ((c.ox + 0.5) / w, (c.oy + 0.5) / h, c.pitch / w, c.pitch / h)
+        )
+
+
+class Software(CpuPrewarped):
+    name = "software"
+    help = "CPU pre-warps the colour itself; GPU only texture-maps it"
+    fragment = "relief_software.frag.glsl"
+
+    def make_prewarper(self, gpu: ReliefGPU, maps: tuple[str, ...]) -> Prewarper:
+        # One warp carrying every map the mode reads, and d: pre-warped images.
+        r = gpu.relief
+        d = masked_depth(r.depth, r.mask)[:, :, None]
+        parts = [r.color] if "color" in maps else []
+        parts += [gpu.normal_map()] if "normal" in maps else []
+        samples = edge_padded(np.concatenate([*parts, d], axis=2))
+        dch = samples.shape[2] - 1
+        return Prewarper(samples, dch, [[0, 1, 2, COVERAGE], [3, 4, 5, 6] if dch == 6 else [3]])
+
+    def bind(
+        self, prog: moderngl.Program, face: Face, settings: RenderSettings, anisotropy: float
+    ) -> None:
+        super().bind(prog, face, settings, anisotropy)
+        maps = settings.maps(face.relief.closed)
+        planes = face.gpu.planes[self.plane_key(maps)]
+        set_uniform(prog, "u_layout", 1 if len(maps) == 2 else (2 if maps == ("normal",) else 0))
+        bind_texture(prog, "u_image", planes[0].texture, 0)
+        bind_texture(prog, "u_extra", planes[1].texture, 1)

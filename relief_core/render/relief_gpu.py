@@ -1,0 +1,129 @@
+"""One relief's GPU side: its source maps as textures, and the per-method things a frame
+keeps from one frame to the next (pre-warpers, upload textures, the padded samples)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from relief_core.kernels import Prewarper
+from relief_core.normals import normal_map
+from relief_core.prewarp import FaceWarp
+from relief_core.render.textures import StreamTexture
+from relief_core.scene import Relief
+
+# Which upload textures of a relief hold a method's pre-warp: (family, maps warped).
+PlaneKey = tuple[str, tuple[str, ...]]
+
+
+class ReliefGPU:
+    """One relief's textures and pre-warpers (each made on first use by a method)."""
+
+    def __init__(self, ctx: moderngl.Context, relief: Relief) -> None:
+        self.ctx = ctx
+        self.relief = relief
+        self.color = _rgba_texture(
+            ctx, relief.color, relief.color_bits <= 8 and not relief.color_is_linear
+        )
+        self._normal: moderngl.Texture | None = None  # made when a mode first needs it
+        self._depth_tex: moderngl.Texture | None = None
+        self._samples_buffer: moderngl.Buffer | None = None
+        self._normal_map: np.ndarray | None = None
+        self._prewarpers: dict[PlaneKey, Prewarper] = {}
+        # What the last frame drew: its planes' key and the maps its mode read.
+        self.last_key: PlaneKey | None = None
+        self.last_maps: tuple[str, ...] = ()
+        self.planes: dict[PlaneKey, list[StreamTexture]] = {}
+        # A face draws one method per frame, so its methods share upload textures by
+        # (plane, components): each grows to the largest canvas once, not once per method.
+        self._streams: dict[tuple[int, int], StreamTexture] = {}
+        self._scaled: tuple[float, Relief] | None = None
+
+    def at_depth_scale(self, scale: float) -> Relief:
+        """The relief with its depth scaled (Relief.with_depth_scale), made once per scale."""
+        if self._scaled is None or self._scaled[0] != scale:
+            self._scaled = (scale, self.relief.with_depth_scale(scale))
+        return self._scaled[1]
+
+    def depth_texture(self) -> moderngl.Texture:
+        """The depth as a filtered texture, for the ray-marching peers and the refinement
+        (8 where empty: deeper than the slab, so a ray never meets it)."""
+        if self._depth_tex is None:
+            r = self.relief
+            h, w = r.depth.shape
+            d = r.depth if r.mask is None else np.where(r.mask, r.depth, 8.0)
+            self._depth_tex = self.ctx.texture((w, h), 1, np.ascontiguousarray(d, "f4"), dtype="f4")
+            self._depth_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            self._depth_tex.repeat_x = self._depth_tex.repeat_y = False
+        return self._depth_tex
+
+    def normal_map(self) -> np.ndarray:
+        """The stored (tangent-space) normal map: the file's, or derived from depth."""
+        if self._normal_map is None:
+            self._normal_map = normal_map(self.relief)
+        return self._normal_map
+
+    def normal_texture(self) -> moderngl.Texture:
+        if self._normal is None:
+            # 8-bit normals (an image's, or derived ones, quantised): RGBA8 holds them
+            # exactly, and is filtered faster than floats; 16-bit or float ones keep floats.
+            r = self.relief
+            self._normal = _rgba_texture(
+                self.ctx, self.normal_map(), r.normal is None or r.normal_bits <= 8
+            )
+        return self._normal
+
+    def stream(self, plane: int, components: int) -> StreamTexture:
+        if (plane, components) not in self._streams:
+            self._streams[(plane, components)] = StreamTexture(self.ctx, components)
+        return self._streams[(plane, components)]
+
+    def samples_buffer(self, make: Callable[[], np.ndarray]) -> moderngl.Buffer:
+        """A storage buffer of ``make()``'s samples, made once (offset-gpu's input)."""
+        if self._samples_buffer is None:
+            self._samples_buffer = self.ctx.buffer(make().tobytes())
+        return self._samples_buffer
+
+    def prewarper(self, key: PlaneKey, make: Callable[[], Prewarper]) -> Prewarper:
+        """The CPU pre-warper for ``key``, made once, with an upload texture per plane."""
+        if key not in self._prewarpers:
+            pw = make()
+            self._prewarpers[key] = pw
+            self.planes[key] = [self.stream(i, len(p)) for i, p in enumerate(pw.planes)]
+        return self._prewarpers[key]
+
+    def release(self) -> None:
+        self.color.release()
+        for t in (self._normal, self._depth_tex, self._samples_buffer):
+            if t is not None:
+                t.release()
+        for t in self._streams.values():
+            t.release()
+
+
+@dataclass
+class Face:
+    """One relief drawn this frame: which, its GPU side, the relief at the frame's depth
+    scale, and its pre-warp for this eye."""
+
+    index: int
+    gpu: ReliefGPU
+    relief: Relief
+    fw: FaceWarp
+
+
+def _rgba_texture(ctx: moderngl.Context, rgb: np.ndarray, eight_bit: bool) -> moderngl.Texture:
+    """An RGB map as a mip-mapped, clamped RGBA texture (RGBA8 when 8 bits hold it)."""
+    h, w = rgb.shape[:2]
+    rgba = np.ones((h, w, 4), np.float32)
+    rgba[:, :, :3] = rgb
+    if eight_bit:
+        tex = ctx.texture((w, h), 4, np.round(rgba * 255.0).astype(np.uint8), dtype="f1")
+    else:
+        tex = ctx.texture((w, h), 4, rgba, dtype="f4")
+    tex.repeat_x = tex.repeat_y = False
+    tex.build_mipmaps()
+    return tex

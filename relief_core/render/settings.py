@@ -1,0 +1,73 @@
+"""What a frame is asked to draw: the method, the mode and every option of both."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+from relief_core.render.shading import EYE_MODELS, MODES, ShadingOptions, maps_needed
+from relief_core.render.textures import STORAGES
+from relief_core.scene import LightMapSpec
+
+# Every method, in the order users see them (methods/ holds one module per family).
+METHODS = ("offset", "software", "mesh", "relief-mapping", "pom", "offset-gpu")
+
+
+@dataclass
+class RenderSettings:
+    mode: str = "gouraud"
+    method: str = "offset"
+    join_threshold: float | None = None  # None: each relief's own (a [[relief]] joins all)
+    depth_tables: bool = False  # the paper's quantised-depth tables instead of exact floats
+    depth_scale: float = 1.0  # scales every depth_axis (a viewer control)
+    hidden: set[int] = field(default_factory=set)  # indices of reliefs not drawn
+    eye_model: str = "per-pixel"  # or "constant": the paper's constant eye vector
+    reflect_mix: float = 1.0  # reflection: 1 the environment alone, 0 the lit colour
+    shininess: float = 32.0  # normal mode: Blinn-Phong exponent
+    specular: float = 0.4  # normal mode: highlight strength
+    lightmap_source: str | None = None  # None: the scene's [lightmap]
+    lightmap_exponent: float | None = None
+    offset_storage: str = "f32"  # the offset map's texture: f32, f16, u16 or u8 (STORAGES)
+    view_limited: bool = True  # pre-warp only the canvas part the view frustum can see
+    adaptive_grid: bool = False  # opt-in: the canvas grid from the face's on-screen size
+    rescue: bool = True  # objects: draw what the first pass loses into the holes it leaves
+    # For comparison: tell a fold from one sheet by how far apart neighbours' coordinates
+    # are (dependent_read.glsl's span rule), not by the links the warp recorded.
+    span_rule: bool = False
+    # Mip-mapped reads of the colour and normal maps (False: bilinear alone), anisotropic up
+    # to `anisotropy` (None: the driver's default, textures.default_anisotropy).
+    mipmaps: bool = True
+    anisotropy: float | None = None
+    march_steps: int = 32  # the peers' linear search (POM: at grazing angles)
+    march_min_steps: int = 8  # POM, looking straight down
+    refine_steps: int = 6  # relief mapping's binary search
+    # offset, offset-gpu, software's depth: steps along each pixel's ray from the offset
+    # map's guess to the height field (refine.glsl); 0 is the paper's method exactly.
+    offset_refine: int = 4
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"unknown mode {self.mode!r}; modes: {', '.join(MODES)}")
+        if self.method not in METHODS:
+            raise ValueError(f"unknown method {self.method!r}; methods: {', '.join(METHODS)}")
+        if not (math.isfinite(self.depth_scale) and self.depth_scale >= 0.0):
+            raise ValueError(f"depth_scale must be finite and >= 0, got {self.depth_scale}")
+        if self.offset_storage not in STORAGES:
+            raise ValueError(f"unknown storage {self.offset_storage!r}: {', '.join(STORAGES)}")
+        if self.eye_model not in EYE_MODELS:
+            raise ValueError(f"unknown eye model {self.eye_model!r}: {', '.join(EYE_MODELS)}")
+
+    def maps(self, closed: bool = False) -> tuple[str, ...]:
+        """The source maps this frame's mode reads (on an object's face, ``closed``)."""
+        return maps_needed(self.mode, self.reflect_mix, closed)
+
+    def shading(self, scene_lightmap: LightMapSpec) -> ShadingOptions:
+        lm = dataclasses.replace(scene_lightmap)
+        if self.lightmap_source is not None:
+            lm.source = self.lightmap_source
+        if self.lightmap_exponent is not None:
+            lm.exponent = self.lightmap_exponent
+        return ShadingOptions(
+            self.mode, self.eye_model, self.reflect_mix, self.shininess, self.specular, lm
+        )

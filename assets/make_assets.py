@@ -134,7 +134,7 @@ depth_axis = [0.0, 0.12, 0.0]
 """
 
 
-def figure():  # type: ignore[no-untyped-def]
+def figure():
     """A chess-piece-like figure: a lathed body with a concave waist, a thin neck, a collar
     and a ball head, two thin arms through the collar, and a hole through the base."""
     import trimesh
@@ -182,7 +182,7 @@ def figure():  # type: ignore[no-untyped-def]
     return mesh
 
 
-def blob():  # type: ignore[no-untyped-def]
+def blob():
     """A smooth lumpy sphere, coloured by its normal."""
     import trimesh
 
@@ -199,7 +199,7 @@ def blob():  # type: ignore[no-untyped-def]
     return m
 
 
-def checker_floor(size: float = 4.0, cells: int = 8):  # type: ignore[no-untyped-def]
+def checker_floor(size: float = 4.0, cells: int = 8):
     """A flat polygon floor at z = 0: checker squares, each with its own four vertices."""
     import trimesh
 

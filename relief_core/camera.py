@@ -102,7 +102,7 @@ class Camera:
 
 
 def default_camera_spec(scene: Scene) -> CameraSpec:
-    """Frame the scene: look at its centre from the front-right-above (like the design's example)."""
+    """Frame the scene: look at its centre from the front-right-above."""
     if scene.camera is not None:
         return scene.camera
     lo, hi = scene.bounds()

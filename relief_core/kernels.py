@@ -39,7 +39,7 @@ from relief_core.prewarp import Canvas, Coefficients, FaceWarp, line_reach, padd
 _JIT = {"cache": True, "error_model": "numpy", "fastmath": {"contract", "arcp", "nsz"}}
 
 
-def _cached_as(fn, name: str, parallel: bool = False):  # type: ignore[no-untyped-def]
+def _cached_as(fn, name: str, parallel: bool = False):
     """``njit`` a function made by a factory under a name of its own. Numba keys its disk
     cache by qualified name (plus closure contents, which for a closed-over dispatcher is
     little more than its name): with a name per variant each walker and pass has its own
@@ -98,7 +98,7 @@ NOTHING, LONE_WRITE = np.int32(-1), np.int32(-2)
 
 
 @njit(inline="always", **_JIT)
-def _mark_joins(line, who, pos, links, joins):  # type: ignore[no-untyped-def]
+def _mark_joins(line, who, pos, links, joins):
     """Pass 1, after walking a line: where its positions i and i + 1 show one sheet
     (``_line_joins``), coverage 3 instead of 1 at i (pass 2 reads > ½ as covered, > 1½ as
     "runs on to the next line"); ``who`` is left all NOTHING again. Only the span the
@@ -117,7 +117,7 @@ def _mark_joins(line, who, pos, links, joins):  # type: ignore[no-untyped-def]
 
 
 @njit(**_JIT)
-def _line_joins(who, pos, links, i0, i1, joins):  # type: ignore[no-untyped-def]
+def _line_joins(who, pos, links, i0, i1, joins):
     """After a walk: whether each output position i and i + 1 (of [i0, i1)) show one sheet —
     both written by segments of one joined chain of samples whose samples between them all
     land within [i, i + 1]. Compressed surface passes (its samples are squeezed between the
@@ -140,7 +140,7 @@ def _line_joins(who, pos, links, i0, i1, joins):  # type: ignore[no-untyped-def]
         joins[i1 - 1] = 0
 
 
-def _walker(k: int):  # type: ignore[no-untyped-def]
+def _walker(k: int):  # noqa: C901 (a factory: mccabe counts the kernels it makes)
     """``walk_line`` for lines carrying k interpolated channels (then coverage); k = 0:
     any number, read from ``out``. With k a compile-time constant numba unrolls the
     per-texel channel loops into vector loads and stores."""
@@ -150,7 +150,7 @@ def _walker(k: int):  # type: ignore[no-untyped-def]
     # channel arithmetic below and the lone samples flagged once per line: 0.87-0.89x
     # the time of an object's three faces (paired runs in one process).
     @njit(inline="always", **_JIT)
-    def fill(pos, vals, out, a, b, inv, who):  # type: ignore[no-untyped-def]
+    def fill(pos, vals, out, a, b, inv, who):
         """Write positions ceil(min)..floor(max) of [pos[a], pos[b]], interpolating the k
         channels; inv = 1/(pos[b] - pos[a]) (0 where they coincide). ``who`` records the
         segment (its lower sample) that wrote each position."""
@@ -176,7 +176,7 @@ def _walker(k: int):  # type: ignore[no-untyped-def]
             who[ui] = min(a, b)
 
     @njit(inline="always", **_JIT)
-    def splat(pos, vals, out, a, who):  # type: ignore[no-untyped-def]
+    def splat(pos, vals, out, a, who):
         """Write sample a to its nearest position (a sample joined to neither neighbour);
         ``who`` there: LONE_WRITE (no segment)."""
         ua = np.uint64(a)
@@ -190,7 +190,7 @@ def _walker(k: int):  # type: ignore[no-untyped-def]
         out[i, kk] = 1.0
         who[i] = LONE_WRITE
 
-    def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, links, inv, who):  # type: ignore[no-untyped-def]
+    def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, links, inv, who):
         """One 1-D forward warp of n samples into ``out`` (L positions × (k+1): k channels,
         coverage).
 
@@ -264,7 +264,7 @@ _WALK3, _WALK4, _WALK5, _WALK7, _WALK8, _WALK_ANY = (_walker(k) for k in (3, 4, 
 
 
 @njit(inline="always", **_JIT)
-def _depth_ratio(d, k3, base, min_den, table, levels):  # type: ignore[no-untyped-def]
+def _depth_ratio(d, k3, base, min_den, table, levels):
     """r(d) = (d − base)/(1 + k3·(d − base)) — from the quantised-depth table when there is
     one (levels ≥ 0) — by which a sample at depth d moves (prewarp.Coefficients.ratio);
     NaN where there is no point: an empty texel, or a dropped sample."""
@@ -278,14 +278,14 @@ def _depth_ratio(d, k3, base, min_den, table, levels):  # type: ignore[no-untype
 
 
 @njit(inline="always", **_JIT)
-def _on_canvas(p, disp, r, origin, inv_pitch):  # type: ignore[no-untyped-def]
+def _on_canvas(p, disp, r, origin, inv_pitch):
     """Equations 1–2 in displacement form along one axis: where a sample at source
     position p, moved by disp·r(d), lands, in texels of the drawn canvas."""
     return (p + disp * r - origin) * inv_pitch
 
 
 @njit(inline="always", **_JIT)
-def _unrepresented(pos, links, vals, a, first, end, ry):  # type: ignore[no-untyped-def]
+def _unrepresented(pos, links, vals, a, first, end, ry):
     """Whether sample a is compressed so much that no integer position lies nearer to it
     than to a neighbour, so that pass 1 writes nothing of it (Catmull and Smith's
     bottleneck: it can be needed where pass 2 stretches the line out again) — and that
@@ -303,7 +303,7 @@ def _unrepresented(pos, links, vals, a, first, end, ry):  # type: ignore[no-unty
 
 
 @njit(**_JIT)
-def _overrun(samples, j, dch, lw, pos, ok, vals, split, links, first, end, cand, out):  # type: ignore[no-untyped-def]
+def _overrun(samples, j, dch, lw, pos, ok, vals, split, links, first, end, cand, out):
     """Samples of source line j that pass 1 loses though pass 2 could need them: those a
     later sample of the walk lands on or behind (the surface folds over along this axis),
     and those ``_unrepresented``. Only those whose surface faces the eye are kept — the
@@ -366,7 +366,7 @@ def _overrun(samples, j, dch, lw, pos, ok, vals, split, links, first, end, cand,
 
 
 @njit(**_JIT)
-def _rescue(lost, nlost, dch, shift, hc, wc, out, best, stamp, frame):  # type: ignore[no-untyped-def]
+def _rescue(lost, nlost, dch, shift, hc, wc, out, best, stamp, frame):
     """After pass 2: draw the samples pass 1 lost, each at its nearest canvas texel (wc
     lines of hc), where the two passes left the texel uncovered; the nearest (smallest d)
     wins among them.
@@ -414,7 +414,7 @@ FILLED = 0.75
 
 
 @njit(**_JIT)
-def _close_pinholes(lost, nlost, shift, hc, wc, out, dch, thr, stamp, frame):  # type: ignore[no-untyped-def]
+def _close_pinholes(lost, nlost, shift, hc, wc, out, dch, thr, stamp, frame):
     """After the rescue: fill the pinholes it left where it drew a region of lost samples
     one texel each. An uncovered texel next to a rescued one is filled with the mean of its
     two neighbours along a canvas axis when both are covered, joined (|Δd| ≤ thr) and one
@@ -467,7 +467,7 @@ def _close_pinholes(lost, nlost, shift, hc, wc, out, dch, thr, stamp, frame):  #
 
 
 @njit(inline="always", **_JIT)
-def link_coverage(along, across):  # type: ignore[no-untyped-def]
+def link_coverage(along, across):
     """A covered texel's coverage: ½ + (1 + along + 2·across)/8 — above ½ like any covered
     texel's (0 where there is none), with the two link bits in eighths, which f16, u16 and
     u8 offset maps all keep (reconstruct.glsl reads them back)."""
@@ -475,7 +475,7 @@ def link_coverage(along, across):  # type: ignore[no-untyped-def]
 
 
 @njit(**_JIT)
-def encode_links(hc, wc, out, came_from, runs_on):  # type: ignore[no-untyped-def]
+def encode_links(hc, wc, out, came_from, runs_on):
     """Write into each covered texel's coverage which of its neighbours it shows one sheet of
     surface with (``link_coverage``): along — the next texel of its pass-2 line, the
     texture's next column — where the walk's chain ran on (``_line_joins``); across — the
@@ -505,13 +505,13 @@ def encode_links(hc, wc, out, came_from, runs_on):  # type: ignore[no-untyped-de
 
 
 @functools.cache
-def _passes(c: int):  # type: ignore[no-untyped-def]
+def _passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kernels')
     """The two passes for samples of c channels, (pass_rows, pass_columns), each calling
     the walker for its channel count (c + 1 in pass 1: the target row rides along). The
     counts are closure constants: numba prunes the other branches and caches the result."""
     k1, k2 = c + 1, c
 
-    def pass_rows(samples, dch, lw, thr, split, spans, inter, nt, lost, nlost, cross):  # type: ignore[no-untyped-def]
+    def pass_rows(samples, dch, lw, thr, split, spans, inter, nt, lost, nlost, cross):
         """Pass 1: each padded source row j → line j of the intermediate image, stored
         line-major: inter[x, j] = (attributes…, target canvas row, coverage), so that
         pass 2 reads each canvas column contiguously. (Writes of neighbouring rows share
@@ -604,7 +604,7 @@ def _passes(c: int):  # type: ignore[no-untyped-def]
                         samples, j, dch, lw, pos, ok, vals, split, links, lo, hi, cand, lost[j]
                     )
 
-    def pass_columns(inter, dch, thr, split, reverse, hc, shift, layout, nt, came_from, runs_on):  # type: ignore[no-untyped-def]
+    def pass_columns(inter, dch, thr, split, reverse, hc, shift, layout, nt, came_from, runs_on):
         """Pass 2: each line x of the intermediate image → line x of the canvas, written as
         it comes (line-major) into texture-ready planes (``layout``: texel i of line x is
         canvas texel x*hc + i). The offset map, one plane of (attributes, coverage), is

@@ -171,7 +171,7 @@ def two_pass_reference(
     return _second_pass(first, pos, dch, c, fw.split_y, reverse, thr, cv.height)
 
 
-def _second_pass(first, pos, dch, c, split, reverse, thr, length):  # type: ignore[no-untyped-def]
+def _second_pass(first, pos, dch, c, split, reverse, thr, length):
     """Pass 2 over pass 1's result, and the links written into the coverage
     (``kernels.encode_links``): (Hc, Wc, C+1)."""
     inter, who1, joined1 = first

@@ -69,7 +69,7 @@ def _shaded(v: np.ndarray, faces: np.ndarray, colors: np.ndarray, name: str) -> 
     )
 
 
-def heightfield_mesh(relief) -> Mesh:  # type: ignore[no-untyped-def]
+def heightfield_mesh(relief) -> Mesh:
     """docs/design.md's surface as triangles: a vertex at every texel centre and on the quad's
     edge (the half-texel border, depth clamped), textured with the relief's colour. Vertex
     normals are the relief's own normal map (the file's, or derived from depth), so the

@@ -22,7 +22,7 @@ def viewer_side_normal(
     return -n if float(np.dot(n, depth_axis)) > 0.0 else n
 
 
-def tangent_frame(relief) -> np.ndarray:  # type: ignore[no-untyped-def]
+def tangent_frame(relief) -> np.ndarray:
     """3×3 world matrix whose columns are T, B, N (tangent space → world)."""
     u, v, d = relief.u_axis, relief.v_axis, relief.depth_axis
     return np.stack(
@@ -51,7 +51,7 @@ def _one_sided_slope(depth: np.ndarray, valid: np.ndarray, axis: int) -> np.ndar
     )
 
 
-def world_normals_from_depth(relief) -> np.ndarray:  # type: ignore[no-untyped-def]
+def world_normals_from_depth(relief) -> np.ndarray:
     """H×W×3 unit world normals of docs/design.md's surface, by differences of the depth.
 
     P(i, j) = origin + (i+½)/W·u + (1−(j+½)/H)·v + d·depth_axis, so
@@ -71,14 +71,14 @@ def world_normals_from_depth(relief) -> np.ndarray:  # type: ignore[no-untyped-d
     return n / np.linalg.norm(n, axis=2, keepdims=True)
 
 
-def encode(relief, world: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped-def]
+def encode(relief, world: np.ndarray) -> np.ndarray:
     """World normals → the stored tangent-space map (0.5*n + 0.5), float32."""
     t = np.linalg.solve(tangent_frame(relief), world.reshape(-1, 3).T).T
     t /= np.linalg.norm(t, axis=1, keepdims=True)
     return (0.5 * t + 0.5).reshape(world.shape).astype(np.float32)
 
 
-def decode(relief, stored: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped-def]
+def decode(relief, stored: np.ndarray) -> np.ndarray:
     """The stored tangent-space map → unit world normals (float64)."""
     t = 2.0 * stored.astype(np.float64) - 1.0
     world = t.reshape(-1, 3) @ tangent_frame(relief).T
@@ -86,7 +86,7 @@ def decode(relief, stored: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped
     return world.reshape(stored.shape)
 
 
-def normal_map(relief) -> np.ndarray:  # type: ignore[no-untyped-def]
+def normal_map(relief) -> np.ndarray:
     """The relief's stored normal map, or one derived from its depth when it has none.
 
     A derived map is quantised to 8 bits, as a normal-map image is (the paper's RGB): every

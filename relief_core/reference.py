@@ -24,7 +24,8 @@ from relief_core.scene import Relief
 def bilinear_depth(
     depth: np.ndarray, s: np.ndarray, t: np.ndarray, mask: np.ndarray | None = None
 ) -> np.ndarray:
-    """docs/design.md's surface depth at (s, t): bilinear between texel centres, clamped at the edges.
+    """The surface depth at (s, t) (docs/design.md): bilinear between texel centres,
+    clamped at the edges.
 
     With a mask (an object face), only texels holding surface take part (weights
     renormalised), and where the nearest texel holds none the result is NaN: no surface."""
@@ -42,7 +43,7 @@ def bilinear_depth(
     return np.where(near & (wsum > 0), acc / np.maximum(wsum, 1e-30), np.nan)
 
 
-def _bilinear_taps(shape: tuple[int, ...], s: np.ndarray, t: np.ndarray):  # type: ignore[no-untyped-def]
+def _bilinear_taps(shape: tuple[int, ...], s: np.ndarray, t: np.ndarray):
     """Texel-unit position (x, y) of (s, t), clamped to the texel centres, and the four
     (row, column, weight) taps of the bilinear interpolation there."""
     h, w = shape[:2]

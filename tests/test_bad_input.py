@@ -4,10 +4,13 @@ output that existed before left byte for byte as it was. Mixed formats must work
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import cam
 from test_cli import RELIEF
 
 from relief_core.imageio import write_image
@@ -23,107 +26,97 @@ def _files(tmp: Path) -> None:
     write_image(tmp / "d.png", np.full((8, 8), 0.3))
 
 
-def _case(tmp: Path, name: str) -> tuple[list[str], str]:
-    """(argv with OUT for the output, a word the error line must hold)."""
-    _files(tmp)
-    scene = tmp / "s.toml"
-    body = GOOD_RELIEF.format(extra="")
-    if name == "empty colour image":
-        (tmp / "c.png").write_bytes(b"")
-    elif name == "normal map with two channels":
-        write_image(tmp / "n.png", np.full((8, 8, 2), 0.5))
-        body = GOOD_RELIEF.format(extra='normal = "n.png"')
-    elif name == "normal map of another size":
-        write_image(tmp / "n.png", np.full((4, 8, 3), 0.5))
-        body = GOOD_RELIEF.format(extra='normal = "n.png"')
-    elif name == "negative float depth":
-        write_image(tmp / "d.exr", np.full((8, 8), -0.1), dtype="float")
-        body = body.replace('"d.png"', '"d.exr"')
-    elif name == "missing mesh":
-        body += '\n[[mesh]]\nfile = "floor.obj"\n'
-    elif name == "corrupt mesh":
-        (tmp / "floor.obj").write_text("v 1 2\nf 1 2 9\n")
-        body += '\n[[mesh]]\nfile = "floor.obj"\n'
-    elif name == "fov of the wrong type":
-        body = '[camera]\neye = [0, -3, 2]\ntarget = [0, 0, 0]\nfov = "wide"\n' + body
-    elif name == "duplicate key":
-        body = body.replace(
-            "u_axis = [2.0, 0.0, 0.0]", "u_axis = [2.0, 0.0, 0.0]\nu_axis = [1, 0, 0]"
-        )
-    elif name == "unknown table key":
-        body = body.replace("u_axis", "uaxis")
-    elif name == "zero-size option":
-        scene.write_text(body)
-        return ["render", str(scene), "--out", "OUT", "--size", "0x10"], "--size"
-    elif name == "fov option":
-        scene.write_text(body)
-        return ["render", str(scene), "--out", "OUT", "--fov", "0"], "--fov"
-    elif name == "unwritable format":
-        scene.write_text(body)
-        return ["render", str(scene), "--out", str(tmp / "x.nosuchformat")], "nosuchformat"
-    elif name == "depth-out not exr":
-        scene.write_text(body)
-        return ["render", str(scene), "--out", "OUT", "--depth-out", str(tmp / "d.png")], ".exr"
-    elif name == "absurd coordinate":
-        body = body.replace("origin = [-1.0, -1.0, 0.0]", "origin = [1e300, -1.0, 0.0]")
-    elif name == "absurd eye option":
-        scene.write_text(body)
-        return ["render", str(scene), "--out", "OUT", "--eye", "1e300,0,1"], "--eye"
-    elif name == "steps option":
-        scene.write_text(body)
-        return ["render", str(scene), "--out", "OUT", "--steps", "0"], "--steps"
-    scene.write_text(body)
-    return ["render", str(scene), "--out", "OUT"], {
-        "empty colour image": "c.png",
-        "normal map with two channels": "n.png",
-        "normal map of another size": "n.png",
-        "negative float depth": "d.exr",
-        "missing mesh": "floor.obj",
-        "corrupt mesh": "floor.obj",
-        "fov of the wrong type": "camera.fov",
-        "duplicate key": "line",
-        "unknown table key": "u_axis",
-        "absurd coordinate": "relief[0].origin",
-    }[name]
+def _normal(channels: int, h: int = 8) -> Callable[[Path], None]:
+    return lambda tmp: write_image(tmp / "n.png", np.full((h, 8, channels), 0.5))
 
 
-CASES = [
-    "empty colour image",
-    "normal map with two channels",
-    "normal map of another size",
-    "negative float depth",
-    "missing mesh",
-    "corrupt mesh",
-    "fov of the wrong type",
-    "duplicate key",
-    "unknown table key",
-    "zero-size option",
-    "fov option",
-    "unwritable format",
-    "depth-out not exr",
-    "steps option",
-    "absurd coordinate",
-    "absurd eye option",
-]
+def _negative_depth(tmp: Path) -> None:
+    write_image(tmp / "d.exr", np.full((8, 8), -0.1), dtype="float")
+
+
+def _empty_colour(tmp: Path) -> None:
+    (tmp / "c.png").write_bytes(b"")
+
+
+def _corrupt_mesh(tmp: Path) -> None:
+    (tmp / "floor.obj").write_text("v 1 2\nf 1 2 9\n")
+
+
+def _replace(old: str, new: str) -> Callable[[str], str]:
+    return lambda body: body.replace(old, new)
+
+
+def _no_change(body: str) -> str:
+    return body
+
+
+def _no_files(tmp: Path) -> None:
+    pass
+
+
+@dataclass(frozen=True)
+class Bad:
+    """One bad input: what it breaks, and a word its one error line must hold."""
+
+    word: str
+    files: Callable[[Path], None] = _no_files  # beside the good colour and depth images
+    scene: Callable[[str], str] = _no_change  # the good scene text → this case's
+    options: tuple[str, ...] = ()  # after `render SCENE --out OUT`; TMP/ is the test's folder
+
+
+WITH_NORMAL = GOOD_RELIEF.format(extra='normal = "n.png"')
+MESH = '\n[[mesh]]\nfile = "floor.obj"\n'
+CASES = {
+    "empty colour image": Bad("c.png", files=_empty_colour),
+    "normal map with two channels": Bad("n.png", _normal(2), lambda _: WITH_NORMAL),
+    "normal map of another size": Bad("n.png", _normal(3, h=4), lambda _: WITH_NORMAL),
+    "negative float depth": Bad("d.exr", _negative_depth, _replace('"d.png"', '"d.exr"')),
+    "missing mesh": Bad("floor.obj", scene=lambda body: body + MESH),
+    "corrupt mesh": Bad("floor.obj", _corrupt_mesh, lambda body: body + MESH),
+    "fov of the wrong type": Bad(
+        "camera.fov",
+        scene=lambda body: '[camera]\neye = [0, -3, 2]\ntarget = [0, 0, 0]\nfov = "wide"\n' + body,
+    ),
+    "duplicate key": Bad(
+        "line",
+        scene=_replace("u_axis = [2.0, 0.0, 0.0]", "u_axis = [2.0, 0.0, 0.0]\nu_axis = [1, 0, 0]"),
+    ),
+    "unknown table key": Bad("u_axis", scene=_replace("u_axis", "uaxis")),
+    "absurd coordinate": Bad(
+        "relief[0].origin",
+        scene=_replace("origin = [-1.0, -1.0, 0.0]", "origin = [1e300, -1.0, 0.0]"),
+    ),
+    "zero-size option": Bad("--size", options=("--size", "0x10")),
+    "fov option": Bad("--fov", options=("--fov", "0")),
+    "unwritable format": Bad("nosuchformat", options=("--out", "TMP/x.nosuchformat")),
+    "depth-out not exr": Bad(".exr", options=("--depth-out", "TMP/d.png")),
+    "steps option": Bad("--steps", options=("--steps", "0")),
+    "absurd eye option": Bad("--eye", options=("--eye", "1e300,0,1")),
+}
 
 
 @pytest.mark.parametrize("name", CASES)
-def test_bad_input_keeps_the_existing_output(tmp_path: Path, capsys, name: str) -> None:  # type: ignore[no-untyped-def]
-    argv, word = _case(tmp_path, name)
+def test_bad_input_keeps_the_existing_output(tmp_path: Path, capsys, name: str) -> None:
+    case = CASES[name]
+    _files(tmp_path)
+    case.files(tmp_path)
+    scene = tmp_path / "s.toml"
+    scene.write_text(case.scene(GOOD_RELIEF.format(extra="")))
     out = tmp_path / "out.png"
     write_image(out, np.full((4, 4, 3), 0.25))
     before = out.read_bytes()
-    rc = main([str(out) if a == "OUT" else a for a in argv])
+    options = [a.replace("TMP/", f"{tmp_path}/") for a in case.options]
+    rc = main(["render", str(scene), "--out", str(out), *options])
     err = capsys.readouterr().err
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert rc == 2, (name, err)
     assert len(lines) == 1 and "Traceback" not in err, (name, err)
-    assert word in lines[0], (name, lines[0])
+    assert case.word in lines[0], (name, lines[0])
     assert out.read_bytes() == before  # neither truncated nor replaced
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp files
 
 
-def test_mixed_8_16_bit_and_float_inputs_work(gl_ctx, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+def test_mixed_8_16_bit_and_float_inputs_work(gl_ctx, tmp_path: Path) -> None:
     """16-bit colour, float depth, 8-bit normals in one relief, an 8-bit relief beside it:
     they load to the same numbers and render."""
     ramp = np.linspace(0.0, 1.0, 8 * 8).reshape(8, 8)
@@ -142,7 +135,6 @@ def test_mixed_8_16_bit_and_float_inputs_work(gl_ctx, tmp_path: Path) -> None:  
     assert np.abs(r16.depth - r8.depth).max() < 1e-4
     assert np.abs(r16.color - r8.color).max() <= 0.5 / 255 + 1e-6
     assert r16.color_bits == 16 and r8.color_bits == 8 and r16.normal_bits == 8
-    from test_render import cam
 
     r = Renderer(gl_ctx)
     r.set_scene(scene)
@@ -161,7 +153,7 @@ def test_mixed_8_16_bit_and_float_inputs_work(gl_ctx, tmp_path: Path) -> None:  
     r.release()
 
 
-def _light():  # type: ignore[no-untyped-def]
+def _light():
     from relief_core.scene import Light
 
     return Light(direction=np.array([0.0, 0.0, 1.0]))

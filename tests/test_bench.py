@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 import numpy as np
-from test_cli import relief
+from helpers import relief
 
 from relief_core.tools.sweep import Config, SweepPlan, run_sweep
 

@@ -2,30 +2,15 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import OpenImageIO as oiio
 import pytest
+from helpers import relief
 
 from relief_core.imageio import read_image, write_image
 from relief_core.tools.paths import DEFAULT_SCENE
-
-ENV = {**os.environ, "GALLIUM_DRIVER": "llvmpipe"}
-
-
-def relief(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "viewer.cli", *args],
-        capture_output=True,
-        text=True,
-        env=ENV,
-        cwd=cwd,
-        timeout=300,
-    )
 
 
 def test_render_default_scene_with_depth(tmp_path: Path) -> None:
@@ -113,7 +98,7 @@ def _good(
     depth: np.ndarray | None = None,
     daxis: str = "[0.0, 0.0, -0.2]",
     extra: str = "",
-    color_shape=(8, 8, 3),  # type: ignore[no-untyped-def]
+    color_shape=(8, 8, 3),
     prefix: str = "",
 ) -> Path:
     imgs = {"c.png": np.full(color_shape, 0.5)}

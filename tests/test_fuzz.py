@@ -8,7 +8,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from conftest import IN_CI
+from helpers import IN_CI
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -24,7 +24,7 @@ from relief_core.scene_file import check_camera, load_scene
 EXAMPLES = 500 if IN_CI else 150
 
 
-def rarely(common, rare):  # type: ignore[no-untyped-def]
+def rarely(common, rare):
     """Mostly ``common``, one time in eight ``rare``: most examples reach the renderer."""
     return st.integers(0, 7).flatmap(lambda k: rare if k == 0 else common)
 
@@ -38,7 +38,7 @@ odd_value = st.one_of(
 )
 
 
-def axis(base: list[float]):  # type: ignore[no-untyped-def]
+def axis(base: list[float]):
     """A relief axis: a turned and stretched ``base`` (random, but rarely degenerate), or
     rarely any vector at all — zero, coplanar, huge."""
     turned = st.tuples(
@@ -60,7 +60,7 @@ def toml_value(v: object) -> str:
 
 
 @st.composite
-def scenes(draw):  # type: ignore[no-untyped-def]
+def scenes(draw):
     """(scene text, images to write): mostly well-formed, with random damage."""
     images: dict[str, np.ndarray] = {}
     lines: list[str] = []
@@ -108,7 +108,7 @@ def scenes(draw):  # type: ignore[no-untyped-def]
 _STATE: dict[str, object] = {}
 
 
-def _renderer():  # type: ignore[no-untyped-def]
+def _renderer():
     if "renderer" not in _STATE:
         ctx = _create()
         _STATE["ctx"], _STATE["renderer"] = ctx, Renderer(ctx)
@@ -130,7 +130,7 @@ def _renderer():  # type: ignore[no-untyped-def]
     method=st.sampled_from(METHODS),
     mode=st.sampled_from(MODES),
 )
-def test_fuzzed_scenes_and_cameras(scene, eye, target, up, fov, method, mode) -> None:  # type: ignore[no-untyped-def]
+def test_fuzzed_scenes_and_cameras(scene, eye, target, up, fov, method, mode) -> None:
     text, images = scene
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)

@@ -6,10 +6,15 @@ import math
 
 import numpy as np
 import pytest
-from conftest import bumpy_depth, make_relief
-from test_hard_cases import LIGHT, render_checked
-from test_kernels import _hemisphere_face
-from test_render import cam, psnr
+from helpers import (
+    LIGHT,
+    bumpy_depth,
+    cam,
+    hemisphere_face,
+    make_relief,
+    psnr,
+    render_checked,
+)
 
 from relief_core.kernels import COVERAGE, Prewarper, offset_samples
 from relief_core.prewarp import face_warp
@@ -18,7 +23,7 @@ from relief_core.render.gpu_prewarp import GpuPrewarp
 from relief_core.render.textures import StreamTexture
 
 
-def _gpu_map(ctx, relief, fw, thr, order, rescue=False):  # type: ignore[no-untyped-def]
+def _gpu_map(ctx, relief, fw, thr, order, rescue=False):
     samples = offset_samples(relief.depth, relief.mask)
     buf = ctx.buffer(samples.tobytes())
     target = StreamTexture(ctx, 4)
@@ -33,7 +38,7 @@ def _gpu_map(ctx, relief, fw, thr, order, rescue=False):  # type: ignore[no-unty
     return out, transposed
 
 
-def _hard_views():  # type: ignore[no-untyped-def]
+def _hard_views():
     """(name, relief, eye, threshold): the hard cases' views that the renderer draws."""
     bumpy = make_relief(bumpy_depth(40, 36), d=(0.0, 0.0, -0.3))
     w, h = bumpy.size
@@ -79,7 +84,7 @@ def _hard_views():  # type: ignore[no-untyped-def]
 
 @pytest.mark.parametrize("order", ["rows", "columns"])
 @pytest.mark.parametrize("view", _hard_views(), ids=lambda v: v[0])
-def test_gpu_offset_map_is_the_cpu_one(gl_ctx, view, order) -> None:  # type: ignore[no-untyped-def]
+def test_gpu_offset_map_is_the_cpu_one(gl_ctx, view, order) -> None:
     _, relief, eye, thr = view
     fw = face_warp(relief, eye)
     assert fw is not None
@@ -103,7 +108,7 @@ def test_gpu_offset_map_is_the_cpu_one(gl_ctx, view, order) -> None:  # type: ig
 
 
 @pytest.mark.parametrize("refine", [0, 4])
-def test_offset_gpu_renders_what_offset_renders(gl_ctx, refine: int) -> None:  # type: ignore[no-untyped-def]
+def test_offset_gpu_renders_what_offset_renders(gl_ctx, refine: int) -> None:
     """The same picture from the GPU's offset map as from the CPU's. Refined, each pixel's
     search starts from its map's guess, which differs by a thousandth of a texel: the
     settled hits agree to the settling's own precision (measured: at most 0.25 % of the
@@ -125,7 +130,7 @@ def test_offset_gpu_renders_what_offset_renders(gl_ctx, refine: int) -> None:  #
             assert np.median(diff) < 1e-5 and diff.max() < 0.005 * 0.3, diff.max()
 
 
-def test_without_compute_shaders_it_falls_back_with_one_line(gl_ctx, monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_without_compute_shaders_it_falls_back_with_one_line(gl_ctx, monkeypatch, capsys) -> None:
     import relief_core.render.methods.offset_gpu as offset_gpu
 
     monkeypatch.setattr(offset_gpu, "compute_supported", lambda ctx: False)
@@ -140,12 +145,12 @@ def test_without_compute_shaders_it_falls_back_with_one_line(gl_ctx, monkeypatch
 
 @pytest.mark.parametrize("order", ["rows", "columns"])
 @pytest.mark.parametrize("eye", [(1.3, 1.3, 1.3), (0.0, -1.6, 1.6), (1.2, 0.3, 0.9)])
-def test_gpu_rescue_is_the_cpu_one(gl_ctx, eye, order) -> None:  # type: ignore[no-untyped-def]
+def test_gpu_rescue_is_the_cpu_one(gl_ctx, eye, order) -> None:
     """An object-like face (a ball's, joined by slope) seen obliquely, where pass 1 loses
     samples: the GPU lists and draws back the same ones as the CPU — the same texels
     covered, and each holding the same sample (d exact; u, v within 1e-3 texel) but for
     ties between lost samples of equal depth, which either device may break its own way."""
-    relief = _hemisphere_face()
+    relief = hemisphere_face()
     fw = face_warp(relief, np.array(eye, float))
     assert fw is not None
     thr = relief.join_threshold

@@ -11,41 +11,18 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import bumpy_depth, make_relief
-from test_render import BLACK, cam, interior
+from helpers import bumpy_depth, cam, interior, make_relief, render_checked
 
 from relief_core.camera import Camera
 from relief_core.kernels import COVERAGE, Prewarper, offset_samples
 from relief_core.prewarp import face_warp
 from relief_core.reference import raycast
-from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
-from relief_core.scene import Light, Relief, Scene
+from relief_core.scene import Relief
 
 METHODS = ["offset", "software", "relief-mapping", "pom"]
-LIGHT = Light(direction=np.array([0.3, -0.4, 0.87]) / np.linalg.norm([0.3, -0.4, 0.87]))
 
 
-def render_checked(ctx, reliefs: list[Relief], camera: Camera, **settings):  # type: ignore[no-untyped-def]
-    """Render, and check what every hard case must hold: no NaN or inf in any pre-warped
-    map, depth +inf or finite and in front of the eye."""
-    r = Renderer(ctx)
-    r.set_scene(Scene(reliefs=reliefs))
-    target = OffscreenTarget(ctx, camera.width, camera.height)
-    try:
-        frame = render_frame(r, target, camera, LIGHT, RenderSettings(**settings), BLACK)
-        for _, _, warped in r.last_warps:
-            for plane in warped.planes:
-                assert np.isfinite(plane).all(), "a pre-warped map holds NaN or inf"
-        d = frame.eye_depth
-        assert not np.isnan(d).any()
-        assert (d[np.isfinite(d)] > 0).all()
-        return frame
-    finally:
-        target.release()
-        r.release()
-
-
-def agrees_with_raycast(frame, relief: Relief, camera: Camera, coverage: float, depth: float):  # type: ignore[no-untyped-def]
+def agrees_with_raycast(frame, relief: Relief, camera: Camera, coverage: float, depth: float):
     truth = raycast(relief, camera)
     got, want = np.isfinite(frame.eye_depth), np.isfinite(truth.eye_depth)
     away = interior(got, 2) | interior(~got, 2)
@@ -72,7 +49,7 @@ def _eye_over_texel(relief: Relief, x: float, y: float, height: float) -> np.nda
 
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("where", ["on the plane", "1e-9 above, beside", "behind"])
-def test_eye_on_near_or_behind_the_capture_plane(gl_ctx, method, where) -> None:  # type: ignore[no-untyped-def]
+def test_eye_on_near_or_behind_the_capture_plane(gl_ctx, method, where) -> None:
     relief = make_relief(bumpy_depth(24, 24))
     eye = {"on the plane": (3.0, 0.2, 0.0), "1e-9 above, beside": (3.0, 0.2, 1e-9)}.get(
         where, (0.3, 0.2, -1.5)
@@ -86,7 +63,7 @@ def test_eye_on_near_or_behind_the_capture_plane(gl_ctx, method, where) -> None:
 
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("angle", [89.0, 89.9])
-def test_grazing_views(gl_ctx, method, angle) -> None:  # type: ignore[no-untyped-def]
+def test_grazing_views(gl_ctx, method, angle) -> None:
     """Seen 1° and 0.1° off the plane the quad is a sliver a few pixels high, and along a
     view ray one pixel spans ~60× (~600×) its width in depth: the bounds are loose there
     and tight on what must hold — no NaN, and the sliver where the truth has it."""
@@ -112,7 +89,7 @@ def test_grazing_views(gl_ctx, method, angle) -> None:  # type: ignore[no-untype
         ("corner texel", 0.0, 31.0),
     ],
 )
-def test_epipole_on_texel_centres_rows_columns_and_corners(gl_ctx, method, where) -> None:  # type: ignore[no-untyped-def]
+def test_epipole_on_texel_centres_rows_columns_and_corners(gl_ctx, method, where) -> None:
     relief = make_relief(bumpy_depth(32, 32), d=(0.0, 0.0, -0.3))
     _, x, y = where
     eye = _eye_over_texel(relief, x, y, 1.4)
@@ -145,7 +122,7 @@ def test_denominator_approaching_zero_from_above_and_below() -> None:
 
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("scale", [0.0, 1e6])
-def test_depth_scale_zero_and_huge(gl_ctx, method, scale) -> None:  # type: ignore[no-untyped-def]
+def test_depth_scale_zero_and_huge(gl_ctx, method, scale) -> None:
     relief = make_relief(bumpy_depth(24, 24))
     camera = cam((0.4, -2.2, 1.6), w=96, h=72)
     frame = render_checked(gl_ctx, [relief], camera, method=method, depth_scale=scale)
@@ -157,7 +134,7 @@ def test_depth_scale_zero_and_huge(gl_ctx, method, scale) -> None:  # type: igno
 
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("shape", [(1, 1), (1, 9), (9, 1)])
-def test_one_texel_and_one_line_textures(gl_ctx, method, shape) -> None:  # type: ignore[no-untyped-def]
+def test_one_texel_and_one_line_textures(gl_ctx, method, shape) -> None:
     relief = make_relief(np.full(shape, 0.4))
     camera = cam((0.3, -1.8, 1.7), w=96, h=72)
     frame = render_checked(gl_ctx, [relief], camera, method=method)
@@ -166,7 +143,7 @@ def test_one_texel_and_one_line_textures(gl_ctx, method, shape) -> None:  # type
 
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("kind", ["constant", "single spike"])
-def test_constant_and_single_spike_depth(gl_ctx, method, kind) -> None:  # type: ignore[no-untyped-def]
+def test_constant_and_single_spike_depth(gl_ctx, method, kind) -> None:
     # (The floor at 0.9, not 1: the ray caster clips rays to the slab, so a surface lying on
     # its bottom face would be a tie it cannot see.)
     depth = np.full((33, 33), 0.5 if kind == "constant" else 0.9)
@@ -179,7 +156,7 @@ def test_constant_and_single_spike_depth(gl_ctx, method, kind) -> None:  # type:
 
 
 @pytest.mark.parametrize("method", METHODS)
-def test_a_scene_a_million_units_from_the_origin(gl_ctx, method) -> None:  # type: ignore[no-untyped-def]
+def test_a_scene_a_million_units_from_the_origin(gl_ctx, method) -> None:
     """Float32 on the GPU, float64 where it matters (every face relative to its origin, the
     eye relative to itself): the depth error against the float64 ray caster stays that of a
     scene at the origin."""

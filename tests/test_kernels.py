@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import bumpy_depth, dilate, make_relief
+from helpers import bumpy_depth, dilate, hemisphere_face, make_relief
 
 from relief_core.kernels import COVERAGE, Prewarper, edge_padded, offset_samples
 from relief_core.kernels_ref import two_pass_reference
@@ -14,7 +14,7 @@ from relief_core.reference import bilinear_depth, canvas_position, zbuffer_splat
 OFFSET = [[0, 1, 2, COVERAGE]]
 
 
-def warp(relief, eye, thr=np.inf, tables=False, cull=True, order="auto"):  # type: ignore[no-untyped-def]
+def warp(relief, eye, thr=np.inf, tables=False, cull=True, order="auto"):
     """The two passes alone (no rescue of what pass 1 loses: tested on its own below)."""
     fw = face_warp(relief, np.asarray(eye, float), cull=cull)
     assert fw is not None
@@ -30,7 +30,7 @@ EYES = [(0.4, -2.5, 1.5), (0.1, 0.2, 0.8), (3.0, -0.2, 0.3), (-0.3, 0.25, 0.05),
 @pytest.mark.parametrize("thr", [np.inf, 0.05])
 @pytest.mark.parametrize("tables", [False, True])
 @pytest.mark.parametrize("order", ["rows", "columns"])
-def test_numba_matches_numpy_reference(eye, thr, tables, order) -> None:  # type: ignore[no-untyped-def]
+def test_numba_matches_numpy_reference(eye, thr, tables, order) -> None:
     relief = make_relief(bumpy_depth(37, 29, spikes=True))
     fw, out = warp(relief, eye, thr, tables, order=order)
     ref = two_pass_reference(
@@ -70,14 +70,14 @@ def test_software_layout_matches_reference() -> None:
 OCCLUDING_VIEWS = [(2.5, 0.5, 0.5), (0.3, -2.5, 0.6), (1.8, 0.4, 0.9), (-1.6, 1.4, 0.6)]
 
 
-def _agreement(out, covered, src, n):  # type: ignore[no-untyped-def]
+def _agreement(out, covered, src, n):
     both = covered & (out[:, :, 3] > 0.5)
     got = np.stack([out[:, :, 0] * n - 0.5, out[:, :, 1] * n - 0.5], axis=-1)
     return float(np.mean(np.max(np.abs(got - src), axis=-1)[both] <= 1.0))
 
 
 @pytest.mark.parametrize("eye", OCCLUDING_VIEWS)
-def test_two_pass_agrees_with_zbuffer_splat(eye) -> None:  # type: ignore[no-untyped-def]
+def test_two_pass_agrees_with_zbuffer_splat(eye) -> None:
     """≥ 99 % of pixels covered by both agree on the source texel within one texel, in views
     where the bumps hide each other (checked: a farthest-wins splat differs on ≥ 2 %).
 
@@ -125,7 +125,7 @@ def _sane(out: np.ndarray) -> None:
     )
 
 
-def _area_ok(out, w, h, fw, d0):  # type: ignore[no-untyped-def]
+def _area_ok(out, w, h, fw, d0):
     """At constant depth the covered region is the quad scaled by 1/(1 + k3 d0); count it in
     canvas texels (pitch² source texels each), allowing a texel's width around the edge."""
     r = 1.0 / (1.0 + fw.k3 * d0)
@@ -135,7 +135,7 @@ def _area_ok(out, w, h, fw, d0):  # type: ignore[no-untyped-def]
 
 @pytest.mark.parametrize("height", [1e-9, 1e-6, 1e-3, 0.02, 0.3])
 @pytest.mark.parametrize("beside", [True, False])
-def test_eye_almost_on_the_capture_plane(height, beside) -> None:  # type: ignore[no-untyped-def]
+def test_eye_almost_on_the_capture_plane(height, beside) -> None:
     """Near the plane every sample collapses toward the epipole (by 1/(1 + k3 d), k3 up to
     1e8): the covered area follows the analytic one down to nothing, and nothing is NaN."""
     relief = make_relief(np.full((40, 40), 0.5))
@@ -185,7 +185,7 @@ def test_grazing_view_89_degrees() -> None:
 
 
 @pytest.mark.parametrize("shape", [(1, 1), (1, 17), (23, 1), (5, 64), (64, 7)])
-def test_tiny_and_non_square_textures(shape) -> None:  # type: ignore[no-untyped-def]
+def test_tiny_and_non_square_textures(shape) -> None:
     h, w = shape
     relief = make_relief(np.full((h, w), 0.4))
     for eye in EYES:
@@ -225,27 +225,15 @@ def test_reference_splat_respects_coverage() -> None:
     assert _agreement(out, covered, src, 40) >= 0.99
 
 
-def _hemisphere_face(n: int = 128):  # type: ignore[no-untyped-def]
-    """An object face seeing a ball of diameter 1 from above: a disc of depth, empty
-    outside, joined like an object's faces (slope 3)."""
-    yy, xx = (np.mgrid[0:n, 0:n] + 0.5) / n - 0.5
-    r2 = xx**2 + yy**2
-    mask = r2 < 0.25
-    depth = np.where(mask, 0.5 - np.sqrt(np.maximum(0.25 - r2, 0.0)), 0.0)
-    rel = make_relief(depth, origin=(-0.5, -0.5, 0.5), u=(1, 0, 0), v=(0, 1, 0), d=(0, 0, -1))
-    rel.mask, rel.join_threshold = mask, 3.0 / n
-    return rel
-
-
 @pytest.mark.parametrize("eye", [(1.3, 1.3, 1.3), (0.0, -1.6, 1.6), (1.2, 0.3, 0.9)])
-def test_the_rescue_draws_what_pass_1_lost(eye) -> None:  # type: ignore[no-untyped-def]
+def test_the_rescue_draws_what_pass_1_lost(eye) -> None:
     """Oblique views of a ball's face, where the ball's side folds over and squeezes in
     pass 1: against a z-buffered splat of the same face (which needs no order), the two
     passes miss over 5 % of what it covers; the rescue draws a fifth of that back or more,
     nothing where the surface is not (within a texel), and only surface the eye sees: each
     rescued texel's point projects into its texel and lies at the truth's depth (a sample
     from the far side of the fold would be ≥ 0.1 off)."""
-    rel = _hemisphere_face()
+    rel = hemisphere_face()
     n = rel.size[0]
     fw = face_warp(rel, np.array(eye, float))
     assert fw is not None
@@ -275,7 +263,6 @@ _WARP_IN_A_FRESH_PROCESS = """
 import sys
 import numpy as np
 sys.path.insert(0, "tests")
-from conftest import bumpy_depth, make_relief
 from relief_core.kernels import COVERAGE, Prewarper, edge_padded
 from relief_core.kernels_ref import two_pass_reference
 from relief_core.prewarp import face_warp
@@ -291,7 +278,7 @@ print(float(np.abs(out.plane(0) - ref).max()))
 """
 
 
-def test_cached_kernels_for_other_channel_counts_are_not_mixed_up(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_cached_kernels_for_other_channel_counts_are_not_mixed_up(tmp_path) -> None:
     """Kernels compiled in one process and loaded from numba's disk cache by another must
     be the ones for that channel count: a process warps 4 channels, a second — sharing the
     cache directory — 7, each checked against the numpy reference."""

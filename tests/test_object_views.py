@@ -12,8 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from conftest import dilate
-from test_cli import relief
+from helpers import dilate, relief
 
 from relief_core.bake import bake
 from relief_core.camera import make_camera
@@ -30,7 +29,7 @@ FIGURE, BLOB = ASSETS / "figure" / "object.toml", ASSETS / "blob" / "object.toml
 
 
 @pytest.fixture(scope="module")
-def baked(tmp_path_factory):  # type: ignore[no-untyped-def]
+def baked(tmp_path_factory):
     """Made shapes baked once: name → object.toml, by layer count."""
     root = tmp_path_factory.mktemp("shapes")
     out = {}
@@ -44,7 +43,7 @@ def baked(tmp_path_factory):  # type: ignore[no-untyped-def]
     return out
 
 
-def _frames(ctx, scene, camera, settings):  # type: ignore[no-untyped-def]
+def _frames(ctx, scene, camera, settings):
     r = Renderer(ctx)
     r.set_scene(scene)
     t = OffscreenTarget(ctx, camera.width, camera.height)
@@ -85,12 +84,12 @@ def test_a_ledge_seen_at_eye_level_shows_its_top(gl_ctx, baked, elevation: float
         assert np.mean(drawn[inner]) >= 0.99, (azimuth, np.mean(drawn[inner]))
 
 
-def _sphere(ctx, scene, methods, count=50, size=256, elevations=(0.0, 5.0, 10.0, 15.0)):  # type: ignore[no-untyped-def]
+def _sphere(ctx, scene, methods, count=50, size=256, elevations=(0.0, 5.0, 10.0, 15.0)):
     r = Renderer(ctx)
     r.set_scene(scene)
     t = OffscreenTarget(ctx, size, size)
 
-    def frame(camera, method):  # type: ignore[no-untyped-def]
+    def frame(camera, method):
         f = render_frame(r, t, camera, LIGHT, RenderSettings(mode="color", method=method), BLACK)
         return f.color, f.eye_depth
 
@@ -115,7 +114,7 @@ def test_the_figure_at_eye_level_against_its_mesh(gl_ctx) -> None:
     assert max(v.missing for v in rings) <= 0.02, [round(v.missing, 4) for v in rings]
 
 
-def _world_points(frame, cam) -> np.ndarray:  # type: ignore[no-untyped-def]
+def _world_points(frame, cam) -> np.ndarray:
     dirs, eye = cam.pixel_rays()
     along = frame.eye_depth / (dirs @ cam.forward())
     return eye + along[:, :, None] * dirs

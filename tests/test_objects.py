@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from conftest import dilate
+from helpers import dilate
 
 from relief_core.bake import bake
 from relief_core.camera import make_camera
@@ -28,20 +28,20 @@ def _colored(mesh: trimesh.Trimesh, rgb: tuple[int, int, int]) -> trimesh.Trimes
 
 
 @pytest.fixture(scope="module")
-def sphere(tmp_path_factory) -> Path:  # type: ignore[no-untyped-def]
+def sphere(tmp_path_factory) -> Path:
     d = tmp_path_factory.mktemp("sphere")
     _colored(trimesh.creation.icosphere(5, radius=0.5), (200, 80, 60)).export(d / "sphere.ply")
     return bake(d / "sphere.ply", d / "baked", 256)
 
 
-def _cam(eye, target=(0, 0, 0), n=512, fov=40.0):  # type: ignore[no-untyped-def]
+def _cam(eye, target=(0, 0, 0), n=512, fov=40.0):
     eye, target = np.asarray(eye, float), np.asarray(target, float)
     f = target - eye
     up = np.array([0, 0, 1.0]) if abs(f[2]) < 0.9 * np.linalg.norm(f) else np.array([0, 1.0, 0])
     return make_camera(CameraSpec(eye=eye, target=target, up=up, fov=fov), n, n)
 
 
-def _frames(scene, camera, methods=("offset", "mesh"), mode="color"):  # type: ignore[no-untyped-def]
+def _frames(scene, camera, methods=("offset", "mesh"), mode="color"):
     r = Renderer(scene_ctx())
     r.set_scene(scene)
     t = OffscreenTarget(scene_ctx(), camera.width, camera.height)
@@ -58,12 +58,12 @@ def _frames(scene, camera, methods=("offset", "mesh"), mode="color"):  # type: i
 _CTX = []
 
 
-def scene_ctx():  # type: ignore[no-untyped-def]
+def scene_ctx():
     return _CTX[0]
 
 
 @pytest.fixture(autouse=True)
-def _ctx(gl_ctx):  # type: ignore[no-untyped-def]
+def _ctx(gl_ctx):
     _CTX[:] = [gl_ctx]
 
 
@@ -88,7 +88,7 @@ def read_normal(folder: Path, face: str) -> np.ndarray:
     return read_image(folder / f"{face}_normal.png").pixels * 2 - 1
 
 
-def _analytic_sphere(camera, radius=0.5):  # type: ignore[no-untyped-def]
+def _analytic_sphere(camera, radius=0.5):
     dirs, eye = camera.pixel_rays()
     b = dirs @ eye
     disc = b * b - (eye @ eye - radius * radius)
@@ -319,7 +319,7 @@ def test_the_rescue_closes_the_silhouette_and_can_be_turned_off(sphere: Path) ->
 FIGURE = paths.OBJECTS["figure"].parent
 
 
-def _figure_errors(scene, settings: RenderSettings) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+def _figure_errors(scene, settings: RenderSettings) -> tuple[float, float]:
     """Means over the 26 view-cube directions of the fraction of pixels (of the union of
     both coverages) the object misses, and of those it draws at a depth off the mesh's by
     more than 0.01 (2.4 depth texels): a skin, or a surface where another should be."""
@@ -371,7 +371,7 @@ def test_the_joining_slope_keeps_steep_surfaces_and_grows_no_skins(tmp_path: Pat
 
 
 @pytest.mark.parametrize("direction", [(1.0, 1.0, 1.0), (1.0, -0.6, 0.4)])
-def test_overlapping_faces_do_not_flicker(sphere: Path, direction) -> None:  # type: ignore[no-untyped-def]
+def test_overlapping_faces_do_not_flicker(sphere: Path, direction) -> None:
     """Where an object's faces overlap they rebuild the same surface within a fraction of a
     texel, and the picture must not depend on which one wins the depth test. Lit by each
     face's own plane (the paper's per-quad Gouraud) a one-colour ball was a speckle of

@@ -58,7 +58,7 @@ def make_state() -> ViewerState:
     return st
 
 
-def test_every_mode_and_method_is_offered_and_clicking_selects_it(ui) -> None:  # type: ignore[no-untyped-def]
+def test_every_mode_and_method_is_offered_and_clicking_selects_it(ui) -> None:
     st = make_state()
     for _ in range(2):
         frame(st)
@@ -74,7 +74,7 @@ def test_every_mode_and_method_is_offered_and_clicking_selects_it(ui) -> None:  
     assert st.settings.method == "software"
 
 
-def test_screenshot_button_and_mouse_over_panel_is_captured(ui) -> None:  # type: ignore[no-untyped-def]
+def test_screenshot_button_and_mouse_over_panel_is_captured(ui) -> None:
     st = make_state()
     for _ in range(2):
         frame(st)
@@ -89,7 +89,7 @@ def test_screenshot_button_and_mouse_over_panel_is_captured(ui) -> None:  # type
     assert not io.want_capture_mouse
 
 
-def test_hidden_panel_draws_nothing_and_errors_are_shown(ui) -> None:  # type: ignore[no-untyped-def]
+def test_hidden_panel_draws_nothing_and_errors_are_shown(ui) -> None:
     st = make_state()
     st.show_panel = False
     frame(st)
@@ -101,7 +101,7 @@ def test_hidden_panel_draws_nothing_and_errors_are_shown(ui) -> None:  # type: i
     assert imgui.get_draw_data().total_vtx_count > 0
 
 
-def test_light_sliders_round_trip(ui) -> None:  # type: ignore[no-untyped-def]
+def test_light_sliders_round_trip(ui) -> None:
     import numpy as np
 
     st = make_state()
@@ -110,7 +110,7 @@ def test_light_sliders_round_trip(ui) -> None:  # type: ignore[no-untyped-def]
     assert np.allclose(st.light.direction, d0, atol=1e-9)
 
 
-def test_lit_modes_show_their_own_controls(ui) -> None:  # type: ignore[no-untyped-def]
+def test_lit_modes_show_their_own_controls(ui) -> None:
     st = make_state()
     for _ in range(2):
         frame(st)
@@ -129,7 +129,7 @@ def test_lit_modes_show_their_own_controls(ui) -> None:  # type: ignore[no-untyp
     assert st.settings.lightmap_source == "environment"
 
 
-def test_peers_show_their_step_count(ui) -> None:  # type: ignore[no-untyped-def]
+def test_peers_show_their_step_count(ui) -> None:
     st = make_state()
     for _ in range(2):
         frame(st)

@@ -5,9 +5,18 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import bumpy_depth, make_relief
-from test_render import BLACK, cam, interior, psnr
-from test_shading import LIGHT, SHADED_MODES, _render, _smooth_relief
+from helpers import (
+    BLACK,
+    LIGHT,
+    SHADED_MODES,
+    bumpy_depth,
+    cam,
+    interior,
+    make_relief,
+    psnr,
+    render_lit,
+    smooth_relief,
+)
 
 from relief_core.reference import raycast
 
@@ -15,12 +24,12 @@ PEERS = ["relief-mapping", "pom"]
 
 
 @pytest.mark.parametrize("method", PEERS)
-def test_peer_depth_and_coverage_match_the_ray_caster(gl_ctx, method) -> None:  # type: ignore[no-untyped-def]
+def test_peer_depth_and_coverage_match_the_ray_caster(gl_ctx, method) -> None:
     """A low oblique view of a deep bumpy relief whose edges sink: no side walls, the
     surface seen beyond the quad's edge, and the hit depth of a fine march."""
     relief = make_relief(bumpy_depth(64, 64), d=(0.0, 0.0, -0.3))
     camera = cam((0.4, -2.6, 0.9), target=(0.0, 0.1, -0.15), w=200, h=150)
-    frame = _render(
+    frame = render_lit(
         gl_ctx,
         [relief],
         camera,
@@ -40,13 +49,13 @@ def test_peer_depth_and_coverage_match_the_ray_caster(gl_ctx, method) -> None:  
     assert np.median(rel) < 0.005
 
 
-def test_more_steps_converge_on_the_truth(gl_ctx) -> None:  # type: ignore[no-untyped-def]
+def test_more_steps_converge_on_the_truth(gl_ctx) -> None:
     relief = make_relief(bumpy_depth(64, 64), d=(0.0, 0.0, -0.3))
     camera = cam((0.4, -2.6, 0.9), target=(0.0, 0.1, -0.15), w=160, h=120)
     truth = raycast(relief, camera)
     errors = []
     for steps, refine in ((6, 0), (24, 2), (96, 8)):
-        f = _render(
+        f = render_lit(
             gl_ctx,
             [relief],
             camera,
@@ -63,19 +72,19 @@ def test_more_steps_converge_on_the_truth(gl_ctx) -> None:  # type: ignore[no-un
 
 @pytest.mark.parametrize("mode", SHADED_MODES)
 @pytest.mark.parametrize("method", PEERS)
-def test_peers_shade_every_mode_like_the_ground_truth(gl_ctx, method, mode) -> None:  # type: ignore[no-untyped-def]
-    relief = _smooth_relief()
+def test_peers_shade_every_mode_like_the_ground_truth(gl_ctx, method, mode) -> None:
+    relief = smooth_relief()
     camera = cam((0.6, -2.2, 1.6), target=(0.0, 0.0, -0.1), w=200, h=160)
-    peer = _render(gl_ctx, [relief], camera, LIGHT, mode=mode, method=method)
-    mesh = _render(gl_ctx, [relief], camera, LIGHT, mode=mode, method="mesh")
+    peer = render_lit(gl_ctx, [relief], camera, LIGHT, mode=mode, method=method)
+    mesh = render_lit(gl_ctx, [relief], camera, LIGHT, mode=mode, method="mesh")
     both = np.isfinite(peer.eye_depth) & np.isfinite(mesh.eye_depth)
     assert both.sum() > 10000
     assert psnr(peer.color[both], mesh.color[both]) >= 30.0
 
 
 @pytest.mark.parametrize("method", PEERS)
-def test_peer_draws_nothing_from_behind(gl_ctx, method) -> None:  # type: ignore[no-untyped-def]
+def test_peer_draws_nothing_from_behind(gl_ctx, method) -> None:
     relief = make_relief(bumpy_depth(16, 16))
-    frame = _render(gl_ctx, [relief], cam((0.2, 0.3, -2.0)), LIGHT, method=method)
+    frame = render_lit(gl_ctx, [relief], cam((0.2, 0.3, -2.0)), LIGHT, method=method)
     assert not np.isfinite(frame.eye_depth).any()
     assert (frame.color == np.round(BLACK * 255)).all()

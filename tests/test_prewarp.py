@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import bumpy_depth, make_relief
+from helpers import bumpy_depth, make_relief
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -23,7 +23,7 @@ coord = st.floats(-3.0, 3.0, allow_nan=False)
 vec = st.tuples(coord, coord, coord).map(np.array)
 
 
-def _frame(u, v, d):  # type: ignore[no-untyped-def]
+def _frame(u, v, d):
     """Skip degenerate axes: keep them well-conditioned (volume vs lengths)."""
     n = np.cross(u, v)
     vol = abs(np.dot(n, d))
@@ -31,7 +31,7 @@ def _frame(u, v, d):  # type: ignore[no-untyped-def]
     assume(scale > 1e-3 and vol > 0.05 * scale)
 
 
-def exact_projection(relief, eye, s, t, d):  # type: ignore[no-untyped-def]
+def exact_projection(relief, eye, s, t, d):
     """Where the eye ray through O + sU + tV + dD meets the capture plane, by linear algebra."""
     p = relief.origin + s * relief.u_axis + t * relief.v_axis + d * relief.depth_axis
     # eye + lam (p - eye) = origin + si U + ti V  →  [U V -(p-eye)] (si, ti, lam) = eye - origin
@@ -51,7 +51,7 @@ def exact_projection(relief, eye, s, t, d):  # type: ignore[no-untyped-def]
     t=st.floats(0, 1),
     d=st.floats(0, 1),
 )
-def test_equations_match_ray_plane_projection(origin, u, v, dax, eye, s, t, d):  # type: ignore[no-untyped-def]
+def test_equations_match_ray_plane_projection(origin, u, v, dax, eye, s, t, d):
     _frame(u, v, dax)
     relief = make_relief(np.zeros((2, 2)), origin=origin, u=u, v=v, d=dax)
     k = coefficients(relief, eye)
@@ -81,7 +81,7 @@ def test_equations_match_ray_plane_projection(origin, u, v, dax, eye, s, t, d): 
     y=st.floats(-0.5, 47.5),
     d=st.floats(0, 1),
 )
-def test_texel_displacement_form_is_equation_1_2(origin, u, v, dax, eye, x, y, d):  # type: ignore[no-untyped-def]
+def test_texel_displacement_form_is_equation_1_2(origin, u, v, dax, eye, x, y, d):
     """The kernel's form x + d·ax/(1 + k3 d) is equations 1–2 in texel units."""
     _frame(u, v, dax)
     relief = make_relief(np.zeros((48, 64)), origin=origin, u=u, v=v, d=dax)
@@ -104,7 +104,7 @@ def test_texel_displacement_form_is_equation_1_2(origin, u, v, dax, eye, x, y, d
     w=st.integers(1, 40),
     h=st.integers(1, 40),
 )
-def test_float32_kernel_inverts_a_constant_depth_warp(eye, d0, w, h):  # type: ignore[no-untyped-def]
+def test_float32_kernel_inverts_a_constant_depth_warp(eye, d0, w, h):
     """At constant depth the warp is a scaling about the epipole, so the offset map at canvas
     texel c must hold exactly x_s = e + (c − e)(1 + k3 d): ≤ 1e-4 texel in float32."""
     relief = make_relief(np.full((h, w), d0))
@@ -165,7 +165,7 @@ def test_canvas_bounds_hold_every_prewarped_sample() -> None:
         ((5, 5, -1e-9), False),
     ],
 )
-def test_culling_follows_design(eye, visible) -> None:  # type: ignore[no-untyped-def]
+def test_culling_follows_design(eye, visible) -> None:
     """Visible only where dot(eye − origin, n) and dot(depth_axis, n) have opposite signs."""
     relief = make_relief(np.zeros((4, 4)), origin=(-1, -1, 0))
     assert (face_warp(relief, np.array(eye, float)) is not None) == visible

@@ -8,8 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import bumpy_depth, make_relief
-from test_render import BLACK, LIGHT, cam, draw
+from helpers import BLACK, LIGHT, bumpy_depth, cam, dilate, draw, make_relief
 
 from relief_core.reference import _bilinear_taps, raycast
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
@@ -23,7 +22,7 @@ def _checker(n: int, cells: int) -> np.ndarray:
     return np.round(rgb * 255) / 255
 
 
-def _raycast_color(relief, truth) -> np.ndarray:  # type: ignore[no-untyped-def]
+def _raycast_color(relief, truth) -> np.ndarray:
     """The colour at each hit, bilinear between texel centres (docs/design.md), as 0..255."""
     s = np.where(truth.hit, truth.st[..., 0], 0.5)
     t = np.where(truth.hit, truth.st[..., 1], 0.5)
@@ -37,7 +36,7 @@ def _psnr(a: np.ndarray, b: np.ndarray) -> float:
     return 10 * math.log10(255.0**2 / max(mse, 1e-12))
 
 
-def _smooth_striped():  # type: ignore[no-untyped-def]
+def _smooth_striped():
     n = 96
     y, x = np.mgrid[0:n, 0:n] / n
     depth = (0.5 + 0.3 * np.sin(x * 6.0 + 0.5) * np.cos(y * 5.0)).astype(np.float32)
@@ -47,7 +46,7 @@ def _smooth_striped():  # type: ignore[no-untyped-def]
 @pytest.mark.parametrize("eye", [(0.5, -2.4, 1.3), (1.6, -1.8, 0.9)])
 def test_the_links_interpolate_compressed_surface_that_the_span_rule_reads_per_texel(
     gl_ctx, eye
-) -> None:  # type: ignore[no-untyped-def]
+) -> None:
     """A smooth height field under a high-contrast checker, seen obliquely: where the warp
     joined canvas neighbours their coordinates are interpolated however far apart they are
     — exact texture mapping of the compressed surface (measured 58.4 and 51.8 dB against
@@ -69,7 +68,7 @@ def test_the_links_interpolate_compressed_surface_that_the_span_rule_reads_per_t
     assert psnr["refined"] >= 55.0, psnr
 
 
-def _step_relief():  # type: ignore[no-untyped-def]
+def _step_relief():
     """A raised box on a plane: depth 0.15 inside a square, 0.95 around it."""
     n = 64
     d = np.full((n, n), 0.95, np.float32)
@@ -84,7 +83,7 @@ def _contour_rows(depth: np.ndarray) -> np.ndarray:
     return np.where(seen.any(axis=0), np.argmax(seen, axis=0), -1)
 
 
-def test_refinement_puts_a_step_edge_where_the_surface_is(gl_ctx) -> None:  # type: ignore[no-untyped-def]
+def test_refinement_puts_a_step_edge_where_the_surface_is(gl_ctx) -> None:
     """The box from the side and a little above: the contour of its top against the
     background — in the image, the row where each column's pixels start seeing surface —
     lies where the ray caster's does (within half a pixel: the same row) with the
@@ -105,7 +104,7 @@ def test_refinement_puts_a_step_edge_where_the_surface_is(gl_ctx) -> None:  # ty
 
 
 @pytest.mark.parametrize("angle", [89.0, 89.9])
-def test_refinement_fixes_the_depth_at_grazing_angles(gl_ctx, angle: float) -> None:  # type: ignore[no-untyped-def]
+def test_refinement_fixes_the_depth_at_grazing_angles(gl_ctx, angle: float) -> None:
     """Seen 1° and 0.1° off its plane, one canvas texel of the pre-warp holds a long
     stretch of the surface: the warp's depth is off by 12 % and 66 % of the relief's depth
     (median, measured); refined along each pixel's ray it is under 1 % (measured: 0.0 %)."""
@@ -122,7 +121,7 @@ def test_refinement_fixes_the_depth_at_grazing_angles(gl_ctx, angle: float) -> N
     assert err[4] <= 0.01 < 0.05 <= err[0], err
 
 
-def test_mip_maps_give_a_minified_checker_its_mean(gl_ctx) -> None:  # type: ignore[no-untyped-def]
+def test_mip_maps_give_a_minified_checker_its_mean(gl_ctx) -> None:
     """A flat checkerboard relief at about eight texels a pixel, seen straight on: with
     mip-maps each pixel is the checker's mean colour within 2/255; read from the full map it
     aliases — pixels of either colour."""
@@ -143,7 +142,7 @@ def test_mip_maps_give_a_minified_checker_its_mean(gl_ctx) -> None:  # type: ign
             assert np.mean(dev > 20) > 0.2, np.mean(dev > 20)
 
 
-def test_multisampling_smooths_polygon_edges_and_leaves_interiors(gl_ctx, tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_multisampling_smooths_polygon_edges_and_leaves_interiors(gl_ctx, tmp_path) -> None:
     """A flat quad seen at an angle: with 4 samples its edge pixels take intermediate values
     between the quad's colour and the background's, which one sample never gives; pixels
     well inside and well outside are the same; the depth output is one sample's exact depth."""
@@ -164,7 +163,6 @@ def test_multisampling_smooths_polygon_edges_and_leaves_interiors(gl_ctx, tmp_pa
     assert set(np.unique(one)) <= {0, 255}
     middle = (four > 10) & (four < 245)
     assert middle.sum() > 50
-    from conftest import dilate
 
     edge = dilate(one == 255, 1) & dilate(one == 0, 1)
     assert np.all(edge[middle])  # only along the edge

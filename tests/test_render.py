@@ -5,64 +5,29 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import bumpy_depth, make_relief
+from helpers import (
+    BLACK,
+    COURTYARD,
+    LIGHT,
+    bumpy_depth,
+    cam,
+    draw,
+    interior,
+    make_relief,
+    psnr,
+)
 
-from relief_core.camera import Camera, make_camera
+from relief_core.camera import Camera
 from relief_core.reference import raycast, render_plain_quad
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
-from relief_core.scene import CameraSpec, Light
 from relief_core.scene_file import load_scene
-
-LIGHT = Light(direction=np.array([0.3, -0.4, 0.87]) / np.linalg.norm([0.3, -0.4, 0.87]))
-BLACK = np.zeros(3)
-
-
-def cam(eye, target=(0, 0, 0), w=160, h=120, fov=50.0) -> Camera:  # type: ignore[no-untyped-def]
-    return make_camera(
-        CameraSpec(
-            eye=np.array(eye, float),
-            target=np.array(target, float),
-            up=np.array([0.0, 0.0, 1.0]),
-            fov=fov,
-        ),
-        w,
-        h,
-    )
-
-
-def draw(ctx, reliefs, camera, mode="color", method="offset", **kw):  # type: ignore[no-untyped-def]
-    r = Renderer(ctx)
-    r.set_reliefs(reliefs)
-    target = OffscreenTarget(ctx, camera.width, camera.height)
-    try:
-        return render_frame(
-            r, target, camera, LIGHT, RenderSettings(mode=mode, method=method, **kw), BLACK
-        )
-    finally:
-        target.release()
-        r.release()
-
-
-def psnr(a: np.ndarray, b: np.ndarray) -> float:
-    mse = np.mean((a.astype(np.float64) - b.astype(np.float64)) ** 2)
-    return float("inf") if mse == 0 else 10 * np.log10(255.0**2 / mse)
-
-
-def interior(mask: np.ndarray, r: int = 1) -> np.ndarray:
-    """Pixels whose (2r+1)² neighbourhood is all inside the mask."""
-    m = np.pad(mask, r)
-    out = np.ones_like(mask)
-    for dy in range(2 * r + 1):
-        for dx in range(2 * r + 1):
-            out &= m[dy : dy + mask.shape[0], dx : dx + mask.shape[1]]
-    return out
 
 
 @pytest.mark.parametrize(
     ("method", "mipmaps"), [("offset", False), ("software", False), ("offset", True)]
 )
 @pytest.mark.parametrize("eye", [(0.4, -2.2, 1.6), (-1.5, 0.8, 0.6), (0.1, 0.2, 2.5)])
-def test_zero_depth_is_plain_texture_mapping(gl_ctx, method, eye, mipmaps) -> None:  # type: ignore[no-untyped-def]
+def test_zero_depth_is_plain_texture_mapping(gl_ctx, method, eye, mipmaps) -> None:
     """A flat relief is its quad, plain texture mapped — with mip-maps too (offset: the
     software method's pre-warped image has none): the gradients the offset map gives its
     filtered reads are the plane's own, the hardware's on the plain quad. Along the edge
@@ -92,15 +57,14 @@ VIEWS = [(0.9, -2.6, 1.5), (-1.5, -2.0, 0.4), (2.2, 0.3, 0.8), (0.0, -0.5, 2.0),
 
 
 @pytest.fixture(scope="module")
-def default_scene():  # type: ignore[no-untyped-def]
-    from conftest import COURTYARD
+def default_scene():
 
     return load_scene(COURTYARD)  # two relief quads, |depth_axis| = 0.12
 
 
 @pytest.mark.parametrize("mode", ["color", "gouraud"])
 @pytest.mark.parametrize("eye", VIEWS)
-def test_software_and_offset_agree(gl_ctx, default_scene, mode, eye) -> None:  # type: ignore[no-untyped-def]
+def test_software_and_offset_agree(gl_ctx, default_scene, mode, eye) -> None:
     # The two warps as the paper has them: unrefined (refined, offset reads at each ray's
     # own hit, software keeps what the CPU warped) and unfiltered (the software method's
     # pre-warped image has no mip-maps to read).
@@ -123,7 +87,7 @@ def test_software_and_offset_agree(gl_ctx, default_scene, mode, eye) -> None:  #
 @pytest.mark.parametrize(
     "eye", [(0.3, -2.4, 0.45), (2.3, 0.6, 0.35), (-1.8, -1.6, 0.3), (0.2, -2.0, 0.9)]
 )
-def test_low_oblique_views_show_all_the_surface(gl_ctx, method, eye) -> None:  # type: ignore[no-untyped-def]
+def test_low_oblique_views_show_all_the_surface(gl_ctx, method, eye) -> None:
     """Against a ray-cast height field: coverage agrees on ≥ 99 % of pixels away from the
     silhouette, and the median depth error is below 0.5 % of |depth_axis|."""
     relief = make_relief(bumpy_depth(64, 64), d=(0, 0, -0.3))
@@ -148,7 +112,7 @@ def _plane_hit(camera: Camera, p0: np.ndarray, n: np.ndarray) -> tuple[np.ndarra
 
 @pytest.mark.parametrize("method", ["offset", "software"])
 @pytest.mark.parametrize("eye", [(0.4, -2.2, 1.6), (1.9, 0.5, 0.5), (0.0, -0.01, 2.0)])
-def test_flat_and_tilted_planes_have_analytic_depth(gl_ctx, method, eye) -> None:  # type: ignore[no-untyped-def]
+def test_flat_and_tilted_planes_have_analytic_depth(gl_ctx, method, eye) -> None:
     w = h = 64
     s = (np.arange(w) + 0.5) / w
     for name, depth in (("flat", np.full((h, w), 0.5)), ("tilted", np.tile(s, (h, 1)))):
@@ -173,7 +137,7 @@ def test_flat_and_tilted_planes_have_analytic_depth(gl_ctx, method, eye) -> None
         assert rel.max() <= 1e-4, f"{name}: {rel.max():.2e}"
 
 
-def test_eye_on_or_behind_the_plane_draws_nothing(gl_ctx) -> None:  # type: ignore[no-untyped-def]
+def test_eye_on_or_behind_the_plane_draws_nothing(gl_ctx) -> None:
     relief = make_relief(bumpy_depth(32, 32))
     for eye in [(3.0, 0.0, 0.0), (0.2, 0.1, -1.5), (0.05, 0.0, -0.1)]:
         frame = draw(gl_ctx, [relief], cam(eye, target=(0, 0, 0.01)))
@@ -183,7 +147,7 @@ def test_eye_on_or_behind_the_plane_draws_nothing(gl_ctx) -> None:  # type: igno
 
 
 @pytest.mark.parametrize("method", ["offset", "software"])
-def test_hard_views_render_without_nan(gl_ctx, method) -> None:  # type: ignore[no-untyped-def]
+def test_hard_views_render_without_nan(gl_ctx, method) -> None:
     relief = make_relief(bumpy_depth(40, 30))
     ang = np.radians(89.0)
     for eye, target in [
@@ -203,7 +167,7 @@ def test_hard_views_render_without_nan(gl_ctx, method) -> None:  # type: ignore[
 
 
 @pytest.mark.parametrize("method", ["offset", "software"])
-def test_method_view_shows_the_frames_prewarp(gl_ctx, default_scene, method) -> None:  # type: ignore[no-untyped-def]
+def test_method_view_shows_the_frames_prewarp(gl_ctx, default_scene, method) -> None:
     """The viewer's pictures of the pre-warp are the frame's own maps, texel for texel."""
     from relief_core.render.method_view import MethodView
 
@@ -230,7 +194,7 @@ def test_method_view_shows_the_frames_prewarp(gl_ctx, default_scene, method) -> 
     r.release()
 
 
-def test_depth_scale_is_a_deeper_relief(gl_ctx) -> None:  # type: ignore[no-untyped-def]
+def test_depth_scale_is_a_deeper_relief(gl_ctx) -> None:
     """The viewer's depth-scale control renders what a relief with a scaled depth_axis does."""
     base = make_relief(bumpy_depth(48, 40), d=(0, 0, -0.15))
     deeper = make_relief(bumpy_depth(48, 40), d=(0, 0, -0.3))
@@ -244,7 +208,7 @@ def test_depth_scale_is_a_deeper_relief(gl_ctx) -> None:  # type: ignore[no-unty
 
 
 @pytest.mark.parametrize("method", ["offset", "software"])
-def test_far_from_the_origin_renders_the_same(gl_ctx, method) -> None:  # type: ignore[no-untyped-def]
+def test_far_from_the_origin_renders_the_same(gl_ctx, method) -> None:
     """Everything is computed in float64 relative to the eye before it becomes float32, so a
     scene moved 1e6 units away renders the picture it renders at the origin."""
     far = np.array([1e6, -2e6, 5e5])

@@ -28,7 +28,7 @@ def _write(
     toml: str,
     depth_name: str = "d.png",
     depth=None,
-    dtype="uint8",  # type: ignore[no-untyped-def]
+    dtype="uint8",
     color=None,
 ) -> Path:
     write_image(tmp / "c.png", np.full((6, 10, 3), 0.5) if color is None else color)

@@ -18,10 +18,10 @@ def test_every_screenshot_matches_its_reference() -> None:
     )
 
 
-def test_a_one_texel_shift_of_the_offset_map_fails(monkeypatch, tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_a_one_texel_shift_of_the_offset_map_fails(monkeypatch, tmp_path) -> None:
     real_run = Prewarper.run
 
-    def shifted(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+    def shifted(self, *args, **kwargs):
         warped = real_run(self, *args, **kwargs)
         if self.planes == [[0, 1, 2, -1]]:  # the offset map: one texel along the canvas
             p = warped.planes[0]

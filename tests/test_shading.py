@@ -9,8 +9,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import make_relief
-from test_render import BLACK, cam, psnr
+from helpers import (
+    BLACK,
+    LIGHT,
+    SHADED_MODES,
+    cam,
+    make_relief,
+    psnr,
+    render_lit,
+    smooth_relief,
+    texel_grid,
+)
 
 from relief_core.envmap import (
     CUBE_FACES,
@@ -29,20 +38,10 @@ from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render
 from relief_core.scene import Light, LightMapSpec, Scene
 from relief_core.scene_file import load_scene
 
-SHADED_MODES = ["gouraud", "normal", "reflection", "lightmap"]
-
 
 def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     cos = np.sum(a * b, axis=-1) / np.linalg.norm(a, axis=-1) / np.linalg.norm(b, axis=-1)
     return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
-
-
-def _texel_grid(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """World x, y of the texel centres of the default 2×2 quad at origin (−1, −1)."""
-    s = (np.arange(n) + 0.5) / n
-    t = 1.0 - s
-    x, y = np.meshgrid(-1.0 + 2.0 * s, -1.0 + 2.0 * t)
-    return x, y
 
 
 # --- normals from depth -----------------------------------------------------------------------
@@ -50,7 +49,7 @@ def _texel_grid(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 def test_derived_normals_of_a_sphere_cap_are_analytic() -> None:
     n = 128
-    x, y = _texel_grid(n)
+    x, y = texel_grid(n)
     radius, top = 1.6, 0.3  # depth_axis (0, 0, −0.3): the surface is z = −0.3·d
     z_sphere = np.sqrt(np.maximum(radius**2 - x**2 - y**2, 0.0)) - radius  # cap top at z = 0
     depth = np.clip(-z_sphere / top, 0.0, 1.0)
@@ -64,7 +63,7 @@ def test_derived_normals_of_a_sphere_cap_are_analytic() -> None:
 
 def test_derived_normals_of_a_cosine_field_are_analytic() -> None:
     n = 128
-    x, y = _texel_grid(n)
+    x, y = texel_grid(n)
     a, k = 0.5, 2.0  # d = a(1 + cos kx cos ky)/2·…, surface z = −0.3·d
     depth = 0.5 + 0.5 * a * np.cos(k * x) * np.cos(k * y)
     relief = make_relief(depth.astype(np.float32), d=(0.0, 0.0, -0.3))
@@ -179,17 +178,6 @@ def _six_colour_environment(tmp_path: Path) -> CubeMap:
     return env
 
 
-def _render(ctx, reliefs, camera, light, env=None, lightmap=None, **settings):  # type: ignore[no-untyped-def]
-    r = Renderer(ctx)
-    r.set_scene(Scene(reliefs=reliefs, environment=env, lightmap=lightmap or LightMapSpec()))
-    target = OffscreenTarget(ctx, camera.width, camera.height)
-    try:
-        return render_frame(r, target, camera, light, RenderSettings(**settings), BLACK)
-    finally:
-        target.release()
-        r.release()
-
-
 def _face_of(dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Which cube face each direction hits, and whether it is clear of the cube's edges."""
     a = np.abs(dirs)
@@ -199,15 +187,12 @@ def _face_of(dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return face, top2[..., 1] < 0.9 * top2[..., 2]
 
 
-LIGHT = Light(direction=np.array([0.3, -0.4, 0.87]) / np.linalg.norm([0.3, -0.4, 0.87]))
-
-
 @pytest.mark.parametrize("method", ["offset", "software", "mesh"])
-def test_flat_mirror_reflects_the_exact_per_pixel_vector(gl_ctx, tmp_path, method) -> None:  # type: ignore[no-untyped-def]
+def test_flat_mirror_reflects_the_exact_per_pixel_vector(gl_ctx, tmp_path, method) -> None:
     env = _six_colour_environment(tmp_path)
     relief = make_relief(np.zeros((16, 16)), color=np.ones((16, 16, 3)))
     camera = cam((0.4, -1.6, 1.1), target=(0.0, 0.2, 0.0), w=160, h=120, fov=70.0)
-    frame = _render(gl_ctx, [relief], camera, LIGHT, env, mode="reflection", method=method)
+    frame = render_lit(gl_ctx, [relief], camera, LIGHT, env, mode="reflection", method=method)
     rays, eye = camera.pixel_rays()
     hit_t = -eye[2] / rays[..., 2]
     hit = eye + hit_t[..., None] * rays
@@ -220,7 +205,7 @@ def test_flat_mirror_reflects_the_exact_per_pixel_vector(gl_ctx, tmp_path, metho
     got = frame.color.astype(float)
     assert np.abs(got - expected)[check].max() <= 2.0
     # The constant eye: one reflection vector, the one the view's centre sees.
-    const = _render(
+    const = render_lit(
         gl_ctx,
         [relief],
         camera,
@@ -243,7 +228,7 @@ def test_flat_mirror_reflects_the_exact_per_pixel_vector(gl_ctx, tmp_path, metho
     assert np.abs(const - got)[differ].max() > 100
 
 
-def test_lightmap_diffuse_of_a_directional_light_is_lambert(gl_ctx) -> None:  # type: ignore[no-untyped-def]
+def test_lightmap_diffuse_of_a_directional_light_is_lambert(gl_ctx) -> None:
     """One renderer while the light moves: each frame's light map is rebuilt for its light."""
     relief = make_relief(np.zeros((8, 8)), color=np.ones((8, 8, 3)))
     camera = cam((0.0, -0.5, 2.5), target=(0.0, 0.0, 0.0), w=64, h=64, fov=40.0)
@@ -266,19 +251,12 @@ def test_lightmap_diffuse_of_a_directional_light_is_lambert(gl_ctx) -> None:  # 
     r.release()
 
 
-def _smooth_relief(n: int = 96):  # type: ignore[no-untyped-def]
-    x, y = _texel_grid(n)
-    depth = 0.5 + 0.25 * np.cos(2.2 * x) * np.cos(1.7 * y)
-    color = np.stack([0.5 + 0.3 * np.sin(2 * x), 0.5 + 0.3 * np.cos(3 * y), 0.4 + 0.2 * x * y], -1)
-    return make_relief(depth.astype(np.float32), color=color, d=(0.0, 0.0, -0.25))
-
-
 @pytest.mark.parametrize("mode", SHADED_MODES)
-def test_offset_software_and_mesh_agree_in_every_mode(gl_ctx, mode) -> None:  # type: ignore[no-untyped-def]
-    relief = _smooth_relief()
+def test_offset_software_and_mesh_agree_in_every_mode(gl_ctx, mode) -> None:
+    relief = smooth_relief()
     camera = cam((0.6, -2.2, 1.6), target=(0.0, 0.0, -0.1), w=200, h=160)
     frames = {
-        m: _render(gl_ctx, [relief], camera, LIGHT, mode=mode, method=m)
+        m: render_lit(gl_ctx, [relief], camera, LIGHT, mode=mode, method=m)
         for m in ("offset", "software", "mesh")
     }
     both = (frames["offset"].eye_depth < np.inf) & (frames["software"].eye_depth < np.inf)
@@ -290,13 +268,13 @@ def test_offset_software_and_mesh_agree_in_every_mode(gl_ctx, mode) -> None:  # 
     assert gt >= 30.0, (mode, gt)
 
 
-def test_normal_mode_follows_the_light(gl_ctx) -> None:  # type: ignore[no-untyped-def]
+def test_normal_mode_follows_the_light(gl_ctx) -> None:
     """Per-pixel Blinn-Phong on a flat relief: the diffuse level is Lambert of the plane's
     normal (no highlight in view when the light grazes away from the eye)."""
     relief = make_relief(np.zeros((8, 8)), color=np.ones((8, 8, 3)) * 0.5)
     camera = cam((0.0, -0.5, 2.5), w=64, h=64, fov=30.0)
     light = Light(direction=np.array([0.0, 0.8, 0.6]), ambient=0.2)
-    frame = _render(gl_ctx, [relief], camera, light, mode="normal", specular=0.0)
+    frame = render_lit(gl_ctx, [relief], camera, light, mode="normal", specular=0.0)
     covered = frame.eye_depth < np.inf
     got = srgb_to_linear(frame.color[covered].astype(float) / 255.0)
     albedo = float(srgb_to_linear(np.array(0.5)))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from test_cli import relief
+from helpers import relief
 
 from relief_core.render import METHODS, MODES, create_context
 from relief_core.tools.soak import RSS_GROWTH_LIMIT, live_gl_objects

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import BLACK, cam, draw, make_relief
 
 from relief_core.camera import make_camera
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
@@ -18,7 +19,7 @@ from relief_core.tools.paths import DEFAULT_SCENE
 LIGHT = Light(direction=np.array([0.3, -0.4, 0.87]) / np.linalg.norm([0.3, -0.4, 0.87]))
 
 
-def _path(n: int = 10):  # type: ignore[no-untyped-def]
+def _path(n: int = 10):
     """Low over the floor, grazing the wall, then in among the objects and into a box."""
     cams = []
     for i in range(n):
@@ -30,7 +31,7 @@ def _path(n: int = 10):  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.parametrize("method", ["offset", "software", "offset-gpu"])
-def test_cutting_to_the_view_changes_no_pixel(gl_ctx, method) -> None:  # type: ignore[no-untyped-def]
+def test_cutting_to_the_view_changes_no_pixel(gl_ctx, method) -> None:
     scene = load_scene(DEFAULT_SCENE)
     r = Renderer(gl_ctx)
     r.set_scene(scene)
@@ -58,7 +59,7 @@ def test_cutting_to_the_view_changes_no_pixel(gl_ctx, method) -> None:  # type: 
     r.release()
 
 
-def test_a_close_up_prewarps_in_proportion_to_what_it_sees(gl_ctx, tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_a_close_up_prewarps_in_proportion_to_what_it_sees(gl_ctx, tmp_path) -> None:
     from relief_core.tools.bench import close_up_wall
 
     scene, camera = close_up_wall(tmp_path, 512)
@@ -73,7 +74,7 @@ def test_a_close_up_prewarps_in_proportion_to_what_it_sees(gl_ctx, tmp_path) -> 
     r.release()
 
 
-def test_the_adaptive_grid_lowers_the_error_of_a_close_up(gl_ctx, tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_the_adaptive_grid_lowers_the_error_of_a_close_up(gl_ctx, tmp_path) -> None:
     """Twice as fine a canvas where a texel covers two pixels or more: closer to the mesh
     (measured at 512²: 49.5 → 50.6 dB, depth RMSE 0.0022 → 0.0019)."""
     from relief_core.metrics import compare
@@ -84,7 +85,7 @@ def test_the_adaptive_grid_lowers_the_error_of_a_close_up(gl_ctx, tmp_path) -> N
     r.set_scene(scene)
     target = OffscreenTarget(gl_ctx, camera.width, camera.height)
 
-    def frame(**kw):  # type: ignore[no-untyped-def]
+    def frame(**kw):
         return render_frame(
             r, target, camera, LIGHT, RenderSettings(mode="color", **kw), scene.background
         )
@@ -100,11 +101,9 @@ def test_the_adaptive_grid_lowers_the_error_of_a_close_up(gl_ctx, tmp_path) -> N
     r.release()
 
 
-def test_the_fine_grid_keeps_zero_depth_plain_texture_mapping(gl_ctx) -> None:  # type: ignore[no-untyped-def]
+def test_the_fine_grid_keeps_zero_depth_plain_texture_mapping(gl_ctx) -> None:
     """On a ½ grid the canvas cells' edges still fall on the quad's edges: no rim of extra
     coverage (a quarter texel wide before the fix), the interior exact."""
-    from conftest import make_relief
-    from test_render import BLACK, cam, draw
 
     from relief_core.reference import render_plain_quad
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_cli import relief
+from helpers import relief
 
 from relief_core.scene_file import load_scene
 from relief_core.tools import paths

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import need_tool as _need
+from helpers import need_tool as _need
 
 from relief_core.imageio import read_image
 from relief_core.tools.paths import DEFAULT_SCENE
@@ -37,7 +37,7 @@ VIEWPOINT = ["--eye=-1.5,-2,0.6", "--target", "0,0.3,0.1", "--size", "320x240"]
 
 
 @pytest.mark.parametrize("mode,method", [("color", "offset"), ("gouraud", "software")])
-def test_window_frame_matches_headless_render(display, tmp_path, mode, method) -> None:  # type: ignore[no-untyped-def]
+def test_window_frame_matches_headless_render(display, tmp_path, mode, method) -> None:
     win, head = tmp_path / "win.png", tmp_path / "head.png"
     r = subprocess.run(
         [
@@ -138,7 +138,7 @@ def _next_shot(folder: Path, seen: set[Path], timeout: float = 20.0) -> Path:
     raise AssertionError("no screenshot appeared")
 
 
-def test_scripted_input_moves_camera_and_panel_changes_mode(display, tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_scripted_input_moves_camera_and_panel_changes_mode(display, tmp_path) -> None:
     _need("xdotool")
     shots = tmp_path / "shots"
     proc = subprocess.Popen(
@@ -194,7 +194,7 @@ def test_scripted_input_moves_camera_and_panel_changes_mode(display, tmp_path) -
     assert "screenshot:" in out and "Traceback" not in err
 
 
-def test_no_display_exits_2_pointing_to_render(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_no_display_exits_2_pointing_to_render(tmp_path) -> None:
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     r = subprocess.run(
         [*VIEW, "--frames", "1"], env=env, capture_output=True, text=True, timeout=120

@@ -62,7 +62,7 @@ def minimised_window_waits(v: Viewer, tmp: Path) -> None:
     app.glfw.get_framebuffer_size = size
     app.glfw.wait_events_timeout = wait
     real = v.frame
-    v.frame = lambda *a: (calls.__setitem__("frame", calls["frame"] + 1), real(*a))  # type: ignore[method-assign]
+    v.frame = lambda *a: (calls.__setitem__("frame", calls["frame"] + 1), real(*a))
     assert v.run() == 0
     assert calls["frame"] == 0 and calls["wait"] >= 5, calls
 

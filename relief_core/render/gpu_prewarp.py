@@ -17,7 +17,7 @@ import numpy as np
 
 from relief_core.kernels import needed_lines
 from relief_core.prewarp import FaceWarp, padded_positions
-from relief_core.render.programs import set_uniform, shader_source
+from relief_core.render.programs import compute_shader, set_uniform
 from relief_core.render.textures import StreamTexture
 
 _GROUP = 64
@@ -30,11 +30,11 @@ def compute_supported(ctx: moderngl.Context) -> bool:
 class GpuPrewarp:
     def __init__(self, ctx: moderngl.Context) -> None:
         self.ctx = ctx
-        self.rows = ctx.compute_shader(shader_source("prewarp_rows.comp.glsl"))
-        self.columns = ctx.compute_shader(shader_source("prewarp_columns.comp.glsl"))
-        self.rescue = ctx.compute_shader(shader_source("prewarp_rescue.comp.glsl"))
-        self.close = ctx.compute_shader(shader_source("prewarp_close.comp.glsl"))
-        self.links = ctx.compute_shader(shader_source("prewarp_links.comp.glsl"))
+        self.rows = compute_shader(ctx, "prewarp_rows.comp.glsl")
+        self.columns = compute_shader(ctx, "prewarp_columns.comp.glsl")
+        self.rescue = compute_shader(ctx, "prewarp_rescue.comp.glsl")
+        self.close = compute_shader(ctx, "prewarp_close.comp.glsl")
+        self.links = compute_shader(ctx, "prewarp_links.comp.glsl")
         self._who: moderngl.Buffer | None = None  # pass 1: what wrote each position
         self._came_from: moderngl.Buffer | None = None  # pass 2's record per texel
         self._runs_on: moderngl.Buffer | None = None
@@ -168,7 +168,7 @@ class GpuPrewarp:
             set_uniform(c, name, value)
         assert target.texture is not None
         target.texture.bind_to_image(0, read=False, write=True)
-        c["u_offset_map"].value = 0  # type: ignore[union-attr]
+        c["u_offset_map"].value = 0
         self._came_from.bind_to_storage_buffer(6)
         self._runs_on.bind_to_storage_buffer(7)
         c.run((length + _GROUP - 1) // _GROUP)
@@ -199,11 +199,11 @@ class GpuPrewarp:
         self._count.bind_to_storage_buffer(3)
         self._nearest.bind_to_storage_buffer(4)
         target.texture.bind_to_image(0, read=True, write=True)
-        p["u_offset_map"].value = 0  # type: ignore[union-attr]
+        p["u_offset_map"].value = 0
         # Each invocation strides over the list (its length stays on the GPU).
         groups = min((capacity + _GROUP - 1) // _GROUP, 64)
         for stage in (0, 1):
-            p["u_stage"].value = stage  # type: ignore[union-attr]
+            p["u_stage"].value = stage
             p.run(groups)
             self.ctx.memory_barrier()
 
@@ -214,7 +214,7 @@ class GpuPrewarp:
         set_uniform(p, "u_threshold", thr)
         assert target.texture is not None
         target.texture.bind_to_image(0, read=True, write=True)
-        p["u_offset_map"].value = 0  # type: ignore[union-attr]
+        p["u_offset_map"].value = 0
         assert self._nearest is not None
         self._nearest.bind_to_storage_buffer(4)
         p.run((positions + 7) // 8, (lines + 7) // 8)
@@ -227,7 +227,7 @@ class GpuPrewarp:
         set_uniform(p, "u_size", (positions, lines))
         assert target.texture is not None and self._came_from is not None
         target.texture.bind_to_image(0, read=True, write=True)
-        p["u_offset_map"].value = 0  # type: ignore[union-attr]
+        p["u_offset_map"].value = 0
         self._came_from.bind_to_storage_buffer(6)
         assert self._runs_on is not None
         self._runs_on.bind_to_storage_buffer(7)

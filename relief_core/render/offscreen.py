@@ -114,8 +114,8 @@ class _Resolved:
         self.ctx.disable(moderngl.DEPTH_TEST)
         eye_ms.use(0)
         depth_ms.use(1)
-        self.prog["u_eye_depth"].value = 0  # type: ignore[union-attr]
-        self.prog["u_depth"].value = 1  # type: ignore[union-attr]
+        self.prog["u_eye_depth"].value = 0
+        self.prog["u_depth"].value = 1
         self.vao.render(moderngl.TRIANGLES, vertices=3)
         self.ctx.enable(moderngl.DEPTH_TEST)
         raw = self.eye_fbo.read(components=1, dtype="f4")

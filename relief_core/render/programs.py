@@ -1,7 +1,18 @@
-"""Shader programs from the .glsl files beside this module, with a minimal #include."""
+"""Shader programs from the .glsl files beside this module, with a minimal #include.
+
+Each included file gets a GLSL source-string number of its own (``#line 1 N``), and the
+includer's numbering is restored after it, so a compiler's "N:LINE" points into the right
+file; ``program`` and ``compute_shader`` rewrite those numbers to file names in the error.
+
+``set_uniform`` skips a uniform the program does not use (GLSL drops unused ones, and the
+methods share one set of face uniforms, each program reading only some). With
+``RELIEF_STRICT_UNIFORMS=1`` (the tests set it) a name that no shader here declares is an
+error: a misspelling, not an unused uniform.
+"""
 
 from __future__ import annotations
 
+import os
 import re
 from functools import cache
 from pathlib import Path
@@ -9,22 +20,92 @@ from pathlib import Path
 import moderngl
 
 SHADER_DIR = Path(__file__).parent / "shaders"
-_INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$', re.MULTILINE)
+_INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
+_DECLARED = re.compile(r"\buniform\s+(?:(?:lowp|mediump|highp)\s+)?\w+\s+(\w+)")
+# Mesa "0:12(5): error", NVIDIA "0(12) : error": source-string number and line.
+_LOCATION = re.compile(r"\b(\d+)(?::(\d+)\(\d+\)|\((\d+)\))")
 
 
 @cache
+def _file_numbers() -> dict[str, int]:
+    """A source-string number per shader file; 0 stays the compiled file itself."""
+    return {p.name: i for i, p in enumerate(sorted(SHADER_DIR.glob("*.glsl")), start=1)}
+
+
+def _file_of(number: int, top: str) -> str:
+    if number == 0:
+        return top
+    return next((name for name, n in _file_numbers().items() if n == number), f"source {number}")
+
+
+@cache
+def _expanded(name: str, number: int) -> str:
+    """``name``'s text with its includes expanded, its own lines numbered as string
+    ``number``."""
+    out = []
+    lines = (SHADER_DIR / name).read_text(encoding="utf-8").splitlines()
+    for i, line in enumerate(lines, start=1):
+        m = _INCLUDE.match(line)
+        if m is None:
+            out.append(line)
+            continue
+        included = m.group(1)
+        out.append(f"#line 1 {_file_numbers()[included]}")
+        out.append(_expanded(included, _file_numbers()[included]))
+        out.append(f"#line {i + 1} {number}")
+    return "\n".join(out)
+
+
 def shader_source(name: str) -> str:
     """A shader's text with its #include "file.glsl" lines replaced by those files."""
-    text = (SHADER_DIR / name).read_text(encoding="utf-8")
-    return _INCLUDE.sub(lambda m: shader_source(m.group(1)), text)
+    return _expanded(name, 0) + "\n"
+
+
+def _named(error: Exception, top: str) -> str:
+    """The compiler's message with source-string numbers turned into file names."""
+
+    def name(m: re.Match[str]) -> str:
+        line = m.group(2) or m.group(3)
+        return f"{_file_of(int(m.group(1)), top)}:{line}"
+
+    return _LOCATION.sub(name, str(error))
+
+
+@cache
+def declared_uniforms() -> frozenset[str]:
+    """Every uniform name a shader file here declares."""
+    return frozenset(
+        n for p in SHADER_DIR.glob("*.glsl") for n in _DECLARED.findall(p.read_text("utf-8"))
+    )
 
 
 def program(ctx: moderngl.Context, vertex: str, fragment: str) -> moderngl.Program:
-    return ctx.program(vertex_shader=shader_source(vertex), fragment_shader=shader_source(fragment))
+    vs, fs = shader_source(vertex), shader_source(fragment)
+    try:
+        prog = ctx.program(vertex_shader=vs, fragment_shader=fs)
+    except moderngl.Error as e:
+        top = fragment if "fragment_shader" in str(e) else vertex
+        raise moderngl.Error(_named(e, top)) from None
+    return prog
+
+
+def compute_shader(ctx: moderngl.Context, name: str) -> moderngl.ComputeShader:
+    source = shader_source(name)
+    try:
+        shader = ctx.compute_shader(source)
+    except moderngl.Error as e:
+        raise moderngl.Error(_named(e, name)) from None
+    return shader
+
+
+def strict_uniforms() -> bool:
+    return os.environ.get("RELIEF_STRICT_UNIFORMS", "") == "1"
 
 
 def set_uniform(prog: moderngl.Program | moderngl.ComputeShader, name: str, value: object) -> None:
-    """Set a uniform if the program uses it (GLSL drops unused ones, so one program's
-    settings can be handed to another that reads only some of them)."""
+    """Set a uniform if the program uses it; in strict mode, fail on a name no shader
+    declares."""
     if name in prog:
-        prog[name].value = value  # type: ignore[union-attr]
+        prog[name].value = value
+    elif strict_uniforms() and name not in declared_uniforms():
+        raise KeyError(f"uniform {name!r} is declared by no shader in {SHADER_DIR}")

@@ -119,7 +119,7 @@ class ObjectResult:
         }
 
 
-def bench_object(scene_path, runs: int = 30) -> ObjectResult:  # type: ignore[no-untyped-def]
+def bench_object(scene_path, runs: int = 30) -> ObjectResult:
     """Pre-warp + upload of a bundled object seen from a corner direction (three faces)."""
     from relief_core.camera import make_camera
     from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
@@ -174,7 +174,7 @@ def bench_object(scene_path, runs: int = 30) -> ObjectResult:  # type: ignore[no
 
 
 def interleaved_frames(
-    renderer,  # type: ignore[no-untyped-def]
+    renderer,
     target,
     camera,
     light,
@@ -256,7 +256,7 @@ class Table1Row:
 
 
 def bench_table1(
-    scene_path,  # type: ignore[no-untyped-def]
+    scene_path,
     runs: int = 30,
     size: tuple[int, int] = (512, 512),
     progress: Callable[[int, int], None] | None = None,
@@ -298,7 +298,7 @@ def bench_table1(
 # --- GPU pre-warp and view-limited pre-warp ---------------------------------------------------
 
 
-def close_up_wall(folder, n: int = 1024):  # type: ignore[no-untyped-def]
+def close_up_wall(folder, n: int = 1024):
     """A scene of one n² bumpy wall (2 × 2 units, written into ``folder``) and a close-up
     camera that sees about a tenth of it."""
     from relief_core.camera import make_camera
@@ -466,14 +466,14 @@ def _sphere_rows(
     from relief_core.scene_file import load_scene
     from relief_core.tools.viewsphere import measure_sphere, sphere_directions
 
-    scene = load_scene(toml)  # type: ignore[arg-type]
-    renderer = Renderer(ctx)  # type: ignore[arg-type]
+    scene = load_scene(toml)
+    renderer = Renderer(ctx)
     renderer.set_scene(scene)
-    target = OffscreenTarget(ctx, size, size)  # type: ignore[arg-type]
+    target = OffscreenTarget(ctx, size, size)
     light = default_light(scene)
     times: dict[str, list[float]] = {m: [] for m in methods}
 
-    def frame(camera, method):  # type: ignore[no-untyped-def]
+    def frame(camera, method):
         settings = RenderSettings(mode="color", method=method)
         f = frame_of(renderer, target, camera, light, settings, scene.background)
         if method in times:

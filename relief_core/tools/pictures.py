@@ -29,7 +29,7 @@ FIGURE = paths.OBJECTS["figure"]
 class _Frames:
     """Renders of one scene: colour (H×W×3 float) and eye depth."""
 
-    def __init__(self, ctx, scene: Scene, size: tuple[int, int]) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, ctx, scene: Scene, size: tuple[int, int]) -> None:
         self.scene = scene
         self.renderer = Renderer(ctx)
         self.renderer.set_scene(scene)
@@ -37,7 +37,7 @@ class _Frames:
         self.size = size
         self.light = default_light(scene)
 
-    def __call__(self, spec: CameraSpec, **settings):  # type: ignore[no-untyped-def]
+    def __call__(self, spec: CameraSpec, **settings):
         cam = make_camera(spec, *self.size)
         f = frame_of(
             self.renderer,
@@ -91,7 +91,7 @@ def _save(name: str, image: np.ndarray) -> Path:
     return path
 
 
-def _hero(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
+def _hero(ctx) -> list[Path]:
     """The bundled scene in the viewer's opening mode; the courtyard seen low."""
     out = []
     for scene_key, name, view, mode in (
@@ -106,7 +106,7 @@ def _hero(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
     return out
 
 
-def _heatmap(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
+def _heatmap(ctx) -> list[Path]:
     """offset | mesh | their difference (metrics.heatmap), colour mode, close up."""
     scene = load_scene(SCENES["default"])
     frames = _Frames(ctx, scene, (480, 360))
@@ -117,7 +117,7 @@ def _heatmap(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
     return [_save("default-offset-mesh-heatmap.png", _row(a, b, heatmap(a, da, b, db)))]
 
 
-def _shading_modes(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
+def _shading_modes(ctx) -> list[Path]:
     """gouraud, normal, reflection; lightmap, the green highlights, reflection mixed."""
     scene = load_scene(SCENES["default"])
     frames = _Frames(ctx, scene, (400, 300))
@@ -134,7 +134,7 @@ def _shading_modes(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
     return [_save("shading-modes.png", grid)]
 
 
-def _figure_joining(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
+def _figure_joining(ctx) -> list[Path]:
     """The figure with every neighbour joined, joined up to slope 3, at the default slope
     12, and the mesh (gouraud)."""
     scene = load_scene(FIGURE)
@@ -169,7 +169,7 @@ def _eye_level_spec(scene: Scene, elevation: float, azimuth: float) -> CameraSpe
     return CameraSpec(cam.eye, cam.target, cam.up, cam.fov)
 
 
-def _figure_layers(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
+def _figure_layers(ctx) -> list[Path]:
     """The figure at eye level (5°) and from above (35°): one layer per face, three (the
     bundled bake), the mesh, and the heat map of three against the mesh."""
     rows = []
@@ -199,7 +199,7 @@ def _figure_layers(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
     return [_save("figure-layers.png", np.concatenate(rows, axis=0))]
 
 
-def _figure_sphere(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
+def _figure_sphere(ctx) -> list[Path]:
     """The heat maps of the figure against its mesh from the 50 directions of
     ``relief compare --sphere 50``, as its contact sheet."""
     scene = load_scene(FIGURE)
@@ -208,7 +208,7 @@ def _figure_sphere(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
     t = OffscreenTarget(ctx, 256, 256)
     light = default_light(scene)
 
-    def frame(camera, method):  # type: ignore[no-untyped-def]
+    def frame(camera, method):
         f = frame_of(
             r, t, camera, light, RenderSettings(mode="color", method=method), scene.background
         )
@@ -222,7 +222,7 @@ def _figure_sphere(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
     return [_save("figure-sphere.png", contact_sheet(result["offset"], columns=10, tile=128))]
 
 
-def _refinement(ctx) -> list[Path]:  # type: ignore[no-untyped-def]
+def _refinement(ctx) -> list[Path]:
     """The courtyard against its mesh (colour, 320²): the paper's method, refined by the
     default four steps, and relief mapping — heat maps, each titled with its PSNR."""
     import OpenImageIO as oiio

@@ -22,7 +22,7 @@ COLORS = {
 MARKERS = {"gouraud": "o", "normal": "s", "reflection": "^", "lightmap": "D", "color": "v"}
 
 
-def _figure():  # type: ignore[no-untyped-def]
+def _figure():
     try:
         import matplotlib
     except ImportError:
@@ -36,13 +36,13 @@ def _figure():  # type: ignore[no-untyped-def]
     return plt
 
 
-def _save(fig, path: Path) -> None:  # type: ignore[no-untyped-def]
+def _save(fig, path: Path) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
     write_text(path, buf.getvalue())
 
 
-def _plain_ticks(axis) -> None:  # type: ignore[no-untyped-def]
+def _plain_ticks(axis) -> None:
     """Log-scale ticks as plain numbers (2, 5, 10, 20), not powers of ten."""
     from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
 
@@ -53,7 +53,7 @@ def _plain_ticks(axis) -> None:  # type: ignore[no-untyped-def]
     axis.set_minor_formatter(NullFormatter())
 
 
-def _no_ticks():  # type: ignore[no-untyped-def]
+def _no_ticks():
     from matplotlib.ticker import NullLocator
 
     return NullLocator()

@@ -21,7 +21,7 @@ import numpy as np
 import trimesh
 
 
-def _painted(parts: list[trimesh.Trimesh], colors: list[tuple[float, float, float]]):  # type: ignore[no-untyped-def]
+def _painted(parts: list[trimesh.Trimesh], colors: list[tuple[float, float, float]]):
     """The parts as one mesh, each part's vertices in its own colour, shaded by height so
     that the colour varies over the surface."""
     out = []
@@ -37,7 +37,7 @@ def _painted(parts: list[trimesh.Trimesh], colors: list[tuple[float, float, floa
     return mesh
 
 
-def _moved(mesh: trimesh.Trimesh, matrix: np.ndarray | None = None, offset=(0, 0, 0)):  # type: ignore[no-untyped-def]
+def _moved(mesh: trimesh.Trimesh, matrix: np.ndarray | None = None, offset=(0, 0, 0)):
     if matrix is not None:
         mesh.apply_transform(matrix)
     mesh.apply_translation(offset)

@@ -45,7 +45,7 @@ def measure_live_memory() -> None:
         ctypes.CDLL(name).mallopt(-3, 128 * 1024)  # M_MMAP_THRESHOLD
 
 
-def _forget_released(ctx) -> None:  # type: ignore[no-untyped-def]
+def _forget_released(ctx) -> None:
     """context_gc queues released objects too (as InvalidObject, holding nothing) and only
     ctx.gc() would empty the queue — which would also release, and so hide, real leaks.
     Drop just the empty entries, or the queue itself grows by one per released object."""
@@ -55,7 +55,7 @@ def _forget_released(ctx) -> None:  # type: ignore[no-untyped-def]
     queue.extend(keep)
 
 
-def live_gl_objects(ctx) -> dict[str, int]:  # type: ignore[no-untyped-def]
+def live_gl_objects(ctx) -> dict[str, int]:
     """The context's live GL objects by kind: moderngl objects not yet released, plus any
     dropped without release (with gc_mode "context_gc" moderngl queues those in
     ctx.objects instead of losing them). GL itself has no count, and this driver never
@@ -157,7 +157,7 @@ def run_soak(
     offset = spec.eye - spec.target
     radius, base = float(np.linalg.norm(offset)), math.atan2(offset[1], offset[0])
 
-    def frame_at(i: int, mode: str, method: str):  # type: ignore[no-untyped-def]
+    def frame_at(i: int, mode: str, method: str):
         """Frame i of the path: the camera orbits, the light swings, the depth breathes."""
         a = base + 0.6 * math.sin(i * 0.013)
         el = math.radians(15.0 + 40.0 * (0.5 + 0.5 * math.sin(i * 0.007)))

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,24 +31,45 @@ class Image:
     bits: int  # bits per channel as stored
 
 
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    """The C libraries' own stderr (libpng prints "libpng error: ..." before OIIO returns
+    the same message) silenced: the error reaches the user once, in our one line."""
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):  # (no real stderr: nothing to silence)
+        yield
+        return
+    sys.stderr.flush()
+    saved = os.dup(fd)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), fd)
+            yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+
+
 def read_image(path: str | os.PathLike[str]) -> Image:
     """Read an image; raise InputError naming the file if it cannot be read."""
     p = Path(path)
     if not p.is_file():
         raise InputError(str(p), "no such file")
-    inp = oiio.ImageInput.open(str(p))
-    if inp is None:
-        raise InputError(str(p), f"not a readable image ({_oiio_error()})")
-    try:
-        spec = inp.spec()
-        if spec.width <= 0 or spec.height <= 0 or spec.nchannels <= 0:
-            raise InputError(str(p), f"empty image ({spec.width}x{spec.height})")
-        fmt = str(spec.format)
-        pixels = inp.read_image(0, 0, 0, spec.nchannels, "float")
-        if pixels is None:
-            raise InputError(str(p), f"truncated or corrupt image ({_oiio_error(inp)})")
-    finally:
-        inp.close()
+    with _quiet_stderr():
+        inp = oiio.ImageInput.open(str(p))
+        if inp is None:
+            raise InputError(str(p), f"not a readable image ({_oiio_error()})")
+        try:
+            spec = inp.spec()
+            if spec.width <= 0 or spec.height <= 0 or spec.nchannels <= 0:
+                raise InputError(str(p), f"empty image ({spec.width}x{spec.height})")
+            fmt = str(spec.format)
+            pixels = inp.read_image(0, 0, 0, spec.nchannels, "float")
+            if pixels is None:
+                raise InputError(str(p), f"truncated or corrupt image ({_oiio_error(inp)})")
+        finally:
+            inp.close()
     arr = np.ascontiguousarray(np.asarray(pixels, dtype=np.float32))
     if arr.ndim == 2:
         arr = arr[:, :, None]

@@ -32,6 +32,20 @@ LIGHT = Light(direction=np.array([0.3, -0.4, 0.87]) / np.linalg.norm([0.3, -0.4,
 BLACK = np.zeros(3)
 
 
+# A [[relief]] of an 8×8 c.png over the quad (−1, −1)…(1, 1): the scene text the
+# command-line and loader tests vary ({depth} file, {daxis} depth axis, {extra} keys).
+RELIEF = """
+[[relief]]
+color = "c.png"
+depth = "{depth}"
+origin = [-1.0, -1.0, 0.0]
+u_axis = [2.0, 0.0, 0.0]
+v_axis = [0.0, 2.0, 0.0]
+depth_axis = {daxis}
+{extra}
+"""
+
+
 SHADED_MODES = ["gouraud", "normal", "reflection", "lightmap"]
 
 

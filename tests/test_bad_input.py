@@ -10,8 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import cam
-from test_cli import RELIEF
+from helpers import RELIEF, cam
 
 from relief_core.imageio import write_image
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame

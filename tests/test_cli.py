@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 import pytest
-from helpers import relief
+from helpers import RELIEF, relief
 
 from relief_core.imageio import read_image, write_image
 from relief_core.tools.paths import DEFAULT_SCENE
@@ -80,18 +80,6 @@ def _scene(tmp: Path, body: str, images: dict[str, np.ndarray] | None = None) ->
     return p
 
 
-RELIEF = """
-[[relief]]
-color = "c.png"
-depth = "{depth}"
-origin = [-1.0, -1.0, 0.0]
-u_axis = [2.0, 0.0, 0.0]
-v_axis = [0.0, 2.0, 0.0]
-depth_axis = {daxis}
-{extra}
-"""
-
-
 def _good(
     tmp: Path,
     depth_name: str = "d.png",
@@ -125,11 +113,16 @@ def _bad_cases(tmp: Path) -> list[tuple[str, list[str], str]]:
     key = _good(tmp / "key", extra="orign = [0.0, 0.0, 0.0]")
     (tmp / "coplanar").mkdir()
     cop = _good(tmp / "coplanar", daxis="[1.0, 1.0, 0.0]")
+    (tmp / "truncated").mkdir()
+    trunc = _good(tmp / "truncated", color_shape=(64, 64, 3))
+    whole = (tmp / "truncated" / "c.png").read_bytes()
+    (tmp / "truncated" / "c.png").write_bytes(whole[: len(whole) // 2])  # libpng complains too
     (tmp / "env").mkdir()
     env = _good(tmp / "env", extra="")
     env.write_text("[environment]\nlatlong = 'sky.exr'\n" + env.read_text())
     return [
         ("missing image", ["render", str(miss), "--out", "OUT"], "nope.png"),
+        ("truncated image", ["render", str(trunc), "--out", "OUT"], "c.png"),
         ("size mismatch", ["render", str(size), "--out", "OUT"], "must match"),
         ("depth out of range", ["render", str(rng_), "--out", "OUT"], "[0, 1]"),
         ("depth NaN", ["render", str(nan), "--out", "OUT"], "NaN"),

@@ -138,3 +138,17 @@ def test_peers_show_their_step_count(ui) -> None:
     st.rects.clear()
     frame(st)
     assert st.settings.method == "pom" and "march_steps" in st.rects
+
+
+def test_ui_scale_follows_the_monitor_not_the_framebuffer() -> None:
+    """At 96 dpi 1; a 2× monitor on X11 or Windows (window size = framebuffer size) 2; on
+    macOS's Retina (the framebuffer twice the window, content scale 2) 1, the framebuffer
+    scale doing the rest; clamped to [0.5, 4]."""
+    from viewer.app import ui_scale
+
+    assert ui_scale((1.0, 1.0), (800, 600), (800, 600)) == 1.0
+    assert ui_scale((2.0, 2.0), (800, 600), (800, 600)) == 2.0
+    assert ui_scale((2.0, 2.0), (800, 600), (1600, 1200)) == 1.0
+    assert ui_scale((1.5, 1.5), (800, 600), (800, 600)) == 1.5
+    assert ui_scale((9.0, 9.0), (800, 600), (800, 600)) == 4.0
+    assert ui_scale((1.0, 1.0), (0, 0), (0, 0)) == 1.0  # minimised

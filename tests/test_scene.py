@@ -7,20 +7,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import RELIEF
 
 from relief_core.errors import InputError
 from relief_core.imageio import read_image, write_image
 from relief_core.scene_file import load_scene
 
-BASE = """
-[[relief]]
-color = "c.png"
-depth = "{depth}"
-origin = [-1.0, -1.0, 0.0]
-u_axis = [2.0, 0.0, 0.0]
-v_axis = [0.0, 2.0, 0.0]
-depth_axis = [0.0, 0.0, -0.2]
-"""
+BASE = RELIEF.format(depth="{depth}", daxis="[0.0, 0.0, -0.2]", extra="")
 
 
 def _write(

@@ -36,50 +36,24 @@ def psnr(a: np.ndarray, b: np.ndarray) -> float:
 VIEWPOINT = ["--eye=-1.5,-2,0.6", "--target", "0,0.3,0.1", "--size", "320x240"]
 
 
+def _relief_on(display: str, *args: str) -> None:
+    """``relief ARGS`` on the display; it must succeed."""
+    r = subprocess.run(
+        [sys.executable, "-m", "viewer.cli", *args],
+        env=_env(display),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+
+
 @pytest.mark.parametrize("mode,method", [("color", "offset"), ("gouraud", "software")])
 def test_window_frame_matches_headless_render(display, tmp_path, mode, method) -> None:
     win, head = tmp_path / "win.png", tmp_path / "head.png"
-    r = subprocess.run(
-        [
-            *VIEW,
-            "--frames",
-            "3",
-            "--screenshot",
-            str(win),
-            "--hide-panel",
-            "--mode",
-            mode,
-            "--method",
-            method,
-            *VIEWPOINT,
-        ],
-        env=_env(display),
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert r.returncode == 0, r.stderr
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "viewer.cli",
-            "render",
-            str(DEFAULT_SCENE),
-            "--out",
-            str(head),
-            "--mode",
-            mode,
-            "--method",
-            method,
-            *VIEWPOINT,
-        ],
-        env=_env(display),
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert r.returncode == 0, r.stderr
+    shading = ("--mode", mode, "--method", method, *VIEWPOINT)
+    _relief_on(display, "view", "--frames", "3", "--screenshot", str(win), "--hide-panel", *shading)
+    _relief_on(display, "render", str(DEFAULT_SCENE), "--out", str(head), *shading)
     a, b = read_image(win).pixels, read_image(head).pixels
     assert a.shape == b.shape == (240, 320, 3)
     assert psnr(a, b) >= 40.0

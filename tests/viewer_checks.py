@@ -143,9 +143,34 @@ def focus_loss_mid_drag(v: Viewer, tmp: Path) -> None:
     assert np.allclose(v.control.spec().eye, moved)
 
 
+def hidpi_scales_the_panel(v: Viewer, tmp: Path) -> None:
+    """Xvfb's monitor is at scale 1; a monitor at 2 (as GLFW reports it) doubles the
+    panel's fonts and sizes, and back at 1 they return to what they were."""
+    import glfw
+    from imgui_bundle import imgui
+
+    _frames(v)
+    style = imgui.get_style()
+    assert v.ui_scale == 1.0 and style.font_scale_dpi == 1.0
+    padding = tuple(style.window_padding)
+    real = glfw.get_window_content_scale
+    glfw.get_window_content_scale = lambda w: (2.0, 2.0)
+    try:
+        v._apply_ui_scale()
+        _frames(v)
+        assert v.ui_scale == 2.0 and style.font_scale_dpi == 2.0
+        assert np.allclose(tuple(style.window_padding), [2 * p for p in padding])
+    finally:
+        glfw.get_window_content_scale = real
+    v._apply_ui_scale()
+    _frames(v)
+    assert v.ui_scale == 1.0 and np.allclose(tuple(style.window_padding), padding)
+
+
 CHECKS = {
     f.__name__: f
     for f in (
+        hidpi_scales_the_panel,
         failed_load_keeps_the_scene,
         minimised_window_waits,
         screenshot_is_the_window,

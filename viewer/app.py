@@ -64,6 +64,20 @@ class NoDisplayError(RuntimeError):
     pass
 
 
+def ui_scale(
+    content_scale: tuple[float, float],
+    window_size: tuple[int, int],
+    framebuffer_size: tuple[int, int],
+) -> float:
+    """How much larger than at 96 dpi the panel is drawn, in window coordinates: the
+    monitor's content scale, less what the framebuffer already scales (macOS: window
+    coordinates are points, the framebuffer has the pixels, and ImGui's
+    display_framebuffer_scale covers it)."""
+    content = max(float(content_scale[0]), float(content_scale[1]), 1e-3)
+    ratio = framebuffer_size[0] / window_size[0] if window_size[0] > 0 else 1.0
+    return max(0.5, min(4.0, content / max(ratio, 1e-3)))
+
+
 class Viewer:
     def __init__(self, scene_path: Path, options: ViewerOptions | None = None) -> None:
         self.options = options = options or ViewerOptions()
@@ -79,6 +93,9 @@ class Viewer:
             (glfw.OPENGL_FORWARD_COMPAT, True),
             (glfw.RESIZABLE, True),
             (glfw.DEPTH_BITS, 24),
+            # HiDPI: the window grows with the monitor's content scale (Windows, X11/Wayland);
+            # on macOS the framebuffer has the extra pixels instead.
+            (glfw.SCALE_TO_MONITOR, True),
         ):
             glfw.window_hint(hint, value)
         self.window = glfw.create_window(width, height, "relief viewer", None, None)
@@ -93,6 +110,8 @@ class Viewer:
         implot.create_context()
         io = imgui.get_io()
         io.set_ini_filename(None)
+        self.ui_scale = 1.0  # the panel's scale, fonts and sizes (follows the monitor)
+        self._apply_ui_scale()
         self.gui = ImGuiRenderer(self.ctx)
         self.renderer = Renderer(self.ctx)
         self.method_view = MethodView(self.ctx)
@@ -117,6 +136,20 @@ class Viewer:
         self.state.samples = options.samples
         self._quit = False
         self._install_callbacks()
+
+    def _apply_ui_scale(self) -> None:
+        """Scale the panel to the monitor's content scale: fonts at that size (ImGui
+        rasterises them at the framebuffer's density on its own) and every size with them."""
+        scale = ui_scale(
+            glfw.get_window_content_scale(self.window),
+            glfw.get_window_size(self.window),
+            glfw.get_framebuffer_size(self.window),
+        )
+        if scale != self.ui_scale or not hasattr(self, "gui"):
+            style = imgui.get_style()
+            style.font_scale_dpi = scale
+            style.scale_all_sizes(scale / self.ui_scale)
+            self.ui_scale = scale
 
     def _on_glfw_error(self, code: int, message: bytes | str) -> None:
         self._glfw_error = message.decode() if isinstance(message, bytes) else str(message)
@@ -172,6 +205,7 @@ class Viewer:
     def _install_callbacks(self) -> None:
         w = self.window
         glfw.set_key_callback(w, self._on_key)
+        glfw.set_window_content_scale_callback(w, lambda *_: self._apply_ui_scale())
         glfw.set_char_callback(w, lambda _w, c: imgui.get_io().add_input_character(c))
         glfw.set_mouse_button_callback(w, self._on_mouse_button)
         glfw.set_cursor_pos_callback(w, self._on_cursor)

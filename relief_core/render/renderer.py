@@ -410,22 +410,3 @@ def _view_limited(fw: FaceWarp, relief: Relief, camera: Camera) -> FaceWarp | No
     if canvas == fw.canvas:
         return fw  # the view sees all of it: no cut, so no search for the lines it needs
     return None if canvas is None else dataclasses.replace(fw, canvas=canvas, drawn=fw.canvas)
-
-
-def _pixels_per_radian(camera: Camera) -> float:
-    return camera.height / 2.0 / math.tan(math.radians(camera.fov) / 2.0)
-
-
-def _view_limited(fw: FaceWarp, relief: Relief, camera: Camera) -> FaceWarp | None:
-    """The face's canvas cut to what the view frustum meets on the capture plane (a pixel
-    reads the canvas where its own ray crosses the plane, and its neighbours); None when the
-    face's canvas is entirely out of view."""
-    if fw.cross is not None:
-        return fw  # (a neighbour's plane: its canvas is about the face's size, never cut)
-    box = frustum_footprint(relief, camera.eye, camera.corner_rays(), fw.plane_origin(relief))
-    if box is None:
-        return fw
-    canvas = clip_canvas(fw.canvas, box)
-    if canvas == fw.canvas:
-        return fw  # the view sees all of it: no cut, so no search for the lines it needs
-    return None if canvas is None else dataclasses.replace(fw, canvas=canvas, drawn=fw.canvas)

@@ -43,9 +43,7 @@ def _cached_as(fn, name: str, parallel: bool = False):
     """``njit`` a function made by a factory under a name of its own. Numba keys its disk
     cache by qualified name (plus closure contents, which for a closed-over dispatcher is
     little more than its name): with a name per variant each walker and pass has its own
-    cache files, and one channel count's compiled kernel cannot be served for another's.
-    (During development a run once drew garbled `software` normal maps until the cache was
-    cleared; not reproduced since — this makes that mix-up impossible.)"""
+    cache files, and one channel count's compiled kernel cannot be served for another's."""
     fn.__qualname__ = f"{fn.__qualname__.rsplit('.', 1)[0]}.{name}"
     fn.__name__ = name
     return njit(parallel=parallel, **_JIT)(fn)
@@ -146,9 +144,7 @@ def _walker(k: int):  # noqa: C901 (a factory: mccabe counts the kernels it make
     per-texel channel loops into vector loads and stores."""
 
     # Indices are cast to unsigned where the walk reads and writes: with a signed index
-    # numba adds a wrap-around test for negative ones to every access. That, the float32
-    # channel arithmetic below and the lone samples flagged once per line: 0.87-0.89x
-    # the time of an object's three faces (paired runs in one process).
+    # numba adds a wrap-around test for negative ones to every access (docs/speed.md).
     @njit(inline="always", **_JIT)
     def fill(pos, vals, out, a, b, inv, who):
         """Write positions ceil(min)..floor(max) of [pos[a], pos[b]], interpolating the k
@@ -257,9 +253,8 @@ def _walker(k: int):  # noqa: C901 (a factory: mccabe counts the kernels it make
 
 # The channel counts the renderer warps — the offset map (u_s, v_s, d) and the software
 # method's pre-warped maps (colour or normals, + d; both + d) — each with the target row
-# in pass 1; with pass 2 writing straight into place, 1.20 → 1.04 ms on a 256² face. Each
-# pass picks its walker by a closure constant (``_passes``), so numba compiles only that
-# one: all of them behind a run-time branch took 40 s to compile on a fresh clone.
+# in pass 1. Each pass picks its walker by a closure constant (``_passes``), so numba
+# compiles only that one, not all of them behind a run-time branch (docs/speed.md).
 _WALK3, _WALK4, _WALK5, _WALK7, _WALK8, _WALK_ANY = (_walker(k) for k in (3, 4, 5, 7, 8, 0))
 
 
@@ -373,12 +368,8 @@ def _rescue(lost, nlost, dch, shift, hc, wc, out, best, stamp, frame):
 
     ``lost[j]``: line j's entries (attributes…, position, target row). ``best`` holds the
     depth rescued at a texel where ``stamp`` equals ``frame`` (a number new for each run, so
-    neither needs clearing). It runs on one thread: cut into per-thread blocks of canvas
-    lines holding equal numbers of lost samples, it was no faster on two (0.40 vs 0.38 ms for
-    the blob's three faces, paired), for each thread still read every entry. (Drawing the source
-    grid's triangles between lost neighbours instead filled 1–4 % more texels on the blob's
-    faces, and on the ball the same silhouettes within 0.1 %, at 3.5 times the cost: 1.28
-    vs 0.37 ms single-threaded for the blob's three faces.)
+    neither needs clearing). It runs on one thread: every thread would still read every
+    entry (docs/speed.md has the alternatives measured).
     """
     c = lost.shape[2] - 2
     dst, dst_off, dst_n, dst_c = out
@@ -725,9 +716,8 @@ class Workspace:
     (all zero between warps: pass 2 clears what pass 1 wrote):
     one grow-only buffer for every face. ``output``: each face's planes, carved one after
     another from a per-frame arena (they must live until the upload) and reused by the next
-    frame. Without it every pre-warper kept its own buffers at the size of its last canvas:
-    measured, 160 MiB for the default scene's 19 faces × methods, drifting up as the camera
-    moved; with it the frame holds what its canvases need.
+    frame, so the frame holds what its canvases need, not every pre-warper its last
+    canvas' size.
     """
 
     def __init__(self) -> None:

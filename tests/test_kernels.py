@@ -266,6 +266,7 @@ sys.path.insert(0, "tests")
 from relief_core.kernels import COVERAGE, Prewarper, edge_padded
 from relief_core.kernels_ref import two_pass_reference
 from relief_core.prewarp import face_warp
+from helpers import bumpy_depth, make_relief
 rel = make_relief(bumpy_depth(37, 29))
 fw = face_warp(rel, np.array([0.4, -2.5, 1.5]))
 c = int(sys.argv[1])

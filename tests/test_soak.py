@@ -11,12 +11,14 @@ from relief_core.render import METHODS, MODES, create_context
 from relief_core.tools.soak import RSS_GROWTH_LIMIT, live_gl_objects
 
 
-def test_a_thousand_frames_hold_memory_gl_objects_and_no_nan(tmp_path: Path) -> None:
+def test_many_frames_hold_memory_gl_objects_and_no_nan(tmp_path: Path) -> None:
+    """500 frames after the warm-up (about 1,700 in all: the suite's longest test; `relief
+    soak` runs 10,000 by default)."""
     out = tmp_path / "soak.json"
-    r = relief("soak", "--frames", "1000", "--size", "96x72", "--json", str(out))
+    r = relief("soak", "--frames", "500", "--size", "96x72", "--json", str(out))
     data = json.loads(out.read_text())
     assert r.returncode == 0, r.stderr + r.stdout
-    assert data["frames"] == 1000 and data["configurations"] == len(MODES) * len(METHODS)
+    assert data["frames"] == 500 and data["configurations"] == len(MODES) * len(METHODS)
     assert data["nan_frames"] == 0 and data["problems"] == []
     assert data["rss_growth"] <= RSS_GROWTH_LIMIT
     assert data["gl_objects_end"] == data["gl_objects_after_warmup"]

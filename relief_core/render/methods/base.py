@@ -23,6 +23,9 @@ from relief_core.scene import Relief, Scene
 
 
 class Method:
+    """One rendering method on one context; the defaults are a method that does nothing
+    at that step."""
+
     name: ClassVar[str]
     help: ClassVar[str]
     # The canvas quad's fragment shader (relief.vert.glsl is every method's vertex shader);

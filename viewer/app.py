@@ -145,7 +145,7 @@ class Viewer:
             glfw.get_window_size(self.window),
             glfw.get_framebuffer_size(self.window),
         )
-        if scale != self.ui_scale or not hasattr(self, "gui"):
+        if scale != self.ui_scale:
             style = imgui.get_style()
             style.font_scale_dpi = scale
             style.scale_all_sizes(scale / self.ui_scale)

@@ -26,15 +26,11 @@ class MeshTruth(Method):
         self._reliefs: list[MeshGPU] | None = None
         self._objects: list[MeshGPU] | None = None
         self._scale = 1.0
-        self._scene: Scene | None = None
 
     def meshes(self, mesh_pass: MeshPass, scene: Scene | None, depth_scale: float) -> list[MeshGPU]:
         """Built the first time the method draws. The reliefs' height fields scale with the
         depth scale and are rebuilt when it changes; the objects' source meshes do not, and
-        are loaded once."""
-        if scene is not self._scene:
-            self.forget_scene()
-            self._scene = scene
+        are loaded once. (A new scene's reliefs come with forget_scene first.)"""
         if self._objects is None:
             meshes = map(object_truth_mesh, scene.objects if scene else [])
             self._objects = [mesh_pass.upload(m) for m in meshes if m is not None]

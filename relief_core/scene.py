@@ -38,6 +38,11 @@ class SurfaceExtent:
         default=None, compare=False
     )
 
+    @property
+    def empty(self) -> bool:
+        """No texel holds surface (an object's face that sees its model only edge-on)."""
+        return self.x1 <= self.x0 or self.y1 <= self.y0
+
     @staticmethod
     def whole(w: int, h: int) -> SurfaceExtent:
         return SurfaceExtent(-0.5, -0.5, w - 0.5, h - 0.5, 0.0, 1.0)
@@ -74,31 +79,90 @@ def surface_extent(depth: np.ndarray, mask: np.ndarray | None = None) -> Surface
     )
 
 
+WRAPS = ("repeat", "mirror", "clamp")  # how a texture coordinate outside [0, 1] reads
+ALPHA_MODES = ("OPAQUE", "MASK", "BLEND")
+
+
+@dataclass(frozen=True)
+class Texture:
+    """An image a material reads, as stored, top row first.
+
+    ``pixels``: uint8 (H, W, 4), or float32 (H, W, 4). ``srgb``: the values are sRGB-encoded
+    colour (a base-colour texture); False: linear data (a normal map, a float image).
+    ``wrap``: per axis (s, t), one of WRAPS. ``name`` says where it came from, for messages.
+    """
+
+    pixels: np.ndarray
+    srgb: bool = True
+    wrap: tuple[str, str] = ("repeat", "repeat")
+    name: str = ""
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return int(self.pixels.shape[1]), int(self.pixels.shape[0])
+
+
+@dataclass
+class Material:
+    """What a mesh's surface looks like, after glTF 2.0's metallic-roughness material (the
+    parts this viewer shades): base colour = factor × texture × vertex colour, in linear
+    light; alpha the same product's fourth channel; an optional tangent-space normal map."""
+
+    name: str = "default"
+    base_color: np.ndarray = field(default_factory=lambda: np.ones(4))  # linear RGBA factor
+    base_texture: Texture | None = None
+    normal_texture: Texture | None = None
+    normal_scale: float = 1.0  # the normal map's x and y are scaled by this
+    alpha_mode: str = "OPAQUE"  # ALPHA_MODES; BLEND is drawn as MASK (docs/objects.md)
+    alpha_cutoff: float = 0.5
+    double_sided: bool = False  # both sides are surface (also: an open part of the mesh)
+
+
+@dataclass(frozen=True)
+class Part:
+    """A run of a mesh's triangles with one material: faces[first : first + count]."""
+
+    first: int
+    count: int
+    material: int  # index into Mesh.materials
+
+
 @dataclass
 class Mesh:
     vertices: np.ndarray  # float64 (N, 3), world units
-    faces: np.ndarray  # int32 (M, 3)
+    faces: np.ndarray  # int32 (M, 3), grouped by part
     normals: np.ndarray  # float32 (N, 3)
-    colors: np.ndarray  # float32 (N, 3), sRGB-encoded like 8-bit images
-    uv: np.ndarray | None = None  # float32 (N, 2) into `texture`, v from the top row
-    texture: np.ndarray | None = None  # float32 (H, W, 3)
+    colors: np.ndarray  # float32 (N, 3) or (N, 4): linear light, multiplies the material
+    uv: np.ndarray | None = None  # float32 (N, 2), (0, 0) the texture's top-left corner
+    tangents: np.ndarray | None = None  # float32 (N, 4): xyz along +u, w the bitangent's sign
+    materials: list[Material] = field(default_factory=lambda: [Material()])
+    parts: list[Part] | None = None  # None: every face, with materials[0]
     name: str = "mesh"
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return self.vertices.min(axis=0), self.vertices.max(axis=0)
 
+    def part_list(self) -> list[Part]:
+        return self.parts if self.parts is not None else [Part(0, len(self.faces), 0)]
+
     def transformed(self, matrix: np.ndarray, offset: np.ndarray) -> Mesh:
-        """v → matrix·v + offset; normals by the inverse transpose, kept unit."""
+        """v → matrix·v + offset; normals by the inverse transpose and tangents by the
+        matrix, kept unit; a mirroring matrix reverses the winding and the bitangents."""
         n = self.normals @ np.linalg.inv(matrix)
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
-        return Mesh(
-            self.vertices @ matrix.T + offset,
-            self.faces,
-            n.astype(np.float32),
-            self.colors,
-            self.uv,
-            self.texture,
-            self.name,
+        mirror = float(np.linalg.det(matrix)) < 0
+        tangents = None
+        if self.tangents is not None:
+            t = self.tangents[:, :3] @ matrix.T
+            t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-30)
+            w = -self.tangents[:, 3:] if mirror else self.tangents[:, 3:]
+            tangents = np.concatenate([t, w], axis=1).astype(np.float32)
+        return dataclasses.replace(
+            self,
+            vertices=self.vertices @ matrix.T + offset,
+            faces=self.faces[:, ::-1].copy() if mirror else self.faces,
+            normals=n.astype(np.float32),
+            tangents=tangents,
         )
 
 
@@ -135,6 +199,9 @@ class Relief:
     min_view_angle: float = 0.0  # degrees
     # A face of an object's box (its surface is closed, and other faces see it too).
     closed: bool = False
+    # An object's face that may hold both sides of a surface (an open or double-sided
+    # one): which side a sample shows is told by its normal, read in every mode.
+    two_sided: bool = False
 
     @cached_property
     def extent(self) -> SurfaceExtent:
@@ -224,6 +291,7 @@ class BoxObject:
     layer_count: int = 1  # layers per face in the folder (those without surface not loaded)
     rotation: np.ndarray = field(default_factory=lambda: np.eye(3))  # box → world, about center
     source_mesh: Path | None = None  # what it was baked from: the `mesh` ground truth
+    source_up: str = "z"  # that file's up axis: "y" turns it into Z-up as the bake did
     baked_center: Vec3 | None = None  # where that mesh's box was when baked
     baked_size: Vec3 | None = None
 
@@ -232,6 +300,7 @@ class BoxObject:
 class MeshItem:
     path: Path
     mesh: Mesh
+    up: str = "z"  # the file's up axis, turned into Z-up when loaded
 
 
 @dataclass

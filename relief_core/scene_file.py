@@ -17,7 +17,7 @@ import numpy as np
 from relief_core.envmap import CUBE_FACES, load_faces, load_latlong
 from relief_core.errors import InputError
 from relief_core.imageio import Image, read_image
-from relief_core.meshes import load_mesh
+from relief_core.models import UP_AXES, default_up, load_model
 from relief_core.scene import (
     FACES,
     LIGHTMAP_SOURCES,
@@ -38,8 +38,19 @@ from relief_core.scene import (
 _TOP_KEYS = {"camera", "light", "environment", "lightmap", "render", "relief", "object", "mesh"}
 _ENVIRONMENT_KEYS = {"latlong", "faces"}
 _LIGHTMAP_KEYS = {"source", "size", "exponent", "specular"}
-_OBJECT_KEYS = {"textures", "center", "size", "rotation", "name", "mesh", "join_slope", "layers"}
-_MESH_KEYS = {"file", "name"}
+_OBJECT_KEYS = {
+    "textures",
+    "center",
+    "size",
+    "rotation",
+    "name",
+    "mesh",
+    "mesh_up",
+    "two_sided",
+    "join_slope",
+    "layers",
+}
+_MESH_KEYS = {"file", "name", "up"}
 # Object faces hold real discontinuities: neighbours whose depth differs by more than this
 # many texel widths (a slope steeper than ~85°) are not joined. Measured on the bundled
 # figure against its mesh from the 26 view-cube directions (pixels missing / at a wrong
@@ -164,11 +175,14 @@ def _object(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> BoxObject:
         rotation = rotation_xyz(_vec3(ctx, t["rotation"], where + "rotation"))
     folder_meta = _folder_meta(folder)
     layers = _layer_count(ctx, t, where, folder_meta, folder)
+    two_sided = _two_sided(ctx, t, where, folder_meta, folder)
     stack = [
         _face(folder, f, k, center, size, rotation, slope, f"{name}.{layer_stem(f, k)}")
         for k in range(1, layers + 1)
         for f in FACES
     ]
+    for r in stack:
+        r.two_sided = two_sided
     obj = BoxObject(
         name=str(name),
         center=center,
@@ -185,7 +199,17 @@ def _object(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> BoxObject:
         obj.source_mesh = mesh_base / str(meta["mesh"])
         obj.baked_center = np.asarray(meta.get("center", center), float)
         obj.baked_size = np.asarray(meta.get("size", size), float)
+        where_up = where if meta is t else f"{folder / 'object.toml'}: object[0]."
+        obj.source_up = _up(ctx, meta.get("mesh_up", "z"), where_up + "mesh_up", meta is t)
     return obj
+
+
+def _up(ctx: _Ctx, value: Any, key: str, own: bool) -> str:
+    """A model's up axis: "y" (glTF's) or "z" (the scenes')."""
+    if value not in UP_AXES:
+        what = f"expected one of {', '.join(repr(u) for u in UP_AXES)}, got {value!r}"
+        raise ctx.err(key, what) if own else InputError(key, what)
+    return str(value)
 
 
 def _layer_count(
@@ -214,6 +238,21 @@ def _layer_count(
     if asked > recorded:
         raise ctx.err(where + "layers", f"{folder} holds {recorded} layer(s) per face, not {asked}")
     return asked
+
+
+def _two_sided(
+    ctx: _Ctx, t: dict[str, Any], where: str, meta: dict[str, Any] | None, folder: Path
+) -> bool:
+    """Whether the object's faces may hold a surface's back side: the [[object]]'s
+    ``two_sided``, else what the folder's object.toml records (a bake of an open or
+    double-sided model), else False."""
+    own = "two_sided" in t
+    value = t["two_sided"] if own else (meta or {}).get("two_sided", False)
+    if not isinstance(value, bool):
+        key = where + "two_sided" if own else "object[0].two_sided"
+        what = f"expected true or false, got {value!r}"
+        raise ctx.err(key, what) if own else InputError(f"{folder / 'object.toml'}: {key}", what)
+    return value
 
 
 def _folder_meta(folder: Path) -> dict[str, Any] | None:
@@ -330,10 +369,11 @@ def _mesh(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> MeshItem:
     if "file" not in t:
         raise ctx.err(where + "file", "missing (required in every [[mesh]])")
     path = base / _string(ctx, t, "file", where)
-    mesh = load_mesh(path)
+    up = _up(ctx, t["up"], where + "up", True) if "up" in t else default_up(path)
+    mesh = load_model(path, up)
     if "name" in t:
         mesh.name = str(t["name"])
-    return MeshItem(path=path, mesh=mesh)
+    return MeshItem(path=path, mesh=mesh, up=up)
 
 
 def _table(ctx: _Ctx, data: dict[str, Any], key: str) -> dict[str, Any]:

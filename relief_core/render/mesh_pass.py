@@ -6,14 +6,32 @@ import moderngl
 import numpy as np
 
 from relief_core.camera import Camera
-from relief_core.render.programs import program
-from relief_core.render.textures import filtered
+from relief_core.render.material_gpu import MaterialGPU
+from relief_core.render.programs import program, set_uniform
 from relief_core.scene import Mesh
+
+# Per vertex: position, normal, linear RGBA colour, texture coordinates, tangent.
+VERTEX_FORMAT = ("3f 3f 4f 2f 4f", "in_pos", "in_normal", "in_color", "in_uv", "in_tangent")
+
+
+def vertex_data(mesh: Mesh, anchor: np.ndarray) -> np.ndarray:
+    """The interleaved float32 vertices of VERTEX_FORMAT, positions relative to ``anchor``."""
+    n = len(mesh.vertices)
+    colors = (
+        mesh.colors if mesh.colors.shape[1] == 4 else np.column_stack([mesh.colors, np.ones(n)])
+    )
+    uv = mesh.uv if mesh.uv is not None else np.zeros((n, 2), np.float32)
+    tangents = mesh.tangents if mesh.tangents is not None else np.zeros((n, 4), np.float32)
+    return np.concatenate(
+        [(mesh.vertices - anchor).astype(np.float32), mesh.normals, colors, uv, tangents],
+        axis=1,
+    ).astype("f4")
 
 
 class MeshGPU:
-    """One mesh's buffers. Positions are stored relative to the mesh's centre so float32
-    keeps their precision far from the origin; the per-frame transform is float64."""
+    """One mesh's buffers and materials. Positions are stored relative to the mesh's
+    centre so float32 keeps their precision far from the origin; the per-frame transform
+    is float64."""
 
     def __init__(
         self, ctx: moderngl.Context, prog: moderngl.Program, mesh: Mesh, color_linear: bool = False
@@ -22,32 +40,19 @@ class MeshGPU:
         self.color_linear = color_linear
         lo, hi = mesh.bounds()
         self.anchor = (lo + hi) / 2.0
-        uv = mesh.uv if mesh.uv is not None else np.zeros((len(mesh.vertices), 2), np.float32)
-        data = np.concatenate(
-            [(mesh.vertices - self.anchor).astype(np.float32), mesh.normals, mesh.colors, uv],
-            axis=1,
-        ).astype("f4")
-        self.vbo = ctx.buffer(data.tobytes())
+        self.vbo = ctx.buffer(vertex_data(mesh, self.anchor).tobytes())
         self.ibo = ctx.buffer(mesh.faces.astype("i4").tobytes())
         self.vao = ctx.vertex_array(
-            prog,
-            [(self.vbo, "3f 3f 3f 2f", "in_pos", "in_normal", "in_color", "in_uv")],
-            index_buffer=self.ibo,
-            index_element_size=4,
+            prog, [(self.vbo, *VERTEX_FORMAT)], index_buffer=self.ibo, index_element_size=4
         )
-        self.texture: moderngl.Texture | None = None
-        if mesh.texture is not None:
-            h, w = mesh.texture.shape[:2]
-            rgba = np.ones((h, w, 4), np.float32)
-            rgba[:, :, :3] = mesh.texture
-            self.texture = ctx.texture((w, h), 4, rgba, dtype="f4")
-            self.texture.repeat_x = self.texture.repeat_y = False
-            self.texture.build_mipmaps()
+        self.materials = [MaterialGPU(ctx, m) for m in mesh.materials]
+        self.parts = mesh.part_list()
 
     def release(self) -> None:
-        for o in (self.vao, self.vbo, self.ibo, self.texture):
-            if o is not None:
-                o.release()
+        for o in (self.vao, self.vbo, self.ibo):
+            o.release()
+        for m in self.materials:
+            m.release()
 
 
 class MeshPass:
@@ -77,14 +82,14 @@ class MeshPass:
             mv[:3, :3] = view[:3, :3]
             mv[:3, 3] = view[:3, :3] @ (m.anchor - camera.eye)  # float64, relative to the eye
             p["u_model_view"].write(mv.T.astype("f4").tobytes())
-            if "u_color_linear" in p:
-                p["u_color_linear"].value = m.color_linear
-            if "u_textured" in p:
-                p["u_textured"].value = m.texture is not None
-            if m.texture is not None:
-                filtered(m.texture, mipmaps, anisotropy).use(0)
-                p["u_texture"].value = 0
-            m.vao.render(moderngl.TRIANGLES)
+            set_uniform(p, "u_color_linear", m.color_linear)
+            for part in m.parts:
+                material = m.materials[part.material]
+                material.bind(p, footprint=False, mipmaps=mipmaps, anisotropy=anisotropy)
+                # Gouraud cannot show a normal map between vertices: such a surface is lit
+                # per pixel by its perturbed normal, as its bake stores it.
+                set_uniform(p, "u_lit_by_normal", material.has_normal_map)
+                m.vao.render(moderngl.TRIANGLES, vertices=3 * part.count, first=3 * part.first)
 
     def release(self) -> None:
         self.prog.release()

@@ -8,7 +8,8 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-from relief_core.meshes import heightfield_mesh, load_mesh
+from relief_core.meshes import heightfield_mesh
+from relief_core.models import load_model
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
 from relief_core.render.methods.base import Method
 from relief_core.scene import BoxObject, Mesh, Scene
@@ -62,7 +63,7 @@ def object_truth_mesh(obj: BoxObject) -> Mesh | None:
     """The mesh an object was baked from, moved from its baked box into the object's box."""
     if obj.source_mesh is None or not obj.source_mesh.is_file():
         return None
-    mesh = load_mesh(obj.source_mesh)
+    mesh = load_model(obj.source_mesh, obj.source_up)
     assert obj.baked_center is not None and obj.baked_size is not None
     # Baked box → unit-free box coordinates → the object's box, turned by its rotation.
     m = obj.rotation @ np.diag(obj.size / obj.baked_size)

@@ -2,19 +2,24 @@
 faces of its axis-aligned bounding box (Oliveira's object representation).
 
 Each face's texel (i, j) samples the mesh along the line through the texel centre,
-perpendicular to the face: colour (vertex colours or the default material, unlit), depth
-(distance from the face, 0 at the face, 1 at the opposite one), the tangent-space normal,
-and alpha 0 where the line misses the mesh. With ``layers`` > 1 each face also holds the
-surfaces behind its first one (undercuts: the inside of a ring, the neck under a collar),
-each layer the next surface along the line that faces the box face (depth peeling), as a
-masked relief texture of its own. ``object.toml`` beside them is an [[object]] that puts
-the box exactly where the mesh is, records the layers, and is itself a valid scene file.
+perpendicular to the face: colour (the material: factor × vertex colour × texture, filtered
+over the texel's footprint in linear light, written sRGB-encoded), depth (distance from the
+face, 0 at the face, 1 at the opposite one), the tangent-space normal (normal maps
+applied), and alpha 0 where the line misses the mesh or crosses it only where an alpha
+mask cuts it away. Later layers hold the surfaces behind the first one (undercuts: the
+inside of a ring, the neck under a collar), each the next surface along the line that
+faces the box face — or either side of an open or double-sided surface (depth peeling) —
+as a masked relief texture of its own. ``layers="auto"`` peels until a layer adds less new
+surface than AUTO_NEW_SURFACE. ``object.toml`` beside them is an [[object]] that puts the
+box exactly where the mesh is, records the layers and the model's up axis, and is itself
+a valid scene file.
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import moderngl
@@ -22,8 +27,10 @@ import numpy as np
 
 from relief_core.errors import InputError
 from relief_core.imageio import write_image
-from relief_core.meshes import load_mesh
-from relief_core.render.programs import program
+from relief_core.models import UP_AXES, default_up, linear_to_srgb, load_model
+from relief_core.render.material_gpu import MaterialGPU
+from relief_core.render.mesh_pass import VERTEX_FORMAT, vertex_data
+from relief_core.render.programs import program, set_uniform
 from relief_core.scene import FACES, MAX_LAYERS, Mesh, box_face_axes, layer_stem
 from relief_core.scene_file import DEFAULT_JOIN_SLOPE
 
@@ -31,6 +38,40 @@ from relief_core.scene_file import DEFAULT_JOIN_SLOPE
 # triangle rasterised again at the same texel gives the same depth, so this only has to
 # part two sheets of surface, not absorb rounding.
 _PEEL_GAP = 1e-5
+# --layers auto keeps a face's next layer while it adds at least this share of new surface
+# (texels that no other face or earlier layer sees frontally enough, over all the first
+# layers' texels). Measured: docs/objects.md, "Layers by default".
+AUTO_NEW_SURFACE = 0.002
+# A surface counts as seen by another face where that face holds it within this many of its
+# texels in depth, at most this far from facing it (|cos| of the angle to its axis).
+_SEEN_DEPTH_TEXELS = 2.0
+_SEEN_COS = 0.5
+
+Layer = dict[str, np.ndarray]  # "color" RGBA linear (alpha: coverage), "depth", "normal"
+
+
+@dataclass(frozen=True)
+class BakeOptions:
+    """What a bake is asked for: texels per face side, layers per face (None: auto), the
+    model's up axis, whether every surface is two-sided, the depth files' format."""
+
+    size: int = 256
+    layers: int | None = None
+    up: str = "z"
+    two_sided: bool = False
+    depth_format: str = "png"
+
+    def check(self) -> None:
+        if self.depth_format not in ("png", "exr"):
+            raise InputError(
+                "--depth", f"must be png (16-bit) or exr (float), got {self.depth_format!r}"
+            )
+        if self.layers is not None and not 1 <= self.layers <= MAX_LAYERS:
+            raise InputError(
+                "--layers", f"must be auto or lie in 1..{MAX_LAYERS}, got {self.layers}"
+            )
+        if self.up not in UP_AXES:
+            raise InputError("--up", f"must be one of {', '.join(UP_AXES)}, got {self.up!r}")
 
 
 def bake_box(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
@@ -42,80 +83,171 @@ def bake_box(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     return (lo + hi) / 2.0, size
 
 
+class FaceRenderer:
+    """The mesh on the GPU once, rendered orthographically from any face of its box, one
+    layer at a time."""
+
+    def __init__(
+        self, ctx: moderngl.Context, mesh: Mesh, center: np.ndarray, size: np.ndarray, n: int
+    ):
+        self.ctx, self.mesh, self.center, self.size, self.n = ctx, mesh, center, size, n
+        self.prog = program(ctx, "bake.vert.glsl", "bake.frag.glsl")
+        self.vbo = ctx.buffer(vertex_data(mesh, center).tobytes())
+        self.ibo = ctx.buffer(mesh.faces.astype("i4").tobytes())
+        self.vao = ctx.vertex_array(
+            self.prog, [(self.vbo, *VERTEX_FORMAT)], index_buffer=self.ibo, index_element_size=4
+        )
+        self.materials = [MaterialGPU(ctx, m) for m in mesh.materials]
+        self.color = ctx.texture((n, n), 4, dtype="f4")
+        self.depth = ctx.texture((n, n), 1, dtype="f4")
+        self.normal = ctx.texture((n, n), 4, dtype="f4")
+        self.previous = ctx.texture((n, n), 1, dtype="f4")
+        self.previous.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.zbuf = ctx.depth_texture((n, n))
+        self.fbo = ctx.framebuffer([self.color, self.depth, self.normal], self.zbuf)
+
+    def layer(self, face: str, before: Layer | None) -> Layer:
+        """The first surface along each texel's line from ``face`` (``before`` None), or the
+        next one behind ``before``, the layer before it."""
+        o, u, v, d = box_face_axes(np.zeros(3), self.size, face)
+        p = self.prog
+        p["u_to_face"].write(
+            np.stack([u / (u @ u), v / (v @ v), d / (d @ d)]).T.astype("f4").tobytes()
+        )
+        p["u_tangent"].write(
+            np.stack([u / np.linalg.norm(u), v / np.linalg.norm(v), -d / np.linalg.norm(d)])
+            .T.astype("f4")
+            .tobytes()
+        )  # GLSL is column-major
+        set_uniform(p, "u_face_origin", tuple(float(x) for x in o))
+        set_uniform(p, "u_gap", _PEEL_GAP)
+        set_uniform(p, "u_peel", before is not None)
+        if before is not None:
+            seen = np.where(before["color"][:, :, 3] > 0.5, before["depth"], 2.0)
+            self.previous.write(np.ascontiguousarray(seen[::-1], np.float32))  # GL: bottom-up
+            self.previous.use(0)
+            set_uniform(p, "u_previous", 0)
+        self.fbo.use()
+        self.ctx.viewport = (0, 0, self.n, self.n)
+        self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        self.ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
+        for part in self.mesh.part_list():
+            material = self.materials[part.material]
+            material.bind(p, footprint=True)
+            set_uniform(p, "u_double_sided", bool(material.material.double_sided))
+            self.vao.render(moderngl.TRIANGLES, vertices=3 * part.count, first=3 * part.first)
+        self.ctx.finish()
+        return _read_layer(self.color, self.depth, self.normal, self.n)
+
+    def release(self) -> None:
+        for obj in (self.fbo, self.color, self.depth, self.normal, self.previous, self.zbuf):
+            obj.release()
+        for obj in (self.vao, self.vbo, self.ibo, self.prog):
+            obj.release()
+        for m in self.materials:
+            m.release()
+
+
 def render_faces(
     ctx: moderngl.Context,
     mesh: Mesh,
     center: np.ndarray,
     size: np.ndarray,
     n: int,
-    progress: Callable[[int, str], None] | None = None,
-    layers: int = 1,
-) -> dict[str, list[dict[str, np.ndarray]]]:
+    progress: Callable[[int, int, str], None] | None = None,
+    layers: int | None = 1,
+) -> dict[str, list[Layer]]:
     """Colour (RGBA, alpha = coverage), depth and normal images of each face's layers, top
-    row first: out[face][k] is layer k + 1."""
-    prog = program(ctx, "bake.vert.glsl", "bake.frag.glsl")
-    color = ctx.texture((n, n), 4, dtype="f4")
-    depth = ctx.texture((n, n), 1, dtype="f4")
-    normal = ctx.texture((n, n), 4, dtype="f4")
-    previous = ctx.texture((n, n), 1, dtype="f4")
-    previous.filter = (moderngl.NEAREST, moderngl.NEAREST)
-    zbuf = ctx.depth_texture((n, n))
-    fbo = ctx.framebuffer([color, depth, normal], zbuf)
-    # Each triangle's own vertices, so that it carries its face normal (which side is out).
-    tri = mesh.faces.reshape(-1)
-    e1 = mesh.vertices[mesh.faces[:, 1]] - mesh.vertices[mesh.faces[:, 0]]
-    e2 = mesh.vertices[mesh.faces[:, 2]] - mesh.vertices[mesh.faces[:, 0]]
-    face_normals = np.repeat(np.cross(e1, e2), 3, axis=0)
-    out: dict[str, list[dict[str, np.ndarray]]] = {}
+    row first: out[face][k] is layer k + 1. ``layers`` None: as many as add new surface
+    (AUTO_NEW_SURFACE), up to MAX_LAYERS; every face gets the same count, those that
+    stopped earlier empty layers. ``progress`` is told (layers done, at most, what)."""
+    faces = FaceRenderer(ctx, mesh, center, size, n)
+    limit = layers or MAX_LAYERS
     try:
-        for k, face in enumerate(FACES):
-            o, u, v, d = box_face_axes(center, size, face)
-            rel = mesh.vertices[tri] - o
-            data = np.concatenate(
-                [rel, mesh.normals[tri], mesh.colors[tri], face_normals], axis=1
-            ).astype("f4")
-            vbo = ctx.buffer(data.tobytes())
-            vao = ctx.vertex_array(
-                prog,
-                [(vbo, "3f 3f 3f 3f", "in_pos", "in_normal", "in_color", "in_face_normal")],
-            )
-            to_face = np.stack([u / (u @ u), v / (v @ v), d / (d @ d)])
-            tangent = np.stack(
-                [u / np.linalg.norm(u), v / np.linalg.norm(v), -d / np.linalg.norm(d)]
-            )
-            prog["u_to_face"].write(to_face.T.astype("f4").tobytes())  # GLSL is column-major
-            prog["u_tangent"].write(tangent.T.astype("f4").tobytes())
-            prog["u_gap"].value = _PEEL_GAP
-            prog["u_previous"].value = 0
-            out[face] = []
-            for layer in range(layers):
-                prog["u_peel"].value = layer > 0
-                if layer > 0:
-                    before = out[face][-1]
-                    seen = np.where(before["color"][:, :, 3] > 0.5, before["depth"], 2.0)
-                    previous.write(np.ascontiguousarray(seen[::-1], np.float32))  # GL: bottom-up
-                    previous.use(0)
-                fbo.use()
-                ctx.viewport = (0, 0, n, n)
-                fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-                ctx.enable(moderngl.DEPTH_TEST)
-                ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
-                vao.render(moderngl.TRIANGLES)
-                ctx.finish()
-                out[face].append(_read_layer(color, depth, normal, n))
-            for obj in (vao, vbo):
-                obj.release()
+        out = {f: [faces.layer(f, None)] for f in FACES}
+        if progress is not None:
+            progress(1, limit, "layer 1")
+        first = sum(int(np.sum(s[0]["color"][:, :, 3] > 0.5)) for s in out.values())
+        active = list(FACES)
+        for k in range(2, limit + 1):
+            for f in list(active):
+                img = faces.layer(f, out[f][-1])
+                covered = img["color"][:, :, 3] > 0.5
+                new = covered.any() and (
+                    layers is not None
+                    or new_surface(img, f, out, center, size) >= AUTO_NEW_SURFACE * max(first, 1)
+                )
+                if new:
+                    out[f].append(img)
+                else:
+                    active.remove(f)
             if progress is not None:
-                progress(k + 1, face)
+                progress(limit if not active else k, limit, f"layer {k}")
+            if not active:
+                break
     finally:
-        for obj in (fbo, color, depth, normal, previous, zbuf, prog):
-            obj.release()
+        faces.release()
+    count = layers or max(len(s) for s in out.values())
+    for stack in out.values():
+        while len(stack) < count:
+            stack.append(_empty_layer(n))
     return out
 
 
-def overlap_layers(
-    images: dict[str, list[dict[str, np.ndarray]]], join_threshold: dict[str, float]
-) -> None:
+def new_surface(
+    img: Layer, face: str, stacks: dict[str, list[Layer]], center: np.ndarray, size: np.ndarray
+) -> int:
+    """How many of ``img``'s texels (a later layer of ``face``) hold surface that no other
+    face's layers so far see frontally: the same side of the surface (normals agreeing),
+    at most _SEEN_DEPTH_TEXELS away in that face's depth, within arccos(_SEEN_COS) of its
+    axis."""
+    covered = img["color"][:, :, 3] > 0.5
+    if not covered.any():
+        return 0
+    n = covered.shape[0]
+    o, u, v, d = box_face_axes(center, size, face)
+    j, i = np.nonzero(covered)
+    s, t = (i + 0.5) / n, 1.0 - (j + 0.5) / n
+    dep = img["depth"][j, i].astype(np.float64)
+    points = o + s[:, None] * u + t[:, None] * v + dep[:, None] * d
+    normals = _world_normals(img["normal"][j, i], u, v, d)
+    seen = np.zeros(len(points), bool)
+    for g, stack in stacks.items():
+        if g == face:
+            continue
+        go, gu, gv, gd = box_face_axes(center, size, g)
+        rel = points - go
+        gs, gt, gdep = rel @ gu / (gu @ gu), rel @ gv / (gv @ gv), rel @ gd / (gd @ gd)
+        gi = np.clip((gs * n).astype(int), 0, n - 1)
+        gj = np.clip(((1.0 - gt) * n).astype(int), 0, n - 1)
+        facing = np.abs(normals @ (gd / np.linalg.norm(gd))) >= _SEEN_COS
+        texel = max(np.linalg.norm(gu), np.linalg.norm(gv)) / n / np.linalg.norm(gd)
+        for layer in stack:
+            held = layer["color"][gj, gi, 3] > 0.5
+            near = np.abs(layer["depth"][gj, gi] - gdep) <= _SEEN_DEPTH_TEXELS * texel
+            side = np.einsum(
+                "ij,ij->i", _world_normals(layer["normal"][gj, gi], gu, gv, gd), normals
+            )
+            seen |= held & near & facing & (side > 0.0)
+    return int(np.sum(~seen))
+
+
+def _world_normals(stored: np.ndarray, u: np.ndarray, v: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """A face's stored tangent-space normals (0.5 n + 0.5) in world space."""
+    frame = np.stack([u / np.linalg.norm(u), v / np.linalg.norm(v), -d / np.linalg.norm(d)])
+    return (stored.astype(np.float64) * 2.0 - 1.0) @ frame
+
+
+def _empty_layer(n: int) -> Layer:
+    return {
+        "color": np.zeros((n, n, 4), np.float32),
+        "depth": np.ones((n, n), np.float32),
+        "normal": np.tile(np.array([0.5, 0.5, 1.0], np.float32), (n, n, 1)),
+    }
+
+
+def overlap_layers(images: dict[str, list[Layer]], join_threshold: dict[str, float]) -> None:
     """Where a surface runs on from one layer of a face into a later one (under the edge of
     what hid it), the later layer also holds the earlier one's texel across that boundary,
     so that the reconstruction has both samples of the step between them and leaves no
@@ -133,7 +265,7 @@ def _join_threshold(center: np.ndarray, box: np.ndarray, face: str, n: int) -> f
     return DEFAULT_JOIN_SLOPE * min(np.linalg.norm(u), np.linalg.norm(v)) / n / np.linalg.norm(d)
 
 
-def _take_boundary(stack: list[dict[str, np.ndarray]], k: int, thr: float) -> None:
+def _take_boundary(stack: list[Layer], k: int, thr: float) -> None:
     """Give layer ``k`` the texels next to its surface where an earlier layer holds the
     same surface running on (depths within the joining threshold ``thr``) and layer k does
     not, inserting them there (``overlap_layers``)."""
@@ -173,7 +305,7 @@ def _take_boundary(stack: list[dict[str, np.ndarray]], k: int, thr: float) -> No
 
 def _read_layer(
     color: moderngl.Texture, depth: moderngl.Texture, normal: moderngl.Texture, n: int
-) -> dict[str, np.ndarray]:
+) -> Layer:
     def read(tex: moderngl.Texture, comps: int) -> np.ndarray:
         a = np.frombuffer(tex.read(), np.float32).reshape(n, n, comps)
         return a[::-1].copy()  # GL rows come bottom-up
@@ -193,55 +325,94 @@ def bake(
     depth_format: str = "png",
     ctx: moderngl.Context | None = None,
     progress: Callable[[int, int, str], None] | None = None,
-    layers: int = 1,
+    layers: int | None = None,
+    up: str | None = None,
+    two_sided: bool = False,
 ) -> Path:
-    """Bake MESH into OUT_DIR; returns the path of OUT_DIR/object.toml. ``progress`` is told
-    (faces done, 6, the face) as each face's layers are rendered."""
+    """Bake MESH into OUT_DIR; returns the path of OUT_DIR/object.toml. ``layers`` None:
+    auto. ``up`` None: the format's convention (models.default_up). ``progress`` is told
+    (steps done, steps, what) as the faces' layers are rendered."""
+    options = BakeOptions(
+        size=size,
+        layers=layers,
+        up=up or default_up(mesh_path),
+        two_sided=two_sided,
+        depth_format=depth_format,
+    )
+    return bake_with(mesh_path, out_dir, options, ctx, progress)
+
+
+def bake_with(
+    mesh_path: Path,
+    out_dir: Path,
+    options: BakeOptions,
+    ctx: moderngl.Context | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> Path:
+    options.check()
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(str(out_dir), "exists and is not a folder")
-    if depth_format not in ("png", "exr"):
-        raise InputError("--depth", f"must be png (16-bit) or exr (float), got {depth_format!r}")
-    if not 1 <= layers <= MAX_LAYERS:
-        raise InputError("--layers", f"must lie in 1..{MAX_LAYERS}, got {layers}")
-    mesh = load_mesh(mesh_path)
+    mesh = load_model(mesh_path, options.up, options.two_sided)
     center, box = bake_box(mesh)
     own_ctx = ctx is None
     if ctx is None:
         from relief_core.render.offscreen import create_context
 
         ctx = create_context()
-
-    def report(done: int, face: str) -> None:
-        if progress is not None:
-            progress(done, len(FACES), face)
-
     try:
-        images = render_faces(ctx, mesh, center, box, size, report, layers)
+        images = render_faces(ctx, mesh, center, box, options.size, progress, options.layers)
     finally:
         if own_ctx:
             ctx.release()
-    overlap_layers(images, {f: _join_threshold(center, box, f, size) for f in FACES})
+    overlap_layers(images, {f: _join_threshold(center, box, f, options.size) for f in FACES})
+    _write(out_dir, images, options)
+    two_sided = any(m.double_sided for m in mesh.materials)
+    return _write_toml(mesh_path, out_dir, center, box, options, len(images[FACES[0]]), two_sided)
+
+
+def _write(out_dir: Path, images: dict[str, list[Layer]], options: BakeOptions) -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
+    for old in out_dir.glob("*_layer*_*.*"):
+        old.unlink()  # a bake with fewer layers than the last one
     for face, stack in images.items():
         for k, img in enumerate(stack):
             stem = layer_stem(face, k + 1)
-            write_image(out_dir / f"{stem}_color.png", img["color"], dtype="uint8")
-            dtype = "uint16" if depth_format == "png" else "float"
-            write_image(out_dir / f"{stem}_depth.{depth_format}", img["depth"], dtype=dtype)
+            rgba = img["color"].copy()
+            rgba[:, :, :3] = linear_to_srgb(rgba[:, :, :3])  # the bake filtered in linear light
+            write_image(out_dir / f"{stem}_color.png", rgba, dtype="uint8")
+            dtype = "uint16" if options.depth_format == "png" else "float"
+            write_image(out_dir / f"{stem}_depth.{options.depth_format}", img["depth"], dtype=dtype)
             write_image(out_dir / f"{stem}_normal.png", img["normal"], dtype="uint16")
+
+
+def _write_toml(
+    mesh_path: Path,
+    out_dir: Path,
+    center: np.ndarray,
+    box: np.ndarray,
+    options: BakeOptions,
+    layers: int,
+    two_sided: bool,
+) -> Path:
     rel_mesh = os.path.relpath(mesh_path.resolve(), out_dir.resolve())
     what = "six" if layers == 1 else f"six faces × {layers} layers of"
+    chosen = "--layers auto" if options.layers is None else f"--layers {options.layers}"
+    n = options.size
     toml = (
-        f"# Made by relief bake from {mesh_path.name}: {what} {size}x{size} relief textures.\n"
+        f"# Made by relief bake from {mesh_path.name}: {what} {n}x{n} relief textures.\n"
         "# A scene file on its own (relief render object.toml), or an [[object]] to copy\n"
         "# into another scene (textures = the folder).\n\n"
         "[[object]]\n"
         'textures = "."\n'
         f"center = [{', '.join(repr(float(x)) for x in center)}]\n"
         f"size = [{', '.join(repr(float(x)) for x in box)}]\n"
-        f'mesh = "{rel_mesh}"   # the source: the `mesh` method\'s ground truth\n'
-        f"layers = {layers}   # surfaces per face: FACE_color.png, then FACE_layerK_color.png\n"
+        f'mesh = "{Path(rel_mesh).as_posix()}"   # the source: the `mesh` method\'s ground truth\n'
+        f'mesh_up = "{options.up}"   # its up axis ("y": turned to Z-up, (x, y, z) → (x, -z, y))\n'
+        f"layers = {layers}   # surfaces per face ({chosen}): FACE_color.png, then "
+        "FACE_layerK_color.png\n"
     )
+    if two_sided:
+        toml += "two_sided = true   # open or double-sided surfaces: both sides are baked\n"
     target = out_dir / "object.toml"
     tmp = out_dir / ".object.toml.tmp"
     tmp.write_text(toml, encoding="utf-8")

@@ -452,7 +452,10 @@ def face_warp(
     """Coefficients, displacement factors, sheet splits and the enlarged canvas; None if culled.
 
     A [[relief]] is seen from its capture side only; an object's face (``relief.closed``)
-    from wherever some of its samples lie in front of the eye (``warp_plane``)."""
+    from wherever some of its samples lie in front of the eye (``warp_plane``). A relief
+    with no surface at all is culled."""
+    if relief.extent.empty:
+        return None
     base, min_den = 0.0, DENOMINATOR_EPS
     if relief.closed and cull:
         plane = warp_plane(relief, eye)

@@ -332,9 +332,10 @@ class Renderer:
         set_uniform(prog, "u_color_linear", relief.color_is_linear)
         # Gouraud lights an object by its baked normals: one surface, whichever face drew it.
         set_uniform(prog, "u_lit_by_normal", relief.closed)
+        set_uniform(prog, "u_two_sided", relief.two_sided)
         set_uniform(prog, "u_k3", fw.k3)
         set_uniform(prog, "u_base", fw.base)
-        if "normal" in settings.maps(relief.closed):
+        if "normal" in settings.maps_for(relief):
             # Tangent space → eye space, columns T, B, N (GLSL is column-major: write M^T).
             tbn = rot @ tangent_frame(relief)
             prog["u_tangent_eye"].write(tbn.T.astype("f4").tobytes())

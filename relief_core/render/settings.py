@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 from relief_core.render.shading import EYE_MODELS, MODES, ShadingOptions, maps_needed
 from relief_core.render.textures import STORAGES
-from relief_core.scene import LightMapSpec
+from relief_core.scene import LightMapSpec, Relief
 
 # Every method, in the order users see them (methods/ holds one module per family).
 METHODS = ("offset", "software", "mesh", "relief-mapping", "pom", "offset-gpu")
@@ -58,9 +58,14 @@ class RenderSettings:
         if self.eye_model not in EYE_MODELS:
             raise ValueError(f"unknown eye model {self.eye_model!r}: {', '.join(EYE_MODELS)}")
 
-    def maps(self, closed: bool = False) -> tuple[str, ...]:
-        """The source maps this frame's mode reads (on an object's face, ``closed``)."""
-        return maps_needed(self.mode, self.reflect_mix, closed)
+    def maps_for(self, relief: Relief) -> tuple[str, ...]:
+        """The source maps this frame's mode reads of ``relief``: an object's face is lit by
+        its normals in gouraud, and a two-sided one needs them in every mode (which side
+        faces the eye)."""
+        maps = maps_needed(self.mode, self.reflect_mix, relief.closed)
+        if relief.two_sided and "normal" not in maps:
+            maps = (*maps, "normal")
+        return maps
 
     def shading(self, scene_lightmap: LightMapSpec) -> ShadingOptions:
         lm = dataclasses.replace(scene_lightmap)

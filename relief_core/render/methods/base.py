@@ -48,7 +48,7 @@ class Method:
         """Wait for the frame's pre-warps where they run asynchronously."""
 
     def upload(self, face: Face, result: Warped, settings: RenderSettings) -> None:
-        maps = settings.maps(face.relief.closed)
+        maps = settings.maps_for(face.relief)
         key = self.plane_key(maps)
         face.gpu.last_key, face.gpu.last_maps = key, maps
         if result.planes:  # (none where the GPU wrote them in place)

@@ -35,7 +35,7 @@ class March(Method):
         set_uniform(prog, "u_from_eye", fw.base > 0.0 or fw.cross is not None)
         bind_texture(prog, "u_depth", gpu.depth_texture(), 0)
         bind_texture(prog, "u_color", filtered(gpu.color, settings.mipmaps, anisotropy), 1)
-        if "normal" in settings.maps(face.relief.closed):
+        if "normal" in settings.maps_for(face.relief):
             bind_texture(
                 prog, "u_normal", filtered(gpu.normal_texture(), settings.mipmaps, anisotropy), 2
             )

@@ -36,7 +36,7 @@ class CpuPrewarped(Method):
         raise NotImplementedError
 
     def prewarp(self, face: Face, settings: RenderSettings, workspace: Workspace) -> Warped | None:
-        maps = settings.maps(face.relief.closed)
+        maps = settings.maps_for(face.relief)
         pw = face.gpu.prewarper(self.plane_key(maps), lambda: self.make_prewarper(face.gpu, maps))
         table = depth_table(face.fw.coeffs) if settings.depth_tables else None
         rescue = None if settings.rescue else False
@@ -81,7 +81,7 @@ class Offset(CpuPrewarped):
         w, h = fw.width, fw.height
         bind_texture(prog, "u_offset", gpu.planes[self.plane_key(())][0].texture, 0)
         bind_texture(prog, "u_color", filtered(gpu.color, settings.mipmaps, anisotropy), 1)
-        if "normal" in settings.maps(face.relief.closed):
+        if "normal" in settings.maps_for(face.relief):
             normal = filtered(gpu.normal_texture(), settings.mipmaps, anisotropy)
             bind_texture(prog, "u_normal", normal, 2)
         # One canvas texel in source coordinates (u_s, v_s), along the canvas' axes: the
@@ -112,7 +112,7 @@ class Software(CpuPrewarped):
         self, prog: moderngl.Program, face: Face, settings: RenderSettings, anisotropy: float
     ) -> None:
         super().bind(prog, face, settings, anisotropy)
-        maps = settings.maps(face.relief.closed)
+        maps = settings.maps_for(face.relief)
         planes = face.gpu.planes[self.plane_key(maps)]
         set_uniform(prog, "u_layout", 1 if len(maps) == 2 else (2 if maps == ("normal",) else 0))
         bind_texture(prog, "u_image", planes[0].texture, 0)

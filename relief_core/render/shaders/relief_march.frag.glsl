@@ -84,7 +84,6 @@ void main() {
     vec2 st = start.xy + (d_hit - d_start) * slope;
     if (surface_depth(st) >= 1e8) discard;
     vec3 p_eye = u_origin_eye + u_tex_to_eye * vec3(st, d_hit);
-    write_depth(p_eye);
     vec2 uv = vec2(st.x, 1.0 - st.y);
     // Filtered reads: the hit's own screen derivatives, which explode where the pixels of
     // a 2×2 block hit different surfaces, held to four times those of the quad's plain
@@ -95,7 +94,9 @@ void main() {
     gx *= min(1.0, limit / max(length(gx), 1e-12));
     gy *= min(1.0, limit / max(length(gy), 1e-12));
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
-    if (mode_needs_normal()) n_eye = eye_normal(textureGrad(u_normal, uv, gx, gy).xyz);
+    if (reads_normal()) n_eye = eye_normal(textureGrad(u_normal, uv, gx, gy).xyz);
+    if (hidden_side(p_eye, n_eye)) discard;
+    write_depth(p_eye);
     vec3 stored = vec3(1.0);
     if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0)
         stored = textureGrad(u_color, uv, gx, gy).rgb;

@@ -48,10 +48,11 @@ void main() {
     if (!covered && hit.z < 0.0) discard;
     vec3 p_eye = hit.z >= 0.0 ? u_origin_eye + u_tex_to_eye * hit
                               : surface_point(v_pos_eye, blend(q, w).z);
-    write_depth(p_eye);
     READ_UV = hit.z >= 0.0 ? vec2(hit.x, 1.0 - hit.y) : (smooth_coords ? blend(q, w).xy : vec2(-1.0));
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
-    if (mode_needs_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w).xyz);
+    if (reads_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w).xyz);
+    if (hidden_side(p_eye, n_eye)) discard;
+    write_depth(p_eye);
     vec3 stored = vec3(1.0);
     if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0)
         stored = dependent_read(u_color, q, w).rgb;

@@ -44,9 +44,10 @@ void main() {
         vec3 hit = refine_hit(q_eye, d0, u_texels);
         if (hit.z >= 0.0) p_eye = u_origin_eye + u_tex_to_eye * hit;
     }
-    write_depth(p_eye);
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
-    if (mode_needs_normal()) n_eye = eye_normal(u_layout == 1 ? extra.xyz : image.xyz);
+    if (reads_normal()) n_eye = eye_normal(u_layout == 1 ? extra.xyz : image.xyz);
+    if (hidden_side(p_eye, n_eye)) discard;
+    write_depth(p_eye);
     vec3 stored = u_layout == 2 ? vec3(1.0) : image.rgb;
     f_color = vec4(shade(stored, v_light, p_eye, n_eye), 1.0);
 }

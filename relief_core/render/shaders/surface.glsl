@@ -22,8 +22,12 @@ layout(location = 1) out float f_eye_depth;
 const int MODE_COLOR = 0, MODE_GOURAUD = 1, MODE_NORMAL = 2, MODE_REFLECTION = 3;
 
 uniform bool u_lit_by_normal;  // gouraud: an object's face, lit per pixel by its baked normal
+uniform bool u_two_sided;      // an object's face that may show a surface's back side
 
 bool mode_needs_normal() { return u_mode >= MODE_NORMAL || (u_mode == MODE_GOURAUD && u_lit_by_normal); }
+
+// Whether the normal map is read: to shade, or to tell a two-sided face's sides apart.
+bool reads_normal() { return mode_needs_normal() || u_two_sided; }
 
 vec3 srgb_to_linear(vec3 c) {
     return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), step(0.04045, c));
@@ -36,6 +40,16 @@ vec3 linear_to_srgb(vec3 c) {
 
 uniform float u_tie_bias;      // an object's face: see write_depth (0 elsewhere)
 uniform vec3 u_normal_eye;     // a relief's capture plane's unit normal, viewer side, eye space
+
+// Both sides of a two-sided sheet lie at one depth, each held by the face that saw it:
+// a two-sided face's sample whose normal faces away from the eye beyond this cosine shows
+// the side the eye cannot see, and is dropped (the other side is there, from another face).
+// Short of it, where a smooth surface turns away at its silhouette, it stays.
+const float BACK_SIDE_COS = -0.2;
+
+bool hidden_side(vec3 p_eye, vec3 n_eye) {
+    return u_two_sided && dot(n_eye, normalize(-p_eye)) < BACK_SIDE_COS;
+}
 
 // The depth buffer gets the rebuilt surface point's depth, not the quad's. Where an
 // object's faces overlap they rebuild the same surface within a fraction of a texel, and

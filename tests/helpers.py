@@ -57,12 +57,15 @@ def need_tool(tool: str) -> None:
         pytest.skip(f"{tool} is not installed (Debian: apt-get install {tool.lower()})")
 
 
-def relief(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+def relief(
+    *args: str, cwd: Path | None = None, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess[str]:
+    """The command line in a subprocess (``env``: variables set beside the tests' own)."""
     return subprocess.run(
         [sys.executable, "-m", "viewer.cli", *args],
         capture_output=True,
         text=True,
-        env=ENV,
+        env={**ENV, **(env or {})},
         cwd=cwd,
         timeout=300,
     )

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from relief_core.kernels import Prewarper
+from relief_core.tools import paths
 from relief_core.tools import screenshots as shots
 
 
@@ -14,7 +15,7 @@ def test_every_screenshot_matches_its_reference() -> None:
     assert total == len(shots.cases()) == 3 * 4 * 5 * 5
     assert not failures, (
         f"{len(failures)} screenshot(s) changed ({'strict' if tol == shots.STRICT else 'loose'} "
-        f"tolerance; pictures in {shots.FAILURE_DIR}): {failures[:5]}"
+        f"tolerance; pictures in {paths.FAILURE_DIR}): {failures[:5]}"
     )
 
 

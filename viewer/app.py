@@ -20,6 +20,7 @@ import numpy as np
 from relief_core.camera import default_camera_spec, default_light, make_camera
 from relief_core.errors import InputError
 from relief_core.imageio import write_image
+from relief_core.model_scene import is_model, model_scene
 from relief_core.render import Renderer, RenderSettings
 from relief_core.render.method_view import MethodView
 from relief_core.scene import CameraSpec, Scene
@@ -188,8 +189,11 @@ class Viewer:
         self.state = state
 
     def load(self, path: Path) -> None:
-        """Load a scene; on failure keep the current one and say why in the panel."""
+        """Load a scene, or bake a model (cached, with the default options) and show it; on
+        failure keep the current one and say why in the panel."""
         try:
+            if is_model(path):
+                path = model_scene(path)
             scene = load_scene(path)
         except InputError as e:
             self.state.error = str(e)

@@ -108,6 +108,21 @@ def samples(text: str) -> int:
     return int(v)
 
 
+def layers(text: str) -> int | None:
+    """``auto`` (None) or a whole number of layers per face."""
+    from relief_core.scene import MAX_LAYERS
+
+    if text.strip().lower() == "auto":
+        return None
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected auto or a whole number, got {text!r}") from None
+    if not 1 <= v <= MAX_LAYERS:
+        raise argparse.ArgumentTypeError(f"must be auto or in 1..{MAX_LAYERS}, got {text!r}")
+    return v
+
+
 fov = ranged(float, 0.0, 180.0, open_ends=True)
 runs = ranged(int, 1, 1_000_000)
 frames = ranged(int, 1, 100_000_000)
@@ -219,6 +234,86 @@ def method_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def bake_choices(p: argparse.ArgumentParser, size_flag: str, up_flag: str) -> None:
+    """The bake's choices (``relief bake``, and the commands that open a model directly,
+    where the size is ``--bake-size`` and the up axis ``--model-up``: ``--up`` is the
+    camera's there)."""
+    p.add_argument(
+        size_flag,
+        dest="bake_size",
+        type=ranged(int, 1, 4096),
+        default=256,
+        metavar="N",
+        help="texels per face side of the bake (default 256)",
+    )
+    p.add_argument(
+        "--layers",
+        type=layers,
+        default=None,
+        metavar="N|auto",
+        help="surfaces per face (default auto: as many as add new surface, up to 8). Layer "
+        "k > 1 holds, where there is one, the next surface along the texel's line that faces "
+        "the box face — undercuts such as the inside of a ring or the neck under a collar — "
+        "as a masked relief texture FACE_layerK_*.png",
+    )
+    p.add_argument(
+        up_flag,
+        dest="model_up",
+        choices=["y", "z"],
+        default=None,
+        help="the model's up axis (default: y for glTF/GLB, as glTF specifies; z otherwise); "
+        "y turns it into the scenes' Z-up frame: (x, y, z) becomes (x, -z, y)",
+    )
+    p.add_argument(
+        "--two-sided",
+        action="store_true",
+        help="take both sides of every surface (open meshes and glTF doubleSided materials "
+        "are two-sided already)",
+    )
+
+
+def model_options(p: argparse.ArgumentParser) -> None:
+    """SCENE may be a model file: how it is baked, and the cache."""
+    g = p.add_argument_group(
+        "a model as SCENE (OBJ, glTF/GLB, PLY, STL): baked into the user's cache, then shown "
+        "on a floor"
+    )
+    bake_choices(g, "--bake-size", "--model-up")
+    g.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="bake the model again into a temporary folder, not reading or writing the cache",
+    )
+
+
+def bake_options_of(args: argparse.Namespace, model: Path) -> Any:
+    """The BakeOptions that bake_choices' options ask for, for ``model``."""
+    from relief_core.bake import BakeOptions
+    from relief_core.models import default_up
+
+    return BakeOptions(
+        size=args.bake_size,
+        layers=args.layers,
+        up=args.model_up or default_up(model),
+        two_sided=args.two_sided,
+        depth_format=getattr(args, "depth", "png"),
+    )
+
+
+def scene_file(args: argparse.Namespace) -> Path:
+    """The scene file that SCENE names: itself, or for a model file the cached bake's
+    scene (baked first when the cache has none, with a progress bar)."""
+    from relief_core.model_scene import is_model, model_scene
+
+    path = args.scene
+    if not is_model(path):
+        return path
+    if not path.is_file():
+        raise InputError(str(path), "no such model file")
+    options = bake_options_of(args, path)
+    return model_scene(path, options, not args.no_cache, Progress(f"baking {path.name}"))
+
+
 def shading_settings(args: argparse.Namespace) -> dict[str, Any]:
     """RenderSettings fields from the shading and method options that were given."""
     out: dict[str, Any] = {}
@@ -260,7 +355,7 @@ def scene_and_camera(args: argparse.Namespace) -> tuple[Any, Any]:
     from relief_core.scene import CameraSpec
     from relief_core.scene_file import check_camera, load_scene
 
-    scene = load_scene(args.scene)
+    scene = load_scene(scene_file(args))
     spec = default_camera_spec(scene)
     spec = CameraSpec(
         eye=spec.eye if args.eye is None else args.eye,

@@ -11,49 +11,40 @@ from viewer.cli import args as a
 
 
 def add_parser(sub: Any) -> None:
-    from relief_core.scene import MAX_LAYERS
-
     bk = sub.add_parser(
         "bake",
-        help="make a relief object (six relief textures) from a mesh",
-        description="Render six relief textures of MESH (OBJ, PLY, STL, GLB, ...) orthographically "
-        "from the faces of its bounding box — colour (vertex colours, or a default material), "
-        "depth and normal — and write DIR/object.toml, an [[object]] that puts the box where "
-        "the mesh is (itself a scene file: relief render DIR/object.toml).",
+        help="make a relief object (six relief textures) from a model",
+        description="Render six relief textures of MESH (OBJ + MTL, glTF/GLB, PLY, STL, ...) "
+        "orthographically from the faces of its bounding box — colour (the model's materials: "
+        "textures, factors and vertex colours, filtered over each texel's footprint), depth "
+        "and normal (normal maps applied) — and write DIR/object.toml, an [[object]] that puts "
+        "the box where the model is (itself a scene file: relief render DIR/object.toml). "
+        "The defaults hold on typical models.",
     )
-    bk.add_argument("mesh", type=Path, help="the mesh file")
+    bk.add_argument("mesh", type=Path, help="the model file")
     bk.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder to write")
-    bk.add_argument(
-        "--size",
-        type=a.ranged(int, 1, 4096),
-        default=256,
-        metavar="N",
-        help="texels per face side (default 256)",
-    )
+    a.bake_choices(bk, "--size", "--up")
     bk.add_argument(
         "--depth",
         choices=["png", "exr"],
         default="png",
         help="depth as 16-bit PNG (default) or float EXR",
     )
-    bk.add_argument(
-        "--layers",
-        type=a.ranged(int, 1, MAX_LAYERS),
-        default=1,
-        metavar="N",
-        help="surfaces per face (default 1): layer k > 1 holds, where there is one, the next "
-        "surface along the texel's line that faces the box face — undercuts such as the "
-        "inside of a ring or the neck under a collar — as a masked relief texture "
-        "FACE_layerK_*.png",
-    )
     bk.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from relief_core.bake import bake
+    from relief_core.bake import bake_with
 
     progress = a.Progress(f"baking {args.mesh.name}")
-    target = bake(args.mesh, args.out, args.size, args.depth, progress=progress, layers=args.layers)
-    layers = "" if args.layers == 1 else f" × {args.layers} layers"
-    print(f"{target}: six {args.size}x{args.size} faces{layers} of {args.mesh.name}")
+    target = bake_with(args.mesh, args.out, a.bake_options_of(args, args.mesh), progress=progress)
+    layers = _recorded_layers(target)
+    n = args.bake_size
+    print(f"{target}: six {n}x{n} faces × {layers} layer(s) of {args.mesh.name}")
     return 0
+
+
+def _recorded_layers(toml: Path) -> int:
+    import tomllib
+
+    return int(tomllib.loads(toml.read_text(encoding="utf-8"))["object"][0]["layers"])

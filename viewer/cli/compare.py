@@ -37,7 +37,7 @@ def add_parser(sub: Any) -> None:
         "mismatch (symmetric difference over union) and the hole count; optionally write a "
         "heat map of the per-pixel difference.",
     )
-    c.add_argument("scene", type=Path, help="scene file")
+    c.add_argument("scene", type=Path, help="scene file, or a model (baked, cached)")
     c.add_argument(
         "--method",
         choices=list(METHODS),
@@ -61,6 +61,7 @@ def add_parser(sub: Any) -> None:
     a.samples_option(c)
     a.shading_options(c)
     a.method_options(c)
+    a.model_options(c)
     c.add_argument(
         "--out",
         type=Path,
@@ -157,7 +158,7 @@ def _sphere(args: argparse.Namespace) -> int:
     for option in ("eye", "target", "up", "fov"):
         if getattr(args, option) is not None:
             raise InputError(f"--{option}", "--sphere chooses its own views: leave it out")
-    scene = load_scene(args.scene)
+    scene = load_scene(a.scene_file(args))
     elevations = DEFAULT_ELEVATIONS if args.elevations is None else args.elevations
     directions = sphere_directions(args.sphere, elevations)
     frames = _Frames(args, scene, args.size)

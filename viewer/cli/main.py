@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from collections.abc import Sequence
 
 from relief_core.errors import InputError
+from relief_core.models import ModelWarning
 from viewer.cli import bake, bench, compare, render, screenshots, soak, view
 from viewer.cli.args import Parser, join_negative_vectors
 
@@ -31,8 +33,21 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _print_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A ModelWarning (an unreadable image, an ignored extension) as one line."""
+    if issubclass(category, ModelWarning):
+        print(f"relief: warning: {message}", file=sys.stderr)
+    else:
+        _show_warning(message, category, filename, lineno, file, line)
+
+
+_show_warning = warnings.showwarning
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args_list = join_negative_vectors(list(sys.argv[1:] if argv is None else argv))
+    warnings.simplefilter("always", ModelWarning)
+    warnings.showwarning = _print_warning
     try:
         args = build_parser().parse_args(args_list)
         return int(args.func(args))

@@ -24,7 +24,12 @@ def add_parser(sub: Any) -> None:
         help="render one frame headless (EGL) to an image file",
         description="Render one frame without a window and print per-stage timings.",
     )
-    r.add_argument("scene", type=Path, help="scene file (TOML, see docs/design.md)")
+    r.add_argument(
+        "scene",
+        type=Path,
+        help="scene file (TOML, see docs/design.md), or a model (OBJ, glTF/GLB, PLY, STL): "
+        "baked (cached) and shown on a floor",
+    )
     r.add_argument("--out", type=Path, required=True, help="output image (PNG, EXR, TIFF, ...)")
     r.add_argument(
         "--size",
@@ -49,6 +54,7 @@ def add_parser(sub: Any) -> None:
     a.samples_option(r)
     a.shading_options(r)
     a.method_options(r)
+    a.model_options(r)
     r.add_argument(
         "--depth-out",
         type=Path,

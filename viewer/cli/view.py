@@ -30,7 +30,8 @@ def add_parser(sub: Any) -> None:
         type=Path,
         nargs="?",
         default=None,
-        help="scene file (default: the bundled default scene, in the repository's assets/)",
+        help="scene file (default: the bundled default scene, in the repository's assets/), "
+        "or a model (OBJ, glTF/GLB, PLY, STL): baked (cached) and shown on a floor",
     )
     v.add_argument(
         "--size",
@@ -44,6 +45,7 @@ def add_parser(sub: Any) -> None:
     a.shading_options(v)
     a.samples_option(v)
     a.method_options(v)
+    a.model_options(v)
     v.add_argument("--eye", type=a.vec3, metavar="X,Y,Z", help="starting eye position")
     v.add_argument("--target", type=a.vec3, metavar="X,Y,Z", help="starting look-at point")
     v.add_argument("--up", type=a.vec3, metavar="X,Y,Z", help="up vector")
@@ -94,9 +96,11 @@ def run(args: argparse.Namespace) -> int:
     from relief_core.scene_file import check_camera, load_scene
     from relief_core.tools import paths
 
-    scene_path = args.scene or paths.DEFAULT_SCENE
-    if args.scene is None and not scene_path.is_file():
-        raise InputError("relief view", paths.missing_assets_hint())
+    if args.scene is None:
+        args.scene = paths.DEFAULT_SCENE
+        if not args.scene.is_file():
+            raise InputError("relief view", paths.missing_assets_hint())
+    scene_path = a.scene_file(args)  # a model is baked here, before a window opens
     load_scene(scene_path)  # bad scenes fail here, with one line, before a window opens
     if args.screenshot is not None:
         if args.frames is None:

@@ -22,6 +22,7 @@ import numpy as np
 
 from relief_core.bake import BakeOptions, bake_with
 from relief_core.models import MODEL_SUFFIXES, default_up, model_files
+from relief_core.scene import CameraSpec
 
 # Part of every key: a change to what a bake writes makes earlier entries stale.
 BAKE_VERSION = "2"
@@ -115,17 +116,24 @@ def _floor(folder: Path, box: tuple[np.ndarray, np.ndarray]) -> None:
     floor.export(folder / "floor.ply")
 
 
-def _write_scene(entry: Path, model: Path) -> Path:
-    """scene.toml in the entry, naming the model where it is now (the key is its content,
-    not its place)."""
-    center, size = bake_box_of(entry)
-    import tomllib
-
-    meta = tomllib.loads((entry / "object.toml").read_text(encoding="utf-8"))["object"][0]
+def framing_camera(center: np.ndarray, size: np.ndarray) -> CameraSpec:
+    """From the front right, a little above, far enough that the box's sphere fits."""
     radius = float(np.linalg.norm(size)) / 2
     direction = CAMERA_DIRECTION / np.linalg.norm(CAMERA_DIRECTION)
     distance = radius / math.sin(math.radians(CAMERA_FOV) / 2) * 1.1
-    eye = center + direction * distance
+    return CameraSpec(
+        eye=center + direction * distance, target=center, up=np.array([0, 0, 1.0]), fov=CAMERA_FOV
+    )
+
+
+def _write_scene(entry: Path, model: Path) -> Path:
+    """scene.toml in the entry, naming the model where it is now (the key is its content,
+    not its place)."""
+    import tomllib
+
+    center, size = bake_box_of(entry)
+    meta = tomllib.loads((entry / "object.toml").read_text(encoding="utf-8"))["object"][0]
+    camera = framing_camera(center, size)
 
     def vec(v: np.ndarray) -> str:
         return "[" + ", ".join(repr(float(x)) for x in v) + "]"
@@ -134,7 +142,8 @@ def _write_scene(entry: Path, model: Path) -> Path:
     text = (
         f"# {model.name}, baked by relief (the cache's entry for its content and options).\n"
         "[camera]\n"
-        f"eye = {vec(eye)}\ntarget = {vec(center)}\nup = [0.0, 0.0, 1.0]\nfov = {CAMERA_FOV}\n\n"
+        f"eye = {vec(camera.eye)}\ntarget = {vec(camera.target)}\nup = {vec(camera.up)}\n"
+        f"fov = {camera.fov}\n\n"
         '[[mesh]]\nfile = "floor.ply"\nname = "floor"\n\n'
         "[[object]]\n"
         f"name = {_toml_string(model.stem)}\n"

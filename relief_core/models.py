@@ -414,7 +414,7 @@ def is_closed(v: np.ndarray, f: np.ndarray) -> bool:
 
 def _default_material() -> Material:
     rgba = np.ones(4)
-    rgba[:3] = _srgb_to_linear(DEFAULT_SRGB)
+    rgba[:3] = srgb_to_linear(DEFAULT_SRGB)
     return Material(name="default", base_color=rgba)
 
 
@@ -495,7 +495,7 @@ def _texture(image: Any, srgb: bool, wrap: tuple[str, str], name: str) -> Textur
     return Texture(pixels=pixels, srgb=srgb, wrap=wrap, name=name)
 
 
-def _srgb_to_linear(c: np.ndarray) -> np.ndarray:
+def srgb_to_linear(c: np.ndarray) -> np.ndarray:
     c = np.asarray(c, np.float64)
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
@@ -510,7 +510,7 @@ def _srgb_colors(c: np.ndarray) -> np.ndarray:
     c = np.asarray(c, np.float64)
     scale = 255.0 if c.dtype.kind in "ui" or c.max(initial=0) > 1.0 else 1.0
     out = np.ones((len(c), 4))
-    out[:, :3] = _srgb_to_linear(c[:, :3] / scale)
+    out[:, :3] = srgb_to_linear(c[:, :3] / scale)
     if c.shape[1] > 3:
         out[:, 3] = c[:, 3] / scale
     return out.astype(np.float32)

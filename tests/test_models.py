@@ -7,12 +7,13 @@ cache). The textured truth and the bake are measured against an independent ray 
 from __future__ import annotations
 
 import json
+import os
 import struct
 from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import BLACK, LIGHT, relief
+from helpers import BLACK, ENV, IN_CI, LIGHT, relief
 from raycast import render as raycast
 
 from relief_core import model_scene
@@ -24,7 +25,7 @@ from relief_core.models import ModelWarning, load_model
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
 from relief_core.scene import CameraSpec
 from relief_core.scene_file import load_scene
-from relief_core.tools import shapes, textured
+from relief_core.tools import paths, shapes, textured
 
 
 def _camera(mesh, direction, n=112, fov=40.0):
@@ -449,3 +450,48 @@ def test_stl_and_ply_models_bake(tmp_path) -> None:
     box.export(tmp_path / "box.ply")
     obj = load_scene(bake(tmp_path / "box.ply", tmp_path / "ply", 32)).objects[0]
     assert np.allclose(obj.faces[0].color, np.array([200, 100, 50]) / 255, atol=0.6 / 255)
+
+
+@pytest.mark.skipif(
+    not (IN_CI or os.environ.get("RELIEF_TEST_PLAIN_INSTALL")),
+    reason="a fresh virtual environment (~30 s); CI runs it, or RELIEF_TEST_PLAIN_INSTALL=1",
+)
+def test_a_plain_install_bakes_textured_models(tmp_path) -> None:
+    """`pip install .` with no extras (no matplotlib, so nothing else brings Pillow) bakes a
+    textured OBJ and a GLB, and the colour baked is the texture's, not a default grey."""
+    import subprocess
+    import sys
+
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
+    pip = subprocess.run(
+        [str(venv / "bin" / "pip"), "install", "--quiet", str(paths.ROOT)],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert pip.returncode == 0, pip.stderr[-2000:]
+    probe = subprocess.run(
+        [str(venv / "bin" / "python"), "-c", "import matplotlib"], capture_output=True, text=True
+    )
+    assert probe.returncode != 0  # the plots extra is not there
+    models = [
+        textured.checker_body(tmp_path, sections=24, texels=64),
+        textured.crate_and_ball(tmp_path),
+    ]
+    for model in models:
+        out = tmp_path / f"baked-{model.stem}"
+        r = subprocess.run(
+            [str(venv / "bin" / "relief"), "bake", str(model), "--out", str(out), "--size", "32"],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            env=ENV,
+            cwd=tmp_path,
+        )
+        assert r.returncode == 0 and "warning" not in r.stderr, r.stderr
+        colors = np.concatenate(
+            [read_image(out / f"{f}_color.png").pixels.reshape(-1, 4) for f in ("px", "py", "pz")]
+        )
+        seen = colors[colors[:, 3] > 0.5, :3]
+        assert seen.std(axis=0).max() > 0.1  # checks and bricks, not one grey

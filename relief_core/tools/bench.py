@@ -415,29 +415,40 @@ def bench_sphere(
     objects: list[tuple[str, object]],
     count: int = 50,
     size: int = 256,
-    layers: int = 3,
+    layers: int | None = None,
     methods: tuple[str, ...] = SPHERE_METHODS,
     progress: Callable[[int, int, str], None] | None = None,
 ) -> tuple[list[SphereRow], str]:
-    """Every object of ``objects`` ((name, object.toml)) and every mesh of ``shapes.SHAPES``
-    (baked here, 256² faces, ``layers`` per face) measured from ``count`` directions
-    (``viewsphere.sphere_directions``) at size² pixels by each method against its mesh."""
+    """Every object of ``objects`` ((name, object.toml)), every mesh of ``shapes.SHAPES``
+    and every textured model of ``textured.MODELS`` (baked here, 256² faces, ``layers`` per
+    face: None, the default, auto) measured from ``count`` directions
+    (``viewsphere.sphere_directions``) at size² pixels by each method against its mesh;
+    each textured model also baked from one colour per vertex (its texture read at the
+    vertices, as the bake did before it read textures), against the textured truth."""
     import tempfile
     from pathlib import Path
 
     from relief_core.bake import bake
     from relief_core.render import create_context
     from relief_core.tools.shapes import SHAPES
+    from relief_core.tools.textured import MODELS, vertex_colored_bake
 
     ctx = create_context()
     rows: list[SphereRow] = []
     with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
         todo = [(name, Path(str(path))) for name, path in objects]
         for name, make in SHAPES.items():
-            mesh = Path(tmp) / f"{name}.ply"
+            mesh = root / f"{name}.ply"
             make().export(mesh)
-            todo.append((name, bake(mesh, Path(tmp) / name, 256, ctx=ctx,
-                                    layers=layers)))  # fmt: skip
+            todo.append((name, bake(mesh, root / name, 256, ctx=ctx, layers=layers)))
+        for name, write in MODELS.items():
+            folder = root / name
+            folder.mkdir()
+            model = write(folder)
+            todo.append((name, bake(model, folder / "baked", 256, ctx=ctx, layers=layers)))
+            vertex = vertex_colored_bake(model, folder / "per-vertex", ctx, layers)
+            todo.append((f"{name} (vertex colours)", vertex))
         for k, (name, toml) in enumerate(todo):
 
             def step(done: int, total: int, label: str, k: int = k, name: str = name) -> None:
@@ -562,9 +573,10 @@ def table1_lines(rows: list[Table1Row], header: str) -> list[str]:
 def sphere_table(rows: list[SphereRow], count: int, size: int, gl: str) -> list[str]:
     lines = [
         f"objects against their meshes from {count} directions, {size}² views "
-        f"({gl}); % of the pixels either covers, mean / worst:",
-        f"  {'object':<22}{'L':>2} {'method':<16}{'missing':>13}{'extra':>13}"
-        f"{'depth':>13}{'speckles':>9}{'ms':>7}",
+        f"({gl}); % of the pixels either covers, mean / worst; colour PSNR mean over the "
+        "union / where both cover, dB:",
+        f"  {'object':<34}{'L':>2} {'method':<16}{'missing':>13}{'extra':>13}"
+        f"{'depth':>13}{'speckles':>9}{'PSNR':>12}{'ms':>7}",
     ]
     for r in rows:
         s = r.summary
@@ -572,7 +584,9 @@ def sphere_table(rows: list[SphereRow], count: int, size: int, gl: str) -> list[
             f"{100 * s[k + '_mean']:6.2f} /{100 * s[k + '_worst']:5.2f}"
             for k in ("missing", "extra", "wrong_depth")
         )
+        psnr = f"{s['psnr_mean']:5.1f} /{s['psnr_both_mean']:5.1f}"
         lines.append(
-            f"  {r.object:<22}{r.layers:>2} {r.method:<16}{cells}{int(s['speckles']):9d}{r.ms:7.1f}"
+            f"  {r.object:<34}{r.layers:>2} {r.method:<16}{cells}{int(s['speckles']):9d}"
+            f"{psnr:>12}{r.ms:7.1f}"
         )
     return lines

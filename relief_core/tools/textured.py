@@ -17,6 +17,8 @@ sphere`, the tests). None is tuned to pass: each is what its name says.
 
 from __future__ import annotations
 
+import os
+import re
 from collections.abc import Callable
 from pathlib import Path
 
@@ -273,3 +275,42 @@ MODELS: dict[str, Callable[[Path], Path]] = {
     "open-bowl": open_bowl,
     "three-materials": three_materials,
 }
+
+
+def vertex_colored_bake(model: Path, out: Path, ctx=None, layers: int | None = None) -> Path:
+    """The model's bake from one colour per vertex — its base colour texture read at each
+    vertex (trimesh's uv_to_color, what the bake used before it read textures texel by
+    texel) — with the textured model as its `mesh` truth, so that the two are measured
+    against the same surface."""
+    import trimesh
+    from PIL import Image
+
+    from relief_core.bake import bake
+    from relief_core.models import default_up, linear_to_srgb, load_model, srgb_to_linear
+
+    mesh = load_model(model, default_up(model))
+    colors = mesh.colors[:, :3].astype(np.float64)
+    for part in mesh.part_list():
+        m = mesh.materials[part.material]
+        v = np.unique(mesh.faces[part.first : part.first + part.count])
+        rgb = colors[v] * m.base_color[:3]
+        if m.base_texture is not None and mesh.uv is not None:
+            image = Image.fromarray(m.base_texture.pixels)
+            uv_up = np.column_stack([mesh.uv[v, 0], 1.0 - mesh.uv[v, 1]])  # trimesh's v runs up
+            texel = trimesh.visual.color.uv_to_color(uv_up, image)[:, :3] / 255.0
+            rgb *= srgb_to_linear(texel)
+        colors[v] = rgb
+    out.mkdir(parents=True, exist_ok=True)
+    ply = out / f"{model.stem}-per-vertex.ply"
+    srgb = np.round(linear_to_srgb(colors) * 255).astype(np.uint8)
+    alpha = np.full((len(srgb), 1), 255, np.uint8)
+    tm = trimesh.Trimesh(mesh.vertices, mesh.faces, vertex_colors=np.hstack([srgb, alpha]),
+                         process=False)  # fmt: skip
+    tm.export(ply)
+    toml = bake(ply, out / "baked", 256, ctx=ctx, layers=layers, up="z")
+    text = toml.read_text(encoding="utf-8")
+    rel = Path(os.path.relpath(model.resolve(), toml.parent.resolve())).as_posix()
+    text = re.sub(r'^mesh = "[^"]*"', f'mesh = "{rel}"', text, flags=re.MULTILINE)
+    text = re.sub(r'^mesh_up = "[^"]*"', f'mesh_up = "{default_up(model)}"', text, flags=re.M)
+    toml.write_text(text, encoding="utf-8")
+    return toml

@@ -109,7 +109,8 @@ class SphereView:
     extra: float
     wrong_depth: float
     speckles: int
-    psnr: float
+    psnr: float  # colour, over the union of both coverages (a missing pixel counts)
+    psnr_both: float  # colour where both have surface: the texture alone, not the contour
     pixels: int
 
     def as_json(self) -> dict[str, float | int | str | None]:
@@ -150,6 +151,8 @@ def measure_view(
     off = np.abs(np.where(both, depth, 0.0) - np.where(both, truth_depth, 0.0))
     diff = color[a | b].astype(np.float64) - truth_color[a | b]
     mse = float(np.mean(diff**2)) if diff.size else 0.0
+    inner = color[both].astype(np.float64) - truth_color[both]
+    mse_both = float(np.mean(inner**2)) if inner.size else 0.0
     return SphereView(
         label=direction.label,
         azimuth=direction.azimuth,
@@ -158,9 +161,14 @@ def measure_view(
         extra=float(np.sum(a & ~b)) / union,
         wrong_depth=float(np.sum(off > WRONG_DEPTH_TEXELS * texel)) / union,
         speckles=int(np.sum(speckles(color, truth_color, a & b))),
-        psnr=math.inf if mse == 0 else 10 * math.log10(255.0**2 / mse),
+        psnr=_psnr(mse),
+        psnr_both=_psnr(mse_both),
         pixels=union,
     )
+
+
+def _psnr(mse: float) -> float:
+    return math.inf if mse == 0 else 10 * math.log10(255.0**2 / mse)
 
 
 @dataclass
@@ -176,24 +184,31 @@ class SphereResult:
             out[f"{key}_mean"] = float(np.mean(vals))
             out[f"{key}_worst"] = float(np.max(vals))
         out["speckles"] = float(sum(v.speckles for v in self.views))
+        for key in ("psnr", "psnr_both"):
+            vals = [min(getattr(v, key), 99.0) for v in self.views]  # identical views: 99 dB
+            out[f"{key}_mean"] = float(np.mean(vals))
+            out[f"{key}_worst"] = float(np.min(vals))
         return out
 
     def table(self) -> list[str]:
-        """Per direction, then the mean and the worst: percentages, speckles, PSNR."""
+        """Per direction, then the mean and the worst: percentages, speckles, colour PSNR
+        over the union of coverage and where both cover."""
         lines = [
-            f"  {'direction':<20}{'missing':>9}{'extra':>8}{'depth':>8}{'speckles':>10}{'PSNR':>7}"
+            f"  {'direction':<20}{'missing':>9}{'extra':>8}{'depth':>8}{'speckles':>10}"
+            f"{'PSNR':>7}{'inside':>7}"
         ]
         for v in self.views:
             lines.append(
                 f"  {v.label:<20}{100 * v.missing:9.2f}{100 * v.extra:8.2f}"
-                f"{100 * v.wrong_depth:8.2f}{v.speckles:10d}{v.psnr:7.1f}"
+                f"{100 * v.wrong_depth:8.2f}{v.speckles:10d}{v.psnr:7.1f}{v.psnr_both:7.1f}"
             )
         s = self.summary()
         for what in ("mean", "worst"):
             lines.append(
                 f"  {what:<20}{100 * s[f'missing_{what}']:9.2f}{100 * s[f'extra_{what}']:8.2f}"
                 f"{100 * s[f'wrong_depth_{what}']:8.2f}"
-                + (f"{int(s['speckles']):10d}" if what == "mean" else "")
+                + (f"{int(s['speckles']):10d}" if what == "mean" else " " * 10)
+                + f"{s[f'psnr_{what}']:7.1f}{s[f'psnr_both_{what}']:7.1f}"
             )
         return lines
 

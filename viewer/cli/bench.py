@@ -25,13 +25,32 @@ def _methods(text: str) -> tuple[str, ...]:
     return names
 
 
+def _counts(text: str) -> tuple[int, ...]:
+    """Triangle counts like 10k,100k,1M: each in 100..20M, ascending."""
+    scale = {"k": 1_000, "m": 1_000_000}
+    out = []
+    for part in (p.strip().lower() for p in text.split(",")):
+        try:
+            n = int(float(part[:-1]) * scale[part[-1]]) if part[-1:] in scale else int(part)
+        except (ValueError, IndexError):
+            raise argparse.ArgumentTypeError(
+                f"expected counts like 10k,100k,1M, got {text!r}"
+            ) from None
+        if not 100 <= n <= 20_000_000:
+            raise argparse.ArgumentTypeError(f"each count must lie in 100..20M, got {part!r}")
+        out.append(n)
+    if out != sorted(out):
+        raise argparse.ArgumentTypeError(
+            f"counts must ascend (the last is the truth), got {text!r}"
+        )
+    return tuple(out)
+
+
 def _json_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
 
 
 def add_parser(sub: Any) -> None:
-    from relief_core.scene import MAX_LAYERS
-
     b = sub.add_parser(
         "bench",
         help="benchmarks (speed and error)",
@@ -112,12 +131,13 @@ def add_parser(sub: Any) -> None:
     bsp = bsub.add_parser(
         "sphere",
         help="relief objects against their meshes from every direction, by every method",
-        description="The bundled figure and blob and four meshes made here (a teapot, a torus "
-        "through a sphere, a table, a rough blob; baked with --layers per face) rendered from "
-        "--count directions around each (the 26 of the view cube and eye-level rings at 0, 5, "
-        "10 and 15 degrees) by each method and by `mesh`: the mean and worst fractions of "
-        "missing, extra and wrong-depth pixels (over two texels off), the speckles, and the "
-        "median frame time.",
+        description="The bundled figure and blob, four meshes made here (a teapot, a torus "
+        "through a sphere, a table, a rough blob) and five textured models (tools/textured.py; "
+        "each also baked from one colour per vertex, against the textured truth), baked with "
+        "--layers per face, rendered from --count directions around each (the 26 of the view "
+        "cube and eye-level rings at 0, 5, 10 and 15 degrees) by each method and by `mesh`: "
+        "the mean and worst fractions of missing, extra and wrong-depth pixels (over two "
+        "texels off), the speckles, colour PSNR, and the median frame time.",
     )
     bsp.add_argument(
         "--count", type=a.sphere_count, default=50, metavar="N", help="directions (default 50)"
@@ -131,10 +151,10 @@ def add_parser(sub: Any) -> None:
     )
     bsp.add_argument(
         "--layers",
-        type=a.ranged(int, 1, MAX_LAYERS),
-        default=3,
-        metavar="N",
-        help="layers per face of the meshes baked here (default 3)",
+        type=a.layers,
+        default=None,
+        metavar="N|auto",
+        help="layers per face of the models baked here (default auto, the bake's default)",
     )
     bsp.add_argument(
         "--methods",
@@ -155,6 +175,28 @@ def add_parser(sub: Any) -> None:
     bg.add_argument("--runs", type=a.runs, default=20, help="timed frames per row (default 20)")
     _json_option(bg)
     bg.set_defaults(func=_gpu)
+
+    btr = bsub.add_parser(
+        "triangles",
+        help="does a relief object's frame depend on its model's size? offset against mesh",
+        description="The checker body (a textured lathe, 1024² map) made at each --counts "
+        "size, written as GLB and baked with the defaults: the bake's time and peak memory, "
+        "then frames of offset and mesh at --size (medians of --runs, CPU pre-warp + upload + "
+        "draw) and each one's colour PSNR and depth RMSE against the largest mesh.",
+    )
+    btr.add_argument(
+        "--counts",
+        type=_counts,
+        default="10k,100k,1M,4M",
+        metavar="N,...",
+        help="triangle counts, 10k / 1M style (default 10k,100k,1M,4M)",
+    )
+    btr.add_argument(
+        "--size", type=a.size, default=(1280, 720), metavar="WxH", help="view (default 1280x720)"
+    )
+    btr.add_argument("--runs", type=a.runs, default=5, help="timed frames each (default 5)")
+    _json_option(btr)
+    btr.set_defaults(func=_triangles)
 
     bt = bsub.add_parser(
         "table1",
@@ -244,6 +286,21 @@ def _gpu(args: argparse.Namespace) -> int:
     print("\n".join(gpu_table(rows, args.runs, gl)))
     if args.json is not None:
         a.write_json(args.json, {"gl_renderer": gl, "rows": [r.as_json() for r in rows]})
+    return 0
+
+
+def _triangles(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from relief_core.tools.triangles import bench_triangles, triangles_table
+
+    _json_folder(args)
+    with tempfile.TemporaryDirectory() as tmp:
+        rows, gl = bench_triangles(Path(tmp), args.counts, args.size, args.runs, a.Progress())
+    print("\n".join(triangles_table(rows, args.size, gl)))
+    if args.json is not None:
+        a.write_json(args.json, {"gl_renderer": gl, "size": list(args.size),
+                                 "rows": [r.as_json() for r in rows]})  # fmt: skip
     return 0
 
 

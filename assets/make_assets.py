@@ -331,17 +331,14 @@ def main() -> None:
     objects = HERE / "objects"
     objects.mkdir(exist_ok=True)
     placed = {}
-    # Layers per face, by `relief compare OBJECT --sphere 50` (pixels missing against the
-    # mesh, mean over the directions): the figure 6.2 % with one, 1.7 % with two, 0.9 % with
-    # three, 0.85 % with four; the blob 0.10 % with one or two.
-    for name, make, where, layers in (
-        ("figure", figure, (-0.6, 0.15), 3),
-        ("blob", blob, (0.75, -0.25), 1),
+    # Baked with the defaults (--layers auto: the figure gets three layers per face, the
+    # blob one), as a user's own model would be.
+    for name, make, where in (
+        ("figure", figure, (-0.6, 0.15)),
+        ("blob", blob, (0.75, -0.25)),
     ):
         make().export(objects / f"{name}.ply")
-        for old in (objects / name).glob("*_layer*_*.png"):
-            old.unlink()  # a bake with fewer layers than the last one
-        toml = bake(objects / f"{name}.ply", objects / name, 256, layers=layers)
+        toml = bake(objects / f"{name}.ply", objects / name, 256)
         obj = load_scene(toml).objects[0]
         centre = [where[0], where[1], float(obj.size[2]) / 2]  # standing on the floor
         placed[name] = (

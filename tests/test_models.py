@@ -17,7 +17,7 @@ from helpers import BLACK, ENV, IN_CI, LIGHT, relief
 from raycast import render as raycast
 
 from relief_core import model_scene
-from relief_core.bake import bake
+from relief_core.bake import BakeOptions, bake
 from relief_core.camera import make_camera
 from relief_core.errors import InputError
 from relief_core.imageio import read_image
@@ -341,21 +341,23 @@ def test_a_model_opens_from_the_cache_the_second_time(tmp_path, monkeypatch) -> 
     folder = tmp_path / "m"
     folder.mkdir()
     path = textured.three_materials(folder)
-    first = model_scene.model_scene(path)
+    small = BakeOptions(size=48)
+    first = model_scene.model_scene(path, small)
     scene = load_scene(first)
     assert len(scene.objects) == 1 and len(scene.meshes) == 1 and scene.camera is not None
     assert scene.objects[0].source_mesh == path.resolve()
-    assert model_scene.model_scene(path) == first and len(calls) == 1
+    assert model_scene.model_scene(path, small) == first and len(calls) == 1
     moved = tmp_path / "moved"
     folder.rename(moved)
-    again = model_scene.model_scene(moved / path.name)
+    again = model_scene.model_scene(moved / path.name, small)
     assert again == first and len(calls) == 1
     assert load_scene(again).objects[0].source_mesh == (moved / path.name).resolve()
     img = read_image(moved / "stripes.png").pixels
     from relief_core.imageio import write_image
 
     write_image(moved / "stripes.png", 1.0 - img[:, :, :3], dtype="uint8")
-    assert model_scene.model_scene(moved / path.name) != first and len(calls) == 2
+    assert model_scene.model_scene(moved / path.name, small) != first and len(calls) == 2
+    assert model_scene.model_scene(moved / path.name, BakeOptions(size=32)) != first
 
 
 def test_render_and_view_open_a_model_file(tmp_path) -> None:

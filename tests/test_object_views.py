@@ -285,7 +285,10 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     the surface behind shows through a pixel (measured 283 over the 50 views without
     mip-maps, about three quarters of them farther than the mesh; lit by each face's own
     plane, as before: 2314). Mip-mapped (the default), 325: on the thin rods a pixel here
-    and there reads the normal map a level coarser than its neighbours, brighter."""
+    and there reads the normal map a level coarser than its neighbours, brighter. Baked
+    with smooth normals where the figure is smooth (every vertex was split before), 369:
+    193 of them farther than the mesh, the rest mostly on the rods, whose normals now turn
+    around them."""
     scene = load_scene(FIGURE)
     r = Renderer(gl_ctx)
     r.set_scene(scene)
@@ -308,7 +311,7 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     finally:
         t.release()
         r.release()
-    assert total <= 360, total
+    assert total <= 400, total
 
 
 @pytest.mark.parametrize("name", ["figure", "blob"])

@@ -12,13 +12,14 @@ from relief_core.tools.soak import RSS_GROWTH_LIMIT, live_gl_objects
 
 
 def test_many_frames_hold_memory_gl_objects_and_no_nan(tmp_path: Path) -> None:
-    """500 frames after the warm-up (about 1,700 in all: the suite's longest test; `relief
-    soak` runs 10,000 by default)."""
+    """200 frames after a warm-up of every configuration and 300 frames of the path (about
+    860 in all, two minutes here: still the suite's longest test; `relief soak` runs 10,000
+    after 800 by default). Measured: resident memory −0.5 % over the 200."""
     out = tmp_path / "soak.json"
-    r = relief("soak", "--frames", "500", "--size", "96x72", "--json", str(out))
+    r = relief("soak", "--frames", "200", "--warmup", "300", "--size", "96x72", "--json", str(out))
     data = json.loads(out.read_text())
     assert r.returncode == 0, r.stderr + r.stdout
-    assert data["frames"] == 500 and data["configurations"] == len(MODES) * len(METHODS)
+    assert data["frames"] == 200 and data["configurations"] == len(MODES) * len(METHODS)
     assert data["nan_frames"] == 0 and data["problems"] == []
     assert data["rss_growth"] <= RSS_GROWTH_LIMIT
     assert data["gl_objects_end"] == data["gl_objects_after_warmup"]

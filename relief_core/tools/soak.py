@@ -128,11 +128,14 @@ def run_soak(
     frames: int = 10_000,
     size: tuple[int, int] = (160, 120),
     progress: Callable[[int, int], None] | None = None,
+    warmup: int = WARMUP_FRAMES,
 ) -> SoakResult:
     """Orbit the scene's camera, switch mode and method every few frames (all of them),
     swing the light (light maps rebuild) and the depth scale; after one warm-up round of
     every configuration, resident memory may grow at most RSS_GROWTH_LIMIT and the GL
-    names must not climb; no frame may hold a NaN in its pre-warped maps or depth."""
+    names must not climb; no frame may hold a NaN in its pre-warped maps or depth.
+    ``warmup``: the path's frames before measuring (fewer than WARMUP_FRAMES measure
+    memory before its plateau)."""
     from relief_core.camera import default_camera_spec, default_light, make_camera
     from relief_core.render import (
         METHODS,
@@ -204,10 +207,10 @@ def run_soak(
     for mode, method in configs:
         for i in range(0, 1800, 150):
             frame_at(i, mode, method)
-    nan_frames = run(0, WARMUP_FRAMES, None)
+    nan_frames = run(0, warmup, None)
     objects0 = live_gl_objects(ctx)
     rss: list[float] = []
-    nan_frames += run(WARMUP_FRAMES, frames, rss)
+    nan_frames += run(warmup, frames, rss)
     rss.append(resident_mb())
     # Resident memory swings ±5 % with the canvases' sizes along the path: compare the
     # medians of the first and last quarters of the samples, not two single readings.

@@ -25,6 +25,14 @@ def add_parser(sub: Any) -> None:
     )
     sk.add_argument("--frames", type=a.frames, default=10_000, help="frames after warm-up (10000)")
     sk.add_argument(
+        "--warmup",
+        type=a.ranged(int, 0, 100_000),
+        default=None,
+        metavar="N",
+        help="frames of the path before measuring (default 800: resident memory has reached "
+        "its plateau by then)",
+    )
+    sk.add_argument(
         "--size", type=a.size, default=(160, 120), metavar="WxH", help="image size (160x120)"
     )
     sk.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
@@ -34,13 +42,14 @@ def add_parser(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from relief_core.scene_file import load_scene
     from relief_core.tools import paths
-    from relief_core.tools.soak import run_soak
+    from relief_core.tools.soak import WARMUP_FRAMES, run_soak
 
     if args.json is not None:
         a.folder_of(args.json, "--json")
     scene = args.scene or paths.DEFAULT_SCENE
     load_scene(scene)  # bad input: one line before any GL work
-    r = run_soak(scene, args.frames, args.size, a.Progress("frames"))
+    warmup = WARMUP_FRAMES if args.warmup is None else args.warmup
+    r = run_soak(scene, args.frames, args.size, a.Progress("frames"), warmup)
     print(r.line(scene))
     if args.json is not None:
         a.write_json(args.json, r.as_json())

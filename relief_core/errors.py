@@ -15,3 +15,8 @@ class InputError(Exception):
         super().__init__(f"{where}: {what}")
         self.where = where
         self.what = what
+
+    def __reduce__(self) -> tuple[type[InputError], tuple[str, str]]:
+        # Raised in a process of its own (a model's bake before the window opens), it
+        # reaches the command line whole.
+        return (InputError, (self.where, self.what))

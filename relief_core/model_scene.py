@@ -4,12 +4,13 @@ from a camera that frames it. The second open of the same model bakes nothing.
 
 The cache lives in the user's cache folder ($XDG_CACHE_HOME, else ~/.cache), under
 relief-viewer/bakes/KEY; each entry holds the bake (object.toml and its images), a floor
-and the scene file. A bake is written to a temporary folder first and moved into place
-whole, so an interrupted bake leaves no entry.
+and the scene file (MODEL.scene.toml). A bake is written to a temporary folder first and
+moved into place whole, so an interrupted bake leaves no entry.
 """
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import math
 import os
@@ -53,6 +54,19 @@ def bake_key(model: Path, options: BakeOptions) -> str:
     return h.hexdigest()[:24]
 
 
+def _entry(model: Path, options: BakeOptions, use_cache: bool) -> Path:
+    if use_cache:
+        return cache_root() / bake_key(model, options)
+    return Path(tempfile.mkdtemp(prefix="relief-model-")) / "bake"
+
+
+def cached_scene(model: Path, options: BakeOptions | None = None) -> Path | None:
+    """The scene file of ``model`` if the cache holds its bake (nothing baked), else None."""
+    options = options or BakeOptions(up=default_up(model))
+    entry = cache_root() / bake_key(model, options)
+    return _write_scene(entry, model) if (entry / "object.toml").is_file() else None
+
+
 def model_scene(
     model: Path,
     options: BakeOptions | None = None,
@@ -64,10 +78,9 @@ def model_scene(
     it; baked only when the cache has no entry for it (``use_cache`` False: always, into
     a fresh temporary folder)."""
     options = options or BakeOptions(up=default_up(model))
-    if use_cache:
-        entry = cache_root() / bake_key(model, options)
-    else:
-        entry = Path(tempfile.mkdtemp(prefix="relief-model-")) / "bake"
+    entry = _entry(model, options, use_cache)
+    if not use_cache:
+        atexit.register(shutil.rmtree, entry.parent, True)  # a bake for this run alone
     if not (entry / "object.toml").is_file():
         entry.parent.mkdir(parents=True, exist_ok=True)
         work = Path(tempfile.mkdtemp(prefix=".partial-", dir=entry.parent))
@@ -127,7 +140,7 @@ def framing_camera(center: np.ndarray, size: np.ndarray) -> CameraSpec:
 
 
 def _write_scene(entry: Path, model: Path) -> Path:
-    """scene.toml in the entry, naming the model where it is now (the key is its content,
+    """MODEL.scene.toml in the entry, naming the model where it is now (the key is its content,
     not its place)."""
     import tomllib
 
@@ -152,8 +165,10 @@ def _write_scene(entry: Path, model: Path) -> Path:
         f"mesh = {_toml_string(mesh)}\n"
         f'mesh_up = "{meta.get("mesh_up", "z")}"\n'
     )
-    target = entry / "scene.toml"
-    tmp = entry / f".scene.toml.{os.getpid()}.tmp"
+    # Named after the model (the viewer's panel shows the scene file's name); never
+    # object.toml, the bake's own.
+    target = entry / f"{model.stem}.scene.toml"
+    tmp = entry / f".{target.name}.{os.getpid()}.tmp"
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, target)
     return target

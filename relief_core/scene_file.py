@@ -199,16 +199,26 @@ def _object(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> BoxObject:
         obj.source_mesh = mesh_base / str(meta["mesh"])
         obj.baked_center = np.asarray(meta.get("center", center), float)
         obj.baked_size = np.asarray(meta.get("size", size), float)
-        where_up = where if meta is t else f"{folder / 'object.toml'}: object[0]."
-        obj.source_up = _up(ctx, meta.get("mesh_up", "z"), where_up + "mesh_up", meta is t)
+        obj.source_up = _up(
+            meta.get("mesh_up", "z"),
+            lambda what: _object_error(ctx, where, "mesh_up", what, meta is t, folder),
+        )
     return obj
 
 
-def _up(ctx: _Ctx, value: Any, key: str, own: bool) -> str:
-    """A model's up axis: "y" (glTF's) or "z" (the scenes')."""
+def _object_error(
+    ctx: _Ctx, where: str, key: str, what: str, own: bool, folder: Path
+) -> InputError:
+    """A bad ``key``: of this [[object]] (``own``), or of its folder's object.toml."""
+    if own:
+        return ctx.err(where + key, what)
+    return InputError(f"{folder / 'object.toml'}: object[0].{key}", what)
+
+
+def _up(value: Any, error: Any) -> str:
+    """A model's up axis: "y" (glTF's) or "z" (the scenes'); ``error(what)`` otherwise."""
     if value not in UP_AXES:
-        what = f"expected one of {', '.join(repr(u) for u in UP_AXES)}, got {value!r}"
-        raise ctx.err(key, what) if own else InputError(key, what)
+        raise error(f"expected one of {', '.join(repr(u) for u in UP_AXES)}, got {value!r}")
     return str(value)
 
 
@@ -249,9 +259,8 @@ def _two_sided(
     own = "two_sided" in t
     value = t["two_sided"] if own else (meta or {}).get("two_sided", False)
     if not isinstance(value, bool):
-        key = where + "two_sided" if own else "object[0].two_sided"
         what = f"expected true or false, got {value!r}"
-        raise ctx.err(key, what) if own else InputError(f"{folder / 'object.toml'}: {key}", what)
+        raise _object_error(ctx, where, "two_sided", what, own, folder)
     return value
 
 
@@ -369,7 +378,7 @@ def _mesh(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> MeshItem:
     if "file" not in t:
         raise ctx.err(where + "file", "missing (required in every [[mesh]])")
     path = base / _string(ctx, t, "file", where)
-    up = _up(ctx, t["up"], where + "up", True) if "up" in t else default_up(path)
+    up = _up(t["up"], lambda w: ctx.err(where + "up", w)) if "up" in t else default_up(path)
     mesh = load_model(path, up)
     if "name" in t:
         mesh.name = str(t["name"])

@@ -175,3 +175,27 @@ def test_no_display_exits_2_pointing_to_render(tmp_path) -> None:
     )
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode == 2 and len(lines) == 1 and "relief render" in lines[0], r.stderr
+
+
+def test_a_model_opens_in_the_window_as_headless_renders_it(display, tmp_path) -> None:
+    """`relief view MODEL` bakes it first (in a process of its own: a headless EGL context
+    made in the window's process kept its GLX context from being made current) and shows
+    the model's scene: the window's frame is the headless render of the same scene."""
+    from relief_core.tools.textured import crate_and_ball
+
+    model = crate_and_ball(tmp_path)
+    env = {**_env(display), "XDG_CACHE_HOME": str(tmp_path / "cache")}
+    win, head = tmp_path / "win.png", tmp_path / "head.png"
+    view = ("--size", "320x240", "--bake-size", "64", "--mode", "color")
+    for command in (
+        ["view", str(model), "--frames", "3", "--screenshot", str(win), "--hide-panel", *view],
+        ["render", str(model), "--out", str(head), *view],
+    ):
+        r = subprocess.run(
+            [sys.executable, "-m", "viewer.cli", *command],
+            env=env, capture_output=True, text=True, timeout=300,
+        )  # fmt: skip
+        assert r.returncode == 0, r.stderr
+    a, b = read_image(win).pixels, read_image(head).pixels
+    assert psnr(a, b) >= 40.0
+    assert (np.abs(a - a[0, 0]).max(axis=2) > 0.05).mean() > 0.2  # the model and its floor

@@ -44,6 +44,24 @@ def failed_load_keeps_the_scene(v: Viewer, tmp: Path) -> None:
     assert v.state.scene_path == courtyard and len(v.renderer.last_warps) == 2
 
 
+def a_dropped_model_is_baked_and_shown(v: Viewer, tmp: Path) -> None:
+    """A model dropped on the window is baked (on the window's own context) and shown."""
+    import os
+
+    from relief_core.tools.textured import crate_and_ball
+
+    os.environ["XDG_CACHE_HOME"] = str(tmp / "cache")
+    _frames(v)
+    v._dropped.append(str(crate_and_ball(tmp)))
+    _frames(v, 3)
+    assert v.state.error == "", v.state.error
+    assert v.state.scene_path.name == "crate-and-ball.scene.toml"
+    assert len(v.state.scene.objects) == 1 and len(v.state.scene.meshes) == 1
+    assert len(v.renderer.last_warps) > 0
+    shot = v.read_screen()
+    assert (np.abs(shot - shot[0, 0]).max(axis=2) > 0.05).mean() > 0.2
+
+
 def minimised_window_waits(v: Viewer, tmp: Path) -> None:
     import viewer.app as app
 
@@ -172,6 +190,7 @@ CHECKS = {
     for f in (
         hidpi_scales_the_panel,
         failed_load_keeps_the_scene,
+        a_dropped_model_is_baked_and_shown,
         minimised_window_waits,
         screenshot_is_the_window,
         resize_storm,

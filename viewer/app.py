@@ -192,8 +192,8 @@ class Viewer:
         """Load a scene, or bake a model (cached, with the default options) and show it; on
         failure keep the current one and say why in the panel."""
         try:
-            if is_model(path):
-                path = model_scene(path)
+            if is_model(path):  # baked on the window's own context: no second one
+                path = model_scene(path, ctx=self.ctx)
             scene = load_scene(path)
         except InputError as e:
             self.state.error = str(e)

@@ -29,8 +29,9 @@ FIGURE = paths.OBJECTS["figure"]
 class _Frames:
     """Renders of one scene: colour (H×W×3 float) and eye depth."""
 
-    def __init__(self, ctx, scene: Scene, size: tuple[int, int]) -> None:
+    def __init__(self, ctx, scene: Scene, size: tuple[int, int], background=None) -> None:
         self.scene = scene
+        self.background = scene.background if background is None else background
         self.renderer = Renderer(ctx)
         self.renderer.set_scene(scene)
         self.target = OffscreenTarget(ctx, *size)
@@ -45,7 +46,7 @@ class _Frames:
             cam,
             self.light,
             RenderSettings(**settings),
-            self.scene.background,
+            self.background,
         )
         return f.color, f.eye_depth
 
@@ -74,6 +75,7 @@ def make_all(progress: Callable[[int, int, str], None] | None = None) -> list[Pa
         _figure_layers,
         _figure_sphere,
         _refinement,
+        _textured_models,
     )
     try:
         for k, make in enumerate(steps):
@@ -248,3 +250,52 @@ def _refinement(ctx) -> list[Path]:
         tiles.append(np.asarray(buf.get_pixels(oiio.FLOAT), np.float32))
     frames.release()
     return [_save("courtyard-refinement.png", _row(*tiles))]
+
+
+def _textured_models(ctx) -> list[Path]:
+    """Three textured models made here (the checker body, the glTF crate and ball with a
+    normal map, the alpha-masked leaf card): baked from one colour per vertex as before,
+    baked per texel now, the mesh, and the bake's +y face (colour; normal map for the
+    crate) — normal mode, 300², under a title row."""
+    import OpenImageIO as oiio
+
+    from relief_core.bake import bake
+    from relief_core.imageio import read_image
+    from relief_core.model_scene import bake_box_of, framing_camera
+    from relief_core.tools.textured import MODELS, vertex_colored_bake
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, face_map in (("checker-body", "color"), ("crate-and-ball", "normal"),
+                               ("leaf-card", "color")):  # fmt: skip
+            folder = Path(tmp) / name
+            folder.mkdir()
+            model = MODELS[name](folder)
+            toml = bake(model, folder / "baked", 256, ctx=ctx)
+            before = vertex_colored_bake(model, folder / "per-vertex", ctx)
+            spec = framing_camera(*bake_box_of(toml.parent))
+            spec = CameraSpec(spec.target + (spec.eye - spec.target) * 0.85, spec.target,
+                              spec.up, spec.fov)  # fmt: skip
+            images = []
+            for scene_file, method in ((before, "offset"), (toml, "offset"), (toml, "mesh")):
+                frames = _Frames(ctx, load_scene(scene_file), (300, 300), _GREY)
+                images.append(frames(spec, mode="normal", method=method)[0])
+                frames.release()
+            face = read_image(toml.parent / f"py_{face_map}.png").pixels
+            alpha = face[:, :, 3:] if face_map == "color" else np.ones_like(face[:, :, :1])
+            tile = np.zeros((300, 300, 3), np.float32)
+            tile[:] = _GREY
+            tile[22:278, 22:278] = face[:, :, :3] * alpha + (1 - alpha) * _GREY
+            rows.append(_row(*images, tile))
+    titles = np.full((24, 1200, 3), 0.08, np.float32)
+    buf = oiio.ImageBuf(titles)
+    for k, title in enumerate(
+        ("one colour per vertex (before)", "offset: per texel (now)", "mesh: the truth",
+         "the bake's +y face")
+    ):  # fmt: skip
+        oiio.ImageBufAlgo.render_text(buf, 300 * k + 8, 17, title, 14, "", (1, 1, 1))
+    head = np.asarray(buf.get_pixels(oiio.FLOAT), np.float32)
+    return [_save("textured-models.png", np.concatenate([head, *rows], axis=0))]
+
+
+_GREY = np.array([0.16, 0.17, 0.2], np.float32)

@@ -44,10 +44,15 @@ def _print_warning(message, category, filename, lineno, file=None, line=None) ->
 _show_warning = warnings.showwarning
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args_list = join_negative_vectors(list(sys.argv[1:] if argv is None else argv))
+def print_model_warnings() -> None:
+    """Print every ModelWarning as one line (the command line, and a process it starts)."""
     warnings.simplefilter("always", ModelWarning)
     warnings.showwarning = _print_warning
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args_list = join_negative_vectors(list(sys.argv[1:] if argv is None else argv))
+    print_model_warnings()
     try:
         args = build_parser().parse_args(args_list)
         return int(args.func(args))

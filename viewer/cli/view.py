@@ -92,6 +92,31 @@ def options(args: argparse.Namespace) -> ViewerOptions:
     )
 
 
+def _scene_before_the_window(args: argparse.Namespace) -> Path:
+    """SCENE, or a model's cached scene; a model not in the cache is baked in a process of
+    its own, before the window opens: Mesa cannot make a window's GLX context current in a
+    process that has made (and released) a headless EGL one (X_GLXMakeCurrent: BadAccess)."""
+    import multiprocessing
+
+    from relief_core.model_scene import cached_scene, is_model
+
+    if not is_model(args.scene) or not args.scene.is_file():
+        return a.scene_file(args)  # a scene file, or one line for a missing model
+    if not args.no_cache:
+        cached = cached_scene(args.scene, a.bake_options_of(args, args.scene))
+        if cached is not None:
+            return cached
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        return pool.apply(_bake_in_a_child, (args,))
+
+
+def _bake_in_a_child(args: argparse.Namespace) -> Path:
+    from viewer.cli.main import print_model_warnings
+
+    print_model_warnings()
+    return a.scene_file(args)
+
+
 def run(args: argparse.Namespace) -> int:
     from relief_core.scene_file import check_camera, load_scene
     from relief_core.tools import paths
@@ -100,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
         args.scene = paths.DEFAULT_SCENE
         if not args.scene.is_file():
             raise InputError("relief view", paths.missing_assets_hint())
-    scene_path = a.scene_file(args)  # a model is baked here, before a window opens
+    scene_path = _scene_before_the_window(args)
     load_scene(scene_path)  # bad scenes fail here, with one line, before a window opens
     if args.screenshot is not None:
         if args.frames is None:

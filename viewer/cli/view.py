@@ -23,7 +23,7 @@ def add_parser(sub: Any) -> None:
         description="Fly around a scene in a window and switch shading modes and methods. "
         "Keys: W/A/S/D/Q/E fly (Shift faster), right-drag look, left-drag orbit, wheel zoom, "
         "middle-drag pan, F fly/orbit, R reset, Tab panel, F12 screenshot, Ctrl+Q quit. "
-        "Drop a scene file on the window to open it.",
+        "Drop a scene file or a model on the window to open it.",
     )
     v.add_argument(
         "scene",

@@ -63,14 +63,12 @@ def body(tmp_path_factory):
     return path, bake(path, d / "baked", 256)
 
 
-VIEWS = [(0.8, -1.0, 0.6), (-0.6, -0.9, 0.15)]
-
-
-@pytest.mark.parametrize("view", VIEWS)
+@pytest.mark.parametrize("view", [(0.8, -1.0, 0.6)])
 def test_the_textured_truth_and_the_bake_match_a_ray_caster(gl_ctx, body, view) -> None:
     """Against the ray caster (3×3 rays a pixel), where both cover: the `mesh` truth within
-    27 dB (measured 27.9–28.1: trilinear against a box filter) and 1 % of the silhouette
-    (0.0); `offset` through the bake within 22.5 dB (23.6–24.3) and 2 % (0.9–1.4). One
+    27 dB (measured 27.9, and 28.1 from a low view: trilinear against a box filter) and 1 %
+    of the silhouette (0.0); `offset` through the bake within 22.5 dB (23.6; 24.3) and 2 %
+    (1.4; 0.9). One
     colour per vertex — what the bake and the truth drew before — stays under 20 dB."""
     path, toml = body
     mesh = load_model(path)

@@ -9,6 +9,7 @@ import json
 import math
 import re
 import sys
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NoReturn
@@ -342,6 +343,23 @@ def shading_settings(args: argparse.Namespace) -> dict[str, Any]:
 
 
 # --- inputs and outputs ----------------------------------------------------------------------
+
+
+def print_model_warnings() -> None:
+    """Print every ModelWarning (an unreadable image, an ignored extension) as one line
+    on stderr: the command line, and a process it starts."""
+    from relief_core.models import ModelWarning
+
+    show = warnings.showwarning
+
+    def one_line(message, category, filename, lineno, file=None, line=None) -> None:
+        if issubclass(category, ModelWarning):
+            print(f"relief: warning: {message}", file=sys.stderr)
+        else:
+            show(message, category, filename, lineno, file, line)
+
+    warnings.simplefilter("always", ModelWarning)
+    warnings.showwarning = one_line
 
 
 def camera_error(key: str, what: str) -> InputError:

@@ -9,11 +9,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-import warnings
 from collections.abc import Sequence
 
 from relief_core.errors import InputError
-from relief_core.models import ModelWarning
+from viewer.cli import args as a
 from viewer.cli import bake, bench, compare, render, screenshots, soak, view
 from viewer.cli.args import Parser, join_negative_vectors
 
@@ -33,26 +32,9 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _print_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    """A ModelWarning (an unreadable image, an ignored extension) as one line."""
-    if issubclass(category, ModelWarning):
-        print(f"relief: warning: {message}", file=sys.stderr)
-    else:
-        _show_warning(message, category, filename, lineno, file, line)
-
-
-_show_warning = warnings.showwarning
-
-
-def print_model_warnings() -> None:
-    """Print every ModelWarning as one line (the command line, and a process it starts)."""
-    warnings.simplefilter("always", ModelWarning)
-    warnings.showwarning = _print_warning
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     args_list = join_negative_vectors(list(sys.argv[1:] if argv is None else argv))
-    print_model_warnings()
+    a.print_model_warnings()
     try:
         args = build_parser().parse_args(args_list)
         return int(args.func(args))

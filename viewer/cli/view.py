@@ -111,9 +111,7 @@ def _scene_before_the_window(args: argparse.Namespace) -> Path:
 
 
 def _bake_in_a_child(args: argparse.Namespace) -> Path:
-    from viewer.cli.main import print_model_warnings
-
-    print_model_warnings()
+    a.print_model_warnings()
     return a.scene_file(args)
 
 

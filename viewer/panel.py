@@ -227,6 +227,9 @@ def _draw_relief_controls(state: ViewerState) -> None:
             "discontinuity |Δd|", s.join_threshold, 0.0, 1.0, "%.3f", imgui.SliderFlags_.logarithmic
         )
     _, s.view_limited = imgui.checkbox("pre-warp only what the view sees", s.view_limited)
+    _, s.lod = imgui.checkbox("level of detail (coarser far away)", s.lod)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("pre-warp a face small on screen from a coarser level of its relief")
     _, s.adaptive_grid = imgui.checkbox("adaptive grid (finer close up)", s.adaptive_grid)
     _, s.rescue = imgui.checkbox("objects: rescue what pass 1 loses", s.rescue)
     if imgui.radio_button("exact float", not s.depth_tables):

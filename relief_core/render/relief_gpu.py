@@ -3,12 +3,14 @@ keeps from one frame to the next (pre-warpers, upload textures, the padded sampl
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import moderngl
 import numpy as np
 
+from relief_core import lod
 from relief_core.kernels import Prewarper
 from relief_core.normals import normal_map
 from relief_core.prewarp import FaceWarp
@@ -17,6 +19,7 @@ from relief_core.scene import Relief
 
 # Which upload textures of a relief hold a method's pre-warp: (family, maps warped).
 PlaneKey = tuple[str, tuple[str, ...]]
+Level = tuple[int, str]  # a pyramid level and the rule it was made by; (0, "") the relief
 
 
 class ReliefGPU:
@@ -30,9 +33,15 @@ class ReliefGPU:
         )
         self._normal: moderngl.Texture | None = None  # made when a mode first needs it
         self._depth_tex: moderngl.Texture | None = None
-        self._samples_buffer: moderngl.Buffer | None = None
         self._normal_map: np.ndarray | None = None
-        self._prewarpers: dict[PlaneKey, Prewarper] = {}
+        # By plane key and level of detail, (level, rule): (0, "") is the relief itself.
+        self._prewarpers: dict[tuple[PlaneKey, Level], Prewarper] = {}
+        self._samples_buffers: dict[Level, moderngl.Buffer] = {}
+        # The pyramid (lod.py), made a level at a time as views need them: level 0 is the
+        # relief with its stored normal map, each next one ``lod.coarser``.
+        self._pyramids: dict[str, list[Relief]] = {}  # by rule
+        self._levels_scaled: dict[tuple[int, float, str], Relief] = {}
+        self.top_level = lod.levels(relief)
         # What the last frame drew: its planes' key and the maps its mode read.
         self.last_key: PlaneKey | None = None
         self.last_maps: tuple[str, ...] = ()
@@ -47,6 +56,30 @@ class ReliefGPU:
         if self._scaled is None or self._scaled[0] != scale:
             self._scaled = (scale, self.relief.with_depth_scale(scale))
         return self._scaled[1]
+
+    def level(self, k: int, scale: float, rule: str = "sheet") -> Relief:
+        """Level k of the relief's pyramid (0: the relief) made by ``rule`` (lod.coarser),
+        at depth scale ``scale``; each made once."""
+        if k == 0:
+            return self.at_depth_scale(scale)
+        pyramid = self._pyramids.setdefault(rule, [])
+        if not pyramid:
+            pyramid.append(dataclasses.replace(self.relief, normal=self.normal_map()))
+        while len(pyramid) <= k:
+            pyramid.append(lod.coarser(pyramid[-1], rule))
+        if (k, scale, rule) not in self._levels_scaled:
+            if len(self._levels_scaled) > 4 * (lod.MAX_LEVEL + 1):
+                self._levels_scaled.clear()  # (the depth scale is being dragged)
+            self._levels_scaled[k, scale, rule] = pyramid[k].with_depth_scale(scale)
+        return self._levels_scaled[k, scale, rule]
+
+    def normal_map_at(self, k: int, rule: str = "sheet") -> np.ndarray:
+        """The stored normal map of level k (level 0: ``normal_map``)."""
+        if k == 0:
+            return self.normal_map()
+        normal = self.level(k, 1.0, rule).normal
+        assert normal is not None  # (the pyramid is made from the stored map)
+        return normal
 
     def depth_texture(self) -> moderngl.Texture:
         """The depth as a filtered texture, for the ray-marching peers and the refinement
@@ -81,23 +114,25 @@ class ReliefGPU:
             self._streams[(plane, components)] = StreamTexture(self.ctx, components)
         return self._streams[(plane, components)]
 
-    def samples_buffer(self, make: Callable[[], np.ndarray]) -> moderngl.Buffer:
-        """A storage buffer of ``make()``'s samples, made once (offset-gpu's input)."""
-        if self._samples_buffer is None:
-            self._samples_buffer = self.ctx.buffer(make().tobytes())
-        return self._samples_buffer
+    def samples_buffer(self, level: Level, make: Callable[[], np.ndarray]) -> moderngl.Buffer:
+        """A storage buffer of ``make()``'s samples of a level, made once (offset-gpu's)."""
+        if level not in self._samples_buffers:
+            self._samples_buffers[level] = self.ctx.buffer(make().tobytes())
+        return self._samples_buffers[level]
 
-    def prewarper(self, key: PlaneKey, make: Callable[[], Prewarper]) -> Prewarper:
-        """The CPU pre-warper for ``key``, made once, with an upload texture per plane."""
-        if key not in self._prewarpers:
+    def prewarper(self, key: PlaneKey, level: Level, make: Callable[[], Prewarper]) -> Prewarper:
+        """The CPU pre-warper for ``key`` at a level of the pyramid, made once; the upload
+        textures, one per plane, are the key's at every level (a face draws one a frame)."""
+        if (key, level) not in self._prewarpers:
             pw = make()
-            self._prewarpers[key] = pw
-            self.planes[key] = [self.stream(i, len(p)) for i, p in enumerate(pw.planes)]
-        return self._prewarpers[key]
+            self._prewarpers[key, level] = pw
+            if key not in self.planes:
+                self.planes[key] = [self.stream(i, len(p)) for i, p in enumerate(pw.planes)]
+        return self._prewarpers[key, level]
 
     def release(self) -> None:
         self.color.release()
-        for t in (self._normal, self._depth_tex, self._samples_buffer):
+        for t in (self._normal, self._depth_tex, *self._samples_buffers.values()):
             if t is not None:
                 t.release()
         for t in self._streams.values():
@@ -107,12 +142,19 @@ class ReliefGPU:
 @dataclass
 class Face:
     """One relief drawn this frame: which, its GPU side, the relief at the frame's depth
-    scale, and its pre-warp for this eye."""
+    scale and the level of detail it is pre-warped from, and its pre-warp for this eye."""
 
     index: int
     gpu: ReliefGPU
-    relief: Relief
+    relief: Relief  # the pyramid's level ``level``: what the pre-warp and its canvas use
     fw: FaceWarp
+    level: int = 0
+    rule: str = "sheet"  # how that level was made (lod.coarser)
+
+    @property
+    def level_key(self) -> Level:
+        """Which of the relief's pre-warpers and sample buffers serve this level."""
+        return (self.level, self.rule) if self.level else (0, "")
 
 
 def _rgba_texture(ctx: moderngl.Context, rgb: np.ndarray, eight_bit: bool) -> moderngl.Texture:

@@ -22,6 +22,7 @@ import numpy as np
 
 from relief_core.camera import Camera, perspective
 from relief_core.kernels import Warped, Workspace
+from relief_core.lod import level_for
 from relief_core.normals import tangent_frame
 from relief_core.prewarp import (
     FaceWarp,
@@ -263,19 +264,40 @@ class Renderer:
             if i in settings.hidden:
                 continue
             relief = gpu.at_depth_scale(settings.depth_scale)
-            grid = 1.0
-            if settings.adaptive_grid and method.canvas:
-                grid = grid_for_view(relief, camera.eye, _pixels_per_radian(camera))
-            fw = face_warp(relief, camera.eye, grid=grid)
-            if fw is not None and settings.view_limited:
-                fw = _view_limited(fw, relief, camera)
+            fw = self._warp(relief, camera, settings, method)
             if fw is None or (
                 fw.cross is None and seen_edge_on(relief, camera.eye, fw.plane_origin(relief))
             ):
                 stats.culled += 1
                 continue
-            faces.append(Face(i, gpu, relief, fw))
+            # The pyramid's level the face's canvas needs on screen (lod.py).
+            level = 0
+            if settings.lod and method.canvas:
+                pixels = _screen_area(fw.quad_from_eye(relief, camera.eye, drawn=False), camera)
+                texels = fw.canvas.width * fw.canvas.height
+                top, density = gpu.top_level, settings.lod_texels_per_pixel
+                level = level_for(texels, pixels, top, density)
+            if level > 0:
+                coarse = gpu.level(level, settings.depth_scale, settings.lod_rule)
+                coarse_fw = self._warp(coarse, camera, settings, method)
+                if coarse_fw is not None:
+                    relief, fw = coarse, coarse_fw
+                else:
+                    level = 0
+            faces.append(Face(i, gpu, relief, fw, level, settings.lod_rule))
         return faces
+
+    def _warp(
+        self, relief: Relief, camera: Camera, settings: RenderSettings, method: Method
+    ) -> FaceWarp | None:
+        """The face's warp for this eye, its canvas cut to what the view sees."""
+        grid = 1.0
+        if settings.adaptive_grid and method.canvas:
+            grid = grid_for_view(relief, camera.eye, _pixels_per_radian(camera))
+        fw = face_warp(relief, camera.eye, grid=grid)
+        if fw is not None and settings.view_limited:
+            fw = _view_limited(fw, relief, camera)
+        return fw
 
     def _quad(self, method: Method) -> tuple[moderngl.Program, moderngl.VertexArray]:
         """The method's canvas-quad program and vertex array (one per fragment shader)."""
@@ -396,6 +418,20 @@ class Renderer:
 
 def _pixels_per_radian(camera: Camera) -> float:
     return camera.height / 2.0 / math.tan(math.radians(camera.fov) / 2.0)
+
+
+def _screen_area(quad: np.ndarray, camera: Camera) -> float:
+    """The pixels a canvas quad covers (its corners relative to the eye, in quad_from_eye's
+    order); 0 when a corner is at or behind the eye (a close-up: the finest level)."""
+    p = quad @ camera.view()[:3, :3].T
+    depth = -p[:, 2]
+    if np.any(depth <= 1e-9 * np.linalg.norm(p, axis=1)):
+        return 0.0
+    f = _pixels_per_radian(camera)
+    x, y = f * p[:, 0] / depth, f * p[:, 1] / depth
+    ring = [0, 1, 3, 2]  # the corners around the quad
+    xs, ys = x[ring], y[ring]
+    return 0.5 * abs(float(np.dot(xs, np.roll(ys, -1)) - np.dot(ys, np.roll(xs, -1))))
 
 
 def _view_limited(fw: FaceWarp, relief: Relief, camera: Camera) -> FaceWarp | None:

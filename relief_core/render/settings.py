@@ -6,6 +6,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+from relief_core.lod import RULES
 from relief_core.render.shading import EYE_MODELS, MODES, ShadingOptions, maps_needed
 from relief_core.render.textures import STORAGES
 from relief_core.scene import LightMapSpec, Relief
@@ -30,6 +31,15 @@ class RenderSettings:
     lightmap_exponent: float | None = None
     offset_storage: str = "f32"  # the offset map's texture: f32, f16, u16 or u8 (STORAGES)
     view_limited: bool = True  # pre-warp only the canvas part the view frustum can see
+    # Opt-in: pre-warp each face from the level of detail its canvas needs (lod.py). Off by
+    # default: it saves CPU only far away, and there it costs 1.6-5 dB against the mesh
+    # (`relief bench lod`, docs/speed.md "Levels of detail").
+    lod: bool = False
+    lod_rule: str = "sheet"  # how a coarser level's depth is made (lod.RULES)
+    # The coarsest level used keeps this many canvas texels a pixel: 4 (a face is coarsened
+    # only where its full canvas has 16 a pixel or more) costs least accuracy against the
+    # mesh for what it saves (`relief bench lod`, docs/speed.md "Levels of detail").
+    lod_texels_per_pixel: float = 4.0
     adaptive_grid: bool = False  # opt-in: the canvas grid from the face's on-screen size
     rescue: bool = True  # objects: draw what the first pass loses into the holes it leaves
     # For comparison: tell a fold from one sheet by how far apart neighbours' coordinates
@@ -55,6 +65,8 @@ class RenderSettings:
             raise ValueError(f"depth_scale must be finite and >= 0, got {self.depth_scale}")
         if self.offset_storage not in STORAGES:
             raise ValueError(f"unknown storage {self.offset_storage!r}: {', '.join(STORAGES)}")
+        if self.lod_rule not in RULES:
+            raise ValueError(f"unknown level-of-detail rule {self.lod_rule!r}: {', '.join(RULES)}")
         if self.eye_model not in EYE_MODELS:
             raise ValueError(f"unknown eye model {self.eye_model!r}: {', '.join(EYE_MODELS)}")
 

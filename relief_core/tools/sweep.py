@@ -338,12 +338,19 @@ class FlickerRow:
         return dataclasses.asdict(self)
 
 
-def flicker_orbit(scene: Scene, frames: int, image: tuple[int, int]) -> list[Camera]:
-    """A slow orbit of a distant view: the scene's camera pulled back three times as far
-    (its reliefs minified several times), turning a quarter of a degree a frame."""
-    spec = scene.camera
+def flicker_orbit(
+    scene: Scene,
+    frames: int,
+    image: tuple[int, int],
+    spec: CameraSpec | None = None,
+    pull: float = 3.0,
+) -> list[Camera]:
+    """A slow orbit of a distant view: the scene's camera (or ``spec``) pulled back ``pull``
+    times as far (its reliefs minified several times), turning a quarter of a degree a
+    frame."""
+    spec = spec or scene.camera
     assert spec is not None
-    offset = (spec.eye - spec.target) * 3.0
+    offset = (spec.eye - spec.target) * pull
     cams = []
     for k in range(frames):
         a = math.radians(0.25 * k)

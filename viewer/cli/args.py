@@ -222,6 +222,12 @@ def method_options(p: argparse.ArgumentParser) -> None:
         "map's neighbouring coordinates are (the rule before the warp recorded its links)",
     )
     p.add_argument(
+        "--lod",
+        action="store_true",
+        help="level of detail: pre-warp a face that is small on screen from a coarser level of "
+        "its pyramid (cheaper far away, but thin parts and contours suffer: docs/speed.md)",
+    )
+    p.add_argument(
         "--adaptive-grid",
         action="store_true",
         help="choose each canvas' grid from the face's on-screen size: twice as fine in "
@@ -334,6 +340,7 @@ def shading_settings(args: argparse.Namespace) -> dict[str, Any]:
         ("whole_canvas", "view_limited", False),
         ("adaptive_grid", "adaptive_grid", True),
         ("no_rescue", "rescue", False),
+        ("lod", "lod", True),
         ("span_rule", "span_rule", True),
         ("no_mipmaps", "mipmaps", False),
     ):

@@ -198,6 +198,23 @@ def add_parser(sub: Any) -> None:
     _json_option(btr)
     btr.set_defaults(func=_triangles)
 
+    bl = bsub.add_parser(
+        "lod",
+        help="levels of detail: cost and error as the view moves away, per choice",
+        description="The courtyard and the bundled figure and blob from 1, 2, 4 and 8 times "
+        "their starting distance at --size, with each level-of-detail choice (no levels; the "
+        "depth-reduction rules sheet, bilinear, nearest and min; one texel a pixel or half): "
+        "the CPU side (pre-warp + upload, median of --runs), colour PSNR against the "
+        "full-resolution warp and against the mesh, the silhouette against the mesh, and "
+        "the flicker of a pixel on a slow orbit.",
+    )
+    bl.add_argument(
+        "--size", type=a.size, default=(1280, 720), metavar="WxH", help="view (default 1280x720)"
+    )
+    bl.add_argument("--runs", type=a.runs, default=3, help="timed frames each (default 3)")
+    _json_option(bl)
+    bl.set_defaults(func=_lod)
+
     bt = bsub.add_parser(
         "table1",
         help="the paper's Table 1: software vs offset, gouraud vs reflection",
@@ -298,6 +315,18 @@ def _triangles(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         rows, gl = bench_triangles(Path(tmp), args.counts, args.size, args.runs, a.Progress())
     print("\n".join(triangles_table(rows, args.size, gl)))
+    if args.json is not None:
+        a.write_json(args.json, {"gl_renderer": gl, "size": list(args.size),
+                                 "rows": [r.as_json() for r in rows]})  # fmt: skip
+    return 0
+
+
+def _lod(args: argparse.Namespace) -> int:
+    from relief_core.tools.lod_bench import bench_lod, lod_table
+
+    _json_folder(args)
+    rows, gl = bench_lod(args.runs, args.size, progress=a.Progress("views"))
+    print("\n".join(lod_table(rows, args.size, gl)))
     if args.json is not None:
         a.write_json(args.json, {"gl_renderer": gl, "size": list(args.size),
                                  "rows": [r.as_json() for r in rows]})  # fmt: skip

@@ -46,7 +46,9 @@ class OffsetGpu(Offset):
         if compute is None:
             return super().prewarp(face, settings, workspace)
         gpu, relief = face.gpu, face.relief
-        samples = gpu.samples_buffer(lambda: offset_samples(relief.depth, relief.mask))
+        samples = gpu.samples_buffer(
+            face.level_key, lambda: offset_samples(relief.depth, relief.mask)
+        )
         key = self.plane_key(())
         target = gpu.planes.setdefault(key, [gpu.stream(0, 4)])[0]
         h, w = relief.depth.shape

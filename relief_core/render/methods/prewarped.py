@@ -20,7 +20,7 @@ from relief_core.kernels import (
 from relief_core.prewarp import depth_table
 from relief_core.render.methods.base import Method, bind_texture, threshold
 from relief_core.render.programs import set_uniform
-from relief_core.render.relief_gpu import Face, PlaneKey, ReliefGPU
+from relief_core.render.relief_gpu import Face, PlaneKey
 from relief_core.render.settings import RenderSettings
 from relief_core.render.textures import filtered
 
@@ -32,12 +32,14 @@ REFINE_DEPTH_UNIT = 6
 class CpuPrewarped(Method):
     """A method whose faces the CPU pre-warps (kernels.Prewarper), one per relief."""
 
-    def make_prewarper(self, gpu: ReliefGPU, maps: tuple[str, ...]) -> Prewarper:
+    def make_prewarper(self, face: Face, maps: tuple[str, ...]) -> Prewarper:
+        """The pre-warper of the face's relief at its level of detail."""
         raise NotImplementedError
 
     def prewarp(self, face: Face, settings: RenderSettings, workspace: Workspace) -> Warped | None:
         maps = settings.maps_for(face.relief)
-        pw = face.gpu.prewarper(self.plane_key(maps), lambda: self.make_prewarper(face.gpu, maps))
+        key = self.plane_key(maps)
+        pw = face.gpu.prewarper(key, face.level_key, lambda: self.make_prewarper(face, maps))
         table = depth_table(face.fw.coeffs) if settings.depth_tables else None
         rescue = None if settings.rescue else False
         thr = threshold(face.relief, settings)
@@ -65,8 +67,8 @@ class Offset(CpuPrewarped):
     def plane_key(self, maps: tuple[str, ...]) -> PlaneKey:
         return ("offset", ())  # one offset map serves every mode
 
-    def make_prewarper(self, gpu: ReliefGPU, maps: tuple[str, ...]) -> Prewarper:
-        r = gpu.relief
+    def make_prewarper(self, face: Face, maps: tuple[str, ...]) -> Prewarper:
+        r = face.relief
         # (u_s, v_s, d, coverage): the offset map.
         return Prewarper(offset_samples(r.depth, r.mask), 2, [[0, 1, 2, COVERAGE]])
 
@@ -98,15 +100,16 @@ class Software(CpuPrewarped):
     help = "CPU pre-warps the colour itself; GPU only texture-maps it"
     fragment = "relief_software.frag.glsl"
 
-    def make_prewarper(self, gpu: ReliefGPU, maps: tuple[str, ...]) -> Prewarper:
+    def make_prewarper(self, face: Face, maps: tuple[str, ...]) -> Prewarper:
         # One warp carrying every map the mode reads, and d: pre-warped images.
-        r = gpu.relief
+        r = face.relief
         d = masked_depth(r.depth, r.mask)[:, :, None]
         parts = [r.color] if "color" in maps else []
-        parts += [gpu.normal_map()] if "normal" in maps else []
+        parts += [face.gpu.normal_map_at(face.level, face.rule)] if "normal" in maps else []
         samples = edge_padded(np.concatenate([*parts, d], axis=2))
         dch = samples.shape[2] - 1
-        return Prewarper(samples, dch, [[0, 1, 2, COVERAGE], [3, 4, 5, 6] if dch == 6 else [3]])
+        planes = [[0, 1, 2, COVERAGE], [3, 4, 5, 6] if dch == 6 else [3]]
+        return Prewarper(samples, dch, planes)
 
     def bind(
         self, prog: moderngl.Program, face: Face, settings: RenderSettings, anisotropy: float

@@ -1,0 +1,175 @@
+"""``relief bench lod``: levels of detail (lod.py) measured as the view moves away — each
+choice (the depth-reduction rule, the texels a pixel the level keeps, or no levels at all)
+on the courtyard and on the bundled objects from 1, 2, 4 and 8 times their starting
+distance: its CPU side (pre-warp + upload), its colour against the full-resolution warp
+and against the `mesh` truth, its silhouette against the truth, and its flicker on a slow
+orbit (sweep.flicker_orbit)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from relief_core.metrics import compare
+from relief_core.scene import CameraSpec
+from relief_core.tools import paths
+
+DISTANCES = (1.0, 2.0, 4.0, 8.0)
+SIZE = (1280, 720)
+# (label, RenderSettings fields): the choices measured; the first is the reference.
+CHOICES: tuple[tuple[str, dict[str, object]], ...] = (
+    ("full resolution", {"lod": False}),
+    ("sheet, 1 texel a pixel", {"lod": True, "lod_rule": "sheet", "lod_texels_per_pixel": 1.0}),
+    ("sheet, 2", {"lod": True, "lod_rule": "sheet", "lod_texels_per_pixel": 2.0}),
+    ("sheet, 4", {"lod": True, "lod_rule": "sheet", "lod_texels_per_pixel": 4.0}),
+    ("any, 1", {"lod": True, "lod_rule": "any", "lod_texels_per_pixel": 1.0}),
+    ("any, 4", {"lod": True, "lod_rule": "any", "lod_texels_per_pixel": 4.0}),
+)
+SCENES = {
+    "courtyard": paths.SCENES["courtyard"],
+    "figure": paths.OBJECTS["figure"],
+    "blob": paths.OBJECTS["blob"],
+}
+
+
+@dataclasses.dataclass
+class LodRow:
+    scene: str
+    distance: float
+    choice: str
+    cpu_ms: float  # median pre-warp + upload
+    canvas_texels: int
+    psnr_full: float  # colour against the full-resolution warp, dB (union of coverage)
+    psnr_mesh: float  # against the mesh truth
+    silhouette_mesh: float  # symmetric difference over union, against the truth
+    flicker: float  # mean change of a pixel from frame to frame on the orbit, of 255
+
+    def as_json(self) -> dict[str, object]:
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                for k, v in dataclasses.asdict(self).items()}  # fmt: skip
+
+
+class _View:
+    """One scene drawn by every choice from one camera."""
+
+    def __init__(self, ctx, scene, size: tuple[int, int]) -> None:
+        from relief_core.camera import default_light
+        from relief_core.render import OffscreenTarget, Renderer
+
+        self.ctx, self.scene = ctx, scene
+        self.renderer = Renderer(ctx)
+        self.renderer.set_scene(scene)
+        self.target = OffscreenTarget(ctx, *size)
+        self.light = default_light(scene)
+
+    def frame(self, camera, choice: dict[str, object], method: str = "offset"):
+        from relief_core.render import RenderSettings, render_frame
+
+        s = RenderSettings(mode="color", method=method, **choice)
+        return render_frame(
+            self.renderer, self.target, camera, self.light, s, self.scene.background
+        )
+
+    def flicker(self, cameras, choice: dict[str, object]) -> float:
+        """The mean change of a pixel's colour from one frame of the orbit to the next,
+        where both have surface."""
+        from relief_core.render import OffscreenTarget, RenderSettings, render_frame
+
+        target = OffscreenTarget(self.ctx, cameras[0].width, cameras[0].height)
+        settings = RenderSettings(mode="color", method="offset", **choice)
+        prev, changes = None, []
+        try:
+            for cam in cameras:
+                f = render_frame(
+                    self.renderer, target, cam, self.light, settings, self.scene.background
+                )
+                cur = (f.color.astype(np.float64), np.isfinite(f.eye_depth))
+                if prev is not None:
+                    both = cur[1] & prev[1]
+                    if both.any():
+                        changes.append(float(np.abs(cur[0] - prev[0])[both].mean()))
+                prev = cur
+        finally:
+            target.release()
+        return float(np.mean(changes)) if changes else 0.0
+
+    def release(self) -> None:
+        self.target.release()
+        self.renderer.release()
+
+
+def bench_lod(
+    runs: int = 3,
+    size: tuple[int, int] = SIZE,
+    frames: int = 12,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> tuple[list[LodRow], str]:
+    from relief_core.camera import default_camera_spec, make_camera
+    from relief_core.render import create_context
+    from relief_core.scene_file import load_scene
+    from relief_core.tools.sweep import flicker_orbit
+
+    ctx = create_context()
+    gl = str(ctx.info["GL_RENDERER"])
+    rows: list[LodRow] = []
+    steps = len(SCENES) * len(DISTANCES)
+    for name, path in SCENES.items():
+        scene = load_scene(path)
+        view = _View(ctx, scene, size)
+        home = default_camera_spec(scene)
+        for distance in DISTANCES:
+            spec = CameraSpec(
+                home.target + (home.eye - home.target) * distance, home.target, home.up, home.fov
+            )
+            camera = make_camera(spec, *size)
+            orbit = flicker_orbit(scene, frames, (size[0] // 2, size[1] // 2), spec, 1.0)
+            truth = view.frame(camera, {}, "mesh")
+            full = None
+            for label, choice in CHOICES:
+                view.frame(camera, choice)  # warm: the level's pre-warper is made on first use
+                times, f = [], None
+                for _ in range(runs):
+                    f = view.frame(camera, choice)
+                    times.append(f.stats.prewarp_ms + f.stats.upload_ms)
+                assert f is not None
+                full = full or f
+                against_full = compare(f.color, f.eye_depth, full.color, full.eye_depth)
+                against_mesh = compare(f.color, f.eye_depth, truth.color, truth.eye_depth)
+                rows.append(
+                    LodRow(
+                        scene=name,
+                        distance=distance,
+                        choice=label,
+                        cpu_ms=float(np.median(times)),
+                        canvas_texels=int(f.stats.canvas_texels),
+                        psnr_full=against_full.psnr,
+                        psnr_mesh=against_mesh.psnr,
+                        silhouette_mesh=against_mesh.silhouette,
+                        flicker=view.flicker(orbit, choice),
+                    )
+                )
+            if progress is not None:
+                progress(len(rows) // len(CHOICES), steps, f"{name} ×{distance:g}")
+        view.release()
+    ctx.release()
+    return rows, gl
+
+
+def lod_table(rows: list[LodRow], size: tuple[int, int], gl: str) -> list[str]:
+    w, h = size
+    lines = [
+        f"levels of detail, {w}x{h} ({gl}); CPU = pre-warp + upload (median); PSNR in dB "
+        "against the full-resolution warp and the mesh; silhouette against the mesh; flicker "
+        "of a pixel on a slow orbit (of 255)",
+        f"  {'scene':<10}{'×':>3} {'choice':<24}{'CPU ms':>8}{'texels':>9}{'vs full':>8}"
+        f"{'vs mesh':>8}{'silh. %':>8}{'flicker':>8}",
+    ]
+    for r in rows:
+        lines.append(
+            f"  {r.scene:<10}{r.distance:>3g} {r.choice:<24}{r.cpu_ms:8.2f}{r.canvas_texels:9d}"
+            f"{r.psnr_full:8.1f}{r.psnr_mesh:8.1f}{100 * r.silhouette_mesh:8.2f}{r.flicker:8.2f}"
+        )
+    return lines

@@ -1,0 +1,109 @@
+"""Levels of detail (lod.py): a coarser level against the analytic surface, the level a
+footprint needs against its arithmetic, and a far relief drawn from a coarse level against
+the full-resolution one."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+from helpers import cam, draw, make_relief
+
+from relief_core.lod import coarser, level_for, levels
+
+
+def _plane_depth(w: int, h: int) -> tuple[np.ndarray, Callable]:
+    """A tilted plane sampled at the texel centres, and the plane itself in (s, t)."""
+
+    def f(s: np.ndarray, t: np.ndarray) -> np.ndarray:
+        return 0.2 + 0.5 * s + 0.25 * t
+
+    s = (np.arange(w) + 0.5) / w
+    t = 1.0 - (np.arange(h) + 0.5) / h
+    return f(s[None, :], t[:, None]).astype(np.float32), f
+
+
+@pytest.mark.parametrize("rule", ["sheet", "bilinear"])
+@pytest.mark.parametrize("size", [(64, 48), (33, 17)])
+def test_a_coarser_plane_lies_on_the_plane(rule: str, size: tuple[int, int]) -> None:
+    """Each coarse texel's depth is the plane's at the coarse texel's centre (the same quad,
+    ⌈W/2⌉ × ⌈H/2⌉ texels), wherever its taps are interior."""
+    w, h = size
+    depth, plane = _plane_depth(w, h)
+    r = coarser(make_relief(depth, thr=1.0), rule)
+    h2, w2 = r.depth.shape
+    assert (w2, h2) == ((w + 1) // 2, (h + 1) // 2)
+    s = (np.arange(w2) + 0.5) / w2
+    t = 1.0 - (np.arange(h2) + 0.5) / h2
+    truth = plane(s[None, :], t[:, None])
+    # (The outermost coarse centres of an odd size fall in the fine half-texel border, where
+    # the surface is clamped, not extrapolated: compare inside.)
+    inner = (slice(1, -1), slice(1, -1))
+    np.testing.assert_allclose(r.depth[inner], truth[inner], atol=1e-5)
+
+
+def test_a_coarse_texel_never_floats_between_two_sheets() -> None:
+    """A step deeper than the joining threshold: every coarse depth of the "sheet" rule is
+    one of the two sheets' (the bilinear rule's average across the step is what it avoids)."""
+    depth = np.full((32, 32), 0.2, np.float32)
+    depth[:, 15:] = 0.8  # the step falls between the taps of the coarse column 7
+    relief = make_relief(depth, thr=0.1)
+    sheet = coarser(relief, "sheet").depth
+    assert np.all(np.isclose(sheet, 0.2) | np.isclose(sheet, 0.8))
+    blended = coarser(relief, "bilinear").depth
+    assert np.any(~(np.isclose(blended, 0.2) | np.isclose(blended, 0.8)))
+
+
+def test_a_coarser_mask_holds_surface_where_its_nearest_texel_does() -> None:
+    depth = np.full((16, 16), 0.5, np.float32)
+    mask = np.zeros((16, 16), bool)
+    mask[4:12, 2:9] = True
+    relief = dataclasses.replace(make_relief(depth, thr=0.1), mask=mask)
+    r = coarser(relief)
+    # Coarse centre (i + 0.5)·2 − 0.5 = 2i + 0.5: its nearest fine texel is 2i (ties go to
+    # the first), so the coarse mask is the fine one at even indices.
+    np.testing.assert_array_equal(r.mask, mask[::2, ::2])
+    assert r.join_threshold == pytest.approx(0.2)  # the same slope in coarser texels
+
+
+@pytest.mark.parametrize(
+    "texels,pixels,top,density,want",
+    [
+        (1000.0, 1000.0, 5, 1.0, 0),  # one a pixel already
+        (4000.0, 1000.0, 5, 1.0, 1),  # a quarter keeps one a pixel
+        (15999.0, 1000.0, 5, 1.0, 1),  # just short of level 2's
+        (16000.0, 1000.0, 5, 1.0, 2),
+        (16000.0, 1000.0, 5, 4.0, 1),  # keep four a pixel
+        (1e9, 1.0, 3, 1.0, 3),  # at most the pyramid's top
+        (1000.0, 0.0, 5, 1.0, 0),  # off screen or reaching the eye: full resolution
+    ],
+)
+def test_the_level_keeps_the_density_asked_for(texels, pixels, top, density, want) -> None:
+    assert level_for(texels, pixels, top, density) == want
+
+
+def test_the_pyramid_stops_at_eight_texels() -> None:
+    assert levels(make_relief(np.zeros((256, 64), np.float32))) == 3  # 64 → 32 → 16 → 8
+    assert levels(make_relief(np.zeros((8, 8), np.float32))) == 0
+
+
+def test_a_far_relief_from_a_coarse_level_draws_the_same_surface(gl_ctx) -> None:
+    """A smooth relief seen from far away: pre-warped from a coarser level (lod on), it warps
+    a fraction of the texels, and its coverage and depth match the full-resolution warp's,
+    which test_render holds to the analytic surface."""
+    n = 256
+    yy, xx = np.mgrid[0:n, 0:n] / n
+    depth = (0.5 + 0.25 * np.sin(6.0 * xx) * np.cos(5.0 * yy)).astype(np.float32)
+    relief = make_relief(depth, thr=0.05)
+    camera = cam((0.6, -2.0, 9.0), w=96, h=96, fov=20.0)
+    full = draw(gl_ctx, [relief], camera, lod=False)
+    coarse = draw(gl_ctx, [relief], camera, lod=True, lod_texels_per_pixel=1.0)
+    assert coarse.stats.canvas_texels <= full.stats.canvas_texels / 3.5
+    got_f, got_c = np.isfinite(full.eye_depth), np.isfinite(coarse.eye_depth)
+    assert got_f.sum() > 2000
+    assert (got_f != got_c).sum() <= 0.02 * got_f.sum()
+    both = got_f & got_c
+    rel = np.abs(full.eye_depth[both] - coarse.eye_depth[both]) / full.eye_depth[both]
+    assert np.percentile(rel, 99) < 2e-3

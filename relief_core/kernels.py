@@ -35,6 +35,7 @@ import numpy as np
 from numba import get_num_threads, njit, prange
 
 from relief_core.prewarp import Canvas, Coefficients, FaceWarp, line_reach, padded_positions
+from relief_core.scene import Contour
 
 _JIT = {"cache": True, "error_model": "numpy", "fastmath": {"contract", "arcp", "nsz"}}
 
@@ -69,6 +70,10 @@ class LineWarp(NamedTuple):
     inv_pitch: float
     sx: float
     table: np.ndarray
+    # (lines, samples, 2): how far each sample stands off its grid position, along the line
+    # and across it — a contour sample's ±½ (``Contour``), 0 elsewhere. Equations 1–2 move
+    # it from there: x + δx, ax − k3·δx (ax is linear in x).
+    moved: np.ndarray
 
 
 class CrossLines(NamedTuple):
@@ -298,16 +303,23 @@ def _unrepresented(pos, links, vals, a, first, end, ry):
 
 
 @njit(**_JIT)
+def _on_grid(moved, j, a):
+    """Whether sample a of line j stands at its grid position (not a contour sample)."""
+    return moved[j, a, 0] == 0.0 and moved[j, a, 1] == 0.0
+
+
+@njit(**_JIT)
 def _overrun(samples, j, dch, lw, pos, ok, vals, split, links, first, end, cand, out):
     """Samples of source line j that pass 1 loses though pass 2 could need them: those a
     later sample of the walk lands on or behind (the surface folds over along this axis),
     and those ``_unrepresented``. Only those whose surface faces the eye are kept — the
     warp keeps the orientation of the source grid there (a positive Jacobian: the eye and
     the capture direction see the same side); a sample seen from behind is hidden on a
-    closed object. Each is listed in ``out`` as (attributes…, position, target row);
-    returns how many. Only the line's span [first, end) was walked: outside it ``pos``,
-    ``ok`` and ``links`` hold another line's values. ``cand``: scratch for the candidates'
-    indices — found first by a branch-free sweep (most samples are none), then tested."""
+    closed object. Contour samples are not listed. Each is listed in ``out`` as
+    (attributes…, position, target row); returns how many. Only the line's span [first,
+    end) was walked: outside it ``pos``, ``ok`` and ``links`` hold another line's values.
+    ``cand``: scratch for the candidates' indices — found first by a branch-free sweep
+    (most samples are none), then tested."""
     c = vals.shape[1]
     h2 = samples.shape[0]
     levels = lw.table.shape[0] - 1
@@ -332,16 +344,22 @@ def _overrun(samples, j, dch, lw, pos, ok, vals, split, links, first, end, cand,
     m = 0
     for q in range(n):
         a = cand[q]
+        if not _on_grid(lw.moved, j, a):
+            # A contour sample (``Contour``) is not rescued: its half-texel rim is flat, so
+            # it faces the eye even where it borders the far side of an object. (Nor does
+            # one tell a sample's orientation below.)
+            continue
         # The warped grid's orientation at sample a, from a neighbour along the line and
         # one across it (recomputed: the next line is another thread's).
-        b, sb = (a + 1, 1.0) if a + 1 < end and ok[a + 1] else (a - 1, -1.0)
-        if b < first or not ok[b]:
+        up = a + 1 < end and ok[a + 1] and _on_grid(lw.moved, j, a + 1)
+        b, sb = (a + 1, 1.0) if up else (a - 1, -1.0)
+        if b < first or not ok[b] or not _on_grid(lw.moved, j, b):
             b = -1
         r = math.nan
         jn, sj = j, 1.0
         for side in range(2):  # the next line, else the previous one
             jn, sj = (j + 1, 1.0) if side == 0 else (j - 1, -1.0)
-            if 0 <= jn < h2:
+            if 0 <= jn < h2 and _on_grid(lw.moved, jn, a):
                 r = _depth_ratio(samples[jn, a, dch], lw.k3, lw.base, lw.min_den, lw.table, levels)
             if r == r:  # (not NaN: a point there)
                 break
@@ -529,7 +547,7 @@ def _passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kerne
         """
         h2, w2, c1 = samples.shape
         c = c1 - 1  # the last channel: a slot for the target row, written here
-        xs, ys, ax, ay, k3, base, min_den, ox, oy, inv_pitch, sx, table = lw
+        xs, ys, ax, ay, k3, base, min_den, ox, oy, inv_pitch, sx, table, moved = lw
         lines, d_min = cross
         levels = table.shape[0] - 1  # −1: no table (see _depth_ratio)
         reverse = k3 < 0.0
@@ -555,7 +573,7 @@ def _passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kerne
                     for a in range(lo, hi):
                         d = samples[j, a, dch]
                         ok[a] = (d >= 0.0) & (d > d_min)
-                        pos[a] = la * xs[a] + lb - sx
+                        pos[a] = la * (xs[a] + moved[j, a, 0]) + lb - sx
                         samples[j, a, c] = lc * d + ld
                 for a in range(lo, hi):
                     if onto_neighbour:
@@ -564,8 +582,10 @@ def _passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kerne
                     good = dr == dr  # (not NaN)
                     dr = dr if good else 0.0
                     ok[a] = good
-                    pos[a] = _on_canvas(xs[a], ax[a], dr, ox, inv_pitch) - sx
-                    samples[j, a, c] = _on_canvas(ys[j], ayj, dr, oy, inv_pitch)  # pass 2 shifts it
+                    dx, dy = moved[j, a, 0], moved[j, a, 1]
+                    pos[a] = _on_canvas(xs[a] + dx, ax[a] - k3 * dx, dr, ox, inv_pitch) - sx
+                    # (the target row: pass 2 shifts it)
+                    samples[j, a, c] = _on_canvas(ys[j] + dy, ayj - k3 * dy, dr, oy, inv_pitch)
                 # The walk sees the span alone; outside it nothing is valid, so nothing is
                 # joined across its ends and the sheets' split just clamps to it.
                 args1 = (
@@ -755,7 +775,13 @@ class Prewarper:
     when the canvas changes size.
     """
 
-    def __init__(self, padded: np.ndarray, dch: int, planes: list[list[int]]) -> None:
+    def __init__(
+        self,
+        padded: np.ndarray,
+        dch: int,
+        planes: list[list[int]],
+        shifts: np.ndarray | None = None,
+    ) -> None:
         h2, w2, self.channels = padded.shape
         # Only rows and columns holding a valid sample are walked: empty texels (an object
         # face's background) never write, so cropping them away changes nothing but time.
@@ -780,6 +806,11 @@ class Prewarper:
         self._row_spans = _valid_spans(valid[self._rows, self._cols])
         self._col_spans = _valid_spans(valid[self._rows, self._cols].T)
         self._samples_t: np.ndarray | None = None  # columns-first copy, made when first needed
+        # Each sample's offset from its grid position (``contour_shifts``; 0 without a mask).
+        self._shifts = np.zeros((*cropped.shape[:2], 2), np.float32)
+        if shifts is not None:
+            self._shifts[:] = shifts[self._rows, self._cols]
+        self._shifts_t: np.ndarray | None = None
         self.dch = dch
         self.planes = planes
         self.xs = padded_positions(w2 - 2)[self._cols]
@@ -871,6 +902,10 @@ class Prewarper:
         if columns_first:
             if self._samples_t is None:
                 self._samples_t = np.ascontiguousarray(self.samples.transpose(1, 0, 2))
+                # (along the line and across it: y and x)
+                self._shifts_t = np.ascontiguousarray(self._shifts.transpose(1, 0, 2)[:, :, ::-1])
+            assert self._shifts_t is not None
+            moved = self._shifts_t
             samples, first, second = (
                 self._samples_t,
                 (self.ys, ay, drawn.oy),
@@ -880,6 +915,7 @@ class Prewarper:
             shifts, cut_origin = (shift[1], shift[0]), cv.ox
         else:
             samples, first, second = self.samples, (self.xs, ax, drawn.ox), (self.ys, ay, drawn.oy)
+            moved = self._shifts
             splits, lines, length = (split_x, split_y), cv.width, cv.height
             shifts, cut_origin = shift, cv.oy
         line_coeffs = np.empty((0, 4))
@@ -911,6 +947,7 @@ class Prewarper:
             1.0 / cv.pitch,
             float(shifts[0]),
             np.empty(0) if table is None else table,
+            moved[lo:hi],
         )
         return _Plan(
             columns_first,
@@ -1087,13 +1124,50 @@ def offset_samples(depth: np.ndarray, mask: np.ndarray | None = None) -> np.ndar
     u_s, v_s are normalised texture coordinates (v from the top row) of each sample's
     *position*, so the border samples sit on the quad's edge (u = 0 or 1) while their
     depth is clamped to the edge texel's, as docs/design.md's surface says. Empty texels
-    (mask False) get d = EMPTY and are never warped.
+    (mask False) get d = EMPTY and are never warped — but those next to surface, which
+    hold its contour (``Contour``): the depth of the texel they border, at the position
+    half a texel from it, where its surface ends (as the border samples hold the edge
+    texels' depth; warp them with ``contour_shifts``).
     """
     h, w = depth.shape
     out = np.empty((h + 2, w + 2, 3), np.float32)
     out[:, :, 0] = ((padded_positions(w) + 0.5) / w)[None, :]
     out[:, :, 1] = ((padded_positions(h) + 0.5) / h)[:, None]
-    out[:, :, 2] = np.pad(masked_depth(depth, mask), 1, mode="edge")
+    out[:, :, 2] = contour_padded(masked_depth(depth, mask)[:, :, None], mask)[:, :, 0]
+    if mask is not None:
+        c = Contour.of(mask)
+        inner = out[1:-1, 1:-1]
+        inner[:, :, 0] += c.shift[:, :, 0] / w
+        inner[:, :, 1] += c.shift[:, :, 1] / h
+    return out
+
+
+def offset_prewarper(depth: np.ndarray, mask: np.ndarray | None = None) -> Prewarper:
+    """The pre-warper of a relief's offset map: (u_s, v_s, d, coverage) of ``offset_samples``,
+    its contour samples warped from where they stand."""
+    return Prewarper(offset_samples(depth, mask), 2, [[0, 1, 2, COVERAGE]], contour_shifts(mask))
+
+
+def contour_padded(image: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+    """``edge_padded``, each contour sample (``Contour``) holding the values of the texel it
+    borders; the border ring the edge texels' own (a contour's ring would stand a texel out)."""
+    out = edge_padded(image)
+    if mask is not None:
+        c = Contour.of(mask)
+        inner = out[1:-1, 1:-1]
+        inner[c.holds] = image.reshape(-1, image.shape[2])[c.source[c.holds]]
+    return out
+
+
+def contour_shifts(mask: np.ndarray | None) -> np.ndarray | None:
+    """(H+2, W+2, 2) float32: each padded sample's offset from its grid position (x, y in
+    texels) — ±½ for the contour samples of ``contour_padded``, 0 elsewhere; None without a
+    mask."""
+    if mask is None:
+        return None
+    h, w = mask.shape
+    out = np.zeros((h + 2, w + 2, 2), np.float32)
+    out[1:-1, 1:-1] = Contour.of(mask).shift
     return out
 
 

@@ -125,11 +125,16 @@ def two_pass_reference(
     thr: float,
     table: np.ndarray | None = None,
     order: str = "rows",
+    shifts: np.ndarray | None = None,
 ) -> np.ndarray:
     """The whole pre-warp of one face, (Hc, Wc, C+1) with coverage last, as
-    ``kernels.Prewarper.run`` computes it with the same ``order`` ("rows" or "columns")."""
+    ``kernels.Prewarper.run`` computes it with the same ``order`` ("rows" or "columns").
+    ``shifts``: each sample's offset from its grid position (``kernels.contour_shifts``)."""
+    h2, w2, c = padded.shape
+    if shifts is None:
+        shifts = np.zeros((h2, w2, 2))
     if fw.cross is not None:
-        return _cross_reference(padded, dch, fw, thr)
+        return _cross_reference(padded, dch, fw, thr, shifts)
     if order == "columns":
         # Columns first is rows first of the transposed problem.
         swapped = FaceWarp(
@@ -148,9 +153,11 @@ def two_pass_reference(
             split_x=fw.split_y,
             split_y=fw.split_x,
         )
-        out_t = two_pass_reference(padded.transpose(1, 0, 2), dch, swapped, thr, table, "rows")
+        shifts_t = shifts.transpose(1, 0, 2)[:, :, ::-1]
+        out_t = two_pass_reference(
+            padded.transpose(1, 0, 2), dch, swapped, thr, table, "rows", shifts_t
+        )
         return np.ascontiguousarray(out_t.transpose(1, 0, 2))
-    h2, w2, c = padded.shape
     cv = fw.canvas
     xs, ys = padded_positions(w2 - 2), padded_positions(h2 - 2)
     d = padded[:, :, dch].astype(np.float64)
@@ -163,8 +170,14 @@ def two_pass_reference(
         )
     ok = np.isfinite(dr)
     dr = np.where(ok, dr, 0.0)
-    pos = (xs[None, :] + fw.ax[None, :] * dr - cv.ox) / cv.pitch
-    target_row = ((ys[:, None] + fw.ay[:, None] * dr - cv.oy) / cv.pitch).astype(np.float32)
+    # A sample moved off its grid position by (δx, δy) moves as equations 1–2 move a point
+    # there: its position x + δx, and the terms ax, ay linear in it (slope −k3).
+    dx, dy = shifts[:, :, 0].astype(np.float64), shifts[:, :, 1].astype(np.float64)
+    k3 = fw.coeffs.k3
+    x = xs[None, :] + dx + (fw.ax[None, :] - k3 * dx) * dr
+    y = ys[:, None] + dy + (fw.ay[:, None] - k3 * dy) * dr
+    pos = (x - cv.ox) / cv.pitch
+    target_row = ((y - cv.oy) / cv.pitch).astype(np.float32)
     vals = np.concatenate([padded, target_row[:, :, None]], axis=2)
     reverse = fw.k3 < 0.0
     first = warp_lines(pos, ok, padded[:, :, dch], vals, fw.split_x, reverse, thr, cv.width)
@@ -199,7 +212,9 @@ def _second_pass(first, pos, dch, c, split, reverse, thr, length):
     return np.ascontiguousarray(out_t.transpose(1, 0, 2))
 
 
-def _cross_reference(padded: np.ndarray, dch: int, fw: FaceWarp, thr: float) -> np.ndarray:
+def _cross_reference(
+    padded: np.ndarray, dch: int, fw: FaceWarp, thr: float, shifts: np.ndarray
+) -> np.ndarray:
     """The pre-warp onto a neighbouring face's plane (``prewarp.CrossPlane``): each source
     line parallel to that plane moved by its own affine map (nothing hides in it), then
     each canvas column walked over the source lines from far to near the epipole."""
@@ -207,11 +222,13 @@ def _cross_reference(padded: np.ndarray, dch: int, fw: FaceWarp, thr: float) -> 
     assert cross is not None
     h2, w2, c = padded.shape
     src = padded.transpose(1, 0, 2) if cross.columns_first else padded
-    along = padded_positions((h2 if cross.columns_first else w2) - 2)
+    # (a sample moved across its line stays on it: only the shift along is kept)
+    moved = shifts[:, :, 1].T if cross.columns_first else shifts[:, :, 0]
+    along = padded_positions((h2 if cross.columns_first else w2) - 2)[None, :] + moved
     d = src[:, :, dch].astype(np.float64)
     ok = (d >= 0.0) & (d > cross.d_min)
     k = cross.lines
-    pos = k[:, 0:1] * along[None, :] + k[:, 1:2]
+    pos = k[:, 0:1] * along + k[:, 1:2]
     carried = (k[:, 2:3] * d + k[:, 3:4]).astype(np.float32)
     vals = np.concatenate([src, carried[:, :, None]], axis=2)
     cv = fw.canvas

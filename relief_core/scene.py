@@ -48,15 +48,82 @@ class SurfaceExtent:
         return SurfaceExtent(-0.5, -0.5, w - 0.5, h - 0.5, 0.0, 1.0)
 
 
+@dataclass(frozen=True)
+class Contour:
+    """Where a masked surface ends: half a texel beyond its last texel centres (as the quad's
+    surface ends at its border, half a texel beyond its edge texels). Each empty texel next
+    to surface holds a *contour sample* there: the values of the texel it borders
+    (``source``, a flat index), moved toward it by ``shift`` texels (x right, y down the
+    rows; ±½ or 0 each) — along a side, or diagonally at a corner. An empty texel between
+    two sides (a one-texel gap) holds none: it cannot stand at both."""
+
+    source: np.ndarray  # (H, W) int64: the texel a contour sample copies; −1: none
+    shift: np.ndarray  # (H, W, 2) float32: its position's offset from the texel centre
+
+    @staticmethod
+    def of(mask: np.ndarray) -> Contour:
+        h, w = mask.shape
+        source = np.full((h, w), -1, np.int64)
+        shift = np.zeros((h, w, 2), np.float32)
+        m = np.pad(mask, 1)  # (a border of no surface)
+
+        def at(dy: int, dx: int) -> np.ndarray:  # the neighbour at (+dy, +dx) holds surface
+            return m[1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w]
+
+        empty = ~mask
+        # Along a side: one neighbour across it holds surface, the opposite one none.
+        sx = np.where(at(0, -1) & ~at(0, 1), -1, np.where(at(0, 1) & ~at(0, -1), 1, 0))
+        sy = np.where(at(-1, 0) & ~at(1, 0), -1, np.where(at(1, 0) & ~at(-1, 0), 1, 0))
+        gap = (at(0, -1) & at(0, 1)) | (at(-1, 0) & at(1, 0))
+        # At a corner: no neighbour across a side, a diagonal one holds surface.
+        alone = empty & (sx == 0) & (sy == 0) & ~gap
+        for dy, dx in ((-1, -1), (-1, 1), (1, -1), (1, 1)):
+            take = alone & at(dy, dx)
+            sx = np.where(take, dx, sx)
+            sy = np.where(take, dy, sy)
+            alone &= ~take
+        yy, xx = np.mgrid[0:h, 0:w]
+        # Across two sides (inside an L): the corner texel between them if it holds surface,
+        # else the one across x.
+        ty, tx = yy + sy, xx + sx
+        corner = (sx != 0) & (sy != 0)
+        ok = mask[np.clip(ty, 0, h - 1), np.clip(tx, 0, w - 1)]
+        ty = np.where(corner & ~ok, yy, ty)
+        take = empty & ~gap & ((sx != 0) | (sy != 0))
+        source[take] = (ty * w + tx)[take]
+        shift[..., 0] = np.where(take, 0.5 * sx, 0.0)
+        shift[..., 1] = np.where(take, 0.5 * sy, 0.0)
+        return Contour(source, shift)
+
+    def apply(self, image: np.ndarray) -> np.ndarray:
+        """A per-texel image (H, W[, C]) with each contour sample holding its source's value."""
+        flat = image.reshape(image.shape[0] * image.shape[1], *image.shape[2:])
+        out = image.copy()
+        has = self.source >= 0
+        out[has] = flat[self.source[has]]
+        return out
+
+    @property
+    def holds(self) -> np.ndarray:
+        """(H, W) bool: the texels that hold a contour sample."""
+        return self.source >= 0
+
+
 def surface_extent(depth: np.ndarray, mask: np.ndarray | None = None) -> SurfaceExtent:
-    """The tightest SurfaceExtent of a relief's valid samples (computed once per relief)."""
+    """The tightest SurfaceExtent of a relief's valid samples (computed once per relief),
+    its contour samples (``Contour``) included."""
     h, w = depth.shape
     valid = np.ones_like(depth, bool) if mask is None else mask
     if not valid.any():
         return SurfaceExtent(-0.5, -0.5, -0.5, -0.5, 0.0, 0.0)
     rows, cols = np.nonzero(valid.any(axis=1))[0], np.nonzero(valid.any(axis=0))[0]
-    # The padded samples the kernel warps: the border ones carry the edge texels' depth.
+    # The padded samples the kernel warps: the border ones carry the edge texels' depth
+    # (not a contour sample's), the others their own or their contour's.
     dp = np.where(np.pad(valid, 1, mode="edge"), np.pad(depth, 1, mode="edge"), np.nan)
+    if mask is not None:
+        contour = Contour.of(mask)
+        inner = np.where(contour.holds, contour.apply(depth), np.where(valid, depth, np.nan))
+        dp[1:-1, 1:-1] = inner
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN lines: no samples there
         lines = (

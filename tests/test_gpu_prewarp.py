@@ -16,7 +16,7 @@ from helpers import (
     render_checked,
 )
 
-from relief_core.kernels import COVERAGE, Prewarper, offset_samples
+from relief_core.kernels import offset_prewarper, offset_samples
 from relief_core.prewarp import face_warp
 from relief_core.render import gpu_prewarp
 from relief_core.render.gpu_prewarp import GpuPrewarp
@@ -90,9 +90,7 @@ def test_gpu_offset_map_is_the_cpu_one(gl_ctx, view, order) -> None:
     assert fw is not None
     gpu, transposed = _gpu_map(gl_ctx, relief, fw, thr, order)
     # (The two passes alone; the rescue of what pass 1 loses has a test of its own.)
-    cpu = Prewarper(offset_samples(relief.depth, relief.mask), 2, [[0, 1, 2, COVERAGE]]).run(
-        fw, thr, order=order, rescue=False
-    )
+    cpu = offset_prewarper(relief.depth, relief.mask).run(fw, thr, order=order, rescue=False)
     assert transposed == cpu.transposed
     ref = cpu.planes[0]
     assert gpu.shape == ref.shape
@@ -154,7 +152,7 @@ def test_gpu_rescue_is_the_cpu_one(gl_ctx, eye, order) -> None:
     fw = face_warp(relief, np.array(eye, float))
     assert fw is not None
     thr = relief.join_threshold
-    pw = Prewarper(offset_samples(relief.depth, relief.mask), 2, [[0, 1, 2, COVERAGE]])
+    pw = offset_prewarper(relief.depth, relief.mask)
     plain = pw.run(fw, thr, order=order, rescue=False).planes[0].copy()
     cpu = pw.run(fw, thr, order=order, rescue=True).planes[0]
     gpu, _ = _gpu_map(gl_ctx, relief, fw, thr, order, rescue=True)

@@ -6,10 +6,18 @@ import numpy as np
 import pytest
 from helpers import bumpy_depth, dilate, hemisphere_face, make_relief
 
-from relief_core.kernels import COVERAGE, Prewarper, edge_padded, offset_samples
+from relief_core.kernels import (
+    COVERAGE,
+    Prewarper,
+    contour_shifts,
+    edge_padded,
+    offset_prewarper,
+    offset_samples,
+)
 from relief_core.kernels_ref import two_pass_reference
 from relief_core.prewarp import depth_table, face_warp
 from relief_core.reference import bilinear_depth, canvas_position, zbuffer_splat
+from relief_core.scene import Relief
 
 OFFSET = [[0, 1, 2, COVERAGE]]
 
@@ -63,6 +71,61 @@ def test_software_layout_matches_reference() -> None:
     assert np.allclose(img[:, :, :3], ref[:, :, :3], atol=1e-5)
     assert np.array_equal(img[:, :, 3], ref[:, :, 4])
     assert np.allclose(dep[:, :, 0], ref[:, :, 3], atol=1e-5)
+
+
+@pytest.mark.parametrize("order", ["rows", "columns"])
+@pytest.mark.parametrize("eye", [(0.9, -1.4, 1.1), (-2.0, 0.6, 0.7), (0.2, 0.1, 0.9)])
+def test_numba_matches_reference_with_contours(eye, order) -> None:
+    """A masked face (its contour samples moved half a texel off the grid): the same warp."""
+    relief = hemisphere_face()
+    fw = face_warp(relief, np.array(eye, float))
+    assert fw is not None
+    thr = relief.join_threshold
+    out = offset_prewarper(relief.depth, relief.mask).run(fw, thr, order=order, rescue=False)
+    shifts = contour_shifts(relief.mask)
+    assert shifts is not None and np.abs(shifts).max() == 0.5
+    samples = offset_samples(relief.depth, relief.mask)
+    ref = two_pass_reference(samples, 2, fw, thr, None, order, shifts)
+    got = out.plane(0)
+    assert np.array_equal(got[:, :, 3] > 0.5, ref[:, :, 3] > 0.5)
+    assert np.allclose(got, ref, atol=1e-5)
+
+
+def _flat_rectangle() -> Relief:
+    relief = make_relief(np.full((32, 32), 0.3))
+    relief.mask = np.zeros((32, 32), bool)
+    relief.mask[8:20, 10:26] = True  # texel centres x 10…25, y 8…19
+    return relief
+
+
+@pytest.mark.parametrize("order", ["rows", "columns"])
+@pytest.mark.parametrize("eye", [(0, 0, 2.0), (0.5, -0.3, 1.2), (1.5, 1.0, 0.8), (-2, 0.2, 0.5)])
+def test_a_masked_surface_ends_half_a_texel_beyond_its_centres(eye, order) -> None:
+    """As the quad's surface ends at its border, a masked one ends half a texel beyond its
+    last texel centres (scene.Contour): a flat rectangle of texels covers, on a canvas twice
+    as fine as the texels, exactly the canvas texels inside the rectangle's warped edges,
+    which for a flat surface is the axis-aligned rectangle that equations 1–2 give in
+    closed form (within 0.6 canvas texel of an edge either way)."""
+    relief = _flat_rectangle()
+    fw = face_warp(relief, np.array(eye, float), grid=0.5)
+    assert fw is not None and fw.canvas.pitch == 0.5
+    cov = offset_prewarper(relief.depth, relief.mask).run(fw, np.inf, order=order).plane(0)
+    covered = cov[:, :, 3] > 0.5
+    k, cv = fw.coeffs, fw.canvas
+    w, h = relief.size
+    dr = k.ratio(0.3)
+    scale = 1.0 - k.k3 * dr  # x_canvas = x·scale + const (ax is linear in x)
+    x = (np.arange(cv.width) * cv.pitch + cv.ox - (w * k.k1 - 0.5 * k.k3) * dr) / scale
+    y = (np.arange(cv.height) * cv.pitch + cv.oy - (h * (k.k3 - k.k2) - 0.5 * k.k3) * dr) / scale
+    margin = 0.6 * cv.pitch / scale  # in source texels
+
+    def within(grow: float) -> np.ndarray:
+        in_y = (y >= 7.5 - grow) & (y <= 19.5 + grow)
+        in_x = (x >= 9.5 - grow) & (x <= 25.5 + grow)
+        return in_y[:, None] & in_x[None, :]
+
+    assert not np.any(within(-margin) & ~covered)  # the rim is there…
+    assert not np.any(covered & ~within(margin))  # …and no more
 
 
 # Views of a deep bumpy relief in which 2 % to 35 % of the canvas has surface hidden
@@ -221,7 +284,7 @@ def test_reference_splat_respects_coverage() -> None:
         and ys.min() >= 10 - 0.5
         and ys.max() <= 29 + 0.5
     )
-    out = Prewarper(offset_samples(relief.depth, relief.mask), 2, OFFSET).run(fw, np.inf).plane(0)
+    out = offset_prewarper(relief.depth, relief.mask).run(fw, np.inf).plane(0)
     assert _agreement(out, covered, src, 40) >= 0.99
 
 
@@ -238,7 +301,7 @@ def test_the_rescue_draws_what_pass_1_lost(eye) -> None:
     fw = face_warp(rel, np.array(eye, float))
     assert fw is not None
     truth, src = zbuffer_splat(rel, fw, supersample=4, footprint=0.5)
-    pw = Prewarper(offset_samples(rel.depth, rel.mask), 2, OFFSET)
+    pw = offset_prewarper(rel.depth, rel.mask)
     plain = pw.run(fw, rel.join_threshold, rescue=False).plane(0).copy()
     out = pw.run(fw, rel.join_threshold).plane(0).copy()
     got0, got = plain[..., 3] > 0.5, out[..., 3] > 0.5

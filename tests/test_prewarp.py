@@ -8,7 +8,7 @@ from helpers import bumpy_depth, make_relief
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from relief_core.kernels import COVERAGE, Prewarper, offset_samples
+from relief_core.kernels import COVERAGE, Prewarper, offset_prewarper, offset_samples
 from relief_core.prewarp import (
     coefficients,
     coefficients_triple,
@@ -193,8 +193,7 @@ def test_tight_canvas_of_a_masked_relief_loses_no_sample() -> None:
         whole_canvas = enlarged_canvas(tight.coeffs, 60, 40, None, SurfaceExtent.whole(60, 40))
         whole = type(tight)(**{**tight.__dict__, "canvas": whole_canvas})
         assert tight.canvas.width * tight.canvas.height <= whole_canvas.width * whole_canvas.height
-        samples = offset_samples(relief.depth, mask)
-        pw = Prewarper(samples, 2, [[0, 1, 2, COVERAGE]])
+        pw = offset_prewarper(relief.depth, mask)
         # Both pass orders, and the quantised-depth tables (which move samples slightly).
         for order, table in (
             ("rows", None),

@@ -11,6 +11,7 @@ from helpers import RELIEF
 
 from relief_core.errors import InputError
 from relief_core.imageio import read_image, write_image
+from relief_core.scene import Contour
 from relief_core.scene_file import load_scene
 
 BASE = RELIEF.format(depth="{depth}", daxis="[0.0, 0.0, -0.2]", extra="")
@@ -141,3 +142,35 @@ def test_bundled_assets_are_made_by_their_script() -> None:
     scene = load_scene(root / "assets" / "default" / "scene.toml")
     assert [o.name for o in scene.objects] == ["figure", "blob"] and len(scene.meshes) == 1
     assert all(o.source_mesh is not None and o.source_mesh.is_file() for o in scene.objects)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_contour_samples_border_the_surface(seed) -> None:
+    """scene.Contour on random masks: every empty texel beside surface (across a side, or
+    only at a corner) holds a contour sample unless it lies between two sides (a one-texel
+    gap); each copies a surface texel among its eight neighbours and stands half a texel
+    toward the surface it borders, never into another empty texel's place."""
+    rng = np.random.default_rng(seed)
+    mask = rng.random((17, 23)) < 0.55
+    mask[rng.random(mask.shape) < 0.2] = False
+    c = Contour.of(mask)
+    w = mask.shape[1]
+    m = np.pad(mask, 1)
+    for y, x in zip(*np.nonzero(~mask), strict=True):
+        n4 = [m[1 + y + dy, 1 + x + dx] for dy, dx in ((0, -1), (0, 1), (-1, 0), (1, 0))]
+        diag = m[y : y + 3, x : x + 3].any()
+        gap = (n4[0] and n4[1]) or (n4[2] and n4[3])
+        assert c.holds[y, x] == (diag and not gap), (y, x)
+        if not c.holds[y, x]:
+            assert not c.shift[y, x].any()
+            continue
+        sy, sx = divmod(int(c.source[y, x]), w)
+        assert mask[sy, sx] and abs(sy - y) <= 1 and abs(sx - x) <= 1
+        dx, dy = 2 * c.shift[y, x]
+        assert (dx, dy) != (0, 0) and {dx, dy} <= {-1.0, 0.0, 1.0}
+        # Toward the surface: a side's neighbour across the shift holds surface.
+        if dx:
+            assert m[1 + y, 1 + x + int(dx)] or m[1 + y + int(dy), 1 + x + int(dx)]
+        if dy:
+            assert m[1 + y + int(dy), 1 + x] or m[1 + y + int(dy), 1 + x + int(dx)]
+    assert not c.holds[mask].any()

@@ -141,6 +141,7 @@ class GpuPrewarp:
             ("u_threshold", min(thr, big)),
             ("u_split", splits[0]),
             ("u_shift", shifts[0]),
+            ("u_along", 1 if columns_first else 0),
             ("u_rescue", bool(rescue)),
             ("u_lost_capacity", capacity),
             ("u_cross", cross is not None),

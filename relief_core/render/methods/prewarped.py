@@ -13,9 +13,10 @@ from relief_core.kernels import (
     Prewarper,
     Warped,
     Workspace,
-    edge_padded,
+    contour_padded,
+    contour_shifts,
     masked_depth,
-    offset_samples,
+    offset_prewarper,
 )
 from relief_core.prewarp import depth_table
 from relief_core.render.methods.base import Method, bind_texture, threshold
@@ -70,7 +71,7 @@ class Offset(CpuPrewarped):
     def make_prewarper(self, face: Face, maps: tuple[str, ...]) -> Prewarper:
         r = face.relief
         # (u_s, v_s, d, coverage): the offset map.
-        return Prewarper(offset_samples(r.depth, r.mask), 2, [[0, 1, 2, COVERAGE]])
+        return offset_prewarper(r.depth, r.mask)
 
     def storage(self, settings: RenderSettings) -> str:
         return settings.offset_storage
@@ -106,10 +107,10 @@ class Software(CpuPrewarped):
         d = masked_depth(r.depth, r.mask)[:, :, None]
         parts = [r.color] if "color" in maps else []
         parts += [face.gpu.normal_map_at(face.level, face.rule)] if "normal" in maps else []
-        samples = edge_padded(np.concatenate([*parts, d], axis=2))
+        samples = contour_padded(np.concatenate([*parts, d], axis=2), r.mask)
         dch = samples.shape[2] - 1
         planes = [[0, 1, 2, COVERAGE], [3, 4, 5, 6] if dch == 6 else [3]]
-        return Prewarper(samples, dch, planes)
+        return Prewarper(samples, dch, planes, contour_shifts(r.mask))
 
     def bind(
         self, prog: moderngl.Program, face: Face, settings: RenderSettings, anisotropy: float

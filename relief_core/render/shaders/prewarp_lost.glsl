@@ -13,13 +13,21 @@ uniform int u_lost_capacity;  // entries Lost holds
 
 float depth_at(int line, int a) { return samples[(line * u_stride.x + a * u_stride.y) * 3 + 2]; }
 
+// A contour sample (kernels.Contour) is not rescued: its half-texel rim is flat, so it faces
+// the eye even where it borders the far side of an object. (Nor does one tell a sample's
+// orientation below.)
+bool on_contour(int line, int a) {
+    return sample_x(line, a) != padded(a, u_texels) || sample_y(line, a) != padded(line, u_texels2);
+}
+
 // Whether sample a's warped grid cell, spanned by a neighbour b along the line and the same
 // sample on a neighbouring line, keeps the source grid's orientation (seen from the front).
 bool faces_the_eye(int a, float pa, float ya) {
     int n = LINE_N;
-    int b = (a + 1 < n && line_ok(a + 1)) ? a + 1 : a - 1;
+    int b = (a + 1 < n && line_ok(a + 1) && !on_contour(LINE, a + 1)) ? a + 1 : a - 1;
     float sb = b > a ? 1.0 : -1.0;
-    if (b < 0 || !line_ok(b)) return true;  // no neighbour along the line: keep it
+    // (no neighbour along the line: keep it)
+    if (b < 0 || !line_ok(b) || on_contour(LINE, b)) return true;
     float r = 0.0;
     bool found = false;
     int jn = LINE;
@@ -29,7 +37,7 @@ bool faces_the_eye(int a, float pa, float ya) {
         sj = side == 0 ? 1.0 : -1.0;
         if (jn >= u_line0 && jn < u_line0 + u_lines) {
             float d = depth_at(jn, a);
-            found = kept(d);
+            found = kept(d) && !on_contour(jn, a);
             if (found) r = ratio(d);
         }
         if (found) break;
@@ -67,7 +75,7 @@ void list_lost() {
             if (jr) spread = max(spread, abs(line_vals(a + 1).w - va.w));
             squeezed = ceil(min(lo, hi)) > floor(max(lo, hi)) && spread >= 0.5;
         }
-        if (!(overrun || squeezed) || !faces_the_eye(a, pa, va.w)) continue;
+        if (!(overrun || squeezed) || on_contour(LINE, a) || !faces_the_eye(a, pa, va.w)) continue;
         uint m = atomicAdd(lost_count, 1u);
         if (int(m) >= u_lost_capacity) continue;
         int o = int(m) * 5;

@@ -18,6 +18,7 @@ uniform vec2 u_k;             // (k_this, k3): ax = texels·k_this − k3·(x + 
 uniform vec2 u_k2;            // the same for the other axis
 uniform vec2 u_origin;        // the drawn canvas' origin (this axis, the other), texel units
 uniform float u_shift;        // where the view-cut canvas starts along this axis (whole texels)
+uniform int u_along;          // the sample's channel of this axis: 0 (u_s), 1 (v_s: transposed)
 uniform float u_inv_pitch;
 uniform float u_k3;
 uniform float u_base;         // the depth of the plane warped onto (prewarp.Coefficients.base)
@@ -34,6 +35,17 @@ int LINE_N = 0;
 int LINE_LENGTH = 0;
 
 float padded(int a, int texels) { return a == 0 ? -0.5 : (a == texels + 1 ? float(texels) - 0.5 : float(a - 1)); }
+// A sample's position in texels: its grid one, or half a texel off it for a contour sample
+// (kernels.Contour), as its u_s, v_s say — rounded to the half texel, so exactly the CPU's.
+float moved(float grid, float coord, int texels) {
+    return grid + 0.5 * round(2.0 * (coord * float(texels) - 0.5 - grid));
+}
+float sample_x(int line, int a) {  // along this pass' axis
+    return moved(padded(a, u_texels), samples[(line * u_stride.x + a * u_stride.y) * 3 + u_along], u_texels);
+}
+float sample_y(int line, int a) {  // across it
+    return moved(padded(line, u_texels2), samples[(line * u_stride.x + a * u_stride.y) * 3 + 1 - u_along], u_texels2);
+}
 
 float depth_of(int a) { return samples[(LINE * u_stride.x + a * u_stride.y) * 3 + 2]; }
 float den_of(float d) { return 1.0 + u_k3 * (d - u_base); }
@@ -45,7 +57,7 @@ bool line_ok(int a) {
 }
 float line_key(int a) { return depth_of(a); }
 float line_pos(int a) {
-    float x = padded(a, u_texels);
+    float x = sample_x(LINE, a);
     if (u_cross) return x * lines[4 * LINE] + lines[4 * LINE + 1] - u_shift;
     float ax = float(u_texels) * u_k.x - u_k.y * (x + 0.5);
     float dr = line_ok(a) ? ratio(depth_of(a)) : 0.0;
@@ -56,7 +68,7 @@ vec4 line_vals(int a) {
     if (u_cross)
         return vec4(samples[s], samples[s + 1], samples[s + 2],
                     samples[s + 2] * lines[4 * LINE + 2] + lines[4 * LINE + 3]);
-    float y = padded(LINE, u_texels2);
+    float y = sample_y(LINE, a);
     float ay = float(u_texels2) * u_k2.x - u_k2.y * (y + 0.5);
     float dr = line_ok(a) ? ratio(samples[s + 2]) : 0.0;
     return vec4(samples[s], samples[s + 1], samples[s + 2], (y + ay * dr - u_origin.y) * u_inv_pitch);

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 from helpers import relief
 
 from relief_core.tools.sweep import Config, SweepPlan, run_sweep
@@ -86,3 +87,48 @@ def test_bench_bad_output_folder_is_one_line(tmp_path: Path) -> None:
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--json" in r.stderr
     r = relief("bench", "--quick", "--plots", str(tmp_path / "missing"))
     assert r.returncode == 2 and "--plots" in r.stderr
+
+
+def test_a_crowd_copy_is_the_object_loaded_at_its_place() -> None:
+    """Each copy's faces are where the scene loader puts an object's faces at that centre and
+    turn (box_face_axes, then the rotation), and it stands on the floor."""
+    from relief_core.scene import FACES, box_face_axes
+    from relief_core.tools.crowd_bench import crowd_scene
+
+    scene = crowd_scene(6, seed=3)
+    assert len(scene.objects) == 6
+    centres = np.array([o.center for o in scene.objects])
+    gaps = np.linalg.norm(centres[:, None, :2] - centres[None, :, :2], axis=2)
+    assert gaps[~np.eye(6, dtype=bool)].min() > 0.5  # one object to a cell
+    for obj in scene.objects:
+        rot, size = obj.rotation, np.asarray(obj.size)
+        assert np.allclose(rot.T @ rot, np.eye(3)) and rot[2, 2] == pytest.approx(1.0)
+        assert obj.center[2] - 0.5 * size[2] == pytest.approx(0.0)  # on the floor
+        for face, f in zip(FACES, obj.faces, strict=True):
+            o, u, v, d = box_face_axes(np.zeros(3), size, face)
+            assert np.allclose(f.origin, obj.center + rot @ o)
+            for got, want in ((f.u_axis, u), (f.v_axis, v), (f.depth_axis, d)):
+                assert np.allclose(got, rot @ want)
+
+
+def test_bench_crowd_reports_each_count_and_method(tmp_path: Path) -> None:
+    out = tmp_path / "crowd.json"
+    r = relief("bench", "crowd", "--counts", "1,2", "--size", "96x54", "--frames", "2",
+               "--json", str(out))  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(out.read_text())["rows"]
+    assert {(row["count"], row["choice"]) for row in rows} == {
+        (n, c) for n in (1, 2) for c in ("offset", "offset --lod", "mesh")
+    }
+    for row in rows:
+        assert row["pixels"] > 0 and row["draw_median_ms"] > 0
+        assert (row["faces"] > 0) == (row["choice"] != "mesh")
+        assert row["cpu_worst_ms"] >= row["cpu_median_ms"] >= 0
+    assert "grows as N^" in r.stdout
+
+
+@pytest.mark.parametrize("counts", ["0", "8,1", "x"])
+def test_bench_crowd_bad_counts_are_one_line(counts: str) -> None:
+    r = relief("bench", "crowd", "--counts", counts)
+    assert r.returncode == 2 and "--counts" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr

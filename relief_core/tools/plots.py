@@ -165,3 +165,26 @@ def time_against_size(rows: list[SweepRow], path: Path, machine: str) -> None:
     ax.legend(fontsize=8)
     _save(fig, path)
     plt.close(fig)
+
+
+def crowd_cost(rows, path: Path, machine: str) -> None:
+    """``relief bench crowd``: the CPU side and the draw per frame (medians) against the
+    number of objects, log-log, one line a method."""
+    plt = _figure()
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    for choice in dict.fromkeys(r.choice for r in rows):
+        mine = sorted((r for r in rows if r.choice == choice), key=lambda r: r.count)
+        n = [r.count for r in mine]
+        if choice != "mesh":
+            ax.plot(n, [r.cpu_median_ms for r in mine], "o-", label=f"{choice}: CPU side")
+        ax.plot(n, [r.draw_median_ms for r in mine], "s--", label=f"{choice}: draw")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    _plain_ticks(ax.xaxis)
+    ax.set_xlabel("objects in the crowd")
+    ax.set_ylabel("ms per frame (median over the path)")
+    ax.set_title(f"A crowd flown through ({machine})", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, path)
+    plt.close(fig)

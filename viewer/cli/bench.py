@@ -25,6 +25,17 @@ def _methods(text: str) -> tuple[str, ...]:
     return names
 
 
+def _crowd_counts(text: str) -> tuple[int, ...]:
+    """Crowd sizes like 1,8,64: each in 1..1024, ascending."""
+    try:
+        out = tuple(int(p) for p in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected counts like 1,8,64, got {text!r}") from None
+    if not all(1 <= n <= 1024 for n in out) or list(out) != sorted(out):
+        raise argparse.ArgumentTypeError(f"counts must be ascending, each in 1..1024: {text!r}")
+    return out
+
+
 def _counts(text: str) -> tuple[int, ...]:
     """Triangle counts like 10k,100k,1M: each in 100..20M, ascending."""
     scale = {"k": 1_000, "m": 1_000_000}
@@ -203,7 +214,7 @@ def add_parser(sub: Any) -> None:
         help="levels of detail: cost and error as the view moves away, per choice",
         description="The courtyard and the bundled figure and blob from 1, 2, 4 and 8 times "
         "their starting distance at --size, with each level-of-detail choice (no levels; the "
-        "depth-reduction rules sheet, bilinear, nearest and min; one texel a pixel or half): "
+        "'sheet' rule at 1, 2 and 4 canvas texels a pixel, the 'any' rule at 1 and 4): "
         "the CPU side (pre-warp + upload, median of --runs), colour PSNR against the "
         "full-resolution warp and against the mesh, the silhouette against the mesh, and "
         "the flicker of a pixel on a slow orbit.",
@@ -214,6 +225,31 @@ def add_parser(sub: Any) -> None:
     bl.add_argument("--runs", type=a.runs, default=3, help="timed frames each (default 3)")
     _json_option(bl)
     bl.set_defaults(func=_lod)
+
+    bc = bsub.add_parser(
+        "crowd",
+        help="N copies of the bundled objects flown through: cost against N and pixels",
+        description="N copies of the bundled figure and blob (--counts) at seeded positions "
+        "and turns on a floor, flown through on a fixed path at --size in normal mode: per "
+        "frame the CPU side (pre-warp + upload) and the draw, median and worst, of offset, "
+        "offset with levels of detail and mesh, the faces drawn and the pixels covered, and "
+        "how the CPU side grows with N (the slope of log ms against log N). With the plots "
+        "extra, --plot writes ms against N.",
+    )
+    bc.add_argument(
+        "--counts",
+        type=_crowd_counts,
+        default="1,8,64,256",
+        metavar="N,...",
+        help="crowd sizes (default 1,8,64,256; 256 takes minutes here)",
+    )
+    bc.add_argument(
+        "--size", type=a.size, default=(1280, 720), metavar="WxH", help="view (default 1280x720)"
+    )
+    bc.add_argument("--frames", type=a.runs, default=5, help="frames along the path (default 5)")
+    bc.add_argument("--plot", type=Path, metavar="FILE.png", help="also plot ms against N")
+    _json_option(bc)
+    bc.set_defaults(func=_crowd)
 
     bt = bsub.add_parser(
         "table1",
@@ -315,6 +351,24 @@ def _triangles(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         rows, gl = bench_triangles(Path(tmp), args.counts, args.size, args.runs, a.Progress())
     print("\n".join(triangles_table(rows, args.size, gl)))
+    if args.json is not None:
+        a.write_json(args.json, {"gl_renderer": gl, "size": list(args.size),
+                                 "rows": [r.as_json() for r in rows]})  # fmt: skip
+    return 0
+
+
+def _crowd(args: argparse.Namespace) -> int:
+    from relief_core.tools.crowd_bench import bench_crowd, crowd_table, slope
+
+    _json_folder(args)
+    rows, gl = bench_crowd(args.counts, args.size, args.frames, progress=a.Progress("crowds"))
+    print("\n".join(crowd_table(rows, args.size, gl)))
+    for choice in ("offset", "offset --lod"):
+        print(f"  {choice}: CPU side grows as N^{slope(rows, choice):.2f} (1: with N, 0: not)")
+    if args.plot is not None:
+        from relief_core.tools.plots import crowd_cost
+
+        crowd_cost(rows, args.plot, gl)
     if args.json is not None:
         a.write_json(args.json, {"gl_renderer": gl, "size": list(args.size),
                                  "rows": [r.as_json() for r in rows]})  # fmt: skip

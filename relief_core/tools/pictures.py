@@ -76,6 +76,7 @@ def make_all(progress: Callable[[int, int, str], None] | None = None) -> list[Pa
         _figure_sphere,
         _refinement,
         _textured_models,
+        _close_ups,
     )
     try:
         for k, make in enumerate(steps):
@@ -299,3 +300,91 @@ def _textured_models(ctx) -> list[Path]:
 
 
 _GREY = np.array([0.16, 0.17, 0.2], np.float32)
+
+
+# The close-up sheet's parts: (object, where in its box as fractions of its size from the
+# centre, the crop's side in pixels of the 400² view); its views: (elevation °, azimuth °,
+# distance in box heights), at eye level (5° above the centre) and from below.
+CLOSE_UP_PARTS = {
+    "figure": (
+        ("head", (0.0, 0.0, 0.40), 88),
+        ("ring", (0.0, -0.25, -0.17), 72),
+        ("base", (0.0, -0.3, -0.40), 72),
+    ),
+    "blob": (("silhouette", (0.5, 0.0, 0.1), 72),),
+}
+CLOSE_UP_VIEWS = ((5.0, 285.0, 2.2), (-25.0, 300.0, 2.2))
+CLOSE_UP_ZOOM = 4
+
+
+def close_up_sheet(ctx, size: int = 400) -> tuple[np.ndarray, list[tuple[str, str, float]]]:
+    """Crops of the bundled objects' hard places — the figure's head, ring and base, the
+    blob's silhouette — at eye level and from below, zoomed 4× (nearest): ``offset`` in the
+    viewer's default ``normal`` mode beside the ``mesh`` truth, one pair a tile, a row a
+    view. Also each crop's share of pixels whose colour is off the mesh's by over 0.1 in some
+    channel, as (view, part, share)."""
+    rows = []
+    shares = []
+    for elevation, azimuth, distance in CLOSE_UP_VIEWS:
+        tiles = []
+        for name, parts in CLOSE_UP_PARTS.items():
+            scene = load_scene(paths.OBJECTS[name])
+            box = scene.objects[0]
+            spec = _close_up_spec(box.center, box.size, elevation, azimuth, distance)
+            camera = make_camera(spec, size, size)
+            frames = _Frames(ctx, scene, (size, size))
+            pair = [frames(spec, mode="normal", method=m)[0] for m in ("offset", "mesh")]
+            frames.release()
+            for part, where, side in parts:
+                point = np.asarray(box.center) + np.asarray(where) * np.asarray(box.size)
+                x, y = _pixel_of(camera, point)
+                crops = [_crop(_float(img), x, y, side) for img in pair]
+                off = np.abs(crops[0] - crops[1]).max(axis=2) > 0.1
+                shares.append((f"{elevation:g}°", f"{name} {part}", float(off.mean())))
+                gap = np.full((side * CLOSE_UP_ZOOM, 2, 3), 0.5, np.float32)
+                tiles.append(np.concatenate([_zoom(crops[0]), gap, _zoom(crops[1])], axis=1))
+        rows.append(_padded_row(tiles))
+    width = max(r.shape[1] for r in rows)
+    rows = [np.pad(r, ((0, 6), (0, width - r.shape[1]), (0, 0)), constant_values=1.0) for r in rows]
+    return np.concatenate(rows, axis=0), shares
+
+
+def _close_up_spec(center, size, elevation: float, azimuth: float, distance: float) -> CameraSpec:
+    e, a = np.radians(elevation), np.radians(azimuth)
+    v = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+    target = np.asarray(center, float)
+    eye = target + v * distance * float(np.max(size))
+    return CameraSpec(eye, target, np.array([0.0, 0.0, 1.0]), 35.0)
+
+
+def _pixel_of(camera, point: np.ndarray) -> tuple[int, int]:
+    """The pixel (column, row from the top) a world point projects to."""
+    clip = camera.projection() @ camera.view() @ np.append(point, 1.0)
+    ndc = clip[:3] / clip[3]
+    x = (ndc[0] + 1.0) * 0.5 * camera.width - 0.5
+    y = (1.0 - ndc[1]) * 0.5 * camera.height - 0.5
+    return int(round(x)), int(round(y))
+
+
+def _crop(image: np.ndarray, x: int, y: int, side: int) -> np.ndarray:
+    """A side × side crop centred at (x, y), padded grey where it leaves the image."""
+    half = side // 2
+    padded = np.pad(image, ((side, side), (side, side), (0, 0)), constant_values=0.5)
+    return padded[y - half + side : y - half + 2 * side, x - half + side : x - half + 2 * side]
+
+
+def _zoom(image: np.ndarray) -> np.ndarray:
+    return np.repeat(np.repeat(image, CLOSE_UP_ZOOM, axis=0), CLOSE_UP_ZOOM, axis=1)
+
+
+def _padded_row(tiles: list[np.ndarray]) -> np.ndarray:
+    height = max(t.shape[0] for t in tiles)
+    gap = np.ones((height, 6, 3), np.float32)
+    out = []
+    for t in tiles:
+        out += [np.pad(t, ((0, height - t.shape[0]), (0, 0), (0, 0)), constant_values=1.0), gap]
+    return np.concatenate(out[:-1], axis=1)
+
+
+def _close_ups(ctx) -> list[Path]:
+    return [_save("close-ups.png", close_up_sheet(ctx)[0])]

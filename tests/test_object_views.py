@@ -271,7 +271,8 @@ def test_bad_layer_files_are_one_line_and_exit_2(tmp_path: Path, case: str) -> N
 # and at a wrong depth) are not all met: README, "Relief objects".
 LIMITS = {
     # object, method: (missing mean, missing worst, extra mean, wrong-depth mean)
-    ("figure", "offset"): (0.011, 0.02, 0.007, 0.028),
+    # (The contour samples traded the figure's missing 0.87 → 0.57 % for extra 0.59 → 0.75 %.)
+    ("figure", "offset"): (0.008, 0.012, 0.0085, 0.028),
     ("blob", "offset"): (0.002, 0.005, 0.008, 0.013),
     ("blob", "relief-mapping"): (0.004, 0.007, 0.004, 0.003),
     ("blob", "pom"): (0.013, 0.03, 0.002, 0.06),

@@ -123,7 +123,9 @@ def test_scripted_input_moves_camera_and_panel_changes_mode(display, tmp_path) -
         text=True,
     )
     try:
-        wid = _xdo(display, "search", "--sync", "--name", "relief viewer").splitlines()[0]
+        wid = _xdo(
+            display, "search", "--sync", "--onlyvisible", "--name", "relief viewer"
+        ).splitlines()[0]
         _xdo(display, "windowfocus", "--sync", wid)
         time.sleep(1.0)
         seen: set[Path] = set()

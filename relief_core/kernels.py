@@ -1118,56 +1118,70 @@ def masked_depth(depth: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
     return depth if mask is None else np.where(mask, depth, EMPTY).astype(np.float32)
 
 
-def offset_samples(depth: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+def offset_samples(
+    depth: np.ndarray, mask: np.ndarray | None = None, contour: Contour | None = None
+) -> np.ndarray:
     """Padded (u_s, v_s, d) samples for the offset map.
 
     u_s, v_s are normalised texture coordinates (v from the top row) of each sample's
     *position*, so the border samples sit on the quad's edge (u = 0 or 1) while their
     depth is clamped to the edge texel's, as docs/design.md's surface says. Empty texels
     (mask False) get d = EMPTY and are never warped — but those next to surface, which
-    hold its contour (``Contour``): the depth of the texel they border, at the position
-    half a texel from it, where its surface ends (as the border samples hold the edge
-    texels' depth; warp them with ``contour_shifts``).
+    hold its contour (``Contour``, the mask's when not given): the depth of the texel they
+    border, at the position half a texel from it, where its surface ends (as the border
+    samples hold the edge texels' depth; warp them with ``contour_shifts``).
     """
     h, w = depth.shape
+    c = _contour_of(mask, contour)
     out = np.empty((h + 2, w + 2, 3), np.float32)
     out[:, :, 0] = ((padded_positions(w) + 0.5) / w)[None, :]
     out[:, :, 1] = ((padded_positions(h) + 0.5) / h)[:, None]
-    out[:, :, 2] = contour_padded(masked_depth(depth, mask)[:, :, None], mask)[:, :, 0]
-    if mask is not None:
-        c = Contour.of(mask)
+    out[:, :, 2] = contour_padded(masked_depth(depth, mask)[:, :, None], mask, c)[:, :, 0]
+    if c is not None:
         inner = out[1:-1, 1:-1]
         inner[:, :, 0] += c.shift[:, :, 0] / w
         inner[:, :, 1] += c.shift[:, :, 1] / h
     return out
 
 
-def offset_prewarper(depth: np.ndarray, mask: np.ndarray | None = None) -> Prewarper:
+def offset_prewarper(
+    depth: np.ndarray, mask: np.ndarray | None = None, contour: Contour | None = None
+) -> Prewarper:
     """The pre-warper of a relief's offset map: (u_s, v_s, d, coverage) of ``offset_samples``,
     its contour samples warped from where they stand."""
-    return Prewarper(offset_samples(depth, mask), 2, [[0, 1, 2, COVERAGE]], contour_shifts(mask))
+    c = _contour_of(mask, contour)
+    samples = offset_samples(depth, mask, c)
+    return Prewarper(samples, 2, [[0, 1, 2, COVERAGE]], contour_shifts(mask, c))
 
 
-def contour_padded(image: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
-    """``edge_padded``, each contour sample (``Contour``) holding the values of the texel it
-    borders; the border ring the edge texels' own (a contour's ring would stand a texel out)."""
+def _contour_of(mask: np.ndarray | None, contour: Contour | None) -> Contour | None:
+    """The contour given (a relief's, computed once), else the mask's; None without one."""
+    return None if mask is None else (contour or Contour.of(mask))
+
+
+def contour_padded(
+    image: np.ndarray, mask: np.ndarray | None, contour: Contour | None = None
+) -> np.ndarray:
+    """``edge_padded``, each contour sample (``Contour``, the mask's when not given) holding
+    the values of the texel it borders; the border ring the edge texels' own (a contour's
+    ring would stand a texel out)."""
     out = edge_padded(image)
-    if mask is not None:
-        c = Contour.of(mask)
-        inner = out[1:-1, 1:-1]
-        inner[c.holds] = image.reshape(-1, image.shape[2])[c.source[c.holds]]
+    c = _contour_of(mask, contour)
+    if c is not None:
+        out[1:-1, 1:-1] = c.apply(image)
     return out
 
 
-def contour_shifts(mask: np.ndarray | None) -> np.ndarray | None:
+def contour_shifts(mask: np.ndarray | None, contour: Contour | None = None) -> np.ndarray | None:
     """(H+2, W+2, 2) float32: each padded sample's offset from its grid position (x, y in
     texels) — ±½ for the contour samples of ``contour_padded``, 0 elsewhere; None without a
     mask."""
-    if mask is None:
+    c = _contour_of(mask, contour)
+    if c is None:
         return None
-    h, w = mask.shape
+    h, w = c.source.shape
     out = np.zeros((h + 2, w + 2, 2), np.float32)
-    out[1:-1, 1:-1] = Contour.of(mask).shift
+    out[1:-1, 1:-1] = c.shift
     return out
 
 

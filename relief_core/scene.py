@@ -109,9 +109,11 @@ class Contour:
         return self.source >= 0
 
 
-def surface_extent(depth: np.ndarray, mask: np.ndarray | None = None) -> SurfaceExtent:
+def surface_extent(
+    depth: np.ndarray, mask: np.ndarray | None = None, contour: Contour | None = None
+) -> SurfaceExtent:
     """The tightest SurfaceExtent of a relief's valid samples (computed once per relief),
-    its contour samples (``Contour``) included."""
+    its contour samples (``Contour``, the mask's when not given) included."""
     h, w = depth.shape
     valid = np.ones_like(depth, bool) if mask is None else mask
     if not valid.any():
@@ -121,7 +123,7 @@ def surface_extent(depth: np.ndarray, mask: np.ndarray | None = None) -> Surface
     # (not a contour sample's), the others their own or their contour's.
     dp = np.where(np.pad(valid, 1, mode="edge"), np.pad(depth, 1, mode="edge"), np.nan)
     if mask is not None:
-        contour = Contour.of(mask)
+        contour = contour or Contour.of(mask)
         inner = np.where(contour.holds, contour.apply(depth), np.where(valid, depth, np.nan))
         dp[1:-1, 1:-1] = inner
     with np.errstate(all="ignore"), warnings.catch_warnings():
@@ -273,7 +275,12 @@ class Relief:
     @cached_property
     def extent(self) -> SurfaceExtent:
         """Where the surface can be, computed once."""
-        return surface_extent(self.depth, self.mask)
+        return surface_extent(self.depth, self.mask, self.contour)
+
+    @cached_property
+    def contour(self) -> Contour | None:
+        """Where its mask ends the surface (None without a mask), computed once."""
+        return None if self.mask is None else Contour.of(self.mask)
 
     def with_depth_scale(self, scale: float) -> Relief:
         """The relief with its depth_axis scaled (a viewer control). At 0 it is flat, but

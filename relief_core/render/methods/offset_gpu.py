@@ -47,7 +47,7 @@ class OffsetGpu(Offset):
             return super().prewarp(face, settings, workspace)
         gpu, relief = face.gpu, face.relief
         samples = gpu.samples_buffer(
-            face.level_key, lambda: offset_samples(relief.depth, relief.mask)
+            face.level_key, lambda: offset_samples(relief.depth, relief.mask, relief.contour)
         )
         key = self.plane_key(())
         target = gpu.planes.setdefault(key, [gpu.stream(0, 4)])[0]

@@ -71,7 +71,7 @@ class Offset(CpuPrewarped):
     def make_prewarper(self, face: Face, maps: tuple[str, ...]) -> Prewarper:
         r = face.relief
         # (u_s, v_s, d, coverage): the offset map.
-        return offset_prewarper(r.depth, r.mask)
+        return offset_prewarper(r.depth, r.mask, r.contour)
 
     def storage(self, settings: RenderSettings) -> str:
         return settings.offset_storage
@@ -107,10 +107,10 @@ class Software(CpuPrewarped):
         d = masked_depth(r.depth, r.mask)[:, :, None]
         parts = [r.color] if "color" in maps else []
         parts += [face.gpu.normal_map_at(face.level, face.rule)] if "normal" in maps else []
-        samples = contour_padded(np.concatenate([*parts, d], axis=2), r.mask)
+        samples = contour_padded(np.concatenate([*parts, d], axis=2), r.mask, r.contour)
         dch = samples.shape[2] - 1
         planes = [[0, 1, 2, COVERAGE], [3, 4, 5, 6] if dch == 6 else [3]]
-        return Prewarper(samples, dch, planes, contour_shifts(r.mask))
+        return Prewarper(samples, dch, planes, contour_shifts(r.mask, r.contour))
 
     def bind(
         self, prog: moderngl.Program, face: Face, settings: RenderSettings, anisotropy: float

@@ -68,8 +68,8 @@ def test_the_textured_truth_and_the_bake_match_a_ray_caster(gl_ctx, body, view) 
     """Against the ray caster (3×3 rays a pixel), where both cover: the `mesh` truth within
     27 dB (measured 27.9, and 28.1 from a low view: trilinear against a box filter) and 1 %
     of the silhouette (0.0); `offset` through the bake within 22.5 dB (23.6; 24.3) and 2 %
-    (1.4; 0.9). One
-    colour per vertex — what the bake and the truth drew before — stays under 20 dB."""
+    (1.4; 0.9). One colour per vertex — what the bake and the truth drew before — stays
+    under 20 dB."""
     path, toml = body
     mesh = load_model(path)
     cam = _camera(mesh, view)

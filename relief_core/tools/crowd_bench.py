@@ -57,14 +57,14 @@ def _placed(relief: Relief, center: np.ndarray, rot: np.ndarray, home: np.ndarra
 
 def _copy(obj: BoxObject, center: np.ndarray, turn: float) -> BoxObject:
     c, s = math.cos(turn), math.sin(turn)
-    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ obj.rotation
+    spin = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     home = np.asarray(obj.center, float)
     return dataclasses.replace(
         obj,
         center=center,
-        rotation=rot,
-        faces=[_placed(f, center, rot @ obj.rotation.T, home) for f in obj.faces],
-        layers=[_placed(f, center, rot @ obj.rotation.T, home) for f in obj.layers],
+        rotation=spin @ obj.rotation,
+        faces=[_placed(f, center, spin, home) for f in obj.faces],
+        layers=[_placed(f, center, spin, home) for f in obj.layers],
     )
 
 
@@ -123,7 +123,7 @@ def bench_crowd(
     first use) and once timed."""
     import numba
 
-    from relief_core.camera import make_camera
+    from relief_core.camera import default_light, make_camera
     from relief_core.render import (
         OffscreenTarget,
         Renderer,
@@ -131,16 +131,14 @@ def bench_crowd(
         create_context,
         render_frame,
     )
-    from relief_core.scene import Light
 
     ctx = create_context()
     gl = str(ctx.info["GL_RENDERER"])
-    d = np.array([-0.5, -0.7, 1.0])
-    light = Light(d / np.linalg.norm(d), np.array([1.0, 0.97, 0.9]), 0.25)
     rows: list[CrowdRow] = []
     threads = numba.get_num_threads()
     for step, count in enumerate(counts):
         scene = crowd_scene(count)
+        light = default_light(scene)
         renderer = Renderer(ctx)
         renderer.set_scene(scene)
         target = OffscreenTarget(ctx, *size)

@@ -74,27 +74,18 @@ class _View:
         )
 
     def flicker(self, cameras, choice: dict[str, object]) -> float:
-        """The mean change of a pixel's colour from one frame of the orbit to the next,
-        where both have surface."""
-        from relief_core.render import OffscreenTarget, RenderSettings, render_frame
+        """The flicker of ``offset`` with ``choice`` on the orbit (sweep.orbit_flicker)."""
+        from relief_core.render import OffscreenTarget, RenderSettings
+        from relief_core.tools.sweep import orbit_flicker
 
         target = OffscreenTarget(self.ctx, cameras[0].width, cameras[0].height)
         settings = RenderSettings(mode="color", method="offset", **choice)
-        prev, changes = None, []
         try:
-            for cam in cameras:
-                f = render_frame(
-                    self.renderer, target, cam, self.light, settings, self.scene.background
-                )
-                cur = (f.color.astype(np.float64), np.isfinite(f.eye_depth))
-                if prev is not None:
-                    both = cur[1] & prev[1]
-                    if both.any():
-                        changes.append(float(np.abs(cur[0] - prev[0])[both].mean()))
-                prev = cur
+            return orbit_flicker(
+                self.renderer, target, cameras, self.light, settings, self.scene.background
+            )
         finally:
             target.release()
-        return float(np.mean(changes)) if changes else 0.0
 
     def release(self) -> None:
         self.target.release()

@@ -362,6 +362,23 @@ def flicker_orbit(
     return cams
 
 
+def orbit_flicker(renderer, target, cameras, light, settings, background) -> float:
+    """The mean absolute change of a pixel's colour from one frame of ``cameras`` to the
+    next, where both frames have surface (0 where no two frames share any)."""
+    from relief_core.render.offscreen import render_frame
+
+    prev, changes = None, []
+    for cam in cameras:
+        f = render_frame(renderer, target, cam, light, settings, background)
+        cur = (f.color.astype(np.float64), np.isfinite(f.eye_depth))
+        if prev is not None:
+            both = cur[1] & prev[1]
+            if both.any():
+                changes.append(float(np.abs(cur[0] - prev[0])[both].mean()))
+        prev = cur
+    return float(np.mean(changes)) if changes else 0.0
+
+
 def run_flicker(
     frames: int = 24,
     image: tuple[int, int] = (256, 256),
@@ -372,7 +389,6 @@ def run_flicker(
     mip-maps and without. The mesh's own figure is what a textured polygon does."""
     from relief_core.camera import default_light
     from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
-    from relief_core.render.offscreen import render_frame
 
     ctx = create_context()
     scene = load_scene(COURTYARD)
@@ -386,15 +402,8 @@ def run_flicker(
         for method in methods:
             for mipmaps in (True, False):
                 settings = RenderSettings(mode="color", method=method, mipmaps=mipmaps)
-                prev, changes = None, []
-                for cam in cams:
-                    f = render_frame(renderer, target, cam, light, settings, scene.background)
-                    cur = (f.color.astype(np.float64), np.isfinite(f.eye_depth))
-                    if prev is not None:
-                        both = cur[1] & prev[1]
-                        changes.append(float(np.abs(cur[0] - prev[0])[both].mean()))
-                    prev = cur
-                rows.append(FlickerRow(method, mipmaps, float(np.mean(changes)), frames))
+                change = orbit_flicker(renderer, target, cams, light, settings, scene.background)
+                rows.append(FlickerRow(method, mipmaps, change, frames))
     finally:
         target.release()
         renderer.release()

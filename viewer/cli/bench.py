@@ -327,7 +327,7 @@ def _sphere(args: argparse.Namespace) -> int:
     )
     print("\n".join(sphere_table(rows, args.count, args.size, gl)))
     if args.json is not None:
-        a.write_json(args.json, {"gl_renderer": gl, "rows": [r.as_json() for r in rows]})
+        _write_rows(args.json, gl, rows)
     return 0
 
 
@@ -338,7 +338,7 @@ def _gpu(args: argparse.Namespace) -> int:
     rows, gl = bench_gpu(args.runs)
     print("\n".join(gpu_table(rows, args.runs, gl)))
     if args.json is not None:
-        a.write_json(args.json, {"gl_renderer": gl, "rows": [r.as_json() for r in rows]})
+        _write_rows(args.json, gl, rows)
     return 0
 
 
@@ -352,9 +352,13 @@ def _triangles(args: argparse.Namespace) -> int:
         rows, gl = bench_triangles(Path(tmp), args.counts, args.size, args.runs, a.Progress())
     print("\n".join(triangles_table(rows, args.size, gl)))
     if args.json is not None:
-        a.write_json(args.json, {"gl_renderer": gl, "size": list(args.size),
-                                 "rows": [r.as_json() for r in rows]})  # fmt: skip
+        _write_rows(args.json, gl, rows, size=list(args.size))
     return 0
+
+
+def _write_rows(path: Path, gl: str, rows: list[Any], **extra: Any) -> None:
+    """A sub-bench's --json: the GL renderer, ``extra`` and each row's figures."""
+    a.write_json(path, {"gl_renderer": gl, **extra, "rows": [r.as_json() for r in rows]})
 
 
 def _crowd(args: argparse.Namespace) -> int:
@@ -370,8 +374,7 @@ def _crowd(args: argparse.Namespace) -> int:
 
         crowd_cost(rows, args.plot, gl)
     if args.json is not None:
-        a.write_json(args.json, {"gl_renderer": gl, "size": list(args.size),
-                                 "rows": [r.as_json() for r in rows]})  # fmt: skip
+        _write_rows(args.json, gl, rows, size=list(args.size))
     return 0
 
 
@@ -382,8 +385,7 @@ def _lod(args: argparse.Namespace) -> int:
     rows, gl = bench_lod(args.runs, args.size, progress=a.Progress("views"))
     print("\n".join(lod_table(rows, args.size, gl)))
     if args.json is not None:
-        a.write_json(args.json, {"gl_renderer": gl, "size": list(args.size),
-                                 "rows": [r.as_json() for r in rows]})  # fmt: skip
+        _write_rows(args.json, gl, rows, size=list(args.size))
     return 0
 
 

@@ -18,36 +18,34 @@ sample of the walk lands on (a fold) and those squeezed between two integer posi
 while their neighbours lie apart along the other axis (Catmull and Smith's bottleneck).
 Such a sample, if its surface faces the eye, is listed (``_overrun``) and drawn after
 pass 2 at its nearest texel where the two passes left that uncovered, nearest first
-(``_rescue``). A ball's silhouettes: up to 1.8 % mismatch without, 0.8 % with; the tests
+(``rescue_lost``). A ball's silhouettes: up to 1.8 % mismatch without, 0.8 % with; the tests
 check it against a z-buffered splat.
+
+This module holds the numba kernels alone; they take arrays, numbers and the named tuples
+below. ``cpu_prewarp`` drives them from a face's ``WarpPlan``.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-import time
-import warnings
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import get_num_threads, njit, prange
-
-from relief_core.prewarp import Canvas, Coefficients, FaceWarp, line_reach, padded_positions
-from relief_core.scene import Contour
+from numba import njit, prange
 
 _JIT = {"cache": True, "error_model": "numpy", "fastmath": {"contract", "arcp", "nsz"}}
+_JIT_NO_NRT = {**_JIT, "_nrt": False}
 
 
-def _cached_as(fn, name: str, parallel: bool = False):
+def _cached_as(fn, name: str, parallel: bool = False, nrt: bool = True):
     """``njit`` a function made by a factory under a name of its own. Numba keys its disk
     cache by qualified name (plus closure contents, which for a closed-over dispatcher is
     little more than its name): with a name per variant each walker and pass has its own
     cache files, and one channel count's compiled kernel cannot be served for another's."""
     fn.__qualname__ = f"{fn.__qualname__.rsplit('.', 1)[0]}.{name}"
     fn.__name__ = name
-    return njit(parallel=parallel, **_JIT)(fn)
+    return njit(parallel=parallel, _nrt=nrt, **_JIT)(fn)
 
 
 class LineWarp(NamedTuple):
@@ -95,55 +93,134 @@ class Layout(NamedTuple):
     c: np.ndarray
 
 
+class Line(NamedTuple):
+    """One line's samples for a walk (``walk_line``): target positions, whether valid, the
+    joining key (depth), the channels (n, ≥ k), which ran on to the next line in pass 1
+    (pass 2's RUNS_ACROSS; zeros in pass 1), and the number of the line's first sample
+    (its segments are numbered from it in the coverage codes)."""
+
+    pos: np.ndarray
+    ok: np.ndarray
+    dkey: np.ndarray
+    vals: np.ndarray
+    runs: np.ndarray
+    first: int
+
+
+class Sheets(NamedTuple):
+    """How a line is walked: ``split`` samples before the epipole (the first sheet),
+    ``reverse`` (k3 < 0: the eye behind the plane, the walk runs backwards), and the
+    joining threshold ``thr`` on |Δd| between neighbours."""
+
+    split: int
+    reverse: bool
+    thr: float
+
+
+class Scratch(NamedTuple):
+    """A walk's per-sample scratch: the links (JOINED | LONE) and each segment's 1/span."""
+
+    links: np.ndarray
+    inv: np.ndarray
+
+
+class SourceLines(NamedTuple):
+    """What pass 1 walks: ``samples`` (lines, n, C + 1 — the last channel a slot for the
+    target row, which pass 1 fills), each line's [lo, hi) of valid samples (``spans``), the
+    channel of d, the joining threshold and the sheets' split along the lines."""
+
+    samples: np.ndarray
+    spans: np.ndarray
+    dch: int
+    thr: float
+    split: int
+
+
+class Walked(NamedTuple):
+    """A source line as pass 1 walked it, for ``_overrun``: its samples' positions, validity
+    and links — meaningful only within its span [first, end) (outside it they hold another
+    line's)."""
+
+    pos: np.ndarray
+    ok: np.ndarray
+    links: np.ndarray
+    first: int
+    end: int
+
+
+class Lost(NamedTuple):
+    """Pass 1's lost samples (``_overrun``): line j's listed[j] entries (attributes…,
+    position, target row) in entries[j]. Empty (one line of none): no rescue."""
+
+    entries: np.ndarray
+    listed: np.ndarray  # (not ``count``: numba would read the tuple's method)
+
+
+class CanvasLines(NamedTuple):
+    """Pass 2's output: ``lines`` canvas lines of ``length`` texels each, the cut canvas'
+    shift along them (whole texels) and the channel of d."""
+
+    length: int
+    lines: int
+    shift: float
+    dch: int
+
+
+class Marks(NamedTuple):
+    """The rescue's depth per canvas texel, valid where ``stamp`` equals ``frame`` (a number
+    new for each run, so that neither needs clearing)."""
+
+    best: np.ndarray
+    stamp: np.ndarray
+    frame: int
+
+
 JOINED, LONE = np.uint8(1), np.uint8(2)  # a sample's links (see walk_line)
-# What wrote an output position (walk_line's ``who``): a segment's lower sample (≥ 0), or:
-NOTHING, LONE_WRITE = np.int32(-1), np.int32(-2)
+
+# What a walk writes as a position's coverage: 0 where nothing reached it, else a code
+# ``_code(w, bits)`` — w the segment that wrote it (its lower sample, counted from the
+# line's first; −1: a lone sample's splat), bits RUNS_ALONG (it shows one sheet with the
+# next position) | RUNS_ACROSS (pass 2: both samples it lies between ran on in pass 1).
+# Integers below 2²⁴, exact in float32; every code is > ½, what the passes read as covered.
+RUNS_ALONG, RUNS_ACROSS = 1, 2
 
 
 @njit(inline="always", **_JIT)
-def _mark_joins(line, who, pos, links, joins):
-    """Pass 1, after walking a line: where its positions i and i + 1 show one sheet
-    (``_line_joins``), coverage 3 instead of 1 at i (pass 2 reads > ½ as covered, > 1½ as
-    "runs on to the next line"); ``who`` is left all NOTHING again. Only the span the
-    line's samples can reach is looked at."""
-    if pos.shape[0] == 0:
-        return
-    length = line.shape[0]
-    cov = line.shape[1] - 1
-    i0 = min(max(int(math.floor(np.min(pos))), 0), length)
-    i1 = max(min(int(math.ceil(np.max(pos))) + 1, length), i0)
-    _line_joins(who, pos, links, i0, i1, joins)
-    for i in range(i0, i1):
-        if joins[i]:
-            line[i, cov] = 3.0
-        who[i] = NOTHING
+def _code(w, bits):
+    return np.float32(4 * (w + 2) + bits)
 
 
-@njit(**_JIT)
-def _line_joins(who, pos, links, i0, i1, joins):
-    """After a walk: whether each output position i and i + 1 (of [i0, i1)) show one sheet —
-    both written by segments of one joined chain of samples whose samples between them all
-    land within [i, i + 1]. Compressed surface passes (its samples are squeezed between the
-    two positions); a fold does not (the samples between them — hidden there — land
-    elsewhere), nor a tear (a link in the chain is missing). joins[i]: 1 or 0."""
-    for i in range(i0, i1 - 1):
-        joins[i] = 0
-        wa, wb = who[i], who[i + 1]
-        if wa < 0 or wb < 0:
-            continue
-        lo, hi = min(wa, wb), max(wa, wb)
-        ok = True
-        for s in range(lo + 1, hi + 1):  # the samples between the two segments, and links
-            p = pos[s]
-            if (links[s - 1] & JOINED) == 0 or p < i or p > i + 1:
-                ok = False
-                break
-        joins[i] = 1 if ok else 0
-    if i1 > i0:
-        joins[i1 - 1] = 0
+@njit(inline="always", **_JIT)
+def _writer(cov):
+    """The segment a coverage code names; < 0: none (uncovered, a splat, the rescue's 1 or
+    a pinhole's FILLED)."""
+    return int(cov) // 4 - 2
 
 
-def _walker(k: int):  # noqa: C901 (a factory: mccabe counts the kernels it makes)
+@njit(inline="always", **_JIT)
+def _walk_state(length):
+    """A walk's record of what it has written (``fill``): the positions' extent [wlo, whi],
+    and the previous write's segment (−1: a splat), its first and last position and the
+    code it left at the last."""
+    return length, -1, -1, length, -1, 0
+
+
+@njit(inline="always", **_JIT)
+def _one_sheet(pos, links, wa, wb, i):
+    """Whether positions i and i + 1, written by segments wa and wb, show one sheet: wa and
+    wb belong to one joined chain of samples and the samples between them all land within
+    [i, i + 1]. Compressed surface passes (its samples are squeezed between the two
+    positions); a fold does not (the samples between them — hidden there — land elsewhere),
+    nor a tear (a link in the chain is missing)."""
+    u = np.uint64
+    for s in range(min(wa, wb) + 1, max(wa, wb) + 1):
+        p = pos[u(s)]
+        if (links[u(s - 1)] & JOINED) == 0 or p < i or p > i + 1:
+            return False
+    return True
+
+
+def _walker(k: int):  # noqa: C901, PLR0915 (a factory: mccabe counts the kernels it makes)
     """``walk_line`` for lines carrying k interpolated channels (then coverage); k = 0:
     any number, read from ``out``. With k a compile-time constant numba unrolls the
     per-texel channel loops into vector loads and stores."""
@@ -151,10 +228,20 @@ def _walker(k: int):  # noqa: C901 (a factory: mccabe counts the kernels it make
     # Indices are cast to unsigned where the walk reads and writes: with a signed index
     # numba adds a wrap-around test for negative ones to every access (docs/speed.md).
     @njit(inline="always", **_JIT)
-    def fill(pos, vals, out, a, b, inv, who):
+    def fill(line, out, a, b, inv, links, state):
         """Write positions ceil(min)..floor(max) of [pos[a], pos[b]], interpolating the k
-        channels; inv = 1/(pos[b] - pos[a]) (0 where they coincide). ``who`` records the
-        segment (its lower sample) that wrote each position."""
+        channels; inv = 1/(pos[b] - pos[a]) (0 where they coincide). Coverage: the segment's
+        code (``_code``), each position running on to the next within the segment; the
+        positions at either end run on to their neighbours where ``_one_sheet`` says so of
+        the writers there — decided as the write is made, and again by any later write
+        beside them, so that the final codes say what the final writers do.
+
+        ``state`` (``_walk_state``) is what the walk has written so far: a neighbour outside
+        it has no writer, and one the previous write ended on is known without reading it
+        back (a load of what the last fill's vector store just wrote stalls). The ends are
+        settled before the loop: a store after it made every fill three times slower."""
+        wlo, whi, pseg, pi0, pi1, pcode = state
+        pos, vals, runs, first = line.pos, line.vals, line.runs, line.first
         length = out.shape[0]
         kk = k if k else out.shape[1] - 1
         ua, ub = np.uint64(a), np.uint64(b)
@@ -162,9 +249,29 @@ def _walker(k: int):  # noqa: C901 (a factory: mccabe counts the kernels it make
         lo = min(pa, pb)
         hi = max(pa, pb)
         if hi < 0.0 or lo > length - 1.0:
-            return
+            return state
         i0 = int(math.ceil(lo)) if lo > 0.0 else 0
         i1 = int(math.floor(hi)) if hi < length - 1.0 else length - 1
+        if i1 < i0:
+            return state
+        s = min(a, b)
+        su = np.uint64(s)
+        across = RUNS_ACROSS if (runs[su] & runs[su + np.uint64(1)]) != 0 else 0
+        on = 4 * (first + s + 2) + RUNS_ALONG + across
+        end = on - RUNS_ALONG
+        if i1 + 1 <= whi:  # the next position has a writer: does this segment run on to it?
+            w = pseg if i1 + 1 == pi0 else _writer(out[np.uint64(i1 + 1), kk]) - first
+            if w >= 0 and _one_sheet(pos, links, s, w, i1):
+                end = on
+        if i0 - 1 >= wlo:  # the position before has one: does it run on to this segment?
+            q = pcode if i0 - 1 == pi1 else int(out[np.uint64(i0 - 1), kk])
+            if q > 0:
+                w = q // 4 - 2 - first
+                code = q & ~RUNS_ALONG
+                if w >= 0 and _one_sheet(pos, links, w, s, i0 - 1):
+                    code |= RUNS_ALONG
+                out[np.uint64(i0 - 1), kk] = np.float32(code)
+        f_on, f_end = np.float32(on), np.float32(end)
         for i in range(i0, i1 + 1):
             # The channels are float32: interpolated in float64 each was converted there
             # and back.
@@ -173,37 +280,49 @@ def _walker(k: int):  # noqa: C901 (a factory: mccabe counts the kernels it make
             for c in range(kk):
                 va = vals[ua, c]
                 out[ui, c] = va + t * (vals[ub, c] - va)
-            out[ui, kk] = 1.0
-            who[ui] = min(a, b)
+            out[ui, kk] = f_on if i != i1 else f_end
+        return min(wlo, i0), max(whi, i1), s, i0, i1, end
 
     @njit(inline="always", **_JIT)
-    def splat(pos, vals, out, a, who):
-        """Write sample a to its nearest position (a sample joined to neither neighbour);
-        ``who`` there: LONE_WRITE (no segment)."""
+    def splat(line, out, a, state):
+        """Write sample a to its nearest position (a sample joined to neither neighbour):
+        coverage a splat's code, which runs on to nothing — nor does the position before
+        it any more. ``state`` as in ``fill``."""
+        wlo, whi, _, _, pi1, pcode = state
+        pos, vals = line.pos, line.vals
         ua = np.uint64(a)
         p = pos[ua]
         if p < -0.5 or p >= out.shape[0] - 0.5:
-            return
-        i = np.uint64(int(math.floor(p + 0.5)))
+            return state
+        i = int(math.floor(p + 0.5))
+        ui = np.uint64(i)
         kk = k if k else out.shape[1] - 1
+        if i - 1 >= wlo:
+            q = pcode if i - 1 == pi1 else int(out[ui - np.uint64(1), kk])
+            if q > 0:
+                out[ui - np.uint64(1), kk] = np.float32(q & ~RUNS_ALONG)
+        lone = 4 * (-1 + 2)  # (_code(-1, 0))
         for c in range(kk):
-            out[i, c] = vals[ua, c]
-        out[i, kk] = 1.0
-        who[i] = LONE_WRITE
+            out[ui, c] = vals[ua, c]
+        out[ui, kk] = np.float32(lone)
+        return min(wlo, i), max(whi, i), -1, i, i, lone
 
-    def walk_line(pos, ok, dkey, vals, out, split, reverse, thr, links, inv, who):
+    def walk_line(line, out, sheets, scratch):
         """One 1-D forward warp of n samples into ``out`` (L positions × (k+1): k channels,
         coverage).
 
-        pos: target positions; ok: sample valid; dkey: depth, the joining key; vals: (n, ≥k)
-        the channels interpolated (the first k); links, inv: scratch (n,), links written
-        as JOINED (sample a is joined to a + 1) | LONE (valid, joined to neither
-        neighbour: splatted). The walk is occlusion-compatible: the left sheet (samples
+        ``line`` (``Line``): the n samples, their first k channels interpolated; ``scratch``
+        (n,): links written as JOINED (sample a is joined to a + 1) | LONE (valid, joined to
+        neither neighbour: splatted). ``sheets`` (``Sheets``): the walk is
+        occlusion-compatible: the left sheet (samples
         0..split−1) from sample 0 toward the epipole, the right sheet (split..n−1) from n−1
         toward it, then the segment straddling the epipole; a later write wins.
-        ``reverse`` (k3 < 0, eye behind the plane) runs the same walk backwards. ``who``
-        (L,): what wrote each position (``fill``, ``splat``; the caller sets it to NOTHING).
+        ``reverse`` (k3 < 0, eye behind the plane) runs the same walk backwards. Coverage
+        is written as codes (``_code``, ``fill``). ``out`` must arrive uncovered.
         """
+        pos, ok, dkey = line.pos, line.ok, line.dkey
+        split, reverse, thr = sheets
+        links, inv = scratch
         n = pos.shape[0]
         for a in range(n - 1):
             links[a] = ok[a] & ok[a + 1] & (abs(dkey[a] - dkey[a + 1]) <= thr)
@@ -222,43 +341,44 @@ def _walker(k: int):  # noqa: C901 (a factory: mccabe counts the kernels it make
             before = after
         straddle = 1 <= split <= n - 1 and (links[split - 1] & JOINED) != 0
         one = np.uint64(1)
+        state = _walk_state(out.shape[0])
         if not reverse:
             for a in range(split):
                 ua = np.uint64(a)
                 if links[ua] & LONE:
-                    splat(pos, vals, out, a, who)
+                    state = splat(line, out, a, state)
                 if a + 1 < split and links[ua] & JOINED:
-                    fill(pos, vals, out, a, a + 1, inv[ua], who)
+                    state = fill(line, out, a, a + 1, inv[ua], links, state)
             for a in range(n - 1, split - 1, -1):
                 ua = np.uint64(a)
                 if links[ua] & LONE:
-                    splat(pos, vals, out, a, who)
+                    state = splat(line, out, a, state)
                 if a - 1 >= split and links[ua - one] & JOINED:
-                    fill(pos, vals, out, a, a - 1, -inv[ua - one], who)
+                    state = fill(line, out, a, a - 1, -inv[ua - one], links, state)
             if straddle:
-                fill(pos, vals, out, split - 1, split, inv[split - 1], who)
+                state = fill(line, out, split - 1, split, inv[split - 1], links, state)
         else:
             if straddle:
-                fill(pos, vals, out, split - 1, split, inv[split - 1], who)
+                state = fill(line, out, split - 1, split, inv[split - 1], links, state)
             for a in range(split, n):
                 ua = np.uint64(a)
                 if a - 1 >= split and links[ua - one] & JOINED:
-                    fill(pos, vals, out, a, a - 1, -inv[ua - one], who)
+                    state = fill(line, out, a, a - 1, -inv[ua - one], links, state)
                 if links[ua] & LONE:
-                    splat(pos, vals, out, a, who)
+                    state = splat(line, out, a, state)
             for a in range(split - 1, -1, -1):
                 ua = np.uint64(a)
                 if a + 1 < split and links[ua] & JOINED:
-                    fill(pos, vals, out, a, a + 1, inv[ua], who)
+                    state = fill(line, out, a, a + 1, inv[ua], links, state)
                 if links[ua] & LONE:
-                    splat(pos, vals, out, a, who)
+                    state = splat(line, out, a, state)
 
-    return _cached_as(walk_line, f"walk_line_k{k}")
+    return _cached_as(walk_line, f"walk_line_k{k}", nrt=False)
 
 
 # The channel counts the renderer warps — the offset map (u_s, v_s, d) and the software
 # method's pre-warped maps (colour or normals, + d; both + d) — each with the target row
-# in pass 1. Each pass picks its walker by a closure constant (``_passes``), so numba
+# in pass 1. Each pass picks its walker by a closure constant (``passes``), so numba
 # compiles only that one, not all of them behind a run-time branch (docs/speed.md).
 _WALK3, _WALK4, _WALK5, _WALK7, _WALK8, _WALK_ANY = (_walker(k) for k in (3, 4, 5, 7, 8, 0))
 
@@ -302,24 +422,27 @@ def _unrepresented(pos, links, vals, a, first, end, ry):
     return (math.ceil(min(lo, hi)) > math.floor(max(lo, hi))) & (spread >= 0.5)
 
 
-@njit(**_JIT)
+@njit(**_JIT_NO_NRT)
 def _on_grid(moved, j, a):
     """Whether sample a of line j stands at its grid position (not a contour sample)."""
     return moved[j, a, 0] == 0.0 and moved[j, a, 1] == 0.0
 
 
-@njit(**_JIT)
-def _overrun(samples, j, dch, lw, pos, ok, vals, split, links, first, end, cand, out):
+@njit(**_JIT_NO_NRT)
+def _overrun(src, j, lw, walked, cand, out):
     """Samples of source line j that pass 1 loses though pass 2 could need them: those a
     later sample of the walk lands on or behind (the surface folds over along this axis),
     and those ``_unrepresented``. Only those whose surface faces the eye are kept — the
     warp keeps the orientation of the source grid there (a positive Jacobian: the eye and
     the capture direction see the same side); a sample seen from behind is hidden on a
     closed object. Contour samples are not listed. Each is listed in ``out`` as
-    (attributes…, position, target row); returns how many. Only the line's span [first,
-    end) was walked: outside it ``pos``, ``ok`` and ``links`` hold another line's values.
-    ``cand``: scratch for the candidates' indices — found first by a branch-free sweep
-    (most samples are none), then tested."""
+    (attributes…, position, target row); returns how many. ``src``: the lines pass 1 walks
+    (``SourceLines``), ``walked``: line j as it walked it. ``cand``: scratch for the
+    candidates' indices — found first by a branch-free sweep (most samples are none), then
+    tested."""
+    samples, dch, split = src.samples, src.dch, src.split
+    pos, ok, links, first, end = walked
+    vals = samples[j]
     c = vals.shape[1]
     h2 = samples.shape[0]
     levels = lw.table.shape[0] - 1
@@ -378,25 +501,27 @@ def _overrun(samples, j, dch, lw, pos, ok, vals, split, links, first, end, cand,
     return m
 
 
-@njit(**_JIT)
-def _rescue(lost, nlost, dch, shift, hc, wc, out, best, stamp, frame):
+@njit(**_JIT_NO_NRT)
+def rescue_lost(lost, canvas, out, marks):
     """After pass 2: draw the samples pass 1 lost, each at its nearest canvas texel (wc
     lines of hc), where the two passes left the texel uncovered; the nearest (smallest d)
     wins among them.
 
-    ``lost[j]``: line j's entries (attributes…, position, target row). ``best`` holds the
-    depth rescued at a texel where ``stamp`` equals ``frame`` (a number new for each run, so
-    neither needs clearing). It runs on one thread: every thread would still read every
+    ``lost`` (``Lost``): each line's entries (attributes…, position, target row); ``canvas``
+    (``CanvasLines``) the canvas they are drawn on; ``marks`` (``Marks``) the depth rescued
+    at each texel this run. It runs on one thread: every thread would still read every
     entry (docs/speed.md has the alternatives measured).
     """
-    c = lost.shape[2] - 2
+    hc, wc, shift, dch = canvas
+    best, stamp, frame = marks
+    c = lost.entries.shape[2] - 2
     dst, dst_off, dst_n, dst_c = out
     # Unsigned indices, as in the walk: numba tests every signed one for wrap-around.
     u = np.uint64
     cov = u(dst_off[c] + dst_c[c])
-    for j in range(lost.shape[0]):
-        entries = lost[j]
-        for m in range(nlost[j]):
+    for j in range(lost.entries.shape[0]):
+        entries = lost.entries[j]
+        for m in range(lost.listed[j]):
             e = entries[u(m)]
             x = int(math.floor(e[c] + 0.5))
             y = int(math.floor(e[c + 1] - shift + 0.5))
@@ -416,28 +541,31 @@ def _rescue(lost, nlost, dch, shift, hc, wc, out, best, stamp, frame):
             best[p] = d
 
 
-# Coverage written where _close_pinholes filled a texel: covered for the shaders (> ½), but
+# Coverage written where close_pinholes filled a texel: covered for the shaders (> ½), but
 # never itself a neighbour that lets another texel be filled (< 1), so the result does not
 # depend on the order the texels are visited in (the GPU visits them all at once).
 FILLED = 0.75
 
 
-@njit(**_JIT)
-def _close_pinholes(lost, nlost, shift, hc, wc, out, dch, thr, stamp, frame):
+@njit(**_JIT_NO_NRT)
+def close_pinholes(lost, canvas, out, thr, marks):
     """After the rescue: fill the pinholes it left where it drew a region of lost samples
     one texel each. An uncovered texel next to a rescued one is filled with the mean of its
     two neighbours along a canvas axis when both are covered, joined (|Δd| ≤ thr) and one
     of them was rescued — along the axis whose pair differs less in depth; coverage FILLED.
-    Only the rescued texels' neighbours are looked at (the lost list says where they are)."""
+    Only the rescued texels' neighbours are looked at (the lost list says where they are).
+    The arguments as ``rescue_lost``'s, and the joining threshold."""
+    hc, wc, shift, dch = canvas
+    stamp, frame = marks.stamp, marks.frame
     dst, dst_off, dst_n, dst_c = out
     c = dst_n.shape[0] - 1
     u = np.uint64
     cov = u(dst_off[c] + dst_c[c])
     dd = u(dst_off[dch] + dst_c[dch])
     step_c, step_d = u(dst_n[c]), u(dst_n[dch])
-    for j in range(lost.shape[0]):
-        entries = lost[j]
-        for m in range(nlost[j]):
+    for j in range(lost.entries.shape[0]):
+        entries = lost.entries[j]
+        for m in range(lost.listed[j]):
             e = entries[u(m)]
             x0 = int(math.floor(e[c] + 0.5))
             y0 = int(math.floor(e[c + 1] - shift + 0.5))
@@ -459,7 +587,8 @@ def _close_pinholes(lost, nlost, shift, hc, wc, out, dch, thr, stamp, frame):
                         continue
                     step = u(1) if axis == 0 else u(hc)
                     pa, pb = p - step, p + step
-                    if dst[cov + pa * step_c] != 1.0 or dst[cov + pb * step_c] != 1.0:
+                    # (both drawn by the passes or the rescue: coverage ≥ 1; FILLED is less)
+                    if dst[cov + pa * step_c] < 1.0 or dst[cov + pb * step_c] < 1.0:
                         continue
                     if stamp[pa] != frame and stamp[pb] != frame:
                         continue
@@ -483,15 +612,18 @@ def link_coverage(along, across):
     return 0.5 + (1.0 + (1.0 if along else 0.0) + (2.0 if across else 0.0)) / 8.0
 
 
-@njit(**_JIT)
-def encode_links(hc, wc, out, came_from, runs_on):
-    """Write into each covered texel's coverage which of its neighbours it shows one sheet of
-    surface with (``link_coverage``): along — the next texel of its pass-2 line, the
-    texture's next column — where the walk's chain ran on (``_line_joins``); across — the
-    same position of the next line, the texture's next row — where both samples pass 2
-    placed it between ran on to the next line in pass 1, and the next line's texel came
-    from the same or an adjacent pair. A texel the rescue drew, or that closes a pinhole,
-    came from no chain: it runs on to nothing."""
+@njit(**_JIT_NO_NRT)
+def encode_links(canvas, out):
+    """Turn each canvas texel's coverage code (``_code``, as pass 2 left it) into
+    ``link_coverage``: which of its neighbours it shows one sheet of surface with. Along —
+    the next texel of its pass-2 line, the texture's next column — where the walk's chain
+    ran on (RUNS_ALONG); across — the same position of the next line, the texture's next row
+    — where both samples pass 2 placed it between ran on to the next line in pass 1
+    (RUNS_ACROSS) and the next line's texel came from the same or an adjacent pair. A texel
+    the rescue drew, or that closes a pinhole, came from no chain: it runs on to nothing.
+    Each texel reads only neighbours not yet rewritten (the next along and across).
+    ``canvas``: ``CanvasLines``."""
+    hc, wc = canvas.length, canvas.lines
     dst, dst_off, dst_n, dst_c = out
     c = dst_n.shape[0] - 1
     u = np.uint64
@@ -500,27 +632,28 @@ def encode_links(hc, wc, out, came_from, runs_on):
     for x in range(wc):
         for y in range(hc):
             p = u(x * hc + y)
-            if dst[cov + p * step] <= 0.5:
+            q = dst[cov + p * step]
+            if q <= 0.5:
                 dst[cov + p * step] = 0.0
                 continue
-            bits = runs_on[p] if came_from[p] >= 0 else np.uint8(0)
-            along = (bits & 1) != 0 and y + 1 < hc and dst[cov + (p + u(1)) * step] > 0.5
+            w = _writer(q)
+            bits = int(q) & (RUNS_ALONG | RUNS_ACROSS) if w >= 0 else 0
+            along = (bits & RUNS_ALONG) != 0 and y + 1 < hc and dst[cov + (p + u(1)) * step] > 0.5
             across = False
-            if (bits & 2) != 0 and x + 1 < wc:
-                q = p + u(hc)
-                across = dst[cov + q * step] > 0.5 and came_from[q] >= 0
-                across = across and abs(came_from[q] - came_from[p]) <= 1
+            if (bits & RUNS_ACROSS) != 0 and x + 1 < wc:
+                wn = _writer(dst[cov + (p + u(hc)) * step])
+                across = wn >= 0 and abs(wn - w) <= 1
             dst[cov + p * step] = link_coverage(along, across)
 
 
 @functools.cache
-def _passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kernels')
+def passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kernels')
     """The two passes for samples of c channels, (pass_rows, pass_columns), each calling
     the walker for its channel count (c + 1 in pass 1: the target row rides along). The
     counts are closure constants: numba prunes the other branches and caches the result."""
     k1, k2 = c + 1, c
 
-    def pass_rows(samples, dch, lw, thr, split, spans, inter, nt, lost, nlost, cross):
+    def pass_rows(src, lw, cross, inter, lost, nt):
         """Pass 1: each padded source row j → line j of the intermediate image, stored
         line-major: inter[x, j] = (attributes…, target canvas row, coverage), so that
         pass 2 reads each canvas column contiguously. (Writes of neighbouring rows share
@@ -539,16 +672,20 @@ def _passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kerne
         which this pass fills, and each row is walked in place — only from its first valid
         sample to its last (``spans[j]``, [lo, hi)): empty texels never write, and an
         object face's rows are a fifth to two fifths empty. With a non-empty ``lost``
-        (objects' faces) each line's samples that pass 1 lost are listed in lost[j],
-        nlost[j] of them (``_overrun``).
+        (objects' faces) each line's samples that pass 1 lost are listed (``Lost``,
+        ``_overrun``).
 
         With ``cross`` lines the face is warped onto an adjacent face's plane (CrossLines),
         and equations 1–2 are not used.
         """
+        samples, spans, dch, thr, split = src
         h2, w2, c1 = samples.shape
         c = c1 - 1  # the last channel: a slot for the target row, written here
         xs, ys, ax, ay, k3, base, min_den, ox, oy, inv_pitch, sx, table, moved = lw
         lines, d_min = cross
+        # (Unpacked outside the prange: numba's parallel loop drops a store made through
+        # a tuple's field, lost.listed[j] = …, without a word.)
+        lost_entries, lost_listed = lost
         levels = table.shape[0] - 1  # −1: no table (see _depth_ratio)
         reverse = k3 < 0.0
         onto_neighbour = lines.shape[0] > 0
@@ -559,8 +696,7 @@ def _passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kerne
             links = np.empty(w2, np.uint8)
             inv = np.empty(w2)
             cand = np.empty(w2, np.int64)
-            who = np.full(inter.shape[0], NOTHING, np.int32)
-            joins = np.empty(inter.shape[0], np.uint8)
+            norun = np.zeros(w2, np.uint8)  # (pass 1 has no earlier pass to run on from)
             for j in range(t * h2 // nt, (t + 1) * h2 // nt):
                 lo, hi = spans[j, 0], spans[j, 1]
                 if hi <= lo:
@@ -589,17 +725,10 @@ def _passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kerne
                 # The walk sees the span alone; outside it nothing is valid, so nothing is
                 # joined across its ends and the sheets' split just clamps to it.
                 args1 = (
-                    pos[lo:hi],
-                    ok[lo:hi],
-                    samples[j, lo:hi, dch],
-                    vals[lo:hi],
+                    Line(pos[lo:hi], ok[lo:hi], samples[j, lo:hi, dch], vals[lo:hi], norun, 0),
                     line,
-                    min(max(split - lo, 0), hi - lo),
-                    reverse,
-                    thr,
-                    links[lo:hi],
-                    inv[lo:hi],
-                    who,
+                    Sheets(min(max(split - lo, 0), hi - lo), reverse, thr),
+                    Scratch(links[lo:hi], inv[lo:hi]),
                 )
                 if k1 == 4:
                     _WALK4(*args1)
@@ -609,19 +738,19 @@ def _passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kerne
                     _WALK8(*args1)
                 else:
                     _WALK_ANY(*args1)
-                _mark_joins(line, who, pos[lo:hi], links[lo:hi], joins)
-                if lost.shape[0] > 0:
-                    nlost[j] = _overrun(
-                        samples, j, dch, lw, pos, ok, vals, split, links, lo, hi, cand, lost[j]
-                    )
+                if lost_entries.shape[0] > 0:
+                    walked = Walked(pos, ok, links, lo, hi)
+                    lost_listed[j] = _overrun(src, j, lw, walked, cand, lost_entries[j])
 
-    def pass_columns(inter, dch, thr, split, reverse, hc, shift, layout, nt, came_from, runs_on):
+    def pass_columns(inter, canvas, sheets, layout, nt):
         """Pass 2: each line x of the intermediate image → line x of the canvas, written as
         it comes (line-major) into texture-ready planes (``layout``: texel i of line x is
         canvas texel x*hc + i). The offset map, one plane of (attributes, coverage), is
         walked straight into place.
         """
         dst, dst_off, dst_n, dst_c = layout
+        hc, _, shift, dch = canvas
+        split, reverse, thr = sheets
         wc, h2, c2 = inter.shape
         c = c2 - 2  # attributes, then target row and coverage
         single_plane = dst_n[0] == c + 1
@@ -635,13 +764,13 @@ def _passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kerne
             links = np.empty(h2, np.uint8)
             inv = np.empty(h2)
             res = np.empty((hc, c + 1), np.float32)
-            who = np.full(hc, NOTHING, np.int32)
-            joins = np.empty(hc, np.uint8)
+            runs = np.empty(h2, np.uint8)
             for x in range(t * wc // nt, (t + 1) * wc // nt):
                 src = inter[x]
                 for i in range(h2):
                     pos[i] = src[i, c] - shift  # float64: exact
                     ok[i] = src[i, c + 1] > 0.5
+                    runs[i] = np.uint8(int(src[i, c + 1]) & RUNS_ALONG)
                 lo, hi = 0, h2  # the covered span of this line: all pass 1 wrote
                 while lo < h2 and not ok[lo]:
                     lo += 1
@@ -655,17 +784,10 @@ def _passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kerne
                 if hi <= lo:
                     lo, hi = 0, 1  # nothing reached this line: one uncovered sample, a no-op
                 args2 = (
-                    pos[lo:hi],
-                    ok[lo:hi],
-                    src[lo:hi, dch],
-                    src[lo:hi],
+                    Line(pos[lo:hi], ok[lo:hi], src[lo:hi, dch], src[lo:hi], runs[lo:hi], lo),
                     out,
-                    min(max(split - lo, 0), hi - lo),
-                    reverse,
-                    thr,
-                    links[lo:hi],
-                    inv[lo:hi],
-                    who,
+                    Sheets(min(max(split - lo, 0), hi - lo), reverse, thr),
+                    Scratch(links[lo:hi], inv[lo:hi]),
                 )
                 if k2 == 3:
                     _WALK3(*args2)
@@ -675,21 +797,6 @@ def _passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kerne
                     _WALK7(*args2)
                 else:
                     _WALK_ANY(*args2)
-                _line_joins(who, pos[lo:hi], links[lo:hi], 0, hc, joins)
-                # What the shader needs to tell one sheet from a fold (``encode_links``): per
-                # texel the chain it came from and whether it runs on along the line, and
-                # across it — where both samples it lies between ran on in pass 1.
-                for i in range(hc):
-                    w = who[i]
-                    p = x * hc + i
-                    if w < 0:
-                        came_from[p] = NOTHING
-                        runs_on[p] = 0
-                    else:
-                        came_from[p] = w + lo
-                        across = (src[lo + w, c + 1] > 1.5) & (src[lo + w + 1, c + 1] > 1.5)
-                        runs_on[p] = joins[i] | (np.uint8(2) if across else np.uint8(0))
-                    who[i] = NOTHING
                 src[lo:hi, :] = 0.0  # leave the scratch all zero for pass 1 (its doc says why)
                 if not single_plane:
                     for i in range(hc):
@@ -700,493 +807,4 @@ def _passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kerne
     return (
         _cached_as(pass_rows, f"pass_rows_c{c}", parallel=True),
         _cached_as(pass_columns, f"pass_columns_c{c}", parallel=True),
-    )
-
-
-COVERAGE = -1  # in a plane layout: the coverage channel
-
-
-@dataclass
-class Warped:
-    """The pre-warped planes of one face, as stored for upload.
-
-    Each plane is stored line by line as the second pass wrote it: with ``transposed``
-    (the warp ran rows first, see ``Prewarper.run``, so its second pass walked canvas
-    columns) as (Wc, Hc, n), else (Hc, Wc, n). The shaders swap canvas coordinates instead
-    of the CPU copying.
-
-    ``stage_ms``: how long this warp's stages took — pass 1 (with the listing of what it
-    loses, when rescued), pass 2, the rescue's drawing — for the benchmarks' breakdown.
-    """
-
-    planes: list[np.ndarray]
-    transposed: bool
-    stage_ms: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-    def plane(self, i: int) -> np.ndarray:
-        """Plane i as (Hc, Wc, n), rows of the canvas first (a view, no copy)."""
-        p = self.planes[i]
-        return p.transpose(1, 0, 2) if self.transposed else p
-
-
-class Workspace:
-    """Memory the pre-warps of one frame share.
-
-    ``scratch``: the intermediate image between the passes, needed only during one warp
-    (all zero between warps: pass 2 clears what pass 1 wrote):
-    one grow-only buffer for every face. ``output``: each face's planes, carved one after
-    another from a per-frame arena (they must live until the upload) and reused by the next
-    frame, so the frame holds what its canvases need, not every pre-warper its last
-    canvas' size.
-    """
-
-    def __init__(self) -> None:
-        self._scratch = np.empty(0, np.float32)
-        self._arena = np.empty(0, np.float32)
-        self._used = 0
-
-    def new_frame(self) -> None:
-        self._used = 0  # last frame's planes may now be overwritten
-
-    def scratch(self, shape: tuple[int, ...]) -> np.ndarray:
-        n = int(np.prod(shape))
-        if self._scratch.size < n:
-            self._scratch = np.zeros(n, np.float32)  # zero: what pass 1 expects
-        return self._scratch[:n].reshape(shape)
-
-    def output(self, n: int) -> np.ndarray:
-        if self._used + n > self._arena.size:
-            # Grow; planes already handed out this frame keep the old block alive.
-            self._arena = np.empty(max(2 * self._arena.size, self._used + n), np.float32)
-            self._used = 0
-        out = self._arena[self._used : self._used + n]
-        self._used += n
-        return out
-
-
-class Prewarper:
-    """Pre-warps one relief's attributes; owns the reusable per-relief buffers.
-
-    ``padded``: (H+2, W+2, C) float32 samples at ``padded_positions`` (the texel centres
-    and the half-texel border), ``dch`` the channel of d. ``planes`` says how the result
-    is laid out for upload: one list per texture of attribute channels (COVERAGE for
-    coverage), e.g. ``[[0, 1, 2, COVERAGE]]`` is the offset map (u_s, v_s, d, coverage).
-    Built once per relief; per frame only canvas-sized buffers are reallocated, and only
-    when the canvas changes size.
-    """
-
-    def __init__(
-        self,
-        padded: np.ndarray,
-        dch: int,
-        planes: list[list[int]],
-        shifts: np.ndarray | None = None,
-    ) -> None:
-        h2, w2, self.channels = padded.shape
-        # Only rows and columns holding a valid sample are walked: empty texels (an object
-        # face's background) never write, so cropping them away changes nothing but time.
-        valid = padded[:, :, dch] >= 0.0
-        rows, cols = np.nonzero(valid.any(axis=1))[0], np.nonzero(valid.any(axis=0))[0]
-        if rows.size == 0:
-            rows = cols = np.array([0])
-        self._rows = slice(int(rows[0]), int(rows[-1]) + 1)
-        self._cols = slice(int(cols[0]), int(cols[-1]) + 1)
-        cropped = padded[self._rows, self._cols]
-        # One more channel: pass 1 writes each sample's target row there and walks the line
-        # as it is (no copy of its attributes per frame).
-        self.samples = np.empty((*cropped.shape[:2], self.channels + 1), np.float32)
-        self.samples[:, :, : self.channels] = cropped
-        dv = np.where(valid[self._rows, self._cols], self.samples[:, :, dch], np.nan)
-        with np.errstate(all="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # lines without a sample
-            # Each cropped row's and column's depth range: where pass 1 can send its samples.
-            self._row_d = (np.nanmin(dv, axis=1), np.nanmax(dv, axis=1))
-            self._col_d = (np.nanmin(dv, axis=0), np.nanmax(dv, axis=0))
-        # Each line's [first, last + 1) valid sample, rows and columns: what pass 1 walks.
-        self._row_spans = _valid_spans(valid[self._rows, self._cols])
-        self._col_spans = _valid_spans(valid[self._rows, self._cols].T)
-        self._samples_t: np.ndarray | None = None  # columns-first copy, made when first needed
-        # Each sample's offset from its grid position (``contour_shifts``; 0 without a mask).
-        self._shifts = np.zeros((*cropped.shape[:2], 2), np.float32)
-        if shifts is not None:
-            self._shifts[:] = shifts[self._rows, self._cols]
-        self._shifts_t: np.ndarray | None = None
-        self.dch = dch
-        self.planes = planes
-        self.xs = padded_positions(w2 - 2)[self._cols]
-        self.ys = padded_positions(h2 - 2)[self._rows]
-        self._inter = np.empty((0, 0, 0), np.float32)
-        self._lost = np.empty(0, np.float32)  # pass 1's lost samples (objects)
-        # The rescue's per-texel depth and the run that wrote it (see ``_rescue``).
-        self._rescued_d = np.empty(0, np.float32)
-        self._rescued_at = np.zeros(0, np.int32)
-        # Pass 2's record of each canvas texel (``encode_links``).
-        self._came_from = np.empty(0, np.int32)
-        self._runs_on = np.empty(0, np.uint8)
-        self._runs = 0
-        self._buf = np.empty(0, np.float32)
-        counts = [len(p) for p in planes]
-        self._plane_start = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-        self._dst_n = np.zeros(self.channels + 1, np.int64)
-        self._dst_c = np.zeros(self.channels + 1, np.int64)
-        self._dst_plane = np.zeros(self.channels + 1, np.int64)
-        seen = set()
-        for pi, plane in enumerate(planes):
-            for ci, ch in enumerate(plane):
-                idx = self.channels if ch == COVERAGE else ch
-                self._dst_n[idx], self._dst_c[idx], self._dst_plane[idx] = counts[pi], ci, pi
-                seen.add(idx)
-        if seen != set(range(self.channels + 1)):
-            raise ValueError(
-                f"planes {planes} must place each of {self.channels} channels "
-                "and coverage exactly once"
-            )
-
-    def run(
-        self,
-        fw: FaceWarp,
-        thr: float,
-        table: np.ndarray | None = None,
-        order: str = "auto",
-        workspace: Workspace | None = None,
-        rescue: bool | None = None,
-    ) -> Warped:
-        """Pre-warp into the view's canvas; uncovered texels are all zero.
-
-        With a ``workspace`` the result's planes live in it until its next frame; without,
-        in this pre-warper's own buffers until its next run.
-
-        ``order``: "rows" (Oliveira's horizontal pass first), "columns", or "auto". The
-        first pass decides visibility from its own axis' motion alone, so samples that fold
-        over in it but move apart along the other axis are lost; "auto" runs first the pass
-        along which samples move less (in a side view, columns), which loses the fewest.
-
-        ``rescue``: draw what pass 1 still lost into the holes it left (``_overrun``,
-        ``_rescue``); by default as ``rescued_by_default`` says, for faces seen from their
-        capture side. (Seen from behind nothing is drawn anyway; onto a neighbour's plane
-        pass 1 loses nothing: no sample moves along it with its depth.)
-        """
-        plan = self._plan(fw, order, table)
-        if rescue is None:
-            rescue = rescued_by_default(thr)
-        rescue = rescue and fw.k3 > 0.0 and fw.cross is None
-        buffers = self._buffers(plan, workspace, rescue)
-        stage_ms = self._stages(plan, buffers, thr, fw.k3 < 0.0, rescue)
-        texels = plan.lines * plan.length
-        planes = []
-        for pi, plane in enumerate(self.planes):
-            start = int(self._plane_start[pi]) * texels
-            flat = buffers.layout.dst[start : start + texels * len(plane)]
-            planes.append(flat.reshape(plan.lines, plan.length, len(plane)))
-        # Pass 2 writes canvas columns (rows first) or rows (columns first) as they come.
-        transposed = fw.cross is not None or not plan.columns_first
-        return Warped(planes=planes, transposed=transposed, stage_ms=stage_ms)
-
-    def _plan(self, fw: FaceWarp, order: str, table: np.ndarray | None) -> _Plan:
-        """Which pass goes first, and what each pass walks: the source lines (only those
-        that can reach the canvas), the equations' terms along them, the canvas' size."""
-        cv, drawn = fw.canvas, fw.drawn_canvas
-        shift = fw.canvas_offset
-        cross = fw.cross
-        if cross is not None:  # onto a neighbour's plane: its lines are the ones to walk first
-            columns_first = cross.columns_first
-        elif order == "auto":
-            columns_first = float(np.max(np.abs(fw.ax))) > float(np.max(np.abs(fw.ay)))
-        else:
-            columns_first = order == "columns"
-        ax, ay = fw.ax[self._cols], fw.ay[self._rows]
-        # The sheets' split within the crop: samples left of (above) the epipole stay a prefix.
-        sign = 1.0 if fw.k3 >= 0.0 else -1.0
-        split_x = int(np.count_nonzero(ax * sign > 0.0))
-        split_y = int(np.count_nonzero(ay * sign > 0.0))
-        if columns_first:
-            if self._samples_t is None:
-                self._samples_t = np.ascontiguousarray(self.samples.transpose(1, 0, 2))
-                # (along the line and across it: y and x)
-                self._shifts_t = np.ascontiguousarray(self._shifts.transpose(1, 0, 2)[:, :, ::-1])
-            assert self._shifts_t is not None
-            moved = self._shifts_t
-            samples, first, second = (
-                self._samples_t,
-                (self.ys, ay, drawn.oy),
-                (self.xs, ax, drawn.ox),
-            )
-            splits, lines, length = (split_y, split_x), cv.height, cv.width
-            shifts, cut_origin = (shift[1], shift[0]), cv.ox
-        else:
-            samples, first, second = self.samples, (self.xs, ax, drawn.ox), (self.ys, ay, drawn.oy)
-            moved = self._shifts
-            splits, lines, length = (split_x, split_y), cv.width, cv.height
-            shifts, cut_origin = shift, cv.oy
-        line_coeffs = np.empty((0, 4))
-        if cross is not None:
-            # Pass 1 writes the canvas' x, pass 2 its y, whichever source lines went first.
-            crop = self._cols if columns_first else self._rows
-            line_coeffs = np.ascontiguousarray(cross.lines[crop])
-            splits = (0, min(max(cross.split - crop.start, 0), line_coeffs.shape[0]))
-            lines, length = cv.width, cv.height
-        # Only the source lines whose samples — or the fills to their neighbours — can land
-        # on the canvas lines pass 2 produces: all of them for the face's whole canvas, a few
-        # when the view clipped the canvas to what it sees.
-        lo, hi = 0, samples.shape[0]
-        if fw.drawn is not None:  # an uncut canvas holds every sample: all lines are needed
-            depth_range = self._col_d if columns_first else self._row_d
-            lo, hi = needed_lines(
-                second[0], second[1], cut_origin, depth_range, fw.coeffs, cv, length
-            )
-        lw = LineWarp(
-            first[0],
-            second[0][lo:hi],
-            first[1],
-            second[1][lo:hi],
-            float(fw.k3),
-            float(fw.base),
-            float(fw.coeffs.min_den),
-            float(first[2]),
-            float(second[2]),
-            1.0 / cv.pitch,
-            float(shifts[0]),
-            np.empty(0) if table is None else table,
-            moved[lo:hi],
-        )
-        return _Plan(
-            columns_first,
-            samples[lo:hi],
-            (self._col_spans if columns_first else self._row_spans)[lo:hi],
-            lw,
-            CrossLines(line_coeffs, cross.d_min if cross is not None else 0.0),
-            (splits[0], min(max(splits[1] - lo, 0), hi - lo)),
-            float(shifts[1]),
-            lines,
-            length,
-        )
-
-    def _buffers(self, plan: _Plan, workspace: Workspace | None, rescue: bool) -> _Buffers:
-        """The passes' memory for this canvas: the workspace's, else this pre-warper's own;
-        reallocated only when the canvas outgrows it."""
-        n1, c = plan.samples.shape[0], self.channels
-        texels = plan.lines * plan.length
-        if self._came_from.size < texels:
-            self._came_from = np.empty(texels, np.int32)
-            self._runs_on = np.empty(texels, np.uint8)
-        if workspace is not None:
-            inter = workspace.scratch((plan.lines, n1, c + 2))
-            buf = workspace.output(texels * (c + 1))
-        else:
-            if self._inter.shape[:2] != (plan.lines, n1):
-                self._inter = np.zeros((plan.lines, n1, c + 2), np.float32)
-            if self._buf.size != texels * (c + 1):
-                self._buf = np.empty(texels * (c + 1), np.float32)
-            inter, buf = self._inter, self._buf
-        layout = Layout(buf, self._plane_start[self._dst_plane] * texels, self._dst_n, self._dst_c)
-        if rescue:
-            # (Kept between runs: a fresh 1.6 MB list every frame cost its page faults.)
-            size = n1 * plan.samples.shape[1] * (c + 2)
-            if self._lost.size < size:
-                self._lost = np.empty(size, np.float32)
-            lost = self._lost[:size].reshape((n1, plan.samples.shape[1], c + 2))
-            nlost = np.zeros(n1, np.int64)
-            if self._rescued_at.size < texels:
-                self._rescued_d = np.empty(texels, np.float32)
-                self._rescued_at = np.zeros(texels, np.int32)
-                self._runs = 0
-            self._runs = self._runs % (2**31 - 1) + 1  # never 0: what the stamps start as
-            if self._runs == 1:
-                self._rescued_at[:] = 0  # (once in 2³¹ runs: a wrapped stamp could match)
-        else:
-            lost = np.empty((0, 1, c + 2), np.float32)
-            nlost = np.zeros(1, np.int64)
-        return _Buffers(
-            inter, layout, lost, nlost, self._came_from[:texels], self._runs_on[:texels]
-        )
-
-    def _stages(
-        self, plan: _Plan, b: _Buffers, thr: float, reverse: bool, rescue: bool
-    ) -> tuple[float, float, float]:
-        """Pass 1, pass 2 (with the links it found written down), the rescue: their times
-        in ms."""
-        pass_rows, pass_columns = _passes(self.channels)
-        dch = self.dch
-        threads = get_num_threads()  # (called in a kernel it makes numba refuse to cache it)
-        t0 = time.perf_counter()
-        pass_rows(
-            plan.samples, dch, plan.lw, thr, plan.splits[0], plan.spans, b.inter, threads,
-            b.lost, b.nlost, plan.cross,
-        )  # fmt: skip
-        t1 = time.perf_counter()
-        pass_columns(
-            b.inter, dch, thr, plan.splits[1], reverse, plan.length, plan.shift, b.layout,
-            threads, b.came_from, b.runs_on,
-        )  # fmt: skip
-        t2 = t3 = time.perf_counter()
-        if rescue:
-            length, lines = plan.length, plan.lines
-            _rescue(
-                b.lost, b.nlost, dch, plan.shift, length, lines, b.layout, self._rescued_d,
-                self._rescued_at, self._runs,
-            )  # fmt: skip
-            _close_pinholes(
-                b.lost, b.nlost, plan.shift, length, lines, b.layout, dch, thr,
-                self._rescued_at, self._runs,
-            )  # fmt: skip
-            t3 = time.perf_counter()
-        t_encode = time.perf_counter()
-        encode_links(plan.length, plan.lines, b.layout, b.came_from, b.runs_on)
-        encoding = time.perf_counter() - t_encode  # (pass 2's: what it found, written down)
-        return ((t1 - t0) * 1e3, (t2 - t1 + encoding) * 1e3, (t3 - t2) * 1e3)
-
-
-class _Plan(NamedTuple):
-    """What one run walks (Prewarper._plan)."""
-
-    columns_first: bool
-    samples: np.ndarray  # the source lines pass 1 walks
-    spans: np.ndarray  # each one's valid samples, [lo, hi)
-    lw: LineWarp
-    cross: CrossLines
-    splits: tuple[int, int]  # the sheets' split along pass 1's lines and pass 2's
-    shift: float  # pass 2's cut-canvas shift, whole texels
-    lines: int  # pass 2's lines (canvas columns when rows go first)
-    length: int  # the canvas texels along each
-
-
-class _Buffers(NamedTuple):
-    """One run's memory (Prewarper._buffers)."""
-
-    inter: np.ndarray  # between the passes, all zero on arrival
-    layout: Layout
-    lost: np.ndarray  # pass 1's lost samples per line (empty: no rescue)
-    nlost: np.ndarray
-    came_from: np.ndarray  # pass 2's record per canvas texel (encode_links)
-    runs_on: np.ndarray
-
-
-def rescued_by_default(thr: float) -> bool:
-    """Whether a face joined by threshold ``thr`` gets the rescue when none is asked for:
-    a joining threshold marks an object's face, which folds over at every silhouette (a
-    [[relief]] joins every neighbour, and its two passes are compared with the reference
-    as they are). The CPU and the GPU pre-warp both go by it."""
-    return thr < math.inf
-
-
-def _valid_spans(valid: np.ndarray) -> np.ndarray:
-    """(lines, 2) int64: each line's [first, last + 1) valid sample; [0, 0) if none."""
-    n = valid.shape[1]
-    anyv = valid.any(axis=1)
-    first = np.where(anyv, np.argmax(valid, axis=1), 0)
-    last = np.where(anyv, n - np.argmax(valid[:, ::-1], axis=1), 0)
-    return np.ascontiguousarray(np.stack([first, last], axis=1), dtype=np.int64)
-
-
-def needed_lines(
-    pos: np.ndarray,
-    disp: np.ndarray,
-    origin: float,
-    depth_range: tuple[np.ndarray, np.ndarray],
-    k: Coefficients,
-    cv: Canvas,
-    length: int,
-) -> tuple[int, int]:
-    """[lo, hi) of the source lines pass 2 needs: a line's samples land, along pass 2's axis,
-    at (pos + disp·r(d) − origin)/pitch with r(d) monotone in d (``line_reach``), so between its
-    shallowest and deepest sample's; it is needed when that interval — or its hull with a
-    neighbour's, which pass 2 fills between — meets the canvas."""
-    n = len(pos)
-    if n == 0:
-        return 0, 0
-    reach_lo, reach_hi = line_reach(pos, disp, *depth_range, k)  # NaN: a line without samples
-    lo_p, hi_p = (reach_lo - origin) / cv.pitch, (reach_hi - origin) / cv.pitch
-    prev_lo, prev_hi = np.r_[np.nan, lo_p[:-1]], np.r_[np.nan, hi_p[:-1]]
-    next_lo, next_hi = np.r_[lo_p[1:], np.nan], np.r_[hi_p[1:], np.nan]
-    top = length + 0.5
-    with np.errstate(invalid="ignore"):
-        hits = (np.fmax(hi_p, np.fmax(prev_hi, next_hi)) >= -1.5) & (
-            np.fmin(lo_p, np.fmin(prev_lo, next_lo)) <= top
-        )
-        # (Conservative: the hull of a line with both neighbours.)
-    idx = np.nonzero(hits)[0]
-    if idx.size == 0:
-        return 0, 1
-    return int(idx[0]), int(idx[-1]) + 1
-
-
-EMPTY = -1.0  # the depth of a sample where there is no surface (an empty texel)
-
-
-def masked_depth(depth: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
-    """Depth with EMPTY where the mask says there is no surface."""
-    return depth if mask is None else np.where(mask, depth, EMPTY).astype(np.float32)
-
-
-def offset_samples(
-    depth: np.ndarray, mask: np.ndarray | None = None, contour: Contour | None = None
-) -> np.ndarray:
-    """Padded (u_s, v_s, d) samples for the offset map.
-
-    u_s, v_s are normalised texture coordinates (v from the top row) of each sample's
-    *position*, so the border samples sit on the quad's edge (u = 0 or 1) while their
-    depth is clamped to the edge texel's, as docs/design.md's surface says. Empty texels
-    (mask False) get d = EMPTY and are never warped — but those next to surface, which
-    hold its contour (``Contour``, the mask's when not given): the depth of the texel they
-    border, at the position half a texel from it, where its surface ends (as the border
-    samples hold the edge texels' depth; warp them with ``contour_shifts``).
-    """
-    h, w = depth.shape
-    c = _contour_of(mask, contour)
-    out = np.empty((h + 2, w + 2, 3), np.float32)
-    out[:, :, 0] = ((padded_positions(w) + 0.5) / w)[None, :]
-    out[:, :, 1] = ((padded_positions(h) + 0.5) / h)[:, None]
-    out[:, :, 2] = contour_padded(masked_depth(depth, mask)[:, :, None], mask, c)[:, :, 0]
-    if c is not None:
-        inner = out[1:-1, 1:-1]
-        inner[:, :, 0] += c.shift[:, :, 0] / w
-        inner[:, :, 1] += c.shift[:, :, 1] / h
-    return out
-
-
-def offset_prewarper(
-    depth: np.ndarray, mask: np.ndarray | None = None, contour: Contour | None = None
-) -> Prewarper:
-    """The pre-warper of a relief's offset map: (u_s, v_s, d, coverage) of ``offset_samples``,
-    its contour samples warped from where they stand."""
-    c = _contour_of(mask, contour)
-    samples = offset_samples(depth, mask, c)
-    return Prewarper(samples, 2, [[0, 1, 2, COVERAGE]], contour_shifts(mask, c))
-
-
-def _contour_of(mask: np.ndarray | None, contour: Contour | None) -> Contour | None:
-    """The contour given (a relief's, computed once), else the mask's; None without one."""
-    return None if mask is None else (contour or Contour.of(mask))
-
-
-def contour_padded(
-    image: np.ndarray, mask: np.ndarray | None, contour: Contour | None = None
-) -> np.ndarray:
-    """``edge_padded``, each contour sample (``Contour``, the mask's when not given) holding
-    the values of the texel it borders; the border ring the edge texels' own (a contour's
-    ring would stand a texel out)."""
-    out = edge_padded(image)
-    c = _contour_of(mask, contour)
-    if c is not None:
-        out[1:-1, 1:-1] = c.apply(image)
-    return out
-
-
-def contour_shifts(mask: np.ndarray | None, contour: Contour | None = None) -> np.ndarray | None:
-    """(H+2, W+2, 2) float32: each padded sample's offset from its grid position (x, y in
-    texels) — ±½ for the contour samples of ``contour_padded``, 0 elsewhere; None without a
-    mask."""
-    c = _contour_of(mask, contour)
-    if c is None:
-        return None
-    h, w = c.source.shape
-    out = np.zeros((h + 2, w + 2, 2), np.float32)
-    out[1:-1, 1:-1] = c.shift
-    return out
-
-
-def edge_padded(image: np.ndarray) -> np.ndarray:
-    """(H, W, C) → (H+2, W+2, C), border samples clamped to the edge texels."""
-    return np.ascontiguousarray(
-        np.pad(image, ((1, 1), (1, 1), (0, 0)), mode="edge"), dtype=np.float32
     )

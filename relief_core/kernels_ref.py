@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from relief_core.prewarp import FaceWarp, padded_positions
+from relief_core.warp_plan import WarpPlan, plan_warp
 
 
 def _walk_ranks(n: int, split: int) -> tuple[np.ndarray, np.ndarray]:
@@ -108,7 +109,7 @@ def warp_lines(
 def one_sheet(who: np.ndarray, pos: np.ndarray, joined: np.ndarray) -> np.ndarray:
     """(R, length) bool: positions i and i + 1 of each line show one sheet of surface — the
     samples of the chain between the two segments that wrote them all joined and all within
-    [i, i + 1] (``kernels._line_joins``, stated over the whole picture)."""
+    [i, i + 1] (``kernels._one_sheet``, stated over the whole picture)."""
     out = np.zeros(who.shape, bool)
     r_idx, i_idx = np.nonzero((who[:, :-1] >= 0) & (who[:, 1:] >= 0))
     for r, i in zip(r_idx, i_idx, strict=True):
@@ -126,38 +127,54 @@ def two_pass_reference(
     table: np.ndarray | None = None,
     order: str = "rows",
     shifts: np.ndarray | None = None,
+    plan: WarpPlan | None = None,
 ) -> np.ndarray:
     """The whole pre-warp of one face, (Hc, Wc, C+1) with coverage last, as
-    ``kernels.Prewarper.run`` computes it with the same ``order`` ("rows" or "columns").
-    ``shifts``: each sample's offset from its grid position (``kernels.contour_shifts``)."""
-    h2, w2, c = padded.shape
+    ``cpu_prewarp.Prewarper.run`` computes it: as ``plan`` says (``warp_plan.plan_warp`` of
+    ``fw`` with ``order`` — "rows", "columns" or "auto" — when none is given), every source
+    line walked. ``shifts``: each sample's offset from its grid position
+    (``padded_samples.contour_shifts``)."""
+    h2, w2 = padded.shape[:2]
+    if plan is None:
+        plan = plan_warp(fw, order)
     if shifts is None:
         shifts = np.zeros((h2, w2, 2))
-    if fw.cross is not None:
-        return _cross_reference(padded, dch, fw, thr, shifts)
-    if order == "columns":
-        # Columns first is rows first of the transposed problem.
-        swapped = FaceWarp(
-            coeffs=fw.coeffs,
-            width=fw.height,
-            height=fw.width,
-            ax=fw.ay,
-            ay=fw.ax,
-            canvas=type(fw.canvas)(
-                ox=fw.canvas.oy,
-                oy=fw.canvas.ox,
-                pitch=fw.canvas.pitch,
-                width=fw.canvas.height,
-                height=fw.canvas.width,
-            ),
-            split_x=fw.split_y,
-            split_y=fw.split_x,
-        )
-        shifts_t = shifts.transpose(1, 0, 2)[:, :, ::-1]
-        out_t = two_pass_reference(
-            padded.transpose(1, 0, 2), dch, swapped, thr, table, "rows", shifts_t
-        )
-        return np.ascontiguousarray(out_t.transpose(1, 0, 2))
+    if plan.cross is not None:
+        return _cross_reference(padded, dch, fw, plan, thr, shifts)
+    if not plan.columns_first:
+        return _rows_first(padded, dch, fw, plan, thr, table, shifts)
+    # Columns first is rows first of the transposed problem (the plan's splits are already
+    # along pass 1's lines and across them).
+    swapped = FaceWarp(
+        coeffs=fw.coeffs,
+        width=fw.height,
+        height=fw.width,
+        ax=fw.ay,
+        ay=fw.ax,
+        canvas=type(fw.canvas)(
+            ox=fw.canvas.oy,
+            oy=fw.canvas.ox,
+            pitch=fw.canvas.pitch,
+            width=fw.canvas.height,
+            height=fw.canvas.width,
+        ),
+    )
+    shifts_t = shifts.transpose(1, 0, 2)[:, :, ::-1]
+    out_t = _rows_first(padded.transpose(1, 0, 2), dch, swapped, plan, thr, table, shifts_t)
+    return np.ascontiguousarray(out_t.transpose(1, 0, 2))
+
+
+def _rows_first(
+    padded: np.ndarray,
+    dch: int,
+    fw: FaceWarp,
+    plan: WarpPlan,
+    thr: float,
+    table: np.ndarray | None,
+    shifts: np.ndarray,
+) -> np.ndarray:
+    """Rows, then canvas columns, with the plan's splits."""
+    h2, w2, c = padded.shape
     cv = fw.canvas
     xs, ys = padded_positions(w2 - 2), padded_positions(h2 - 2)
     d = padded[:, :, dch].astype(np.float64)
@@ -179,9 +196,9 @@ def two_pass_reference(
     pos = (x - cv.ox) / cv.pitch
     target_row = ((y - cv.oy) / cv.pitch).astype(np.float32)
     vals = np.concatenate([padded, target_row[:, :, None]], axis=2)
-    reverse = fw.k3 < 0.0
-    first = warp_lines(pos, ok, padded[:, :, dch], vals, fw.split_x, reverse, thr, cv.width)
-    return _second_pass(first, pos, dch, c, fw.split_y, reverse, thr, cv.height)
+    reverse = plan.reverse
+    first = warp_lines(pos, ok, padded[:, :, dch], vals, plan.split1, reverse, thr, cv.width)
+    return _second_pass(first, pos, dch, c, plan.split2, reverse, thr, cv.height)
 
 
 def _second_pass(first, pos, dch, c, split, reverse, thr, length):
@@ -213,7 +230,7 @@ def _second_pass(first, pos, dch, c, split, reverse, thr, length):
 
 
 def _cross_reference(
-    padded: np.ndarray, dch: int, fw: FaceWarp, thr: float, shifts: np.ndarray
+    padded: np.ndarray, dch: int, fw: FaceWarp, plan: WarpPlan, thr: float, shifts: np.ndarray
 ) -> np.ndarray:
     """The pre-warp onto a neighbouring face's plane (``prewarp.CrossPlane``): each source
     line parallel to that plane moved by its own affine map (nothing hides in it), then
@@ -233,4 +250,4 @@ def _cross_reference(
     vals = np.concatenate([src, carried[:, :, None]], axis=2)
     cv = fw.canvas
     first = warp_lines(pos, ok, src[:, :, dch], vals, 0, False, thr, cv.width)
-    return _second_pass(first, pos, dch, c, cross.split, False, thr, cv.height)
+    return _second_pass(first, pos, dch, c, plan.split2, False, thr, cv.height)

@@ -261,8 +261,6 @@ def cross_warp(relief: Relief, eye: np.ndarray) -> FaceWarp | None:
         ax=np.zeros(w + 2),
         ay=np.zeros(h + 2),
         canvas=canvas,
-        split_x=split if columns_first else 0,
-        split_y=0 if columns_first else split,
         cross=plane,
     )
 
@@ -367,8 +365,6 @@ class FaceWarp:
     ax: np.ndarray  # float64 (W+2,): x-displacement per unit d·r at the padded sample columns
     ay: np.ndarray  # float64 (H+2,)
     canvas: Canvas
-    split_x: int  # number of padded columns left of the epipole (walked left → right)
-    split_y: int  # number of padded rows above the epipole (walked top → down)
     # With the canvas cut to the view (clip_canvas): the whole canvas, which is still the
     # quad drawn, so every fragment interpolates exactly what it would without the cut.
     drawn: Canvas | None = None
@@ -449,7 +445,7 @@ def face_warp(
     cull: bool = True,
     grid: float = 1.0,
 ) -> FaceWarp | None:
-    """Coefficients, displacement factors, sheet splits and the enlarged canvas; None if culled.
+    """Coefficients, displacement factors and the enlarged canvas; None if culled.
 
     A [[relief]] is seen from its capture side only; an object's face (``relief.closed``)
     from wherever some of its samples lie in front of the eye (``warp_plane``). A relief
@@ -472,13 +468,9 @@ def face_warp(
     ax = w * k.k1 - k.k3 * (xs + 0.5)
     ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
     canvas = enlarged_canvas(k, w, h, canvas_cap, relief.extent, grid)
-    # Occlusion-compatible order: samples far from the epipole first. Left of e_x,
-    # ax·k3 > 0 (displacement toward +x); the walk flips for k3 < 0 in the kernel.
-    sx = int(np.count_nonzero(ax * np.sign(k.k3) > 0.0))
-    sy = int(np.count_nonzero(ay * np.sign(k.k3) > 0.0))
-    return FaceWarp(
-        coeffs=k, width=w, height=h, ax=ax, ay=ay, canvas=canvas, split_x=sx, split_y=sy
-    )
+    # (The walk's order — the sheets' splits about the epipole — is the plan's:
+    # warp_plan.plan_warp.)
+    return FaceWarp(coeffs=k, width=w, height=h, ax=ax, ay=ay, canvas=canvas)
 
 
 def warp_bounds(

@@ -16,11 +16,13 @@ from helpers import (
     render_checked,
 )
 
-from relief_core.kernels import offset_prewarper, offset_samples
+from relief_core.cpu_prewarp import offset_prewarper
+from relief_core.padded_samples import offset_samples
 from relief_core.prewarp import face_warp
 from relief_core.render import gpu_prewarp
 from relief_core.render.gpu_prewarp import GpuPrewarp
 from relief_core.render.textures import StreamTexture
+from relief_core.warp_plan import plan_warp
 
 
 def _gpu_map(ctx, relief, fw, thr, order, rescue=False):
@@ -28,7 +30,8 @@ def _gpu_map(ctx, relief, fw, thr, order, rescue=False):
     buf = ctx.buffer(samples.tobytes())
     target = StreamTexture(ctx, 4)
     g = GpuPrewarp(ctx)
-    transposed = g.run(buf, samples.shape[:2], fw, thr, target, order=order, rescue=rescue)
+    plan = plan_warp(fw, order)  # (the CPU side makes the same one)
+    transposed = g.run(buf, samples.shape[:2], fw, plan, thr, target, rescue=rescue)
     assert target.texture is not None
     cw, ch = target.texture.size
     w, h = target.size

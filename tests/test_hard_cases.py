@@ -14,7 +14,8 @@ import pytest
 from helpers import bumpy_depth, cam, interior, make_relief, render_checked
 
 from relief_core.camera import Camera
-from relief_core.kernels import COVERAGE, Prewarper, offset_samples
+from relief_core.cpu_prewarp import COVERAGE, Prewarper
+from relief_core.padded_samples import offset_samples
 from relief_core.prewarp import face_warp
 from relief_core.reference import raycast
 from relief_core.scene import Relief
@@ -180,7 +181,8 @@ def test_a_4096_texture_is_bounded_in_memory() -> None:
         "import numpy as np, resource\n"
         "from relief_core.tools.bench import synthetic_face, BENCH_EYE\n"
         "from relief_core.prewarp import face_warp\n"
-        "from relief_core.kernels import Prewarper, offset_samples, COVERAGE\n"
+        "from relief_core.cpu_prewarp import Prewarper, COVERAGE\n"
+        "from relief_core.padded_samples import offset_samples\n"
         "r = synthetic_face(4096)\n"
         "fw = face_warp(r, BENCH_EYE)\n"
         "pw = Prewarper(offset_samples(r.depth), 2, [[0, 1, 2, COVERAGE]])\n"

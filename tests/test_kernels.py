@@ -6,18 +6,13 @@ import numpy as np
 import pytest
 from helpers import bumpy_depth, dilate, hemisphere_face, make_relief
 
-from relief_core.kernels import (
-    COVERAGE,
-    Prewarper,
-    contour_shifts,
-    edge_padded,
-    offset_prewarper,
-    offset_samples,
-)
+from relief_core.cpu_prewarp import COVERAGE, Prewarper, offset_prewarper
 from relief_core.kernels_ref import two_pass_reference
+from relief_core.padded_samples import contour_shifts, edge_padded, offset_samples
 from relief_core.prewarp import depth_table, face_warp
 from relief_core.reference import bilinear_depth, canvas_position, zbuffer_splat
 from relief_core.scene import Relief
+from relief_core.warp_plan import plan_warp
 
 OFFSET = [[0, 1, 2, COVERAGE]]
 
@@ -214,7 +209,8 @@ def test_epipole_inside_the_texture_four_sheets() -> None:
     fw, out = warp(relief, (0.1, -0.2, 1.0))
     ex, ey = fw.epipole
     assert 0 < ex < 39 and 0 < ey < 39
-    assert 1 < fw.split_x < 41 and 1 < fw.split_y < 41
+    plan = plan_warp(fw, "rows")
+    assert 1 < plan.split1 < 41 and 1 < plan.split2 < 41  # (four sheets: both lines split)
     _sane(out)
     # Looking straight down on a relief of continuous depth, every canvas texel
     # around the epipole is covered: no cracks where the four sheets meet.
@@ -326,7 +322,8 @@ _WARP_IN_A_FRESH_PROCESS = """
 import sys
 import numpy as np
 sys.path.insert(0, "tests")
-from relief_core.kernels import COVERAGE, Prewarper, edge_padded
+from relief_core.cpu_prewarp import COVERAGE, Prewarper
+from relief_core.padded_samples import edge_padded
 from relief_core.kernels_ref import two_pass_reference
 from relief_core.prewarp import face_warp
 from helpers import bumpy_depth, make_relief

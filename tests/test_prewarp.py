@@ -8,7 +8,8 @@ from helpers import bumpy_depth, make_relief
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from relief_core.kernels import COVERAGE, Prewarper, offset_prewarper, offset_samples
+from relief_core.cpu_prewarp import COVERAGE, Prewarper, offset_prewarper
+from relief_core.padded_samples import offset_samples
 from relief_core.prewarp import (
     coefficients,
     coefficients_triple,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from relief_core.kernels import Prewarper
+from relief_core.cpu_prewarp import Prewarper
 from relief_core.tools import paths
 from relief_core.tools import screenshots as shots
 

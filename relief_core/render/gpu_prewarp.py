@@ -13,12 +13,11 @@ on the CPU), which the tests bound at 1e-3 texel.
 from __future__ import annotations
 
 import moderngl
-import numpy as np
 
-from relief_core.kernels import needed_lines
-from relief_core.prewarp import FaceWarp, padded_positions
+from relief_core.prewarp import FaceWarp
 from relief_core.render.programs import compute_shader, set_uniform
 from relief_core.render.textures import StreamTexture
+from relief_core.warp_plan import WarpPlan
 
 _GROUP = 64
 
@@ -57,61 +56,39 @@ class GpuPrewarp:
         samples: moderngl.Buffer,
         shape: tuple[int, int],
         fw: FaceWarp,
+        plan: WarpPlan,
         thr: float,
         target: StreamTexture,
-        order: str = "auto",
-        line_depths: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
         rescue: bool = False,
     ) -> bool:
         """Pre-warp one face's offset samples (an SSBO of the padded (u_s, v_s, d) grid of
-        ``shape`` = (H+2, W+2)) into ``target``; returns whether it is stored transposed
-        (the same choice and layout as the CPU: the pass along which samples move less goes
-        first, and the texture holds pass 2's lines as its rows).
-
-        ``line_depths`` — each padded column's and row's depth range, (col_lo, col_hi,
-        row_lo, row_hi) as in ``SurfaceExtent.lines`` — lets pass 1 walk only the lines that
-        can reach the (view-cut) canvas, as on the CPU. ``rescue``: draw what pass 1 lost
-        into the holes it left (an object's face; see ``kernels.Prewarper.run``)."""
+        ``shape`` = (H+2, W+2)) into ``target`` as ``plan`` says — the pass order, the
+        sheets' splits and the source lines that can reach the (view-cut) canvas, decided
+        once for the CPU and the GPU alike (``warp_plan``); returns whether it is stored
+        transposed (the texture holds pass 2's lines as its rows, as on the CPU).
+        ``rescue``: draw what pass 1 lost into the holes it left (an object's face; see
+        ``cpu_prewarp.Prewarper.run``)."""
         cross = fw.cross
         assert fw.k3 > 0.0 or cross is not None, "the GPU walk is for faces seen from the front"
         h2, w2 = shape
-        cv, drawn = fw.canvas, fw.drawn_canvas
-        shift = fw.canvas_offset
+        cv = fw.canvas
         k = fw.coeffs
-        if cross is not None:
-            columns_first = cross.columns_first
-        elif order == "auto":
-            columns_first = float(np.max(np.abs(fw.ax))) > float(np.max(np.abs(fw.ay)))
-        else:
-            columns_first = order == "columns"
-        split_x = int(np.count_nonzero(fw.ax > 0.0))
-        split_y = int(np.count_nonzero(fw.ay > 0.0))
         kx, ky = (k.k1, k.k3), (k.k3 - k.k2, k.k3)
+        columns_first = plan.columns_first
         if columns_first:  # lines are source columns, samples down them
-            lines, n, length, length2 = w2, h2, cv.height, cv.width
-            stride, texels, k_this, k_other = (1, w2), (fw.height, fw.width), ky, kx
-            origin, splits, shifts = (drawn.oy, drawn.ox), (split_y, split_x), shift[::-1]
+            n, stride, texels, k_this, k_other = h2, (1, w2), (fw.height, fw.width), ky, kx
         else:
-            lines, n, length, length2 = h2, w2, cv.width, cv.height
-            stride, texels, k_this, k_other = (w2, 1), (fw.width, fw.height), kx, ky
-            origin, splits, shifts = (drawn.ox, drawn.oy), (split_x, split_y), shift
-        if cross is not None:  # pass 1 writes the canvas' x, pass 2 its y (prewarp.CrossPlane)
-            length, length2, splits = cv.width, cv.height, (0, cross.split)
+            n, stride, texels, k_this, k_other = w2, (w2, 1), (fw.width, fw.height), kx, ky
+        length, length2 = plan.positions1, plan.positions2
+        origin, shifts = (plan.origin1, plan.origin2), (plan.shift1, plan.shift2)
+        if cross is not None:  # per source line: where its samples go (prewarp.CrossPlane)
             self._lines = self._grown(self._lines, cross.lines.size * 4)
             self._lines.write(cross.lines.astype("f4").tobytes())
             self._lines.bind_to_storage_buffer(5)
-        line0, line1 = 0, lines
-        if line_depths is not None and fw.drawn is not None:  # (uncut: every line is needed)
-            if columns_first:
-                pos, disp, cut = padded_positions(fw.width), fw.ax, cv.ox
-                ranges = line_depths[0], line_depths[1]
-            else:
-                pos, disp, cut = padded_positions(fw.height), fw.ay, cv.oy
-                ranges = line_depths[2], line_depths[3]
-            line0, line1 = needed_lines(pos, disp, cut, ranges, k, cv, length2)
+        line0, line1 = plan.lines
         rescue = rescue and cross is None  # (onto a neighbour's plane pass 1 loses nothing)
         walked = line1 - line0
-        splits = (splits[0], min(max(splits[1] - line0, 0), walked))
+        splits = (plan.split1, min(max(plan.split2 - line0, 0), walked))
         target.ensure(length2, length)  # a texture row per pass-2 line
         self._inter = inter = self._grown(self._inter, max(walked, 1) * length * 5 * 4)
         self._who = self._grown(self._who, max(walked, 1) * length * 4)
@@ -209,7 +186,7 @@ class GpuPrewarp:
             self.ctx.memory_barrier()
 
     def _close(self, positions: int, lines: int, thr: float, target: StreamTexture) -> None:
-        """Fill the offset map's pinholes between joined neighbours (kernels._close_pinholes)."""
+        """Fill the offset map's pinholes between joined neighbours (kernels.close_pinholes)."""
         p = self.close
         set_uniform(p, "u_size", (positions, lines))
         set_uniform(p, "u_threshold", thr)

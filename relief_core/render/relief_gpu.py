@@ -6,16 +6,18 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import moderngl
 import numpy as np
 
 from relief_core import lod
-from relief_core.kernels import Prewarper
+from relief_core.cpu_prewarp import Prewarper
 from relief_core.normals import normal_map
 from relief_core.prewarp import FaceWarp
 from relief_core.render.textures import StreamTexture
 from relief_core.scene import Relief
+from relief_core.warp_plan import WarpPlan, plan_warp
 
 # Which upload textures of a relief hold a method's pre-warp: (family, maps warped).
 PlaneKey = tuple[str, tuple[str, ...]]
@@ -155,6 +157,12 @@ class Face:
     def level_key(self) -> Level:
         """Which of the relief's pre-warpers and sample buffers serve this level."""
         return (self.level, self.rule) if self.level else (0, "")
+
+    @cached_property
+    def plan(self) -> WarpPlan:
+        """How its pre-warp goes this frame, decided once for whichever executor runs it
+        (the CPU's or the GPU's)."""
+        return plan_warp(self.fw, "auto", self.relief.extent.lines)
 
 
 def _rgba_texture(ctx: moderngl.Context, rgb: np.ndarray, eight_bit: bool) -> moderngl.Texture:

@@ -21,7 +21,7 @@ import moderngl
 import numpy as np
 
 from relief_core.camera import Camera, perspective
-from relief_core.kernels import Warped, Workspace
+from relief_core.cpu_prewarp import Warped, Workspace
 from relief_core.lod import level_for
 from relief_core.normals import tangent_frame
 from relief_core.prewarp import (

@@ -9,7 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from relief_core.kernels import COVERAGE, Prewarper, offset_samples
+from relief_core.cpu_prewarp import COVERAGE, Prewarper
+from relief_core.padded_samples import offset_samples
 from relief_core.prewarp import depth_table, face_warp
 from relief_core.scene import Relief
 
@@ -52,11 +53,15 @@ class PrewarpResult:
     ratio: float
     tables_ms: float
     canvas: tuple[int, int]
+    # Medians over the same runs of the two passes (pass 2 with the links' encoding).
+    stages_ms: tuple[float, float] = (0.0, 0.0)
 
     def as_json(self) -> dict[str, object]:
         return {
             "size": self.size,
             "ms": self.ms,
+            "pass1_ms": self.stages_ms[0],
+            "pass2_ms": self.stages_ms[1],
             "copy_ms": self.copy_ms,
             "ratio": self.ratio,
             "tables_ms": self.tables_ms,
@@ -71,7 +76,8 @@ def bench_prewarp(size: int = 256, runs: int = 50) -> PrewarpResult:
     fw = face_warp(relief, BENCH_EYE)
     assert fw is not None
     pw = Prewarper(offset_samples(relief.depth), 2, [[0, 1, 2, COVERAGE]])
-    ms = median_ms(lambda: pw.run(fw, np.inf), runs)
+    stages: list[tuple[float, float, float]] = []
+    ms = median_ms(lambda: stages.append(pw.run(fw, np.inf).stage_ms), runs)
     table = depth_table(fw.coeffs)
     tables_ms = median_ms(lambda: pw.run(fw, np.inf, table), runs)
     src = np.random.default_rng(0).random((fw.canvas.height, fw.canvas.width, 4), dtype=np.float32)
@@ -84,6 +90,10 @@ def bench_prewarp(size: int = 256, runs: int = 50) -> PrewarpResult:
         ratio=ms / copy_ms,
         tables_ms=tables_ms,
         canvas=(fw.canvas.width, fw.canvas.height),
+        stages_ms=(
+            float(np.median([st[0] for st in stages])),
+            float(np.median([st[1] for st in stages])),
+        ),
     )
 
 
@@ -511,7 +521,8 @@ def _sphere_rows(
 def prewarp_line(r: PrewarpResult, runs: int) -> str:
     return (
         f"pre-warp {r.size}² face → {r.canvas[0]}x{r.canvas[1]} offset map: "
-        f"{r.ms:.3f} ms median of {runs} (quantised-depth tables {r.tables_ms:.3f} ms); "
+        f"{r.ms:.3f} ms median of {runs} (pass 1 {r.stages_ms[0]:.3f}, pass 2 "
+        f"{r.stages_ms[1]:.3f}; quantised-depth tables {r.tables_ms:.3f} ms); "
         f"plain copy of the output {r.copy_ms:.3f} ms; ratio {r.ratio:.1f}"
     )
 

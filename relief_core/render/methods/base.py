@@ -14,7 +14,7 @@ from typing import ClassVar
 
 import moderngl
 
-from relief_core.kernels import Warped, Workspace
+from relief_core.cpu_prewarp import Warped, Workspace
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
 from relief_core.render.programs import set_uniform
 from relief_core.render.relief_gpu import Face, PlaneKey

@@ -8,7 +8,8 @@ import sys
 
 import moderngl
 
-from relief_core.kernels import Warped, Workspace, offset_samples, rescued_by_default
+from relief_core.cpu_prewarp import Warped, Workspace, rescued_by_default
+from relief_core.padded_samples import offset_samples
 from relief_core.render.gpu_prewarp import GpuPrewarp, compute_supported
 from relief_core.render.methods.base import threshold
 from relief_core.render.methods.prewarped import Offset
@@ -57,9 +58,9 @@ class OffsetGpu(Offset):
             samples,
             (h + 2, w + 2),
             face.fw,
+            face.plan,
             thr,
             target,
-            line_depths=relief.extent.lines,
             rescue=settings.rescue and rescued_by_default(thr),
         )
         return Warped(planes=[], transposed=transposed)

@@ -1,4 +1,4 @@
-"""The paper's family: the CPU pre-warps each face (kernels.Prewarper), the GPU draws the
+"""The paper's family: the CPU pre-warps each face (cpu_prewarp.Prewarper), the GPU draws the
 canvas. ``offset`` warps source texel coordinates into an offset map and the fragment
 shader reads every map through it (dependent_read.glsl); ``software`` warps the maps the
 mode reads themselves, and the GPU only texture-maps the result."""
@@ -8,16 +8,8 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-from relief_core.kernels import (
-    COVERAGE,
-    Prewarper,
-    Warped,
-    Workspace,
-    contour_padded,
-    contour_shifts,
-    masked_depth,
-    offset_prewarper,
-)
+from relief_core.cpu_prewarp import COVERAGE, Prewarper, Warped, Workspace, offset_prewarper
+from relief_core.padded_samples import contour_padded, contour_shifts, masked_depth
 from relief_core.prewarp import depth_table
 from relief_core.render.methods.base import Method, bind_texture, threshold
 from relief_core.render.programs import set_uniform
@@ -31,7 +23,7 @@ REFINE_DEPTH_UNIT = 6
 
 
 class CpuPrewarped(Method):
-    """A method whose faces the CPU pre-warps (kernels.Prewarper), one per relief."""
+    """A method whose faces the CPU pre-warps (cpu_prewarp.Prewarper), one per relief."""
 
     def make_prewarper(self, face: Face, maps: tuple[str, ...]) -> Prewarper:
         """The pre-warper of the face's relief at its level of detail."""
@@ -44,7 +36,7 @@ class CpuPrewarped(Method):
         table = depth_table(face.fw.coeffs) if settings.depth_tables else None
         rescue = None if settings.rescue else False
         thr = threshold(face.relief, settings)
-        return pw.run(face.fw, thr, table, workspace=workspace, rescue=rescue)
+        return pw.run(face.fw, thr, table, workspace=workspace, rescue=rescue, plan=face.plan)
 
     def refine_steps(self, face: Face, settings: RenderSettings) -> int:
         # Not on an object's face: measured on the figure over the view sphere, refining

@@ -2,7 +2,7 @@
 // GPU pre-warp, after the rescue on an object's face: fill each uncovered texel whose two
 // neighbours along a canvas axis are covered, joined and one of them rescued with their
 // mean — the pinholes left where the rescue drew a region of lost samples one texel each
-// (the CPU kernel's _close_pinholes). Filled texels get coverage 0.75: covered for the
+// (the CPU kernel's close_pinholes). Filled texels get coverage 0.75: covered for the
 // fragment shader, but never a neighbour that lets another be filled, so every invocation
 // reads what the passes and the rescue wrote, whatever the order.
 layout(local_size_x = 8, local_size_y = 8) in;

@@ -61,7 +61,7 @@ void walk_line() {
 
 // After the walk: whether positions i and i + 1 show one sheet of surface — both written
 // by segments of one joined chain whose samples between them all land within [i, i + 1]
-// (the CPU kernel's _line_joins): compressed surface passes, a fold or a tear does not.
+// (the CPU kernel's _one_sheet): compressed surface passes, a fold or a tear does not.
 bool one_sheet(int i) {
     int wa = line_who_at(i), wb = line_who_at(i + 1);
     if (wa < 0 || wb < 0) return false;

@@ -314,9 +314,9 @@ def _walker(k: int):  # noqa: C901, PLR0915 (a factory: mccabe counts the kernel
         ``line`` (``Line``): the n samples, their first k channels interpolated; ``scratch``
         (n,): links written as JOINED (sample a is joined to a + 1) | LONE (valid, joined to
         neither neighbour: splatted). ``sheets`` (``Sheets``): the walk is
-        occlusion-compatible: the left sheet (samples
-        0..split−1) from sample 0 toward the epipole, the right sheet (split..n−1) from n−1
-        toward it, then the segment straddling the epipole; a later write wins.
+        occlusion-compatible — the left sheet (samples 0..split−1) from sample 0 toward the
+        epipole, the right sheet (split..n−1) from n−1 toward it, then the segment
+        straddling the epipole; a later write wins.
         ``reverse`` (k3 < 0, eye behind the plane) runs the same walk backwards. Coverage
         is written as codes (``_code``, ``fill``). ``out`` must arrive uncovered.
         """

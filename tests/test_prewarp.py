@@ -19,6 +19,7 @@ from relief_core.prewarp import (
     prewarp_st,
     warp_bounds,
 )
+from relief_core.warp_plan import plan_warp
 
 coord = st.floats(-3.0, 3.0, allow_nan=False)
 vec = st.tuples(coord, coord, coord).map(np.array)
@@ -208,3 +209,27 @@ def test_tight_canvas_of_a_masked_relief_loses_no_sample() -> None:
             inner = b[dy : dy + a.shape[0], dx : dx + a.shape[1]]
             assert b[:, :, 3].sum() == a[:, :, 3].sum() == inner[:, :, 3].sum()
             assert np.allclose(inner, a, atol=1e-6)
+
+
+@pytest.mark.parametrize("height", [1.4, -1.4])  # the capture side (k3 > 0), behind (k3 < 0)
+@pytest.mark.parametrize("order", ["rows", "columns"])
+def test_the_plan_splits_each_pass_at_the_epipole_below_the_eye(height, order) -> None:
+    """The sheets' splits (warp_plan, which the CPU, GPU and reference pre-warps all follow)
+    against the epipole found from the geometry alone: the relief's depth axis is vertical,
+    so the epipole is the point under the eye; each pass's first sheet holds the padded
+    samples before it, whichever side the eye is on. An uncut canvas walks every line."""
+    w, h = 40, 36
+    relief = make_relief(bumpy_depth(w, h))  # the quad (−1, −1)–(1, 1) at z = 0
+    eye = np.array([0.23, -0.41, height])
+    fw = face_warp(relief, eye, cull=False)
+    assert fw is not None
+    plan = plan_warp(fw, order)
+    ex = (eye[0] + 1.0) / 2.0 * w - 0.5  # texel columns, rows from the top
+    ey = (1.0 - (eye[1] + 1.0) / 2.0) * h - 0.5
+    before_x = int(np.count_nonzero(padded_positions(w) < ex))
+    before_y = int(np.count_nonzero(padded_positions(h) < ey))
+    assert 5 < before_x < w - 5 and 5 < before_y < h - 5  # (four sheets)
+    along, across = (before_y, before_x) if order == "columns" else (before_x, before_y)
+    assert (plan.split1, plan.split2) == (along, across)
+    assert plan.reverse == (height < 0.0)
+    assert plan.lines == (0, (w if order == "columns" else h) + 2)

@@ -58,16 +58,20 @@ def need_tool(tool: str) -> None:
 
 
 def relief(
-    *args: str, cwd: Path | None = None, env: dict[str, str] | None = None
+    *args: str,
+    cwd: Path | None = None,
+    env: dict[str, str] | None = None,
+    timeout: float = 300.0,
 ) -> subprocess.CompletedProcess[str]:
-    """The command line in a subprocess (``env``: variables set beside the tests' own)."""
+    """The command line in a subprocess (``env``: variables set beside the tests' own;
+    ``timeout``: a guard against a hang, in seconds, not a speed check)."""
     return subprocess.run(
         [sys.executable, "-m", "viewer.cli", *args],
         capture_output=True,
         text=True,
         env={**ENV, **(env or {})},
         cwd=cwd,
-        timeout=300,
+        timeout=timeout,
     )
 
 

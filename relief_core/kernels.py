@@ -187,7 +187,8 @@ RUNS_ALONG, RUNS_ACROSS = 1, 2
 
 @njit(inline="always", **_JIT)
 def _code(w, bits):
-    return np.float32(4 * (w + 2) + bits)
+    """The integer code (stored as float32, exactly) of segment w with link ``bits``."""
+    return 4 * (w + 2) + bits
 
 
 @njit(inline="always", **_JIT)
@@ -257,7 +258,7 @@ def _walker(k: int):  # noqa: C901, PLR0915 (a factory: mccabe counts the kernel
         s = min(a, b)
         su = np.uint64(s)
         across = RUNS_ACROSS if (runs[su] & runs[su + np.uint64(1)]) != 0 else 0
-        on = 4 * (first + s + 2) + RUNS_ALONG + across
+        on = _code(first + s, RUNS_ALONG | across)
         end = on - RUNS_ALONG
         if i1 + 1 <= whi:  # the next position has a writer: does this segment run on to it?
             w = pseg if i1 + 1 == pi0 else _writer(out[np.uint64(i1 + 1), kk]) - first
@@ -266,7 +267,7 @@ def _walker(k: int):  # noqa: C901, PLR0915 (a factory: mccabe counts the kernel
         if i0 - 1 >= wlo:  # the position before has one: does it run on to this segment?
             q = pcode if i0 - 1 == pi1 else int(out[np.uint64(i0 - 1), kk])
             if q > 0:
-                w = q // 4 - 2 - first
+                w = _writer(q) - first
                 code = q & ~RUNS_ALONG
                 if w >= 0 and _one_sheet(pos, links, w, s, i0 - 1):
                     code |= RUNS_ALONG
@@ -301,7 +302,7 @@ def _walker(k: int):  # noqa: C901, PLR0915 (a factory: mccabe counts the kernel
             q = pcode if i - 1 == pi1 else int(out[ui - np.uint64(1), kk])
             if q > 0:
                 out[ui - np.uint64(1), kk] = np.float32(q & ~RUNS_ALONG)
-        lone = 4 * (-1 + 2)  # (_code(-1, 0))
+        lone = _code(-1, 0)
         for c in range(kk):
             out[ui, c] = vals[ua, c]
         out[ui, kk] = np.float32(lone)

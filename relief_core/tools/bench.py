@@ -91,8 +91,8 @@ def bench_prewarp(size: int = 256, runs: int = 50) -> PrewarpResult:
         tables_ms=tables_ms,
         canvas=(fw.canvas.width, fw.canvas.height),
         stages_ms=(
-            float(np.median([st[0] for st in stages])),
-            float(np.median([st[1] for st in stages])),
+            float(np.median([st[0] for st in stages[-runs:]])),  # (not the warm-up's)
+            float(np.median([st[1] for st in stages[-runs:]])),
         ),
     )
 

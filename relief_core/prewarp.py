@@ -91,11 +91,11 @@ def coefficients(
     recomputed.
     """
     a, b, f = relief.u_axis, relief.v_axis, relief.depth_axis
-    n = np.cross(a, b)
+    n = relief.plane_normal
     c = relief.origin + base * f - np.asarray(eye, dtype=np.float64)
-    basis = np.column_stack([a, b, n])
-    cu, cv, cn = np.linalg.solve(basis, c)
-    fu, fv, fn = np.linalg.solve(basis, f)
+    (cu, fu), (cv, fv), (cn, fn) = np.linalg.solve(
+        np.column_stack([a, b, n]), np.column_stack([c, f])
+    )
     # Visible iff dot(eye - origin, n) and dot(depth_axis, n) have opposite signs,
     # i.e. c_n and f_n have the same sign. On the plane (c_n == 0) it is culled.
     # cull=False (tests of the kernels' robustness) keeps the far side, k3 < 0.
@@ -108,7 +108,7 @@ def coefficients(
 
 def eye_depth(relief: Relief, eye: np.ndarray) -> float:
     """The eye's own depth coordinate d along the relief (negative on the capture side)."""
-    n = np.cross(relief.u_axis, relief.v_axis)
+    n = relief.plane_normal
     return float((np.asarray(eye, np.float64) - relief.origin) @ n) / float(relief.depth_axis @ n)
 
 
@@ -271,7 +271,7 @@ def seen_edge_on(relief: Relief, eye: np.ndarray, origin: np.ndarray) -> bool:
     would show its surface through a sliver that the box's other faces see far better)."""
     if relief.min_view_angle <= 0.0:
         return False
-    n = np.cross(relief.u_axis, relief.v_axis)
+    n = relief.plane_normal
     centre = origin + 0.5 * (relief.u_axis + relief.v_axis)
     to_eye = np.asarray(eye, np.float64) - centre
     sin_angle = abs(float(to_eye @ n)) / (np.linalg.norm(n) * np.linalg.norm(to_eye) + 1e-300)
@@ -414,7 +414,7 @@ class FaceWarp:
         """The eye's distance to the plane the face is drawn on."""
         if self.cross is not None:
             return self.cross.distance
-        n = np.cross(relief.u_axis, relief.v_axis)
+        n = relief.plane_normal
         return abs(float((np.asarray(eye) - self.plane_origin(relief)) @ n)) / float(
             np.linalg.norm(n)
         )
@@ -627,24 +627,21 @@ def frustum_footprint(
     ``corner_rays``: the frustum's four corner directions (world). The frustum is convex,
     so its section by the plane is the hull of where those four rays meet it.
     """
-    u, v = relief.u_axis, relief.v_axis
-    n = np.cross(u, v)
+    n = relief.plane_normal
     w, h = relief.size
     origin = relief.origin if origin is None else origin
     o = origin - eye
-    pts = []
-    for ray in corner_rays:
-        den = float(ray @ n)
-        if den == 0.0:
-            return None
-        t = float(o @ n) / den
-        if not t > 0.0:
-            return None
-        rel = eye + t * ray - origin
-        s, tt = np.linalg.lstsq(np.column_stack([u, v]), rel, rcond=None)[0]
-        pts.append((s * w - 0.5, (1.0 - tt) * h - 0.5))
-    xs, ys = zip(*pts, strict=True)
-    return min(xs), min(ys), max(xs), max(ys)
+    den = corner_rays @ n
+    if np.any(den == 0.0):
+        return None
+    t = float(o @ n) / den
+    if not np.all(t > 0.0):
+        return None
+    rel = t[:, None] * corner_rays - o  # (4, 3): where each ray meets the plane, from origin
+    # (s, t) of the four points at once (u and v need not be orthogonal).
+    st = np.linalg.lstsq(np.column_stack([relief.u_axis, relief.v_axis]), rel.T, rcond=None)[0]
+    xs, ys = st[0] * w - 0.5, (1.0 - st[1]) * h - 0.5
+    return float(xs.min()), float(ys.min()), float(xs.max()), float(ys.max())
 
 
 # Canvas texels kept beyond the footprint: the reconstruction reads a texel's neighbours.

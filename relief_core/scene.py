@@ -278,6 +278,11 @@ class Relief:
         return surface_extent(self.depth, self.mask, self.contour)
 
     @cached_property
+    def plane_normal(self) -> np.ndarray:
+        """u_axis × v_axis (not unit length), computed once: every frame asks for it."""
+        return np.cross(self.u_axis, self.v_axis)
+
+    @cached_property
     def contour(self) -> Contour | None:
         """Where its mask ends the surface (None without a mask), computed once."""
         return None if self.mask is None else Contour.of(self.mask)

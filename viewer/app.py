@@ -28,7 +28,7 @@ from relief_core.scene_file import load_scene
 from relief_core.tools import paths
 from viewer.controls import CameraControl, Keys
 from viewer.imgui_renderer import ImGuiRenderer
-from viewer.options import ViewerOptions
+from viewer.options import REUSE_TEXELS, ViewerOptions
 from viewer.panel import ViewerState, draw_panel
 
 _IMGUI_KEYS = {
@@ -175,7 +175,9 @@ class Viewer:
         state = ViewerState(
             scene=scene,
             scene_path=path,
-            settings=old.settings if old else RenderSettings(mode=START_MODE),
+            settings=old.settings
+            if old
+            else RenderSettings(mode=START_MODE, reuse_texels=REUSE_TEXELS),
             bundled=paths.bundled_scene_files(),
         )
         state.settings.hidden = set()
@@ -355,7 +357,9 @@ class Viewer:
         screen.viewport = (0, 0, fw, fh)
         screen.use()
         self.gui.render(imgui.get_draw_data(), screen)
-        st.timings.add(now, stats.prewarp_ms, stats.upload_ms, stats.draw_ms, dt * 1e3)
+        cpu = stats.setup_ms + stats.prewarp_ms  # (the faces' views, then their warps)
+        st.timings.add(now, cpu, stats.upload_ms, stats.draw_ms, dt * 1e3)
+        st.kept = (stats.kept, stats.faces)
         if stats.lightmap_ms > 0.0:
             st.lightmap_ms = stats.lightmap_ms
         recent = list(st.timings.frame)[-30:]  # the median of recent frames: steady, honest

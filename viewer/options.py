@@ -8,6 +8,10 @@ from typing import Any
 
 import numpy as np
 
+# The window keeps a face's offset map while none of its points would move more than this
+# many canvas texels (RenderSettings.reuse_texels; ``relief view --reuse``).
+REUSE_TEXELS = 0.0
+
 
 @dataclass
 class ViewerOptions:

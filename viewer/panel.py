@@ -25,6 +25,7 @@ from relief_core.render import (
     RenderSettings,
 )
 from relief_core.scene import LIGHTMAP_SOURCES, Light, Scene
+from viewer.options import REUSE_TEXELS
 
 HELP = (
     "W/A/S/D/Q/E fly (Shift faster) · right-drag look · left-drag orbit · wheel zoom · "
@@ -78,6 +79,7 @@ class ViewerState:
     method_view_relief: int = 0
     samples: int = 1  # multisampling of the scene (1: none)
     lightmap_ms: float = 0.0  # the last light-map rebuild
+    kept: tuple[int, int] = (0, 0)  # last frame: faces drawn from a kept warp, faces drawn
     rects: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
 
     def set_light(self, light: Light) -> None:
@@ -227,6 +229,15 @@ def _draw_relief_controls(state: ViewerState) -> None:
             "discontinuity |Δd|", s.join_threshold, 0.0, 1.0, "%.3f", imgui.SliderFlags_.logarithmic
         )
     _, s.view_limited = imgui.checkbox("pre-warp only what the view sees", s.view_limited)
+    reuse = s.reuse_texels is not None
+    changed, reuse = imgui.checkbox("reuse warps across frames", reuse)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("keep a face's offset map while its points move less than the slider's")
+    if changed:
+        s.reuse_texels = REUSE_TEXELS if reuse else None
+    if s.reuse_texels is not None:
+        _, s.reuse_texels = imgui.slider_float("reuse within (texels)", s.reuse_texels, 0.0, 2.0)
+        imgui.text(f"kept {state.kept[0]} of {state.kept[1]} face(s) last frame")
     _, s.lod = imgui.checkbox("level of detail (coarser far away)", s.lod)
     if imgui.is_item_hovered():
         imgui.set_tooltip("pre-warp a face small on screen from a coarser level of its relief")
@@ -284,12 +295,12 @@ def _draw_timings(state: ViewerState) -> None:
         dr = up + np.array(tm.draw)
         implot.plot_shaded("draw", t, dr, up)
         implot.plot_shaded("upload", t, up, pre)
-        implot.plot_shaded("CPU pre-warp", t, pre, np.zeros_like(pre))
+        implot.plot_shaded("CPU views + pre-warp", t, pre, np.zeros_like(pre))
         implot.plot_line("whole frame", t, np.array(tm.frame))
         implot.end_plot()
     if tm.t:
         imgui.text(
-            f"pre-warp {tm.prewarp[-1]:.2f}  upload {tm.upload[-1]:.2f}  "
+            f"views + pre-warp {tm.prewarp[-1]:.2f}  upload {tm.upload[-1]:.2f}  "
             f"draw {tm.draw[-1]:.2f}  frame {tm.frame[-1]:.1f}"
         )
 

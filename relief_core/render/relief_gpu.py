@@ -48,6 +48,8 @@ class ReliefGPU:
         self.last_key: PlaneKey | None = None
         self.last_maps: tuple[str, ...] = ()
         self.planes: dict[PlaneKey, list[StreamTexture]] = {}
+        # The warp its upload textures hold now, for frames that may keep it (warp_reuse).
+        self.kept: KeptWarp | None = None
         # A face draws one method per frame, so its methods share upload textures by
         # (plane, components): each grows to the largest canvas once, not once per method.
         self._streams: dict[tuple[int, int], StreamTexture] = {}
@@ -139,6 +141,17 @@ class ReliefGPU:
                 t.release()
         for t in self._streams.values():
             t.release()
+
+
+@dataclass(frozen=True)
+class KeptWarp:
+    """What a relief's upload textures hold: the warp made for ``fw`` under ``key`` (the
+    method, its planes, the level and every setting that shapes a warp), stored
+    ``transposed`` or not."""
+
+    key: tuple[object, ...]
+    fw: FaceWarp
+    transposed: bool
 
 
 @dataclass

@@ -38,17 +38,19 @@ from relief_core.render.methods.base import threshold
 from relief_core.render.methods.mesh import MeshTruth
 from relief_core.render.methods.offset_gpu import OffsetGpu
 from relief_core.render.programs import program, set_uniform
-from relief_core.render.relief_gpu import Face, ReliefGPU
+from relief_core.render.relief_gpu import Face, KeptWarp, ReliefGPU
 from relief_core.render.settings import RenderSettings
 from relief_core.render.shading import Shading
 from relief_core.render.textures import default_anisotropy
 from relief_core.scene import CubeMap, Light, LightMapSpec, Relief, Scene
+from relief_core.warp_reuse import still_serves
 
 _BIG = 1e30  # GLSL has no portable infinity: "join everything" as a huge threshold
 
 
 @dataclass
 class FrameStats:
+    setup_ms: float = 0.0  # which faces the eye sees, their warps' coefficients and canvases
     prewarp_ms: float = 0.0
     upload_ms: float = 0.0
     draw_ms: float = 0.0
@@ -59,6 +61,7 @@ class FrameStats:
     rescue_ms: float = 0.0
     faces: int = 0  # pre-warped and drawn
     culled: int = 0  # seen from behind their capture plane
+    kept: int = 0  # drawn from their last pre-warp, which still serves this eye (warp_reuse)
     canvas_texels: int = 0
     lightmap_ms: float = 0.0  # rebuilding the light map (0 when it was reused)
     gpu_ms: float | None = None  # the draw's GPU time from a timer query, where there is one
@@ -190,14 +193,24 @@ class Renderer:
         rot = camera.view()[:3, :3]
 
         # 1. Which reliefs the eye sees, and their pre-warp geometry for this eye.
+        t = time.perf_counter()
         faces = self._visible_faces(camera, settings, method, stats)
+        stats.setup_ms = (time.perf_counter() - t) * 1e3
 
         # 2. Pre-warp each visible face into its canvas (an offset map or images); the
         # ray-marching peers have none.
+        # A face whose textures hold a warp that still serves this eye keeps it (warp_reuse).
         t0 = time.perf_counter()
         self._workspace.new_frame()
         warped: list[Warped | None] = []
-        for face in faces:
+        keys = [self._warp_key(method, face, settings) for face in faces]
+        kept = [self._kept_warp(face, key, settings) for face, key in zip(faces, keys, strict=True)]
+        for face, old in zip(faces, kept, strict=True):
+            if old is not None:
+                face.fw = old.fw  # drawn on the canvas it was warped for
+                warped.append(Warped(planes=[], transposed=old.transposed))
+                stats.kept += 1
+                continue
             stats.canvas_texels += face.fw.canvas.width * face.fw.canvas.height
             warped.append(method.prewarp(face, settings, self._workspace))
         method.finish_prewarp()
@@ -209,9 +222,11 @@ class Renderer:
                 stats.rescue_ms += result.stage_ms[2]
 
         # 3. Upload (nothing for offset-gpu: the GPU wrote the offset maps in place).
-        for face, result in zip(faces, warped, strict=True):
+        for face, result, key, old in zip(faces, warped, keys, kept, strict=True):
             if result is not None:
                 method.upload(face, result, settings)
+                if old is None:
+                    face.gpu.kept = KeptWarp(key, face.fw, result.transposed)
         t2 = time.perf_counter()
         self.last_warps = [
             (f.index, f.fw, w) for f, w in zip(faces, warped, strict=True) if w is not None
@@ -260,11 +275,12 @@ class Renderer:
     ) -> list[Face]:
         """The reliefs the eye sees (the others counted as culled), each with its warp."""
         faces: list[Face] = []
+        rays = camera.corner_rays()  # (the view frustum's edges, for every face's cut)
         for i, gpu in enumerate(self._reliefs if method.fragment is not None else []):
             if i in settings.hidden:
                 continue
             relief = gpu.at_depth_scale(settings.depth_scale)
-            fw = self._warp(relief, camera, settings, method)
+            fw = self._warp(relief, camera, settings, method, rays)
             if fw is None or (
                 fw.cross is None and seen_edge_on(relief, camera.eye, fw.plane_origin(relief))
             ):
@@ -279,7 +295,7 @@ class Renderer:
                 level = level_for(texels, pixels, top, density)
             if level > 0:
                 coarse = gpu.level(level, settings.depth_scale, settings.lod_rule)
-                coarse_fw = self._warp(coarse, camera, settings, method)
+                coarse_fw = self._warp(coarse, camera, settings, method, rays)
                 if coarse_fw is not None:
                     relief, fw = coarse, coarse_fw
                 else:
@@ -287,8 +303,39 @@ class Renderer:
             faces.append(Face(i, gpu, relief, fw, level, settings.lod_rule))
         return faces
 
+    @staticmethod
+    def _warp_key(method: Method, face: Face, settings: RenderSettings) -> tuple[object, ...]:
+        """Everything besides the eye that shapes a face's pre-warp and its upload."""
+        planes = method.plane_key(settings.maps_for(face.relief))
+        return (
+            method.name,
+            planes,
+            face.level_key,
+            settings.depth_scale,
+            threshold(face.relief, settings),
+            settings.depth_tables,
+            settings.rescue,
+            method.storage(settings),
+        )
+
+    @staticmethod
+    def _kept_warp(
+        face: Face, key: tuple[object, ...], settings: RenderSettings
+    ) -> KeptWarp | None:
+        """The face's last warp, if its textures hold it and it still serves this eye."""
+        kept = face.gpu.kept
+        if settings.reuse_texels is None or kept is None or kept.key != key:
+            return None
+        serves = still_serves(kept.fw, face.fw, face.relief.extent, settings.reuse_texels)
+        return kept if serves else None
+
     def _warp(
-        self, relief: Relief, camera: Camera, settings: RenderSettings, method: Method
+        self,
+        relief: Relief,
+        camera: Camera,
+        settings: RenderSettings,
+        method: Method,
+        rays: np.ndarray,
     ) -> FaceWarp | None:
         """The face's warp for this eye, its canvas cut to what the view sees."""
         grid = 1.0
@@ -296,7 +343,7 @@ class Renderer:
             grid = grid_for_view(relief, camera.eye, _pixels_per_radian(camera))
         fw = face_warp(relief, camera.eye, grid=grid)
         if fw is not None and settings.view_limited:
-            fw = _view_limited(fw, relief, camera)
+            fw = _view_limited(fw, relief, camera, rays)
         return fw
 
     def _quad(self, method: Method) -> tuple[moderngl.Program, moderngl.VertexArray]:
@@ -337,7 +384,7 @@ class Renderer:
         quad = fw.quad_from_eye(relief, camera.eye) @ rot.T
         corners = [[*p, col, row] for p, (col, row) in zip(quad, texel_corners, strict=True)]
         self._vbo.write(np.array(corners, dtype="f4").tobytes())
-        n = np.cross(u, v)
+        n = rot @ relief.plane_normal
         n = -n * math.copysign(1.0, float(np.dot(n, d))) / np.linalg.norm(n)
         set_uniform(prog, "u_normal_eye", tuple(n))
         # Onto a neighbour's plane the point at depth d on a pixel's ray is where the ray
@@ -434,13 +481,15 @@ def _screen_area(quad: np.ndarray, camera: Camera) -> float:
     return 0.5 * abs(float(np.dot(xs, np.roll(ys, -1)) - np.dot(ys, np.roll(xs, -1))))
 
 
-def _view_limited(fw: FaceWarp, relief: Relief, camera: Camera) -> FaceWarp | None:
+def _view_limited(
+    fw: FaceWarp, relief: Relief, camera: Camera, rays: np.ndarray
+) -> FaceWarp | None:
     """The face's canvas cut to what the view frustum meets on the capture plane (a pixel
     reads the canvas where its own ray crosses the plane, and its neighbours); None when the
     face's canvas is entirely out of view."""
     if fw.cross is not None:
         return fw  # (a neighbour's plane: its canvas is about the face's size, never cut)
-    box = frustum_footprint(relief, camera.eye, camera.corner_rays(), fw.plane_origin(relief))
+    box = frustum_footprint(relief, camera.eye, rays, fw.plane_origin(relief))
     if box is None:
         return fw
     canvas = clip_canvas(fw.canvas, box)

@@ -124,6 +124,13 @@ def layers(text: str) -> int | None:
     return v
 
 
+def reuse(text: str) -> float | str:
+    """``off``, or how far (canvas texels) a face's samples may move before it re-warps."""
+    if text.strip().lower() == "off":
+        return "off"
+    return ranged(float, 0.0, 64.0)(text)
+
+
 fov = ranged(float, 0.0, 180.0, open_ends=True)
 runs = ranged(int, 1, 1_000_000)
 frames = ranged(int, 1, 100_000_000)

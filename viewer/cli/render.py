@@ -22,7 +22,8 @@ def add_parser(sub: Any) -> None:
     r = sub.add_parser(
         "render",
         help="render one frame headless (EGL) to an image file",
-        description="Render one frame without a window and print per-stage timings.",
+        description="Render one frame without a window and print per-stage timings (the "
+        "medians of three warm frames after the first, which loads kernels and shaders).",
     )
     r.add_argument(
         "scene",
@@ -75,6 +76,9 @@ def add_parser(sub: Any) -> None:
     r.set_defaults(func=run)
 
 
+WARM = 3  # frames timed after the first
+
+
 def run(args: argparse.Namespace) -> int:
     from relief_core.camera import default_light
     from relief_core.imageio import write_image
@@ -110,14 +114,24 @@ def run(args: argparse.Namespace) -> int:
         **a.shading_settings(args),
     )
     light = default_light(scene)
-    # The first frame loads the compiled kernels and compiles shaders: time a second one.
+    # The first frame loads the compiled kernels and compiles shaders, and the next still
+    # touches new memory: the figures are the medians of the WARM frames after it.
     t0 = time.perf_counter()
     render_frame(renderer, target, camera, light, settings, scene.background, want_depth=False)
     first_ms = (time.perf_counter() - t0) * 1e3
-    want_depth = args.depth_out is not None
-    frame = render_frame(
-        renderer, target, camera, light, settings, scene.background, want_depth=want_depth
-    )
+    frames = [
+        render_frame(
+            renderer,
+            target,
+            camera,
+            light,
+            settings,
+            scene.background,
+            want_depth=k == WARM - 1 and args.depth_out is not None,
+        )
+        for k in range(WARM)
+    ]
+    frame = frames[-1]
     t0 = time.perf_counter()
     write_image(args.out, frame.color.astype(np.float32) / 255.0)
     if args.depth_out is not None:
@@ -128,11 +142,16 @@ def run(args: argparse.Namespace) -> int:
             raise
     write_ms = (time.perf_counter() - t0) * 1e3
     s = frame.stats
+
+    def ms(key: str) -> float:
+        return float(np.median([getattr(f.stats, key) for f in frames]))
+
     print(
         f"{args.out}: {width}x{height} {args.mode}/{args.method}, {s.faces} face(s) drawn, "
-        f"{s.culled} culled; pre-warp {s.prewarp_ms:.2f} ms, upload {s.upload_ms:.2f} ms, "
-        f"draw {s.draw_ms:.2f} ms, read {frame.read_ms:.2f} ms, write {write_ms:.1f} ms "
-        f"(warm frame; the first, with kernel loading and shader compiles, {first_ms:.0f} ms) "
-        f"[{ctx.info['GL_RENDERER']}]"
+        f"{s.culled} culled; views {ms('setup_ms'):.2f} ms, pre-warp {ms('prewarp_ms'):.2f} ms, "
+        f"upload {ms('upload_ms'):.2f} ms, draw {ms('draw_ms'):.2f} ms, "
+        f"read {float(np.median([f.read_ms for f in frames])):.2f} ms, write {write_ms:.1f} ms "
+        f"(medians of {WARM} warm frames; the first, with kernel loading and shader compiles, "
+        f"{first_ms:.0f} ms) [{ctx.info['GL_RENDERER']}]"
     )
     return 0

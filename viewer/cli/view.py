@@ -10,7 +10,7 @@ import numpy as np
 
 from relief_core.errors import InputError
 from viewer.cli import args as a
-from viewer.options import ViewerOptions
+from viewer.options import REUSE_TEXELS, ViewerOptions
 
 
 def add_parser(sub: Any) -> None:
@@ -50,6 +50,14 @@ def add_parser(sub: Any) -> None:
     v.add_argument("--target", type=a.vec3, metavar="X,Y,Z", help="starting look-at point")
     v.add_argument("--up", type=a.vec3, metavar="X,Y,Z", help="up vector")
     v.add_argument("--fov", type=a.fov, metavar="DEG", help="vertical field of view")
+    v.add_argument(
+        "--reuse",
+        type=a.reuse,
+        metavar="TEXELS|off",
+        help="keep a face's offset map from frame to frame while none of its points would move "
+        f"more than TEXELS canvas texels (default {REUSE_TEXELS:g}: while the eye is still, "
+        "which changes nothing in the picture); off: re-warp every face every frame",
+    )
     v.add_argument("--hide-panel", action="store_true", help="start with the panel hidden (Tab)")
     v.add_argument("--no-vsync", action="store_true", help="start with vsync off")
     v.add_argument(
@@ -73,12 +81,20 @@ def add_parser(sub: Any) -> None:
     v.set_defaults(func=run)
 
 
+def _settings(args: argparse.Namespace) -> dict[str, Any]:
+    """RenderSettings fields given: the shading and method options, and --reuse."""
+    out = a.shading_settings(args)
+    if args.reuse is not None:
+        out["reuse_texels"] = None if args.reuse == "off" else args.reuse
+    return out
+
+
 def options(args: argparse.Namespace) -> ViewerOptions:
     return ViewerOptions(
         size=args.size,
         mode=args.mode,
         method=args.method,
-        settings=a.shading_settings(args),
+        settings=_settings(args),
         samples=args.samples or 1,
         eye=args.eye,
         target=args.target,

@@ -118,13 +118,33 @@ def test_bench_crowd_reports_each_count_and_method(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     rows = json.loads(out.read_text())["rows"]
     assert {(row["count"], row["choice"]) for row in rows} == {
-        (n, c) for n in (1, 2) for c in ("offset", "offset --lod", "mesh")
+        (n, c) for n in (1, 2) for c in ("offset", "offset --lod", "offset reuse", "mesh")
     }
     for row in rows:
         assert row["pixels"] > 0 and row["draw_median_ms"] > 0
         assert (row["faces"] > 0) == (row["choice"] != "mesh")
         assert row["cpu_worst_ms"] >= row["cpu_median_ms"] >= 0
     assert "grows as N^" in r.stdout
+
+
+def test_bench_reuse_reports_each_orbit_and_tolerance(tmp_path: Path) -> None:
+    from relief_core.tools.reuse_bench import PATHS, TOLERANCES
+
+    out = tmp_path / "reuse.json"
+    r = relief("bench", "reuse", "--frames", "4", "--size", "96x54", "--json", str(out))
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(out.read_text())["rows"]
+    assert [(row["path"], row["tolerance"]) for row in rows] == [
+        (p, t) for p, _, _ in PATHS for t, _ in TOLERANCES
+    ]
+    for row in rows:
+        # Nothing is kept without reuse, nor by a moving eye at 0 pixels; kept or not, the
+        # picture stays near the mesh's.
+        if row["tolerance"] in ("none", "0"):
+            assert row["kept"] == 0.0
+        assert 0.0 <= row["kept"] <= 1.0 and row["cpu_ms"] > 0.0
+        assert row["psnr_mesh"] > 20.0 and row["flicker"] >= 0.0
+    assert "within px" in r.stdout
 
 
 @pytest.mark.parametrize("counts", ["0", "8,1", "x"])

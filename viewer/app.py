@@ -28,7 +28,7 @@ from relief_core.scene_file import load_scene
 from relief_core.tools import paths
 from viewer.controls import CameraControl, Keys
 from viewer.imgui_renderer import ImGuiRenderer
-from viewer.options import REUSE_TEXELS, ViewerOptions
+from viewer.options import REUSE_PIXELS, ViewerOptions
 from viewer.panel import ViewerState, draw_panel
 
 _IMGUI_KEYS = {
@@ -177,7 +177,7 @@ class Viewer:
             scene_path=path,
             settings=old.settings
             if old
-            else RenderSettings(mode=START_MODE, reuse_texels=REUSE_TEXELS),
+            else RenderSettings(mode=START_MODE, reuse_pixels=REUSE_PIXELS),
             bundled=paths.bundled_scene_files(),
         )
         state.settings.hidden = set()

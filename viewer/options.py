@@ -8,9 +8,9 @@ from typing import Any
 
 import numpy as np
 
-# The window keeps a face's offset map while none of its points would move more than this
-# many canvas texels (RenderSettings.reuse_texels; ``relief view --reuse``).
-REUSE_TEXELS = 0.0
+# The window keeps a face's offset map while none of its points would be drawn more than
+# this many pixels off (RenderSettings.reuse_pixels; ``relief view --reuse``).
+REUSE_PIXELS = 0.0
 
 
 @dataclass

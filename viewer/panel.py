@@ -25,7 +25,7 @@ from relief_core.render import (
     RenderSettings,
 )
 from relief_core.scene import LIGHTMAP_SOURCES, Light, Scene
-from viewer.options import REUSE_TEXELS
+from viewer.options import REUSE_PIXELS
 
 HELP = (
     "W/A/S/D/Q/E fly (Shift faster) · right-drag look · left-drag orbit · wheel zoom · "
@@ -229,14 +229,16 @@ def _draw_relief_controls(state: ViewerState) -> None:
             "discontinuity |Δd|", s.join_threshold, 0.0, 1.0, "%.3f", imgui.SliderFlags_.logarithmic
         )
     _, s.view_limited = imgui.checkbox("pre-warp only what the view sees", s.view_limited)
-    reuse = s.reuse_texels is not None
+    reuse = s.reuse_pixels is not None
     changed, reuse = imgui.checkbox("reuse warps across frames", reuse)
     if imgui.is_item_hovered():
-        imgui.set_tooltip("keep a face's offset map while its points move less than the slider's")
+        imgui.set_tooltip(
+            "keep a face's offset map while it is drawn less than this many pixels off"
+        )
     if changed:
-        s.reuse_texels = REUSE_TEXELS if reuse else None
-    if s.reuse_texels is not None:
-        _, s.reuse_texels = imgui.slider_float("reuse within (texels)", s.reuse_texels, 0.0, 2.0)
+        s.reuse_pixels = REUSE_PIXELS if reuse else None
+    if s.reuse_pixels is not None:
+        _, s.reuse_pixels = imgui.slider_float("reuse within (pixels)", s.reuse_pixels, 0.0, 2.0)
         imgui.text(f"kept {state.kept[0]} of {state.kept[1]} face(s) last frame")
     _, s.lod = imgui.checkbox("level of detail (coarser far away)", s.lod)
     if imgui.is_item_hovered():

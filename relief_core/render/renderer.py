@@ -204,7 +204,11 @@ class Renderer:
         self._workspace.new_frame()
         warped: list[Warped | None] = []
         keys = [self._warp_key(method, face, settings) for face in faces]
-        kept = [self._kept_warp(face, key, settings) for face, key in zip(faces, keys, strict=True)]
+        gain = _pixels_per_radian(camera) / math.cos(_half_diagonal(camera)) ** 2
+        kept = [
+            self._kept_warp(face, key, settings, camera, gain)
+            for face, key in zip(faces, keys, strict=True)
+        ]
         for face, old in zip(faces, kept, strict=True):
             if old is not None:
                 face.fw = old.fw  # drawn on the canvas it was warped for
@@ -320,13 +324,16 @@ class Renderer:
 
     @staticmethod
     def _kept_warp(
-        face: Face, key: tuple[object, ...], settings: RenderSettings
+        face: Face, key: tuple[object, ...], settings: RenderSettings, camera: Camera, gain: float
     ) -> KeptWarp | None:
-        """The face's last warp, if its textures hold it and it still serves this eye."""
+        """The face's last warp, if its textures hold it and it still serves this eye
+        (``gain``: the view's pixels per radian at its edge, ``warp_reuse.screen_motion``)."""
         kept = face.gpu.kept
-        if settings.reuse_texels is None or kept is None or kept.key != key:
+        if settings.reuse_pixels is None or kept is None or kept.key != key:
             return None
-        serves = still_serves(kept.fw, face.fw, face.relief.extent, settings.reuse_texels)
+        serves = still_serves(
+            kept.fw, face.fw, face.relief, camera.eye, gain, settings.reuse_pixels
+        )
         return kept if serves else None
 
     def _warp(
@@ -438,9 +445,7 @@ class Renderer:
         fwd = camera.forward()
         far = 0.0
         near = math.inf
-        half_diag = math.atan(
-            math.tan(math.radians(camera.fov) / 2.0) * math.hypot(1.0, camera.aspect)
-        )
+        half_diag = _half_diagonal(camera)
         for face in faces:
             relief, fw = face.relief, face.fw
             pts = relief.corners()
@@ -461,6 +466,11 @@ class Renderer:
         far = max(far * 1.01, 1e-6)
         near = min(max(near * 0.5, far * 1e-6), far * 0.5)
         return near, far
+
+
+def _half_diagonal(camera: Camera) -> float:
+    """The angle between the view axis and a corner of the frame, radians."""
+    return math.atan(math.tan(math.radians(camera.fov) / 2.0) * math.hypot(1.0, camera.aspect))
 
 
 def _pixels_per_radian(camera: Camera) -> float:

@@ -41,11 +41,11 @@ class RenderSettings:
     # mesh for what it saves (`relief bench lod`, docs/speed.md "Levels of detail").
     lod_texels_per_pixel: float = 4.0
     adaptive_grid: bool = False  # opt-in: the canvas grid from the face's on-screen size
-    # A face keeps its last pre-warp while no point of it would land more than this many
-    # canvas texels from where that warp put it (warp_reuse.py); 0: only while the eye has
-    # not moved, which changes nothing in the picture (the viewer's default). None: every
-    # frame warps every face (what a benchmark of one view must time).
-    reuse_texels: float | None = None
+    # A face keeps its last pre-warp while no point of it would be drawn more than this many
+    # pixels from where a fresh warp would draw it (warp_reuse.py); 0: only while the eye
+    # has not moved, which changes nothing in the picture (the viewer's default). None:
+    # every frame warps every face (what a benchmark of one view must time).
+    reuse_pixels: float | None = None
     rescue: bool = True  # objects: draw what the first pass loses into the holes it leaves
     # For comparison: tell a fold from one sheet by how far apart neighbours' coordinates
     # are (dependent_read.glsl's span rule), not by the links the warp recorded.
@@ -68,10 +68,10 @@ class RenderSettings:
             raise ValueError(f"unknown method {self.method!r}; methods: {', '.join(METHODS)}")
         if not (math.isfinite(self.depth_scale) and self.depth_scale >= 0.0):
             raise ValueError(f"depth_scale must be finite and >= 0, got {self.depth_scale}")
-        if self.reuse_texels is not None and not (
-            math.isfinite(self.reuse_texels) and self.reuse_texels >= 0.0
+        if self.reuse_pixels is not None and not (
+            math.isfinite(self.reuse_pixels) and self.reuse_pixels >= 0.0
         ):
-            raise ValueError(f"reuse_texels must be finite and >= 0, got {self.reuse_texels}")
+            raise ValueError(f"reuse_pixels must be finite and >= 0, got {self.reuse_pixels}")
         if self.offset_storage not in STORAGES:
             raise ValueError(f"unknown storage {self.offset_storage!r}: {', '.join(STORAGES)}")
         if self.lod_rule not in RULES:

@@ -1,8 +1,9 @@
 """``relief bench crowd``: N copies of the bundled objects (the figure and the blob, in turn)
 at seeded positions and turns on a floor, flown through on a fixed path: per frame the CPU
-side (pre-warp + upload) and the draw of ``offset`` (with and without levels of detail)
-beside the ``mesh`` method on the same path, and the pixels the objects cover — so that the
-cost can be read against N and against the pixels."""
+side (face views + pre-warp + upload) and the draw of ``offset`` (with and without levels
+of detail, and keeping warps within half a pixel) beside the ``mesh`` method on the same
+path, and the pixels the objects cover — so that the cost can be read against N and
+against the pixels."""
 
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ SPACING = 1.6  # floor area per object: SPACING² (the objects are about 0.8 acr
 CHOICES: tuple[tuple[str, str, dict[str, object]], ...] = (
     ("offset", "offset", {}),
     ("offset --lod", "offset", {"lod": True}),
+    ("offset reuse", "offset", {"reuse_pixels": 0.5}),  # (warps kept within half a pixel)
     ("mesh", "mesh", {}),
 )
 
@@ -32,7 +34,7 @@ class CrowdRow:
     count: int
     choice: str
     threads: int
-    cpu_median_ms: float  # pre-warp + upload, median over the path's frames
+    cpu_median_ms: float  # face views + pre-warp + upload, median over the path's frames
     cpu_worst_ms: float
     draw_median_ms: float
     draw_worst_ms: float
@@ -152,7 +154,7 @@ def bench_crowd(
                         f = render_frame(renderer, target, cam, light, settings, scene.background)
                         if timed:
                             per.append((f.stats, float(_object_pixels(cam, f.eye_depth).sum())))
-                cpu = [s.prewarp_ms + s.upload_ms for s, _ in per]
+                cpu = [s.setup_ms + s.prewarp_ms + s.upload_ms for s, _ in per]
                 draw = [s.draw_ms for s, _ in per]
                 rows.append(
                     CrowdRow(
@@ -189,8 +191,9 @@ def _object_pixels(camera, eye_depth: np.ndarray) -> np.ndarray:
 def crowd_table(rows: list[CrowdRow], size: tuple[int, int], gl: str) -> list[str]:
     lines = [
         f"a crowd of relief objects flown through, {size[0]}x{size[1]}, normal mode ({gl}); "
-        "per frame over the path: CPU = pre-warp + upload, median / worst ms; draw median / "
-        "worst ms; faces drawn and the objects' pixels, medians; CPU per thousand of them",
+        "per frame over the path: CPU = face views + pre-warp + upload, median / worst ms; "
+        "draw median / worst ms; faces drawn and the objects' pixels, medians; CPU per "
+        "thousand of them",
         f"  {'N':>4} {'method':<13} {'thr':>3} {'CPU ms':>15} {'draw ms':>15} "
         f"{'faces':>6} {'pixels':>8} {'CPU µs/kpx':>10}",
     ]

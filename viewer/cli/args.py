@@ -125,7 +125,8 @@ def layers(text: str) -> int | None:
 
 
 def reuse(text: str) -> float | str:
-    """``off``, or how far (canvas texels) a face's samples may move before it re-warps."""
+    """``off``, or how far (pixels) a face's points may be drawn from where a fresh warp
+    would draw them before it re-warps."""
     if text.strip().lower() == "off":
         return "off"
     return ranged(float, 0.0, 64.0)(text)

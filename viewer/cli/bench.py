@@ -226,13 +226,33 @@ def add_parser(sub: Any) -> None:
     _json_option(bl)
     bl.set_defaults(func=_lod)
 
+    bre = bsub.add_parser(
+        "reuse",
+        help="pre-warps kept across frames: cost, flicker and error per tolerance",
+        description="Slow orbits (a quarter of a degree a frame) of the courtyard from afar "
+        "and of the bundled scene from 1, 2 and 4 times its starting distance, with each "
+        "tolerance of reuse (none, 0, 0.25, 0.5 and 1 pixel): the CPU side a frame "
+        "(face views + pre-warp + upload, median), the share of faces that kept their warp, "
+        "the flicker of a pixel from frame to frame beside the mesh's own, and colour PSNR "
+        "against the mesh.",
+    )
+    bre.add_argument(
+        "--size", type=a.size, default=(640, 360), metavar="WxH", help="view (default 640x360)"
+    )
+    bre.add_argument(
+        "--frames", type=a.frames, default=24, metavar="N", help="frames an orbit (default 24)"
+    )
+    _json_option(bre)
+    bre.set_defaults(func=_reuse)
+
     bc = bsub.add_parser(
         "crowd",
         help="N copies of the bundled objects flown through: cost against N and pixels",
         description="N copies of the bundled figure and blob (--counts) at seeded positions "
         "and turns on a floor, flown through on a fixed path at --size in normal mode: per "
-        "frame the CPU side (pre-warp + upload) and the draw, median and worst, of offset, "
-        "offset with levels of detail and mesh, the faces drawn and the pixels covered, and "
+        "frame the CPU side (face views + pre-warp + upload) and the draw, median and worst, "
+        "of offset, offset with levels of detail, offset keeping warps within half a pixel "
+        "and mesh, the faces drawn and the pixels covered, and "
         "how the CPU side grows with N (the slope of log ms against log N). With the plots "
         "extra, --plot writes ms against N.",
     )
@@ -367,7 +387,7 @@ def _crowd(args: argparse.Namespace) -> int:
     _json_folder(args)
     rows, gl = bench_crowd(args.counts, args.size, args.frames, progress=a.Progress("crowds"))
     print("\n".join(crowd_table(rows, args.size, gl)))
-    for choice in ("offset", "offset --lod"):
+    for choice in ("offset", "offset --lod", "offset reuse"):
         print(f"  {choice}: CPU side grows as N^{slope(rows, choice):.2f} (1: with N, 0: not)")
     if args.plot is not None:
         from relief_core.tools.plots import crowd_cost
@@ -386,6 +406,17 @@ def _lod(args: argparse.Namespace) -> int:
     print("\n".join(lod_table(rows, args.size, gl)))
     if args.json is not None:
         _write_rows(args.json, gl, rows, size=list(args.size))
+    return 0
+
+
+def _reuse(args: argparse.Namespace) -> int:
+    from relief_core.tools.reuse_bench import bench_reuse, reuse_table
+
+    _json_folder(args)
+    rows, gl = bench_reuse(args.frames, args.size, progress=a.Progress("orbits"))
+    print("\n".join(reuse_table(rows, args.frames, args.size, gl)))
+    if args.json is not None:
+        _write_rows(args.json, gl, rows, size=list(args.size), frames=args.frames)
     return 0
 
 

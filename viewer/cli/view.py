@@ -10,7 +10,7 @@ import numpy as np
 
 from relief_core.errors import InputError
 from viewer.cli import args as a
-from viewer.options import REUSE_TEXELS, ViewerOptions
+from viewer.options import REUSE_PIXELS, ViewerOptions
 
 
 def add_parser(sub: Any) -> None:
@@ -53,10 +53,11 @@ def add_parser(sub: Any) -> None:
     v.add_argument(
         "--reuse",
         type=a.reuse,
-        metavar="TEXELS|off",
-        help="keep a face's offset map from frame to frame while none of its points would move "
-        f"more than TEXELS canvas texels (default {REUSE_TEXELS:g}: while the eye is still, "
-        "which changes nothing in the picture); off: re-warp every face every frame",
+        metavar="PIXELS|off",
+        help="keep a face's offset map from frame to frame while none of its points would be "
+        f"drawn more than PIXELS pixels from where a fresh warp would draw it (default "
+        f"{REUSE_PIXELS:g}: while the eye is still, which changes nothing in the picture); "
+        "off: re-warp every face every frame",
     )
     v.add_argument("--hide-panel", action="store_true", help="start with the panel hidden (Tab)")
     v.add_argument("--no-vsync", action="store_true", help="start with vsync off")
@@ -85,7 +86,7 @@ def _settings(args: argparse.Namespace) -> dict[str, Any]:
     """RenderSettings fields given: the shading and method options, and --reuse."""
     out = a.shading_settings(args)
     if args.reuse is not None:
-        out["reuse_texels"] = None if args.reuse == "off" else args.reuse
+        out["reuse_pixels"] = None if args.reuse == "off" else args.reuse
     return out
 
 

@@ -105,3 +105,68 @@ def test_the_engine_keeps_out_of_tools_and_the_window() -> None:
         tops = {m.split(".")[0] for m in _imported(name, path)}
         assert not tops & {"glfw", "imgui_bundle", "matplotlib"}, (name, tops)
         assert "mallopt" not in path.read_text(), (name, "changes the allocator")
+
+
+def test_an_editable_install_is_one_path_entry_and_says_nothing(tmp_path: Path) -> None:
+    """`pip install -e .` (what ./dev does) prints no warning — setuptools' import hook warns
+    about folders named like the package; the packages at the root make it one .pth entry —
+    and the checkout's modules are what a process elsewhere imports."""
+    import subprocess
+
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
+    pip = subprocess.run(
+        [str(venv / "bin" / "pip"), "install", "--quiet", "--no-deps", "-e", str(ROOT)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert pip.returncode == 0, pip.stderr[-2000:]
+    assert "careful" not in pip.stderr + pip.stdout and "Warning" not in pip.stderr, pip.stderr
+    pth = list((venv / "lib").glob("python3*/site-packages/__editable__.*.pth"))
+    assert len(pth) == 1 and pth[0].read_text().strip() == str(ROOT.resolve())
+    where = subprocess.run(
+        [str(venv / "bin" / "python"), "-c", "import relief_core; print(relief_core.__file__)"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    assert Path(where.stdout.strip()) == (ROOT / "relief_core" / "__init__.py").resolve()
+
+
+def _docs() -> list[Path]:
+    return [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+
+
+def test_no_doc_links_outside_the_repository() -> None:
+    """Every link of the README and docs/ names a file of the checkout (or a heading): a
+    reader has the repository, not the notes it was written from."""
+    import re
+
+    bad, links = [], 0
+    for doc in _docs():
+        for target in re.findall(r"\]\(([^)\s]+)\)", doc.read_text()):
+            links += 1
+            path = target.split("#", 1)[0]
+            if not path:
+                continue  # (a heading of the same page)
+            where = (doc.parent / path).resolve()
+            if "://" in target or not where.is_relative_to(ROOT) or not where.exists():
+                bad.append(f"{doc.name}: {target}")
+    assert links > 20 and not bad, bad
+
+
+def test_nothing_cites_notes_outside_the_repository() -> None:
+    texts = [
+        *_docs(),
+        *(p for d in ("relief_core", "viewer", "tests") for p in (ROOT / d).rglob("*.py")),
+    ]
+    cited = [
+        str(p.relative_to(ROOT))
+        for p in texts
+        if p.name != "test_layout.py"
+        and any(
+            k in p.read_text() for k in ("FIELD-NOTES", "HOUSE.md", "../shared", "shared/DESIGN")
+        )
+    ]
+    assert not cited, cited

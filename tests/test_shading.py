@@ -241,6 +241,8 @@ def test_lightmap_diffuse_of_a_directional_light_is_lambert(gl_ctx) -> None:
         light = Light(direction=np.array([math.sin(t), 0.0, math.cos(t)]), ambient=0.1)
         frame = render_frame(r, target, camera, light, RenderSettings(mode="lightmap"), BLACK)
         assert frame.stats.lightmap_ms > 0.0  # rebuilt, not the last light's
+        # (timed before the draw, as its own stage: the rebuild is not draw time)
+        assert frame.stats.prepare_ms >= frame.stats.lightmap_ms
         covered = frame.eye_depth < np.inf
         got = srgb_to_linear(frame.color[covered].astype(float) / 255.0)
         truth = 0.1 + 0.9 * math.cos(t)

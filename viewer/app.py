@@ -11,7 +11,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-# imgui_bundle first: it points pyGLFW at its own GLFW library (FIELD-NOTES).
+# imgui_bundle first: it points pyGLFW at its own GLFW library (else two copies can load).
 from imgui_bundle import imgui, implot  # isort: skip
 import glfw  # isort: skip
 import moderngl
@@ -358,7 +358,7 @@ class Viewer:
         screen.use()
         self.gui.render(imgui.get_draw_data(), screen)
         cpu = stats.setup_ms + stats.prewarp_ms  # (the faces' views, then their warps)
-        st.timings.add(now, cpu, stats.upload_ms, stats.draw_ms, dt * 1e3)
+        st.timings.add(now, cpu, stats.upload_ms, stats.prepare_ms, stats.draw_ms, dt * 1e3)
         st.kept = (stats.kept, stats.faces)
         if stats.lightmap_ms > 0.0:
             st.lightmap_ms = stats.lightmap_ms

@@ -1,6 +1,7 @@
 """Draws Dear ImGui's draw data with moderngl (imgui-bundle ≥ 1.92 texture protocol).
 
-moderngl-window's renderer fails on current imgui-bundle (FIELD-NOTES), so this is ours:
+moderngl-window's renderer (3.1.1) fails on imgui-bundle ≥ 1.92 — its ``ImFontAtlas`` has
+no ``get_tex_data_as_rgba32`` any more — so this is ours:
 the renderer owns ImGui's textures (``renderer_has_textures``: create, update, destroy on
 request), and leaves ``renderer_has_vtx_offset`` unset since moderngl has no base-vertex
 draw. Each command is drawn with ``first=idx_offset, vertices=elem_count`` under its

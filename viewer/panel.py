@@ -41,20 +41,18 @@ class Timings:
     t: deque[float] = field(default_factory=lambda: deque(maxlen=2000))
     prewarp: deque[float] = field(default_factory=lambda: deque(maxlen=2000))
     upload: deque[float] = field(default_factory=lambda: deque(maxlen=2000))
+    prepare: deque[float] = field(default_factory=lambda: deque(maxlen=2000))
     draw: deque[float] = field(default_factory=lambda: deque(maxlen=2000))
     frame: deque[float] = field(default_factory=lambda: deque(maxlen=2000))
 
-    def add(self, now: float, prewarp: float, upload: float, draw: float, frame: float) -> None:
-        for q, v in (
-            (self.t, now),
-            (self.prewarp, prewarp),
-            (self.upload, upload),
-            (self.draw, draw),
-            (self.frame, frame),
-        ):
+    def add(
+        self, now: float, prewarp: float, upload: float, prepare: float, draw: float, frame: float
+    ) -> None:
+        series = (self.t, self.prewarp, self.upload, self.prepare, self.draw, self.frame)
+        for q, v in zip(series, (now, prewarp, upload, prepare, draw, frame), strict=True):
             q.append(v)
         while self.t and self.t[0] < now - PLOT_SECONDS:
-            for q in (self.t, self.prewarp, self.upload, self.draw, self.frame):
+            for q in series:
                 q.popleft()
 
 
@@ -294,8 +292,10 @@ def _draw_timings(state: ViewerState) -> None:
         implot.setup_axis_limits(implot.ImAxis_.x1, -PLOT_SECONDS, 0.0, imgui.Cond_.always)
         pre = np.array(tm.prewarp)
         up = pre + np.array(tm.upload)
-        dr = up + np.array(tm.draw)
-        implot.plot_shaded("draw", t, dr, up)
+        prep = up + np.array(tm.prepare)
+        dr = prep + np.array(tm.draw)
+        implot.plot_shaded("draw", t, dr, prep)
+        implot.plot_shaded("light map, first builds", t, prep, up)
         implot.plot_shaded("upload", t, up, pre)
         implot.plot_shaded("CPU views + pre-warp", t, pre, np.zeros_like(pre))
         implot.plot_line("whole frame", t, np.array(tm.frame))
@@ -303,7 +303,7 @@ def _draw_timings(state: ViewerState) -> None:
     if tm.t:
         imgui.text(
             f"views + pre-warp {tm.prewarp[-1]:.2f}  upload {tm.upload[-1]:.2f}  "
-            f"draw {tm.draw[-1]:.2f}  frame {tm.frame[-1]:.1f}"
+            f"prepare {tm.prepare[-1]:.2f}  draw {tm.draw[-1]:.2f}  frame {tm.frame[-1]:.1f}"
         )
 
 

@@ -53,6 +53,9 @@ class FrameStats:
     setup_ms: float = 0.0  # which faces the eye sees, their warps' coefficients and canvases
     prewarp_ms: float = 0.0
     upload_ms: float = 0.0
+    # Before the draw: the cube maps the mode reads (a light map when its light moved) and
+    # what a method builds on first use (the mesh truth's buffers).
+    prepare_ms: float = 0.0
     draw_ms: float = 0.0
     # The CPU pre-warp's stages summed over the faces (Warped.stage_ms): pass 1 (with the
     # listing of what it loses), pass 2, the rescue's drawing.
@@ -243,6 +246,7 @@ class Renderer:
         self._shading.prepare(light, shading)
         stats.lightmap_ms = self._shading.lightmap_ms
         meshes = self._meshes + method.meshes(self._mesh_pass, self._scene, settings.depth_scale)
+        t_prepared = time.perf_counter()  # (the GPU work it queued finishes with the draw's)
         proj = perspective(camera.fov, camera.aspect, *self._clip_planes(camera, faces, meshes))
         self.ctx.enable(moderngl.DEPTH_TEST)
         self.ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
@@ -270,7 +274,8 @@ class Renderer:
             stats.gpu_ms = self._timer.elapsed / 1e6
         stats.prewarp_ms = (t1 - t0) * 1e3
         stats.upload_ms = (t2 - t1) * 1e3
-        stats.draw_ms = (t3 - t2) * 1e3
+        stats.prepare_ms = (t_prepared - t2) * 1e3
+        stats.draw_ms = (t3 - t_prepared) * 1e3
         stats.faces = len(faces)
         return stats
 

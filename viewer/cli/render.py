@@ -149,7 +149,8 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"{args.out}: {width}x{height} {args.mode}/{args.method}, {s.faces} face(s) drawn, "
         f"{s.culled} culled; views {ms('setup_ms'):.2f} ms, pre-warp {ms('prewarp_ms'):.2f} ms, "
-        f"upload {ms('upload_ms'):.2f} ms, draw {ms('draw_ms'):.2f} ms, "
+        f"upload {ms('upload_ms'):.2f} ms, prepare {ms('prepare_ms'):.2f} ms, "
+        f"draw {ms('draw_ms'):.2f} ms, "
         f"read {float(np.median([f.read_ms for f in frames])):.2f} ms, write {write_ms:.1f} ms "
         f"(medians of {WARM} warm frames; the first, with kernel loading and shader compiles, "
         f"{first_ms:.0f} ms) [{ctx.info['GL_RENDERER']}]"

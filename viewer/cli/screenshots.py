@@ -33,7 +33,8 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    # The references are llvmpipe's; softpipe silently changes pixels (FIELD-NOTES).
+    # The references are llvmpipe's (bit-identical across runs and thread counts);
+    # softpipe silently changes pixels.
     os.environ.setdefault("GALLIUM_DRIVER", "llvmpipe")
     from relief_core.tools import paths
     from relief_core.tools import screenshots as shots

@@ -31,9 +31,8 @@ def gl_ctx():
     ctx.release()
 
 
-@pytest.fixture(scope="session")
-def display() -> Iterator[str]:
-    """An Xvfb server of its own on a free display number."""
+def _xvfb(screen: str, *extra: str) -> tuple[subprocess.Popen, str]:
+    """An Xvfb server of its own on a free display number, started."""
     need_tool("Xvfb")
     n = next(
         n
@@ -41,7 +40,7 @@ def display() -> Iterator[str]:
         if not Path(f"/tmp/.X11-unix/X{n}").exists() and not Path(f"/tmp/.X{n}-lock").exists()
     )
     proc = subprocess.Popen(
-        ["Xvfb", f":{n}", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
+        ["Xvfb", f":{n}", "-screen", "0", screen, "-nolisten", "tcp", *extra],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
@@ -51,6 +50,29 @@ def display() -> Iterator[str]:
             proc.kill()
             pytest.fail(f"Xvfb :{n} did not start")
         time.sleep(0.05)
-    yield f":{n}"
+    return proc, f":{n}"
+
+
+@pytest.fixture(scope="session")
+def display() -> Iterator[str]:
+    """An Xvfb server of its own, at 96 dpi."""
+    proc, name = _xvfb("1280x1024x24")
+    yield name
+    proc.terminate()
+    proc.wait(10)
+
+
+@pytest.fixture(scope="session")
+def hidpi_display() -> Iterator[str]:
+    """An Xvfb server whose screen is at 192 dpi, as a 4K laptop at 200 %: Xft.dpi merged
+    into its resources (the server kept from resetting, or they go when xrdb disconnects),
+    from which GLFW reports a content scale of 2."""
+    need_tool("xrdb", "x11-xserver-utils")
+    proc, name = _xvfb("2600x1700x24", "-noreset")
+    subprocess.run(
+        ["xrdb", "-merge"], input="Xft.dpi: 192\n", text=True, env={**os.environ, "DISPLAY": name},
+        check=True, timeout=30,
+    )  # fmt: skip
+    yield name
     proc.terminate()
     proc.wait(10)

@@ -49,12 +49,12 @@ depth_axis = {daxis}
 SHADED_MODES = ["gouraud", "normal", "reflection", "lightmap"]
 
 
-def need_tool(tool: str) -> None:
+def need_tool(tool: str, package: str | None = None) -> None:
     """Skip without a tool outside CI; in CI (.ci/run installs it) its absence fails."""
     if shutil.which(tool) is None:
         if IN_CI:
             pytest.fail(f"{tool} is required in CI (.ci/run installs it)")
-        pytest.skip(f"{tool} is not installed (Debian: apt-get install {tool.lower()})")
+        pytest.skip(f"{tool} is not installed (Debian: apt-get install {package or tool.lower()})")
 
 
 def relief(

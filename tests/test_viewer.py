@@ -16,8 +16,20 @@ pytestmark = pytest.mark.window
 CHECKER = Path(__file__).with_name("viewer_checks.py")
 
 
-@pytest.mark.parametrize("check", sorted(CHECKS))
+HIDPI = {"the_panel_fits_at_a_content_scale_of_2"}  # checks on the 192-dpi display
+
+
+@pytest.mark.parametrize("check", sorted(set(CHECKS) - HIDPI))
 def test_viewer(display: str, tmp_path: Path, check: str) -> None:
+    _run(display, tmp_path, check)
+
+
+@pytest.mark.parametrize("check", sorted(HIDPI))
+def test_viewer_at_a_content_scale_of_2(hidpi_display: str, tmp_path: Path, check: str) -> None:
+    _run(hidpi_display, tmp_path, check)
+
+
+def _run(display: str, tmp_path: Path, check: str) -> None:
     env = {k: v for k, v in os.environ.items() if k != "WAYLAND_DISPLAY"}
     env.update(DISPLAY=display, GALLIUM_DRIVER="llvmpipe")
     r = subprocess.run(

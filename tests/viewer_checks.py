@@ -185,6 +185,33 @@ def hidpi_scales_the_panel(v: Viewer, tmp: Path) -> None:
     assert v.ui_scale == 1.0 and np.allclose(tuple(style.window_padding), padding)
 
 
+def the_panel_fits_at_a_content_scale_of_2(v: Viewer, tmp: Path) -> None:
+    """On a 192-dpi screen (test_viewer's hidpi display: GLFW reports a content scale of 2)
+    the panel doubles with its fonts, and no item of it reaches past its content region —
+    ImGui's own record of how far the items reached, clipped labels included. A panel
+    kept at its 1× width would clip (checked too, so that the measure can fail)."""
+    from viewer import panel
+
+    _frames(v, 3)
+    assert v.ui_scale == 2.0 and v.state.ui_scale == 2.0, v.ui_scale
+    assert v.state.overflow <= 1.0, v.state.overflow
+    v._want_screenshot = True  # (into tmp, to look at)
+    _frames(v, 1)
+    narrow = panel.PANEL_WIDTH
+    panel.PANEL_WIDTH = narrow / 2  # (the 1× width, in 2× pixels)
+    try:
+        _frames(v, 2)
+        assert v.state.overflow > 20.0, v.state.overflow
+    finally:
+        panel.PANEL_WIDTH = narrow
+    _frames(v, 2)
+    assert v.state.overflow <= 1.0
+
+
+# The window a check needs, where not the default 320×240 (in screen coordinates).
+SIZES = {"the_panel_fits_at_a_content_scale_of_2": (1280, 800)}
+
+
 CHECKS = {
     f.__name__: f
     for f in (
@@ -196,12 +223,14 @@ CHECKS = {
         resize_storm,
         minimise_and_restore,
         focus_loss_mid_drag,
+        the_panel_fits_at_a_content_scale_of_2,
     )
 }
 
 if __name__ == "__main__":
     check, tmp = CHECKS[sys.argv[1]], Path(sys.argv[2])
-    options = ViewerOptions(size=(320, 240), vsync=False, screenshot_dir=tmp)
+    size = SIZES.get(sys.argv[1], (320, 240))
+    options = ViewerOptions(size=size, vsync=False, screenshot_dir=tmp)
     viewer = Viewer(DEFAULT_SCENE, options)
     try:
         check(viewer, tmp)

@@ -151,6 +151,8 @@ class Viewer:
             style.font_scale_dpi = scale
             style.scale_all_sizes(scale / self.ui_scale)
             self.ui_scale = scale
+        if hasattr(self, "state"):
+            self.state.ui_scale = self.ui_scale
 
     def _on_glfw_error(self, code: int, message: bytes | str) -> None:
         self._glfw_error = message.decode() if isinstance(message, bytes) else str(message)
@@ -188,6 +190,7 @@ class Viewer:
                 old.vsync,
                 f"loaded {path}",
             )
+        state.ui_scale = self.ui_scale
         self.state = state
 
     def load(self, path: Path) -> None:

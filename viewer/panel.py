@@ -32,6 +32,13 @@ HELP = (
     "middle-drag pan · F fly/orbit · R reset · Tab panel · F12 screenshot · Ctrl+Q quit"
 )
 PLOT_SECONDS = 5.0
+# The panel's sizes at a content scale of 1 (``ViewerState.ui_scale`` multiplies them): its
+# width, the frame-time plot's height, the method view's pictures.
+PANEL_WIDTH = 400.0
+PLOT_HEIGHT = 150.0
+PICTURE_SIZE = (370.0, 220.0)
+# However large the scale, the panel takes at most this share of the window's width.
+PANEL_SHARE = 0.6
 
 
 @dataclass
@@ -77,6 +84,10 @@ class ViewerState:
     method_view_relief: int = 0
     samples: int = 1  # multisampling of the scene (1: none)
     lightmap_ms: float = 0.0  # the last light-map rebuild
+    ui_scale: float = 1.0  # the monitor's content scale the panel is drawn at (app.ui_scale)
+    # How far the widest item of the last frame's panel reached past its content region
+    # (pixels; 0: nothing clipped), from ImGui's own record of the items' extent.
+    overflow: float = 0.0
     kept: tuple[int, int] = (0, 0)  # last frame: faces drawn from a kept warp, faces drawn
     rects: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
 
@@ -116,8 +127,10 @@ def draw_panel(
     if not state.show_panel:
         return act
     imgui.set_next_window_pos((8, 8), imgui.Cond_.always)
-    height = max(imgui.get_io().display_size.y - 16, 100)
-    imgui.set_next_window_size_constraints((360, 0), (360, height))  # scrolls when too tall
+    display = imgui.get_io().display_size
+    height = max(display.y - 16, 100)
+    width = min(PANEL_WIDTH * state.ui_scale, max(PANEL_SHARE * display.x, 100.0))
+    imgui.set_next_window_size_constraints((width, 0), (width, height))  # scrolls when too tall
     imgui.begin("relief", flags=imgui.WindowFlags_.no_move | imgui.WindowFlags_.always_auto_resize)
     _remember(state, "window")
     imgui.text(f"{state.fps:5.1f} fps   {state.scene_path.name}")
@@ -149,6 +162,10 @@ def draw_panel(
         state.method_view = False
     imgui.separator()
     imgui.text_wrapped(HELP)
+    # How far the items reached (ImGui's record of their extent, clipped labels included)
+    # against the room the panel gives them.
+    window = imgui.internal.get_current_window()
+    state.overflow = max(0.0, window.dc.cursor_max_pos.x - window.work_rect.max.x)
     imgui.end()
     return act
 
@@ -286,25 +303,31 @@ def _draw_light_controls(state: ViewerState) -> None:
 def _draw_timings(state: ViewerState) -> None:
     imgui.separator_text("Frame time (ms)")
     tm = state.timings
-    if tm.t and implot.begin_plot("##times", (-1, 140)):
+    if tm.t and implot.begin_plot("##times", (-1, PLOT_HEIGHT * state.ui_scale)):
         t = np.array(tm.t) - tm.t[-1]
         implot.setup_axes("s", "ms", implot.AxisFlags_.no_label, implot.AxisFlags_.auto_fit)
         implot.setup_axis_limits(implot.ImAxis_.x1, -PLOT_SECONDS, 0.0, imgui.Cond_.always)
+        # The legend below the plot, in rows: inside, five entries hid the curves.
+        outside = implot.LegendFlags_.outside | implot.LegendFlags_.horizontal
+        implot.setup_legend(implot.Location_.south, outside)
         pre = np.array(tm.prewarp)
         up = pre + np.array(tm.upload)
         prep = up + np.array(tm.prepare)
         dr = prep + np.array(tm.draw)
         implot.plot_shaded("draw", t, dr, prep)
-        implot.plot_shaded("light map, first builds", t, prep, up)
+        implot.plot_shaded("prepare", t, prep, up)
         implot.plot_shaded("upload", t, up, pre)
-        implot.plot_shaded("CPU views + pre-warp", t, pre, np.zeros_like(pre))
-        implot.plot_line("whole frame", t, np.array(tm.frame))
+        implot.plot_shaded("CPU", t, pre, np.zeros_like(pre))
+        implot.plot_line("frame", t, np.array(tm.frame))
         implot.end_plot()
     if tm.t:
+        # CPU: the faces' views and their pre-warp; prepare: the light map, first builds.
+        imgui.text(f"CPU {tm.prewarp[-1]:.2f}  upload {tm.upload[-1]:.2f}  ")
         imgui.text(
-            f"views + pre-warp {tm.prewarp[-1]:.2f}  upload {tm.upload[-1]:.2f}  "
             f"prepare {tm.prepare[-1]:.2f}  draw {tm.draw[-1]:.2f}  frame {tm.frame[-1]:.1f}"
         )
+        if imgui.is_item_hovered():
+            imgui.set_tooltip("CPU: the faces' views, pre-warp; prepare: light map, first builds")
 
 
 def _draw_scene_controls(state: ViewerState, act: Actions) -> Actions:
@@ -348,5 +371,6 @@ def _draw_method_view(
         imgui.text_wrapped("This relief is not pre-warped in this view (culled or hidden).")
     for label, ref, (w, h) in images:
         imgui.text(label)
-        scale = min(330.0 / max(w, 1), 200.0 / max(h, 1))
+        pw, ph = (v * state.ui_scale for v in PICTURE_SIZE)
+        scale = min(pw / max(w, 1), ph / max(h, 1))
         imgui.image(ref, (w * scale, h * scale))

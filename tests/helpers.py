@@ -13,6 +13,9 @@ import numpy as np
 import pytest
 
 from relief_core.camera import Camera, make_camera
+from relief_core.cpu_prewarp import COVERAGE, Prewarper
+from relief_core.padded_samples import offset_samples
+from relief_core.prewarp import depth_table, face_warp
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
 from relief_core.scene import CameraSpec, Light, LightMapSpec, Relief, Scene
 from relief_core.tools import paths
@@ -218,3 +221,20 @@ def dilate(m: np.ndarray, r: int) -> np.ndarray:
         for dx in range(2 * r + 1):
             out |= padded[dy : dy + h, dx : dx + w]
     return out
+
+
+# --- the kernel alone --------------------------------------------------------------------
+
+
+# A few eyes of every kind: oblique, from above, near edge-on, low, from afar.
+EYES = [(0.4, -2.5, 1.5), (0.1, 0.2, 0.8), (3.0, -0.2, 0.3), (-0.3, 0.25, 0.05), (-4, 3, 0.4)]
+
+
+def prewarp_alone(relief, eye, thr=np.inf, tables=False, cull=True, order="auto"):
+    """A relief's offset map by the two passes alone (no rescue of what pass 1 loses), for
+    an eye: (its FaceWarp, the (Hc, Wc, 4) map)."""
+    fw = face_warp(relief, np.asarray(eye, float), cull=cull)
+    assert fw is not None
+    table = depth_table(fw.coeffs) if tables else None
+    pw = Prewarper(offset_samples(relief.depth), 2, [[0, 1, 2, COVERAGE]])
+    return fw, pw.run(fw, thr, table, order, rescue=False).plane(0)

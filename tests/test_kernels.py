@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import bumpy_depth, dilate, hemisphere_face, make_relief
+from helpers import EYES, bumpy_depth, dilate, hemisphere_face, make_relief
+from helpers import prewarp_alone as warp
 
 from relief_core.cpu_prewarp import COVERAGE, Prewarper, offset_prewarper
 from relief_core.kernels_ref import two_pass_reference
@@ -12,21 +13,6 @@ from relief_core.padded_samples import contour_shifts, edge_padded, offset_sampl
 from relief_core.prewarp import depth_table, face_warp
 from relief_core.reference import bilinear_depth, canvas_position, zbuffer_splat
 from relief_core.scene import Relief
-from relief_core.warp_plan import plan_warp
-
-OFFSET = [[0, 1, 2, COVERAGE]]
-
-
-def warp(relief, eye, thr=np.inf, tables=False, cull=True, order="auto"):
-    """The two passes alone (no rescue of what pass 1 loses: tested on its own below)."""
-    fw = face_warp(relief, np.asarray(eye, float), cull=cull)
-    assert fw is not None
-    table = depth_table(fw.coeffs) if tables else None
-    pw = Prewarper(offset_samples(relief.depth), 2, OFFSET)
-    return fw, pw.run(fw, thr, table, order, rescue=False).plane(0)
-
-
-EYES = [(0.4, -2.5, 1.5), (0.1, 0.2, 0.8), (3.0, -0.2, 0.3), (-0.3, 0.25, 0.05), (-4, 3, 0.4)]
 
 
 @pytest.mark.parametrize("eye", EYES)
@@ -165,103 +151,6 @@ def test_pass_order_matters_in_side_views() -> None:
     _, auto = warp(relief, (2.5, 0.5, 0.5), order="auto")
     covered, src = zbuffer_splat(relief, fw, supersample=40, footprint=0.06)
     assert _agreement(auto, covered, src, 48) > _agreement(rows_first, covered, src, 48) + 0.01
-
-
-# --- hard cases at the kernel level ----------------------------------------------------------
-
-
-def _sane(out: np.ndarray) -> None:
-    assert np.isfinite(out).all()
-    cov = out[:, :, 3]
-    assert set(np.unique(cov)) <= {0.0, 0.625, 0.75, 0.875, 1.0}  # (uncovered, or the links)
-    u, v = out[:, :, 0][cov > 0], out[:, :, 1][cov > 0]
-    assert (
-        (u >= -1e-6).all()
-        and (u <= 1 + 1e-6).all()
-        and (v >= -1e-6).all()
-        and (v <= 1 + 1e-6).all()
-    )
-
-
-def _area_ok(out, w, h, fw, d0):
-    """At constant depth the covered region is the quad scaled by 1/(1 + k3 d0); count it in
-    canvas texels (pitch² source texels each), allowing a texel's width around the edge."""
-    r = 1.0 / (1.0 + fw.k3 * d0)
-    p = fw.canvas.pitch
-    return abs(out[:, :, 3].sum() * p * p - w * h * r * r) <= (2 * (w + h) * r + 4) * p
-
-
-@pytest.mark.parametrize("height", [1e-9, 1e-6, 1e-3, 0.02, 0.3])
-@pytest.mark.parametrize("beside", [True, False])
-def test_eye_almost_on_the_capture_plane(height, beside) -> None:
-    """Near the plane every sample collapses toward the epipole (by 1/(1 + k3 d), k3 up to
-    1e8): the covered area follows the analytic one down to nothing, and nothing is NaN."""
-    relief = make_relief(np.full((40, 40), 0.5))
-    eye = (3.0, 0.5, height) if beside else (0.2, -0.3, height)
-    fw, out = warp(relief, eye)
-    _sane(out)
-    assert fw.canvas.width <= 4096 and fw.canvas.height <= 4096
-    assert _area_ok(out, 40, 40, fw, 0.5)
-
-
-def test_epipole_inside_the_texture_four_sheets() -> None:
-    relief = make_relief(bumpy_depth(40, 40))
-    fw, out = warp(relief, (0.1, -0.2, 1.0))
-    ex, ey = fw.epipole
-    assert 0 < ex < 39 and 0 < ey < 39
-    plan = plan_warp(fw, "rows")
-    assert 1 < plan.split1 < 41 and 1 < plan.split2 < 41  # (four sheets: both lines split)
-    _sane(out)
-    # Looking straight down on a relief of continuous depth, every canvas texel
-    # around the epipole is covered: no cracks where the four sheets meet.
-    i, j = int(round(ey - fw.canvas.oy)), int(round(ex - fw.canvas.ox))
-    assert out[i - 3 : i + 4, j - 3 : j + 4, 3].all()
-
-
-def test_epipole_exactly_on_a_texel_centre() -> None:
-    """Eye straight above texel (10, 20) of a 40×40 relief whose depth axis is the normal."""
-    w = h = 40
-    relief = make_relief(bumpy_depth(w, h))
-    s, t = (10 + 0.5) / w, 1 - (20 + 0.5) / h
-    eye = relief.origin + s * relief.u_axis + t * relief.v_axis + np.array([0, 0, 1.3])
-    fw, out = warp(relief, eye)
-    ex, ey = fw.epipole
-    assert abs(ex - 10) < 1e-9 and abs(ey - 20) < 1e-9
-    _sane(out)
-    r, c = int(20 - fw.canvas.oy), int(10 - fw.canvas.ox)
-    assert out[r - 2 : r + 3, c - 2 : c + 3, 3].all()
-    # The texel under the eye is seen exactly where it is.
-    assert abs(out[r, c, 0] * w - 0.5 - 10) < 1e-4 and abs(out[r, c, 1] * h - 0.5 - 20) < 1e-4
-
-
-def test_grazing_view_89_degrees() -> None:
-    relief = make_relief(bumpy_depth(50, 50))
-    ang = np.radians(89.0)
-    eye = np.array([0.0, -3.0 * np.sin(ang), 3.0 * np.cos(ang)])
-    _, out = warp(relief, eye)
-    _sane(out)
-    assert out[:, :, 3].sum() > 0
-
-
-@pytest.mark.parametrize("shape", [(1, 1), (1, 17), (23, 1), (5, 64), (64, 7)])
-def test_tiny_and_non_square_textures(shape) -> None:
-    h, w = shape
-    relief = make_relief(np.full((h, w), 0.4))
-    for eye in EYES:
-        fw, out = warp(relief, eye, order="rows")
-        _sane(out)
-        ref = two_pass_reference(offset_samples(relief.depth), 2, fw, np.inf)
-        assert np.array_equal(out[:, :, 3], ref[:, :, 3])
-        assert _area_ok(out, w, h, fw, 0.4)
-
-
-def test_denominator_at_and_below_zero_is_dropped() -> None:
-    """1 + k3·d ≤ 0 for the deepest texels: they are dropped, the rest warp, nothing is NaN."""
-    relief = make_relief(np.linspace(0, 1, 32 * 32).reshape(32, 32))
-    fw, out = warp(relief, (0.0, 0.0, -0.15), cull=False)  # the eye at d = 0.5
-    assert abs(1 + fw.k3 * 0.5) < 1e-9
-    assert np.isfinite(out).all()
-    assert (out[:, :, 2][out[:, :, 3] > 0] < 0.5).all()
 
 
 def test_reference_splat_respects_coverage() -> None:

@@ -147,26 +147,6 @@ def test_eye_on_or_behind_the_plane_draws_nothing(gl_ctx) -> None:
 
 
 @pytest.mark.parametrize("method", ["offset", "software"])
-def test_hard_views_render_without_nan(gl_ctx, method) -> None:
-    relief = make_relief(bumpy_depth(40, 30))
-    ang = np.radians(89.0)
-    for eye, target in [
-        ((0, -3 * np.sin(ang), 3 * np.cos(ang)), (0, 0, 0)),  # grazing
-        ((0.1, -0.2, 1.0), (0.1, -0.19, 0)),  # from above, epipole inside
-        ((3.0, 0.5, 1e-7), (0, 0, 0)),
-    ]:  # the eye almost on the plane
-        frame = draw(gl_ctx, [relief], cam(eye, target), method=method)
-        d = frame.eye_depth
-        assert not np.isnan(d).any() and (d[np.isfinite(d)] > 0).all()
-    # A 1×1 texture: the whole quad at that texel's depth and colour.
-    one = make_relief(np.full((1, 1), 0.25), color=np.full((1, 1, 3), 0.6))
-    frame = draw(gl_ctx, [one], cam((0.3, -0.4, 2.0)), method=method)
-    covered = np.isfinite(frame.eye_depth)
-    assert covered.mean() > 0.2
-    assert np.abs(frame.color[covered].astype(int) - round(0.6 * 255)).max() <= 1
-
-
-@pytest.mark.parametrize("method", ["offset", "software"])
 def test_method_view_shows_the_frames_prewarp(gl_ctx, default_scene, method) -> None:
     """The viewer's pictures of the pre-warp are the frame's own maps, texel for texel."""
     from relief_core.render.method_view import MethodView

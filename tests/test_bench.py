@@ -152,3 +152,35 @@ def test_bench_crowd_bad_counts_are_one_line(counts: str) -> None:
     r = relief("bench", "crowd", "--counts", counts)
     assert r.returncode == 2 and "--counts" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+
+
+def test_bench_prewarp_json(tmp_path: Path) -> None:
+    import json
+
+    out = tmp_path / "b.json"
+    r = relief("bench", "prewarp", "--size", "32", "--runs", "3", "--json", str(out))
+    assert r.returncode == 0, r.stderr
+    data = json.loads(out.read_text())
+    assert {"size", "ms", "copy_ms", "ratio"} <= data.keys() and data["size"] == 32
+    assert (
+        data["ms"] > 0
+        and data["copy_ms"] > 0
+        and abs(data["ratio"] - data["ms"] / data["copy_ms"]) < 1e-9
+    )
+
+
+def test_bench_table1_json(tmp_path: Path) -> None:
+    import json
+
+    out = tmp_path / "t.json"
+    r = relief("bench", "table1", "--runs", "1", "--size", "64x64", "--json", str(out))
+    assert r.returncode == 0, r.stderr
+    data = json.loads(out.read_text())
+    rows = {(row["mode"], row["method"]): row for row in data["table1"]}
+    for mode in ("gouraud", "reflection", "reflection+colour"):
+        for method in ("software", "offset"):
+            row = rows[(mode, method)]
+            assert row["ms"] > 0 and abs(row["fps"] * row["ms"] - 1000.0) < 1e-6
+            assert row["prewarp_ms"] + row["upload_ms"] + row["draw_ms"] <= row["ms"] + 1e-6
+    assert rows[("gouraud", "offset")]["paper_fps"] == 13.0
+    assert "paper" in r.stdout and "offset/software" in r.stdout

@@ -30,6 +30,7 @@ from relief_core.imageio import write_image
 from relief_core.models import UP_AXES, default_up, linear_to_srgb, load_model
 from relief_core.render.material_gpu import MaterialGPU
 from relief_core.render.mesh_pass import VERTEX_FORMAT, vertex_data
+from relief_core.render.offscreen import create_context
 from relief_core.render.programs import program, set_uniform
 from relief_core.scene import FACES, MAX_LAYERS, Mesh, box_face_axes, layer_stem
 from relief_core.scene_file import DEFAULT_JOIN_SLOPE
@@ -356,8 +357,6 @@ def bake_with(
     center, box = bake_box(mesh)
     own_ctx = ctx is None
     if ctx is None:
-        from relief_core.render.offscreen import create_context
-
         ctx = create_context()
     try:
         images = render_faces(ctx, mesh, center, box, options.size, progress, options.layers)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from relief_core.normals import decode, normal_map
 from relief_core.prewarp import padded_positions
 from relief_core.scene import Material, Mesh, Texture
 
@@ -107,7 +108,6 @@ def heightfield_mesh(relief) -> Mesh:
     edge (the half-texel border, depth clamped), textured with the relief's colour. Vertex
     normals are the relief's own normal map (the file's, or derived from depth), so the
     lit modes shade the same normals the relief methods read."""
-    from relief_core.normals import decode, normal_map
 
     h, w = relief.depth.shape
     xs, ys = padded_positions(w), padded_positions(h)

@@ -16,6 +16,7 @@ import math
 import os
 import shutil
 import tempfile
+import tomllib
 from collections.abc import Callable
 from pathlib import Path
 
@@ -99,15 +100,13 @@ def model_scene(
 
 def bake_box_of(folder: Path) -> tuple[np.ndarray, np.ndarray]:
     """The baked box (center, size) that object.toml records."""
-    import tomllib
-
     obj = tomllib.loads((folder / "object.toml").read_text(encoding="utf-8"))["object"][0]
     return np.asarray(obj["center"], float), np.asarray(obj["size"], float)
 
 
 def _floor(folder: Path, box: tuple[np.ndarray, np.ndarray]) -> None:
     """A checkered square under the model, three times its footprint, just below it."""
-    import trimesh
+    import trimesh  # (where it is used: see models.py)
 
     center, size = box
     side = 3.0 * max(float(size[0]), float(size[1]), float(size[2]) * 0.5)
@@ -142,7 +141,6 @@ def framing_camera(center: np.ndarray, size: np.ndarray) -> CameraSpec:
 def _write_scene(entry: Path, model: Path) -> Path:
     """MODEL.scene.toml in the entry, naming the model where it is now (the key is its content,
     not its place)."""
-    import tomllib
 
     center, size = bake_box_of(entry)
     meta = tomllib.loads((entry / "object.toml").read_text(encoding="utf-8"))["object"][0]

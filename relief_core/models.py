@@ -15,9 +15,13 @@ stored with their encoding (scene.Texture); decoding happens where they are filt
 the GPU.
 """
 
+# trimesh takes about a second to import: it is imported where a model is read or made
+# (here and in model_scene), so that loading a scene without models never pays for it.
+
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import json
 import re
@@ -30,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from relief_core.errors import InputError
+from relief_core.meshes import shaded, tangents_from_uv
 from relief_core.scene import Material, Mesh, Part, Texture
 
 # The default material of a mesh without colours: a light grey (sRGB 0.72, 0.72, 0.70).
@@ -339,7 +344,6 @@ def _flatten(scene: Any, info: _FileInfo, path: Path) -> Mesh:
 def _piece(geom: Any, info: _FileInfo, path: Path) -> tuple[Mesh, Any, Material]:
     """One trimesh geometry as a Mesh of one part, the key of its material (shared
     materials are one) and the material."""
-    from relief_core.meshes import shaded, tangents_from_uv
 
     v = np.asarray(geom.vertices, np.float64)
     f = np.asarray(geom.faces, np.int64)
@@ -419,7 +423,6 @@ def _default_material() -> Material:
 
 
 def _copy(m: Material) -> Material:
-    import dataclasses
 
     return dataclasses.replace(m, base_color=m.base_color.copy())
 

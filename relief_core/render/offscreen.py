@@ -9,6 +9,7 @@ import moderngl
 import numpy as np
 
 from relief_core.camera import Camera
+from relief_core.render.programs import program
 from relief_core.render.renderer import FrameStats, Renderer
 from relief_core.render.settings import RenderSettings
 from relief_core.scene import Light
@@ -93,7 +94,6 @@ class _Resolved:
     sample 0 of the eye depth (+inf where sample 0's depth buffer is clear)."""
 
     def __init__(self, ctx: moderngl.Context, width: int, height: int) -> None:
-        from relief_core.render.programs import program
 
         self.ctx = ctx
         self.size = (width, height)

@@ -3,16 +3,28 @@
 from __future__ import annotations
 
 import dataclasses
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from relief_core.bake import bake
+from relief_core.camera import default_camera_spec, default_light, make_camera
 from relief_core.cpu_prewarp import COVERAGE, Prewarper
+from relief_core.imageio import write_image
 from relief_core.padded_samples import offset_samples
 from relief_core.prewarp import depth_table, face_warp
-from relief_core.scene import Relief
+from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
+from relief_core.render import render_frame as frame_of
+from relief_core.scene import CameraSpec, Light, Relief
+from relief_core.scene_file import load_scene
+from relief_core.tools.shapes import SHAPES
+from relief_core.tools.sweep import COURTYARD
+from relief_core.tools.textured import MODELS, vertex_colored_bake
+from relief_core.tools.viewsphere import measure_sphere, sphere_directions
 
 
 def median_ms(fn: Callable[[], object], runs: int, warmup: int = 3) -> float:
@@ -131,10 +143,6 @@ class ObjectResult:
 
 def bench_object(scene_path, runs: int = 30) -> ObjectResult:
     """Pre-warp + upload of a bundled object seen from a corner direction (three faces)."""
-    from relief_core.camera import make_camera
-    from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
-    from relief_core.scene import CameraSpec, Light
-    from relief_core.scene_file import load_scene
 
     scene = load_scene(scene_path)
     lo, hi = scene.bounds()
@@ -274,9 +282,6 @@ def bench_table1(
     """software vs offset × gouraud vs reflection on one scene, all four in one run: each
     round renders one frame of every configuration, so the machine's noise hits all alike.
     Returns the rows and the GL renderer's name."""
-    from relief_core.camera import default_camera_spec, default_light, make_camera
-    from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
-    from relief_core.scene_file import load_scene
 
     scene = load_scene(scene_path)
     ctx = create_context()
@@ -311,10 +316,6 @@ def bench_table1(
 def close_up_wall(folder, n: int = 1024):
     """A scene of one n² bumpy wall (2 × 2 units, written into ``folder``) and a close-up
     camera that sees about a tenth of it."""
-    from relief_core.camera import make_camera
-    from relief_core.imageio import write_image
-    from relief_core.scene import CameraSpec
-    from relief_core.scene_file import load_scene
 
     face = synthetic_face(n)
     y, x = np.mgrid[0:n, 0:n] / n
@@ -354,13 +355,6 @@ class GpuRow:
 def bench_gpu(runs: int = 20) -> tuple[list[GpuRow], str]:
     """In one run: CPU offset vs offset-gpu on the Table 1 scene and on a 1024² wall, and
     the wall's close-up with and without view-limited pre-warping."""
-    import tempfile
-    from pathlib import Path
-
-    from relief_core.camera import default_camera_spec, default_light, make_camera
-    from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
-    from relief_core.scene_file import load_scene
-    from relief_core.tools.sweep import COURTYARD
 
     ctx = create_context()
     rows = []
@@ -435,13 +429,6 @@ def bench_sphere(
     (``viewsphere.sphere_directions``) at size² pixels by each method against its mesh;
     each textured model also baked from one colour per vertex (its texture read at the
     vertices, as the bake did before it read textures), against the textured truth."""
-    import tempfile
-    from pathlib import Path
-
-    from relief_core.bake import bake
-    from relief_core.render import create_context
-    from relief_core.tools.shapes import SHAPES
-    from relief_core.tools.textured import MODELS, vertex_colored_bake
 
     ctx = create_context()
     rows: list[SphereRow] = []
@@ -481,11 +468,6 @@ def _sphere_rows(
     progress: Callable[[int, int, str], None],
 ) -> list[SphereRow]:
     """One object's rows of ``bench_sphere``."""
-    from relief_core.camera import default_light
-    from relief_core.render import OffscreenTarget, Renderer, RenderSettings
-    from relief_core.render import render_frame as frame_of
-    from relief_core.scene_file import load_scene
-    from relief_core.tools.viewsphere import measure_sphere, sphere_directions
 
     scene = load_scene(toml)
     renderer = Renderer(ctx)

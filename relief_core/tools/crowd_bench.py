@@ -11,9 +11,19 @@ import dataclasses
 import math
 from collections.abc import Callable
 
+import numba
 import numpy as np
 
+from relief_core.camera import default_light, make_camera
+from relief_core.render import (
+    OffscreenTarget,
+    Renderer,
+    RenderSettings,
+    create_context,
+    render_frame,
+)
 from relief_core.scene import BoxObject, CameraSpec, Mesh, MeshItem, Relief, Scene
+from relief_core.scene_file import load_scene
 from relief_core.tools import paths
 
 COUNTS = (1, 8, 64, 256)
@@ -85,7 +95,6 @@ def _floor(half: float) -> MeshItem:
 def crowd_scene(count: int, seed: int = 0) -> Scene:
     """``count`` objects, the figure and the blob in turn, standing on a square floor at
     seeded positions (jittered cells of a grid) and turns about the vertical."""
-    from relief_core.scene_file import load_scene
 
     kinds = [load_scene(paths.OBJECTS[k]).objects[0] for k in ("figure", "blob")]
     rng = np.random.default_rng(seed)
@@ -123,16 +132,6 @@ def bench_crowd(
 ) -> tuple[list[CrowdRow], str]:
     """Each count, each choice, flown once to warm (the pre-warpers and meshes are made on
     first use) and once timed."""
-    import numba
-
-    from relief_core.camera import default_light, make_camera
-    from relief_core.render import (
-        OffscreenTarget,
-        Renderer,
-        RenderSettings,
-        create_context,
-        render_frame,
-    )
 
     ctx = create_context()
     gl = str(ctx.info["GL_RENDERER"])

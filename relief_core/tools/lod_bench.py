@@ -13,9 +13,19 @@ from collections.abc import Callable
 
 import numpy as np
 
+from relief_core.camera import default_camera_spec, default_light, make_camera
 from relief_core.metrics import compare
+from relief_core.render import (
+    OffscreenTarget,
+    Renderer,
+    RenderSettings,
+    create_context,
+    render_frame,
+)
 from relief_core.scene import CameraSpec
+from relief_core.scene_file import load_scene
 from relief_core.tools import paths
+from relief_core.tools.sweep import flicker_orbit, orbit_flicker
 
 DISTANCES = (1.0, 2.0, 4.0, 8.0)
 SIZE = (1280, 720)
@@ -56,8 +66,6 @@ class _View:
     """One scene drawn by every choice from one camera."""
 
     def __init__(self, ctx, scene, size: tuple[int, int]) -> None:
-        from relief_core.camera import default_light
-        from relief_core.render import OffscreenTarget, Renderer
 
         self.ctx, self.scene = ctx, scene
         self.renderer = Renderer(ctx)
@@ -66,7 +74,6 @@ class _View:
         self.light = default_light(scene)
 
     def frame(self, camera, choice: dict[str, object], method: str = "offset"):
-        from relief_core.render import RenderSettings, render_frame
 
         s = RenderSettings(mode="color", method=method, **choice)
         return render_frame(
@@ -75,8 +82,6 @@ class _View:
 
     def flicker(self, cameras, choice: dict[str, object]) -> float:
         """The flicker of ``offset`` with ``choice`` on the orbit (sweep.orbit_flicker)."""
-        from relief_core.render import OffscreenTarget, RenderSettings
-        from relief_core.tools.sweep import orbit_flicker
 
         target = OffscreenTarget(self.ctx, cameras[0].width, cameras[0].height)
         settings = RenderSettings(mode="color", method="offset", **choice)
@@ -98,10 +103,6 @@ def bench_lod(
     frames: int = 12,
     progress: Callable[[int, int, str], None] | None = None,
 ) -> tuple[list[LodRow], str]:
-    from relief_core.camera import default_camera_spec, make_camera
-    from relief_core.render import create_context
-    from relief_core.scene_file import load_scene
-    from relief_core.tools.sweep import flicker_orbit
 
     ctx = create_context()
     gl = str(ctx.info["GL_RENDERER"])

@@ -10,17 +10,27 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+import OpenImageIO as oiio
 
+from relief_core.bake import bake
 from relief_core.camera import default_light, make_camera
-from relief_core.imageio import write_image
-from relief_core.metrics import heatmap
+from relief_core.imageio import read_image, write_image
+from relief_core.metrics import compare, heatmap
+from relief_core.model_scene import bake_box_of, framing_camera
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
 from relief_core.render import render_frame as frame_of
 from relief_core.scene import CameraSpec, Scene
 from relief_core.scene_file import load_scene
 from relief_core.tools import paths
 from relief_core.tools.screenshots import SCENES, view_camera
-from relief_core.tools.viewsphere import contact_sheet, measure_sphere, sphere_directions
+from relief_core.tools.textured import MODELS, vertex_colored_bake
+from relief_core.tools.viewsphere import (
+    Direction,
+    contact_sheet,
+    measure_sphere,
+    sphere_camera,
+    sphere_directions,
+)
 
 OUT = paths.SCREENSHOTS
 FIGURE = paths.OBJECTS["figure"]
@@ -164,7 +174,6 @@ def _figure_joining(ctx) -> list[Path]:
 
 
 def _eye_level_spec(scene: Scene, elevation: float, azimuth: float) -> CameraSpec:
-    from relief_core.tools.viewsphere import Direction, sphere_camera
 
     e, a = np.radians(elevation), np.radians(azimuth)
     v = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
@@ -228,9 +237,6 @@ def _figure_sphere(ctx) -> list[Path]:
 def _refinement(ctx) -> list[Path]:
     """The courtyard against its mesh (colour, 320²): the paper's method, refined by the
     default four steps, and relief mapping — heat maps, each titled with its PSNR."""
-    import OpenImageIO as oiio
-
-    from relief_core.metrics import compare
 
     scene = load_scene(SCENES["courtyard"])
     frames = _Frames(ctx, scene, (320, 320))
@@ -258,12 +264,6 @@ def _textured_models(ctx) -> list[Path]:
     normal map, the alpha-masked leaf card): baked from one colour per vertex as before,
     baked per texel now, the mesh, and the bake's +y face (colour; normal map for the
     crate) — normal mode, 300², under a title row."""
-    import OpenImageIO as oiio
-
-    from relief_core.bake import bake
-    from relief_core.imageio import read_image
-    from relief_core.model_scene import bake_box_of, framing_camera
-    from relief_core.tools.textured import MODELS, vertex_colored_bake
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

@@ -14,8 +14,17 @@ from collections.abc import Callable
 
 import numpy as np
 
+from relief_core.camera import default_camera_spec, default_light, make_camera
 from relief_core.metrics import compare
+from relief_core.render import (
+    OffscreenTarget,
+    Renderer,
+    RenderSettings,
+    create_context,
+    render_frame,
+)
 from relief_core.scene import CameraSpec
+from relief_core.scene_file import load_scene
 from relief_core.tools import paths
 
 # (label, RenderSettings.reuse_pixels: pixels a kept warp may be off)
@@ -54,7 +63,6 @@ class ReuseRow:
 
 
 def _orbit(spec: CameraSpec, distance: float, frames: int, size: tuple[int, int]) -> list:
-    from relief_core.camera import make_camera
 
     offset = (spec.eye - spec.target) * distance
     cams = []
@@ -83,15 +91,6 @@ def bench_reuse(
     size: tuple[int, int] = SIZE,
     progress: Callable[[int, int, str], None] | None = None,
 ) -> tuple[list[ReuseRow], str]:
-    from relief_core.camera import default_camera_spec, default_light
-    from relief_core.render import (
-        OffscreenTarget,
-        Renderer,
-        RenderSettings,
-        create_context,
-        render_frame,
-    )
-    from relief_core.scene_file import load_scene
 
     ctx = create_context()
     gl = str(ctx.info["GL_RENDERER"])

@@ -16,7 +16,18 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import OpenImageIO as oiio
 
+from relief_core.camera import default_camera_spec, default_light, make_camera
+from relief_core.imageio import read_image, write_image, write_text
+from relief_core.render import (
+    MODES,
+    OffscreenTarget,
+    Renderer,
+    RenderSettings,
+    create_context,
+    render_frame,
+)
 from relief_core.scene import CameraSpec, Scene
 from relief_core.scene_file import load_scene
 from relief_core.tools import paths
@@ -58,7 +69,6 @@ class Case:
 
 
 def cases() -> list[Case]:
-    from relief_core.render import MODES
 
     return [
         Case(s, v, mode, method)
@@ -73,7 +83,6 @@ def view_camera(scene: Scene, view: str) -> CameraSpec:
     """The named views, from the scene's own camera: ``oblique`` is that camera; ``front``
     looks along +y at 10° elevation; ``grazing`` keeps its azimuth at 4°; ``closeup`` moves
     it 55 % of the way to its target."""
-    from relief_core.camera import default_camera_spec
 
     spec = default_camera_spec(scene)
     offset = spec.eye - spec.target
@@ -94,14 +103,6 @@ def render_all(
     selected: list[Case] | None = None, progress: Callable[[int, int], None] | None = None
 ) -> Iterator[tuple[Case, np.ndarray]]:
     """(case, H×W×3 uint8 image) for each case, one renderer per scene."""
-    from relief_core.camera import default_light, make_camera
-    from relief_core.render import (
-        OffscreenTarget,
-        Renderer,
-        RenderSettings,
-        create_context,
-        render_frame,
-    )
 
     todo = selected if selected is not None else cases()
     ctx = create_context()
@@ -131,7 +132,6 @@ def render_all(
 
 
 def gl_identity() -> dict[str, str]:
-    from relief_core.render import create_context
 
     ctx = create_context()
     out = {"GL_RENDERER": str(ctx.info["GL_RENDERER"]), "GL_VERSION": str(ctx.info["GL_VERSION"])}
@@ -156,7 +156,6 @@ class Verdict:
 
 def compare(result: np.ndarray, reference: np.ndarray, tol: Tolerance) -> Verdict:
     """OpenImageIO's ImageBufAlgo.compare of two uint8 images, judged by ``tol``."""
-    import OpenImageIO as oiio
 
     if result.shape != reference.shape:
         return Verdict(False, 1.0, 1.0)
@@ -183,7 +182,6 @@ def reference_path(case: Case) -> Path:
 
 
 def read_reference(case: Case) -> np.ndarray | None:
-    from relief_core.imageio import read_image
 
     p = reference_path(case)
     if not p.is_file():
@@ -193,7 +191,6 @@ def read_reference(case: Case) -> np.ndarray | None:
 
 def update(progress: Callable[[int, int], None] | None = None) -> tuple[list[str], int]:
     """Rewrite every reference; returns the names that changed (or are new) and the total."""
-    from relief_core.imageio import write_image
 
     paths.REFERENCE_DIR.mkdir(parents=True, exist_ok=True)
     changed = []
@@ -204,7 +201,6 @@ def update(progress: Callable[[int, int], None] | None = None) -> tuple[list[str
         if old is None or old.shape != image.shape or not np.array_equal(old, image):
             write_image(reference_path(case), image.astype(np.float32) / 255.0)
             changed.append(case.name)
-    from relief_core.imageio import write_text
 
     write_text(paths.REFERENCE_DIR / "renderer.json", json.dumps(gl_identity(), indent=2) + "\n")
     write_image(GALLERY, gallery())
@@ -218,7 +214,6 @@ GALLERY_VIEW = ("default", "closeup")
 def gallery() -> np.ndarray:
     """The README's gallery, made of the references: one object (the figure, close up) in
     every mode (rows) by every method (columns), magnified 2×."""
-    from relief_core.render import MODES
 
     scene, view = GALLERY_VIEW
     rows = []
@@ -237,7 +232,6 @@ def check(
 ) -> tuple[list[tuple[str, str]], Tolerance, int]:
     """Compare every case with its reference; failures (name, why) — each with its picture
     written into ``out_dir`` — the tolerance used, and the number of cases."""
-    from relief_core.imageio import write_image
 
     recorded = recorded_identity()
     tol = STRICT if recorded == gl_identity() else LOOSE

@@ -4,13 +4,27 @@ watching for leaks (resident memory, GL objects) and NaNs."""
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import ctypes.util
+import gc
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import moderngl
 import numpy as np
 
+from relief_core.camera import default_camera_spec, default_light, make_camera
+from relief_core.render import (
+    METHODS,
+    MODES,
+    OffscreenTarget,
+    Renderer,
+    RenderSettings,
+    create_context,
+    render_frame,
+)
 from relief_core.scene import CameraSpec, Light
 from relief_core.scene_file import load_scene
 
@@ -35,8 +49,6 @@ def measure_live_memory() -> None:
     resident: measured, +15–20 % over 1,000 frames that plateaued, not a leak. A fixed
     threshold returns every large array to the system when it is freed.
     """
-    import ctypes
-    import ctypes.util
 
     name = ctypes.util.find_library("c")
     if name is None:
@@ -60,9 +72,6 @@ def live_gl_objects(ctx) -> dict[str, int]:
     dropped without release (with gc_mode "context_gc" moderngl queues those in
     ctx.objects instead of losing them). GL itself has no count, and this driver never
     reuses object names, so names cannot tell either."""
-    import gc
-
-    import moderngl
 
     kinds = {
         "texture": (moderngl.Texture, moderngl.TextureCube, moderngl.Texture3D),
@@ -136,16 +145,6 @@ def run_soak(
     names must not climb; no frame may hold a NaN in its pre-warped maps or depth.
     ``warmup``: the path's frames before measuring (fewer than WARMUP_FRAMES measure
     memory before its plateau)."""
-    from relief_core.camera import default_camera_spec, default_light, make_camera
-    from relief_core.render import (
-        METHODS,
-        MODES,
-        OffscreenTarget,
-        Renderer,
-        RenderSettings,
-        create_context,
-        render_frame,
-    )
 
     measure_live_memory()
     scene = load_scene(scene_path)

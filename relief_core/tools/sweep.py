@@ -8,8 +8,11 @@ ground truth of the same textures (method ``mesh``), pooled over the path's view
 
 from __future__ import annotations
 
+import csv
 import dataclasses
+import io
 import math
+import os
 import platform
 import time
 from collections.abc import Callable
@@ -18,9 +21,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import OpenImageIO as oiio
 
-from relief_core.camera import Camera, make_camera
+from relief_core.camera import Camera, default_light, make_camera
+from relief_core.imageio import write_text
 from relief_core.metrics import compare
+from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
+from relief_core.render.offscreen import render_frame
 from relief_core.scene import CameraSpec, Relief, Scene
 from relief_core.scene_file import load_scene
 from relief_core.tools import paths
@@ -152,7 +159,6 @@ def camera_path(scene: Scene, views: int, image: tuple[int, int]) -> list[Camera
 
 def resized_relief(relief: Relief, n: int) -> Relief:
     """The relief with n² textures (box-filtered depth: no ringing outside [0, 1])."""
-    import OpenImageIO as oiio
 
     def resize(px: np.ndarray, filt: str) -> np.ndarray:
         src = oiio.ImageBuf(np.ascontiguousarray(px, np.float32))
@@ -188,9 +194,6 @@ def run_sweep(
 ) -> tuple[list[SweepRow], dict[str, str]]:
     """Run every configuration; returns the rows and the machine (cpu, gl_renderer,
     gl_version)."""
-    from relief_core.camera import default_light
-    from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
-    from relief_core.render.offscreen import render_frame
 
     ctx = create_context()
     machine = machine_info(ctx)
@@ -277,7 +280,6 @@ def machine_info(ctx: Any) -> dict[str, str]:
                     break
     except OSError:
         pass
-    import os
 
     return {
         "cpu": f"{cpu} ({os.cpu_count()} cores)",
@@ -304,10 +306,6 @@ CSV_FIELDS = (
 
 
 def write_csv(path: Path, rows: list[SweepRow]) -> None:
-    import csv
-    import io
-
-    from relief_core.imageio import write_text
 
     def settings_text(s: dict[str, Any]) -> str:
         return ";".join(f"{k}={v}" for k, v in s.items())
@@ -365,7 +363,6 @@ def flicker_orbit(
 def orbit_flicker(renderer, target, cameras, light, settings, background) -> float:
     """The mean absolute change of a pixel's colour from one frame of ``cameras`` to the
     next, where both frames have surface (0 where no two frames share any)."""
-    from relief_core.render.offscreen import render_frame
 
     prev, changes = None, []
     for cam in cameras:
@@ -387,8 +384,6 @@ def run_flicker(
     """Shimmer of a distant relief as the camera moves slowly: the mean absolute change of a
     pixel's colour from frame to frame (where both frames have surface), per method, with
     mip-maps and without. The mesh's own figure is what a textured polygon does."""
-    from relief_core.camera import default_light
-    from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
 
     ctx = create_context()
     scene = load_scene(COURTYARD)

@@ -23,8 +23,12 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+import trimesh
+from PIL import Image
 
+from relief_core.bake import bake
 from relief_core.imageio import write_image
+from relief_core.models import default_up, linear_to_srgb, load_model, srgb_to_linear
 
 PALETTE = np.array(
     [
@@ -121,8 +125,6 @@ def _bricks(n: int = 256) -> tuple[np.ndarray, np.ndarray]:
 
 
 def crate_and_ball(folder: Path) -> Path:
-    import trimesh
-    from PIL import Image
 
     color, normal = _bricks()
     crate = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
@@ -184,8 +186,6 @@ def _leaves(n: int = 256) -> np.ndarray:
 
 
 def leaf_card(folder: Path) -> Path:
-    import trimesh
-    from PIL import Image
 
     rgba = _leaves()
     image = Image.fromarray(np.round(rgba * 255).astype(np.uint8), "RGBA")
@@ -208,7 +208,6 @@ def leaf_card(folder: Path) -> Path:
 
 
 def open_bowl(folder: Path) -> Path:
-    import trimesh
 
     rows, sections = 24, 64
     t = np.linspace(0.0, np.pi / 2 * 0.95, rows)  # from the bottom to near the rim
@@ -282,11 +281,6 @@ def vertex_colored_bake(model: Path, out: Path, ctx=None, layers: int | None = N
     vertex (trimesh's uv_to_color, what the bake used before it read textures texel by
     texel) — with the textured model as its `mesh` truth, so that the two are measured
     against the same surface."""
-    import trimesh
-    from PIL import Image
-
-    from relief_core.bake import bake
-    from relief_core.models import default_up, linear_to_srgb, load_model, srgb_to_linear
 
     mesh = load_model(model, default_up(model))
     colors = mesh.colors[:, :3].astype(np.float64)

@@ -19,6 +19,21 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+import trimesh
+from PIL import Image
+
+from relief_core.camera import default_light, make_camera
+from relief_core.model_scene import bake_box_of, framing_camera
+from relief_core.models import Y_UP_TO_Z_UP
+from relief_core.render import (
+    OffscreenTarget,
+    Renderer,
+    RenderSettings,
+    create_context,
+    render_frame,
+)
+from relief_core.scene_file import load_scene
+from relief_core.tools.textured import _lathe, checks, vase_profile
 
 COUNTS = (10_000, 100_000, 1_000_000, 4_000_000)
 SIZE = (1280, 720)
@@ -26,11 +41,6 @@ SIZE = (1280, 720)
 
 def body_glb(folder: Path, triangles: int) -> Path:
     """The checker body with about ``triangles`` triangles, as a Y-up GLB."""
-    import trimesh
-    from PIL import Image
-
-    from relief_core.models import Y_UP_TO_Z_UP
-    from relief_core.tools.textured import _lathe, checks, vase_profile
 
     sections = max(8, round(math.sqrt(triangles)))
     verts, faces, uv = _lathe(vase_profile(max(2, round(triangles / (2 * sections)) - 1)), sections)
@@ -93,16 +103,6 @@ def bench_triangles(
     progress: Callable[[int, int, str], None] | None = None,
 ) -> tuple[list[SizeRow], str]:
     """Every size's bake (time, memory) and frames (time, error against the largest mesh)."""
-    from relief_core.camera import default_light, make_camera
-    from relief_core.model_scene import bake_box_of, framing_camera
-    from relief_core.render import (
-        OffscreenTarget,
-        Renderer,
-        RenderSettings,
-        create_context,
-        render_frame,
-    )
-    from relief_core.scene_file import load_scene
 
     steps = 2 * len(counts)
     baked = []

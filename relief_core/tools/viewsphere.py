@@ -18,6 +18,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
+import OpenImageIO as oiio
 
 from relief_core.camera import Camera, make_camera
 from relief_core.metrics import heatmap
@@ -246,7 +247,6 @@ def contact_sheet(result: SphereResult, columns: int = 8, tile: int = 160) -> np
     """The heat maps side by side, each under a line naming its direction and its missing /
     extra / wrong-depth percentages — framed red where one is over 1.5 % (the worst-case
     target), so the bad directions stand out at a glance."""
-    import OpenImageIO as oiio
 
     n = len(result.views)
     rows = math.ceil(n / columns)

@@ -1,0 +1,39 @@
+"""``relief bench flicker``: the shimmer of a distant relief on a slow orbit, per method."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from viewer.cli import args as a
+from viewer.cli.bench import common as c
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "flicker",
+        help="shimmer of a distant relief on a slow orbit, per method, mip-maps on and off",
+        description="The courtyard seen from three times its starting distance while the "
+        "camera turns a quarter of a degree a frame: the mean absolute change of a pixel's "
+        "colour from one frame to the next (of 255, where both frames have surface), per "
+        "method with mip-mapped reads and without. `mesh` is what a textured polygon does.",
+    )
+    p.add_argument(
+        "--frames", type=a.ranged(int, 2, 1000), default=24, metavar="N", help="frames (default 24)"
+    )
+    p.add_argument(
+        "--size", type=a.size, default=(256, 256), metavar="WxH", help="view (default 256x256)"
+    )
+    c.json_option(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from relief_core.tools.sweep import flicker_table, run_flicker
+
+    c.json_folder(args)
+    rows = run_flicker(args.frames, args.size)
+    print("\n".join(flicker_table(rows)))
+    if args.json is not None:
+        a.write_json(args.json, {"flicker": [r.as_json() for r in rows]})
+    return 0

@@ -1,0 +1,39 @@
+"""``relief bench lod``: levels of detail, their cost and error as the view moves away."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from viewer.cli import args as a
+from viewer.cli.bench import common as c
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "lod",
+        help="levels of detail: cost and error as the view moves away, per choice",
+        description="The courtyard and the bundled figure and blob from 1, 2, 4 and 8 times "
+        "their starting distance at --size, with each level-of-detail choice (no levels; the "
+        "'sheet' rule at 1, 2 and 4 canvas texels a pixel, the 'any' rule at 1 and 4): "
+        "the CPU side (pre-warp + upload, median of --runs), colour PSNR against the "
+        "full-resolution warp and against the mesh, the silhouette against the mesh, and "
+        "the flicker of a pixel on a slow orbit.",
+    )
+    p.add_argument(
+        "--size", type=a.size, default=(1280, 720), metavar="WxH", help="view (default 1280x720)"
+    )
+    p.add_argument("--runs", type=a.runs, default=3, help="timed frames each (default 3)")
+    c.json_option(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from relief_core.tools.lod_bench import bench_lod, lod_table
+
+    c.json_folder(args)
+    rows, gl = bench_lod(args.runs, args.size, progress=a.Progress("views"))
+    print("\n".join(lod_table(rows, args.size, gl)))
+    if args.json is not None:
+        c.write_rows(args.json, gl, rows, size=list(args.size))
+    return 0

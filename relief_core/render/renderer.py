@@ -35,8 +35,6 @@ from relief_core.prewarp import (
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
 from relief_core.render.methods import Method, make_methods
 from relief_core.render.methods.base import threshold
-from relief_core.render.methods.mesh import MeshTruth
-from relief_core.render.methods.offset_gpu import OffsetGpu
 from relief_core.render.programs import program, set_uniform
 from relief_core.render.relief_gpu import Face, KeptWarp, ReliefGPU
 from relief_core.render.settings import RenderSettings
@@ -141,16 +139,10 @@ class Renderer:
         """The cube maps in use (the environment, the last light map)."""
         return self._shading
 
-    @property
-    def gpu_prewarp_note(self) -> str:
-        """Why offset-gpu pre-warps on the CPU, if it does."""
-        gpu = self._methods["offset-gpu"]
-        return gpu.note if isinstance(gpu, OffsetGpu) else ""
-
     def truth_triangles(self) -> int:
-        """The triangles the `mesh` method draws (0 before it first has)."""
-        truth = self._methods["mesh"]
-        return truth.triangles() if isinstance(truth, MeshTruth) else 0
+        """The triangles the methods draw of their own (the `mesh` truth's; 0 before it
+        first has)."""
+        return sum(m.triangles() for m in self._methods.values())
 
     def source_color(self, index: int) -> moderngl.Texture:
         """Relief ``index``'s colour map as a texture."""
@@ -232,6 +224,9 @@ class Renderer:
         for face, result, key, old in zip(faces, warped, keys, kept, strict=True):
             if result is not None:
                 method.upload(face, result, settings)
+                # What the face's textures hold now, for pictures of it (last_prewarp).
+                maps = settings.maps_for(face.relief)
+                face.gpu.last_key, face.gpu.last_maps = method.plane_key(maps), maps
                 if old is None:
                     face.gpu.kept = KeptWarp(key, face.fw, result.transposed)
         t2 = time.perf_counter()

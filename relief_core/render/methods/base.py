@@ -48,9 +48,7 @@ class Method:
         """Wait for the frame's pre-warps where they run asynchronously."""
 
     def upload(self, face: Face, result: Warped, settings: RenderSettings) -> None:
-        maps = settings.maps_for(face.relief)
-        key = self.plane_key(maps)
-        face.gpu.last_key, face.gpu.last_maps = key, maps
+        key = self.plane_key(settings.maps_for(face.relief))
         if result.planes:  # (none where the GPU wrote them in place)
             for tex, data in zip(face.gpu.planes[key], result.planes, strict=True):
                 tex.write(data, self.storage(settings))
@@ -67,6 +65,10 @@ class Method:
 
     def storage(self, settings: RenderSettings) -> str:
         return "f32"
+
+    def triangles(self) -> int:
+        """The triangles of its own it draws (the polygon truth's): 0 for the others."""
+        return 0
 
     def meshes(self, mesh_pass: MeshPass, scene: Scene | None, depth_scale: float) -> list[MeshGPU]:
         return []

@@ -56,6 +56,8 @@ def canvas_motion(old: FaceWarp, new: FaceWarp, extent: SurfaceExtent) -> float:
     a, b = old.coeffs, new.coeffs
     if (a.base, a.min_den, old.canvas.pitch) != (b.base, b.min_den, new.canvas.pitch):
         return math.inf
+    if a == b:
+        return 0.0  # (the same equations: the eye has not moved)
     w, h = old.width, old.height
     if extent.lines is not None:
         col_lo, col_hi, row_lo, row_hi = (np.asarray(v, np.float64) for v in extent.lines)
@@ -169,6 +171,15 @@ def still_serves(
     the same plane, every point drawn within ``tolerance`` pixels of where a fresh warp
     would draw it (``screen_motion``; 0: the eye has not moved), and the part of the kept
     canvas the new view needs pre-warped (``_sees_only_kept``)."""
-    if screen_motion(kept, new, relief, eye, gain) > tolerance:
-        return False
-    return _sees_only_kept(new, kept)
+    # (With no tolerance only the same equations serve: the bound is not worked out.)
+    moved = not _same_equations(kept, new) and (
+        tolerance <= 0.0 or screen_motion(kept, new, relief, eye, gain) > tolerance
+    )
+    return not moved and _sees_only_kept(new, kept)
+
+
+def _same_equations(kept: FaceWarp, new: FaceWarp) -> bool:
+    """Whether the two warps put every sample at the same place: one eye."""
+    if kept.cross is not None or new.cross is not None:
+        return canvas_motion(kept, new, SurfaceExtent.whole(1, 1)) == 0.0
+    return kept.coeffs == new.coeffs and kept.canvas.pitch == new.canvas.pitch

@@ -194,6 +194,25 @@ def test_a_still_eye_keeps_every_warp_and_changes_no_pixel(gl_ctx, method) -> No
         kept.release()
 
 
+def test_a_still_eye_still_sees_what_the_settings_show(gl_ctx) -> None:
+    # The last frame's faces serve a still eye (their views are not worked out again), but
+    # not once a relief is hidden or shown, nor when the method changes.
+    scene = load_scene(DEFAULT_SCENE)
+    camera = make_camera(scene.camera, 160, 120)
+    r, fresh = _renderer(gl_ctx, scene), _renderer(gl_ctx, scene)
+    target = OffscreenTarget(gl_ctx, 160, 120)
+    try:
+        for kw in ({}, {"hidden": {0}}, {"hidden": {0, 1}}, {}, {"method": "software"}, {}):
+            b = _frame(r, target, camera, mode="normal", reuse_pixels=0.0, **kw)
+            a = _frame(fresh, target, camera, mode="normal", **kw)
+            assert np.array_equal(a.color, b.color), kw
+            assert (a.stats.faces, a.stats.culled) == (b.stats.faces, b.stats.culled)
+    finally:
+        target.release()
+        r.release()
+        fresh.release()
+
+
 def test_turning_on_the_spot_rewarps_what_the_view_newly_needs(gl_ctx) -> None:
     # Close to the wall, looking at its left end, then at its right end: the eye has not
     # moved, but the view needs another part of the wall's canvas than the kept warp holds.

@@ -93,6 +93,8 @@ class Renderer:
         self._reliefs: list[ReliefGPU] = []
         self._shading = Shading(ctx)
         self._workspace = Workspace()  # the frame's pre-warp memory, shared by every face
+        # The last frame's view and its faces (``_faces_for``): (key, faces, culled).
+        self._last_views: tuple[tuple[object, ...], list[Face], int] | None = None
         # GPU time of the draw, where the driver has timer queries that mean something.
         # llvmpipe's answered 0.01 ms for a 12 ms draw (its "GPU" is the CPU, working at
         # ctx.finish): there the finish-timed draw is the GPU time.
@@ -117,6 +119,7 @@ class Renderer:
         for r in self._reliefs:
             r.release()
         self._reliefs = [ReliefGPU(self.ctx, r) for r in reliefs]
+        self._last_views = None
         for m in self._methods.values():
             m.forget_scene()
 
@@ -187,9 +190,10 @@ class Renderer:
         method = self._methods[settings.method]
         rot = camera.view()[:3, :3]
 
-        # 1. Which reliefs the eye sees, and their pre-warp geometry for this eye.
+        # 1. Which reliefs the eye sees, and their pre-warp geometry for this eye (the last
+        # frame's, when it had the same view and asks to keep what it can).
         t = time.perf_counter()
-        faces = self._visible_faces(camera, settings, method, stats)
+        faces = self._faces_for(camera, settings, method, stats)
         stats.setup_ms = (time.perf_counter() - t) * 1e3
 
         # 2. Pre-warp each visible face into its canvas (an offset map or images); the
@@ -273,6 +277,36 @@ class Renderer:
         stats.draw_ms = (t3 - t_prepared) * 1e3
         stats.faces = len(faces)
         return stats
+
+    def _faces_for(
+        self, camera: Camera, settings: RenderSettings, method: Method, stats: FrameStats
+    ) -> list[Face]:
+        """``_visible_faces``, or — with reuse asked for, and the camera and everything that
+        chooses the faces as in the last frame — the last frame's (3.9 ms of face views a
+        frame on the bundled scene, for a still eye)."""
+        key = (
+            camera.eye.tobytes(),
+            camera.target.tobytes(),
+            camera.up.tobytes(),
+            camera.fov,
+            camera.width,
+            camera.height,
+            method.name,
+            frozenset(settings.hidden),
+            settings.depth_scale,
+            settings.view_limited,
+            settings.adaptive_grid,
+            settings.lod,
+            settings.lod_rule,
+            settings.lod_texels_per_pixel,
+        )
+        last = self._last_views
+        if settings.reuse_pixels is not None and last is not None and last[0] == key:
+            stats.culled = last[2]
+            return [dataclasses.replace(f) for f in last[1]]
+        faces = self._visible_faces(camera, settings, method, stats)
+        self._last_views = (key, [dataclasses.replace(f) for f in faces], stats.culled)
+        return faces
 
     def _visible_faces(
         self, camera: Camera, settings: RenderSettings, method: Method, stats: FrameStats

@@ -90,14 +90,7 @@ class GpuPrewarp:
         walked = line1 - line0
         splits = (plan.split1, min(max(plan.split2 - line0, 0), walked))
         target.ensure(length2, length)  # a texture row per pass-2 line
-        self._inter = inter = self._grown(self._inter, max(walked, 1) * length * 5 * 4)
-        self._who = self._grown(self._who, max(walked, 1) * length * 4)
-        self._came_from = self._grown(self._came_from, length * length2 * 4)
-        self._runs_on = self._grown(self._runs_on, length * length2 * 4)
-        capacity = max(walked, 1) * n
-        if rescue:
-            self._lost = self._grown(self._lost, capacity * 5 * 4)
-            self._count.clear()
+        inter, capacity = self._buffers(walked, n, length, length2, rescue)
         big = 1e30  # GLSL has no portable infinity: "join everything"
         r = self.rows
         for name, value in (
@@ -157,6 +150,22 @@ class GpuPrewarp:
         self._encode_links(length2, length, target)
         # Stored transposed when pass 2 walked canvas columns (always onto a neighbour's plane).
         return cross is not None or not columns_first
+
+    def _buffers(
+        self, walked: int, n: int, length: int, length2: int, rescue: bool
+    ) -> tuple[moderngl.Buffer, int]:
+        """The passes' storage buffers, grown to this face: the intermediate image (returned)
+        and each texel's writer, the pass-2 links' records, the lost samples' list (with
+        ``rescue``; its capacity returned)."""
+        self._inter = inter = self._grown(self._inter, max(walked, 1) * length * 5 * 4)
+        self._who = self._grown(self._who, max(walked, 1) * length * 4)
+        self._came_from = self._grown(self._came_from, length * length2 * 4)
+        self._runs_on = self._grown(self._runs_on, length * length2 * 4)
+        capacity = max(walked, 1) * n
+        if rescue:
+            self._lost = self._grown(self._lost, capacity * 5 * 4)
+            self._count.clear()
+        return inter, capacity
 
     def _rescue(
         self, lines: int, length: int, shift: float, capacity: int, target: StreamTexture

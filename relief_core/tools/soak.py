@@ -132,6 +132,22 @@ class SoakResult:
         }
 
 
+def _problems(result: SoakResult) -> list[str]:
+    """What the soak found wrong: memory that grew, GL objects that leaked, NaN frames."""
+    out = []
+    if result.growth > RSS_GROWTH_LIMIT:
+        out.append(
+            f"resident memory grew {100 * result.growth:.1f} % after warm-up (medians of the "
+            "first and last quarters: "
+            f"{result.rss_after_warmup_mb:.0f} → {result.rss_end_mb:.0f} MiB)"
+        )
+    if result.objects_end != result.objects_after_warmup:
+        out.append(f"GL objects leak: {result.objects_after_warmup} → {result.objects_end}")
+    if result.nan_frames:
+        out.append(f"{result.nan_frames} frame(s) held NaN")
+    return out
+
+
 def run_soak(
     scene_path: Path,
     frames: int = 10_000,
@@ -223,16 +239,7 @@ def run_soak(
         objects_end=live_gl_objects(ctx),
         nan_frames=nan_frames,
     )
-    if result.growth > RSS_GROWTH_LIMIT:
-        result.problems.append(
-            f"resident memory grew {100 * result.growth:.1f} % after warm-up (medians of the "
-            "first and last quarters: "
-            f"{result.rss_after_warmup_mb:.0f} → {result.rss_end_mb:.0f} MiB)"
-        )
-    if result.objects_end != result.objects_after_warmup:
-        result.problems.append(f"GL objects leak: {objects0} → {result.objects_end}")
-    if nan_frames:
-        result.problems.append(f"{nan_frames} frame(s) held NaN")
+    result.problems += _problems(result)
     target.release()
     renderer.release()
     ctx.release()

@@ -514,7 +514,7 @@ def _bounded_ratio(k: Coefficients, d: np.ndarray | float) -> np.ndarray:
 
 
 # Half a level of 8-bit depth: the quantised-depth tables may move a sample by that much.
-_TABLE_SLACK = 0.5 / 255.0
+TABLE_SLACK = 0.5 / 255.0
 
 
 def _exact_warp_bounds(
@@ -549,10 +549,10 @@ def line_reach(
     """Where each line's samples can land along one axis (source texel units, NaN for a
     line without kept samples): at pos + disp·r(d), r(d) = (d − base)/(1 + k3 (d − base))
     monotone in d, so between its shallowest kept sample's and its deepest's (widened by
-    _TABLE_SLACK)."""
+    TABLE_SLACK)."""
     with np.errstate(all="ignore"):
-        lo = np.clip(np.maximum(d_lo, k.nearest_depth) - _TABLE_SLACK, 0.0, 1.0)
-        hi = np.where(d_hi >= k.nearest_depth, np.clip(d_hi + _TABLE_SLACK, 0.0, 1.0), np.nan)
+        lo = np.clip(np.maximum(d_lo, k.nearest_depth) - TABLE_SLACK, 0.0, 1.0)
+        hi = np.where(d_hi >= k.nearest_depth, np.clip(d_hi + TABLE_SLACK, 0.0, 1.0), np.nan)
         a = pos + disp * _bounded_ratio(k, lo)
         b = pos + disp * _bounded_ratio(k, hi)
     return np.fmin(a, b), np.fmax(a, b)

@@ -23,12 +23,8 @@ import math
 
 import numpy as np
 
-from relief_core.prewarp import FaceWarp, padded_positions
+from relief_core.prewarp import TABLE_SLACK, FaceWarp, padded_positions
 from relief_core.scene import Relief, SurfaceExtent
-
-# Half a level of 8-bit depth, by which the quantised-depth tables may move a sample's d
-# (as prewarp's bound of the warped samples allows).
-_TABLE_SLACK = 0.5 / 255.0
 
 
 def canvas_motion(old: FaceWarp, new: FaceWarp, extent: SurfaceExtent) -> float:
@@ -43,21 +39,13 @@ def canvas_motion(old: FaceWarp, new: FaceWarp, extent: SurfaceExtent) -> float:
     of d or where the difference of the two ratios e/(1 + k e) (e = d − base) is
     stationary, which solves a linear equation (``_largest_differences``). Likewise along
     y, row by row."""
-    if old.cross is not None or new.cross is not None:
-        # A neighbour's plane (prewarp.CrossPlane): kept only for the same lines, where the
-        # eye has not moved.
-        same = (
-            old.cross is not None
-            and new.cross is not None
-            and np.array_equal(old.cross.lines, new.cross.lines)
-            and np.array_equal(old.cross.corners, new.cross.corners)
-        )
-        return 0.0 if same else math.inf
+    if _same_equations(old, new):
+        return 0.0
     a, b = old.coeffs, new.coeffs
+    if old.cross is not None or new.cross is not None:
+        return math.inf  # (a neighbour's plane: kept only for the same lines)
     if (a.base, a.min_den, old.canvas.pitch) != (b.base, b.min_den, new.canvas.pitch):
         return math.inf
-    if a == b:
-        return 0.0  # (the same equations: the eye has not moved)
     w, h = old.width, old.height
     if extent.lines is not None:
         col_lo, col_hi, row_lo, row_hi = (np.asarray(v, np.float64) for v in extent.lines)
@@ -69,8 +57,8 @@ def canvas_motion(old: FaceWarp, new: FaceWarp, extent: SurfaceExtent) -> float:
     worst = 0.0
     # ax(x) = w·k1 − k3·(x + ½), ay(y) = h·(k3 − k2) − k3·(y + ½) (prewarp.face_warp).
     for pos, lo, hi, axis in ((xs, col_lo, col_hi, 0), (ys, row_lo, row_hi, 1)):
-        e0 = np.clip(lo - _TABLE_SLACK, 0.0, 1.0) - a.base
-        e1 = np.clip(hi + _TABLE_SLACK, 0.0, 1.0) - a.base
+        e0 = np.clip(lo - TABLE_SLACK, 0.0, 1.0) - a.base
+        e1 = np.clip(hi + TABLE_SLACK, 0.0, 1.0) - a.base
         held = np.isfinite(e0) & np.isfinite(e1)  # (lines without samples: NaN)
         e0, e1 = e0[held], e1[held]
         for k in (a.k3, b.k3):
@@ -179,7 +167,13 @@ def still_serves(
 
 
 def _same_equations(kept: FaceWarp, new: FaceWarp) -> bool:
-    """Whether the two warps put every sample at the same place: one eye."""
+    """Whether the two warps put every sample at the same place: one eye — on the face's
+    own plane the same coefficients, on a neighbour's (prewarp.CrossPlane) the same lines."""
     if kept.cross is not None or new.cross is not None:
-        return canvas_motion(kept, new, SurfaceExtent.whole(1, 1)) == 0.0
+        return (
+            kept.cross is not None
+            and new.cross is not None
+            and np.array_equal(kept.cross.lines, new.cross.lines)
+            and np.array_equal(kept.cross.corners, new.cross.corners)
+        )
     return kept.coeffs == new.coeffs and kept.canvas.pitch == new.canvas.pitch

@@ -202,7 +202,10 @@ class Renderer:
         t0 = time.perf_counter()
         self._workspace.new_frame()
         warped: list[Warped | None] = []
-        keys = [self._warp_key(method, face, settings) for face in faces]
+        maps = [settings.maps_for(face.relief) for face in faces]  # (what each mode reads)
+        keys = [
+            self._warp_key(method, face, m, settings) for face, m in zip(faces, maps, strict=True)
+        ]
         gain = _pixels_per_radian(camera) / math.cos(_half_diagonal(camera)) ** 2
         kept = [
             self._kept_warp(face, key, settings, camera, gain)
@@ -225,12 +228,11 @@ class Renderer:
                 stats.rescue_ms += result.stage_ms[2]
 
         # 3. Upload (nothing for offset-gpu: the GPU wrote the offset maps in place).
-        for face, result, key, old in zip(faces, warped, keys, kept, strict=True):
+        for face, result, key, read, old in zip(faces, warped, keys, maps, kept, strict=True):
             if result is not None:
                 method.upload(face, result, settings)
                 # What the face's textures hold now, for pictures of it (last_prewarp).
-                maps = settings.maps_for(face.relief)
-                face.gpu.last_key, face.gpu.last_maps = method.plane_key(maps), maps
+                face.gpu.last_key, face.gpu.last_maps = key[1], read
                 if old is None:
                     face.gpu.kept = KeptWarp(key, face.fw, result.transposed)
         t2 = time.perf_counter()
@@ -342,12 +344,14 @@ class Renderer:
         return faces
 
     @staticmethod
-    def _warp_key(method: Method, face: Face, settings: RenderSettings) -> tuple[object, ...]:
-        """Everything besides the eye that shapes a face's pre-warp and its upload."""
-        planes = method.plane_key(settings.maps_for(face.relief))
+    def _warp_key(
+        method: Method, face: Face, maps: tuple[str, ...], settings: RenderSettings
+    ) -> tuple[object, ...]:
+        """Everything besides the eye that shapes a face's pre-warp and its upload (its
+        planes' key second: what its textures hold)."""
         return (
             method.name,
-            planes,
+            method.plane_key(maps),
             face.level_key,
             settings.depth_scale,
             threshold(face.relief, settings),

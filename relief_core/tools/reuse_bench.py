@@ -8,13 +8,12 @@ against the `mesh` truth, beside the mesh's own flicker on the same orbit."""
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import math
 from collections.abc import Callable
 
 import numpy as np
 
-from relief_core.camera import default_camera_spec, default_light, make_camera
+from relief_core.camera import default_camera_spec, default_light
 from relief_core.metrics import compare
 from relief_core.render import (
     OffscreenTarget,
@@ -23,9 +22,9 @@ from relief_core.render import (
     create_context,
     render_frame,
 )
-from relief_core.scene import CameraSpec
 from relief_core.scene_file import load_scene
 from relief_core.tools import paths
+from relief_core.tools.sweep import ORBIT_DEGREES_A_FRAME, flicker_orbit, frames_flicker
 
 # (label, RenderSettings.reuse_pixels: pixels a kept warp may be off)
 TOLERANCES: tuple[tuple[str, float | None], ...] = (
@@ -37,7 +36,6 @@ TOLERANCES: tuple[tuple[str, float | None], ...] = (
 )
 SIZE = (640, 360)
 FRAMES = 24
-DEGREES_A_FRAME = 0.25  # (sweep.flicker_orbit's pace: a slow pan)
 # (label, scene file, distance from its camera's target in units of its own)
 PATHS: tuple[tuple[str, str, float], ...] = (
     ("courtyard ×3", "courtyard", 3.0),
@@ -62,30 +60,6 @@ class ReuseRow:
                 for k, v in dataclasses.asdict(self).items()}  # fmt: skip
 
 
-def _orbit(spec: CameraSpec, distance: float, frames: int, size: tuple[int, int]) -> list:
-
-    offset = (spec.eye - spec.target) * distance
-    cams = []
-    for k in range(frames):
-        a = math.radians(DEGREES_A_FRAME * k)
-        c, s = math.cos(a), math.sin(a)
-        turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        eye = spec.target + turn @ offset
-        cams.append(make_camera(CameraSpec(eye, spec.target, spec.up, spec.fov), *size))
-    return cams
-
-
-def _flicker(frames: list) -> float:
-    """sweep.orbit_flicker's measure, of frames already rendered."""
-    changes = []
-    for a, b in itertools.pairwise(frames):
-        both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
-        if both.any():
-            diff = np.abs(b.color.astype(np.float64) - a.color.astype(np.float64))
-            changes.append(float(diff[both].mean()))
-    return float(np.mean(changes)) if changes else 0.0
-
-
 def bench_reuse(
     frames: int = FRAMES,
     size: tuple[int, int] = SIZE,
@@ -99,7 +73,7 @@ def bench_reuse(
     for step, (label, name, distance) in enumerate(PATHS):
         scene = load_scene(paths.SCENES[name])
         light = default_light(scene)
-        cams = _orbit(default_camera_spec(scene), distance, frames, size)
+        cams = flicker_orbit(scene, frames, size, default_camera_spec(scene), distance)
 
         def run(settings: RenderSettings, scene=scene, light=light, cams=cams) -> list:
             # A fresh renderer: nothing kept from another tolerance. (Its first frame, which
@@ -113,6 +87,7 @@ def bench_reuse(
             return out
 
         truth = run(RenderSettings(mode="color", method="mesh"))
+        mesh_flicker = frames_flicker(truth)
         for tol_label, tol in TOLERANCES:
             seq = run(RenderSettings(mode="color", method="offset", reuse_pixels=tol))
             later = [f.stats for f in seq[1:]]
@@ -125,7 +100,7 @@ def bench_reuse(
                         np.median([s.setup_ms + s.prewarp_ms + s.upload_ms for s in later])
                     ),
                     kept=sum(s.kept for s in later) / max(drawn, 1),
-                    flicker=_flicker(seq),
+                    flicker=frames_flicker(seq),
                     psnr_mesh=float(
                         np.mean(
                             [
@@ -134,7 +109,7 @@ def bench_reuse(
                             ]
                         )
                     ),
-                    mesh_flicker=_flicker(truth),
+                    mesh_flicker=mesh_flicker,
                 )
             )
         if progress is not None:
@@ -147,10 +122,10 @@ def bench_reuse(
 def reuse_table(rows: list[ReuseRow], frames: int, size: tuple[int, int], gl: str) -> list[str]:
     w, h = size
     lines = [
-        f"warps kept across frames, slow orbits ({DEGREES_A_FRAME}° a frame, {frames} frames, "
-        f"{w}x{h}, {gl}): CPU = face views + pre-warp + upload (median a frame); kept = share "
-        "of the faces drawn; flicker = mean |change| of a pixel frame to frame (of 255); PSNR "
-        "against the mesh (mean over the frames)",
+        f"warps kept across frames, slow orbits ({ORBIT_DEGREES_A_FRAME}° a frame, {frames} "
+        f"frames, {w}x{h}, {gl}): CPU = face views + pre-warp + upload (median a frame); "
+        "kept = share of the faces drawn; flicker = mean |change| of a pixel frame to frame "
+        "(of 255); PSNR against the mesh (mean over the frames)",
         f"  {'orbit':<14}{'within px':>10}{'CPU ms':>8}{'kept %':>8}{'flicker':>8}{'mesh fl.':>9}"
         f"{'PSNR':>7}",
     ]

@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
+import itertools
 import math
 import os
 import platform
@@ -336,6 +337,9 @@ class FlickerRow:
         return dataclasses.asdict(self)
 
 
+ORBIT_DEGREES_A_FRAME = 0.25  # flicker_orbit's pace: a slow pan
+
+
 def flicker_orbit(
     scene: Scene,
     frames: int,
@@ -351,7 +355,7 @@ def flicker_orbit(
     offset = (spec.eye - spec.target) * pull
     cams = []
     for k in range(frames):
-        a = math.radians(0.25 * k)
+        a = math.radians(ORBIT_DEGREES_A_FRAME * k)
         rot = np.array(
             [[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0, 0, 1]]
         )
@@ -361,18 +365,21 @@ def flicker_orbit(
 
 
 def orbit_flicker(renderer, target, cameras, light, settings, background) -> float:
-    """The mean absolute change of a pixel's colour from one frame of ``cameras`` to the
-    next, where both frames have surface (0 where no two frames share any)."""
+    """``frames_flicker`` of the frames ``cameras`` render."""
+    return frames_flicker(
+        [render_frame(renderer, target, cam, light, settings, background) for cam in cameras]
+    )
 
-    prev, changes = None, []
-    for cam in cameras:
-        f = render_frame(renderer, target, cam, light, settings, background)
-        cur = (f.color.astype(np.float64), np.isfinite(f.eye_depth))
-        if prev is not None:
-            both = cur[1] & prev[1]
-            if both.any():
-                changes.append(float(np.abs(cur[0] - prev[0])[both].mean()))
-        prev = cur
+
+def frames_flicker(frames: list) -> float:
+    """The mean absolute change of a pixel's colour from one frame to the next, where both
+    frames have surface (0 where no two frames share any)."""
+    changes = []
+    for a, b in itertools.pairwise(frames):
+        both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
+        if both.any():
+            diff = np.abs(b.color.astype(np.float64) - a.color.astype(np.float64))
+            changes.append(float(diff[both].mean()))
     return float(np.mean(changes)) if changes else 0.0
 
 

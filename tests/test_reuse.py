@@ -79,7 +79,10 @@ def test_canvas_motion_bounds_the_move_of_every_sample(xy, z, step) -> None:
     truth = _sample_motion(RELIEF, a, b)
     assert motion >= truth - 1e-9 * max(1.0, truth)  # a bound: no sample moves further
     slab = canvas_motion(a, b, _slab(RELIEF))
-    assert motion <= slab * (1 + 1e-12)  # the lines' depth ranges only tighten it
+    # The lines' depth ranges only tighten it — to float64's rounding of the differences of
+    # moves tens of texels long, which the two bounds form in other orders (hypothesis
+    # found them 1e-11 apart relative, 4e-16 texels absolute).
+    assert motion <= slab * (1 + 1e-9) + 1e-12
     # The slab's bound is exact over the (widened) slab.
     assert slab == pytest.approx(_slab_motion(RELIEF, a, b), rel=1e-4, abs=1e-9)
 

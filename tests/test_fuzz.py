@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from relief_core.camera import make_camera
 from relief_core.errors import InputError
 from relief_core.imageio import write_image
-from relief_core.render import METHODS, MODES, OffscreenTarget, Renderer, RenderSettings
+from relief_core.render import MODES, OffscreenTarget, Renderer, RenderSettings, registry
 from relief_core.render import create_context as _create
 from relief_core.render.offscreen import render_frame
 from relief_core.scene import CameraSpec, Light
@@ -127,7 +127,7 @@ def _renderer():
     target=vector,
     up=st.sampled_from([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [1e-12, 0.0, 1.0]]),
     fov=st.floats(0.5, 179.0),
-    method=st.sampled_from(METHODS),
+    method=st.sampled_from(registry.names()),
     mode=st.sampled_from(MODES),
 )
 def test_fuzzed_scenes_and_cameras(scene, eye, target, up, fov, method, mode) -> None:

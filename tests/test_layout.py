@@ -21,11 +21,25 @@ def _modules() -> dict[str, Path]:
     return out
 
 
+def _run_nodes(tree: ast.AST) -> list[ast.AST]:
+    """ast.walk, less what sits under ``if TYPE_CHECKING:``."""
+    out, todo = [], [tree]
+    while todo:
+        node = todo.pop()
+        out.append(node)
+        if isinstance(node, ast.If) and getattr(node.test, "id", None) == "TYPE_CHECKING":
+            todo += node.orelse
+            continue
+        todo += ast.iter_child_nodes(node)
+    return out
+
+
 def _imported(name: str, path: Path) -> set[str]:
-    """Every module ``name`` imports, anywhere in it (inside functions too), absolute."""
+    """Every module ``name`` imports, anywhere in it (inside functions too), absolute;
+    not those under ``if TYPE_CHECKING:``, which never run."""
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     out = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    for node in _run_nodes(ast.parse(path.read_text(encoding="utf-8"))):
         if isinstance(node, ast.Import):
             out.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -170,3 +184,54 @@ def test_nothing_cites_notes_outside_the_repository() -> None:
         )
     ]
     assert not cited, cited
+
+
+def _method_mentions(source: str, names: set[str], classes: set[str]) -> list[str]:
+    """Where a module names methods: an import of a method's class, or a tuple, list, set
+    or dict of two or more method names (a list of methods of its own)."""
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith(
+            "relief_core.render.methods"
+        ):
+            out += [f"{node.lineno}: imports {a.name}" for a in node.names if a.name in classes]
+        if isinstance(node, ast.Tuple | ast.List | ast.Set):
+            elts: list[ast.expr | None] = list(node.elts)
+        elif isinstance(node, ast.Dict):
+            elts = list(node.keys)
+        else:
+            continue
+        found = {e.value for e in elts if isinstance(e, ast.Constant) and e.value in names}
+        if len(found) >= 2:
+            out.append(f"{node.lineno}: lists {', '.join(sorted(found))}")
+    return out
+
+
+def test_no_module_outside_the_methods_names_a_method() -> None:
+    """A method is one place (render/methods/, its registry entry): the lists of methods
+    that the command line, the panel, the tools and the benchmarks offer come from
+    render.registry. (One name may appear: a default, or the subject of one picture.)"""
+    from relief_core.render import registry
+
+    names = set(registry.names())
+    classes = {c.__name__ for c in registry.method_classes()}
+    bad = [
+        f"{path.relative_to(ROOT)}:{hit}"
+        for mod, path in sorted(_modules().items())
+        if not mod.startswith("relief_core.render.methods")
+        for hit in _method_mentions(path.read_text(encoding="utf-8"), names, classes)
+    ]
+    assert not bad, "\n".join(bad)
+
+
+def test_the_method_finder_finds_lists_and_imports() -> None:
+    names, classes = {"a", "b", "c"}, {"Alpha"}
+    src = (
+        "from relief_core.render.methods.x import Alpha\n"
+        "A = ('a', 'b')\nB = {'a': 1, 'c': 2}\nC = ['a', 'z']\n"
+    )
+    assert _method_mentions(src, names, classes) == [
+        "1: imports Alpha",
+        "2: lists a, b",
+        "3: lists a, c",
+    ]

@@ -7,7 +7,7 @@ from collections.abc import Iterator
 import pytest
 from imgui_bundle import imgui, implot
 
-from relief_core.render import METHODS, MODES
+from relief_core.render import MODES, registry
 from relief_core.scene_file import load_scene
 from relief_core.tools.paths import DEFAULT_SCENE
 from viewer.panel import Actions, ViewerState, draw_panel
@@ -64,7 +64,7 @@ def test_every_mode_and_method_is_offered_and_clicking_selects_it(ui) -> None:
         frame(st)
     for m in MODES:
         assert f"mode:{m}" in st.rects
-    for m in METHODS:
+    for m in registry.names():
         assert f"method:{m}" in st.rects
     click(st, "mode:color")
     assert st.settings.mode == "color"

@@ -37,7 +37,7 @@ def test_peer_depth_and_coverage_match_the_ray_caster(gl_ctx, method) -> None:
         mode="color",
         method=method,
         march_steps=96,
-        refine_steps=8,
+        binary_steps=8,
     )
     truth = raycast(relief, camera)
     got = np.isfinite(frame.eye_depth)
@@ -63,7 +63,7 @@ def test_more_steps_converge_on_the_truth(gl_ctx) -> None:
             mode="color",
             method="relief-mapping",
             march_steps=steps,
-            refine_steps=refine,
+            binary_steps=refine,
         )
         both = np.isfinite(f.eye_depth) & np.isfinite(truth.eye_depth)
         errors.append(float(np.mean(np.abs(f.eye_depth[both] - truth.eye_depth[both]))))

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from helpers import relief
 
-from relief_core.render import METHODS, MODES, create_context
+from relief_core.render import MODES, create_context, registry
 from relief_core.tools.soak import RSS_GROWTH_LIMIT, live_gl_objects
 
 
@@ -21,7 +21,7 @@ def test_many_frames_hold_memory_gl_objects_and_no_nan(tmp_path: Path) -> None:
     r = relief("soak", *args, timeout=900)
     data = json.loads(out.read_text())
     assert r.returncode == 0, r.stderr + r.stdout
-    assert data["frames"] == 100 and data["configurations"] == len(MODES) * len(METHODS)
+    assert data["frames"] == 100 and data["configurations"] == len(MODES) * len(registry.names())
     assert data["nan_frames"] == 0 and data["problems"] == []
     assert data["rss_growth"] <= RSS_GROWTH_LIMIT
     assert data["gl_objects_end"] == data["gl_objects_after_warmup"]

@@ -18,11 +18,10 @@ from imgui_bundle import imgui, implot
 from relief_core.render import (
     EYE_MODEL_HELP,
     EYE_MODELS,
-    METHOD_HELP,
-    METHODS,
     MODE_HELP,
     MODES,
     RenderSettings,
+    registry,
 )
 from relief_core.scene import LIGHTMAP_SOURCES, Light, Scene
 from viewer.options import REUSE_PIXELS
@@ -137,20 +136,10 @@ def draw_panel(
     s = state.settings
     s.mode = _radio_group(state, "Shading mode", "mode", MODES, MODE_HELP, s.mode)
     _draw_shading_controls(state)
-    s.method = _radio_group(state, "Method", "method", METHODS, METHOD_HELP, s.method)
-    if s.method in ("relief-mapping", "pom"):
-        _, s.march_steps = imgui.slider_int("search steps", s.march_steps, 2, 256)
-        _remember(state, "march_steps")
-        if s.method == "relief-mapping":
-            _, s.refine_steps = imgui.slider_int("binary steps", s.refine_steps, 0, 16)
-    else:
-        _, s.offset_refine = imgui.slider_int("refine steps", s.offset_refine, 0, 16)
-        _remember(state, "offset_refine")
-        if imgui.is_item_hovered():
-            imgui.set_tooltip(
-                "steps along each pixel's ray from the offset map's guess to the height "
-                "field; 0 is the paper's method"
-            )
+    s.method = _radio_group(
+        state, "Method", "method", registry.names(), registry.method_help(), s.method
+    )
+    _draw_method_controls(state)
     _draw_relief_controls(state)
     _draw_light_controls(state)
     _draw_timings(state)
@@ -168,6 +157,17 @@ def draw_panel(
     state.overflow = max(0.0, window.dc.cursor_max_pos.x - window.work_rect.max.x)
     imgui.end()
     return act
+
+
+def _draw_method_controls(state: ViewerState) -> None:
+    """The sliders the method says it has (Method.controls), over its settings."""
+    s = state.settings
+    for c in registry.method_class(s.method).controls:
+        _, value = imgui.slider_int(c.label, getattr(s, c.setting), c.low, c.high)
+        setattr(s, c.setting, value)
+        _remember(state, c.setting)
+        if c.tip and imgui.is_item_hovered():
+            imgui.set_tooltip(c.tip)
 
 
 def _radio_group(

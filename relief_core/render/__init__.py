@@ -1,6 +1,6 @@
 """The moderngl renderer: it takes any context (the window's or headless EGL)."""
 
-from relief_core.render.methods import METHOD_HELP
+from relief_core.render import methods, registry  # (methods: registers the bundled ones)
 from relief_core.render.offscreen import (
     Frame,
     NoGLError,
@@ -9,14 +9,12 @@ from relief_core.render.offscreen import (
     render_frame,
 )
 from relief_core.render.renderer import FrameStats, Renderer
-from relief_core.render.settings import METHODS, RenderSettings
+from relief_core.render.settings import RenderSettings
 from relief_core.render.shading import EYE_MODEL_HELP, EYE_MODELS, MODE_HELP, MODES
 
 __all__ = [
     "EYE_MODELS",
     "EYE_MODEL_HELP",
-    "METHODS",
-    "METHOD_HELP",
     "MODES",
     "MODE_HELP",
     "Frame",
@@ -26,5 +24,7 @@ __all__ = [
     "RenderSettings",
     "Renderer",
     "create_context",
+    "methods",
+    "registry",
     "render_frame",
 ]

@@ -32,8 +32,9 @@ from relief_core.prewarp import (
     grid_for_view,
     seen_edge_on,
 )
+from relief_core.render import registry
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
-from relief_core.render.methods import Method, make_methods
+from relief_core.render.methods import Method
 from relief_core.render.methods.base import threshold
 from relief_core.render.programs import program, set_uniform
 from relief_core.render.relief_gpu import Face, KeptWarp, ReliefGPU
@@ -86,7 +87,8 @@ class Renderer:
 
     def __init__(self, ctx: moderngl.Context) -> None:
         self.ctx = ctx
-        self._methods = make_methods(ctx)
+        # Each method on this context (its GL objects), made the first time a frame asks.
+        self._methods: dict[str, Method] = {}
         self._vbo = ctx.buffer(reserve=4 * 5 * 4)
         # The canvas quad's program and vertex array per fragment shader, made on first use.
         self._quads: dict[str, tuple[moderngl.Program, moderngl.VertexArray]] = {}
@@ -183,11 +185,16 @@ class Renderer:
             prog.release()
         self._vbo.release()
 
+    def _method(self, name: str) -> Method:
+        if name not in self._methods:
+            self._methods[name] = registry.method_class(name)(self.ctx)
+        return self._methods[name]
+
     # --- one frame ---------------------------------------------------------------------------
 
     def render(self, camera: Camera, light: Light, settings: RenderSettings) -> FrameStats:
         stats = FrameStats()
-        method = self._methods[settings.method]
+        method = self._method(settings.method)
         rot = camera.view()[:3, :3]
 
         # 1. Which reliefs the eye sees, and their pre-warp geometry for this eye (the last
@@ -453,7 +460,7 @@ class Renderer:
             # Tangent space → eye space, columns T, B, N (GLSL is column-major: write M^T).
             tbn = rot @ tangent_frame(relief)
             prog["u_tangent_eye"].write(tbn.T.astype("f4").tobytes())
-        set_uniform(prog, "u_refine", method.refine_steps(face, settings))
+        set_uniform(prog, "u_refine", method.offset_refine(face, settings))
         if method.steps_along_rays(face, settings):
             # The march (peers) and the refinement (offset) step along the eye ray in the
             # relief's (s, t, d), against its height field.

@@ -7,18 +7,16 @@ import math
 from dataclasses import dataclass, field
 
 from relief_core.lod import RULES
+from relief_core.render import registry
 from relief_core.render.shading import EYE_MODELS, MODES, ShadingOptions, maps_needed
 from relief_core.render.textures import STORAGES
 from relief_core.scene import LightMapSpec, Relief
-
-# Every method, in the order users see them (methods/ holds one module per family).
-METHODS = ("offset", "software", "mesh", "relief-mapping", "pom", "offset-gpu")
 
 
 @dataclass
 class RenderSettings:
     mode: str = "gouraud"
-    method: str = "offset"
+    method: str = field(default_factory=registry.default)
     join_threshold: float | None = None  # None: each relief's own (a [[relief]] joins all)
     depth_tables: bool = False  # the paper's quantised-depth tables instead of exact floats
     depth_scale: float = 1.0  # scales every depth_axis (a viewer control)
@@ -56,7 +54,7 @@ class RenderSettings:
     anisotropy: float | None = None
     march_steps: int = 32  # the peers' linear search (POM: at grazing angles)
     march_min_steps: int = 8  # POM, looking straight down
-    refine_steps: int = 6  # relief mapping's binary search
+    binary_steps: int = 6  # relief mapping's binary search
     # offset, offset-gpu, software's depth: steps along each pixel's ray from the offset
     # map's guess to the height field (refine.glsl); 0 is the paper's method exactly.
     offset_refine: int = 4
@@ -64,8 +62,7 @@ class RenderSettings:
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ValueError(f"unknown mode {self.mode!r}; modes: {', '.join(MODES)}")
-        if self.method not in METHODS:
-            raise ValueError(f"unknown method {self.method!r}; methods: {', '.join(METHODS)}")
+        registry.method_class(self.method)  # (raises ValueError naming the methods there are)
         if not (math.isfinite(self.depth_scale) and self.depth_scale >= 0.0):
             raise ValueError(f"depth_scale must be finite and >= 0, got {self.depth_scale}")
         if self.reuse_pixels is not None and not (

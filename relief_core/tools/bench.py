@@ -17,7 +17,13 @@ from relief_core.cpu_prewarp import COVERAGE, Prewarper
 from relief_core.imageio import write_image
 from relief_core.padded_samples import offset_samples
 from relief_core.prewarp import depth_table, face_warp
-from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
+from relief_core.render import (
+    OffscreenTarget,
+    Renderer,
+    RenderSettings,
+    create_context,
+    registry,
+)
 from relief_core.render import render_frame as frame_of
 from relief_core.scene import CameraSpec, Light, Relief
 from relief_core.scene_file import load_scene
@@ -290,7 +296,8 @@ def bench_table1(
     target = OffscreenTarget(ctx, *size)
     camera = make_camera(default_camera_spec(scene), *size)
     light = default_light(scene)
-    configs = [(row, method) for row in TABLE1_ROWS for method in ("software", "offset")]
+    methods = dict.fromkeys(m for _, m in PAPER_TABLE1)  # (the paper's two)
+    configs = [(row, method) for row in TABLE1_ROWS for method in methods]
     settings = [
         RenderSettings(mode=mode, method=method, reflect_mix=mix)
         for (_, mode, mix), method in configs
@@ -398,9 +405,6 @@ def bench_gpu(runs: int = 20) -> tuple[list[GpuRow], str]:
     return rows, gl
 
 
-SPHERE_METHODS = ("offset", "software", "offset-gpu", "relief-mapping", "pom")
-
-
 @dataclass
 class SphereRow:
     """One object by one method over the view sphere (``viewsphere``), against its mesh."""
@@ -420,7 +424,7 @@ def bench_sphere(
     count: int = 50,
     size: int = 256,
     layers: int | None = None,
-    methods: tuple[str, ...] = SPHERE_METHODS,
+    methods: tuple[str, ...] | None = None,
     progress: Callable[[int, int, str], None] | None = None,
 ) -> tuple[list[SphereRow], str]:
     """Every object of ``objects`` ((name, object.toml)), every mesh of ``shapes.SHAPES``
@@ -428,8 +432,10 @@ def bench_sphere(
     face: None, the default, auto) measured from ``count`` directions
     (``viewsphere.sphere_directions``) at size² pixels by each method against its mesh;
     each textured model also baked from one colour per vertex (its texture read at the
-    vertices, as the bake did before it read textures), against the textured truth."""
+    vertices, as the bake did before it read textures), against the textured truth.
+    ``methods`` None: every relief method."""
 
+    methods = registry.names(relief=True) if methods is None else methods
     ctx = create_context()
     rows: list[SphereRow] = []
     with tempfile.TemporaryDirectory() as tmp:

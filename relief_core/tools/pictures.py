@@ -17,7 +17,7 @@ from relief_core.camera import default_light, make_camera
 from relief_core.imageio import read_image, write_image
 from relief_core.metrics import compare, heatmap
 from relief_core.model_scene import bake_box_of, framing_camera
-from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
+from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context, registry
 from relief_core.render import render_frame as frame_of
 from relief_core.scene import CameraSpec, Scene
 from relief_core.scene_file import load_scene
@@ -333,7 +333,10 @@ def close_up_sheet(ctx, size: int = 400) -> tuple[np.ndarray, list[tuple[str, st
             spec = _close_up_spec(box.center, box.size, elevation, azimuth, distance)
             camera = make_camera(spec, size, size)
             frames = _Frames(ctx, scene, (size, size))
-            pair = [frames(spec, mode="normal", method=m)[0] for m in ("offset", "mesh")]
+            pair = [
+                frames(spec, mode="normal", method=m)[0]
+                for m in (registry.default(), registry.truth())
+            ]
             frames.release()
             for part, where, side in parts:
                 point = np.asarray(box.center) + np.asarray(where) * np.asarray(box.size)

@@ -10,15 +10,18 @@ import numpy as np
 
 from relief_core.errors import InputError
 from relief_core.imageio import write_text
+from relief_core.render import registry
 from relief_core.tools.sweep import SweepRow
 
-COLORS = {
-    "offset": "#1f77b4",
-    "software": "#ff7f0e",
-    "relief-mapping": "#2ca02c",
-    "pom": "#d62728",
-    "offset-gpu": "#9467bd",
-}
+# matplotlib's first colours, one a relief method in the registry's order.
+PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2")
+
+
+def method_colors() -> dict[str, str]:
+    names = registry.names(relief=True)
+    return {m: PALETTE[i % len(PALETTE)] for i, m in enumerate(names)}
+
+
 MARKERS = {"gouraud": "o", "normal": "s", "reflection": "^", "lightmap": "D", "color": "v"}
 
 
@@ -85,7 +88,7 @@ def time_against_error(rows: list[SweepRow], path: Path, machine: str) -> None:
     rows = [r for r in rows if r.scene == "courtyard"]  # one scene: comparable errors
     plt = _figure()
     fig, ax = plt.subplots(figsize=(7.5, 5))
-    for method, color in COLORS.items():
+    for method, color in method_colors().items():
         mine = [r for r in rows if r.method == method and np.isfinite(r.psnr)]
         if not mine:
             continue
@@ -103,10 +106,11 @@ def time_against_error(rows: list[SweepRow], path: Path, machine: str) -> None:
         )
         ax.plot(*zip(*front, strict=True), c=color, lw=1.5, marker="|", ms=10, label=method)
     # The polygon truth has no error against itself: its frame time, a line per size.
-    for r in sorted((r for r in rows if r.method == "mesh" and r.mode == "color"), key=_size):
+    truth = registry.truth()
+    for r in sorted((r for r in rows if r.method == truth and r.mode == "color"), key=_size):
         ax.axvline(r.ms, c=MESH_COLOR, lw=0.8, ls=":")
         ax.annotate(
-            f"mesh {r.size}² ({_triangles(r)})",
+            f"{truth} {r.size}² ({_triangles(r)})",
             (r.ms, 1.0),
             xycoords=("data", "axes fraction"),
             rotation=90,
@@ -137,13 +141,13 @@ def time_against_size(rows: list[SweepRow], path: Path, machine: str) -> None:
     plt = _figure()
     fig, ax = plt.subplots(figsize=(7.5, 5))
     base = [r for r in rows if not r.settings and r.mode == "color" and r.scene == "courtyard"]
-    for method, color in [*COLORS.items(), ("mesh", MESH_COLOR)]:
+    for method, color in [*method_colors().items(), (registry.truth(), MESH_COLOR)]:
         mine = sorted((r for r in base if r.method == method), key=_size)
         if not mine:
             continue
         sizes = [r.size for r in mine]
         ax.plot(sizes, [r.ms for r in mine], c=color, marker="o", label=f"{method}: frame")
-        if method in ("offset", "software"):
+        if any(r.prewarp_ms > 0 for r in mine):  # (the CPU pre-warps)
             ax.plot(
                 sizes,
                 [r.prewarp_ms for r in mine],
@@ -175,7 +179,7 @@ def crowd_cost(rows, path: Path, machine: str) -> None:
     for choice in dict.fromkeys(r.choice for r in rows):
         mine = sorted((r for r in rows if r.choice == choice), key=lambda r: r.count)
         n = [r.count for r in mine]
-        if choice != "mesh":
+        if any(r.faces > 0 for r in mine):  # (the truth pre-warps no face)
             ax.plot(n, [r.cpu_median_ms for r in mine], "o-", label=f"{choice}: CPU side")
         ax.plot(n, [r.draw_median_ms for r in mine], "s--", label=f"{choice}: draw")
     ax.set_xscale("log")

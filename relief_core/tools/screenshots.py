@@ -26,6 +26,7 @@ from relief_core.render import (
     Renderer,
     RenderSettings,
     create_context,
+    registry,
     render_frame,
 )
 from relief_core.scene import CameraSpec, Scene
@@ -34,7 +35,6 @@ from relief_core.tools import paths
 
 SCENES = {k: paths.SCENES[k] for k in ("courtyard", "default", "highlights")}
 VIEWS = ("front", "oblique", "grazing", "closeup")
-METHODS = ("offset", "software", "mesh", "relief-mapping", "pom")
 SIZE = (128, 96)
 
 
@@ -75,7 +75,7 @@ def cases() -> list[Case]:
         for s in SCENES
         for v in VIEWS
         for mode in MODES
-        for method in METHODS
+        for method in registry.names(screenshots=True)
     ]
 
 
@@ -219,7 +219,7 @@ def gallery() -> np.ndarray:
     rows = []
     for mode in MODES:
         row = []
-        for method in METHODS:
+        for method in registry.names(screenshots=True):
             img = read_reference(Case(scene, view, mode, method))
             assert img is not None
             row.append(np.repeat(np.repeat(img, 2, axis=0), 2, axis=1))

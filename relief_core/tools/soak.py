@@ -17,12 +17,12 @@ import numpy as np
 
 from relief_core.camera import default_camera_spec, default_light, make_camera
 from relief_core.render import (
-    METHODS,
     MODES,
     OffscreenTarget,
     Renderer,
     RenderSettings,
     create_context,
+    registry,
     render_frame,
 )
 from relief_core.scene import CameraSpec, Light
@@ -171,7 +171,7 @@ def run_soak(
     target = OffscreenTarget(ctx, *size)
     spec = default_camera_spec(scene)
     light0 = default_light(scene)
-    configs = [(mode, method) for method in METHODS for mode in MODES]
+    configs = [(mode, method) for method in registry.names() for mode in MODES]
     offset = spec.eye - spec.target
     radius, base = float(np.linalg.norm(offset)), math.atan2(offset[1], offset[0])
 

@@ -27,7 +27,13 @@ import OpenImageIO as oiio
 from relief_core.camera import Camera, default_light, make_camera
 from relief_core.imageio import write_text
 from relief_core.metrics import compare
-from relief_core.render import OffscreenTarget, Renderer, RenderSettings, create_context
+from relief_core.render import (
+    OffscreenTarget,
+    Renderer,
+    RenderSettings,
+    create_context,
+    registry,
+)
 from relief_core.render.offscreen import render_frame
 from relief_core.scene import CameraSpec, Relief, Scene
 from relief_core.scene_file import load_scene
@@ -38,7 +44,6 @@ COURTYARD = paths.SCENES["courtyard"]
 # size; the default scene's objects are measured at their baked 256².
 SCENES = {k: paths.SCENES[k] for k in ("courtyard", "default")}
 SIZES = (64, 128, 256, 512, 1024)
-RELIEF_METHODS = ("offset", "software", "relief-mapping", "pom")
 
 
 @dataclass(frozen=True)
@@ -91,13 +96,15 @@ class SweepPlan:
 
 
 def plan(quick: bool) -> SweepPlan:
-    """The full sweep (a few minutes here) or ``--quick`` (under a minute)."""
+    """The full sweep (a few minutes here) or ``--quick`` (under a minute): every method
+    the registry puts in the sweep, and its truth."""
+    methods, truth = registry.names(sweep=True), registry.truth()
     configs: list[Config] = []
     if quick:
         for size in (64, 256):
-            configs += [Config(m, "color", size) for m in RELIEF_METHODS]
+            configs += [Config(m, "color", size) for m in methods]
         configs += [
-            Config("mesh", "color", 256),
+            Config(truth, "color", 256),
             Config("offset", "color", 256, (("offset_refine", 0),)),
             Config("offset", "color", 256, (("offset_storage", "u8"),)),
             Config("offset", "color", 256, (("depth_tables", True),)),
@@ -108,28 +115,28 @@ def plan(quick: bool) -> SweepPlan:
         return SweepPlan(configs, views=2, image=(192, 192), runs=2)
     for size in SIZES:
         for mode in ("color", "normal", "reflection"):
-            configs += [Config(m, mode, size) for m in RELIEF_METHODS]
+            configs += [Config(m, mode, size) for m in methods]
         for storage in ("f16", "u16", "u8"):
             configs.append(Config("offset", "color", size, (("offset_storage", storage),)))
         configs.append(Config("offset-gpu", "color", size))  # the pre-warp on the GPU
         configs.append(Config("offset", "color", size, (("adaptive_grid", True),)))
         configs.append(Config("offset", "color", size, (("view_limited", False),)))
-        configs.append(Config("mesh", "color", size))  # the polygon alternative itself
+        configs.append(Config(truth, "color", size))  # the polygon alternative itself
     # The refinement's steps (the default is 4; 0 is the paper's method exactly), and the
     # error without filtered reads (the truth filters too: the error is resampling alone).
     for steps in (0, 2, 8, 16):
         configs.append(Config("offset", "color", 256, (("offset_refine", steps),)))
     configs.append(Config("offset-gpu", "color", 256, (("offset_refine", 0),)))
-    for m in ("offset", "relief-mapping"):
+    for m in methods:
         configs.append(Config(m, "color", 256, (("mipmaps", False),)))
     configs.append(Config("offset", "color", 256, (("depth_tables", True),)))
     for thr in (0.02, 0.1):
         configs.append(Config("offset", "color", 256, (("join_threshold", thr),)))
-    for peer in ("relief-mapping", "pom"):
+    for peer in registry.with_control("march_steps"):
         for steps in (8, 16, 64):
             configs.append(Config(peer, "color", 256, (("march_steps", steps),)))
     for mode in ("color", "normal"):  # relief objects on a polygon floor
-        configs += [Config(m, mode, 256, scene="default") for m in RELIEF_METHODS]
+        configs += [Config(m, mode, 256, scene="default") for m in methods]
     return SweepPlan(configs, views=6, image=(384, 384), runs=3)
 
 
@@ -323,8 +330,6 @@ def write_csv(path: Path, rows: list[SweepRow]) -> None:
 
 # --- temporal flicker ------------------------------------------------------------------------
 
-FLICKER_METHODS = ("offset", "software", "relief-mapping", "pom", "mesh")
-
 
 @dataclass
 class FlickerRow:
@@ -386,12 +391,15 @@ def frames_flicker(frames: list) -> float:
 def run_flicker(
     frames: int = 24,
     image: tuple[int, int] = (256, 256),
-    methods: tuple[str, ...] = FLICKER_METHODS,
+    methods: tuple[str, ...] | None = None,
 ) -> list[FlickerRow]:
     """Shimmer of a distant relief as the camera moves slowly: the mean absolute change of a
     pixel's colour from frame to frame (where both frames have surface), per method, with
-    mip-maps and without. The mesh's own figure is what a textured polygon does."""
+    mip-maps and without. The mesh's own figure is what a textured polygon does.
+    ``methods`` None: the sweep's and the truth."""
 
+    if methods is None:
+        methods = (*registry.names(sweep=True), registry.truth())
     ctx = create_context()
     scene = load_scene(COURTYARD)
     renderer = Renderer(ctx)

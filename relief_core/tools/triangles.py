@@ -30,6 +30,7 @@ from relief_core.render import (
     Renderer,
     RenderSettings,
     create_context,
+    registry,
     render_frame,
 )
 from relief_core.scene_file import load_scene
@@ -126,7 +127,7 @@ def bench_triangles(
         renderer.set_scene(scene)
         target = OffscreenTarget(ctx, *size)
         light = default_light(scene)
-        for method in ("offset", "mesh"):
+        for method in (registry.default(), registry.truth()):
             settings = RenderSettings(mode="color", method=method)
             render_frame(renderer, target, camera, light, settings, scene.background)  # warm
             times, frame = [], None
@@ -138,11 +139,12 @@ def bench_triangles(
         target.release()
         renderer.release()
     ctx.release()
-    largest = frames[baked[-1][0], "mesh"][1]
+    relief, truth = registry.default(), registry.truth()
+    largest = frames[baked[-1][0], truth][1]
     rows = []
     for model, out, seconds, mib in baked:
         figures = {}
-        for method in ("offset", "mesh"):
+        for method in (relief, truth):
             ms, frame = frames[model, method]
             figures[method] = (ms, *_against(frame, largest))
         layers = load_scene(out / "object.toml").objects[0].layer_count
@@ -152,12 +154,12 @@ def bench_triangles(
                 bake_s=seconds,
                 bake_mib=mib,
                 layers=layers,
-                offset_ms=figures["offset"][0],
-                mesh_ms=figures["mesh"][0],
-                offset_psnr=figures["offset"][1],
-                mesh_psnr=figures["mesh"][1],
-                offset_depth_rmse=figures["offset"][2],
-                mesh_depth_rmse=figures["mesh"][2],
+                offset_ms=figures[relief][0],
+                mesh_ms=figures[truth][0],
+                offset_psnr=figures[relief][1],
+                mesh_psnr=figures[truth][1],
+                offset_depth_rmse=figures[relief][2],
+                mesh_depth_rmse=figures[truth][2],
             )
         )
     return rows, gl

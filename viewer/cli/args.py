@@ -203,8 +203,13 @@ def method_options(p: argparse.ArgumentParser) -> None:
         type=ranged(int, 0, 64),
         metavar="N",
         help="offset, offset-gpu, software's depth: steps along each pixel's ray from the offset "
-        "map's guess to the height field (default 4; 0: the paper's method exactly); "
-        "relief-mapping: binary search steps after the linear search (default 6)",
+        "map's guess to the height field (default 4; 0: the paper's method exactly)",
+    )
+    p.add_argument(
+        "--binary-steps",
+        type=ranged(int, 0, 64),
+        metavar="N",
+        help="relief-mapping: binary search steps after the linear search (default 6)",
     )
     p.add_argument(
         "--whole-canvas",
@@ -338,8 +343,8 @@ def shading_settings(args: argparse.Namespace) -> dict[str, Any]:
         ("lightmap", "lightmap_source"),
         ("exponent", "lightmap_exponent"),
         ("steps", "march_steps"),
-        ("refine", "refine_steps"),
         ("refine", "offset_refine"),
+        ("binary_steps", "binary_steps"),
         ("storage", "offset_storage"),
     ):
         if getattr(args, arg, None) is not None:
@@ -472,10 +477,10 @@ def sphere_count(text: str) -> int:
 
 def mode_and_method_help() -> tuple[str, str]:
     """The modes' and methods' one-line descriptions, for --help."""
-    from relief_core.render.methods import METHOD_HELP
+    from relief_core.render import registry
     from relief_core.render.shading import MODE_HELP
 
     return (
         "; ".join(f"{k}: {v}" for k, v in MODE_HELP.items()),
-        "; ".join(f"{k}: {v}" for k, v in METHOD_HELP.items()),
+        "; ".join(f"{k}: {v}" for k, v in registry.method_help().items()),
     )

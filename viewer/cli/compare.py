@@ -26,7 +26,7 @@ def _elevations(text: str) -> tuple[float, ...]:
 
 
 def add_parser(sub: Any) -> None:
-    from relief_core.render.settings import METHODS
+    from relief_core.render import registry
     from relief_core.render.shading import MODES
 
     c = sub.add_parser(
@@ -40,15 +40,15 @@ def add_parser(sub: Any) -> None:
     c.add_argument("scene", type=Path, help="scene file, or a model (baked, cached)")
     c.add_argument(
         "--method",
-        choices=list(METHODS),
+        choices=list(registry.names()),
         default="offset",
         help="the method measured (default offset)",
     )
     c.add_argument(
         "--vs",
-        choices=list(METHODS),
-        default="mesh",
-        help="the reference (default mesh, the polygon ground truth)",
+        choices=list(registry.names()),
+        default=registry.truth(),
+        help=f"the reference (default {registry.truth()}, the polygon ground truth)",
     )
     c.add_argument(
         "--mode",

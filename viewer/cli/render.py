@@ -15,7 +15,7 @@ from viewer.cli import args as a
 
 
 def add_parser(sub: Any) -> None:
-    from relief_core.render.settings import METHODS
+    from relief_core.render import registry
     from relief_core.render.shading import MODES
 
     modes, methods = a.mode_and_method_help()
@@ -47,7 +47,7 @@ def add_parser(sub: Any) -> None:
     )
     r.add_argument(
         "--method",
-        choices=list(METHODS),
+        choices=list(registry.names()),
         default="offset",
         help=f"rendering method (default offset). {methods}",
     )

@@ -14,7 +14,7 @@ from viewer.options import REUSE_PIXELS, ViewerOptions
 
 
 def add_parser(sub: Any) -> None:
-    from relief_core.render.settings import METHODS
+    from relief_core.render import registry
     from relief_core.render.shading import MODES
 
     v = sub.add_parser(
@@ -41,7 +41,7 @@ def add_parser(sub: Any) -> None:
         help="window size (default 1280x800)",
     )
     v.add_argument("--mode", choices=list(MODES), help="starting shading mode")
-    v.add_argument("--method", choices=list(METHODS), help="starting method")
+    v.add_argument("--method", choices=list(registry.names()), help="starting method")
     a.shading_options(v)
     a.samples_option(v)
     a.method_options(v)

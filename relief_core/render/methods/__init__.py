@@ -1,33 +1,25 @@
 """The rendering methods, one module per family, each behind methods.base.Method:
 
   prewarped.py   offset, software   the paper: the CPU pre-warps, the GPU draws
-  offset_gpu.py  offset-gpu         the offset map pre-warped by compute shaders
-  peers.py       relief-mapping, pom  per-pixel ray marching, no pre-warp
   mesh.py        mesh               the polygon ground truth
+  peers.py       relief-mapping, pom  per-pixel ray marching, no pre-warp
+  offset_gpu.py  offset-gpu         the offset map pre-warped by compute shaders
 
-To add one: subclass Method in a module here, list it in FAMILIES and its name in
-settings.METHODS (the order users see).
+To add one: subclass Method in a module here, say what it is (its ClassVars: relief, truth,
+screenshots, sweep, controls) and register it below. The command line, the panel, the
+screenshots, the sweep and the benchmarks take it from the registry, in the order below.
 """
 
 from __future__ import annotations
-
-import moderngl
 
 from relief_core.render.methods.base import Method
 from relief_core.render.methods.mesh import MeshTruth
 from relief_core.render.methods.offset_gpu import OffsetGpu
 from relief_core.render.methods.peers import Pom, ReliefMapping
 from relief_core.render.methods.prewarped import Offset, Software
-from relief_core.render.settings import METHODS
+from relief_core.render.registry import register
 
-FAMILIES: tuple[type[Method], ...] = (Offset, Software, MeshTruth, ReliefMapping, Pom, OffsetGpu)
-assert tuple(m.name for m in FAMILIES) == METHODS, "settings.METHODS lists every method"
-METHOD_HELP = {m.name: m.help for m in FAMILIES}
+for _family in (Offset, Software, MeshTruth, ReliefMapping, Pom, OffsetGpu):
+    register(_family)
 
-
-def make_methods(ctx: moderngl.Context) -> dict[str, Method]:
-    """One instance of every method for a context (each holds its own GL objects)."""
-    return {m.name: m(ctx) for m in FAMILIES}
-
-
-__all__ = ["FAMILIES", "METHOD_HELP", "Method", "make_methods"]
+__all__ = ["Method"]

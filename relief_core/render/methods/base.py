@@ -17,6 +17,7 @@ import moderngl
 from relief_core.cpu_prewarp import Warped, Workspace
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
 from relief_core.render.programs import set_uniform
+from relief_core.render.registry import Control
 from relief_core.render.relief_gpu import Face, PlaneKey
 from relief_core.render.settings import RenderSettings
 from relief_core.scene import Relief, Scene
@@ -28,6 +29,14 @@ class Method:
 
     name: ClassVar[str]
     help: ClassVar[str]
+    # What it is, for the lists that registry.names() gives: a relief method (it draws the
+    # relief textures; the polygon truth does not), the truth others are measured against,
+    # whether the screenshot suite and the sweep take it, and its controls on the panel.
+    relief: ClassVar[bool] = True
+    truth: ClassVar[bool] = False
+    screenshots: ClassVar[bool] = True
+    sweep: ClassVar[bool] = True
+    controls: ClassVar[tuple[Control, ...]] = ()
     # The canvas quad's fragment shader (relief.vert.glsl is every method's vertex shader);
     # None: the method draws no relief faces.
     fragment: ClassVar[str | None] = None
@@ -53,7 +62,7 @@ class Method:
             for tex, data in zip(face.gpu.planes[key], result.planes, strict=True):
                 tex.write(data, self.storage(settings))
 
-    def refine_steps(self, face: Face, settings: RenderSettings) -> int:
+    def offset_refine(self, face: Face, settings: RenderSettings) -> int:
         """Steps along each pixel's ray from the pre-warp's depth to the height field
         (refine.glsl); 0: the depth as pre-warped."""
         return 0
@@ -61,7 +70,7 @@ class Method:
     def steps_along_rays(self, face: Face, settings: RenderSettings) -> bool:
         """Whether the shader steps along eye rays in the relief's (s, t, d) — to march
         or to refine — and needs the frame that maps them."""
-        return self.refine_steps(face, settings) > 0
+        return self.offset_refine(face, settings) > 0
 
     def storage(self, settings: RenderSettings) -> str:
         return "f32"

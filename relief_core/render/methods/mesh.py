@@ -21,6 +21,9 @@ class MeshTruth(Method):
         "polygon ground truth: the source mesh of baked objects, a dense height-field "
         "mesh of each relief"
     )
+    relief = False
+    truth = True
+    sweep = False  # (the sweep measures against it; it is no configuration of its own)
 
     def __init__(self, ctx: moderngl.Context) -> None:
         super().__init__(ctx)

@@ -23,6 +23,10 @@ class OffsetGpu(Offset):
         "the offset map pre-warped on the GPU by compute shaders (the step the paper hoped "
         "for), nothing uploaded"
     )
+    # Its pictures are offset's (tests/test_gpu_prewarp.py compares the two maps): the
+    # screenshots and the sweep take offset alone.
+    screenshots = False
+    sweep = False
 
     def __init__(self, ctx: moderngl.Context) -> None:
         super().__init__(ctx)

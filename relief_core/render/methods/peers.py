@@ -9,6 +9,7 @@ import moderngl
 
 from relief_core.render.methods.base import Method, bind_texture
 from relief_core.render.programs import set_uniform
+from relief_core.render.registry import Control
 from relief_core.render.relief_gpu import Face
 from relief_core.render.settings import RenderSettings
 from relief_core.render.textures import filtered
@@ -18,6 +19,7 @@ class March(Method):
     fragment = "relief_march.frag.glsl"
     canvas = False
     peer: ClassVar[int]  # the march's variant in relief_march.frag.glsl
+    controls = (Control("search steps", "march_steps", 2, 256),)
 
     def steps_along_rays(self, face: Face, settings: RenderSettings) -> bool:
         return True
@@ -26,7 +28,7 @@ class March(Method):
         set_uniform(prog, "u_peer", self.peer)
         set_uniform(prog, "u_steps", settings.march_steps)
         set_uniform(prog, "u_min_steps", min(settings.march_min_steps, settings.march_steps))
-        set_uniform(prog, "u_refine_steps", settings.refine_steps)
+        set_uniform(prog, "u_refine_steps", settings.binary_steps)
 
     def bind(
         self, prog: moderngl.Program, face: Face, settings: RenderSettings, anisotropy: float
@@ -48,6 +50,7 @@ class ReliefMapping(March):
         "(Policarpo, Oliveira & Comba 2005)"
     )
     peer = 0
+    controls = (*March.controls, Control("binary steps", "binary_steps", 0, 16))
 
 
 class Pom(March):

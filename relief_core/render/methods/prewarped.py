@@ -13,6 +13,7 @@ from relief_core.padded_samples import contour_padded, contour_shifts, masked_de
 from relief_core.prewarp import depth_table
 from relief_core.render.methods.base import Method, bind_texture, threshold
 from relief_core.render.programs import set_uniform
+from relief_core.render.registry import Control
 from relief_core.render.relief_gpu import Face, PlaneKey
 from relief_core.render.settings import RenderSettings
 from relief_core.render.textures import filtered
@@ -24,6 +25,17 @@ REFINE_DEPTH_UNIT = 6
 
 class CpuPrewarped(Method):
     """A method whose faces the CPU pre-warps (cpu_prewarp.Prewarper), one per relief."""
+
+    controls = (
+        Control(
+            "refine steps",
+            "offset_refine",
+            0,
+            16,
+            "steps along each pixel's ray from the offset map's guess to the height field; "
+            "0 is the paper's method",
+        ),
+    )
 
     def make_prewarper(self, face: Face, maps: tuple[str, ...]) -> Prewarper:
         """The pre-warper of the face's relief at its level of detail."""
@@ -38,7 +50,7 @@ class CpuPrewarped(Method):
         thr = threshold(face.relief, settings)
         return pw.run(face.fw, thr, table, workspace=workspace, rescue=rescue, plan=face.plan)
 
-    def refine_steps(self, face: Face, settings: RenderSettings) -> int:
+    def offset_refine(self, face: Face, settings: RenderSettings) -> int:
         # Not on an object's face: measured on the figure over the view sphere, refining
         # within one sheet raised the pixels at a wrong depth from 2.5 to 3.7 %.
         return 0 if face.relief.closed else settings.offset_refine
@@ -48,7 +60,7 @@ class CpuPrewarped(Method):
     ) -> None:
         w, h = face.fw.width, face.fw.height
         set_uniform(prog, "u_texels", (float(w), float(h)))
-        if self.refine_steps(face, settings) > 0:
+        if self.offset_refine(face, settings) > 0:
             bind_texture(prog, "u_depth", face.gpu.depth_texture(), REFINE_DEPTH_UNIT)
 
 

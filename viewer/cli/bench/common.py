@@ -10,14 +10,13 @@ from viewer.cli import args as a
 
 
 def methods(text: str) -> tuple[str, ...]:
-    from relief_core.render.settings import METHODS
+    from relief_core.render import registry
 
+    relief = registry.names(relief=True)
     names = tuple(m.strip() for m in text.split(",") if m.strip())
-    bad = [m for m in names if m not in METHODS or m == "mesh"]
-    if not names or bad:
+    if not names or any(m not in relief for m in names):
         raise argparse.ArgumentTypeError(
-            f"expected relief methods from {', '.join(m for m in METHODS if m != 'mesh')}, "
-            f"got {text!r}"
+            f"expected relief methods from {', '.join(relief)}, got {text!r}"
         )
     return names
 

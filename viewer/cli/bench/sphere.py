@@ -50,7 +50,7 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from relief_core.tools.bench import SPHERE_METHODS, bench_sphere, sphere_table
+    from relief_core.tools.bench import bench_sphere, sphere_table
 
     c.json_folder(args)
     rows, gl = bench_sphere(
@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         args.count,
         args.size,
         args.layers,
-        args.methods or SPHERE_METHODS,
+        args.methods,
         a.Progress("sphere"),
     )
     print("\n".join(sphere_table(rows, args.count, args.size, gl)))

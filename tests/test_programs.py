@@ -3,12 +3,13 @@ uniform is an error (the tests run in strict mode, conftest.py)."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import moderngl
 import pytest
 
-from relief_core.render import programs
+from relief_core.render import constants, programs
 
 
 def _with_error(monkeypatch, tmp_path: Path, name: str, line: int) -> None:
@@ -53,3 +54,37 @@ def test_a_misspelled_uniform_is_an_error(gl_ctx) -> None:
     with pytest.raises(KeyError, match="u_k33"):
         programs.set_uniform(prog, "u_k33", 0.5)
     prog.release()
+
+
+def test_shaders_name_the_constants_table_not_its_numbers() -> None:
+    """Bindings and codes come from constants.py (#defined into every shader): a bare
+    number in a binding, or a code compared as a number, would drift from the Python side."""
+    names = set(constants.defines())
+    bad = []
+    for p in sorted(programs.SHADER_DIR.glob("*.glsl")):
+        text = p.read_text(encoding="utf-8")
+        for m in re.finditer(r"binding\s*=\s*(\w+)", text):
+            if m.group(1) not in names:
+                bad.append(f"{p.name}: binding = {m.group(1)}")
+        for m in re.finditer(r"\b(u_layout|u_peer|u_mode|wrap\.[xy])\s*[=!<>]=?\s*(\w+)", text):
+            if m.group(2) not in names:
+                bad.append(f"{p.name}: {m.group(1)} against {m.group(2)}")
+        for m in re.finditer(r"\bconst\s+int\s+(\w+)", text):
+            if m.group(1) in names:
+                bad.append(f"{p.name}: {m.group(1)} declared again")
+    assert not bad, bad
+
+
+def test_every_shader_gets_the_table_after_its_version() -> None:
+    src = programs.shader_source("relief_software.frag.glsl").splitlines()
+    assert src[0].startswith("#version")
+    assert f"#define LAYOUT_NORMAL {constants.LAYOUT_NORMAL}" in src
+    assert src[len(constants.defines()) + 1] == "#line 2 0"
+
+
+def test_a_file_is_included_once_however_many_include_it() -> None:
+    """dependent_read.glsl includes reconstruct.glsl, as relief_offset.frag.glsl does: the
+    struct is defined once (twice would not compile), and the order of includes is free."""
+    src = programs.shader_source("relief_offset.frag.glsl")
+    assert src.count("struct Quad4") == 1 and src.count("struct SourceRead") == 1
+    assert "(reconstruct.glsl: included above)" in src

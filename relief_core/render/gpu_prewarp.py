@@ -15,6 +15,7 @@ from __future__ import annotations
 import moderngl
 
 from relief_core.prewarp import FaceWarp
+from relief_core.render import constants
 from relief_core.render.programs import compute_shader, set_uniform
 from relief_core.render.textures import StreamTexture
 from relief_core.warp_plan import WarpPlan
@@ -84,7 +85,7 @@ class GpuPrewarp:
         if cross is not None:  # per source line: where its samples go (prewarp.CrossPlane)
             self._lines = self._grown(self._lines, cross.lines.size * 4)
             self._lines.write(cross.lines.astype("f4").tobytes())
-            self._lines.bind_to_storage_buffer(5)
+            self._lines.bind_to_storage_buffer(constants.BIND_LINES)
         line0, line1 = plan.lines
         rescue = rescue and cross is None  # (onto a neighbour's plane pass 1 loses nothing)
         walked = line1 - line0
@@ -118,13 +119,13 @@ class GpuPrewarp:
             ("u_d_min", cross.d_min if cross is not None else 0.0),
         ):
             set_uniform(r, name, value)
-        samples.bind_to_storage_buffer(0)
-        inter.bind_to_storage_buffer(1)
-        self._who.bind_to_storage_buffer(6)
+        samples.bind_to_storage_buffer(constants.BIND_SAMPLES)
+        inter.bind_to_storage_buffer(constants.BIND_INTER)
+        self._who.bind_to_storage_buffer(constants.BIND_WHO)
         if rescue:
             assert self._lost is not None
-            self._lost.bind_to_storage_buffer(2)
-            self._count.bind_to_storage_buffer(3)
+            self._lost.bind_to_storage_buffer(constants.BIND_LOST)
+            self._count.bind_to_storage_buffer(constants.BIND_LOST_COUNT)
         r.run(max((walked + _GROUP - 1) // _GROUP, 1))
         self.ctx.memory_barrier()
         c = self.columns
@@ -138,10 +139,10 @@ class GpuPrewarp:
         ):
             set_uniform(c, name, value)
         assert target.texture is not None
-        target.texture.bind_to_image(0, read=False, write=True)
+        target.texture.bind_to_image(constants.IMAGE_OFFSET_MAP, read=False, write=True)
         c["u_offset_map"].value = 0
-        self._came_from.bind_to_storage_buffer(6)
-        self._runs_on.bind_to_storage_buffer(7)
+        self._came_from.bind_to_storage_buffer(constants.BIND_CAME_FROM)
+        self._runs_on.bind_to_storage_buffer(constants.BIND_RUNS_ON)
         c.run((length + _GROUP - 1) // _GROUP)
         self.ctx.memory_barrier()
         if rescue:
@@ -182,10 +183,10 @@ class GpuPrewarp:
         ):
             set_uniform(p, name, value)
         assert self._lost is not None and target.texture is not None
-        self._lost.bind_to_storage_buffer(2)
-        self._count.bind_to_storage_buffer(3)
-        self._nearest.bind_to_storage_buffer(4)
-        target.texture.bind_to_image(0, read=True, write=True)
+        self._lost.bind_to_storage_buffer(constants.BIND_LOST)
+        self._count.bind_to_storage_buffer(constants.BIND_LOST_COUNT)
+        self._nearest.bind_to_storage_buffer(constants.BIND_NEAREST)
+        target.texture.bind_to_image(constants.IMAGE_OFFSET_MAP, read=True, write=True)
         p["u_offset_map"].value = 0
         # Each invocation strides over the list (its length stays on the GPU).
         groups = min((capacity + _GROUP - 1) // _GROUP, 64)
@@ -200,10 +201,10 @@ class GpuPrewarp:
         set_uniform(p, "u_size", (positions, lines))
         set_uniform(p, "u_threshold", thr)
         assert target.texture is not None
-        target.texture.bind_to_image(0, read=True, write=True)
+        target.texture.bind_to_image(constants.IMAGE_OFFSET_MAP, read=True, write=True)
         p["u_offset_map"].value = 0
         assert self._nearest is not None
-        self._nearest.bind_to_storage_buffer(4)
+        self._nearest.bind_to_storage_buffer(constants.BIND_NEAREST)
         p.run((positions + 7) // 8, (lines + 7) // 8)
         self.ctx.memory_barrier()
 
@@ -213,11 +214,11 @@ class GpuPrewarp:
         p = self.links
         set_uniform(p, "u_size", (positions, lines))
         assert target.texture is not None and self._came_from is not None
-        target.texture.bind_to_image(0, read=True, write=True)
+        target.texture.bind_to_image(constants.IMAGE_OFFSET_MAP, read=True, write=True)
         p["u_offset_map"].value = 0
-        self._came_from.bind_to_storage_buffer(6)
+        self._came_from.bind_to_storage_buffer(constants.BIND_CAME_FROM)
         assert self._runs_on is not None
-        self._runs_on.bind_to_storage_buffer(7)
+        self._runs_on.bind_to_storage_buffer(constants.BIND_RUNS_ON)
         p.run((positions + 7) // 8, (lines + 7) // 8)
         self.ctx.memory_barrier()
 

@@ -6,13 +6,12 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
+from relief_core.render import constants
 from relief_core.render.programs import set_uniform
 from relief_core.render.textures import filtered
 from relief_core.scene import Material, Texture
 
-WRAP_CODES = {"repeat": 0, "mirror": 1, "clamp": 2}  # material.glsl's WRAP_*
 _SRGB8_ALPHA8 = 0x8C43  # GL: the sampler decodes sRGB before it filters
-BASE_UNIT, NORMAL_UNIT = 1, 2  # texture units (unit 0 is the caller's)
 
 
 def upload_texture(ctx: moderngl.Context, tex: Texture) -> moderngl.Texture:
@@ -64,8 +63,8 @@ class MaterialGPU:
         set_uniform(prog, "u_footprint", footprint)
         set_uniform(prog, "u_normal_scale", float(m.normal_scale))
         for name, tex, unit, source in (
-            ("base", self.base, BASE_UNIT, m.base_texture),
-            ("normal", self.normal, NORMAL_UNIT, m.normal_texture),
+            ("base", self.base, constants.UNIT_MATERIAL_BASE, m.base_texture),
+            ("normal", self.normal, constants.UNIT_MATERIAL_NORMAL, m.normal_texture),
         ):
             set_uniform(prog, f"u_has_{name}_texture", tex is not None)
             if tex is None or source is None:
@@ -77,7 +76,7 @@ class MaterialGPU:
                 tex.anisotropy = 1.0
             tex.use(unit)
             set_uniform(prog, f"u_{name}_texture", unit)
-            set_uniform(prog, f"u_{name}_wrap", tuple(WRAP_CODES[w] for w in source.wrap))
+            set_uniform(prog, f"u_{name}_wrap", tuple(constants.WRAP_CODES[w] for w in source.wrap))
         decode = (
             self.base is not None
             and m.base_texture is not None

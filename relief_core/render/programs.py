@@ -3,6 +3,8 @@
 Each included file gets a GLSL source-string number of its own (``#line 1 N``), and the
 includer's numbering is restored after it, so a compiler's "N:LINE" points into the right
 file; ``program`` and ``compute_shader`` rewrite those numbers to file names in the error.
+A file is included once a shader (a second #include of it is dropped), so each file
+includes what it uses itself, in any order.
 
 ``set_uniform`` skips a uniform the program does not use (GLSL drops unused ones, and the
 methods share one set of face uniforms, each program reading only some). With
@@ -18,6 +20,8 @@ from functools import cache
 from pathlib import Path
 
 import moderngl
+
+from relief_core.render import constants
 
 SHADER_DIR = Path(__file__).parent / "shaders"
 _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
@@ -40,8 +44,13 @@ def _file_of(number: int, top: str) -> str:
 
 @cache
 def _expanded(name: str, number: int) -> str:
-    """``name``'s text with its includes expanded, its own lines numbered as string
-    ``number``."""
+    """``name``'s text with its includes expanded (each file once), its own lines
+    numbered as string ``number``."""
+    return "\n".join(_expand(name, number, set()))
+
+
+def _expand(name: str, number: int, seen: set[str]) -> list[str]:
+    seen.add(name)
     out = []
     lines = (SHADER_DIR / name).read_text(encoding="utf-8").splitlines()
     for i, line in enumerate(lines, start=1):
@@ -50,15 +59,26 @@ def _expanded(name: str, number: int) -> str:
             out.append(line)
             continue
         included = m.group(1)
+        if included in seen:
+            out.append(f"// ({included}: included above)")
+            continue
         out.append(f"#line 1 {_file_numbers()[included]}")
-        out.append(_expanded(included, _file_numbers()[included]))
+        out += _expand(included, _file_numbers()[included], seen)
         out.append(f"#line {i + 1} {number}")
-    return "\n".join(out)
+    return out
+
+
+@cache
+def _defines() -> str:
+    return "\n".join(f"#define {k} {v}" for k, v in constants.defines().items())
 
 
 def shader_source(name: str) -> str:
-    """A shader's text with its #include "file.glsl" lines replaced by those files."""
-    return _expanded(name, 0) + "\n"
+    """A shader's text with its #include "file.glsl" lines replaced by those files, and the
+    constants' table (constants.py) #defined after its #version line."""
+    version, _, rest = _expanded(name, 0).partition("\n")
+    assert version.startswith("#version"), f"{name}: the first line is its #version"
+    return f"{version}\n{_defines()}\n#line 2 0\n{rest}\n"
 
 
 def _named(error: Exception, top: str) -> str:

@@ -18,10 +18,11 @@ from relief_core.envmap import (
     lightmap_from_light,
     procedural_sky,
 )
+from relief_core.render import constants
+from relief_core.render.constants import MODES
 from relief_core.render.programs import set_uniform
 from relief_core.scene import Light, LightMapSpec
 
-MODES = ("color", "gouraud", "normal", "reflection", "lightmap")
 MODE_HELP = {
     "color": "the colour texture at the surface point, unlit, as stored",
     "gouraud": "colour modulated by per-vertex lighting of the quad (the paper's Gouraud "
@@ -38,7 +39,6 @@ EYE_MODEL_HELP = {
     "constant": "one eye vector for the whole view, as the paper's NV texture shader",
 }
 # Texture units of the cube maps, the same in every program; 2-D maps use units 0-2.
-ENV_UNIT, LIGHT_DIFFUSE_UNIT, LIGHT_SPECULAR_UNIT = 3, 4, 5
 
 
 def maps_needed(mode: str, reflect_mix: float, lit_by_normal: bool = False) -> tuple[str, ...]:
@@ -150,9 +150,9 @@ class Shading:
             "u_specular": opts.specular,
             "u_constant_eye": opts.eye_model == "constant",
             "u_reflect_mix": opts.reflect_mix,
-            "u_environment": ENV_UNIT,
-            "u_light_diffuse": LIGHT_DIFFUSE_UNIT,
-            "u_light_specular": LIGHT_SPECULAR_UNIT,
+            "u_environment": constants.UNIT_ENVIRONMENT,
+            "u_light_diffuse": constants.UNIT_LIGHT_DIFFUSE,
+            "u_light_specular": constants.UNIT_LIGHT_SPECULAR,
         }
         for name, value in values.items():
             set_uniform(prog, name, value)
@@ -160,10 +160,10 @@ class Shading:
             # Eye → world is the view rotation's transpose; GLSL wants column-major.
             prog["u_eye_to_world"].write(rot.astype("f4").tobytes())
         if opts.mode == "reflection" and self._env_tex is not None:
-            self._env_tex.use(ENV_UNIT)
+            self._env_tex.use(constants.UNIT_ENVIRONMENT)
         if opts.mode == "lightmap" and self._light_tex is not None:
-            self._light_tex[0].use(LIGHT_DIFFUSE_UNIT)
-            self._light_tex[1].use(LIGHT_SPECULAR_UNIT)
+            self._light_tex[0].use(constants.UNIT_LIGHT_DIFFUSE)
+            self._light_tex[1].use(constants.UNIT_LIGHT_SPECULAR)
 
     def release(self) -> None:
         if self._env_tex is not None:

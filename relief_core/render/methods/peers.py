@@ -7,6 +7,7 @@ from typing import ClassVar
 
 import moderngl
 
+from relief_core.render import constants
 from relief_core.render.methods.base import Method, bind_texture
 from relief_core.render.programs import set_uniform
 from relief_core.render.registry import Control
@@ -35,12 +36,12 @@ class March(Method):
     ) -> None:
         gpu, fw = face.gpu, face.fw
         set_uniform(prog, "u_from_eye", fw.base > 0.0 or fw.cross is not None)
-        bind_texture(prog, "u_depth", gpu.depth_texture(), 0)
-        bind_texture(prog, "u_color", filtered(gpu.color, settings.mipmaps, anisotropy), 1)
+        bind_texture(prog, "u_depth", gpu.depth_texture(), constants.UNIT_WARPED)
+        color = filtered(gpu.color, settings.mipmaps, anisotropy)
+        bind_texture(prog, "u_color", color, constants.UNIT_COLOR)
         if "normal" in settings.maps_for(face.relief):
-            bind_texture(
-                prog, "u_normal", filtered(gpu.normal_texture(), settings.mipmaps, anisotropy), 2
-            )
+            normal = filtered(gpu.normal_texture(), settings.mipmaps, anisotropy)
+            bind_texture(prog, "u_normal", normal, constants.UNIT_NORMAL)
 
 
 class ReliefMapping(March):
@@ -49,11 +50,11 @@ class ReliefMapping(March):
         "peer: per-pixel linear + binary search of the height field "
         "(Policarpo, Oliveira & Comba 2005)"
     )
-    peer = 0
+    peer = constants.PEER_RELIEF_MAPPING
     controls = (*March.controls, Control("binary steps", "binary_steps", 0, 16))
 
 
 class Pom(March):
     name = "pom"
     help = "peer: parallax occlusion mapping, steps by N·V, linear intersection (Tatarchuk 2006)"
-    peer = 1
+    peer = constants.PEER_POM

@@ -11,16 +11,13 @@ import numpy as np
 from relief_core.cpu_prewarp import COVERAGE, Prewarper, Warped, Workspace, offset_prewarper
 from relief_core.padded_samples import contour_padded, contour_shifts, masked_depth
 from relief_core.prewarp import depth_table
+from relief_core.render import constants
 from relief_core.render.methods.base import Method, bind_texture, threshold
 from relief_core.render.programs import set_uniform
 from relief_core.render.registry import Control
 from relief_core.render.relief_gpu import Face, PlaneKey
 from relief_core.render.settings import RenderSettings
 from relief_core.render.textures import filtered
-
-# The height field the refinement steps against: a unit beside the maps (0-2) and the cube
-# maps (shading.ENV_UNIT and after).
-REFINE_DEPTH_UNIT = 6
 
 
 class CpuPrewarped(Method):
@@ -61,7 +58,7 @@ class CpuPrewarped(Method):
         w, h = face.fw.width, face.fw.height
         set_uniform(prog, "u_texels", (float(w), float(h)))
         if self.offset_refine(face, settings) > 0:
-            bind_texture(prog, "u_depth", face.gpu.depth_texture(), REFINE_DEPTH_UNIT)
+            bind_texture(prog, "u_depth", face.gpu.depth_texture(), constants.UNIT_REFINE_DEPTH)
 
 
 class Offset(CpuPrewarped):
@@ -86,11 +83,14 @@ class Offset(CpuPrewarped):
         super().bind(prog, face, settings, anisotropy)
         gpu, fw = face.gpu, face.fw
         w, h = fw.width, fw.height
-        bind_texture(prog, "u_offset", gpu.planes[self.plane_key(())][0].texture, 0)
-        bind_texture(prog, "u_color", filtered(gpu.color, settings.mipmaps, anisotropy), 1)
+        bind_texture(
+            prog, "u_offset", gpu.planes[self.plane_key(())][0].texture, constants.UNIT_WARPED
+        )
+        color = filtered(gpu.color, settings.mipmaps, anisotropy)
+        bind_texture(prog, "u_color", color, constants.UNIT_COLOR)
         if "normal" in settings.maps_for(face.relief):
             normal = filtered(gpu.normal_texture(), settings.mipmaps, anisotropy)
-            bind_texture(prog, "u_normal", normal, 2)
+            bind_texture(prog, "u_normal", normal, constants.UNIT_NORMAL)
         # One canvas texel in source coordinates (u_s, v_s), along the canvas' axes: the
         # footprint the reads fall back on across a fold.
         set_uniform(prog, "u_canvas_texel", (fw.drawn_canvas.pitch / w, fw.drawn_canvas.pitch / h))
@@ -122,6 +122,7 @@ class Software(CpuPrewarped):
         super().bind(prog, face, settings, anisotropy)
         maps = settings.maps_for(face.relief)
         planes = face.gpu.planes[self.plane_key(maps)]
-        set_uniform(prog, "u_layout", 1 if len(maps) == 2 else (2 if maps == ("normal",) else 0))
-        bind_texture(prog, "u_image", planes[0].texture, 0)
-        bind_texture(prog, "u_extra", planes[1].texture, 1)
+        layout = constants.LAYOUT_NORMAL if maps == ("normal",) else constants.LAYOUT_COLOR
+        set_uniform(prog, "u_layout", constants.LAYOUT_COLOR_NORMAL if len(maps) == 2 else layout)
+        bind_texture(prog, "u_image", planes[0].texture, constants.UNIT_WARPED)
+        bind_texture(prog, "u_extra", planes[1].texture, constants.UNIT_COLOR)

@@ -16,7 +16,6 @@ uniform float u_alpha_cutoff;      // surface where alpha >= this; <= 0: opaque
 uniform bool u_footprint;          // filter each read over its footprint explicitly
                                    // (anisotropic, the bake), else by the sampler (the truth)
 
-const int WRAP_REPEAT = 0, WRAP_MIRROR = 1, WRAP_CLAMP = 2;
 const int FOOTPRINT_TAPS = 16;     // most reads along a footprint's long axis
 
 vec3 material_srgb_to_linear(vec3 c) {

@@ -7,8 +7,8 @@
 // reads what the passes and the rescue wrote, whatever the order.
 layout(local_size_x = 8, local_size_y = 8) in;
 
-layout(rgba32f, binding = 0) uniform image2D u_offset_map;  // u_s, v_s, d, coverage
-layout(std430, binding = 4) readonly buffer Nearest { uint nearest[]; };  // all ones: not rescued
+layout(rgba32f, binding = IMAGE_OFFSET_MAP) uniform image2D u_offset_map;  // u_s, v_s, d, coverage
+layout(std430, binding = BIND_NEAREST) readonly buffer Nearest { uint nearest[]; };  // all ones: not rescued
 
 uniform ivec2 u_size;        // (positions along each pass-2 line, pass-2 lines)
 uniform float u_threshold;   // |Δd| beyond which neighbours are not joined

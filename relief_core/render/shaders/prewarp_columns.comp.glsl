@@ -5,8 +5,8 @@
 // texture row = line).
 layout(local_size_x = 64) in;
 
-layout(std430, binding = 1) readonly buffer Inter { float inter[]; };  // u, v, d, pos2, cov
-layout(rgba32f, binding = 0) writeonly uniform image2D u_offset_map;
+layout(std430, binding = BIND_INTER) readonly buffer Inter { float inter[]; };  // u, v, d, pos2, cov
+layout(rgba32f, binding = IMAGE_OFFSET_MAP) writeonly uniform image2D u_offset_map;
 
 uniform int u_lines;    // canvas lines (pass 1's positions)
 uniform int u_n;        // pass 1's lines: the samples of each canvas line here
@@ -25,8 +25,8 @@ vec4 line_vals(int a) { int o = at(a); return vec4(inter[o], inter[o + 1], inter
 void line_write(int i, vec4 v) { imageStore(u_offset_map, ivec2(i, LINE), vec4(v.xyz, 1.0)); }
 // Per canvas texel: the pair of pass-1 lines it came from (−1: none) and whether it runs on
 // along its line (1) and to the next (2), for prewarp_links.comp.glsl.
-layout(std430, binding = 6) buffer CameFrom { int came_from[]; };
-layout(std430, binding = 7) buffer RunsOn { uint runs_on[]; };
+layout(std430, binding = BIND_CAME_FROM) buffer CameFrom { int came_from[]; };
+layout(std430, binding = BIND_RUNS_ON) buffer RunsOn { uint runs_on[]; };
 void line_who(int i, int seg) { came_from[LINE * u_length + i] = seg; }
 int line_who_at(int i) { return came_from[LINE * u_length + i]; }
 

@@ -6,9 +6,9 @@
 // chain. Neighbours only change between covered values here, so the order does not matter.
 layout(local_size_x = 8, local_size_y = 8) in;
 
-layout(rgba32f, binding = 0) uniform image2D u_offset_map;  // u_s, v_s, d, coverage
-layout(std430, binding = 6) readonly buffer CameFrom { int came_from[]; };
-layout(std430, binding = 7) readonly buffer RunsOn { uint runs_on[]; };
+layout(rgba32f, binding = IMAGE_OFFSET_MAP) uniform image2D u_offset_map;  // u_s, v_s, d, coverage
+layout(std430, binding = BIND_CAME_FROM) readonly buffer CameFrom { int came_from[]; };
+layout(std430, binding = BIND_RUNS_ON) readonly buffer RunsOn { uint runs_on[]; };
 
 uniform ivec2 u_size;  // (positions along each pass-2 line, pass-2 lines)
 

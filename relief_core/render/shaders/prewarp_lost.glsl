@@ -6,8 +6,8 @@
 // (the warped grid keeps the source grid's orientation there). The rescue shader draws
 // them after pass 2. Included by prewarp_rows.comp.glsl, after prewarp_walk.glsl.
 
-layout(std430, binding = 2) writeonly buffer Lost { float lost[]; };  // u_s, v_s, d, pos, row
-layout(std430, binding = 3) buffer LostCount { uint lost_count; };
+layout(std430, binding = BIND_LOST) writeonly buffer Lost { float lost[]; };  // u_s, v_s, d, pos, row
+layout(std430, binding = BIND_LOST_COUNT) buffer LostCount { uint lost_count; };
 
 uniform int u_lost_capacity;  // entries Lost holds
 

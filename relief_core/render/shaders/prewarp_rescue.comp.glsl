@@ -6,10 +6,10 @@
 // they order as the floats do), stage 1 writes the sample that holds it.
 layout(local_size_x = 64) in;
 
-layout(std430, binding = 2) readonly buffer Lost { float lost[]; };  // u_s, v_s, d, pos, row
-layout(std430, binding = 3) readonly buffer LostCount { uint lost_count; };
-layout(std430, binding = 4) buffer Nearest { uint nearest[]; };       // per texel, all ones
-layout(rgba32f, binding = 0) uniform image2D u_offset_map;
+layout(std430, binding = BIND_LOST) readonly buffer Lost { float lost[]; };  // u_s, v_s, d, pos, row
+layout(std430, binding = BIND_LOST_COUNT) readonly buffer LostCount { uint lost_count; };
+layout(std430, binding = BIND_NEAREST) buffer Nearest { uint nearest[]; };       // per texel, all ones
+layout(rgba32f, binding = IMAGE_OFFSET_MAP) uniform image2D u_offset_map;
 
 uniform int u_stage;
 uniform int u_lines;           // canvas lines (pass 1's positions): the texture's rows

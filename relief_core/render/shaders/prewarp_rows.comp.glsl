@@ -4,8 +4,8 @@
 // the other axis travels as a channel for pass 2. (Offset map: channels u_s, v_s, d.)
 layout(local_size_x = 64) in;
 
-layout(std430, binding = 0) readonly buffer Samples { float samples[]; };  // (u_s, v_s, d)
-layout(std430, binding = 1) writeonly buffer Inter { float inter[]; };     // u, v, d, pos2, cov
+layout(std430, binding = BIND_SAMPLES) readonly buffer Samples { float samples[]; };  // (u_s, v_s, d)
+layout(std430, binding = BIND_INTER) writeonly buffer Inter { float inter[]; };     // u, v, d, pos2, cov
 
 uniform int u_lines;          // source lines walked (rows, or columns when transposed)
 uniform int u_line0;          // the first of them (the view may need only some)
@@ -28,7 +28,7 @@ uniform float u_min_den;      // samples with 1 + k3 (d − base) at most this a
 // at d ≤ u_d_min are dropped.
 uniform bool u_cross;
 uniform float u_d_min;
-layout(std430, binding = 5) readonly buffer Lines { float lines[]; };
+layout(std430, binding = BIND_LINES) readonly buffer Lines { float lines[]; };
 
 int LINE = 0;
 int LINE_N = 0;
@@ -78,7 +78,7 @@ void line_write(int i, vec4 v) {
     inter[o] = v.x; inter[o + 1] = v.y; inter[o + 2] = v.z; inter[o + 3] = v.w;
     inter[o + 4] = 1.0;
 }
-layout(std430, binding = 6) buffer Who { int who[]; };  // per walked line and position
+layout(std430, binding = BIND_WHO) buffer Who { int who[]; };  // per walked line and position
 void line_who(int i, int seg) { who[(LINE - u_line0) * u_length + i] = seg; }
 int line_who_at(int i) { return who[(LINE - u_line0) * u_length + i]; }
 

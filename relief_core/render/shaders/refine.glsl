@@ -20,20 +20,40 @@ float height_at(vec2 st) {
     return h > 1.0 ? 1e9 : h;
 }
 
-// f(d) = h(s, t) − d along the ray: > 0 above the surface, ≤ 0 on or under it.
-vec3 RAY_EYE;     // the eye, in (s, t, d)
-vec2 RAY_SLOPE;   // (s, t) per unit of d
-float TEXEL_D;    // a texel's worth of the ray, in depth
+// A pixel's eye ray in the relief's (s, t, d), made once (pixel_ray) and handed to every
+// step of the search.
+struct Ray {
+    vec3 eye;       // the eye, in (s, t, d)
+    vec2 slope;     // (s, t) per unit of d
+    float texel_d;  // a texel's worth of the ray, in depth
+    bool deeper;    // whether d grows along it (the ray can meet the surface)
+};
+
+// The ray through q_eye (any point on it, eye space); texels: the maps' size.
+Ray pixel_ray(vec3 q_eye, vec2 texels) {
+    Ray r;
+    r.eye = u_eye_to_tex * (-u_origin_eye);
+    vec3 dir = u_eye_to_tex * q_eye;
+    r.deeper = dir.z > 0.0;
+    r.slope = r.deeper ? dir.xy / dir.z : vec2(0.0);
+    r.texel_d = clamp(1.0 / (max(texels.x, texels.y) * max(length(r.slope), 1e-6)), 1e-5, 0.05);
+    return r;
+}
+
 const float NEAR_TEXELS = 2.0;  // texels before the guess scanned finely
-float above(float d) { return height_at(RAY_EYE.xy + (d - RAY_EYE.z) * RAY_SLOPE) - d; }
+
+vec3 at_depth(Ray r, float d) { return vec3(r.eye.xy + (d - r.eye.z) * r.slope, d); }
+
+// f(d) = h(s, t) − d along the ray: > 0 above the surface, ≤ 0 on or under it.
+float above(Ray r, float d) { return height_at(at_depth(r, d).xy) - d; }
 
 // Regula falsi, Illinois variant, on a bracket with f(a) > 0 ≥ f(b): u_refine steps.
-float settle(float a, float b, float fa, float fb) {
+float settle(Ray r, float a, float b, float fa, float fb) {
     int side = 0;
     float wa = fa, wb = fb;  // the weights of the secant (Illinois halves the stale one)
     for (int k = 0; k < u_refine; ++k) {
         float c = wb == wa ? 0.5 * (a + b) : (a * wb - b * wa) / (wb - wa);
-        float fc = above(c);
+        float fc = above(r, c);
         if (fc <= 0.0) {
             b = c; fb = fc; wb = fc;
             wa = side == -1 ? 0.5 * wa : fa;
@@ -51,24 +71,21 @@ float settle(float a, float b, float fa, float fb) {
 // settled; vec3(-1) without one. A crossing is from above the surface on the quad to on
 // or under it: not where the ray comes onto the quad already under it (it has no side
 // walls: off the quad is "above", 1e9), where it goes on until it leaves the surface.
-vec3 crossing_in(float a, float b, int n) {
+vec3 crossing_in(Ray r, float a, float b, int n) {
     if (!(b > a)) return vec3(-1.0);
     float step_d = (b - a) / float(n);
-    float fa = above(a);
+    float fa = above(r, a);
     for (int i = 1; i <= n; ++i) {
         float d = a + float(i) * step_d;
-        float fd = above(d);
-        if (fd <= 0.0 && fa > 0.0 && fa < 1e8) {
-            float hit = settle(d - step_d, d, fa, fd);
-            return vec3(RAY_EYE.xy + (hit - RAY_EYE.z) * RAY_SLOPE, hit);
-        }
+        float fd = above(r, d);
+        if (fd <= 0.0 && fa > 0.0 && fa < 1e8) return at_depth(r, settle(r, d - step_d, d, fa, fd));
         fa = fd;
     }
     return vec3(-1.0);
 }
 
-// The refined (s, t, d) on the ray through q_eye (any point on it, eye space) near the
-// offset map's guess d0, or vec3(-1) where no crossing is found near it.
+// The refined (s, t, d) on the pixel's ray near the offset map's guess d0, or vec3(-1)
+// where no crossing is found near it.
 //
 // The ray is searched front to back for its first crossing: coarsely (u_refine + 1 steps)
 // from the relief's shallowest depth to a few texels before the guess — the warp may have
@@ -76,24 +93,17 @@ vec3 crossing_in(float a, float b, int n) {
 // early, at steep walls) — then in half-texel steps to a texel past the guess, where a
 // wall's lip the ray pierces is thin, then coarsely to the slab's far side: a guess in
 // front of a contour the ray passes behind.
-vec3 refine_hit(vec3 q_eye, float d0, vec2 texels) {
-    RAY_EYE = u_eye_to_tex * (-u_origin_eye);
-    vec3 dir = u_eye_to_tex * q_eye;
-    if (!(dir.z > 0.0)) return vec3(-1.0);
-    RAY_SLOPE = dir.xy / dir.z;
-    float entry = max(RAY_EYE.z, 0.0);
-    // A texel's worth of the ray, in depth.
-    TEXEL_D = clamp(1.0 / (max(texels.x, texels.y) * max(length(RAY_SLOPE), 1e-6)), 1e-5, 0.05);
-    float start = max(u_depth_min, entry);
-    float lo = max(d0 - (NEAR_TEXELS + 1.0) * TEXEL_D, start);
-    float hi = min(d0 + TEXEL_D, 1.0);
-    vec3 hit = crossing_in(start, lo, u_refine + 1);
-    if (hit.z < 0.0) hit = crossing_in(lo, hi, int(ceil(2.0 * (hi - lo) / TEXEL_D)));
-    if (hit.z < 0.0) hit = crossing_in(hi, 1.0, u_refine + 1);
+vec3 refine_hit(Ray r, float d0) {
+    if (!r.deeper) return vec3(-1.0);
+    float start = max(u_depth_min, max(r.eye.z, 0.0));
+    float lo = max(d0 - (NEAR_TEXELS + 1.0) * r.texel_d, start);
+    float hi = min(d0 + r.texel_d, 1.0);
+    vec3 hit = crossing_in(r, start, lo, u_refine + 1);
+    if (hit.z < 0.0) hit = crossing_in(r, lo, hi, int(ceil(2.0 * (hi - lo) / r.texel_d)));
+    if (hit.z < 0.0) hit = crossing_in(r, hi, 1.0, u_refine + 1);
     // Without a crossing, a guess on the surface at its edge (the ray grazes it, or leaves
     // the quad just past it) is the hit.
-    if (hit.z < 0.0 && abs(above(d0)) <= 0.25 * TEXEL_D)
-        hit = vec3(RAY_EYE.xy + (d0 - RAY_EYE.z) * RAY_SLOPE, d0);
+    if (hit.z < 0.0 && abs(above(r, d0)) <= 0.25 * r.texel_d) hit = at_depth(r, d0);
     return hit;
 }
 
@@ -103,8 +113,8 @@ vec3 refine_hit(vec3 q_eye, float d0, vec2 texels) {
 // the quad through its side (it has no side walls), or above it and leaving the quad by
 // the slab's far side. Otherwise the guess stands: a coarse step may have stepped over a
 // thin crossing.
-bool ray_misses(float d0) {
-    float f0 = above(d0);
-    return f0 >= 1e8 || f0 < -1e-3 || (f0 > 2.0 * TEXEL_D && above(1.0) >= 1e8);
+bool ray_misses(Ray r, float d0) {
+    float f0 = above(r, d0);
+    return f0 >= 1e8 || f0 < -1e-3 || (f0 > 2.0 * r.texel_d && above(r, 1.0) >= 1e8);
 }
 

@@ -1,10 +1,10 @@
 #version 330 core
 // The per-pixel peers, for comparison: the eye ray through this pixel is marched through
 // the relief's slab in texture space until it meets the height field.
-//   u_peer 0 — relief mapping (Policarpo, Oliveira & Comba 2005): a linear search of fixed
-//              steps, then a binary search between the last two samples.
-//   u_peer 1 — parallax occlusion mapping (Tatarchuk 2006): the step count mixed by N·V,
-//              then the linear intersection of the last two samples.
+//   u_peer PEER_RELIEF_MAPPING — relief mapping (Policarpo, Oliveira & Comba 2005): a linear
+//          search of fixed steps, then a binary search between the last two samples.
+//   u_peer PEER_POM — parallax occlusion mapping (Tatarchuk 2006): the step count mixed by
+//          N·V, then the linear intersection of the last two samples.
 // Both correct the depth: the hit point is written to gl_FragDepth. The drawn quad is the
 // same enlarged canvas the pre-warp uses, so surface seen beyond the quad's edge is reached.
 in vec2 v_canvas;
@@ -47,7 +47,7 @@ void main() {
         start = vec3(eye.xy + (d_start - eye.z) * slope, d_start);
     }
     int steps = u_steps;
-    if (u_peer == 1) {
+    if (u_peer == PEER_POM) {
         float ndotv = clamp(dot(u_normal_eye, -normalize(v_pos_eye)), 0.0, 1.0);
         steps = int(mix(float(u_steps), float(u_min_steps), ndotv) + 0.5);
     }
@@ -64,7 +64,7 @@ void main() {
         float f = h - d;
         bool both_on = h < 1e8 && f_prev + d_prev < 1e8;
         if (both_on && (f <= 0.0) != (f_prev <= 0.0)) {
-            if (u_peer == 0) {  // binary search of the sign change in (d_prev, d]
+            if (u_peer == PEER_RELIEF_MAPPING) {  // binary search of the sign change in (d_prev, d]
                 float lo = d_prev, hi = d;
                 bool below_hi = f <= 0.0;
                 for (int k = 0; k < u_refine_steps; ++k) {

@@ -32,8 +32,7 @@ void main() {
     vec4 w = reconstruction_weights(pc, vec4(q.t00.w, q.t10.w, q.t01.w, q.t11.w),
                                     vec4(q.t00.z, q.t10.z, q.t01.z, q.t11.z), u_threshold);
     bool covered = w != vec4(0.0);
-    source_gradients(q, pc);
-    plain_coordinates(v_canvas - u_canvas_offset);
+    SourceRead read = source_read(q, pc, v_canvas - u_canvas_offset);
     bool smooth_coords = covered && coords_interpolable(q, w, u_texels);
     // Refined, the point is exact and the maps are read there, once; on a relief quad the
     // ray also decides the silhouette, a texel either side of the warp's coverage. An
@@ -42,19 +41,20 @@ void main() {
     vec3 hit = vec3(-1.0);
     if (u_refine > 0 && (!u_refine_sheet || (covered && one_sheet(q, w)))) {
         vec4 guess = covered ? (smooth_coords ? blend(q, w) : nearest(q, pc)) : any_covered(q);
-        if (guess.w > 0.5) hit = refine_hit(v_pos_eye, guess.z, u_texels);
-        if (hit.z < 0.0 && !u_refine_sheet && (!covered || ray_misses(guess.z))) discard;
+        Ray ray = pixel_ray(v_pos_eye, u_texels);
+        if (guess.w > 0.5) hit = refine_hit(ray, guess.z);
+        if (hit.z < 0.0 && !u_refine_sheet && (!covered || ray_misses(ray, guess.z))) discard;
     }
     if (!covered && hit.z < 0.0) discard;
     vec3 p_eye = hit.z >= 0.0 ? u_origin_eye + u_tex_to_eye * hit
                               : surface_point(v_pos_eye, blend(q, w).z);
-    READ_UV = hit.z >= 0.0 ? vec2(hit.x, 1.0 - hit.y) : (smooth_coords ? blend(q, w).xy : vec2(-1.0));
+    read.uv = hit.z >= 0.0 ? vec2(hit.x, 1.0 - hit.y) : (smooth_coords ? blend(q, w).xy : vec2(-1.0));
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
-    if (reads_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w).xyz);
+    if (reads_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w, read).xyz);
     if (hidden_side(p_eye, n_eye)) discard;
     write_depth(p_eye);
     vec3 stored = vec3(1.0);
     if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0)
-        stored = dependent_read(u_color, q, w).rgb;
+        stored = dependent_read(u_color, q, w, read).rgb;
     f_color = vec4(shade(stored, v_light, p_eye, n_eye), 1.0);
 }

@@ -19,7 +19,7 @@ uniform samplerCube u_light_specular;  // and by the reflection vector
 layout(location = 0) out vec4 f_color;
 layout(location = 1) out float f_eye_depth;
 
-const int MODE_COLOR = 0, MODE_GOURAUD = 1, MODE_NORMAL = 2, MODE_REFLECTION = 3;
+// MODE_COLOR, MODE_GOURAUD, ...: u_mode's codes, #defined from shading.MODES (constants.py).
 
 uniform bool u_lit_by_normal;  // gouraud: an object's face, lit per pixel by its baked normal
 uniform bool u_two_sided;      // an object's face that may show a surface's back side

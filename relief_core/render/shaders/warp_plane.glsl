@@ -5,6 +5,8 @@
 // onto a neighbouring face's plane (prewarp.CrossPlane) it is where the ray meets the
 // face's parallel plane at depth d.
 
+#include "surface.glsl"
+
 uniform float u_k3;
 uniform float u_base;          // the depth of the parallel plane warped onto (0: capture)
 uniform bool u_cross;          // warped onto a neighbouring face's plane instead

@@ -280,8 +280,8 @@ def test_the_rescue_closes_the_silhouette_and_can_be_turned_off(sphere: Path) ->
     a crescent of the ball is missing (over 1 % of it), with it the silhouette is within
     the 1 % target — for the CPU's pre-warp and the GPU's alike, which draw the same
     pixels; `--no-rescue` reaches the renderer, and the frame's stage times say what ran."""
-    from viewer.cli.args import shading_settings
     from viewer.cli.main import build_parser
+    from viewer.cli.option_groups import shading_settings
 
     scene = load_scene(sphere)
     cam = _cam(np.array([1.0, 1.0, 1.0]) / np.sqrt(3) * 2.25)

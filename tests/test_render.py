@@ -201,3 +201,44 @@ def test_far_from_the_origin_renders_the_same(gl_ctx, method) -> None:
     both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
     assert np.mean(np.isfinite(a.eye_depth) == np.isfinite(b.eye_depth)) >= 0.999
     assert np.max(np.abs(a.eye_depth[both] - b.eye_depth[both])) <= 1e-4
+
+
+@pytest.mark.parametrize("lod", [False, True])
+def test_a_face_is_seen_once_a_frame(gl_ctx, monkeypatch, lod) -> None:
+    """The face view (Renderer._view_face) is made once per face and frame: the maps the
+    mode reads are asked once a relief, and the eye-relative quad once a face for the drawn
+    canvas and once for the cut one — not again by each stage that needs them. (Before the
+    face view, the maps were asked five times a face.)"""
+    from relief_core.camera import default_camera_spec, default_light, make_camera
+    from relief_core.prewarp import FaceWarp
+    from relief_core.render.settings import RenderSettings as Settings
+    from relief_core.tools.paths import DEFAULT_SCENE
+
+    counts = {"maps": 0, "quad": 0}
+    maps_for, quad_from_eye = Settings.maps_for, FaceWarp.quad_from_eye
+
+    def counted_maps(self, relief):
+        counts["maps"] += 1
+        return maps_for(self, relief)
+
+    def counted_quad(self, relief, eye, drawn=True):
+        counts["quad"] += 1
+        return quad_from_eye(self, relief, eye, drawn)
+
+    scene = load_scene(DEFAULT_SCENE)  # objects' faces and layers, and two quads
+    camera = make_camera(default_camera_spec(scene), 160, 120)
+    renderer = Renderer(gl_ctx)
+    renderer.set_scene(scene)
+    target = OffscreenTarget(gl_ctx, 160, 120)
+    settings = RenderSettings(mode="normal", lod=lod)
+    monkeypatch.setattr(Settings, "maps_for", counted_maps)
+    monkeypatch.setattr(FaceWarp, "quad_from_eye", counted_quad)
+    frame = render_frame(renderer, target, camera, default_light(scene), settings, scene.background)
+    faces, reliefs = frame.stats.faces, len(scene.all_reliefs())
+    target.release()
+    renderer.release()
+    assert faces > 0
+    assert counts["maps"] <= reliefs
+    # (With levels of detail a face's quad is asked once more: its full level's cut canvas
+    # on screen decides the level whose face is then drawn.)
+    assert counts["quad"] <= (3 if lod else 2) * faces

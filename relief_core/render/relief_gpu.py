@@ -154,17 +154,43 @@ class KeptWarp:
     transposed: bool
 
 
-@dataclass
+@dataclass(frozen=True)
 class Face:
-    """One relief drawn this frame: which, its GPU side, the relief at the frame's depth
-    scale and the level of detail it is pre-warped from, and its pre-warp for this eye."""
+    """One relief as this frame's eye sees it (a face view, made once per face per frame
+    by Renderer._view_face): which, its GPU side, the relief at the frame's depth scale and
+    the level of detail it is pre-warped from, its pre-warp for this eye, the eye, and the
+    maps the mode reads of it. The eye-relative geometry every stage asks for is worked
+    out once, on first use."""
 
     index: int
     gpu: ReliefGPU
     relief: Relief  # the pyramid's level ``level``: what the pre-warp and its canvas use
     fw: FaceWarp
+    eye: np.ndarray
+    maps: tuple[str, ...]  # the source maps the frame's mode reads (settings.maps_for)
     level: int = 0
     rule: str = "sheet"  # how that level was made (lod.coarser)
+
+    @cached_property
+    def plane_origin(self) -> np.ndarray:
+        """Where the plane it is warped onto has (s, t) = (0, 0), world units."""
+        return self.fw.plane_origin(self.relief)
+
+    @cached_property
+    def quad(self) -> np.ndarray:
+        """(4, 3): the drawn canvas quad's corners relative to the eye (FaceWarp.
+        quad_from_eye's order)."""
+        return self.fw.quad_from_eye(self.relief, self.eye)
+
+    @cached_property
+    def cut_quad(self) -> np.ndarray:
+        """(4, 3): the pre-warped canvas' corners (the view may have cut it), eye-relative."""
+        return self.fw.quad_from_eye(self.relief, self.eye, drawn=False)
+
+    @cached_property
+    def plane_distance(self) -> float:
+        """The eye's distance to the plane it is drawn on."""
+        return self.fw.plane_distance(self.relief, self.eye)
 
     @property
     def level_key(self) -> Level:

@@ -209,18 +209,15 @@ class Renderer:
         t0 = time.perf_counter()
         self._workspace.new_frame()
         warped: list[Warped | None] = []
-        maps = [settings.maps_for(face.relief) for face in faces]  # (what each mode reads)
-        keys = [
-            self._warp_key(method, face, m, settings) for face, m in zip(faces, maps, strict=True)
-        ]
+        keys = [self._warp_key(method, face, settings) for face in faces]
         gain = _pixels_per_radian(camera) / math.cos(_half_diagonal(camera)) ** 2
         kept = [
             self._kept_warp(face, key, settings, camera, gain)
             for face, key in zip(faces, keys, strict=True)
         ]
-        for face, old in zip(faces, kept, strict=True):
+        for k, (face, old) in enumerate(zip(faces, kept, strict=True)):
             if old is not None:
-                face.fw = old.fw  # drawn on the canvas it was warped for
+                faces[k] = dataclasses.replace(face, fw=old.fw)  # (drawn where it was warped)
                 warped.append(Warped(planes=[], transposed=old.transposed))
                 stats.kept += 1
                 continue
@@ -235,11 +232,11 @@ class Renderer:
                 stats.rescue_ms += result.stage_ms[2]
 
         # 3. Upload (nothing for offset-gpu: the GPU wrote the offset maps in place).
-        for face, result, key, read, old in zip(faces, warped, keys, maps, kept, strict=True):
+        for face, result, key, old in zip(faces, warped, keys, kept, strict=True):
             if result is not None:
                 method.upload(face, result, settings)
                 # What the face's textures hold now, for pictures of it (last_prewarp).
-                face.gpu.last_key, face.gpu.last_maps = key[1], read
+                face.gpu.last_key, face.gpu.last_maps = key[1], face.maps
                 if old is None:
                     face.gpu.kept = KeptWarp(key, face.fw, result.transposed)
         t2 = time.perf_counter()
@@ -312,53 +309,70 @@ class Renderer:
         last = self._last_views
         if settings.reuse_pixels is not None and last is not None and last[0] == key:
             stats.culled = last[2]
-            return [dataclasses.replace(f) for f in last[1]]
+            return [dataclasses.replace(f, maps=settings.maps_for(f.relief)) for f in last[1]]
         faces = self._visible_faces(camera, settings, method, stats)
-        self._last_views = (key, [dataclasses.replace(f) for f in faces], stats.culled)
+        self._last_views = (
+            key,
+            list(faces),
+            stats.culled,
+        )  # (faces are frozen: a copy of the list)
         return faces
 
     def _visible_faces(
         self, camera: Camera, settings: RenderSettings, method: Method, stats: FrameStats
     ) -> list[Face]:
-        """The reliefs the eye sees (the others counted as culled), each with its warp."""
+        """The reliefs the eye sees (the others counted as culled), each as a face view."""
         faces: list[Face] = []
         rays = camera.corner_rays()  # (the view frustum's edges, for every face's cut)
         for i, gpu in enumerate(self._reliefs if method.fragment is not None else []):
             if i in settings.hidden:
                 continue
-            relief = gpu.at_depth_scale(settings.depth_scale)
-            fw = self._warp(relief, camera, settings, method, rays)
-            if fw is None or (
-                fw.cross is None and seen_edge_on(relief, camera.eye, fw.plane_origin(relief))
-            ):
+            face = self._view_face(i, gpu, camera, settings, method, rays)
+            if face is None:
                 stats.culled += 1
-                continue
-            # The pyramid's level the face's canvas needs on screen (lod.py).
-            level = 0
-            if settings.lod and method.canvas:
-                pixels = _screen_area(fw.quad_from_eye(relief, camera.eye, drawn=False), camera)
-                texels = fw.canvas.width * fw.canvas.height
-                top, density = gpu.top_level, settings.lod_texels_per_pixel
-                level = level_for(texels, pixels, top, density)
-            if level > 0:
-                coarse = gpu.level(level, settings.depth_scale, settings.lod_rule)
-                coarse_fw = self._warp(coarse, camera, settings, method, rays)
-                if coarse_fw is not None:
-                    relief, fw = coarse, coarse_fw
-                else:
-                    level = 0
-            faces.append(Face(i, gpu, relief, fw, level, settings.lod_rule))
+            else:
+                faces.append(face)
         return faces
 
+    def _view_face(
+        self,
+        index: int,
+        gpu: ReliefGPU,
+        camera: Camera,
+        settings: RenderSettings,
+        method: Method,
+        rays: np.ndarray,
+    ) -> Face | None:
+        """How this eye sees one relief: its warp, at the level of detail its canvas needs
+        on screen; None where it is out of view or seen edge on."""
+        relief = gpu.at_depth_scale(settings.depth_scale)
+        fw = self._warp(relief, camera, settings, method, rays)
+        if fw is None:
+            return None
+        face = Face(index, gpu, relief, fw, camera.eye, settings.maps_for(relief))
+        if fw.cross is None and seen_edge_on(relief, camera.eye, face.plane_origin):
+            return None
+        if not (settings.lod and method.canvas):
+            return face
+        # The pyramid's level the face's canvas needs on screen (lod.py).
+        texels = fw.canvas.width * fw.canvas.height
+        pixels = _screen_area(face.cut_quad, camera)
+        level = level_for(texels, pixels, gpu.top_level, settings.lod_texels_per_pixel)
+        if level == 0:
+            return face
+        coarse = gpu.level(level, settings.depth_scale, settings.lod_rule)
+        coarse_fw = self._warp(coarse, camera, settings, method, rays)
+        if coarse_fw is None:
+            return face
+        return Face(index, gpu, coarse, coarse_fw, camera.eye, face.maps, level, settings.lod_rule)
+
     @staticmethod
-    def _warp_key(
-        method: Method, face: Face, maps: tuple[str, ...], settings: RenderSettings
-    ) -> tuple[object, ...]:
+    def _warp_key(method: Method, face: Face, settings: RenderSettings) -> tuple[object, ...]:
         """Everything besides the eye that shapes a face's pre-warp and its upload (its
         planes' key second: what its textures hold)."""
         return (
             method.name,
-            method.plane_key(maps),
+            method.plane_key(face.maps),
             face.level_key,
             settings.depth_scale,
             threshold(face.relief, settings),
@@ -433,7 +447,7 @@ class Renderer:
         cv = fw.drawn_canvas
         texel_corners = ((-0.5, -0.5), (cv.width - 0.5, -0.5), (-0.5, cv.height - 0.5))
         texel_corners += ((cv.width - 0.5, cv.height - 0.5),)
-        quad = fw.quad_from_eye(relief, camera.eye) @ rot.T
+        quad = face.quad @ rot.T
         corners = [[*p, col, row] for p, (col, row) in zip(quad, texel_corners, strict=True)]
         self._vbo.write(np.array(corners, dtype="f4").tobytes())
         n = rot @ relief.plane_normal
@@ -456,7 +470,7 @@ class Renderer:
         set_uniform(prog, "u_two_sided", relief.two_sided)
         set_uniform(prog, "u_k3", fw.k3)
         set_uniform(prog, "u_base", fw.base)
-        if "normal" in settings.maps_for(relief):
+        if "normal" in face.maps:
             # Tangent space → eye space, columns T, B, N (GLSL is column-major: write M^T).
             tbn = rot @ tangent_frame(relief)
             prog["u_tangent_eye"].write(tbn.T.astype("f4").tobytes())
@@ -495,8 +509,8 @@ class Renderer:
             relief, fw = face.relief, face.fw
             pts = relief.corners()
             far = max(far, float(np.max((pts - camera.eye) @ fwd)))
-            far = max(far, float(np.max(fw.quad_from_eye(relief, camera.eye, False) @ fwd)))
-            dist = fw.plane_distance(relief, camera.eye)
+            far = max(far, float(np.max(face.cut_quad @ fwd)))
+            dist = face.plane_distance
             nearer = 1.0 if fw.base == 0.0 else min(fw.coeffs.min_den, 1.0)
             near = min(near, nearer * dist * math.cos(min(half_diag, math.radians(89.0))))
         for m in meshes or []:

@@ -22,6 +22,7 @@ import OpenImageIO as oiio
 
 from relief_core.camera import Camera, make_camera
 from relief_core.metrics import heatmap
+from relief_core.render import registry
 from relief_core.scene import CameraSpec, Scene
 
 DEFAULT_ELEVATIONS = (0.0, 5.0, 10.0, 15.0)  # degrees: the eye-level rings
@@ -223,12 +224,13 @@ def measure_sphere(
     size: tuple[int, int],
     frame: FrameFn,
     methods: Sequence[str],
-    reference: str = "mesh",
+    reference: str | None = None,
     progress: Callable[[int, int, str], None] | None = None,
 ) -> dict[str, SphereResult]:
     """Render every method and the reference from every direction (``frame(camera,
-    method)`` gives (colour, eye depth)) and measure each method against the reference,
-    rendered once per direction."""
+    method)`` gives (colour, eye depth)) and measure each method against the reference (None:
+    the registry's truth), rendered once per direction."""
+    reference = registry.truth() if reference is None else reference
     texel = scene_texel(scene)
     out = {m: SphereResult([], []) for m in methods}
     for i, d in enumerate(directions):

@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from viewer.cli import args as a
+from viewer.cli import option_groups, outputs
 
 
 def add_parser(sub: Any) -> None:
@@ -23,7 +23,7 @@ def add_parser(sub: Any) -> None:
     )
     bk.add_argument("mesh", type=Path, help="the model file")
     bk.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder to write")
-    a.bake_choices(bk, "--size", "--up")
+    option_groups.bake_choices(bk, "--size", "--up")
     bk.add_argument(
         "--depth",
         choices=["png", "exr"],
@@ -36,8 +36,10 @@ def add_parser(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from relief_core.bake import bake_with
 
-    progress = a.Progress(f"baking {args.mesh.name}")
-    target = bake_with(args.mesh, args.out, a.bake_options_of(args, args.mesh), progress=progress)
+    progress = outputs.Progress(f"baking {args.mesh.name}")
+    target = bake_with(
+        args.mesh, args.out, option_groups.bake_options_of(args, args.mesh), progress=progress
+    )
     layers = _recorded_layers(target)
     n = args.bake_size
     print(f"{target}: six {n}x{n} faces × {layers} layer(s) of {args.mesh.name}")

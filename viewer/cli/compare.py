@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from relief_core.errors import InputError
-from viewer.cli import args as a
+from viewer.cli import arg_types, inputs, option_groups, outputs
 
 
 def _elevations(text: str) -> tuple[float, ...]:
@@ -41,8 +41,8 @@ def add_parser(sub: Any) -> None:
     c.add_argument(
         "--method",
         choices=list(registry.names()),
-        default="offset",
-        help="the method measured (default offset)",
+        default=registry.default(),
+        help=f"the method measured (default {registry.default()})",
     )
     c.add_argument(
         "--vs",
@@ -56,12 +56,14 @@ def add_parser(sub: Any) -> None:
         default="color",
         help="shading mode (default color: geometry and resampling alone)",
     )
-    c.add_argument("--size", type=a.size, default=(512, 512), metavar="WxH", help="image size")
-    a.view_options(c)
-    a.samples_option(c)
-    a.shading_options(c)
-    a.method_options(c)
-    a.model_options(c)
+    c.add_argument(
+        "--size", type=arg_types.size, default=(512, 512), metavar="WxH", help="image size"
+    )
+    option_groups.view_options(c)
+    option_groups.samples_option(c)
+    option_groups.shading_options(c)
+    option_groups.method_options(c)
+    option_groups.model_options(c)
     c.add_argument(
         "--out",
         type=Path,
@@ -72,7 +74,7 @@ def add_parser(sub: Any) -> None:
     c.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
     c.add_argument(
         "--sphere",
-        type=a.sphere_count,
+        type=arg_types.sphere_count,
         metavar="N",
         help="measure from N directions around the scene instead of one view: the 26 of the "
         "view cube, then eye-level rings (--elevations); prints the missing, extra and "
@@ -91,9 +93,9 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.out is not None:
-        a.check_output(args.out, "--out")
+        outputs.check_output(args.out, "--out")
     if args.json is not None:
-        a.folder_of(args.json, "--json")
+        outputs.folder_of(args.json, "--json")
     if args.sphere is not None:
         return _sphere(args)
     if args.elevations is not None:
@@ -118,7 +120,9 @@ class _Frames:
     def __call__(self, camera: Any, method: str) -> tuple[np.ndarray, np.ndarray]:
         from relief_core.render import RenderSettings, render_frame
 
-        s = RenderSettings(mode=self.args.mode, method=method, **a.shading_settings(self.args))
+        s = RenderSettings(
+            mode=self.args.mode, method=method, **option_groups.shading_settings(self.args)
+        )
         f = render_frame(self.renderer, self.target, camera, self.light, s, self.scene.background)
         assert f.eye_depth is not None
         return f.color, f.eye_depth
@@ -128,7 +132,7 @@ def _one_view(args: argparse.Namespace) -> int:
     from relief_core.imageio import write_image
     from relief_core.metrics import compare, heatmap
 
-    scene, camera = a.scene_and_camera(args)
+    scene, camera = inputs.scene_and_camera(args)
     frames = _Frames(args, scene, (camera.width, camera.height))
     (ca, da), (cb, db) = (frames(camera, m) for m in (args.method, args.vs))
     result = compare(ca, da, cb, db)
@@ -138,7 +142,7 @@ def _one_view(args: argparse.Namespace) -> int:
     if args.out is not None:
         write_image(args.out, heatmap(ca, da, cb, db))
     if args.json is not None:
-        a.write_json(
+        outputs.write_json(
             args.json, {"method": args.method, "vs": args.vs, "mode": args.mode, **result.as_json()}
         )
     return 0
@@ -158,12 +162,12 @@ def _sphere(args: argparse.Namespace) -> int:
     for option in ("eye", "target", "up", "fov"):
         if getattr(args, option) is not None:
             raise InputError(f"--{option}", "--sphere chooses its own views: leave it out")
-    scene = load_scene(a.scene_file(args))
+    scene = load_scene(inputs.scene_file(args))
     elevations = DEFAULT_ELEVATIONS if args.elevations is None else args.elevations
     directions = sphere_directions(args.sphere, elevations)
     frames = _Frames(args, scene, args.size)
     result = measure_sphere(
-        scene, directions, args.size, frames, [args.method], args.vs, a.Progress("views")
+        scene, directions, args.size, frames, [args.method], args.vs, outputs.Progress("views")
     )[args.method]
     w, h = args.size
     print(
@@ -174,7 +178,7 @@ def _sphere(args: argparse.Namespace) -> int:
     if args.out is not None:
         write_image(args.out, contact_sheet(result))
     if args.json is not None:
-        a.write_json(
+        outputs.write_json(
             args.json,
             {
                 "method": args.method,

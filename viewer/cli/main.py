@@ -12,8 +12,7 @@ import sys
 from collections.abc import Sequence
 
 from relief_core.errors import InputError
-from viewer.cli import args as a
-from viewer.cli import bake, bench, compare, render, screenshots, soak, view
+from viewer.cli import bake, bench, compare, inputs, render, screenshots, soak, view
 from viewer.cli.args import Parser, join_negative_vectors
 
 COMMANDS = (render, compare, bake, bench, screenshots, soak, view)
@@ -34,7 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args_list = join_negative_vectors(list(sys.argv[1:] if argv is None else argv))
-    a.print_model_warnings()
+    inputs.print_model_warnings()
     try:
         args = build_parser().parse_args(args_list)
         return int(args.func(args))

@@ -11,14 +11,14 @@ from typing import Any
 import numpy as np
 
 from relief_core.errors import InputError
-from viewer.cli import args as a
+from viewer.cli import arg_types, inputs, option_groups, outputs
 
 
 def add_parser(sub: Any) -> None:
     from relief_core.render import registry
     from relief_core.render.shading import MODES
 
-    modes, methods = a.mode_and_method_help()
+    modes, methods = option_groups.mode_and_method_help()
     r = sub.add_parser(
         "render",
         help="render one frame headless (EGL) to an image file",
@@ -34,7 +34,7 @@ def add_parser(sub: Any) -> None:
     r.add_argument("--out", type=Path, required=True, help="output image (PNG, EXR, TIFF, ...)")
     r.add_argument(
         "--size",
-        type=a.size,
+        type=arg_types.size,
         default=(512, 512),
         metavar="WxH",
         help="image size (default 512x512)",
@@ -48,14 +48,14 @@ def add_parser(sub: Any) -> None:
     r.add_argument(
         "--method",
         choices=list(registry.names()),
-        default="offset",
-        help=f"rendering method (default offset). {methods}",
+        default=registry.default(),
+        help=f"rendering method (default {registry.default()}). {methods}",
     )
-    a.view_options(r)
-    a.samples_option(r)
-    a.shading_options(r)
-    a.method_options(r)
-    a.model_options(r)
+    option_groups.view_options(r)
+    option_groups.samples_option(r)
+    option_groups.shading_options(r)
+    option_groups.method_options(r)
+    option_groups.model_options(r)
     r.add_argument(
         "--depth-out",
         type=Path,
@@ -64,7 +64,7 @@ def add_parser(sub: Any) -> None:
     )
     r.add_argument(
         "--threshold",
-        type=a.ranged(float, 0.0, float("inf")),
+        type=arg_types.ranged(float, 0.0, float("inf")),
         metavar="DEPTH",
         help="join neighbours only when |Δd| is at most this (default: each relief's)",
     )
@@ -91,12 +91,12 @@ def run(args: argparse.Namespace) -> int:
         render_frame,
     )
 
-    a.check_output(args.out, "--out")
+    outputs.check_output(args.out, "--out")
     if args.depth_out is not None:
-        a.check_output(args.depth_out, "--depth-out")
+        outputs.check_output(args.depth_out, "--depth-out")
         if args.depth_out.suffix.lower() != ".exr":
             raise InputError(f"--depth-out {args.depth_out}", "must be an .exr file (float32)")
-    scene, camera = a.scene_and_camera(args)
+    scene, camera = inputs.scene_and_camera(args)
     width, height = args.size
     try:
         ctx = create_context()
@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
         method=args.method,
         join_threshold=args.threshold,
         depth_tables=args.tables,
-        **a.shading_settings(args),
+        **option_groups.shading_settings(args),
     )
     light = default_light(scene)
     # The first frame loads the compiled kernels and compiles shaders, and the next still

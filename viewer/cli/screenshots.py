@@ -7,7 +7,7 @@ import argparse
 import os
 from typing import Any
 
-from viewer.cli import args as a
+from viewer.cli import outputs
 
 
 def add_parser(sub: Any) -> None:
@@ -42,16 +42,16 @@ def run(args: argparse.Namespace) -> int:
     if args.pictures:
         from relief_core.tools.pictures import make_all
 
-        for path in make_all(a.Progress("pictures")):
+        for path in make_all(outputs.Progress("pictures")):
             print(f"wrote {path}")
         return 0
     if args.update:
-        changed, total = shots.update(a.Progress("screenshots"))
+        changed, total = shots.update(outputs.Progress("screenshots"))
         print(f"{len(changed)} of {total} references changed in {paths.REFERENCE_DIR}")
         for name in changed:
             print(f"  {name}")
         return 0
-    failures, tol, total = shots.check(a.Progress("screenshots"))
+    failures, tol, total = shots.check(outputs.Progress("screenshots"))
     which = "strict" if tol == shots.STRICT else "loose (another GL renderer)"
     print(f"{total - len(failures)} of {total} screenshots match ({which} tolerance)")
     for name, why in failures:

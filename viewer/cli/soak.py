@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from viewer.cli import args as a
+from viewer.cli import arg_types, outputs
 
 
 def add_parser(sub: Any) -> None:
@@ -23,17 +23,23 @@ def add_parser(sub: Any) -> None:
     sk.add_argument(
         "scene", type=Path, nargs="?", default=None, help="scene (default: the bundled one)"
     )
-    sk.add_argument("--frames", type=a.frames, default=10_000, help="frames after warm-up (10000)")
+    sk.add_argument(
+        "--frames", type=arg_types.frames, default=10_000, help="frames after warm-up (10000)"
+    )
     sk.add_argument(
         "--warmup",
-        type=a.ranged(int, 0, 100_000),
+        type=arg_types.ranged(int, 0, 100_000),
         default=None,
         metavar="N",
         help="frames of the path before measuring (default 800: resident memory has reached "
         "its plateau by then)",
     )
     sk.add_argument(
-        "--size", type=a.size, default=(160, 120), metavar="WxH", help="image size (160x120)"
+        "--size",
+        type=arg_types.size,
+        default=(160, 120),
+        metavar="WxH",
+        help="image size (160x120)",
     )
     sk.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
     sk.set_defaults(func=run)
@@ -45,14 +51,14 @@ def run(args: argparse.Namespace) -> int:
     from relief_core.tools.soak import WARMUP_FRAMES, run_soak
 
     if args.json is not None:
-        a.folder_of(args.json, "--json")
+        outputs.folder_of(args.json, "--json")
     scene = args.scene or paths.DEFAULT_SCENE
     load_scene(scene)  # bad input: one line before any GL work
     warmup = WARMUP_FRAMES if args.warmup is None else args.warmup
-    r = run_soak(scene, args.frames, args.size, a.Progress("frames"), warmup)
+    r = run_soak(scene, args.frames, args.size, outputs.Progress("frames"), warmup)
     print(r.line(scene))
     if args.json is not None:
-        a.write_json(args.json, r.as_json())
+        outputs.write_json(args.json, r.as_json())
     for p in r.problems:
         print(f"relief soak: {p}", file=sys.stderr)
     return 1 if r.problems else 0

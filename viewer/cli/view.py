@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from relief_core.errors import InputError
-from viewer.cli import args as a
+from viewer.cli import arg_types, inputs, option_groups, outputs
 from viewer.options import REUSE_PIXELS, ViewerOptions
 
 
@@ -35,24 +35,24 @@ def add_parser(sub: Any) -> None:
     )
     v.add_argument(
         "--size",
-        type=a.size,
+        type=arg_types.size,
         default=(1280, 800),
         metavar="WxH",
         help="window size (default 1280x800)",
     )
     v.add_argument("--mode", choices=list(MODES), help="starting shading mode")
     v.add_argument("--method", choices=list(registry.names()), help="starting method")
-    a.shading_options(v)
-    a.samples_option(v)
-    a.method_options(v)
-    a.model_options(v)
-    v.add_argument("--eye", type=a.vec3, metavar="X,Y,Z", help="starting eye position")
-    v.add_argument("--target", type=a.vec3, metavar="X,Y,Z", help="starting look-at point")
-    v.add_argument("--up", type=a.vec3, metavar="X,Y,Z", help="up vector")
-    v.add_argument("--fov", type=a.fov, metavar="DEG", help="vertical field of view")
+    option_groups.shading_options(v)
+    option_groups.samples_option(v)
+    option_groups.method_options(v)
+    option_groups.model_options(v)
+    v.add_argument("--eye", type=arg_types.vec3, metavar="X,Y,Z", help="starting eye position")
+    v.add_argument("--target", type=arg_types.vec3, metavar="X,Y,Z", help="starting look-at point")
+    v.add_argument("--up", type=arg_types.vec3, metavar="X,Y,Z", help="up vector")
+    v.add_argument("--fov", type=arg_types.fov, metavar="DEG", help="vertical field of view")
     v.add_argument(
         "--reuse",
-        type=a.reuse,
+        type=arg_types.reuse,
         metavar="PIXELS|off",
         help="keep a face's offset map from frame to frame while none of its points would be "
         f"drawn more than PIXELS pixels from where a fresh warp would draw it (default "
@@ -69,7 +69,7 @@ def add_parser(sub: Any) -> None:
     )
     v.add_argument(
         "--frames",
-        type=a.frames,
+        type=arg_types.frames,
         metavar="N",
         help="render N frames, then exit (with --screenshot: write it first)",
     )
@@ -84,7 +84,7 @@ def add_parser(sub: Any) -> None:
 
 def _settings(args: argparse.Namespace) -> dict[str, Any]:
     """RenderSettings fields given: the shading and method options, and --reuse."""
-    out = a.shading_settings(args)
+    out = option_groups.shading_settings(args)
     if args.reuse is not None:
         out["reuse_pixels"] = None if args.reuse == "off" else args.reuse
     return out
@@ -118,9 +118,9 @@ def _scene_before_the_window(args: argparse.Namespace) -> Path:
     from relief_core.model_scene import cached_scene, is_model
 
     if not is_model(args.scene) or not args.scene.is_file():
-        return a.scene_file(args)  # a scene file, or one line for a missing model
+        return inputs.scene_file(args)  # a scene file, or one line for a missing model
     if not args.no_cache:
-        cached = cached_scene(args.scene, a.bake_options_of(args, args.scene))
+        cached = cached_scene(args.scene, option_groups.bake_options_of(args, args.scene))
         if cached is not None:
             return cached
     with multiprocessing.get_context("spawn").Pool(1) as pool:
@@ -128,8 +128,8 @@ def _scene_before_the_window(args: argparse.Namespace) -> Path:
 
 
 def _bake_in_a_child(args: argparse.Namespace) -> Path:
-    a.print_model_warnings()
-    return a.scene_file(args)
+    inputs.print_model_warnings()
+    return inputs.scene_file(args)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -145,10 +145,10 @@ def run(args: argparse.Namespace) -> int:
     if args.screenshot is not None:
         if args.frames is None:
             raise InputError("--screenshot", "needs --frames N (the frame to capture)")
-        a.check_output(args.screenshot, "--screenshot")
+        outputs.check_output(args.screenshot, "--screenshot")
     if args.eye is not None and args.target is not None:
         up = args.up if args.up is not None else np.array([0, 0, 1.0])
-        check_camera(args.eye, args.target, up, a.camera_error)
+        check_camera(args.eye, args.target, up, inputs.camera_error)
     from viewer.app import run_viewer
 
     return run_viewer(scene_path, options(args))

@@ -57,7 +57,7 @@ class Method:
         """Wait for the frame's pre-warps where they run asynchronously."""
 
     def upload(self, face: Face, result: Warped, settings: RenderSettings) -> None:
-        key = self.plane_key(settings.maps_for(face.relief))
+        key = self.plane_key(face.maps)
         if result.planes:  # (none where the GPU wrote them in place)
             for tex, data in zip(face.gpu.planes[key], result.planes, strict=True):
                 tex.write(data, self.storage(settings))

@@ -39,7 +39,7 @@ class March(Method):
         bind_texture(prog, "u_depth", gpu.depth_texture(), constants.UNIT_WARPED)
         color = filtered(gpu.color, settings.mipmaps, anisotropy)
         bind_texture(prog, "u_color", color, constants.UNIT_COLOR)
-        if "normal" in settings.maps_for(face.relief):
+        if "normal" in face.maps:
             normal = filtered(gpu.normal_texture(), settings.mipmaps, anisotropy)
             bind_texture(prog, "u_normal", normal, constants.UNIT_NORMAL)
 

@@ -39,7 +39,7 @@ class CpuPrewarped(Method):
         raise NotImplementedError
 
     def prewarp(self, face: Face, settings: RenderSettings, workspace: Workspace) -> Warped | None:
-        maps = settings.maps_for(face.relief)
+        maps = face.maps
         key = self.plane_key(maps)
         pw = face.gpu.prewarper(key, face.level_key, lambda: self.make_prewarper(face, maps))
         table = depth_table(face.fw.coeffs) if settings.depth_tables else None
@@ -88,7 +88,7 @@ class Offset(CpuPrewarped):
         )
         color = filtered(gpu.color, settings.mipmaps, anisotropy)
         bind_texture(prog, "u_color", color, constants.UNIT_COLOR)
-        if "normal" in settings.maps_for(face.relief):
+        if "normal" in face.maps:
             normal = filtered(gpu.normal_texture(), settings.mipmaps, anisotropy)
             bind_texture(prog, "u_normal", normal, constants.UNIT_NORMAL)
         # One canvas texel in source coordinates (u_s, v_s), along the canvas' axes: the
@@ -120,7 +120,7 @@ class Software(CpuPrewarped):
         self, prog: moderngl.Program, face: Face, settings: RenderSettings, anisotropy: float
     ) -> None:
         super().bind(prog, face, settings, anisotropy)
-        maps = settings.maps_for(face.relief)
+        maps = face.maps
         planes = face.gpu.planes[self.plane_key(maps)]
         layout = constants.LAYOUT_NORMAL if maps == ("normal",) else constants.LAYOUT_COLOR
         set_uniform(prog, "u_layout", constants.LAYOUT_COLOR_NORMAL if len(maps) == 2 else layout)

@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from viewer.cli import args as a
+from viewer.cli import args
 from viewer.cli.bench import (
     crowd,
     flicker,
@@ -52,6 +52,6 @@ def add_parser(sub: Any) -> None:
         help="write time-vs-error.png and time-vs-size.png into DIR (needs matplotlib)",
     )
     b.set_defaults(func=suite.run)
-    bsub = b.add_subparsers(dest="bench", metavar="BENCH", parser_class=a.Parser)
+    bsub = b.add_subparsers(dest="bench", metavar="BENCH", parser_class=args.Parser)
     for bench in SUB_BENCHES:
         bench.add_parser(bsub)

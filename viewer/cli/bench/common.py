@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from viewer.cli import args as a
+from viewer.cli import outputs
 
 
 def methods(text: str) -> tuple[str, ...]:
@@ -59,9 +59,9 @@ def json_option(p: argparse.ArgumentParser) -> None:
 
 def json_folder(args: argparse.Namespace) -> None:
     if args.json is not None:
-        a.folder_of(args.json, "--json")
+        outputs.folder_of(args.json, "--json")
 
 
 def write_rows(path: Path, gl: str, rows: list[Any], **extra: Any) -> None:
     """A sub-bench's --json: the GL renderer, ``extra`` and each row's figures."""
-    a.write_json(path, {"gl_renderer": gl, **extra, "rows": [r.as_json() for r in rows]})
+    outputs.write_json(path, {"gl_renderer": gl, **extra, "rows": [r.as_json() for r in rows]})

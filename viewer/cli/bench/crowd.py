@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from viewer.cli import args as a
+from viewer.cli import arg_types, outputs
 from viewer.cli.bench import common as c
 
 
@@ -30,9 +30,15 @@ def add_parser(sub: Any) -> None:
         help="crowd sizes (default 1,8,64,256; 256 takes minutes here)",
     )
     p.add_argument(
-        "--size", type=a.size, default=(1280, 720), metavar="WxH", help="view (default 1280x720)"
+        "--size",
+        type=arg_types.size,
+        default=(1280, 720),
+        metavar="WxH",
+        help="view (default 1280x720)",
     )
-    p.add_argument("--frames", type=a.runs, default=5, help="frames along the path (default 5)")
+    p.add_argument(
+        "--frames", type=arg_types.runs, default=5, help="frames along the path (default 5)"
+    )
     p.add_argument("--plot", type=Path, metavar="FILE.png", help="also plot ms against N")
     c.json_option(p)
     p.set_defaults(func=run)
@@ -42,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from relief_core.tools.crowd_bench import bench_crowd, crowd_table, slope
 
     c.json_folder(args)
-    rows, gl = bench_crowd(args.counts, args.size, args.frames, progress=a.Progress("crowds"))
+    rows, gl = bench_crowd(args.counts, args.size, args.frames, progress=outputs.Progress("crowds"))
     print("\n".join(crowd_table(rows, args.size, gl)))
     for choice in ("offset", "offset --lod", "offset reuse"):
         print(f"  {choice}: CPU side grows as N^{slope(rows, choice):.2f} (1: with N, 0: not)")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from viewer.cli import args as a
+from viewer.cli import arg_types, outputs
 from viewer.cli.bench import common as c
 
 
@@ -19,10 +19,18 @@ def add_parser(sub: Any) -> None:
         "method with mip-mapped reads and without. `mesh` is what a textured polygon does.",
     )
     p.add_argument(
-        "--frames", type=a.ranged(int, 2, 1000), default=24, metavar="N", help="frames (default 24)"
+        "--frames",
+        type=arg_types.ranged(int, 2, 1000),
+        default=24,
+        metavar="N",
+        help="frames (default 24)",
     )
     p.add_argument(
-        "--size", type=a.size, default=(256, 256), metavar="WxH", help="view (default 256x256)"
+        "--size",
+        type=arg_types.size,
+        default=(256, 256),
+        metavar="WxH",
+        help="view (default 256x256)",
     )
     c.json_option(p)
     p.set_defaults(func=run)
@@ -35,5 +43,5 @@ def run(args: argparse.Namespace) -> int:
     rows = run_flicker(args.frames, args.size)
     print("\n".join(flicker_table(rows)))
     if args.json is not None:
-        a.write_json(args.json, {"flicker": [r.as_json() for r in rows]})
+        outputs.write_json(args.json, {"flicker": [r.as_json() for r in rows]})
     return 0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from viewer.cli import args as a
+from viewer.cli import arg_types
 from viewer.cli.bench import common as c
 
 
@@ -17,7 +17,9 @@ def add_parser(sub: Any) -> None:
         "pre-warp) per frame on the Table 1 scene and on a 1024² wall, and a close-up of "
         "that wall with and without view-limited pre-warping (medians).",
     )
-    p.add_argument("--runs", type=a.runs, default=20, help="timed frames per row (default 20)")
+    p.add_argument(
+        "--runs", type=arg_types.runs, default=20, help="timed frames per row (default 20)"
+    )
     c.json_option(p)
     p.set_defaults(func=run)
 

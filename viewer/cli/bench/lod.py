@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from viewer.cli import args as a
+from viewer.cli import arg_types, outputs
 from viewer.cli.bench import common as c
 
 
@@ -21,9 +21,13 @@ def add_parser(sub: Any) -> None:
         "the flicker of a pixel on a slow orbit.",
     )
     p.add_argument(
-        "--size", type=a.size, default=(1280, 720), metavar="WxH", help="view (default 1280x720)"
+        "--size",
+        type=arg_types.size,
+        default=(1280, 720),
+        metavar="WxH",
+        help="view (default 1280x720)",
     )
-    p.add_argument("--runs", type=a.runs, default=3, help="timed frames each (default 3)")
+    p.add_argument("--runs", type=arg_types.runs, default=3, help="timed frames each (default 3)")
     c.json_option(p)
     p.set_defaults(func=run)
 
@@ -32,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     from relief_core.tools.lod_bench import bench_lod, lod_table
 
     c.json_folder(args)
-    rows, gl = bench_lod(args.runs, args.size, progress=a.Progress("views"))
+    rows, gl = bench_lod(args.runs, args.size, progress=outputs.Progress("views"))
     print("\n".join(lod_table(rows, args.size, gl)))
     if args.json is not None:
         c.write_rows(args.json, gl, rows, size=list(args.size))

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from relief_core.tools import paths
-from viewer.cli import args as a
+from viewer.cli import arg_types, outputs
 from viewer.cli.bench import common as c
 
 
@@ -28,7 +28,7 @@ def add_parser(sub: Any) -> None:
         default=None,
         help="a scene with one object (default: the blob)",
     )
-    p.add_argument("--runs", type=a.runs, default=30, help="timed frames (default 30)")
+    p.add_argument("--runs", type=arg_types.runs, default=30, help="timed frames (default 30)")
     c.json_option(p)
     p.set_defaults(func=run)
 
@@ -41,5 +41,5 @@ def run(args: argparse.Namespace) -> int:
     o = bench_object(scene, args.runs)
     print("\n".join(object_lines(o, scene, args.runs)))
     if args.json is not None:
-        a.write_json(args.json, o.as_json())
+        outputs.write_json(args.json, o.as_json())
     return 0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from viewer.cli import args as a
+from viewer.cli import arg_types, outputs
 from viewer.cli.bench import common as c
 
 
@@ -17,9 +17,13 @@ def add_parser(sub: Any) -> None:
         "(both passes), beside one plain copy of an array of its output's size.",
     )
     p.add_argument(
-        "--size", type=a.ranged(int, 1, 8192), default=256, metavar="N", help="face size (256)"
+        "--size",
+        type=arg_types.ranged(int, 1, 8192),
+        default=256,
+        metavar="N",
+        help="face size (256)",
     )
-    p.add_argument("--runs", type=a.runs, default=50, help="timed runs (default 50)")
+    p.add_argument("--runs", type=arg_types.runs, default=50, help="timed runs (default 50)")
     c.json_option(p)
     p.set_defaults(func=run)
 
@@ -31,5 +35,5 @@ def run(args: argparse.Namespace) -> int:
     r = bench_prewarp(args.size, args.runs)
     print(prewarp_line(r, args.runs))
     if args.json is not None:
-        a.write_json(args.json, r.as_json())
+        outputs.write_json(args.json, r.as_json())
     return 0

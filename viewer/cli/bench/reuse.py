@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from viewer.cli import args as a
+from viewer.cli import arg_types, outputs
 from viewer.cli.bench import common as c
 
 
@@ -21,10 +21,18 @@ def add_parser(sub: Any) -> None:
         "against the mesh.",
     )
     p.add_argument(
-        "--size", type=a.size, default=(640, 360), metavar="WxH", help="view (default 640x360)"
+        "--size",
+        type=arg_types.size,
+        default=(640, 360),
+        metavar="WxH",
+        help="view (default 640x360)",
     )
     p.add_argument(
-        "--frames", type=a.frames, default=24, metavar="N", help="frames an orbit (default 24)"
+        "--frames",
+        type=arg_types.frames,
+        default=24,
+        metavar="N",
+        help="frames an orbit (default 24)",
     )
     c.json_option(p)
     p.set_defaults(func=run)
@@ -34,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     from relief_core.tools.reuse_bench import bench_reuse, reuse_table
 
     c.json_folder(args)
-    rows, gl = bench_reuse(args.frames, args.size, progress=a.Progress("orbits"))
+    rows, gl = bench_reuse(args.frames, args.size, progress=outputs.Progress("orbits"))
     print("\n".join(reuse_table(rows, args.frames, args.size, gl)))
     if args.json is not None:
         c.write_rows(args.json, gl, rows, size=list(args.size), frames=args.frames)

@@ -6,7 +6,7 @@ import argparse
 from typing import Any
 
 from relief_core.tools import paths
-from viewer.cli import args as a
+from viewer.cli import arg_types, outputs
 from viewer.cli.bench import common as c
 
 
@@ -23,18 +23,22 @@ def add_parser(sub: Any) -> None:
         "texels off), the speckles, colour PSNR, and the median frame time.",
     )
     p.add_argument(
-        "--count", type=a.sphere_count, default=50, metavar="N", help="directions (default 50)"
+        "--count",
+        type=arg_types.sphere_count,
+        default=50,
+        metavar="N",
+        help="directions (default 50)",
     )
     p.add_argument(
         "--size",
-        type=a.ranged(int, 16, 2048),
+        type=arg_types.ranged(int, 16, 2048),
         default=256,
         metavar="N",
         help="view size in pixels (default 256)",
     )
     p.add_argument(
         "--layers",
-        type=a.layers,
+        type=arg_types.layers,
         default=None,
         metavar="N|auto",
         help="layers per face of the models baked here (default auto, the bake's default)",
@@ -59,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         args.size,
         args.layers,
         args.methods,
-        a.Progress("sphere"),
+        outputs.Progress("sphere"),
     )
     print("\n".join(sphere_table(rows, args.count, args.size, gl)))
     if args.json is not None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from relief_core.errors import InputError
-from viewer.cli import args as a
+from viewer.cli import outputs
 
 
 def run(args: argparse.Namespace) -> int:
@@ -23,7 +23,7 @@ def run(args: argparse.Namespace) -> int:
 
     for path, option in ((args.suite_json, "--json"), (args.csv, "--csv")):
         if path is not None:
-            a.folder_of(path, option)
+            outputs.folder_of(path, option)
     if args.plots is not None and not args.plots.is_dir():
         raise InputError(f"--plots {args.plots}", "is not a folder")
     quick = args.quick
@@ -36,12 +36,12 @@ def run(args: argparse.Namespace) -> int:
     for r in t1:
         print(f"Table 1: {r.mode:<18} {r.method:<9} {r.fps:7.1f} fps ({r.ms:.2f} ms)")
     sweep_plan = plan(quick)
-    rows, machine = run_sweep(sweep_plan, a.Progress("sweep"))
+    rows, machine = run_sweep(sweep_plan, outputs.Progress("sweep"))
     flicker = run_flicker(6 if quick else 24)
     print("\n".join(sweep_table(rows, sweep_plan.views, machine)))
     print("\n".join(flicker_table(flicker)))
     if args.suite_json is not None:
-        a.write_json(
+        outputs.write_json(
             args.suite_json,
             {
                 "machine": machine,

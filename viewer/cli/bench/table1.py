@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from relief_core.tools import paths
-from viewer.cli import args as a
+from viewer.cli import arg_types, outputs
 from viewer.cli.bench import common as c
 
 
@@ -23,10 +23,10 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "scene", type=Path, nargs="?", default=None, help="scene (default: the courtyard)"
     )
-    p.add_argument("--runs", type=a.runs, default=30, help="timed rounds (default 30)")
+    p.add_argument("--runs", type=arg_types.runs, default=30, help="timed rounds (default 30)")
     p.add_argument(
         "--size",
-        type=a.size,
+        type=arg_types.size,
         default=(512, 512),
         metavar="WxH",
         help="image size (default 512x512)",
@@ -42,12 +42,12 @@ def run(args: argparse.Namespace) -> int:
     c.json_folder(args)
     scene = args.scene or paths.SCENES["courtyard"]
     load_scene(scene)  # bad input: one line before any GL work
-    rows, gl = bench_table1(scene, args.runs, args.size, a.Progress("rounds"))
+    rows, gl = bench_table1(scene, args.runs, args.size, outputs.Progress("rounds"))
     w, h = args.size
     header = f"Table 1 ({scene}, {w}x{h}, median of {args.runs} rounds, {gl}):"
     print("\n".join(table1_lines(rows, header)))
     if args.json is not None:
-        a.write_json(
+        outputs.write_json(
             args.json,
             {
                 "scene": str(scene),

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from viewer.cli import args as a
+from viewer.cli import arg_types, outputs
 from viewer.cli.bench import common as c
 
 
@@ -27,9 +27,13 @@ def add_parser(sub: Any) -> None:
         help="triangle counts, 10k / 1M style (default 10k,100k,1M,4M)",
     )
     p.add_argument(
-        "--size", type=a.size, default=(1280, 720), metavar="WxH", help="view (default 1280x720)"
+        "--size",
+        type=arg_types.size,
+        default=(1280, 720),
+        metavar="WxH",
+        help="view (default 1280x720)",
     )
-    p.add_argument("--runs", type=a.runs, default=5, help="timed frames each (default 5)")
+    p.add_argument("--runs", type=arg_types.runs, default=5, help="timed frames each (default 5)")
     c.json_option(p)
     p.set_defaults(func=run)
 
@@ -41,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
 
     c.json_folder(args)
     with tempfile.TemporaryDirectory() as tmp:
-        rows, gl = bench_triangles(Path(tmp), args.counts, args.size, args.runs, a.Progress())
+        rows, gl = bench_triangles(Path(tmp), args.counts, args.size, args.runs, outputs.Progress())
     print("\n".join(triangles_table(rows, args.size, gl)))
     if args.json is not None:
         c.write_rows(args.json, gl, rows, size=list(args.size))

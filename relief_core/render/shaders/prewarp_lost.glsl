@@ -22,18 +22,18 @@ bool on_contour(int line, int a) {
 
 // Whether sample a's warped grid cell, spanned by a neighbour b along the line and the same
 // sample on a neighbouring line, keeps the source grid's orientation (seen from the front).
-bool faces_the_eye(int a, float pa, float ya) {
-    int n = LINE_N;
-    int b = (a + 1 < n && line_ok(a + 1) && !on_contour(LINE, a + 1)) ? a + 1 : a - 1;
+bool faces_the_eye(Line l, int a, float pa, float ya) {
+    int n = l.n;
+    int b = (a + 1 < n && line_ok(l, a + 1) && !on_contour(l.index, a + 1)) ? a + 1 : a - 1;
     float sb = b > a ? 1.0 : -1.0;
     // (no neighbour along the line: keep it)
-    if (b < 0 || !line_ok(b) || on_contour(LINE, b)) return true;
+    if (b < 0 || !line_ok(l, b) || on_contour(l.index, b)) return true;
     float r = 0.0;
     bool found = false;
-    int jn = LINE;
+    int jn = l.index;
     float sj = 1.0;
     for (int side = 0; side < 2; ++side) {  // the next line, else the previous one
-        jn = side == 0 ? LINE + 1 : LINE - 1;
+        jn = side == 0 ? l.index + 1 : l.index - 1;
         sj = side == 0 ? 1.0 : -1.0;
         if (jn >= u_line0 && jn < u_line0 + u_lines) {
             float d = depth_at(jn, a);
@@ -49,33 +49,33 @@ bool faces_the_eye(int a, float pa, float ya) {
     float y = padded(jn, u_texels2);
     float ay = float(u_texels2) * u_k2.x - u_k2.y * (y + 0.5);
     float yn = (y + ay * r - u_origin.y) * u_inv_pitch;
-    float det = (line_pos(b) - pa) * (yn - ya) - (line_vals(b).w - ya) * (xn - pa);
+    float det = (line_pos(l, b) - pa) * (yn - ya) - (line_vals(l, b).w - ya) * (xn - pa);
     return det * sb * sj > 0.0;
 }
 
-void list_lost() {
-    int n = LINE_N, split = u_split;
+void list_lost(Line l) {
+    int n = l.n, split = u_split;
     float extreme_lo = 1e30;   // left sheet, walked 0 → split−1: later = higher index
     float extreme_hi = -1e30;  // right sheet, walked n−1 → split: later = lower index
     for (int step = 0; step < n; ++step) {
         bool left = step < split;
         int a = left ? split - 1 - step : step;
-        if (!line_ok(a)) continue;
-        float pa = line_pos(a);
+        if (!line_ok(l, a)) continue;
+        float pa = line_pos(l, a);
         bool overrun = left ? extreme_lo <= pa : extreme_hi >= pa;
         if (left) extreme_lo = min(extreme_lo, pa); else extreme_hi = max(extreme_hi, pa);
-        vec4 va = line_vals(a);
-        bool jl = joined(a - 1), jr = joined(a);
+        vec4 va = line_vals(l, a);
+        bool jl = joined(l, a - 1), jr = joined(l, a);
         bool squeezed = false;
         if (jl || jr) {
-            float lo = jl ? 0.5 * (line_pos(a - 1) + pa) : pa;
-            float hi = jr ? 0.5 * (pa + line_pos(a + 1)) : pa;
+            float lo = jl ? 0.5 * (line_pos(l, a - 1) + pa) : pa;
+            float hi = jr ? 0.5 * (pa + line_pos(l, a + 1)) : pa;
             float spread = 0.0;
-            if (jl) spread = abs(line_vals(a - 1).w - va.w);
-            if (jr) spread = max(spread, abs(line_vals(a + 1).w - va.w));
+            if (jl) spread = abs(line_vals(l, a - 1).w - va.w);
+            if (jr) spread = max(spread, abs(line_vals(l, a + 1).w - va.w));
             squeezed = ceil(min(lo, hi)) > floor(max(lo, hi)) && spread >= 0.5;
         }
-        if (!(overrun || squeezed) || on_contour(LINE, a) || !faces_the_eye(a, pa, va.w)) continue;
+        if (!(overrun || squeezed) || on_contour(l.index, a) || !faces_the_eye(l, a, pa, va.w)) continue;
         uint m = atomicAdd(lost_count, 1u);
         if (int(m) >= u_lost_capacity) continue;
         int o = int(m) * 5;

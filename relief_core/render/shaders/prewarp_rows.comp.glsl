@@ -30,9 +30,7 @@ uniform bool u_cross;
 uniform float u_d_min;
 layout(std430, binding = BIND_LINES) readonly buffer Lines { float lines[]; };
 
-int LINE = 0;
-int LINE_N = 0;
-int LINE_LENGTH = 0;
+#include "prewarp_line.glsl"
 
 float padded(int a, int texels) { return a == 0 ? -0.5 : (a == texels + 1 ? float(texels) - 0.5 : float(a - 1)); }
 // A sample's position in texels: its grid one, or half a texel off it for a contour sample
@@ -47,40 +45,40 @@ float sample_y(int line, int a) {  // across it
     return moved(padded(line, u_texels2), samples[(line * u_stride.x + a * u_stride.y) * 3 + 1 - u_along], u_texels2);
 }
 
-float depth_of(int a) { return samples[(LINE * u_stride.x + a * u_stride.y) * 3 + 2]; }
+float depth_of(Line l, int a) { return samples[(l.index * u_stride.x + a * u_stride.y) * 3 + 2]; }
 float den_of(float d) { return 1.0 + u_k3 * (d - u_base); }
 bool kept(float d) { return d >= 0.0 && den_of(d) > u_min_den; }  // surface, in front of the eye
 float ratio(float d) { return (d - u_base) / den_of(d); }
-bool line_ok(int a) {
-    float d = depth_of(a);
+bool line_ok(Line l, int a) {
+    float d = depth_of(l, a);
     return u_cross ? d >= 0.0 && d > u_d_min : kept(d);
 }
-float line_key(int a) { return depth_of(a); }
-float line_pos(int a) {
-    float x = sample_x(LINE, a);
-    if (u_cross) return x * lines[4 * LINE] + lines[4 * LINE + 1] - u_shift;
+float line_key(Line l, int a) { return depth_of(l, a); }
+float line_pos(Line l, int a) {
+    float x = sample_x(l.index, a);
+    if (u_cross) return x * lines[4 * l.index] + lines[4 * l.index + 1] - u_shift;
     float ax = float(u_texels) * u_k.x - u_k.y * (x + 0.5);
-    float dr = line_ok(a) ? ratio(depth_of(a)) : 0.0;
+    float dr = line_ok(l, a) ? ratio(depth_of(l, a)) : 0.0;
     return (x + ax * dr - u_origin.x) * u_inv_pitch - u_shift;
 }
-vec4 line_vals(int a) {
-    int s = (LINE * u_stride.x + a * u_stride.y) * 3;
+vec4 line_vals(Line l, int a) {
+    int s = (l.index * u_stride.x + a * u_stride.y) * 3;
     if (u_cross)
         return vec4(samples[s], samples[s + 1], samples[s + 2],
-                    samples[s + 2] * lines[4 * LINE + 2] + lines[4 * LINE + 3]);
-    float y = sample_y(LINE, a);
+                    samples[s + 2] * lines[4 * l.index + 2] + lines[4 * l.index + 3]);
+    float y = sample_y(l.index, a);
     float ay = float(u_texels2) * u_k2.x - u_k2.y * (y + 0.5);
-    float dr = line_ok(a) ? ratio(samples[s + 2]) : 0.0;
+    float dr = line_ok(l, a) ? ratio(samples[s + 2]) : 0.0;
     return vec4(samples[s], samples[s + 1], samples[s + 2], (y + ay * dr - u_origin.y) * u_inv_pitch);
 }
-void line_write(int i, vec4 v) {
-    int o = ((LINE - u_line0) * u_length + i) * 5;
+void line_write(Line l, int i, vec4 v) {
+    int o = ((l.index - u_line0) * u_length + i) * 5;
     inter[o] = v.x; inter[o + 1] = v.y; inter[o + 2] = v.z; inter[o + 3] = v.w;
     inter[o + 4] = 1.0;
 }
 layout(std430, binding = BIND_WHO) buffer Who { int who[]; };  // per walked line and position
-void line_who(int i, int seg) { who[(LINE - u_line0) * u_length + i] = seg; }
-int line_who_at(int i) { return who[(LINE - u_line0) * u_length + i]; }
+void line_who(Line l, int i, int seg) { who[(l.index - u_line0) * u_length + i] = seg; }
+int line_who_at(Line l, int i) { return who[(l.index - u_line0) * u_length + i]; }
 
 #include "prewarp_walk.glsl"
 #include "prewarp_lost.glsl"
@@ -90,17 +88,15 @@ uniform bool u_rescue;  // an object's face: list what the walk lost
 void main() {
     int index = int(gl_GlobalInvocationID.x);
     if (index >= u_lines) return;
-    LINE = u_line0 + index;
-    LINE_N = u_n;
-    LINE_LENGTH = u_length;
+    Line l = Line(u_line0 + index, u_n, u_length);
     for (int i = 0; i < u_length; ++i) {
         inter[(index * u_length + i) * 5 + 4] = 0.0;
         who[index * u_length + i] = -1;
     }
-    walk_line();
+    walk_line(l);
     // Where the line runs on from i to i + 1 (one sheet), coverage 3: pass 2 reads > ½ as
     // covered, > 1½ as "runs on to the next line" (the CPU kernel's _mark_joins).
     for (int i = 0; i + 1 < u_length; ++i)
-        if (one_sheet(i)) inter[(index * u_length + i) * 5 + 4] = 3.0;
-    if (u_rescue) list_lost();
+        if (one_sheet(l, i)) inter[(index * u_length + i) * 5 + 4] = 3.0;
+    if (u_rescue) list_lost(l);
 }

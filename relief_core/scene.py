@@ -48,6 +48,10 @@ class SurfaceExtent:
         return SurfaceExtent(-0.5, -0.5, w - 0.5, h - 0.5, 0.0, 1.0)
 
 
+# Relief's cached properties that its depth scale leaves as they are (with_depth_scale).
+_SCALE_FREE = ("extent", "contour", "plane_normal")
+
+
 @dataclass(frozen=True)
 class Contour:
     """Where a masked surface ends: half a texel beyond its last texel centres (as the quad's
@@ -293,7 +297,13 @@ class Relief:
         direction."""
         if scale == 1.0:
             return self
-        return dataclasses.replace(self, depth_axis=self.depth_axis * max(scale, 1e-9))
+        scaled = dataclasses.replace(self, depth_axis=self.depth_axis * max(scale, 1e-9))
+        # What the maps alone decide carries over: its contour and extent (in texels and
+        # depth units) and the plane's normal. Worked out again, a drag of the depth scale
+        # cost every face 10 ms of Contour.of a frame.
+        for name in _SCALE_FREE:
+            scaled.__dict__[name] = getattr(self, name)  # (worked out once, on this one)
+        return scaled
 
     @property
     def size(self) -> tuple[int, int]:

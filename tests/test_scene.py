@@ -174,3 +174,23 @@ def test_contour_samples_border_the_surface(seed) -> None:
         if dy:
             assert m[1 + y + int(dy), 1 + x] or m[1 + y + int(dy), 1 + x + int(dx)]
     assert not c.holds[mask].any()
+
+
+def test_a_depth_scale_keeps_what_the_maps_alone_decide() -> None:
+    """A relief at another depth scale shares its contour, extent and plane normal (a drag
+    of the viewer's depth scale once worked out every face's contour again each frame),
+    and they are what its own maps give."""
+    from helpers import make_relief
+
+    from relief_core.scene import surface_extent
+
+    rng = np.random.default_rng(3)
+    r = make_relief(rng.random((24, 20)).astype(np.float32))
+    r.mask = rng.random((24, 20)) > 0.3
+    scaled = r.with_depth_scale(2.5)
+    assert scaled.contour is r.contour and scaled.extent is r.extent
+    assert np.allclose(scaled.depth_axis, 2.5 * r.depth_axis)
+    fresh = Contour.of(scaled.mask)
+    assert np.array_equal(fresh.source, scaled.contour.source)
+    assert surface_extent(scaled.depth, scaled.mask) == scaled.extent
+    assert np.allclose(scaled.plane_normal, np.cross(scaled.u_axis, scaled.v_axis))

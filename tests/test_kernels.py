@@ -228,15 +228,16 @@ print(float(np.abs(out.plane(0) - ref).max()))
 """
 
 
-def test_cached_kernels_for_other_channel_counts_are_not_mixed_up(tmp_path) -> None:
-    """Kernels compiled in one process and loaded from numba's disk cache by another must
-    be the ones for that channel count: a process warps 4 channels, a second — sharing the
-    cache directory — 7, each checked against the numpy reference."""
+def test_cached_kernels_for_other_channel_counts_are_not_mixed_up() -> None:
+    """Kernels loaded from numba's disk cache must be the ones for that channel count: a
+    fresh process warps 4 channels, a second — sharing the cache the suite's processes use
+    (the first compiles what it lacks into it) — 7, each checked against the numpy
+    reference. (A cache of its own would compile both from nothing: a minute here.)"""
     import os
     import subprocess
     import sys
 
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    env = dict(os.environ)
     for c in (4, 7):
         r = subprocess.run(
             [sys.executable, "-c", _WARP_IN_A_FRESH_PROCESS, str(c)],

@@ -13,9 +13,9 @@ from relief_core.tools.soak import RSS_GROWTH_LIMIT, live_gl_objects
 
 def test_many_frames_hold_memory_gl_objects_and_no_nan(tmp_path: Path) -> None:
     """100 frames after a warm-up of every configuration and 150 frames of the path (610 in
-    all, four minutes on 2026-12-18's busy machine, where 860 ran past the 300 s guard:
-    still the suite's longest test; `relief soak` runs 10,000 after 800 by default).
-    Measured: resident memory +0.3 % over the 100 (−0.5 % over 200 after 300)."""
+    all: 60 s here on 2026-12-22, four minutes before a depth scale kept each face's contour;
+    `relief soak` runs 10,000 after 800 by default). Measured: resident memory +0.3 % over
+    the 100 (−0.5 % over 200 after 300)."""
     out = tmp_path / "soak.json"
     args = ("--frames", "100", "--warmup", "150", "--size", "96x72", "--json", str(out))
     r = relief("soak", *args, timeout=900)

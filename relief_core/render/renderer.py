@@ -311,11 +311,8 @@ class Renderer:
             stats.culled = last[2]
             return [dataclasses.replace(f, maps=settings.maps_for(f.relief)) for f in last[1]]
         faces = self._visible_faces(camera, settings, method, stats)
-        self._last_views = (
-            key,
-            list(faces),
-            stats.culled,
-        )  # (faces are frozen: a copy of the list)
+        # (A copy of the list: the frame replaces the faces that keep a warp; they are frozen.)
+        self._last_views = (key, list(faces), stats.culled)
         return faces
 
     def _visible_faces(

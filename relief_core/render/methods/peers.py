@@ -29,7 +29,7 @@ class March(Method):
         set_uniform(prog, "u_peer", self.peer)
         set_uniform(prog, "u_steps", settings.march_steps)
         set_uniform(prog, "u_min_steps", min(settings.march_min_steps, settings.march_steps))
-        set_uniform(prog, "u_refine_steps", settings.binary_steps)
+        set_uniform(prog, "u_binary_steps", settings.binary_steps)
 
     def bind(
         self, prog: moderngl.Program, face: Face, settings: RenderSettings, anisotropy: float

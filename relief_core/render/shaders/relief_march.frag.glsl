@@ -22,7 +22,7 @@ uniform mat3 u_tex_to_eye;
 uniform int u_peer;
 uniform int u_steps;           // linear search steps (POM: the most, at grazing angles)
 uniform int u_min_steps;       // POM: the fewest, looking straight down
-uniform int u_refine_steps;    // relief mapping: binary search steps
+uniform int u_binary_steps;    // relief mapping: binary search steps
 
 #include "surface.glsl"
 #include "tangent_normal.glsl"
@@ -67,7 +67,7 @@ void main() {
             if (u_peer == PEER_RELIEF_MAPPING) {  // binary search of the sign change in (d_prev, d]
                 float lo = d_prev, hi = d;
                 bool below_hi = f <= 0.0;
-                for (int k = 0; k < u_refine_steps; ++k) {
+                for (int k = 0; k < u_binary_steps; ++k) {
                     float mid = 0.5 * (lo + hi);
                     bool below = surface_depth(start.xy + (mid - d_start) * slope) <= mid;
                     if (below == below_hi) hi = mid; else lo = mid;

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import os
+import select
 import subprocess
-import time
 from collections.abc import Iterator
-from pathlib import Path
 
 from helpers import IN_CI, need_tool
 
@@ -31,26 +30,31 @@ def gl_ctx():
     ctx.release()
 
 
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
+    """``-n auto`` (pyproject.toml): a process a core, at most four. Each holds a GL context
+    and llvmpipe's and numba's threads; more than four only contend here."""
+    return max(1, min(4, os.cpu_count() or 1))
+
+
 def _xvfb(screen: str, *extra: str) -> tuple[subprocess.Popen, str]:
-    """An Xvfb server of its own on a free display number, started."""
+    """An Xvfb server of its own, started; it picks a free display number itself and says
+    which (-displayfd), so that the suite's parallel processes never race for one."""
     need_tool("Xvfb")
-    n = next(
-        n
-        for n in range(91, 400)
-        if not Path(f"/tmp/.X11-unix/X{n}").exists() and not Path(f"/tmp/.X{n}-lock").exists()
-    )
+    read, write = os.pipe()
     proc = subprocess.Popen(
-        ["Xvfb", f":{n}", "-screen", "0", screen, "-nolisten", "tcp", *extra],
+        ["Xvfb", "-displayfd", str(write), "-screen", "0", screen, "-nolisten", "tcp", *extra],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
+        pass_fds=(write,),
     )
-    deadline = time.time() + 15
-    while not Path(f"/tmp/.X11-unix/X{n}").exists():
-        if time.time() > deadline or proc.poll() is not None:
-            proc.kill()
-            pytest.fail(f"Xvfb :{n} did not start")
-        time.sleep(0.05)
-    return proc, f":{n}"
+    os.close(write)
+    with os.fdopen(read) as said:  # (written once the server accepts connections)
+        ready = select.select([said], [], [], 30)[0]
+        number = said.readline().strip() if ready else ""
+    if not number.isdigit():
+        proc.kill()
+        pytest.fail(f"Xvfb did not start (exit status {proc.wait(10)})")
+    return proc, f":{number}"
 
 
 @pytest.fixture(scope="session")

@@ -8,6 +8,8 @@ import ast
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("relief_core", "viewer")
 
@@ -121,6 +123,7 @@ def test_the_engine_keeps_out_of_tools_and_the_window() -> None:
         assert "mallopt" not in path.read_text(), (name, "changes the allocator")
 
 
+@pytest.mark.xdist_group("install")  # (pip builds in the checkout: one install at a time)
 def test_an_editable_install_is_one_path_entry_and_says_nothing(tmp_path: Path) -> None:
     """`pip install -e .` (what ./dev does) prints no warning — setuptools' import hook warns
     about folders named like the package; the packages at the root make it one .pth entry —

@@ -456,6 +456,7 @@ def test_stl_and_ply_models_bake(tmp_path) -> None:
     not (IN_CI or os.environ.get("RELIEF_TEST_PLAIN_INSTALL")),
     reason="a fresh virtual environment (~30 s); CI runs it, or RELIEF_TEST_PLAIN_INSTALL=1",
 )
+@pytest.mark.xdist_group("install")  # (pip builds in the checkout: one install at a time)
 def test_a_plain_install_bakes_textured_models(tmp_path) -> None:
     """`pip install .` with no extras (no matplotlib, so nothing else brings Pillow) bakes a
     textured OBJ and a GLB, and the colour baked is the texture's, not a default grey."""

@@ -56,9 +56,7 @@ def add_parser(sub: Any) -> None:
         default="color",
         help="shading mode (default color: geometry and resampling alone)",
     )
-    c.add_argument(
-        "--size", type=arg_types.size, default=(512, 512), metavar="WxH", help="image size"
-    )
+    option_groups.size_option(c, (512, 512), "image size")
     option_groups.view_options(c)
     option_groups.samples_option(c)
     option_groups.shading_options(c)

@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from viewer.cli.arg_types import fov, layers, ranged, samples, vec3
+from viewer.cli.arg_types import fov, layers, ranged, samples, size, vec3
 
 
 def view_options(p: argparse.ArgumentParser) -> None:
@@ -15,6 +15,14 @@ def view_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--target", type=vec3, metavar="X,Y,Z", help="look-at point")
     p.add_argument("--up", type=vec3, metavar="X,Y,Z", help="up vector")
     p.add_argument("--fov", type=fov, metavar="DEG", help="vertical field of view in degrees")
+
+
+def size_option(p: argparse.ArgumentParser, default: tuple[int, int], what: str) -> None:
+    """--size WxH: the image, view or window a command draws."""
+    w, h = default
+    p.add_argument(
+        "--size", type=size, default=default, metavar="WxH", help=f"{what} (default {w}x{h})"
+    )
 
 
 def samples_option(p: argparse.ArgumentParser) -> None:

@@ -32,13 +32,7 @@ def add_parser(sub: Any) -> None:
         "baked (cached) and shown on a floor",
     )
     r.add_argument("--out", type=Path, required=True, help="output image (PNG, EXR, TIFF, ...)")
-    r.add_argument(
-        "--size",
-        type=arg_types.size,
-        default=(512, 512),
-        metavar="WxH",
-        help="image size (default 512x512)",
-    )
+    option_groups.size_option(r, (512, 512), "image size")
     r.add_argument(
         "--mode",
         choices=list(MODES),

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from viewer.cli import arg_types, outputs
+from viewer.cli import arg_types, option_groups, outputs
 
 
 def add_parser(sub: Any) -> None:
@@ -34,13 +34,7 @@ def add_parser(sub: Any) -> None:
         help="frames of the path before measuring (default 800: resident memory has reached "
         "its plateau by then)",
     )
-    sk.add_argument(
-        "--size",
-        type=arg_types.size,
-        default=(160, 120),
-        metavar="WxH",
-        help="image size (160x120)",
-    )
+    option_groups.size_option(sk, (160, 120), "image size")
     sk.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
     sk.set_defaults(func=run)
 

@@ -33,13 +33,7 @@ def add_parser(sub: Any) -> None:
         help="scene file (default: the bundled default scene, in the repository's assets/), "
         "or a model (OBJ, glTF/GLB, PLY, STL): baked (cached) and shown on a floor",
     )
-    v.add_argument(
-        "--size",
-        type=arg_types.size,
-        default=(1280, 800),
-        metavar="WxH",
-        help="window size (default 1280x800)",
-    )
+    option_groups.size_option(v, (1280, 800), "window size")
     v.add_argument("--mode", choices=list(MODES), help="starting shading mode")
     v.add_argument("--method", choices=list(registry.names()), help="starting method")
     option_groups.shading_options(v)

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from viewer.cli import arg_types, outputs
+from viewer.cli import arg_types, option_groups, outputs
 from viewer.cli.bench import common as c
 
 
@@ -29,13 +29,7 @@ def add_parser(sub: Any) -> None:
         metavar="N,...",
         help="crowd sizes (default 1,8,64,256; 256 takes minutes here)",
     )
-    p.add_argument(
-        "--size",
-        type=arg_types.size,
-        default=(1280, 720),
-        metavar="WxH",
-        help="view (default 1280x720)",
-    )
+    option_groups.size_option(p, (1280, 720), "view")
     p.add_argument(
         "--frames", type=arg_types.runs, default=5, help="frames along the path (default 5)"
     )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from viewer.cli import arg_types, outputs
+from viewer.cli import arg_types, option_groups, outputs
 from viewer.cli.bench import common as c
 
 
@@ -25,13 +25,7 @@ def add_parser(sub: Any) -> None:
         metavar="N",
         help="frames (default 24)",
     )
-    p.add_argument(
-        "--size",
-        type=arg_types.size,
-        default=(256, 256),
-        metavar="WxH",
-        help="view (default 256x256)",
-    )
+    option_groups.size_option(p, (256, 256), "view")
     c.json_option(p)
     p.set_defaults(func=run)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from viewer.cli import arg_types, outputs
+from viewer.cli import arg_types, option_groups, outputs
 from viewer.cli.bench import common as c
 
 
@@ -20,13 +20,7 @@ def add_parser(sub: Any) -> None:
         "full-resolution warp and against the mesh, the silhouette against the mesh, and "
         "the flicker of a pixel on a slow orbit.",
     )
-    p.add_argument(
-        "--size",
-        type=arg_types.size,
-        default=(1280, 720),
-        metavar="WxH",
-        help="view (default 1280x720)",
-    )
+    option_groups.size_option(p, (1280, 720), "view")
     p.add_argument("--runs", type=arg_types.runs, default=3, help="timed frames each (default 3)")
     c.json_option(p)
     p.set_defaults(func=run)

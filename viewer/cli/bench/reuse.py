@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from viewer.cli import arg_types, outputs
+from viewer.cli import arg_types, option_groups, outputs
 from viewer.cli.bench import common as c
 
 
@@ -20,13 +20,7 @@ def add_parser(sub: Any) -> None:
         "the flicker of a pixel from frame to frame beside the mesh's own, and colour PSNR "
         "against the mesh.",
     )
-    p.add_argument(
-        "--size",
-        type=arg_types.size,
-        default=(640, 360),
-        metavar="WxH",
-        help="view (default 640x360)",
-    )
+    option_groups.size_option(p, (640, 360), "view")
     p.add_argument(
         "--frames",
         type=arg_types.frames,

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from relief_core.tools import paths
-from viewer.cli import arg_types, outputs
+from viewer.cli import arg_types, option_groups, outputs
 from viewer.cli.bench import common as c
 
 
@@ -24,13 +24,7 @@ def add_parser(sub: Any) -> None:
         "scene", type=Path, nargs="?", default=None, help="scene (default: the courtyard)"
     )
     p.add_argument("--runs", type=arg_types.runs, default=30, help="timed rounds (default 30)")
-    p.add_argument(
-        "--size",
-        type=arg_types.size,
-        default=(512, 512),
-        metavar="WxH",
-        help="image size (default 512x512)",
-    )
+    option_groups.size_option(p, (512, 512), "image size")
     c.json_option(p)
     p.set_defaults(func=run)
 

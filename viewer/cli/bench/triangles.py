@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from viewer.cli import arg_types, outputs
+from viewer.cli import arg_types, option_groups, outputs
 from viewer.cli.bench import common as c
 
 
@@ -26,13 +26,7 @@ def add_parser(sub: Any) -> None:
         metavar="N,...",
         help="triangle counts, 10k / 1M style (default 10k,100k,1M,4M)",
     )
-    p.add_argument(
-        "--size",
-        type=arg_types.size,
-        default=(1280, 720),
-        metavar="WxH",
-        help="view (default 1280x720)",
-    )
+    option_groups.size_option(p, (1280, 720), "view")
     p.add_argument("--runs", type=arg_types.runs, default=5, help="timed frames each (default 5)")
     c.json_option(p)
     p.set_defaults(func=run)

@@ -30,6 +30,11 @@ from relief_core.scene_file import load_scene
 
 RSS_GROWTH_LIMIT = 0.05  # after warm-up
 WARMUP_FRAMES = 800
+# Resident memory is read every few frames: the verdict compares the medians of the first
+# and last quarters of the readings, which need several each to mean anything: read every
+# 25 frames, the suite's soak of 100 compared two single readings (alone it reads +0.1 to
+# +0.6 %; once, on a fresh clone beside the suite's other process, +5.8 %).
+RSS_EVERY = 5
 
 
 def resident_mb() -> float:
@@ -200,7 +205,7 @@ def run_soak(
         """Frames start..start+count of the path, cycling the configurations; NaN count."""
         bad_frames = 0
         for i in range(start, start + count):
-            if rss is not None and i % 25 == 0:
+            if rss is not None and i % RSS_EVERY == 0:
                 rss.append(resident_mb())
             if i % 100 == 0:
                 _forget_released(ctx)

@@ -330,7 +330,7 @@ class Prewarper:
             close_pinholes(b.lost, run.canvas, b.layout, thr, marks)
             t3 = time.perf_counter()
         t_encode = time.perf_counter()
-        encode_links(run.canvas, b.layout)
+        encode_links(run.canvas, b.layout, threads)
         encoding = time.perf_counter() - t_encode  # (pass 2's: what it found, written down)
         return ((t1 - t0) * 1e3, (t2 - t1 + encoding) * 1e3, (t3 - t2) * 1e3)
 

@@ -614,23 +614,17 @@ def link_coverage(along, across):
 
 
 @njit(**_JIT_NO_NRT)
-def encode_links(canvas, out):
-    """Turn each canvas texel's coverage code (``_code``, as pass 2 left it) into
-    ``link_coverage``: which of its neighbours it shows one sheet of surface with. Along —
-    the next texel of its pass-2 line, the texture's next column — where the walk's chain
-    ran on (RUNS_ALONG); across — the same position of the next line, the texture's next row
-    — where both samples pass 2 placed it between ran on to the next line in pass 1
-    (RUNS_ACROSS) and the next line's texel came from the same or an adjacent pair. A texel
-    the rescue drew, or that closes a pinhole, came from no chain: it runs on to nothing.
-    Each texel reads only neighbours not yet rewritten (the next along and across).
-    ``canvas``: ``CanvasLines``."""
+def _encode_lines(canvas, out, x0, x1, seam):
+    """``encode_links`` over canvas lines x0..x1−1, in order. ``seam``: line x1's coverage
+    as pass 2 left it (another thread may be rewriting line x1), read for line x1−1's
+    links across; unused where x1 is the last line."""
     hc, wc = canvas.length, canvas.lines
     dst, dst_off, dst_n, dst_c = out
     c = dst_n.shape[0] - 1
     u = np.uint64
     cov = u(dst_off[c] + dst_c[c])
     step = u(dst_n[c])
-    for x in range(wc):
+    for x in range(x0, x1):
         for y in range(hc):
             p = u(x * hc + y)
             q = dst[cov + p * step]
@@ -642,9 +636,39 @@ def encode_links(canvas, out):
             along = (bits & RUNS_ALONG) != 0 and y + 1 < hc and dst[cov + (p + u(1)) * step] > 0.5
             across = False
             if (bits & RUNS_ACROSS) != 0 and x + 1 < wc:
-                wn = _writer(dst[cov + (p + u(hc)) * step])
+                nq = seam[u(y)] if x + 1 == x1 else dst[cov + (p + u(hc)) * step]
+                wn = _writer(nq)
                 across = wn >= 0 and abs(wn - w) <= 1
             dst[cov + p * step] = link_coverage(along, across)
+
+
+def _encode_links(canvas, out, nt):
+    """Turn each canvas texel's coverage code (``_code``, as pass 2 left it) into
+    ``link_coverage``: which of its neighbours it shows one sheet of surface with. Along —
+    the next texel of its pass-2 line, the texture's next column — where the walk's chain
+    ran on (RUNS_ALONG); across — the same position of the next line, the texture's next row
+    — where both samples pass 2 placed it between ran on to the next line in pass 1
+    (RUNS_ACROSS) and the next line's texel came from the same or an adjacent pair. A texel
+    the rescue drew, or that closes a pinhole, came from no chain: it runs on to nothing.
+    Each texel reads only neighbours not yet rewritten (the next along and across): the
+    lines go in nt blocks, one a thread, each in order, with the first line of every block
+    but the first copied before any is rewritten (what the block before reads across).
+    ``canvas``: ``CanvasLines``."""
+    hc, wc = canvas.length, canvas.lines
+    dst, dst_off, dst_n, dst_c = out
+    c = dst_n.shape[0] - 1
+    cov, step = dst_off[c] + dst_c[c], dst_n[c]
+    blocks = max(1, min(nt, wc))
+    seams = np.empty((blocks + 1, hc), np.float32)
+    for b in range(1, blocks):
+        x = b * wc // blocks
+        for y in range(hc):
+            seams[b, y] = dst[cov + (x * hc + y) * step]
+    for b in prange(blocks):
+        _encode_lines(canvas, out, b * wc // blocks, (b + 1) * wc // blocks, seams[b + 1])
+
+
+encode_links = _cached_as(_encode_links, "encode_links", parallel=True)
 
 
 @functools.cache

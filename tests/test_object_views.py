@@ -37,6 +37,7 @@ def baked(tmp_path_factory):
         ("ledge", shapes.ledge_box, 1),
         ("ringpost", shapes.ring_on_post, 1),
         ("ringpost", shapes.ring_on_post, 3),
+        ("rod", shapes.rod_on_post, 1),
     ):
         make().export(root / f"{name}.ply")
         out[name, layers] = bake(root / f"{name}.ply", root / f"{name}{layers}", 256, layers=layers)
@@ -82,6 +83,27 @@ def test_a_ledge_seen_at_eye_level_shows_its_top(gl_ctx, baked, elevation: float
         assert inner.sum() > (30 if elevation == 0.0 else 300)
         drawn = np.isfinite(frame.eye_depth) & (np.abs(frame.eye_depth - truth) <= 2 * texel)
         assert np.mean(drawn[inner]) >= 0.99, (azimuth, np.mean(drawn[inner]))
+
+
+@pytest.mark.parametrize("eye", [(-0.6, -1.2, 0.435), (0.5, -1.3, 0.43), (-1.3, -0.6, 0.438)])
+def test_a_round_underside_at_eye_level_stays_on_its_surface(gl_ctx, baked, eye) -> None:
+    """A round rod across a post, the eye a hair under the rod (inside the box's bottom
+    face's slab, so that face is warped onto a neighbour's plane, whose rays the planes of
+    the rod's underside nearly contain): no pixel is drawn in front of the mesh by more
+    than four texels — a pixel's point stays near its own sample (it was put up to the eye
+    along the grazing ray: 78 such pixels along the rod from the first eye)."""
+    scene = load_scene(baked["rod", 1])
+    texel = 0.8 / 256
+    spec = CameraSpec(np.array(eye), np.array([0, 0, 0.47]), np.array([0, 0, 1.0]), 35.0)
+    cam = make_camera(spec, 256, 256)
+    offset, mesh = _frames(
+        gl_ctx, scene, cam, [RenderSettings(mode="color", method=m) for m in ("offset", "mesh")]
+    )
+    both = np.isfinite(offset.eye_depth) & np.isfinite(mesh.eye_depth)
+    assert both.sum() > 8000
+    gap = np.subtract(mesh.eye_depth, offset.eye_depth, out=np.zeros(both.shape), where=both)
+    front = gap > 4 * texel
+    assert front.sum() <= 12, int(front.sum())
 
 
 def _sphere(ctx, scene, methods, count=50, size=256, elevations=(0.0, 5.0, 10.0, 15.0)):

@@ -472,12 +472,14 @@ class Renderer:
             tbn = rot @ tangent_frame(relief)
             prog["u_tangent_eye"].write(tbn.T.astype("f4").tobytes())
         set_uniform(prog, "u_refine", method.offset_refine(face, settings))
-        if method.steps_along_rays(face, settings):
+        if method.steps_along_rays(face, settings) or fw.cross is not None:
             # The march (peers) and the refinement (offset) step along the eye ray in the
-            # relief's (s, t, d), against its height field.
+            # relief's (s, t, d), against its height field; a cross-warped face keeps each
+            # pixel's point near its sample's own (warp_plane.glsl).
             to_eye = np.column_stack([u, v, d])  # (s, t, d) → eye space, about the origin
-            prog["u_tex_to_eye"].write(to_eye.T.astype("f4").tobytes())
-            prog["u_eye_to_tex"].write(np.linalg.inv(to_eye).T.astype("f4").tobytes())
+            for name, m in (("u_tex_to_eye", to_eye), ("u_eye_to_tex", np.linalg.inv(to_eye))):
+                if name in prog:
+                    prog[name].write(m.T.astype("f4").tobytes())
             set_uniform(prog, "u_origin_eye", tuple(o))
             set_uniform(prog, "u_refine_sheet", relief.closed)
             set_uniform(prog, "u_depth_min", relief.extent.d0)

@@ -11,6 +11,8 @@ relief textures in different ways. None is tuned to pass: each is what its name 
 - ``ledge_box``: a tall block with a low one beside it — the ledge's top, seen at eye level.
 - ``ring_on_post``: a post through a ring, with a gap between them — the ring's inner wall
   and the post under it are in no face's first layer.
+- ``rod_on_post``: a round rod across a post — its underside, seen with the eye at its
+  height, is a curved surface in the box's bottom face seen edge on.
 """
 
 from __future__ import annotations
@@ -132,6 +134,15 @@ def ring_on_post() -> trimesh.Trimesh:
         [base, post, ring, *spokes],
         [(0.4, 0.4, 0.45), (0.8, 0.35, 0.2), (0.25, 0.5, 0.85)] + [(0.6, 0.6, 0.6)] * 3,
     )
+
+
+def rod_on_post() -> trimesh.Trimesh:
+    post = trimesh.creation.box(extents=(0.12, 0.12, 0.8))
+    post.apply_translation([0, 0, 0.4])
+    rod = trimesh.creation.cylinder(radius=0.06, height=0.8, sections=64)
+    rod.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
+    rod.apply_translation([0, 0, 0.5])
+    return _painted([post, rod], [(0.8, 0.5, 0.2), (0.25, 0.5, 0.85)])
 
 
 # The shapes `relief bench sphere` measures, by name.

@@ -25,6 +25,26 @@ uniform vec2 u_texels;         // the source maps' size (W, H)
 
 uniform bool u_refine_sheet;   // an object's face: refine only within one sheet (no skins)
 
+// Onto a neighbour's plane (u_cross) the point where a pixel's ray meets the face's plane
+// at depth d is ill-conditioned where that plane passes near the eye: a ray that grazes it
+// meets it anywhere along the ray, up to the eye itself or behind it. The surface a pixel
+// shows lies within its reconstruction's footprint of the sample the offset map holds (its
+// source point, exact), so along the ray the point stays within REACH_TEXELS of it.
+const float REACH_TEXELS = 2.0;
+
+vec3 sample_point(vec4 s) { return u_origin_eye + u_tex_to_eye * vec3(s.x, 1.0 - s.y, s.z); }
+
+vec3 bounded_surface_point(vec3 q, vec4 s) {
+    vec3 p = surface_point(q, s.z);
+    if (!u_cross) return p;  // the capture plane's radial scaling is well-conditioned
+    vec3 dir = normalize(q);
+    float t = dot(p, dir), t0 = dot(sample_point(s), dir);
+    vec3 texel = vec3(length(u_tex_to_eye[0]) / u_texels.x, length(u_tex_to_eye[1]) / u_texels.y,
+                      length(u_tex_to_eye[2]) / max(u_texels.x, u_texels.y));
+    float reach = REACH_TEXELS * length(texel);
+    return dir * (isnan(t) ? t0 : clamp(t, t0 - reach, t0 + reach));
+}
+
 void main() {
     vec2 pc = storage_pos(v_canvas - u_canvas_offset);
     ivec2 size = storage_size(u_canvas_size);
@@ -47,7 +67,7 @@ void main() {
     }
     if (!covered && hit.z < 0.0) discard;
     vec3 p_eye = hit.z >= 0.0 ? u_origin_eye + u_tex_to_eye * hit
-                              : surface_point(v_pos_eye, blend(q, w).z);
+                              : bounded_surface_point(v_pos_eye, blend(q, w));
     read.uv = hit.z >= 0.0 ? vec2(hit.x, 1.0 - hit.y) : (smooth_coords ? blend(q, w).xy : vec2(-1.0));
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
     if (reads_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w, read).xyz);

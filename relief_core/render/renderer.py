@@ -475,7 +475,7 @@ class Renderer:
         if method.steps_along_rays(face, settings) or fw.cross is not None:
             # The march (peers) and the refinement (offset) step along the eye ray in the
             # relief's (s, t, d), against its height field; a cross-warped face keeps each
-            # pixel's point near its sample's own (warp_plane.glsl).
+            # pixel's point near its sample's own (relief_offset.frag.glsl).
             to_eye = np.column_stack([u, v, d])  # (s, t, d) → eye space, about the origin
             for name, m in (("u_tex_to_eye", to_eye), ("u_eye_to_tex", np.linalg.inv(to_eye))):
                 if name in prog:

@@ -16,8 +16,8 @@ def add_parser(sub: Any) -> None:
         help="check (or --update) the screenshot regression references",
         description="Render every bundled scene x mode x method from the named views "
         "(front, oblique, grazing, closeup) headless and compare each with its reference in "
-        "screenshots/reference/ (OpenImageIO compare: fail when over 0.1 %% of pixels differ "
-        "by more than 2/255 or any pixel by more than 0.1; looser — 3 %% over 8/255, none over "
+        "screenshots/reference/ (OpenImageIO compare: fail when over 0.1 % of pixels differ "
+        "by more than 2/255 or any pixel by more than 0.1; looser — 3 % over 8/255, none over "
         "0.5 — when the GL renderer is not the one the references were made with). Failures "
         "are written as result | reference | difference x8 into test-artifacts/screenshots/.",
     )

@@ -106,6 +106,29 @@ def test_a_round_underside_at_eye_level_stays_on_its_surface(gl_ctx, baked, eye)
     assert front.sum() <= 20, int(front.sum())
 
 
+def test_where_two_faces_draw_a_ball_the_more_frontal_one_wins(gl_ctx, tmp_path) -> None:
+    """A ball (an icosphere, 128² faces) from the 26 view-cube directions. Seen along a box
+    edge, two faces draw most of it, each seeing half of it steeply — sampled many times
+    more coarsely than the other, its point that much off — so the depth test pushes each
+    face's point back by 1/|cos| − 1 texels of the angle between the surface (its normal
+    map) and the face. Pixels over two texels off the mesh's depth, from the 12 edge
+    directions: 0.52–0.54 % when the push was at most a texel (1 − |cos|, from the points'
+    screen derivatives), now 0.17–0.20 %; over all 26, 0.87 → 0.57 % mean."""
+    ball = trimesh.creation.icosphere(subdivisions=4, radius=0.5)
+    ball.visual.vertex_colors = np.tile([200, 120, 60, 255], (len(ball.vertices), 1))
+    ball.export(tmp_path / "ball.ply")
+    scene = load_scene(bake(tmp_path / "ball.ply", tmp_path / "ball", 128, layers=1))
+    result = _sphere(gl_ctx, scene, ["offset"], count=26, size=192)["offset"]
+    assert result.summary()["wrong_depth_mean"] <= 0.007, result.summary()
+    edges = [
+        v.wrong_depth
+        for v in result.views
+        if abs(round(v.elevation)) == 45
+        or (round(v.elevation) == 0 and round(v.azimuth) % 90 == 45)
+    ]
+    assert len(edges) == 12 and max(edges) <= 0.003, edges
+
+
 def _sphere(ctx, scene, methods, count=50, size=256, elevations=(0.0, 5.0, 10.0, 15.0)):
     r = Renderer(ctx)
     r.set_scene(scene)
@@ -221,9 +244,10 @@ def test_one_surface_drawn_by_two_faces_looks_the_same(gl_ctx, tmp_path: Path) -
 
 def test_old_object_folders_load_and_render_as_before(gl_ctx, tmp_path: Path) -> None:
     """A folder baked before layers existed — no `layers` in its object.toml, 8-bit normal
-    maps — loads with one layer per face and draws the same colour picture as the same
-    folder as baked now, and its lit picture within the 8-bit normals' rounding (4/255:
-    the mip-maps of the 8-bit map round once more)."""
+    maps — loads with one layer per face and draws the same pixels as the same folder as
+    baked now, their colours within the 8-bit normals' rounding (4/255: the mip-maps of the
+    8-bit map round once more; in `color` mode too, 2/255 measured, where the normals tell
+    which face wins a tie)."""
     old = tmp_path / "blob"
     shutil.copytree(ASSETS / "blob", old)
     toml = (old / "object.toml").read_text()
@@ -240,7 +264,7 @@ def test_old_object_folders_load_and_render_as_before(gl_ctx, tmp_path: Path) ->
     then, now = load_scene(old / "object.toml"), load_scene(BLOB)
     assert then.objects[0].layer_count == 1 and not then.objects[0].layers
     cam = sphere_camera(now, _eye_level(20.0, 30.0), (192, 192))
-    for mode, limit in (("color", 0), ("normal", 4)):
+    for mode, limit in (("color", 4), ("normal", 4)):
         (a,) = _frames(gl_ctx, then, cam, [RenderSettings(mode=mode)])
         (b,) = _frames(gl_ctx, now, cam, [RenderSettings(mode=mode)])
         assert np.array_equal(np.isfinite(a.eye_depth), np.isfinite(b.eye_depth))
@@ -294,8 +318,10 @@ def test_bad_layer_files_are_one_line_and_exit_2(tmp_path: Path, case: str) -> N
 LIMITS = {
     # object, method: (missing mean, missing worst, extra mean, wrong-depth mean)
     # (The contour samples traded the figure's missing 0.87 → 0.57 % for extra 0.59 → 0.75 %.)
-    ("figure", "offset"): (0.008, 0.012, 0.0085, 0.028),
-    ("blob", "offset"): (0.002, 0.005, 0.008, 0.013),
+    # (Depth ties told by the normal maps, steep faces pushed back further: the figure's
+    # wrong depth 2.45 → 2.20 %, the blob's 1.22 → 0.89 %.)
+    ("figure", "offset"): (0.008, 0.012, 0.0085, 0.024),
+    ("blob", "offset"): (0.002, 0.005, 0.008, 0.010),
     ("blob", "relief-mapping"): (0.004, 0.007, 0.004, 0.003),
     ("blob", "pom"): (0.013, 0.03, 0.002, 0.06),
 }

@@ -78,10 +78,11 @@ class RenderSettings:
 
     def maps_for(self, relief: Relief) -> tuple[str, ...]:
         """The source maps this frame's mode reads of ``relief``: an object's face is lit by
-        its normals in gouraud, and a two-sided one needs them in every mode (which side
-        faces the eye)."""
+        its normals in gouraud, and reads them in every mode — which face wins where two
+        draw the surface is told by them (surface.glsl, write_depth), and a two-sided one's
+        tell which side faces the eye."""
         maps = maps_needed(self.mode, self.reflect_mix, relief.closed)
-        if relief.two_sided and "normal" not in maps:
+        if (relief.closed or relief.two_sided) and "normal" not in maps:
             maps = (*maps, "normal")
         return maps
 

@@ -23,11 +23,13 @@ layout(location = 1) out float f_eye_depth;
 
 uniform bool u_lit_by_normal;  // gouraud: an object's face, lit per pixel by its baked normal
 uniform bool u_two_sided;      // an object's face that may show a surface's back side
+uniform float u_tie_bias;      // an object's face: see write_depth (0 elsewhere)
 
 bool mode_needs_normal() { return u_mode >= MODE_NORMAL || (u_mode == MODE_GOURAUD && u_lit_by_normal); }
 
-// Whether the normal map is read: to shade, or to tell a two-sided face's sides apart.
-bool reads_normal() { return mode_needs_normal() || u_two_sided; }
+// Whether the normal map is read: to shade, to tell a two-sided face's sides apart, or
+// which of an object's faces wins the depth test (write_depth; u_tie_bias > 0 there).
+bool reads_normal() { return mode_needs_normal() || u_two_sided || u_tie_bias > 0.0; }
 
 vec3 srgb_to_linear(vec3 c) {
     return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), step(0.04045, c));
@@ -38,7 +40,6 @@ vec3 linear_to_srgb(vec3 c) {
     return mix(c * 12.92, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, step(0.0031308, c));
 }
 
-uniform float u_tie_bias;      // an object's face: see write_depth (0 elsewhere)
 uniform vec3 u_normal_eye;     // a relief's capture plane's unit normal, viewer side, eye space
 
 // Both sides of a two-sided sheet lie at one depth, each held by the face that saw it:
@@ -55,20 +56,41 @@ bool hidden_side(vec3 p_eye, vec3 n_eye) {
 // object's faces overlap they rebuild the same surface within a fraction of a texel, and
 // which one wins would flicker pixel by pixel (in gouraud mode, where each face is lit by
 // its own quad's normal, a speckle); so for the depth test each face's point is pushed
-// back along its ray by u_tie_bias (a texel) times 1 − |cos| of the angle between
-// the surface (its normal from the rebuilt points' screen derivatives) and the face: the
-// face that sees the surface most frontally — the best sampled — wins, with a clean seam.
+// back along its ray by u_tie_bias (a texel) times 1/|cos| − 1 of the angle between the
+// surface and the face, at most TIE_MAX_TEXELS: the face that sees the surface most
+// frontally — the best sampled — wins, with a clean seam. A face that sees the surface
+// steeply samples it that many times more coarsely, so its point may lie that much off
+// (within a texel the push was 1 − |cos|: on the figure 2.41 % of pixels at a wrong depth
+// over 50 directions, now 2.20; the blob 1.22 → 0.89). The surface's normal is the one the
+// face read (its normal map) where it read one, else the rebuilt points' screen
+// derivatives — noisy where the surface is steep in the face, which is where it matters.
 // The eye depth written for measurements is the point's own.
+const float TIE_MAX_TEXELS = 8.0;
+
+void write_depth_facing(vec3 p_eye, float facing) {
+    float push = min(1.0 / max(facing, 1e-3) - 1.0, TIE_MAX_TEXELS);
+    vec3 p = p_eye + normalize(p_eye) * (u_tie_bias * push);
+    vec4 clip = u_proj * vec4(p, 1.0);
+    gl_FragDepth = clamp(0.5 * clip.z / clip.w + 0.5, 0.0, 1.0);
+    f_eye_depth = -p_eye.z;
+}
+
 void write_depth(vec3 p_eye) {
-    vec3 ray = normalize(p_eye);
     vec3 n = cross(dFdx(p_eye), dFdy(p_eye));
     float facing = dot(n, n) > 0.0 ? abs(dot(normalize(n), u_normal_eye)) : 1.0;
     // (Derivatives next to a discarded or degenerate neighbour can be anything: no bias.)
     if (!(facing >= 0.0 && facing <= 1.0)) facing = 1.0;
-    vec3 p = p_eye + ray * (u_tie_bias * (1.0 - facing));
-    vec4 clip = u_proj * vec4(p, 1.0);
-    gl_FragDepth = clamp(0.5 * clip.z / clip.w + 0.5, 0.0, 1.0);
-    f_eye_depth = -p_eye.z;
+    write_depth_facing(p_eye, facing);
+}
+
+// n_eye: the surface's unit normal, eye space, where the face read it.
+void write_depth(vec3 p_eye, vec3 n_eye) {
+    if (!reads_normal()) {
+        write_depth(p_eye);
+        return;
+    }
+    float facing = abs(dot(n_eye, u_normal_eye));
+    write_depth_facing(p_eye, facing >= 0.0 && facing <= 1.0 ? facing : 1.0);
 }
 
 // The ambient and diffuse light of a surface of normal n (unit, eye space).

@@ -113,7 +113,7 @@ def test_where_two_faces_draw_a_ball_the_more_frontal_one_wins(gl_ctx, tmp_path)
     face's point back by 1/|cos| − 1 texels of the angle between the surface (its normal
     map) and the face. Pixels over two texels off the mesh's depth, from the 12 edge
     directions: 0.52–0.54 % when the push was at most a texel (1 − |cos|, from the points'
-    screen derivatives), now 0.17–0.20 %; over all 26, 0.87 → 0.57 % mean."""
+    screen derivatives), now 0.20–0.22 %; over all 26, 0.87 → 0.58 % mean."""
     ball = trimesh.creation.icosphere(subdivisions=4, radius=0.5)
     ball.visual.vertex_colors = np.tile([200, 120, 60, 255], (len(ball.vertices), 1))
     ball.export(tmp_path / "ball.ply")
@@ -246,8 +246,8 @@ def test_old_object_folders_load_and_render_as_before(gl_ctx, tmp_path: Path) ->
     """A folder baked before layers existed — no `layers` in its object.toml, 8-bit normal
     maps — loads with one layer per face and draws the same pixels as the same folder as
     baked now, their colours within the 8-bit normals' rounding (4/255: the mip-maps of the
-    8-bit map round once more; in `color` mode too, 2/255 measured, where the normals tell
-    which face wins a tie)."""
+    8-bit map round once more) but at a few pixels where the rounded normals tell another
+    face to win a depth tie (surface.glsl; one pixel in each mode, 7 and 12/255)."""
     old = tmp_path / "blob"
     shutil.copytree(ASSETS / "blob", old)
     toml = (old / "object.toml").read_text()
@@ -268,7 +268,8 @@ def test_old_object_folders_load_and_render_as_before(gl_ctx, tmp_path: Path) ->
         (a,) = _frames(gl_ctx, then, cam, [RenderSettings(mode=mode)])
         (b,) = _frames(gl_ctx, now, cam, [RenderSettings(mode=mode)])
         assert np.array_equal(np.isfinite(a.eye_depth), np.isfinite(b.eye_depth))
-        assert np.abs(a.color.astype(int) - b.color.astype(int)).max() <= limit, mode
+        off = np.abs(a.color.astype(int) - b.color.astype(int)).max(axis=2)
+        assert np.sum(off > limit) <= 10 and off.max() <= 16, (mode, np.sum(off > limit), off.max())
 
 
 @pytest.mark.parametrize(
@@ -319,9 +320,11 @@ LIMITS = {
     # object, method: (missing mean, missing worst, extra mean, wrong-depth mean)
     # (The contour samples traded the figure's missing 0.87 → 0.57 % for extra 0.59 → 0.75 %.)
     # (Depth ties told by the normal maps, steep faces pushed back further: the figure's
-    # wrong depth 2.45 → 2.20 %, the blob's 1.22 → 0.89 %.)
+    # wrong depth 2.45 → 2.19 %, the blob's 1.22 → 0.88 %.)
     ("figure", "offset"): (0.008, 0.012, 0.0085, 0.024),
     ("blob", "offset"): (0.002, 0.005, 0.008, 0.010),
+    # (software has no normals in colour mode to tell its depth ties by: 1.07 %.)
+    ("blob", "software"): (0.002, 0.005, 0.008, 0.012),
     ("blob", "relief-mapping"): (0.004, 0.007, 0.004, 0.003),
     ("blob", "pom"): (0.013, 0.03, 0.002, 0.06),
 }
@@ -370,8 +373,9 @@ def test_every_method_against_the_mesh_over_the_sphere(gl_ctx, name: str) -> Non
     grow skins across its gaps: they were made for height fields), stay within the figures
     measured against the mesh. `software`'s depths may differ a little more: its warped
     images carry no source coordinates, so a cross-warped face's point is not kept near its
-    sample (relief_offset.frag.glsl; on the figure 2.445 % at a wrong depth, `offset`
-    2.411)."""
+    sample (relief_offset.frag.glsl), and in `color` mode (no normals warped) its depth ties
+    are told by the points' screen derivatives (surface.glsl): on the figure 2.30 % at a
+    wrong depth, `offset` 2.19; on the blob 1.07 and 0.88."""
     scene = load_scene(FIGURE if name == "figure" else BLOB)
     methods = ["offset", "software", "offset-gpu"] + (
         ["relief-mapping", "pom"] if name == "blob" else []
@@ -380,7 +384,7 @@ def test_every_method_against_the_mesh_over_the_sphere(gl_ctx, name: str) -> Non
     s = {m: results[m].summary() for m in methods}
     for m in ("software", "offset-gpu"):
         for key in ("missing_mean", "extra_mean", "wrong_depth_mean"):
-            tol = 1e-3 if (m, key) == ("software", "wrong_depth_mean") else 2e-4
+            tol = 3e-3 if (m, key) == ("software", "wrong_depth_mean") else 2e-4
             assert abs(s[m][key] - s["offset"][key]) <= tol, (m, key, s[m][key], s["offset"][key])
     for m in methods:
         limits = LIMITS.get((name, m), LIMITS[name, "offset"])

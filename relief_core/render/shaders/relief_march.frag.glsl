@@ -96,7 +96,11 @@ void main() {
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
     if (reads_normal()) n_eye = eye_normal(textureGrad(u_normal, uv, gx, gy).xyz);
     if (hidden_side(p_eye, n_eye)) discard;
-    write_depth(p_eye, n_eye);
+    if (u_tie_bias > 0.0) {
+        write_depth(p_eye, tie_normal(u_normal, uv));
+    } else {
+        write_depth(p_eye);
+    }
     vec3 stored = vec3(1.0);
     if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0)
         stored = textureGrad(u_color, uv, gx, gy).rgb;

@@ -72,7 +72,12 @@ void main() {
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
     if (reads_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w, read).xyz);
     if (hidden_side(p_eye, n_eye)) discard;
-    write_depth(p_eye, n_eye);
+    if (u_tie_bias > 0.0) {
+        vec2 at = read.uv.x >= 0.0 ? read.uv : nearest(q, pc).xy;
+        write_depth(p_eye, tie_normal(u_normal, at));
+    } else {
+        write_depth(p_eye);
+    }
     vec3 stored = vec3(1.0);
     if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0)
         stored = dependent_read(u_color, q, w, read).rgb;

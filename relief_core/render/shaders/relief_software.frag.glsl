@@ -47,7 +47,7 @@ void main() {
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
     if (reads_normal()) n_eye = eye_normal(u_layout == LAYOUT_COLOR_NORMAL ? extra.xyz : image.xyz);
     if (hidden_side(p_eye, n_eye)) discard;
-    write_depth(p_eye, n_eye);
+    if (reads_normal()) write_depth(p_eye, n_eye); else write_depth(p_eye);
     vec3 stored = u_layout == LAYOUT_NORMAL ? vec3(1.0) : image.rgb;
     f_color = vec4(shade(stored, v_light, p_eye, n_eye), 1.0);
 }

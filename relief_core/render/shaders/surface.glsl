@@ -27,9 +27,8 @@ uniform float u_tie_bias;      // an object's face: see write_depth (0 elsewhere
 
 bool mode_needs_normal() { return u_mode >= MODE_NORMAL || (u_mode == MODE_GOURAUD && u_lit_by_normal); }
 
-// Whether the normal map is read: to shade, to tell a two-sided face's sides apart, or
-// which of an object's faces wins the depth test (write_depth; u_tie_bias > 0 there).
-bool reads_normal() { return mode_needs_normal() || u_two_sided || u_tie_bias > 0.0; }
+// Whether the normal map is read: to shade, or to tell a two-sided face's sides apart.
+bool reads_normal() { return mode_needs_normal() || u_two_sided; }
 
 vec3 srgb_to_linear(vec3 c) {
     return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), step(0.04045, c));
@@ -59,11 +58,13 @@ bool hidden_side(vec3 p_eye, vec3 n_eye) {
 // back along its ray by u_tie_bias (a texel) times 1/|cos| − 1 of the angle between the
 // surface and the face, at most TIE_MAX_TEXELS: the face that sees the surface most
 // frontally — the best sampled — wins, with a clean seam. A face that sees the surface
-// steeply samples it that many times more coarsely, so its point may lie that much off
-// (within a texel the push was 1 − |cos|: on the figure 2.41 % of pixels at a wrong depth
-// over 50 directions, now 2.20; the blob 1.22 → 0.89). The surface's normal is the one the
-// face read (its normal map) where it read one, else the rebuilt points' screen
-// derivatives — noisy where the surface is steep in the face, which is where it matters.
+// steeply samples it that many times more coarsely, so its point may lie that much off.
+// The surface's normal is the face's normal map at the pixel's source point, one
+// unfiltered read in every mode (tie_normal), so the same face wins in every mode; before,
+// the push was 1 − |cos| from the rebuilt points' screen derivatives — noisy where the
+// surface is steep in the face, which is where it matters (docs/objects.md, "One surface,
+// one look", for the figures). `software`, whose warped images carry no source
+// coordinates, still takes the derivatives where it has no normals.
 // The eye depth written for measurements is the point's own.
 const float TIE_MAX_TEXELS = 8.0;
 
@@ -83,12 +84,8 @@ void write_depth(vec3 p_eye) {
     write_depth_facing(p_eye, facing);
 }
 
-// n_eye: the surface's unit normal, eye space, where the face read it.
+// n_eye: the surface's unit normal, eye space, as the face read it (its normal map).
 void write_depth(vec3 p_eye, vec3 n_eye) {
-    if (!reads_normal()) {
-        write_depth(p_eye);
-        return;
-    }
     float facing = abs(dot(n_eye, u_normal_eye));
     write_depth_facing(p_eye, facing >= 0.0 && facing <= 1.0 ? facing : 1.0);
 }

@@ -9,3 +9,8 @@ vec3 eye_normal(vec3 stored) {
     t.xy *= u_depth_scale;
     return normalize(u_tangent_eye * t);
 }
+
+// The normal at source point uv by one unfiltered read (level 0): what tells which of an
+// object's faces wins a depth tie (surface.glsl, write_depth) in a mode that does not
+// shade by the normals.
+vec3 tie_normal(sampler2D map, vec2 uv) { return eye_normal(textureLod(map, uv, 0.0).xyz); }

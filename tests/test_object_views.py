@@ -106,6 +106,35 @@ def test_a_round_underside_at_eye_level_stays_on_its_surface(gl_ctx, baked, eye)
     assert front.sum() <= 20, int(front.sum())
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue 25: a face's coverage ends at the midpoint between canvas texels, whatever "
+    "the contour's sub-texel position; where two faces meet, neither may reach the edge",
+)
+@pytest.mark.parametrize("eye", [(-0.6, -1.2, 0.435), (-0.9, -0.9, 0.3), (-1.0, -0.6, 0.7)])
+def test_where_faces_meet_nothing_behind_shows_through(gl_ctx, baked, eye) -> None:
+    """The rod across the post, from beside: inside the mesh's coverage (a pixel whose
+    eight neighbours the mesh covers too), every pixel is drawn — where the rod's end meets
+    the post's side and along the post's corners, two faces' surfaces meet and each must
+    reach the edge. Measured: 30, 18 and 28 such holes from these eyes, a crescent under
+    the rod's end and single pixels along the corners."""
+    scene = load_scene(baked["rod", 1])
+    spec = CameraSpec(np.array(eye), np.array([0, 0, 0.3]), np.array([0, 0, 1.0]), 35.0)
+    offset, mesh = _frames(
+        gl_ctx,
+        scene,
+        make_camera(spec, 256, 256),
+        [RenderSettings(mode="color", method=m) for m in ("offset", "mesh")],
+    )
+    drawn = np.isfinite(mesh.eye_depth)
+    inside = drawn.copy()
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            inside &= np.roll(drawn, (dy, dx), (0, 1))
+    holes = inside & ~np.isfinite(offset.eye_depth)
+    assert holes.sum() <= 2, int(holes.sum())
+
+
 def test_where_two_faces_draw_a_ball_the_more_frontal_one_wins(gl_ctx, tmp_path) -> None:
     """A ball (an icosphere, 128² faces) from the 26 view-cube directions. Seen along a box
     edge, two faces draw most of it, each seeing half of it steeply — sampled many times

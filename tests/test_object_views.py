@@ -369,7 +369,8 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     and there reads the normal map a level coarser than its neighbours, brighter. Baked
     with smooth normals where the figure is smooth (every vertex was split before), 369:
     193 of them farther than the mesh, the rest mostly on the rods, whose normals now turn
-    around them."""
+    around them. With the depth ties told by the normal maps (surface.glsl), 302 (379
+    before)."""
     scene = load_scene(FIGURE)
     r = Renderer(gl_ctx)
     r.set_scene(scene)
@@ -392,7 +393,7 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     finally:
         t.release()
         r.release()
-    assert total <= 400, total
+    assert total <= 330, total
 
 
 @pytest.mark.parametrize("name", ["figure", "blob"])

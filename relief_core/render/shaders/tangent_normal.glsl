@@ -11,6 +11,6 @@ vec3 eye_normal(vec3 stored) {
 }
 
 // The normal at source point uv by one unfiltered read (level 0): what tells which of an
-// object's faces wins a depth tie (surface.glsl, write_depth) in a mode that does not
-// shade by the normals.
+// object's faces wins a depth tie (surface.glsl, write_depth), the same in every mode —
+// the shading's read is mip-mapped, and modes without normals have none.
 vec3 tie_normal(sampler2D map, vec2 uv) { return eye_normal(textureLod(map, uv, 0.0).xyz); }

@@ -366,7 +366,10 @@ def bake_with(
     overlap_layers(images, {f: _join_threshold(center, box, f, options.size) for f in FACES})
     _write(out_dir, images, options)
     two_sided = any(m.double_sided for m in mesh.materials)
-    return _write_toml(mesh_path, out_dir, center, box, options, len(images[FACES[0]]), two_sided)
+    geometry = not any(m.normal_texture is not None for m in mesh.materials)
+    return _write_toml(
+        mesh_path, out_dir, center, box, options, len(images[FACES[0]]), two_sided, geometry
+    )
 
 
 def _write(out_dir: Path, images: dict[str, list[Layer]], options: BakeOptions) -> None:
@@ -392,6 +395,7 @@ def _write_toml(
     options: BakeOptions,
     layers: int,
     two_sided: bool,
+    geometry_normals: bool,
 ) -> Path:
     rel_mesh = os.path.relpath(mesh_path.resolve(), out_dir.resolve())
     what = "six" if layers == 1 else f"six faces × {layers} layers of"
@@ -412,6 +416,11 @@ def _write_toml(
     )
     if two_sided:
         toml += "two_sided = true   # open or double-sided surfaces: both sides are baked\n"
+    if geometry_normals:
+        toml += 'normals = "geometry"   # the mesh\'s own normals (no normal texture)\n'
+    else:
+        toml += 'normals = "texture"   # a normal texture went into them\n'
+
     target = out_dir / "object.toml"
     tmp = out_dir / ".object.toml.tmp"
     tmp.write_text(toml, encoding="utf-8")

@@ -275,6 +275,9 @@ class Relief:
     # An object's face that may hold both sides of a surface (an open or double-sided
     # one): which side a sample shows is told by its normal, read in every mode.
     two_sided: bool = False
+    # An object's face whose normals are its mesh's own (no normal texture went into the
+    # bake): they are geometry, read at full resolution however far (surface.glsl).
+    geometry_normals: bool = False
 
     @cached_property
     def extent(self) -> SurfaceExtent:

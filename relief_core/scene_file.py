@@ -47,6 +47,7 @@ _OBJECT_KEYS = {
     "mesh",
     "mesh_up",
     "two_sided",
+    "normals",
     "join_slope",
     "layers",
 }
@@ -176,6 +177,7 @@ def _object(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> BoxObject:
     folder_meta = _folder_meta(folder)
     layers = _layer_count(ctx, t, where, folder_meta, folder)
     two_sided = _two_sided(ctx, t, where, folder_meta, folder)
+    geometry_normals = _normals(ctx, t, where, folder_meta, folder) == "geometry"
     stack = [
         _face(folder, f, k, center, size, rotation, slope, f"{name}.{layer_stem(f, k)}")
         for k in range(1, layers + 1)
@@ -183,6 +185,7 @@ def _object(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> BoxObject:
     ]
     for r in stack:
         r.two_sided = two_sided
+        r.geometry_normals = geometry_normals
     obj = BoxObject(
         name=str(name),
         center=center,
@@ -262,6 +265,24 @@ def _two_sided(
         what = f"expected true or false, got {value!r}"
         raise _object_error(ctx, where, "two_sided", what, own, folder)
     return value
+
+
+NORMAL_SOURCES = ("geometry", "texture")
+
+
+def _normals(
+    ctx: _Ctx, t: dict[str, Any], where: str, meta: dict[str, Any] | None, folder: Path
+) -> str:
+    """Where the faces' normals came from: "geometry" (the mesh's own normals: read at full
+    resolution) or "texture" (a normal texture went into them: mip-mapped, as the mesh
+    reads it). The [[object]]'s ``normals``, else what the folder's object.toml records,
+    else "texture" (a folder baked before it was recorded draws as it did)."""
+    own = "normals" in t
+    value = t["normals"] if own else (meta or {}).get("normals", "texture")
+    if value not in NORMAL_SOURCES:
+        what = f"expected one of {', '.join(repr(v) for v in NORMAL_SOURCES)}, got {value!r}"
+        raise _object_error(ctx, where, "normals", what, own, folder)
+    return str(value)
 
 
 def _folder_meta(folder: Path) -> dict[str, Any] | None:

@@ -15,7 +15,8 @@ import trimesh
 from helpers import dilate, relief
 
 from relief_core.bake import bake
-from relief_core.camera import make_camera
+from relief_core.camera import default_camera_spec, make_camera
+from relief_core.metrics import compare
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
 from relief_core.scene import CameraSpec, Light
 from relief_core.scene_file import load_scene
@@ -301,9 +302,51 @@ def test_old_object_folders_load_and_render_as_before(gl_ctx, tmp_path: Path) ->
         assert np.sum(off > limit) <= 10 and off.max() <= 16, (mode, np.sum(off > limit), off.max())
 
 
+def test_normals_baked_from_the_mesh_are_read_at_full_resolution(gl_ctx, tmp_path) -> None:
+    """The figure's faces hold its mesh's own normals (object.toml: normals = "geometry"):
+    read at full resolution, not averaged over a mip level, they light it as its mesh does
+    from far away too. Colour PSNR against the mesh in `normal` mode, 320×180 from four
+    times the default camera's distance: 26.8 dB, and read as a normal texture
+    (mip-mapped) 22.9."""
+    folder = tmp_path / "fig"
+    shutil.copytree(ASSETS / "figure", folder)
+    toml = folder / "object.toml"
+    text = toml.read_text().replace('"../figure.ply"', f'"{(ASSETS / "figure.ply").as_posix()}"')
+    toml.write_text(text)
+    as_texture = tmp_path / "texture.toml"
+    as_texture.write_text(
+        text.replace('textures = "."', f'textures = "{folder.as_posix()}"').replace(
+            'normals = "geometry"', 'normals = "texture"'
+        )
+    )
+    geometry, texture = load_scene(toml), load_scene(as_texture)
+    assert all(f.geometry_normals for f in geometry.objects[0].faces)
+    assert not any(f.geometry_normals for f in texture.objects[0].faces)
+    home = default_camera_spec(geometry)
+    spec = CameraSpec(home.target + (home.eye - home.target) * 4, home.target, home.up, home.fov)
+    cam = make_camera(spec, 320, 180)
+    psnr = []
+    for scene in (geometry, texture):
+        a, b = _frames(
+            gl_ctx,
+            scene,
+            cam,
+            [RenderSettings(mode="normal", method=m) for m in ("offset", "mesh")],
+        )
+        psnr.append(compare(a.color, a.eye_depth, b.color, b.eye_depth).psnr)
+    assert psnr[0] >= psnr[1] + 0.5, psnr
+
+
 @pytest.mark.parametrize(
     "case",
-    ["missing layer file", "layer count zero", "layer count text", "no alpha", "more than baked"],
+    [
+        "missing layer file",
+        "layer count zero",
+        "layer count text",
+        "no alpha",
+        "more than baked",
+        "normals unknown",
+    ],
 )
 def test_bad_layer_files_are_one_line_and_exit_2(tmp_path: Path, case: str) -> None:
     folder = tmp_path / "fig"
@@ -320,6 +363,9 @@ def test_bad_layer_files_are_one_line_and_exit_2(tmp_path: Path, case: str) -> N
     elif case == "layer count text":
         text = text.replace("layers = 3", 'layers = "three"')
         word = "layers"
+    elif case == "normals unknown":
+        text = text.replace('normals = "geometry"', 'normals = "smooth"')
+        word = "object[0].normals"
     elif case == "no alpha":
         from relief_core.imageio import read_image, write_image
 

@@ -464,6 +464,7 @@ class Renderer:
         set_uniform(prog, "u_color_linear", relief.color_is_linear)
         # Gouraud lights an object by its baked normals: one surface, whichever face drew it.
         set_uniform(prog, "u_lit_by_normal", relief.closed)
+        set_uniform(prog, "u_normals_level0", relief.closed and relief.geometry_normals)
         set_uniform(prog, "u_two_sided", relief.two_sided)
         set_uniform(prog, "u_k3", fw.k3)
         set_uniform(prog, "u_base", fw.base)

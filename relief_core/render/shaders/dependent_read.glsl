@@ -70,6 +70,15 @@ SourceRead source_read(Quad4 q, vec2 pc, vec2 canvas_pos) {
     return r;
 }
 
+// The read of an object's normal map: level 0 (u_normals_level0, surface.glsl).
+SourceRead normal_read(SourceRead r) {
+    if (u_normals_level0) {
+        r.grad_x = vec2(0.0);
+        r.grad_y = vec2(0.0);
+    }
+    return r;
+}
+
 vec4 read_at(sampler2D map, vec2 uv, SourceRead r) {
     return textureGrad(map, uv, r.grad_x, r.grad_y);
 }

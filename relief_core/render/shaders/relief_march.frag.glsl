@@ -94,7 +94,10 @@ void main() {
     gx *= min(1.0, limit / max(length(gx), 1e-12));
     gy *= min(1.0, limit / max(length(gy), 1e-12));
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
-    if (reads_normal()) n_eye = eye_normal(textureGrad(u_normal, uv, gx, gy).xyz);
+    // An object's normals at full resolution, as the offset method's (dependent_read.glsl).
+    if (reads_normal())
+        n_eye = eye_normal(u_normals_level0 ? textureLod(u_normal, uv, 0.0).xyz
+                                            : textureGrad(u_normal, uv, gx, gy).xyz);
     if (hidden_side(p_eye, n_eye)) discard;
     if (u_tie_bias > 0.0) {
         write_depth(p_eye, tie_normal(u_normal, uv));

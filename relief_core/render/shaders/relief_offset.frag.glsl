@@ -70,7 +70,7 @@ void main() {
                               : bounded_surface_point(v_pos_eye, blend(q, w));
     read.uv = hit.z >= 0.0 ? vec2(hit.x, 1.0 - hit.y) : (smooth_coords ? blend(q, w).xy : vec2(-1.0));
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
-    if (reads_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w, read).xyz);
+    if (reads_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w, normal_read(read)).xyz);
     if (hidden_side(p_eye, n_eye)) discard;
     if (u_tie_bias > 0.0) {
         vec2 at = read.uv.x >= 0.0 ? read.uv : nearest(q, pc).xy;

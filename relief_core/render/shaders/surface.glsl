@@ -23,6 +23,20 @@ layout(location = 1) out float f_eye_depth;
 
 uniform bool u_lit_by_normal;  // gouraud: an object's face, lit per pixel by its baked normal
 uniform bool u_two_sided;      // an object's face that may show a surface's back side
+
+// An object's normal map baked from its mesh's own normals (u_normals_level0: the bake
+// recorded `normals = "geometry"`, no normal texture went in) is read at full resolution,
+// bilinear, however far the face: those normals are geometry — the mesh interpolates its
+// vertex normals per pixel and never averages them — and averaged over a mip level they
+// bent the light. Over the figure's 50 directions in `normal` mode: colour PSNR against
+// the mesh 27.69 → 28.21 dB, lone pixels 845 → 565; at 640×360 from 1, 2, 4 and 8 times
+// its default camera's distance 27.6 / 26.9 / 25.7 / 24.5 → 27.7 / 27.4 / 27.0 / 26.5 dB,
+// and the flicker on a slow orbit no higher (1.11 / 0.98 / 1.01 / 1.23 → 1.08 / 0.86 /
+// 0.89 / 0.97 of 255). A model's own normal texture stays mip-mapped, as the mesh reads it
+// (read unfiltered, the crate of tools/textured.py lost 0.9–1.3 dB at 2–8× and flickered
+// more).
+uniform bool u_normals_level0;
+
 uniform float u_tie_bias;      // an object's face: see write_depth (0 elsewhere)
 
 bool mode_needs_normal() { return u_mode >= MODE_NORMAL || (u_mode == MODE_GOURAUD && u_lit_by_normal); }

@@ -420,7 +420,6 @@ def _write_toml(
         toml += 'normals = "geometry"   # the mesh\'s own normals (no normal texture)\n'
     else:
         toml += 'normals = "texture"   # a normal texture went into them\n'
-
     target = out_dir / "object.toml"
     tmp = out_dir / ".object.toml.tmp"
     tmp.write_text(toml, encoding="utf-8")

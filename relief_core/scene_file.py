@@ -259,8 +259,7 @@ def _two_sided(
     """Whether the object's faces may hold a surface's back side: the [[object]]'s
     ``two_sided``, else what the folder's object.toml records (a bake of an open or
     double-sided model), else False."""
-    own = "two_sided" in t
-    value = t["two_sided"] if own else (meta or {}).get("two_sided", False)
+    value, own = _own_or_recorded(t, meta, "two_sided", False)
     if not isinstance(value, bool):
         what = f"expected true or false, got {value!r}"
         raise _object_error(ctx, where, "two_sided", what, own, folder)
@@ -277,12 +276,20 @@ def _normals(
     resolution) or "texture" (a normal texture went into them: mip-mapped, as the mesh
     reads it). The [[object]]'s ``normals``, else what the folder's object.toml records,
     else "texture" (a folder baked before it was recorded draws as it did)."""
-    own = "normals" in t
-    value = t["normals"] if own else (meta or {}).get("normals", "texture")
+    value, own = _own_or_recorded(t, meta, "normals", "texture")
     if value not in NORMAL_SOURCES:
         what = f"expected one of {', '.join(repr(v) for v in NORMAL_SOURCES)}, got {value!r}"
         raise _object_error(ctx, where, "normals", what, own, folder)
     return str(value)
+
+
+def _own_or_recorded(
+    t: dict[str, Any], meta: dict[str, Any] | None, key: str, default: Any
+) -> tuple[Any, bool]:
+    """An [[object]] key's value — its own, else what its folder's object.toml records,
+    else ``default`` — and whether it was its own (where an error points)."""
+    own = key in t
+    return (t[key] if own else (meta or {}).get(key, default)), own
 
 
 def _folder_meta(folder: Path) -> dict[str, Any] | None:

@@ -100,7 +100,8 @@ void main() {
                                             : textureGrad(u_normal, uv, gx, gy).xyz);
     if (hidden_side(p_eye, n_eye)) discard;
     if (u_tie_bias > 0.0) {
-        write_depth(p_eye, tie_normal(u_normal, uv));
+        // (Read at level 0 above, the shading's normal is the tie's already.)
+        write_depth(p_eye, reads_normal() && u_normals_level0 ? n_eye : tie_normal(u_normal, uv));
     } else {
         write_depth(p_eye);
     }

@@ -73,8 +73,11 @@ void main() {
     if (reads_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w, normal_read(read)).xyz);
     if (hidden_side(p_eye, n_eye)) discard;
     if (u_tie_bias > 0.0) {
+        // Read once at level 0 (normal_read) at the pixel's source point, the shading's
+        // normal is the tie's already.
+        bool read_once = reads_normal() && u_normals_level0 && read.uv.x >= 0.0;
         vec2 at = read.uv.x >= 0.0 ? read.uv : nearest(q, pc).xy;
-        write_depth(p_eye, tie_normal(u_normal, at));
+        write_depth(p_eye, read_once ? n_eye : tie_normal(u_normal, at));
     } else {
         write_depth(p_eye);
     }

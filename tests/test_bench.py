@@ -118,7 +118,9 @@ def test_bench_crowd_reports_each_count_and_method(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     rows = json.loads(out.read_text())["rows"]
     assert {(row["count"], row["choice"]) for row in rows} == {
-        (n, c) for n in (1, 2) for c in ("offset", "offset --lod", "offset reuse", "mesh")
+        (n, c)
+        for n in (1, 2)
+        for c in ("offset", "offset, no occlusion", "offset --lod", "offset reuse", "mesh")
     }
     for row in rows:
         assert row["pixels"] > 0 and row["draw_median_ms"] > 0

@@ -360,7 +360,8 @@ class Viewer:
         screen.viewport = (0, 0, fw, fh)
         screen.use()
         self.gui.render(imgui.get_draw_data(), screen)
-        cpu = stats.setup_ms + stats.prewarp_ms  # (the faces' views, then their warps)
+        # (The faces' views, their warps, and the occlusion queries between batches.)
+        cpu = stats.setup_ms + stats.prewarp_ms + stats.occlusion_ms
         st.timings.add(now, cpu, stats.upload_ms, stats.prepare_ms, stats.draw_ms, dt * 1e3)
         st.kept = (stats.kept, stats.faces)
         if stats.lightmap_ms > 0.0:

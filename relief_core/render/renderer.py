@@ -15,6 +15,7 @@ import contextlib
 import dataclasses
 import math
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import moderngl
@@ -36,6 +37,7 @@ from relief_core.render import registry
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
 from relief_core.render.methods import Method
 from relief_core.render.methods.base import threshold
+from relief_core.render.occlusion import OcclusionQueries, batches, groups_nearest_first, hull
 from relief_core.render.programs import program, set_uniform
 from relief_core.render.relief_gpu import Face, KeptWarp, ReliefGPU
 from relief_core.render.settings import RenderSettings
@@ -63,6 +65,8 @@ class FrameStats:
     rescue_ms: float = 0.0
     faces: int = 0  # pre-warped and drawn
     culled: int = 0  # seen from behind their capture plane
+    occluded: int = 0  # in a group whose hull nearer surface hides (occlusion.py)
+    occlusion_ms: float = 0.0  # the occlusion queries, with the wait for their answers
     kept: int = 0  # drawn from their last pre-warp, which still serves this eye (warp_reuse)
     canvas_texels: int = 0
     lightmap_ms: float = 0.0  # rebuilding the light map (0 when it was reused)
@@ -93,6 +97,8 @@ class Renderer:
         # The canvas quad's program and vertex array per fragment shader, made on first use.
         self._quads: dict[str, tuple[moderngl.Program, moderngl.VertexArray]] = {}
         self._reliefs: list[ReliefGPU] = []
+        self._group_of: list[int] = []  # each relief's group (occlusion.py)
+        self._occlusion = OcclusionQueries(ctx)
         self._shading = Shading(ctx)
         self._workspace = Workspace()  # the frame's pre-warp memory, shared by every face
         # The last frame's view and its faces (``_faces_for``): (key, faces, culled).
@@ -117,17 +123,23 @@ class Renderer:
 
     # --- scene -------------------------------------------------------------------------------
 
-    def set_reliefs(self, reliefs: list[Relief]) -> None:
+    def set_reliefs(self, reliefs: list[Relief], groups: list[int] | None = None) -> None:
+        """The reliefs to draw; ``groups``: each one's group for occlusion culling (an
+        object's faces and layers share one; None: each relief its own)."""
         for r in self._reliefs:
             r.release()
         self._reliefs = [ReliefGPU(self.ctx, r) for r in reliefs]
+        self._group_of = list(range(len(reliefs))) if groups is None else list(groups)
         self._last_views = None
         for m in self._methods.values():
             m.forget_scene()
 
     def set_scene(self, scene: Scene) -> None:
         """Reliefs (the [[relief]] quads and every object's faces), meshes, ground truth."""
-        self.set_reliefs(scene.all_reliefs())
+        groups = list(range(len(scene.reliefs)))
+        for k, obj in enumerate(scene.objects):
+            groups += [len(scene.reliefs) + k] * (len(obj.faces) + len(obj.layers))
+        self.set_reliefs(scene.all_reliefs(), groups)
         for m in self._meshes:
             m.release()
         self._meshes = [self._mesh_pass.upload(item.mesh) for item in scene.meshes]
@@ -184,6 +196,7 @@ class Renderer:
             vao.release()
             prog.release()
         self._vbo.release()
+        self._occlusion.release()
 
     def _method(self, name: str) -> Method:
         if name not in self._methods:
@@ -198,91 +211,161 @@ class Renderer:
         rot = camera.view()[:3, :3]
 
         # 1. Which reliefs the eye sees, and their pre-warp geometry for this eye (the last
-        # frame's, when it had the same view and asks to keep what it can).
+        # frame's, when it had the same view and asks to keep what it can). A face whose
+        # textures hold a warp that still serves this eye keeps it (warp_reuse).
         t = time.perf_counter()
         faces = self._faces_for(camera, settings, method, stats)
         stats.setup_ms = (time.perf_counter() - t) * 1e3
-
-        # 2. Pre-warp each visible face into its canvas (an offset map or images); the
-        # ray-marching peers have none.
-        # A face whose textures hold a warp that still serves this eye keeps it (warp_reuse).
-        t0 = time.perf_counter()
-        self._workspace.new_frame()
-        warped: list[Warped | None] = []
+        t = time.perf_counter()
         keys = [self._warp_key(method, face, settings) for face in faces]
         gain = _pixels_per_radian(camera) / math.cos(_half_diagonal(camera)) ** 2
-        kept = [
-            self._kept_warp(face, key, settings, camera, gain)
+        kept = {
+            face.index: old
             for face, key in zip(faces, keys, strict=True)
-        ]
-        for k, (face, old) in enumerate(zip(faces, kept, strict=True)):
-            if old is not None:
-                faces[k] = dataclasses.replace(face, fw=old.fw)  # (drawn where it was warped)
-                warped.append(Warped(planes=[], transposed=old.transposed))
+            if (old := self._kept_warp(face, key, settings, camera, gain)) is not None
+        }
+        faces = [
+            dataclasses.replace(f, fw=kept[f.index].fw) if f.index in kept else f for f in faces
+        ]  # (a kept warp is drawn where it was warped)
+        key_of = {face.index: key for face, key in zip(faces, keys, strict=True)}
+        stats.prewarp_ms += (time.perf_counter() - t) * 1e3
+
+        # 2. Before any draw: the cube maps the mode reads (the light map when its light
+        # moved), the method's own polygons, and the planes that hold every drawn point.
+        t = time.perf_counter()
+        shading = settings.shading(self._lightmap_spec)
+        self._shading.prepare(light, shading)
+        stats.lightmap_ms = self._shading.lightmap_ms
+        meshes = self._meshes + method.meshes(self._mesh_pass, self._scene, settings.depth_scale)
+        near, far = self._clip_planes(camera, faces, meshes)
+        proj = perspective(camera.fov, camera.aspect, near, far)
+        stats.prepare_ms = (time.perf_counter() - t) * 1e3
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        self.ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
+        anisotropy = self._anisotropy(settings)
+        self._workspace.new_frame()
+        self.last_warps = []
+
+        # 3. The reliefs by groups (an object, a [[relief]] quad), nearest first, in
+        # batches; a group that the depth drawn before its batch hides is skipped
+        # (occlusion.py). Each batch: pre-warp each face into its canvas (an offset map or
+        # images; the ray-marching peers have none), upload (nothing for offset-gpu: the
+        # GPU wrote in place), draw each face's canvas quad — the fragment shader does the
+        # rest — after the polygons with the first batch: they share the depth buffer.
+        groups = groups_nearest_first(faces, self._group_of)
+        rounds = list(batches(groups)) if settings.occlusion_culling else [groups]
+        for k, batch in enumerate(rounds or [[]]):  # (the polygons alone: one round)
+            if k > 0:
+                t = time.perf_counter()
+                seen = self._occlusion.visible(
+                    [hull(g) for g in batch], camera.eye, rot, proj, near
+                )
+                stats.occluded += sum(len(g) for g, s in zip(batch, seen, strict=True) if not s)
+                batch = [g for g, s in zip(batch, seen, strict=True) if s]
+                stats.occlusion_ms += (time.perf_counter() - t) * 1e3
+            drawn = [face for group in batch for face in group]
+            warped = self._prewarp(method, drawn, kept, settings, stats)
+            self._upload(method, drawn, warped, kept, key_of, settings, stats)
+            t = time.perf_counter()
+            with self._gpu_timed(stats):
+                if k == 0 and meshes:
+                    self._shading.apply(self._mesh_pass.prog, camera, light, shading)
+                    self._mesh_pass.draw(meshes, camera, proj, settings.mipmaps, anisotropy)
+                self._draw_faces(method, drawn, warped, settings, camera, light, proj)
+            self.ctx.finish()
+            stats.draw_ms += (time.perf_counter() - t) * 1e3
+        return stats
+
+    def _prewarp(
+        self,
+        method: Method,
+        faces: list[Face],
+        kept: dict[int, KeptWarp],
+        settings: RenderSettings,
+        stats: FrameStats,
+    ) -> list[Warped | None]:
+        """Each face's pre-warp (an empty one where it keeps its last), timed."""
+        t = time.perf_counter()
+        warped: list[Warped | None] = []
+        for face in faces:
+            if face.index in kept:
+                warped.append(Warped(planes=[], transposed=kept[face.index].transposed))
                 stats.kept += 1
                 continue
             stats.canvas_texels += face.fw.canvas.width * face.fw.canvas.height
             warped.append(method.prewarp(face, settings, self._workspace))
         method.finish_prewarp()
-        t1 = time.perf_counter()
+        stats.prewarp_ms += (time.perf_counter() - t) * 1e3
         for result in warped:
             if result is not None:
                 stats.pass1_ms += result.stage_ms[0]
                 stats.pass2_ms += result.stage_ms[1]
                 stats.rescue_ms += result.stage_ms[2]
+        stats.faces += len(faces)
+        return warped
 
-        # 3. Upload (nothing for offset-gpu: the GPU wrote the offset maps in place).
-        for face, result, key, old in zip(faces, warped, keys, kept, strict=True):
-            if result is not None:
-                method.upload(face, result, settings)
-                # What the face's textures hold now, for pictures of it (last_prewarp).
-                face.gpu.last_key, face.gpu.last_maps = key[1], face.maps
-                if old is None:
-                    face.gpu.kept = KeptWarp(key, face.fw, result.transposed)
-        t2 = time.perf_counter()
-        self.last_warps = [
-            (f.index, f.fw, w) for f, w in zip(faces, warped, strict=True) if w is not None
-        ]
+    def _upload(
+        self,
+        method: Method,
+        faces: list[Face],
+        warped: list[Warped | None],
+        kept: dict[int, KeptWarp],
+        key_of: dict[int, tuple[object, ...]],
+        settings: RenderSettings,
+        stats: FrameStats,
+    ) -> None:
+        """The pre-warps into the faces' textures, timed; what they hold now is recorded,
+        for the next frame (warp_reuse) and for pictures of it (last_prewarp)."""
+        t = time.perf_counter()
+        for face, result in zip(faces, warped, strict=True):
+            if result is None:
+                continue
+            method.upload(face, result, settings)
+            key = key_of[face.index]
+            face.gpu.last_key, face.gpu.last_maps = key[1], face.maps
+            if face.index not in kept:
+                face.gpu.kept = KeptWarp(key, face.fw, result.transposed)
+            self.last_warps.append((face.index, face.fw, result))
+        stats.upload_ms += (time.perf_counter() - t) * 1e3
 
-        # 4. Draw each face's canvas quad; the fragment shader does the rest. Polygons share
-        # the depth buffer: the scene's meshes always, the ground truth for method `mesh`.
-        # The cube maps the mode reads are made first (the light map when its light moved).
-        shading = settings.shading(self._lightmap_spec)
-        self._shading.prepare(light, shading)
-        stats.lightmap_ms = self._shading.lightmap_ms
-        meshes = self._meshes + method.meshes(self._mesh_pass, self._scene, settings.depth_scale)
-        t_prepared = time.perf_counter()  # (the GPU work it queued finishes with the draw's)
-        proj = perspective(camera.fov, camera.aspect, *self._clip_planes(camera, faces, meshes))
-        self.ctx.enable(moderngl.DEPTH_TEST)
-        self.ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
+    def _draw_faces(
+        self,
+        method: Method,
+        faces: list[Face],
+        warped: list[Warped | None],
+        settings: RenderSettings,
+        camera: Camera,
+        light: Light,
+        proj: np.ndarray,
+    ) -> None:
+        """Each face's canvas quad, with the method's program."""
+        if not faces:
+            return
+        rot = camera.view()[:3, :3]
+        prog, vao = self._quad(method)
+        self._shading.apply(prog, camera, light, settings.shading(self._lightmap_spec))
+        prog["u_proj"].write(proj.T.astype("f4").tobytes())
+        set_uniform(prog, "u_depth_scale", settings.depth_scale)
+        set_uniform(prog, "u_span_rule", settings.span_rule)
+        method.uniforms(prog, settings)
         anisotropy = self._anisotropy(settings)
-        with self._timer if self._timer is not None else contextlib.nullcontext():
-            if meshes:
-                self._shading.apply(self._mesh_pass.prog, camera, light, shading)
-                self._mesh_pass.draw(meshes, camera, proj, settings.mipmaps, anisotropy)
-            if faces:
-                prog, vao = self._quad(method)
-                self._shading.apply(prog, camera, light, shading)
-                prog["u_proj"].write(proj.T.astype("f4").tobytes())
-                set_uniform(prog, "u_depth_scale", settings.depth_scale)
-                set_uniform(prog, "u_span_rule", settings.span_rule)
-                method.uniforms(prog, settings)
-                for face, result in zip(faces, warped, strict=True):
-                    if result is not None:
-                        set_uniform(prog, "u_transposed", result.transposed)
-                    self._face_geometry(prog, method, face, settings, camera, rot)
-                    method.bind(prog, face, settings, anisotropy)
-                    vao.render(moderngl.TRIANGLE_STRIP)
-        self.ctx.finish()
-        t3 = time.perf_counter()
-        if self._timer is not None:
-            stats.gpu_ms = self._timer.elapsed / 1e6
-        stats.prewarp_ms = (t1 - t0) * 1e3
-        stats.upload_ms = (t2 - t1) * 1e3
-        stats.prepare_ms = (t_prepared - t2) * 1e3
-        stats.draw_ms = (t3 - t_prepared) * 1e3
-        stats.faces = len(faces)
-        return stats
+        for face, result in zip(faces, warped, strict=True):
+            if result is not None:
+                set_uniform(prog, "u_transposed", result.transposed)
+            self._face_geometry(prog, method, face, settings, camera, rot)
+            method.bind(prog, face, settings, anisotropy)
+            vao.render(moderngl.TRIANGLE_STRIP)
+
+    @contextlib.contextmanager
+    def _gpu_timed(self, stats: FrameStats) -> Iterator[None]:
+        """The GPU time of what is drawn inside, added to the frame's (where the driver has
+        timer queries that mean something)."""
+        if self._timer is None:
+            yield
+            return
+        with self._timer:
+            yield
+        stats.gpu_ms = (stats.gpu_ms or 0.0) + self._timer.elapsed / 1e6
 
     def _faces_for(
         self, camera: Camera, settings: RenderSettings, method: Method, stats: FrameStats

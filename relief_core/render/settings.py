@@ -29,6 +29,10 @@ class RenderSettings:
     lightmap_exponent: float | None = None
     offset_storage: str = "f32"  # the offset map's texture: f32, f16, u16 or u8 (STORAGES)
     view_limited: bool = True  # pre-warp only the canvas part the view frustum can see
+    # Skip an object (or [[relief]] quad) whose hull nearer surface already hides, by
+    # occlusion queries between batches of groups drawn nearest first (occlusion.py):
+    # exact, so on by default; off draws every group in one batch.
+    occlusion_culling: bool = True
     # Opt-in: pre-warp each face from the level of detail its canvas needs (lod.py). Off by
     # default: it saves CPU only far away, and there it costs 1.6-5 dB against the mesh
     # (`relief bench lod`, docs/speed.md "Levels of detail").

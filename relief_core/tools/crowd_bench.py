@@ -33,6 +33,7 @@ SPACING = 1.6  # floor area per object: SPACING² (the objects are about 0.8 acr
 # (label, method, RenderSettings fields)
 CHOICES: tuple[tuple[str, str, dict[str, object]], ...] = (
     ("offset", "offset", {}),
+    ("offset, no occlusion", "offset", {"occlusion_culling": False}),  # (every group drawn)
     ("offset --lod", "offset", {"lod": True}),
     ("offset reuse", "offset", {"reuse_pixels": 0.5}),  # (warps kept within half a pixel)
     ("mesh", "mesh", {}),
@@ -44,7 +45,7 @@ class CrowdRow:
     count: int
     choice: str
     threads: int
-    cpu_median_ms: float  # face views + pre-warp + upload, median over the path's frames
+    cpu_median_ms: float  # face views + pre-warp + upload + occlusion queries, median
     cpu_worst_ms: float
     draw_median_ms: float
     draw_worst_ms: float
@@ -153,7 +154,7 @@ def bench_crowd(
                         f = render_frame(renderer, target, cam, light, settings, scene.background)
                         if timed:
                             per.append((f.stats, float(_object_pixels(cam, f.eye_depth).sum())))
-                cpu = [s.setup_ms + s.prewarp_ms + s.upload_ms for s, _ in per]
+                cpu = [s.setup_ms + s.prewarp_ms + s.upload_ms + s.occlusion_ms for s, _ in per]
                 draw = [s.draw_ms for s, _ in per]
                 rows.append(
                     CrowdRow(
@@ -190,16 +191,17 @@ def _object_pixels(camera, eye_depth: np.ndarray) -> np.ndarray:
 def crowd_table(rows: list[CrowdRow], size: tuple[int, int], gl: str) -> list[str]:
     lines = [
         f"a crowd of relief objects flown through, {size[0]}x{size[1]}, normal mode ({gl}); "
-        "per frame over the path: CPU = face views + pre-warp + upload, median / worst ms; "
+        "per frame over the path: CPU = face views + pre-warp + upload + occlusion queries, "
+        "median / worst ms; "
         "draw median / worst ms; faces drawn and the objects' pixels, medians; CPU per "
         "thousand of them",
-        f"  {'N':>4} {'method':<13} {'thr':>3} {'CPU ms':>15} {'draw ms':>15} "
+        f"  {'N':>4} {'method':<20} {'thr':>3} {'CPU ms':>15} {'draw ms':>15} "
         f"{'faces':>6} {'pixels':>8} {'CPU µs/kpx':>10}",
     ]
     for r in rows:
         per_kpx = 1e3 * r.cpu_median_ms / max(r.pixels / 1e3, 1e-9)
         lines.append(
-            f"  {r.count:>4} {r.choice:<13} {r.threads:>3} "
+            f"  {r.count:>4} {r.choice:<20} {r.threads:>3} "
             f"{r.cpu_median_ms:>7.1f} /{r.cpu_worst_ms:>7.1f} "
             f"{r.draw_median_ms:>7.1f} /{r.draw_worst_ms:>7.1f} "
             f"{r.faces:>6.0f} {r.pixels:>8.0f} {per_kpx:>10.1f}"

@@ -140,9 +140,12 @@ def run(args: argparse.Namespace) -> int:
     def ms(key: str) -> float:
         return float(np.median([getattr(f.stats, key) for f in frames]))
 
+    # (Faces of an object that nearer surface hides, and the queries that found it.)
+    occluded = f", {s.occluded} hidden ({ms('occlusion_ms'):.2f} ms)" if s.occluded else ""
     print(
         f"{args.out}: {width}x{height} {args.mode}/{args.method}, {s.faces} face(s) drawn, "
-        f"{s.culled} culled; views {ms('setup_ms'):.2f} ms, pre-warp {ms('prewarp_ms'):.2f} ms, "
+        f"{s.culled} culled{occluded}; views {ms('setup_ms'):.2f} ms, "
+        f"pre-warp {ms('prewarp_ms'):.2f} ms, "
         f"upload {ms('upload_ms'):.2f} ms, prepare {ms('prepare_ms'):.2f} ms, "
         f"draw {ms('draw_ms'):.2f} ms, "
         f"read {float(np.median([f.read_ms for f in frames])):.2f} ms, write {write_ms:.1f} ms "

@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     c.json_folder(args)
     rows, gl = bench_crowd(args.counts, args.size, args.frames, progress=outputs.Progress("crowds"))
     print("\n".join(crowd_table(rows, args.size, gl)))
-    for choice in ("offset", "offset --lod", "offset reuse"):
+    for choice in ("offset", "offset, no occlusion", "offset --lod", "offset reuse"):
         print(f"  {choice}: CPU side grows as N^{slope(rows, choice):.2f} (1: with N, 0: not)")
     if args.plot is not None:
         from relief_core.tools.plots import crowd_cost

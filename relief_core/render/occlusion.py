@@ -1,0 +1,153 @@
+"""Occlusion culling: a group of reliefs that nearer surface hides is neither pre-warped
+nor drawn.
+
+A group is what one hull bounds: an object's faces and layers (its box), or one
+``[[relief]]`` quad (its slab). The frame draws the groups nearest first, in batches of
+doubling size (FIRST, FIRST, 2 FIRST, … groups); before each batch after the first, every
+group in it draws its hull under an occlusion query against the depth drawn so far — the
+meshes and the nearer groups — with the colour and depth writes off. A group none of whose
+hull's samples passes is skipped.
+
+Why it is exact: every fragment a relief draws lies on its pixel's ray inside its slab
+(the rebuilt point is kept within the slab, up to the cross-plane bound of two texel
+diagonals, and a depth tie only pushes a fragment further away), so the hull's surface
+on that ray is at least as near as the fragment. If the hull is behind the depth buffer
+at every sample, so is each of the group's fragments. The hull is padded by
+``PAD`` of its size for the cross-plane bound and for rasterisation at its edges; a hull
+that reaches the eye or the near plane is always drawn (its near side would be clipped).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Sequence
+
+import moderngl
+import numpy as np
+
+from relief_core.render.programs import program
+from relief_core.render.relief_gpu import Face
+
+PAD = 0.03  # of the hull's largest side, on every side
+# The nearest groups drawn without a query: they are nearly always in sight, and a round of
+# queries waits for the draw before it (on llvmpipe the draw between two pre-warps also
+# costs the second its caches: the bundled scene's three groups in rounds of one took
+# 2 ms more pre-warp than in one batch).
+FIRST = 4
+# The hexahedron's 12 triangles over its corners (Relief.corners' order: the ring at d = 0,
+# then the ring at d = 1).
+_TRIANGLES = np.array(
+    [
+        [0, 1, 2], [0, 2, 3], [4, 6, 5], [4, 7, 6],
+        [0, 4, 5], [0, 5, 1], [1, 5, 6], [1, 6, 2],
+        [2, 6, 7], [2, 7, 3], [3, 7, 4], [3, 4, 0],
+    ],
+    np.int32,
+)  # fmt: skip
+
+
+def hull(faces: Sequence[Face]) -> np.ndarray:
+    """(8, 3): a padded parallelepiped, world units, that holds every slab of ``faces``
+    (one group's, at the frame's depth scale): the box of their corners in the first
+    face's (u, v, depth) frame, which is an object's own box frame."""
+    first = faces[0].relief
+    basis = np.column_stack([first.u_axis, first.v_axis, first.depth_axis]).astype(float)
+    pts = np.concatenate([f.relief.corners() for f in faces]) - first.origin
+    local = np.linalg.solve(basis, pts.T).T
+    lo, hi = local.min(axis=0), local.max(axis=0)
+    # Pad by a share of the largest side in world units, whatever the frame's scale.
+    side = np.linalg.norm(basis, axis=0)
+    pad = PAD * float(np.max((hi - lo) * side)) / np.maximum(side, 1e-30)
+    lo, hi = lo - pad, hi + pad
+    ring = [(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])]
+    corners = np.array([[s, t, d] for d in (lo[2], hi[2]) for s, t in ring])
+    return first.origin + corners @ basis.T
+
+
+def groups_nearest_first(faces: Sequence[Face], group_of: Sequence[int]) -> list[list[Face]]:
+    """The frame's faces gathered by group (each in the frame's order), the groups ordered
+    by their hull centre's distance from the eye."""
+    groups: dict[int, list[Face]] = {}
+    for face in faces:
+        groups.setdefault(group_of[face.index], []).append(face)
+
+    def distance(group: list[Face]) -> float:
+        centre = np.mean([f.relief.corners().mean(axis=0) for f in group], axis=0)
+        return float(np.linalg.norm(centre - group[0].eye))
+
+    return sorted(groups.values(), key=distance)
+
+
+def batches(groups: list[list[Face]]) -> Iterator[list[list[Face]]]:
+    """The groups in batches of FIRST, FIRST, 2 FIRST, 4 FIRST, …: each batch is tested
+    against all the depth drawn before it, in about log2 of the groups' count rounds."""
+    start, size = 0, FIRST
+    while start < len(groups):
+        yield groups[start : start + size]
+        start += size
+        size = start
+
+
+class OcclusionQueries:
+    """Occlusion queries of hulls against the bound framebuffer's depth."""
+
+    def __init__(self, ctx: moderngl.Context) -> None:
+        self.ctx = ctx
+        self._prog = program(ctx, "occluder.vert.glsl", "occluder.frag.glsl")
+        self._vbo = ctx.buffer(reserve=8 * 3 * 4)
+        self._ibo = ctx.buffer(_TRIANGLES.tobytes())
+        self._vao = ctx.vertex_array(self._prog, [(self._vbo, "3f", "in_pos_eye")], self._ibo)
+        self._queries: list[moderngl.Query] = []
+
+    def visible(
+        self,
+        hulls: Sequence[np.ndarray],
+        eye: np.ndarray,
+        rot: np.ndarray,
+        proj: np.ndarray,
+        near: float,
+    ) -> list[bool]:
+        """Whether any sample of each hull (world corners) passes the depth test; a hull
+        with a corner nearer than twice the near plane counts as seen without a query."""
+        while len(self._queries) < len(hulls):
+            self._queries.append(self.ctx.query(samples=True))
+        fbo = self.ctx.fbo
+        masks = fbo.color_mask
+        fbo.color_mask = tuple((False,) * 4 for _ in masks)
+        fbo.depth_mask = False
+        self.ctx.depth_func = "<="
+        self._prog["u_proj"].write(proj.T.astype("f4").tobytes())
+        back = rot[2]  # (eye-space z of a point: minus its depth along the view)
+        queried: list[moderngl.Query | None] = []
+        try:
+            for h, query in zip(hulls, self._queries, strict=False):
+                pos = h - eye
+                if float(np.max(pos @ back)) > -2.0 * near or _holds(h, eye):
+                    queried.append(None)  # (reaches the eye's side of the near plane)
+                    continue
+                self._vbo.write((pos @ rot.T).astype("f4").tobytes())
+                with query:
+                    self._vao.render(moderngl.TRIANGLES)
+                queried.append(query)
+            return [q is None or q.samples > 0 for q in queried]
+        finally:
+            fbo.color_mask = masks
+            fbo.depth_mask = True
+            self.ctx.depth_func = "<"
+
+    def release(self) -> None:
+        self._queries = []  # (moderngl 5 has no release for a query: the context frees them)
+        self._vao.release()
+        self._vbo.release()
+        self._ibo.release()
+        self._prog.release()
+
+
+def _holds(corners: np.ndarray, eye: np.ndarray) -> bool:
+    """Whether the eye is inside the parallelepiped (corners in Relief.corners' order)."""
+    o = corners[0]
+    basis = np.column_stack([corners[1] - o, corners[3] - o, corners[4] - o])
+    if abs(np.linalg.det(basis)) < 1e-30:
+        return True  # (flat: no inside to trust; draw it)
+    s = np.linalg.solve(basis, eye - o)
+    return bool(np.all(s >= 0.0) and np.all(s <= 1.0)) or not math.isfinite(float(s.sum()))

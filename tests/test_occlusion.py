@@ -1,0 +1,165 @@
+"""Occlusion culling (render/occlusion.py): a group that nearer surface hides is skipped,
+and skipping must never change a pixel. The truth is the same frame drawn with culling off
+(every group pre-warped and drawn), and a wall placed by hand in front of some objects."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from helpers import make_relief
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from relief_core.camera import default_light, make_camera
+from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
+from relief_core.render.occlusion import FIRST, OcclusionQueries, batches, hull
+from relief_core.render.relief_gpu import Face
+from relief_core.scene import CameraSpec, Mesh, MeshItem, Scene
+from relief_core.scene_file import load_scene
+from relief_core.tools import paths
+from relief_core.tools.crowd_bench import _copy
+
+EYE = np.array([-4.0, 0.0, 0.5])
+
+
+def _wall(y0: float, y1: float) -> MeshItem:
+    """A polygon wall across the view at x = -2, from y0 to y1 and z = -1 to 2."""
+    v = np.array([[-2.0, y0, -1.0], [-2.0, y1, -1.0], [-2.0, y1, 2.0], [-2.0, y0, 2.0]])
+    mesh = Mesh(
+        vertices=v,
+        faces=np.array([[0, 1, 2], [0, 2, 3]], np.int32),
+        normals=np.tile(np.float32([-1.0, 0.0, 0.0]), (4, 1)),
+        colors=np.full((4, 3), 0.5, np.float32),
+        name="wall",
+    )
+    return MeshItem(paths.SCENES["default"], mesh)
+
+
+def _scene(places: list[tuple[float, float]]) -> Scene:
+    """Blobs standing at (x, y), centre height 0.5, behind or beside the wall."""
+    blob = load_scene(paths.OBJECTS["blob"]).objects[0]
+    objs = [_copy(blob, np.array([x, y, 0.5]), 0.3 * k) for k, (x, y) in enumerate(places)]
+    return Scene(reliefs=[], objects=objs, meshes=[_wall(-1.0, 1.0)])
+
+
+def _frames(gl_ctx, scene: Scene, eye=EYE, target=(4.0, 0.0, 0.5)):
+    camera = make_camera(CameraSpec(eye, np.array(target), np.array([0.0, 0.0, 1.0]), 50.0),
+                         160, 120, scene)  # fmt: skip
+    r = Renderer(gl_ctx)
+    r.set_scene(scene)
+    t = OffscreenTarget(gl_ctx, 160, 120)
+    out = []
+    try:
+        for occlusion in (False, True):
+            s = RenderSettings(mode="normal", occlusion_culling=occlusion)
+            f = render_frame(r, t, camera, default_light(scene), s, np.zeros(3))
+            out.append((f.color.copy(), f.stats, {i for i, _, _ in r.last_warps}))
+    finally:
+        t.release()
+        r.release()
+    return out
+
+
+def _group_faces(scene: Scene, k: int) -> set[int]:
+    start = sum(len(o.faces) + len(o.layers) for o in scene.objects[:k])
+    return set(range(start, start + len(scene.objects[k].faces) + len(scene.objects[k].layers)))
+
+
+def test_objects_behind_a_wall_are_skipped_and_the_picture_is_the_same(gl_ctx) -> None:
+    # Two blobs beside the wall and four behind it; the nearest FIRST groups are drawn
+    # without a query, so the two farthest behind the wall are the ones to skip.
+    places = [(0.0, 1.9), (0.0, -1.9), (1.0, 0.0), (2.0, 0.0), (3.0, 0.0), (4.0, 0.0)]
+    scene = _scene(places)
+    (full, s_full, drawn_full), (culled, s_culled, drawn_culled) = _frames(gl_ctx, scene)
+    hidden = (_group_faces(scene, 4) | _group_faces(scene, 5)) & drawn_full
+    assert FIRST == 4 and hidden
+    assert drawn_culled == drawn_full - hidden
+    assert s_culled.occluded == len(hidden) and s_full.occluded == 0
+    assert s_culled.faces == s_full.faces - len(hidden)
+    assert np.array_equal(full, culled)
+    # The two beside the wall are in the picture: the truth is not an empty frame.
+    assert (np.abs(full[..., :3].astype(int) - full[0, 0, :3]).max(-1) > 8).mean() > 0.02
+
+
+def test_an_object_that_peeks_past_the_wall_is_drawn(gl_ctx) -> None:
+    # The farthest blob stands where the wall's edge (y = 1) cuts its line of sight
+    # (y = 4 at x = 4, seen from x = -4 across the wall at x = -2): half of it is seen.
+    places = [(0.0, 1.9), (0.0, -1.9), (1.0, 0.0), (2.0, 0.0), (3.0, 0.0), (4.0, 4.0)]
+    scene = _scene(places)
+    (full, _, drawn_full), (culled, s, drawn_culled) = _frames(gl_ctx, scene)
+    assert _group_faces(scene, 5) & drawn_full <= drawn_culled
+    assert drawn_culled == drawn_full - _group_faces(scene, 4) and s.occluded > 0
+    assert np.array_equal(full, culled)
+
+
+def test_a_crowd_from_inside_is_the_same_picture(gl_ctx) -> None:
+    # The bench's crowd seen from among its objects, some of them so near that their hulls
+    # reach the near plane: skipping changes no pixel.
+    from relief_core.tools.crowd_bench import crowd_scene, flight
+
+    scene = crowd_scene(12, seed=1)
+    spec = flight(12, 3)[2]
+    (full, _, _), (culled, _, _) = _frames(gl_ctx, scene, spec.eye, spec.target)
+    assert np.array_equal(full, culled)
+
+
+def test_a_hull_about_the_eye_counts_as_seen(gl_ctx) -> None:
+    # Nothing drawn, a box around the eye: its faces all lie behind the near plane or
+    # inside out; the query must not be asked (a clipped hull could pass none).
+    q = OcclusionQueries(gl_ctx)
+    t = OffscreenTarget(gl_ctx, 32, 32)
+    try:
+        t.fbo.use()
+        t.fbo.clear(depth=0.0)  # (every query would fail against depth 0)
+        gl_ctx.enable(gl_ctx.DEPTH_TEST)
+        box = np.array(
+            [[x, y, z] for z in (-1, 1) for x, y in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+        )
+        proj = np.eye(4)
+        rot = np.eye(3)
+        far_box = box + np.array([0.0, 0.0, -10.0])
+        assert q.visible([box, far_box], np.zeros(3), rot, proj, 0.1) == [True, False]
+    finally:
+        t.release()
+        q.release()
+
+
+def test_batches_double_and_keep_the_order() -> None:
+    for n in (0, 1, 3, 4, 5, 17, 100):
+        groups = [[k] for k in range(n)]
+        out = list(batches(groups))  # type: ignore[arg-type]
+        assert [g for b in out for g in b] == groups
+        sizes = [len(b) for b in out]
+        assert all(s == FIRST * 2 ** max(0, k - 1) for k, s in enumerate(sizes[:-1]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(st.floats(-3.0, 3.0), min_size=9, max_size=9),
+    st.floats(0.05, 2.0),
+)
+def test_a_hull_holds_every_slab_of_its_group(m: list[float], scale: float) -> None:
+    # Any parallelepiped frame (the first relief's), and a second relief of the group with
+    # another depth: every slab corner lies inside the hull.
+    basis = np.array(m).reshape(3, 3) + 2.0 * np.eye(3)
+    if abs(np.linalg.det(basis)) < 0.3:
+        return
+    a = make_relief(np.full((4, 4), 0.5), origin=(0.3, -0.2, 1.0), u=basis[:, 0],
+                    v=basis[:, 1], d=basis[:, 2])  # fmt: skip
+    b = dataclasses.replace(a, depth_axis=basis[:, 2] * scale)
+    faces = [Face(k, None, r, None, np.zeros(3), ()) for k, r in enumerate((a, b))]  # type: ignore[arg-type]
+    h = hull(faces)
+    o = h[0]
+    frame = np.column_stack([h[1] - o, h[3] - o, h[4] - o])
+    for r in (a, b):
+        s = np.linalg.solve(frame, (r.corners() - o).T)
+        assert np.all(s > 0.0) and np.all(s < 1.0)
+
+
+def test_culling_off_draws_every_group(gl_ctx) -> None:
+    # Six blobs in a row behind the wall: all hidden, but culling off draws every one.
+    places = [(1.0 + k, 0.0) for k in range(6)]
+    (_, s_full, drawn_full), (_, s_culled, drawn_culled) = _frames(gl_ctx, _scene(places))
+    assert s_full.occluded == 0 and s_full.occlusion_ms == 0.0
+    assert s_culled.occluded > 0 and len(drawn_culled) < len(drawn_full)

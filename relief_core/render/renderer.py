@@ -263,7 +263,9 @@ class Renderer:
                 stats.occluded += sum(len(g) for g, s in zip(batch, seen, strict=True) if not s)
                 batch = [g for g, s in zip(batch, seen, strict=True) if s]
                 stats.occlusion_ms += (time.perf_counter() - t) * 1e3
-            drawn = [face for group in batch for face in group]
+            # (In the frame's order within a batch: uploading the bundled scene's faces
+            # nearest group first cost 2.6-5x the upload on llvmpipe, 0.9 -> 2.3-5 ms.)
+            drawn = sorted((face for group in batch for face in group), key=lambda f: f.index)
             warped = self._prewarp(method, drawn, kept, settings, stats)
             self._upload(method, drawn, warped, kept, key_of, settings, stats)
             t = time.perf_counter()

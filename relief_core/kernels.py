@@ -833,3 +833,46 @@ def passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kernel
         _cached_as(pass_rows, f"pass_rows_c{c}", parallel=True),
         _cached_as(pass_columns, f"pass_columns_c{c}", parallel=True),
     )
+
+
+# --- the canvas' bounds, for the face views ----------------------------------------------------
+
+
+@njit(cache=True, error_model="numpy")  # (no fastmath: the bounds must be numpy's to the bit)
+def reach_bounds(pos, disp, d_lo, d_hi, nearest, base, k3, min_den, slack):
+    """``prewarp.line_reach`` over all lines of one axis, reduced: the least of the lines'
+    low ends and the greatest of their high ends (NaN ends skipped), and whether any low
+    end is finite. The same float64 operations in the same order as the numpy form
+    (``kernels_ref.exact_warp_bounds``) in a fraction of its time: the face views call it
+    twice per face per frame."""
+    lo_min, hi_max, finite = math.inf, -math.inf, False
+    floor = max(min_den, 1e-6)
+    for i in range(pos.size):
+        lo = math.nan
+        if not math.isnan(d_lo[i]):
+            lo = min(max(max(d_lo[i], nearest) - slack, 0.0), 1.0)
+        hi = math.nan
+        if d_hi[i] >= nearest:
+            hi = min(max(d_hi[i] + slack, 0.0), 1.0)
+        a = pos[i] + disp[i] * _bounded(lo, base, k3, floor)
+        b = pos[i] + disp[i] * _bounded(hi, base, k3, floor)
+        if math.isnan(a):
+            a = b
+        elif math.isnan(b):
+            b = a
+        if math.isnan(a):
+            continue  # (a line without kept samples)
+        low, high = min(a, b), max(a, b)
+        finite = finite or math.isfinite(low)
+        lo_min, hi_max = min(lo_min, low), max(hi_max, high)
+    return lo_min, hi_max, finite
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _bounded(d, base, k3, floor):
+    """``prewarp._bounded_ratio`` of one depth (NaN stays NaN)."""
+    dd = d - base
+    den = 1.0 + k3 * dd
+    if math.isnan(den):
+        return math.nan
+    return dd / max(den, floor)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from relief_core.prewarp import FaceWarp, padded_positions
+from relief_core.prewarp import Coefficients, FaceWarp, line_reach, padded_positions
 from relief_core.warp_plan import WarpPlan, plan_warp
 
 
@@ -251,3 +251,24 @@ def _cross_reference(
     cv = fw.canvas
     first = warp_lines(pos, ok, src[:, :, dch], vals, 0, False, thr, cv.width)
     return _second_pass(first, pos, dch, c, plan.split2, False, thr, cv.height)
+
+
+def exact_warp_bounds(
+    k: Coefficients, w: int, h: int, lines: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+) -> tuple[float, float, float, float]:
+    """The numpy form of ``prewarp._exact_warp_bounds`` (which reduces with the numba
+    ``kernels.reach_bounds``): every column's and row's ``line_reach``, then the box."""
+    col_lo, col_hi, row_lo, row_hi = lines
+    xs, ys = padded_positions(w), padded_positions(h)
+    ax = w * k.k1 - k.k3 * (xs + 0.5)
+    ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
+    x_lo, x_hi = line_reach(xs, ax, col_lo, col_hi, k)
+    y_lo, y_hi = line_reach(ys, ay, row_lo, row_hi, k)
+    if not (np.isfinite(x_lo).any() and np.isfinite(y_lo).any()):
+        return -0.5, -0.5, -0.5, -0.5
+    return (
+        float(np.nanmin(x_lo)),
+        float(np.nanmin(y_lo)),
+        float(np.nanmax(x_hi)),
+        float(np.nanmax(y_hi)),
+    )

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from relief_core.kernels import reach_bounds
 from relief_core.scene import Relief, SurfaceExtent
 
 # The pre-warped canvas never grows past this many texels per axis (nor past
@@ -531,16 +532,14 @@ def _exact_warp_bounds(
     xs, ys = padded_positions(w), padded_positions(h)
     ax = w * k.k1 - k.k3 * (xs + 0.5)
     ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
-    x_lo, x_hi = line_reach(xs, ax, col_lo, col_hi, k)
-    y_lo, y_hi = line_reach(ys, ay, row_lo, row_hi, k)
-    if not (np.isfinite(x_lo).any() and np.isfinite(y_lo).any()):
+    # line_reach of every column and row, reduced (numba; kernels_ref.exact_warp_bounds is
+    # the numpy form, which the tests hold it to).
+    at = (float(k.nearest_depth), float(k.base), float(k.k3), float(k.min_den), TABLE_SLACK)
+    x_lo, x_hi, x_any = reach_bounds(xs, ax, col_lo, col_hi, *at)
+    y_lo, y_hi, y_any = reach_bounds(ys, ay, row_lo, row_hi, *at)
+    if not (x_any and y_any):
         return -0.5, -0.5, -0.5, -0.5
-    return (
-        float(np.nanmin(x_lo)),
-        float(np.nanmin(y_lo)),
-        float(np.nanmax(x_hi)),
-        float(np.nanmax(y_hi)),
-    )
+    return float(x_lo), float(y_lo), float(x_hi), float(y_hi)
 
 
 def line_reach(
@@ -550,6 +549,8 @@ def line_reach(
     line without kept samples): at pos + disp·r(d), r(d) = (d − base)/(1 + k3 (d − base))
     monotone in d, so between its shallowest kept sample's and its deepest's (widened by
     TABLE_SLACK)."""
+    # (In float64 whatever the depths' type, as kernels.reach_bounds computes it.)
+    d_lo, d_hi = np.asarray(d_lo, np.float64), np.asarray(d_hi, np.float64)
     with np.errstate(all="ignore"):
         lo = np.clip(np.maximum(d_lo, k.nearest_depth) - TABLE_SLACK, 0.0, 1.0)
         hi = np.where(d_hi >= k.nearest_depth, np.clip(d_hi + TABLE_SLACK, 0.0, 1.0), np.nan)

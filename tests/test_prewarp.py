@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from helpers import bumpy_depth, make_relief
@@ -155,6 +157,33 @@ def test_canvas_bounds_hold_every_prewarped_sample() -> None:
         yi = y + d * fw.ay[:, None] * r
         assert xi.min() >= x0 - 1e-9 and xi.max() <= x1 + 1e-9
         assert yi.min() >= y0 - 1e-9 and yi.max() <= y1 + 1e-9
+
+
+@settings(max_examples=150, deadline=None)
+@given(vec, st.integers(0, 5), st.integers(0, 2))
+def test_the_numba_bounds_are_the_numpy_reference_s_to_the_bit(eye, face, layer) -> None:
+    # The bundled figure's faces and layers (masked, NaN lines, warp planes at base != 0
+    # and min_den > eps for a closed face) from any eye: kernels.reach_bounds reduces
+    # line_reach exactly as kernels_ref.exact_warp_bounds does — canvases, and with them
+    # the 300 screenshot references, hang on these bounds.
+    from relief_core.kernels_ref import exact_warp_bounds
+    from relief_core.prewarp import _exact_warp_bounds
+
+    relief = _figure_faces()[layer * 6 + face]
+    fw = face_warp(relief, relief.origin + 0.4 * eye, cull=True)
+    assume(fw is not None and fw.cross is None)
+    w, h = relief.size
+    lines = relief.extent.lines
+    assert _exact_warp_bounds(fw.coeffs, w, h, lines) == exact_warp_bounds(fw.coeffs, w, h, lines)
+
+
+@functools.cache
+def _figure_faces():
+    from relief_core.scene_file import load_scene
+    from relief_core.tools.paths import OBJECTS
+
+    obj = load_scene(OBJECTS["figure"]).objects[0]
+    return obj.faces + obj.layers
 
 
 @pytest.mark.parametrize(

@@ -163,3 +163,14 @@ def test_culling_off_draws_every_group(gl_ctx) -> None:
     (_, s_full, drawn_full), (_, s_culled, drawn_culled) = _frames(gl_ctx, _scene(places))
     assert s_full.occluded == 0 and s_full.occlusion_ms == 0.0
     assert s_culled.occluded > 0 and len(drawn_culled) < len(drawn_full)
+
+
+def test_the_command_line_turns_culling_off() -> None:
+    from viewer.cli.main import build_parser
+    from viewer.cli.option_groups import shading_settings
+
+    render = ["render", "s.toml", "--out", "x.png"]
+    on = build_parser().parse_args(render)
+    off = build_parser().parse_args([*render, "--no-occlusion-culling"])
+    assert "occlusion_culling" not in shading_settings(on) and RenderSettings().occlusion_culling
+    assert shading_settings(off)["occlusion_culling"] is False

@@ -244,6 +244,10 @@ def _draw_relief_controls(state: ViewerState) -> None:
             "discontinuity |Δd|", s.join_threshold, 0.0, 1.0, "%.3f", imgui.SliderFlags_.logarithmic
         )
     _, s.view_limited = imgui.checkbox("pre-warp only what the view sees", s.view_limited)
+    culling = "skip objects nearer surface hides"
+    _, s.occlusion_culling = imgui.checkbox(culling, s.occlusion_culling)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("occlusion queries of each object's box between batches, nearest first")
     reuse = s.reuse_pixels is not None
     changed, reuse = imgui.checkbox("reuse warps across frames", reuse)
     if imgui.is_item_hovered():

@@ -95,6 +95,12 @@ def method_options(p: argparse.ArgumentParser) -> None:
         help="pre-warp every face's whole canvas, not only what the view sees (for comparison)",
     )
     p.add_argument(
+        "--no-occlusion-culling",
+        action="store_true",
+        help="pre-warp and draw every object in view, also those nearer surface hides "
+        "(for comparison: culling changes no pixel)",
+    )
+    p.add_argument(
         "--no-rescue",
         action="store_true",
         help="objects: do not draw what the first pass of the warp loses (folds, squeezed "
@@ -226,6 +232,7 @@ def shading_settings(args: argparse.Namespace) -> dict[str, Any]:
             out[key] = getattr(args, arg)
     for flag, key, value in (
         ("whole_canvas", "view_limited", False),
+        ("no_occlusion_culling", "occlusion_culling", False),
         ("adaptive_grid", "adaptive_grid", True),
         ("no_rescue", "rescue", False),
         ("lod", "lod", True),

@@ -34,6 +34,8 @@ PAD = 0.03  # of the hull's largest side, on every side
 # costs the second its caches: the bundled scene's three groups in rounds of one took
 # 2 ms more pre-warp than in one batch).
 FIRST = 4
+# The unit cube's corners in (s, t, d), in Relief.corners' order: the ring at d = 0, then at 1.
+_UNIT_CUBE = np.array([[s, t, d] for d in (0.0, 1.0) for s, t in ((0, 0), (1, 0), (1, 1), (0, 1))])
 # The hexahedron's 12 triangles over its corners (Relief.corners' order: the ring at d = 0,
 # then the ring at d = 1).
 _TRIANGLES = np.array(
@@ -52,27 +54,34 @@ def hull(faces: Sequence[Face]) -> np.ndarray:
     face's (u, v, depth) frame, which is an object's own box frame."""
     first = faces[0].relief
     basis = np.column_stack([first.u_axis, first.v_axis, first.depth_axis]).astype(float)
-    pts = np.concatenate([f.relief.corners() for f in faces]) - first.origin
+    # Every slab's corners at once: origin + (s, t, d) · (u, v, depth) for the unit cube's.
+    axes = np.array([[f.relief.u_axis, f.relief.v_axis, f.relief.depth_axis] for f in faces])
+    origins = np.array([f.relief.origin for f in faces], float) - first.origin
+    pts = (origins[:, None, :] + _UNIT_CUBE @ axes).reshape(-1, 3)
     local = np.linalg.solve(basis, pts.T).T
     lo, hi = local.min(axis=0), local.max(axis=0)
     # Pad by a share of the largest side in world units, whatever the frame's scale.
     side = np.linalg.norm(basis, axis=0)
     pad = PAD * float(np.max((hi - lo) * side)) / np.maximum(side, 1e-30)
-    lo, hi = lo - pad, hi + pad
-    ring = [(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])]
-    corners = np.array([[s, t, d] for d in (lo[2], hi[2]) for s, t in ring])
-    return first.origin + corners @ basis.T
+    return first.origin + _box(lo - pad, hi + pad) @ basis.T
+
+
+def _box(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(8, 3): the box [lo, hi]'s corners in Relief.corners' order."""
+    return lo + _UNIT_CUBE * (hi - lo)
 
 
 def groups_nearest_first(faces: Sequence[Face], group_of: Sequence[int]) -> list[list[Face]]:
     """The frame's faces gathered by group (each in the frame's order), the groups ordered
-    by their hull centre's distance from the eye."""
+    by the distance from the eye to their first face's slab centre (an object's box
+    centre)."""
     groups: dict[int, list[Face]] = {}
     for face in faces:
         groups.setdefault(group_of[face.index], []).append(face)
 
     def distance(group: list[Face]) -> float:
-        centre = np.mean([f.relief.corners().mean(axis=0) for f in group], axis=0)
+        r = group[0].relief
+        centre = r.origin + 0.5 * (r.u_axis + r.v_axis + r.depth_axis)
         return float(np.linalg.norm(centre - group[0].eye))
 
     return sorted(groups.values(), key=distance)

@@ -66,7 +66,7 @@ class FrameStats:
     faces: int = 0  # pre-warped and drawn
     culled: int = 0  # seen from behind their capture plane
     occluded: int = 0  # in a group whose hull nearer surface hides (occlusion.py)
-    occlusion_ms: float = 0.0  # the occlusion queries, with the wait for their answers
+    occlusion_ms: float = 0.0  # ordering the groups, their hulls and queries (with the wait)
     kept: int = 0  # drawn from their last pre-warp, which still serves this eye (warp_reuse)
     canvas_texels: int = 0
     lightmap_ms: float = 0.0  # rebuilding the light map (0 when it was reused)
@@ -252,8 +252,11 @@ class Renderer:
         # images; the ray-marching peers have none), upload (nothing for offset-gpu: the
         # GPU wrote in place), draw each face's canvas quad — the fragment shader does the
         # rest — after the polygons with the first batch: they share the depth buffer.
-        groups = groups_nearest_first(faces, self._group_of)
-        rounds = list(batches(groups)) if settings.occlusion_culling else [groups]
+        rounds = [[faces]]  # (culling off: one batch, every face)
+        if settings.occlusion_culling:
+            t = time.perf_counter()
+            rounds = list(batches(groups_nearest_first(faces, self._group_of)))
+            stats.occlusion_ms += (time.perf_counter() - t) * 1e3
         for k, batch in enumerate(rounds or [[]]):  # (the polygons alone: one round)
             if k > 0:
                 t = time.perf_counter()

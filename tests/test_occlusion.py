@@ -13,8 +13,7 @@ from hypothesis import strategies as st
 
 from relief_core.camera import default_light, make_camera
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
-from relief_core.render.occlusion import FIRST, OcclusionQueries, batches, hull
-from relief_core.render.relief_gpu import Face
+from relief_core.render.occlusion import FIRST, OcclusionQueries, batches, hull, outside_view
 from relief_core.scene import CameraSpec, Mesh, MeshItem, Scene
 from relief_core.scene_file import load_scene
 from relief_core.tools import paths
@@ -148,8 +147,7 @@ def test_a_hull_holds_every_slab_of_its_group(m: list[float], scale: float) -> N
     a = make_relief(np.full((4, 4), 0.5), origin=(0.3, -0.2, 1.0), u=basis[:, 0],
                     v=basis[:, 1], d=basis[:, 2])  # fmt: skip
     b = dataclasses.replace(a, depth_axis=basis[:, 2] * scale)
-    faces = [Face(k, None, r, None, np.zeros(3), ()) for k, r in enumerate((a, b))]  # type: ignore[arg-type]
-    h = hull(faces)
+    h = hull([a, b])
     o = h[0]
     frame = np.column_stack([h[1] - o, h[3] - o, h[4] - o])
     for r in (a, b):
@@ -174,3 +172,43 @@ def test_the_command_line_turns_culling_off() -> None:
     off = build_parser().parse_args([*render, "--no-occlusion-culling"])
     assert "occlusion_culling" not in shading_settings(on) and RenderSettings().occlusion_culling
     assert shading_settings(off)["occlusion_culling"] is False
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.tuples(*[st.floats(-6.0, 6.0)] * 3),
+    st.tuples(*[st.floats(0.05, 2.0)] * 3),
+    st.floats(10.0, 120.0),
+)
+def test_a_box_outside_the_view_has_no_point_in_it(centre, size, fov) -> None:
+    # Brute force: a box the test calls outside has none of a dense grid of its points in
+    # the frustum; one it calls inside is either seen or straddles the frustum's planes.
+    camera = make_camera(CameraSpec(np.array([0.3, -0.2, 0.4]), np.array([2.0, 1.0, 0.0]),
+                                    np.array([0.0, 0.0, 1.0]), fov), 160, 90)  # fmt: skip
+    lo, hi = np.array(centre) - np.array(size) / 2, np.array(centre) + np.array(size) / 2
+    ring = [(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])]
+    box = np.array([[x, y, z] for z in (lo[2], hi[2]) for x, y in ring])
+    g = np.linspace(0.0, 1.0, 9)
+    pts = lo + np.stack(np.meshgrid(g, g, g), -1).reshape(-1, 3) * (hi - lo)
+    p = (pts - camera.eye) @ camera.view()[:3, :3].T
+    depth = -p[:, 2]
+    ty = np.tan(np.radians(fov) / 2)
+    seen = (
+        (depth > 0)
+        & (np.abs(p[:, 0]) <= ty * camera.aspect * depth)
+        & (np.abs(p[:, 1]) <= ty * depth)
+    )
+    if outside_view(box, camera):
+        assert not seen.any()
+    # (A box called in view may still show no point: the test takes one plane at a time.)
+
+
+def test_boxes_ahead_and_behind() -> None:
+    camera = make_camera(CameraSpec(np.zeros(3), np.array([1.0, 0.0, 0.0]),
+                                    np.array([0.0, 0.0, 1.0]), 60.0), 160, 90)  # fmt: skip
+    unit = np.array([[x, y, z] for z in (-0.5, 0.5) for x, y in
+                     ((-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5))])  # fmt: skip
+    assert not outside_view(unit + np.array([5.0, 0.0, 0.0]), camera)  # ahead
+    assert outside_view(unit + np.array([-5.0, 0.0, 0.0]), camera)  # behind
+    assert outside_view(unit + np.array([1.0, 9.0, 0.0]), camera)  # far to the left
+    assert not outside_view(unit * 4.0, camera)  # about the eye

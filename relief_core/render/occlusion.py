@@ -25,8 +25,10 @@ from collections.abc import Iterator, Sequence
 import moderngl
 import numpy as np
 
+from relief_core.camera import Camera
 from relief_core.render.programs import program
 from relief_core.render.relief_gpu import Face
+from relief_core.scene import Relief
 
 PAD = 0.03  # of the hull's largest side, on every side
 # The nearest groups drawn without a query: they are nearly always in sight, and a round of
@@ -48,15 +50,15 @@ _TRIANGLES = np.array(
 )  # fmt: skip
 
 
-def hull(faces: Sequence[Face]) -> np.ndarray:
-    """(8, 3): a padded parallelepiped, world units, that holds every slab of ``faces``
+def hull(reliefs: Sequence[Relief]) -> np.ndarray:
+    """(8, 3): a padded parallelepiped, world units, that holds every slab of ``reliefs``
     (one group's, at the frame's depth scale): the box of their corners in the first
-    face's (u, v, depth) frame, which is an object's own box frame."""
-    first = faces[0].relief
+    relief's (u, v, depth) frame, which is an object's own box frame."""
+    first = reliefs[0]
     basis = np.column_stack([first.u_axis, first.v_axis, first.depth_axis]).astype(float)
     # Every slab's corners at once: origin + (s, t, d) · (u, v, depth) for the unit cube's.
-    axes = np.array([[f.relief.u_axis, f.relief.v_axis, f.relief.depth_axis] for f in faces])
-    origins = np.array([f.relief.origin for f in faces], float) - first.origin
+    axes = np.array([[r.u_axis, r.v_axis, r.depth_axis] for r in reliefs])
+    origins = np.array([r.origin for r in reliefs], float) - first.origin
     pts = (origins[:, None, :] + _UNIT_CUBE @ axes).reshape(-1, 3)
     local = np.linalg.solve(basis, pts.T).T
     lo, hi = local.min(axis=0), local.max(axis=0)
@@ -64,6 +66,23 @@ def hull(faces: Sequence[Face]) -> np.ndarray:
     side = np.linalg.norm(basis, axis=0)
     pad = PAD * float(np.max((hi - lo) * side)) / np.maximum(side, 1e-30)
     return first.origin + _box(lo - pad, hi + pad) @ basis.T
+
+
+def outside_view(corners: np.ndarray, camera: Camera) -> bool:
+    """Whether a hull (world corners) lies wholly outside the view frustum: all its corners
+    behind the eye, or beyond one of the four planes through the eye and the frame's
+    edges. (Then nothing inside it can be drawn: its reliefs need no face views.)"""
+    p = (corners - camera.eye) @ camera.view()[:3, :3].T
+    depth = -p[:, 2]
+    ty = math.tan(math.radians(camera.fov) / 2.0)
+    tx = ty * camera.aspect
+    return bool(
+        np.all(depth <= 0.0)
+        or np.all(p[:, 0] > tx * depth)
+        or np.all(p[:, 0] < -tx * depth)
+        or np.all(p[:, 1] > ty * depth)
+        or np.all(p[:, 1] < -ty * depth)
+    )
 
 
 def _box(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

@@ -37,7 +37,13 @@ from relief_core.render import registry
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
 from relief_core.render.methods import Method
 from relief_core.render.methods.base import threshold
-from relief_core.render.occlusion import OcclusionQueries, batches, groups_nearest_first, hull
+from relief_core.render.occlusion import (
+    OcclusionQueries,
+    batches,
+    groups_nearest_first,
+    hull,
+    outside_view,
+)
 from relief_core.render.programs import program, set_uniform
 from relief_core.render.relief_gpu import Face, KeptWarp, ReliefGPU
 from relief_core.render.settings import RenderSettings
@@ -98,6 +104,7 @@ class Renderer:
         self._quads: dict[str, tuple[moderngl.Program, moderngl.VertexArray]] = {}
         self._reliefs: list[ReliefGPU] = []
         self._group_of: list[int] = []  # each relief's group (occlusion.py)
+        self._groups: list[list[int]] = []
         self._occlusion = OcclusionQueries(ctx)
         self._shading = Shading(ctx)
         self._workspace = Workspace()  # the frame's pre-warp memory, shared by every face
@@ -130,6 +137,10 @@ class Renderer:
             r.release()
         self._reliefs = [ReliefGPU(self.ctx, r) for r in reliefs]
         self._group_of = list(range(len(reliefs))) if groups is None else list(groups)
+        members: dict[int, list[int]] = {}
+        for i, g in enumerate(self._group_of):
+            members.setdefault(g, []).append(i)
+        self._groups = list(members.values())  # each group's reliefs, in the reliefs' order
         self._last_views = None
         for m in self._methods.values():
             m.forget_scene()
@@ -261,7 +272,7 @@ class Renderer:
             if k > 0:
                 t = time.perf_counter()
                 seen = self._occlusion.visible(
-                    [hull(g) for g in batch], camera.eye, rot, proj, near
+                    [hull([f.relief for f in g]) for g in batch], camera.eye, rot, proj, near
                 )
                 stats.occluded += sum(len(g) for g, s in zip(batch, seen, strict=True) if not s)
                 batch = [g for g, s in zip(batch, seen, strict=True) if s]
@@ -409,14 +420,21 @@ class Renderer:
         """The reliefs the eye sees (the others counted as culled), each as a face view."""
         faces: list[Face] = []
         rays = camera.corner_rays()  # (the view frustum's edges, for every face's cut)
-        for i, gpu in enumerate(self._reliefs if method.fragment is not None else []):
-            if i in settings.hidden:
+        for members in self._groups if method.fragment is not None else []:
+            shown = [i for i in members if i not in settings.hidden]
+            if not shown:
                 continue
-            face = self._view_face(i, gpu, camera, settings, method, rays)
-            if face is None:
-                stats.culled += 1
-            else:
-                faces.append(face)
+            # A group (an object, a [[relief]]) whose box the view misses has no face in it.
+            reliefs = [self._reliefs[i].at_depth_scale(settings.depth_scale) for i in members]
+            if outside_view(hull(reliefs), camera):
+                stats.culled += len(shown)
+                continue
+            for i in shown:
+                face = self._view_face(i, self._reliefs[i], camera, settings, method, rays)
+                if face is None:
+                    stats.culled += 1
+                else:
+                    faces.append(face)
         return faces
 
     def _view_face(

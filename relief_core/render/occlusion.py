@@ -68,11 +68,13 @@ def hull(reliefs: Sequence[Relief]) -> np.ndarray:
     return first.origin + _box(lo - pad, hi + pad) @ basis.T
 
 
-def outside_view(corners: np.ndarray, camera: Camera) -> bool:
+def outside_view(corners: np.ndarray, camera: Camera, rot: np.ndarray | None = None) -> bool:
     """Whether a hull (world corners) lies wholly outside the view frustum: all its corners
     behind the eye, or beyond one of the four planes through the eye and the frame's
-    edges. (Then nothing inside it can be drawn: its reliefs need no face views.)"""
-    p = (corners - camera.eye) @ camera.view()[:3, :3].T
+    edges. (Then nothing inside it can be drawn: its reliefs need no face views.) ``rot``:
+    the view's rotation, camera.view()[:3, :3], where the caller has it."""
+    rot = camera.view()[:3, :3] if rot is None else rot
+    p = (corners - camera.eye) @ rot.T
     depth = -p[:, 2]
     ty = math.tan(math.radians(camera.fov) / 2.0)
     tx = ty * camera.aspect

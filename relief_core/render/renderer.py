@@ -104,7 +104,8 @@ class Renderer:
         self._quads: dict[str, tuple[moderngl.Program, moderngl.VertexArray]] = {}
         self._reliefs: list[ReliefGPU] = []
         self._group_of: list[int] = []  # each relief's group (occlusion.py)
-        self._groups: list[list[int]] = []
+        self._groups: dict[int, list[int]] = {}
+        self._hulls: dict[tuple[int, float], np.ndarray] = {}
         self._occlusion = OcclusionQueries(ctx)
         self._shading = Shading(ctx)
         self._workspace = Workspace()  # the frame's pre-warp memory, shared by every face
@@ -140,7 +141,8 @@ class Renderer:
         members: dict[int, list[int]] = {}
         for i, g in enumerate(self._group_of):
             members.setdefault(g, []).append(i)
-        self._groups = list(members.values())  # each group's reliefs, in the reliefs' order
+        self._groups = members  # each group's reliefs, in the reliefs' order
+        self._hulls: dict[tuple[int, float], np.ndarray] = {}  # (group, depth scale) → hull
         self._last_views = None
         for m in self._methods.values():
             m.forget_scene()
@@ -272,7 +274,11 @@ class Renderer:
             if k > 0:
                 t = time.perf_counter()
                 seen = self._occlusion.visible(
-                    [hull([f.relief for f in g]) for g in batch], camera.eye, rot, proj, near
+                    [self._hull(self._group_of[g[0].index], settings) for g in batch],
+                    camera.eye,
+                    rot,
+                    proj,
+                    near,
                 )
                 stats.occluded += sum(len(g) for g, s in zip(batch, seen, strict=True) if not s)
                 batch = [g for g, s in zip(batch, seen, strict=True) if s]
@@ -420,13 +426,14 @@ class Renderer:
         """The reliefs the eye sees (the others counted as culled), each as a face view."""
         faces: list[Face] = []
         rays = camera.corner_rays()  # (the view frustum's edges, for every face's cut)
-        for members in self._groups if method.fragment is not None else []:
+        rot = camera.view()[:3, :3]
+        for group, members in self._groups.items() if method.fragment is not None else []:
             shown = [i for i in members if i not in settings.hidden]
             if not shown:
                 continue
-            # A group (an object, a [[relief]]) whose box the view misses has no face in it.
-            reliefs = [self._reliefs[i].at_depth_scale(settings.depth_scale) for i in members]
-            if outside_view(hull(reliefs), camera):
+            # An object whose box the view misses has no face in it (a lone relief: its own
+            # cut, _view_limited, finds that as cheaply).
+            if len(members) > 1 and outside_view(self._hull(group, settings), camera, rot):
                 stats.culled += len(shown)
                 continue
             for i in shown:
@@ -436,6 +443,15 @@ class Renderer:
                 else:
                     faces.append(face)
         return faces
+
+    def _hull(self, group: int, settings: RenderSettings) -> np.ndarray:
+        """The group's hull at the frame's depth scale (occlusion.hull), made once."""
+        key = (group, settings.depth_scale)
+        if key not in self._hulls:
+            members = self._groups[group]
+            reliefs = [self._reliefs[i].at_depth_scale(settings.depth_scale) for i in members]
+            self._hulls[key] = hull(reliefs)
+        return self._hulls[key]
 
     def _view_face(
         self,

@@ -149,6 +149,18 @@ def test_bench_reuse_reports_each_orbit_and_tolerance(tmp_path: Path) -> None:
     assert "within px" in r.stdout
 
 
+def test_the_eye_level_flight_is_among_the_objects() -> None:
+    # Below every object's top (the figure 1.05 m, the blob 0.8 m), looking level; the
+    # default path over them, looking down.
+    from relief_core.tools.crowd_bench import crowd_scene, flight
+
+    tops = [o.center[2] + 0.5 * o.size[2] for o in crowd_scene(8).objects]
+    for spec in flight(8, 4, eye_level=True):
+        assert spec.eye[2] < min(tops) and spec.target[2] == spec.eye[2]
+    for spec in flight(8, 4):
+        assert spec.eye[2] > max(tops) and spec.target[2] < spec.eye[2]
+
+
 @pytest.mark.parametrize("counts", ["0", "8,1", "x"])
 def test_bench_crowd_bad_counts_are_one_line(counts: str) -> None:
     r = relief("bench", "crowd", "--counts", counts)

@@ -111,16 +111,22 @@ def crowd_scene(count: int, seed: int = 0) -> Scene:
     return Scene(reliefs=[], objects=objects, meshes=[_floor(half + 1.0)])
 
 
-def flight(count: int, frames: int = FRAMES) -> list[CameraSpec]:
+EYE_LEVEL = 0.45  # m: below the objects' tops (0.8 and 1.05 m), where they hide each other
+
+
+def flight(count: int, frames: int = FRAMES, eye_level: bool = False) -> list[CameraSpec]:
     """The fixed path: from outside one corner of the crowd, at head height, along its
-    diagonal toward the middle, looking ahead and a little down."""
+    diagonal toward the middle, looking ahead and a little down — or, ``eye_level``, the
+    same path at EYE_LEVEL looking level, among the objects rather than over them."""
     half = 0.5 * math.ceil(math.sqrt(count)) * SPACING
-    start = np.array([-half - 1.5, -half - 1.5, 1.2])
-    end = np.array([0.0, 0.0, 1.2]) if count > 1 else np.array([-1.0, -1.0, 1.0])
+    z = EYE_LEVEL if eye_level else 1.2
+    start = np.array([-half - 1.5, -half - 1.5, z])
+    end = np.array([0.0, 0.0, z]) if count > 1 else np.array([-1.0, -1.0, min(z, 1.0)])
+    look = np.array([1.0, 1.0, 0.0 if eye_level else -0.45])
     specs = []
     for f in range(frames):
         eye = start + (end - start) * f / max(frames - 1, 1)
-        target = eye + np.array([1.0, 1.0, -0.45])
+        target = eye + look
         specs.append(CameraSpec(eye, target, np.array([0.0, 0.0, 1.0]), 60.0))
     return specs
 
@@ -130,6 +136,7 @@ def bench_crowd(
     size: tuple[int, int] = SIZE,
     frames: int = FRAMES,
     progress: Callable[[int, int, str], None] | None = None,
+    eye_level: bool = False,
 ) -> tuple[list[CrowdRow], str]:
     """Each count, each choice, flown once to warm (the pre-warpers and meshes are made on
     first use) and once timed."""
@@ -144,7 +151,7 @@ def bench_crowd(
         renderer = Renderer(ctx)
         renderer.set_scene(scene)
         target = OffscreenTarget(ctx, *size)
-        cams = [make_camera(s, *size, scene) for s in flight(count, frames)]
+        cams = [make_camera(s, *size, scene) for s in flight(count, frames, eye_level)]
         try:
             for label, method, choice in CHOICES:
                 settings = RenderSettings(mode="normal", method=method, **choice)

@@ -16,9 +16,10 @@ def add_parser(sub: Any) -> None:
         help="N copies of the bundled objects flown through: cost against N and pixels",
         description="N copies of the bundled figure and blob (--counts) at seeded positions "
         "and turns on a floor, flown through on a fixed path at --size in normal mode: per "
-        "frame the CPU side (face views + pre-warp + upload) and the draw, median and worst, "
-        "of offset, offset with levels of detail, offset keeping warps within half a pixel "
-        "and mesh, the faces drawn and the pixels covered, and "
+        "frame the CPU side (face views + pre-warp + upload + occlusion queries) and the "
+        "draw, median and worst, of offset, offset without occlusion culling, offset with "
+        "levels of detail, offset keeping warps within half a pixel and mesh, the faces "
+        "drawn and the pixels covered, and "
         "how the CPU side grows with N (the slope of log ms against log N). With the plots "
         "extra, --plot writes ms against N.",
     )
@@ -33,6 +34,12 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--frames", type=arg_types.runs, default=5, help="frames along the path (default 5)"
     )
+    p.add_argument(
+        "--eye-level",
+        action="store_true",
+        help="fly the path at 0.45 m, looking level among the objects (where they hide each "
+        "other), instead of at 1.2 m looking down over them",
+    )
     p.add_argument("--plot", type=Path, metavar="FILE.png", help="also plot ms against N")
     c.json_option(p)
     p.set_defaults(func=run)
@@ -42,7 +49,9 @@ def run(args: argparse.Namespace) -> int:
     from relief_core.tools.crowd_bench import bench_crowd, crowd_table, slope
 
     c.json_folder(args)
-    rows, gl = bench_crowd(args.counts, args.size, args.frames, progress=outputs.Progress("crowds"))
+    rows, gl = bench_crowd(
+        args.counts, args.size, args.frames, outputs.Progress("crowds"), args.eye_level
+    )
     print("\n".join(crowd_table(rows, args.size, gl)))
     for choice in ("offset", "offset, no occlusion", "offset --lod", "offset reuse"):
         print(f"  {choice}: CPU side grows as N^{slope(rows, choice):.2f} (1: with N, 0: not)")

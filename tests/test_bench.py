@@ -149,16 +149,21 @@ def test_bench_reuse_reports_each_orbit_and_tolerance(tmp_path: Path) -> None:
     assert "within px" in r.stdout
 
 
-def test_the_eye_level_flight_is_among_the_objects() -> None:
-    # Below every object's top (the figure 1.05 m, the blob 0.8 m), looking level; the
-    # default path over them, looking down.
+def test_the_eye_level_flight_looks_into_the_crowd_from_outside_it() -> None:
+    # Below every object's top (the figure 1.05 m, the blob 0.8 m), looking level, and
+    # never inside an object's box; the default path flies over them, looking down.
     from relief_core.tools.crowd_bench import crowd_scene, flight
 
-    tops = [o.center[2] + 0.5 * o.size[2] for o in crowd_scene(8).objects]
-    for spec in flight(8, 4, eye_level=True):
-        assert spec.eye[2] < min(tops) and spec.target[2] == spec.eye[2]
-    for spec in flight(8, 4):
-        assert spec.eye[2] > max(tops) and spec.target[2] < spec.eye[2]
+    for n in (8, 64):
+        objs = crowd_scene(n).objects
+        tops = [o.center[2] + 0.5 * o.size[2] for o in objs]
+        for spec in flight(n, 6, eye_level=True):
+            assert spec.eye[2] < min(tops) and spec.target[2] == spec.eye[2]
+            for o in objs:
+                local = o.rotation.T @ (spec.eye - o.center)
+                assert np.any(np.abs(local) > 0.5 * np.asarray(o.size) + 0.3)
+        for spec in flight(n, 4):
+            assert spec.eye[2] > max(tops) and spec.target[2] < spec.eye[2]
 
 
 @pytest.mark.parametrize("counts", ["0", "8,1", "x"])

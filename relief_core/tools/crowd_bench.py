@@ -116,18 +116,23 @@ EYE_LEVEL = 0.45  # m: below the objects' tops (0.8 and 1.05 m), where they hide
 
 def flight(count: int, frames: int = FRAMES, eye_level: bool = False) -> list[CameraSpec]:
     """The fixed path: from outside one corner of the crowd, at head height, along its
-    diagonal toward the middle, looking ahead and a little down — or, ``eye_level``, the
-    same path at EYE_LEVEL looking level, among the objects rather than over them."""
+    diagonal toward the middle, looking ahead and a little down (over the objects). Or,
+    ``eye_level``: along the crowd's front edge a metre outside it, at EYE_LEVEL, looking
+    level into it (the front rows hide the rows behind; the eye never enters an object,
+    which a path through a crowd at this height would)."""
     half = 0.5 * math.ceil(math.sqrt(count)) * SPACING
-    z = EYE_LEVEL if eye_level else 1.2
-    start = np.array([-half - 1.5, -half - 1.5, z])
-    end = np.array([0.0, 0.0, z]) if count > 1 else np.array([-1.0, -1.0, min(z, 1.0)])
-    look = np.array([1.0, 1.0, 0.0 if eye_level else -0.45])
+    if eye_level:
+        start = np.array([-half, -half - 1.0, EYE_LEVEL])
+        end = np.array([0.0, -half - 1.0, EYE_LEVEL])
+        look = np.array([0.3, 1.0, 0.0])
+    else:
+        start = np.array([-half - 1.5, -half - 1.5, 1.2])
+        end = np.array([0.0, 0.0, 1.2]) if count > 1 else np.array([-1.0, -1.0, 1.0])
+        look = np.array([1.0, 1.0, -0.45])
     specs = []
     for f in range(frames):
         eye = start + (end - start) * f / max(frames - 1, 1)
-        target = eye + look
-        specs.append(CameraSpec(eye, target, np.array([0.0, 0.0, 1.0]), 60.0))
+        specs.append(CameraSpec(eye, eye + look, np.array([0.0, 0.0, 1.0]), 60.0))
     return specs
 
 

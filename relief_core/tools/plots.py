@@ -171,7 +171,7 @@ def time_against_size(rows: list[SweepRow], path: Path, machine: str) -> None:
     plt.close(fig)
 
 
-def crowd_cost(rows, path: Path, machine: str) -> None:
+def crowd_cost(rows, path: Path, machine: str, flight: str = "over the crowd") -> None:
     """``relief bench crowd``: the CPU side and the draw per frame (medians) against the
     number of objects, log-log, one line a method."""
     plt = _figure()
@@ -187,7 +187,7 @@ def crowd_cost(rows, path: Path, machine: str) -> None:
     _plain_ticks(ax.xaxis)
     ax.set_xlabel("objects in the crowd")
     ax.set_ylabel("ms per frame (median over the path)")
-    ax.set_title(f"A crowd flown through ({machine})", fontsize=10)
+    ax.set_title(f"A crowd flown through, {flight} ({machine})", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     _save(fig, path)

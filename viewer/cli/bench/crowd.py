@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         from relief_core.tools.plots import crowd_cost
 
-        crowd_cost(rows, args.plot, gl)
+        crowd_cost(rows, args.plot, gl, "at eye level" if args.eye_level else "over the crowd")
     if args.json is not None:
         c.write_rows(args.json, gl, rows, size=list(args.size))
     return 0

@@ -37,8 +37,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--eye-level",
         action="store_true",
-        help="fly the path at 0.45 m, looking level among the objects (where they hide each "
-        "other), instead of at 1.2 m looking down over them",
+        help="fly along the crowd's front edge at 0.45 m, looking level into it (the front "
+        "rows hide the rows behind), instead of over it at 1.2 m looking down",
     )
     p.add_argument("--plot", type=Path, metavar="FILE.png", help="also plot ms against N")
     c.json_option(p)

@@ -142,7 +142,7 @@ class Renderer:
         for i, g in enumerate(self._group_of):
             members.setdefault(g, []).append(i)
         self._groups = members  # each group's reliefs, in the reliefs' order
-        self._hulls: dict[tuple[int, float], np.ndarray] = {}  # (group, depth scale) → hull
+        self._hulls = {}  # (group, depth scale) → hull, made on first use
         self._last_views = None
         for m in self._methods.values():
             m.forget_scene()

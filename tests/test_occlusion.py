@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 from helpers import make_relief
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -212,3 +213,21 @@ def test_boxes_ahead_and_behind() -> None:
     assert outside_view(unit + np.array([-5.0, 0.0, 0.0]), camera)  # behind
     assert outside_view(unit + np.array([1.0, 9.0, 0.0]), camera)  # far to the left
     assert not outside_view(unit * 4.0, camera)  # about the eye
+
+
+@pytest.mark.parametrize("n", [4, 16, 256])
+def test_a_hull_holds_the_cross_plane_bound(n: int) -> None:
+    # A point drawn onto a neighbour's plane stays within two texel diagonals of its
+    # sample's source point (relief_offset.frag.glsl): pushed that far out of the slab,
+    # past any corner along any axis, it is still inside the hull — on a tiny texture too.
+    r = make_relief(np.full((n, n), 0.5), origin=(0.0, 0.0, 0.0), u=(1, 0, 0), v=(0, 1, 0),
+                    d=(0, 0, -1))  # fmt: skip
+    h = hull([r])
+    o = h[0]
+    frame = np.column_stack([h[1] - o, h[3] - o, h[4] - o])
+    reach = 2.0 * np.hypot(1.0 / n, 1.0 / n)
+    centre = r.corners().mean(axis=0)
+    for c in r.corners():
+        out = np.sign(c - centre) * reach  # (away from the slab on every axis at once)
+        s = np.linalg.solve(frame, c + out - o)
+        assert np.all((s > 0.0) & (s < 1.0))

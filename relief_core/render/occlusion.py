@@ -12,9 +12,13 @@ Why it is exact: every fragment a relief draws lies on its pixel's ray inside it
 (the rebuilt point is kept within the slab, up to the cross-plane bound of two texel
 diagonals, and a depth tie only pushes a fragment further away), so the hull's surface
 on that ray is at least as near as the fragment. If the hull is behind the depth buffer
-at every sample, so is each of the group's fragments. The hull is padded by
-``PAD`` of its size for the cross-plane bound and for rasterisation at its edges; a hull
-that reaches the eye or the near plane is always drawn (its near side would be clipped).
+at every sample, so is each of the group's fragments. The hull is padded by ``PAD`` of
+its size, and by at least three texel diagonals, for the cross-plane bound and for
+rasterisation at its edges; a hull that reaches the eye or the near plane is always drawn
+(its near side would be clipped).
+
+The same hulls serve the face views: a group whose hull lies wholly outside the view
+frustum (``outside_view``) gets no face view at all.
 """
 
 from __future__ import annotations
@@ -62,9 +66,16 @@ def hull(reliefs: Sequence[Relief]) -> np.ndarray:
     pts = (origins[:, None, :] + _UNIT_CUBE @ axes).reshape(-1, 3)
     local = np.linalg.solve(basis, pts.T).T
     lo, hi = local.min(axis=0), local.max(axis=0)
-    # Pad by a share of the largest side in world units, whatever the frame's scale.
+    # Pad in world units, whatever the frame's scale: a share of the largest side, and at
+    # least three texel diagonals (the cross-plane bound is two: on a small texture, more
+    # than the share).
     side = np.linalg.norm(basis, axis=0)
-    pad = PAD * float(np.max((hi - lo) * side)) / np.maximum(side, 1e-30)
+    texel = max(
+        math.hypot(np.linalg.norm(r.u_axis) / r.size[0], np.linalg.norm(r.v_axis) / r.size[1])
+        for r in reliefs
+    )
+    world = max(PAD * float(np.max((hi - lo) * side)), 3.0 * texel)
+    pad = world / np.maximum(side, 1e-30)
     return first.origin + _box(lo - pad, hi + pad) @ basis.T
 
 

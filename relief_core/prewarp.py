@@ -23,6 +23,7 @@ Everything is computed in float64 relative to the relief's origin.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -427,14 +428,17 @@ class FaceWarp:
         return (self.width * k.k1 / k.k3 - 0.5, self.height * (1.0 - k.k2 / k.k3) - 0.5)
 
 
+@functools.cache
 def padded_positions(n: int) -> np.ndarray:
     """Sample positions along one axis: the half-texel border, every texel centre, the border.
 
     docs/design.md clamps the surface to the edge samples in the half-texel border, so the
     border edges are samples too (with the edge depth): the warp then covers the whole quad.
+    Made once per size and read-only (the face views ask for them some fifty times a frame).
     """
     xs = np.empty(n + 2)
     xs[0], xs[1:-1], xs[-1] = -0.5, np.arange(n), n - 0.5
+    xs.flags.writeable = False
     return xs
 
 

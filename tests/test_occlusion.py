@@ -12,7 +12,7 @@ from helpers import make_relief
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from relief_core.camera import default_light, make_camera
+from relief_core.camera import default_light, make_camera, perspective
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
 from relief_core.render.occlusion import FIRST, OcclusionQueries, batches, hull, outside_view
 from relief_core.scene import CameraSpec, Mesh, MeshItem, Scene
@@ -93,14 +93,15 @@ def test_an_object_that_peeks_past_the_wall_is_drawn(gl_ctx) -> None:
     assert np.array_equal(full, culled)
 
 
-def test_a_crowd_from_inside_is_the_same_picture(gl_ctx) -> None:
-    # The bench's crowd seen from among its objects, some of them so near that their hulls
-    # reach the near plane: skipping changes no pixel.
+def test_a_crowd_at_eye_level_is_the_same_picture(gl_ctx) -> None:
+    # The bench's crowd of 16 seen at eye level from its front edge, where the front rows
+    # hide some of the objects behind them: those are skipped, and no pixel changes.
     from relief_core.tools.crowd_bench import crowd_scene, flight
 
-    scene = crowd_scene(12, seed=1)
-    spec = flight(12, 3)[2]
-    (full, _, _), (culled, _, _) = _frames(gl_ctx, scene, spec.eye, spec.target)
+    scene = crowd_scene(16, seed=1)
+    spec = flight(16, 3, eye_level=True)[1]
+    (full, s_full, _), (culled, s, _) = _frames(gl_ctx, scene, spec.eye, spec.target)
+    assert s.occluded > 0 and s.faces == s_full.faces - s.occluded
     assert np.array_equal(full, culled)
 
 
@@ -116,7 +117,7 @@ def test_a_hull_about_the_eye_counts_as_seen(gl_ctx) -> None:
         box = np.array(
             [[x, y, z] for z in (-1, 1) for x, y in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
         )
-        proj = np.eye(4)
+        proj = perspective(50.0, 1.0, 0.1, 100.0)
         rot = np.eye(3)
         far_box = box + np.array([0.0, 0.0, -10.0])
         assert q.visible([box, far_box], np.zeros(3), rot, proj, 0.1) == [True, False]

@@ -47,7 +47,7 @@ from relief_core.render.occlusion import (
 from relief_core.render.programs import program, set_uniform
 from relief_core.render.relief_gpu import Face, KeptWarp, ReliefGPU
 from relief_core.render.settings import RenderSettings
-from relief_core.render.shading import Shading
+from relief_core.render.shading import Shading, ShadingOptions
 from relief_core.render.textures import default_anisotropy
 from relief_core.scene import CubeMap, Light, LightMapSpec, Relief, Scene
 from relief_core.warp_reuse import still_serves
@@ -293,7 +293,7 @@ class Renderer:
                 if k == 0 and meshes:
                     self._shading.apply(self._mesh_pass.prog, camera, light, shading)
                     self._mesh_pass.draw(meshes, camera, proj, settings.mipmaps, anisotropy)
-                self._draw_faces(method, drawn, warped, settings, camera, light, proj)
+                self._draw_faces(method, drawn, warped, settings, camera, light, shading, proj)
             self.ctx.finish()
             stats.draw_ms += (time.perf_counter() - t) * 1e3
         return stats
@@ -358,6 +358,7 @@ class Renderer:
         settings: RenderSettings,
         camera: Camera,
         light: Light,
+        shading: ShadingOptions,
         proj: np.ndarray,
     ) -> None:
         """Each face's canvas quad, with the method's program."""
@@ -365,7 +366,7 @@ class Renderer:
             return
         rot = camera.view()[:3, :3]
         prog, vao = self._quad(method)
-        self._shading.apply(prog, camera, light, settings.shading(self._lightmap_spec))
+        self._shading.apply(prog, camera, light, shading)
         prog["u_proj"].write(proj.T.astype("f4").tobytes())
         set_uniform(prog, "u_depth_scale", settings.depth_scale)
         set_uniform(prog, "u_span_rule", settings.span_rule)

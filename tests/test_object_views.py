@@ -159,13 +159,14 @@ def test_where_two_faces_draw_a_ball_the_more_frontal_one_wins(gl_ctx, tmp_path)
     assert len(edges) == 12 and max(edges) <= 0.003, edges
 
 
-def _sphere(ctx, scene, methods, count=50, size=256, elevations=(0.0, 5.0, 10.0, 15.0)):
+def _sphere(ctx, scene, methods, count=50, size=256, elevations=(0.0, 5.0, 10.0, 15.0), **settings):
     r = Renderer(ctx)
     r.set_scene(scene)
     t = OffscreenTarget(ctx, size, size)
 
     def frame(camera, method):
-        f = render_frame(r, t, camera, LIGHT, RenderSettings(mode="color", method=method), BLACK)
+        s = RenderSettings(mode="color", method=method, **settings)
+        f = render_frame(r, t, camera, LIGHT, s, BLACK)
         return f.color, f.eye_depth
 
     try:
@@ -396,8 +397,12 @@ LIMITS = {
     # (The contour samples traded the figure's missing 0.87 → 0.57 % for extra 0.59 → 0.75 %.)
     # (Depth ties told by the normal maps, steep faces pushed back further: the figure's
     # wrong depth 2.45 → 2.19 %, the blob's 1.22 → 0.88 %.)
-    ("figure", "offset"): (0.008, 0.012, 0.0085, 0.024),
-    ("blob", "offset"): (0.002, 0.005, 0.008, 0.010),
+    # (Contours by each contour pixel's ray, sheet_refine.glsl: the figure's missing
+    # 0.57 → 0.39 %, extra 0.75 → 0.27 %, wrong depth 2.19 → 0.76 %; the blob's extra
+    # 0.74 → 0.12 %, wrong depth 0.88 → 0.07 %. software keeps the canvas texels' contours.)
+    ("figure", "offset"): (0.005, 0.010, 0.0035, 0.010),
+    ("blob", "offset"): (0.0015, 0.004, 0.003, 0.002),
+    ("figure", "software"): (0.008, 0.012, 0.0085, 0.024),
     # (software has no normals in colour mode to tell its depth ties by: 1.07 %.)
     ("blob", "software"): (0.002, 0.005, 0.008, 0.012),
     ("blob", "relief-mapping"): (0.004, 0.007, 0.004, 0.003),
@@ -444,24 +449,27 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
 
 @pytest.mark.parametrize("name", ["figure", "blob"])
 def test_every_method_against_the_mesh_over_the_sphere(gl_ctx, name: str) -> None:
-    """`offset`, `software` and `offset-gpu` draw the same pixels (the same warp on the CPU
-    and in compute shaders); each, and the peers on the smooth blob (on the figure they
-    grow skins across its gaps: they were made for height fields), stay within the figures
-    measured against the mesh. `software`'s depths may differ a little more: its warped
-    images carry no source coordinates, so a cross-warped face's point is not kept near its
-    sample (relief_offset.frag.glsl), and in `color` mode (no normals warped) its depth ties
-    are told by the points' screen derivatives (surface.glsl): on the figure 2.30 % at a
-    wrong depth, `offset` 2.19; on the blob 1.07 and 0.88."""
+    """`offset` and `offset-gpu` draw the same pixels (the same warp on the CPU and in
+    compute shaders), and so does `software` where `offset` leaves its contours where the
+    warp's canvas texels end (`sheet_contours` off: `software`'s warped images carry no
+    source coordinates to place a contour pixel's ray by); each, and the peers on the
+    smooth blob (on the figure they grow skins across its gaps: they were made for height
+    fields), stay within the figures measured against the mesh. `software`'s depths may
+    differ a little more: a cross-warped face's point is not kept near its sample
+    (relief_offset.frag.glsl), and in `color` mode (no normals warped) its depth ties are
+    told by the points' screen derivatives (surface.glsl): on the figure 2.30 % at a wrong
+    depth, `offset` 2.19 without its contours by ray; on the blob 1.07 and 0.88."""
     scene = load_scene(FIGURE if name == "figure" else BLOB)
     methods = ["offset", "software", "offset-gpu"] + (
         ["relief-mapping", "pom"] if name == "blob" else []
     )
     results = _sphere(gl_ctx, scene, methods)
     s = {m: results[m].summary() for m in methods}
-    for m in ("software", "offset-gpu"):
+    warp = _sphere(gl_ctx, scene, ["offset"], sheet_contours=False)["offset"].summary()
+    for m, same in (("software", warp), ("offset-gpu", s["offset"])):
         for key in ("missing_mean", "extra_mean", "wrong_depth_mean"):
             tol = 3e-3 if (m, key) == ("software", "wrong_depth_mean") else 2e-4
-            assert abs(s[m][key] - s["offset"][key]) <= tol, (m, key, s[m][key], s["offset"][key])
+            assert abs(s[m][key] - same[key]) <= tol, (m, key, s[m][key], same[key])
     for m in methods:
         limits = LIMITS.get((name, m), LIMITS[name, "offset"])
         got = (

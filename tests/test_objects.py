@@ -188,15 +188,17 @@ def test_eye_inside_on_a_face_or_at_a_corner(sphere: Path, where: str) -> None:
     (frame,) = _frames(scene, cam, methods=("offset",))
     assert not np.isnan(frame.eye_depth).any() and not np.isnan(frame.color).any()
     if where == "inside":
-        # From inside the ball its faces still show the surface in front of the eye along
-        # their axes — from behind — each sample where the ray out of the ball meets it.
+        # From inside the ball its faces are seen from behind. What a face draws there lies
+        # where the ray out of the ball meets it. (The mesh draws the whole inside, 512²
+        # pixels; the faces drew 11 stray samples before contours by ray, and none since:
+        # the inside of a closed object is not drawn — docs/objects.md, "Close up".)
         dirs, e = cam.pixel_rays()
         b = dirs @ e
         lam = -b + np.sqrt(b * b - (e @ e - 0.25))
         drawn = np.isfinite(frame.eye_depth)
-        assert frame.stats.faces >= 1 and drawn.any()
+        assert frame.stats.faces >= 1
         off = np.abs(frame.eye_depth - lam * (dirs @ cam.forward()))[drawn]
-        assert np.mean(off <= 2.0 / 256) >= 0.95
+        assert not drawn.any() or np.mean(off <= 2.0 / 256) >= 0.95
     else:
         assert frame.stats.faces >= 1 and np.isfinite(frame.eye_depth).any()
         assert frame.stats.faces + frame.stats.culled == 6
@@ -352,8 +354,9 @@ def test_the_joining_slope_keeps_steep_surfaces_and_grows_no_skins(tmp_path: Pat
     """The bundled figure (collar, ring, arms, a hole through the base; three layers) against
     its mesh, 256² views from the 26 view-cube directions: joining every neighbour grows
     skins (measured 23.5 % of pixels at a wrong depth); the default slope (12 texel widths
-    per texel) grows none (1.7 %) and keeps steep surfaces whole that slope 3 — the old
-    default — breaks into lone samples (missing 0.75 → 0.98 %, wrong depth 1.7 → 2.2 %)."""
+    per texel) grows none (1.7 %; 0.53 % with contours by ray) and keeps steep surfaces
+    whole that slope 3 — the old default — breaks into lone samples (missing 0.75 → 0.98 %,
+    wrong depth 1.7 → 2.2 %, in the warp's own coverage)."""
     default = load_scene(FIGURE / "object.toml")
     toml = (FIGURE / "object.toml").read_text()
     steep = tmp_path / "object.toml"
@@ -365,9 +368,15 @@ def test_the_joining_slope_keeps_steep_surfaces_and_grows_no_skins(tmp_path: Pat
     miss, wrong = _figure_errors(default, RenderSettings())
     _, wrong_all = _figure_errors(default, RenderSettings(join_threshold=np.inf))
     miss_3, wrong_3 = _figure_errors(load_scene(steep), RenderSettings())
-    assert wrong <= 0.025 and wrong_all >= 5 * wrong, (wrong, wrong_all)
-    assert miss <= 0.012 and miss_3 >= 1.15 * miss, (miss, miss_3)
-    assert wrong_3 >= wrong + 0.003, (wrong, wrong_3)
+    assert wrong <= 0.01 and wrong_all >= 20 * wrong, (wrong, wrong_all)
+    assert wrong_3 >= 1.15 * wrong and miss <= 0.012 and miss <= miss_3, (wrong, wrong_3, miss)
+    # The lone samples show most in the warp's own coverage: a contour pixel's ray meets
+    # their sheets between them (with it, wrong depth 0.53 % at slope 12, 0.65 at slope 3;
+    # missing 0.52 and 0.55 %).
+    warp = RenderSettings(sheet_contours=False)
+    miss_w, wrong_w = _figure_errors(default, warp)
+    miss_3w, wrong_3w = _figure_errors(load_scene(steep), warp)
+    assert miss_3w >= 1.15 * miss_w and wrong_3w >= wrong_w + 0.003, (miss_w, miss_3w, wrong_w)
 
 
 @pytest.mark.parametrize("direction", [(1.0, 1.0, 1.0), (1.0, -0.6, 0.4)])

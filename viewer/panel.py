@@ -244,6 +244,9 @@ def _draw_relief_controls(state: ViewerState) -> None:
             "discontinuity |Δd|", s.join_threshold, 0.0, 1.0, "%.3f", imgui.SliderFlags_.logarithmic
         )
     _, s.view_limited = imgui.checkbox("pre-warp only what the view sees", s.view_limited)
+    _, s.sheet_contours = imgui.checkbox("objects' contours by each pixel's ray", s.sheet_contours)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("a contour pixel's ray decides against the face's surface (sub-texel)")
     culling = "skip objects nearer surface hides"
     _, s.occlusion_culling = imgui.checkbox(culling, s.occlusion_culling)
     if imgui.is_item_hovered():

@@ -607,6 +607,8 @@ class Renderer:
             set_uniform(prog, "u_origin_eye", tuple(o))
             set_uniform(prog, "u_refine_sheet", relief.closed)
             set_uniform(prog, "u_depth_min", relief.extent.d0)
+        set_uniform(prog, "u_sheet_contours", method.sheet_contours(face, settings))
+        set_uniform(prog, "u_sheet_threshold", min(threshold(relief, settings), _BIG))
 
     def _clip_planes(
         self,

@@ -62,6 +62,10 @@ class RenderSettings:
     # offset, offset-gpu, software's depth: steps along each pixel's ray from the offset
     # map's guess to the height field (refine.glsl); 0 is the paper's method exactly.
     offset_refine: int = 4
+    # offset, offset-gpu: an object's face casts each contour pixel's ray against its
+    # sheets in source space (sheet_refine.glsl), placing contours to the sub-texel; False:
+    # contours where the warp's canvas texels leave them.
+    sheet_contours: bool = True
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:

@@ -107,6 +107,12 @@ def method_options(p: argparse.ArgumentParser) -> None:
         "samples) into the holes it leaves (for comparison: silhouettes open up)",
     )
     p.add_argument(
+        "--no-sheet-contours",
+        action="store_true",
+        help="objects: leave contours and depth steps where the warp's canvas texels end, "
+        "not where each contour pixel's own ray meets the face's surface (for comparison)",
+    )
+    p.add_argument(
         "--no-mipmaps",
         action="store_true",
         help="read the colour and normal maps bilinearly on the full map alone (no mip-maps): "
@@ -235,6 +241,7 @@ def shading_settings(args: argparse.Namespace) -> dict[str, Any]:
         ("no_occlusion_culling", "occlusion_culling", False),
         ("adaptive_grid", "adaptive_grid", True),
         ("no_rescue", "rescue", False),
+        ("no_sheet_contours", "sheet_contours", False),
         ("lod", "lod", True),
         ("span_rule", "span_rule", True),
         ("no_mipmaps", "mipmaps", False),

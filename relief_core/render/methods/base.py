@@ -67,10 +67,15 @@ class Method:
         (refine.glsl); 0: the depth as pre-warped."""
         return 0
 
+    def sheet_contours(self, face: Face, settings: RenderSettings) -> bool:
+        """Whether an object's face casts its contour pixels' rays against its sheets
+        (sheet_refine.glsl)."""
+        return False
+
     def steps_along_rays(self, face: Face, settings: RenderSettings) -> bool:
-        """Whether the shader steps along eye rays in the relief's (s, t, d) — to march
-        or to refine — and needs the frame that maps them."""
-        return self.offset_refine(face, settings) > 0
+        """Whether the shader steps along eye rays in the relief's (s, t, d) — to march,
+        to refine or to place contours — and needs the frame that maps them."""
+        return self.offset_refine(face, settings) > 0 or self.sheet_contours(face, settings)
 
     def storage(self, settings: RenderSettings) -> str:
         return "f32"

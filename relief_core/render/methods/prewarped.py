@@ -77,11 +77,16 @@ class Offset(CpuPrewarped):
     def storage(self, settings: RenderSettings) -> str:
         return settings.offset_storage
 
+    def sheet_contours(self, face: Face, settings: RenderSettings) -> bool:
+        return face.relief.closed and settings.sheet_contours
+
     def bind(
         self, prog: moderngl.Program, face: Face, settings: RenderSettings, anisotropy: float
     ) -> None:
         super().bind(prog, face, settings, anisotropy)
         gpu, fw = face.gpu, face.fw
+        if self.sheet_contours(face, settings):
+            bind_texture(prog, "u_depth", gpu.depth_texture(), constants.UNIT_REFINE_DEPTH)
         w, h = fw.width, fw.height
         bind_texture(
             prog, "u_offset", gpu.planes[self.plane_key(())][0].texture, constants.UNIT_WARPED

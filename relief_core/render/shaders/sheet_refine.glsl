@@ -1,0 +1,209 @@
+// Contours to the sub-texel on an object's face. Where a pixel's 2×2 canvas texels are not
+// one covered sheet (a contour, a depth step, a fold, a steep surface's lone samples), its
+// own eye ray is cast against the face's surface in source space, near the samples those
+// texels hold: the offset map says where to look, the ray says whether and where it meets a
+// sheet. So a contour or a depth step lies where the surface's does, not at the edge of a
+// canvas texel, and the maps are read where the ray met the surface.
+//
+// The surface is the one the warp joins (docs/design.md's bilinear surface with its gaps):
+// in a 2×2 cell of source texels, bilinear among the texels joined to the nearest one (valid,
+// |Δd| ≤ the joining threshold), a missing one borrowing its row partner, a missing row the
+// other row — reconstruct.glsl's rule, in source space. A sheet ends half a texel beyond its
+// last texel centres, at their depth, and no skin spans a gap: refine.glsl's bilinear height
+// field, which does span them, is what an object's face must not be refined against.
+// Needs refine.glsl (Ray, at_depth) and reconstruct.glsl (Quad4, onehot).
+
+uniform float u_sheet_threshold;  // the warp's joining threshold, in depth
+
+// Where (s, t) falls among the source texels, centres at integers (x right, y down).
+vec2 texel_pos(vec2 st) { return vec2(st.x, 1.0 - st.y) * vec2(textureSize(u_depth, 0)) - 0.5; }
+
+// The weights, in a cell of depths d, of the sheet that the texel nearest f (the position
+// in the cell, [0, 1]²) holds; all zero where that texel is empty (stored as 8). Straight
+// arithmetic, no indexing by the nearest texel and no branches: llvmpipe runs every lane of
+// a block through both sides of a branch.
+vec4 cell_weights(vec4 d, vec2 f) {
+    vec2 h = step(vec2(0.5), f);  // the nearest texel's column and row
+    float dn = mix(mix(d.x, d.y, h.x), mix(d.z, d.w, h.x), h.y);
+    vec4 j = step(d, vec4(1.0)) * step(abs(d - dn), vec4(u_sheet_threshold)) * step(dn, 1.0);
+    vec2 fx = vec2(1.0 - f.x, f.x);
+    vec2 row0 = j.xy * mix(vec2(1.0), fx, j.x * j.y);  // a missing texel borrows its partner
+    vec2 row1 = j.zw * mix(vec2(1.0), fx, j.z * j.w);
+    vec2 rows = vec2(max(j.x, j.y), max(j.z, j.w));
+    vec2 c = rows * mix(vec2(1.0), vec2(1.0 - f.y, f.y), rows.x * rows.y);  // a missing row too
+    return vec4(row0 * c.x, row1 * c.y);
+}
+
+// The 2×2 source texels around texel position p, fetched once (clamped at the edges: the
+// half-texel border).
+struct Cell {
+    ivec2 i0, lo, hi;  // the cell's corner, and its columns (lo.x, hi.x) and rows (lo.y, hi.y)
+    vec4 d;            // depths of (lo.x lo.y), (hi.x lo.y), (lo.x hi.y), (hi.x hi.y)
+};
+
+Cell cell_at(vec2 p) {
+    Cell c;
+    ivec2 size = textureSize(u_depth, 0);
+    c.i0 = ivec2(floor(p));
+    c.lo = clamp(c.i0, ivec2(0), size - 1);
+    c.hi = clamp(c.i0 + 1, ivec2(0), size - 1);
+    c.d = vec4(texelFetch(u_depth, c.lo, 0).r, texelFetch(u_depth, ivec2(c.hi.x, c.lo.y), 0).r,
+               texelFetch(u_depth, ivec2(c.lo.x, c.hi.y), 0).r, texelFetch(u_depth, c.hi, 0).r);
+    return c;
+}
+
+// The weights of the sheet under p in cell c; zero off the quad (beyond the half-texel border).
+vec4 weights_at(Cell c, vec2 p) {
+    vec2 size = vec2(textureSize(u_depth, 0));
+    if (any(lessThan(p, vec2(-0.5))) || any(greaterThan(p, size - 0.5))) return vec4(0.0);
+    return cell_weights(c.d, clamp(p - vec2(c.i0), 0.0, 1.0));
+}
+
+// The sheet's depth at p in cell c; 1e9 where there is none (never crossed).
+float cell_height(Cell c, vec2 p) {
+    vec4 w = weights_at(c, p);
+    return w == vec4(0.0) ? 1e9 : dot(w, c.d);
+}
+
+float sheet_height(vec2 p) { return cell_height(cell_at(p), p); }
+
+// A source map read as the sheet at p is: bilinear within it, clamped at its edge, at level
+// 0 — never a texel of the surface beyond a step, which a filtered read at a contour blends in.
+vec4 sheet_read(sampler2D map, vec2 p) {
+    Cell c = cell_at(p);
+    vec4 w = weights_at(c, p);
+    return texelFetch(map, c.lo, 0) * w.x + texelFetch(map, ivec2(c.hi.x, c.lo.y), 0) * w.y
+         + texelFetch(map, ivec2(c.lo.x, c.hi.y), 0) * w.z + texelFetch(map, c.hi, 0) * w.w;
+}
+
+float above_sheet(Ray r, float d) { return sheet_height(texel_pos(at_depth(r, d).xy)) - d; }
+
+// Regula falsi (Illinois) on a bracket within one piece of the surface, f(a) > 0 ≥ f(b):
+// the end nearer the surface after SETTLE steps (3 place the figure's and the blob's
+// contours as 6 do, over their view spheres).
+const int SETTLE = 3;
+float settle_sheet(Ray r, float a, float b, float fa, float fb) {
+    int side = 0;
+    float wa = fa, wb = fb;
+    for (int k = 0; k < SETTLE; ++k) {
+        float c = wb == wa ? 0.5 * (a + b) : (a * wb - b * wa) / (wb - wa);
+        float fc = above_sheet(r, c);
+        if (fc <= 0.0) {
+            b = c; fb = fc; wb = fc;
+            wa = side == -1 ? 0.5 * wa : fa;
+            side = -1;
+        } else {
+            a = c; fa = fc; wa = fc;
+            wb = side == 1 ? 0.5 * wb : fb;
+            side = 1;
+        }
+    }
+    return abs(fa) < abs(fb) ? a : b;
+}
+
+const int MAX_PIECES = 64;
+
+// The ray's first crossing into a sheet within depths [lo, hi], or vec3(-1). Within the
+// square about one texel centre (one nearest texel) the surface is continuous; it may step
+// where the nearest texel changes, on the half-texel lines. So the ray is followed square by
+// square (a DDA over those lines, at most MAX_PIECES): a crossing within a square is settled
+// there; where the ray passes from above one square's sheet to under the next one's, that is
+// a crossing only if the two are joined (|Δd| ≤ the threshold) — else it is the next sheet's
+// edge, which has no wall, and the ray goes on under it.
+vec3 sheet_crossing(Ray r, float lo, float hi) {
+    if (!(hi > lo)) return vec3(-1.0);
+    vec2 p0 = texel_pos(at_depth(r, lo).xy);
+    vec2 dp = texel_pos(at_depth(r, hi).xy) - p0;  // over the whole of [lo, hi]
+    // The next half-texel line along each axis, as a fraction u of [lo, hi].
+    vec2 dir = sign(dp);
+    vec2 step_u = vec2(dp.x != 0.0 ? 1.0 / abs(dp.x) : 2.0, dp.y != 0.0 ? 1.0 / abs(dp.y) : 2.0);
+    vec2 first = vec2(dir.x > 0.0 ? floor(p0.x + 0.5) + 0.5 : ceil(p0.x - 0.5) - 0.5,
+                      dir.y > 0.0 ? floor(p0.y + 0.5) + 0.5 : ceil(p0.y - 0.5) - 0.5);
+    vec2 next_u = vec2(dp.x != 0.0 ? (first.x - p0.x) / dp.x : 2.0,
+                       dp.y != 0.0 ? (first.y - p0.y) / dp.y : 2.0);
+    float span = hi - lo;
+    // The square the ray is in, entered at depth d_a: above its sheet there where f_a > 0.
+    float d_a = lo;
+    float f_a = sheet_height(p0) - lo;
+    float u0 = 0.0;
+    for (int k = 0; k < MAX_PIECES && u0 < 1.0; ++k) {
+        float u1 = min(min(next_u.x, next_u.y), 1.0);
+        if (next_u.x <= next_u.y) next_u.x += step_u.x; else next_u.y += step_u.y;
+        if (u1 <= u0) continue;
+        // This square's end and the next one's start: either side of the line at u1, in one
+        // cell (a half-texel line runs through the middle of a cell), fetched once.
+        float inset = 1e-3 * min(u1 - u0, 1.0 - u1 + 1e-3);
+        float d_b = lo + (u1 - inset) * span, d_n = lo + (u1 + inset) * span;
+        Cell c = cell_at(p0 + u1 * dp);
+        float h_b = cell_height(c, p0 + (u1 - inset) * dp);
+        float f_b = h_b - d_b;
+        if (f_b <= 0.0 && f_a > 0.0 && f_a < 1e8)  // into the sheet within this square
+            return at_depth(r, settle_sheet(r, d_a, d_b, f_a, f_b));
+        float h_n = cell_height(c, p0 + (u1 + inset) * dp);
+        float f_n = h_n - d_n;
+        if (u1 < 1.0 && f_n <= 0.0 && f_b > 0.0 && f_b < 1e8 && abs(h_n - h_b) <= u_sheet_threshold)
+            return at_depth(r, d_n);  // onto the next square's sheet, joined to this one's
+        d_a = d_n;
+        f_a = f_n;
+        u0 = u1;
+    }
+    return vec3(-1.0);
+}
+
+// How far from a canvas texel's sample, in source texels along each axis, the ray may meet
+// its sheet: a contour seen at a grazing angle meets the ray a few texels from the sample
+// the warp put there (over the figure's and the blob's view spheres, 2 left 0.25 % of the
+// blob missing, 3 0.10 %, 4 0.06 %, as the canvas texel's contour did).
+const float REACH = 4.0;
+
+float min4(vec4 v) { return min(min(v.x, v.y), min(v.z, v.w)); }
+float max4(vec4 v) { return max(max(v.x, v.y), max(v.z, v.w)); }
+
+// The ray's first crossing into the face's sheets where it passes near the samples that the
+// covered texels of q hold, or vec3(-1). Each sample's window is the depths over which the
+// ray passes within REACH texels of it; the windows are searched nearest first, each from
+// where the one before ended, so the first crossing found is the ray's first among them.
+// Vector arithmetic throughout: four windows in an array, indexed in a loop, cost llvmpipe
+// more than the search itself (the figure's draw 1.60× → 1.22× the warp's alone).
+vec3 contour_hit(Ray r, Quad4 q) {
+    // From just before the shallowest sample (or the eye, inside the slab): a surface at
+    // that very depth must be crossed, not started on.
+    float start = max(u_depth_min - 1e-3, r.eye.z);
+    vec2 size = vec2(textureSize(u_depth, 0));
+    vec2 p_at0 = texel_pos(at_depth(r, 0.0).xy);
+    vec2 g = texel_pos(at_depth(r, 1.0).xy) - p_at0;  // texels per unit of depth
+    vec4 xs = vec4(q.t00.x, q.t10.x, q.t01.x, q.t11.x) * size.x - 0.5;
+    vec4 ys = vec4(q.t00.y, q.t10.y, q.t01.y, q.t11.y) * size.y - 0.5;
+    vec4 covered = step(vec4(0.5), vec4(q.t00.w, q.t10.w, q.t01.w, q.t11.w));
+    // Per axis, the depths over which the ray is within REACH of each sample.
+    vec4 lo = vec4(start), hi = vec4(1.0);
+    if (abs(g.x) > 1e-9) {
+        vec4 u = (xs - REACH - p_at0.x) / g.x, v = (xs + REACH - p_at0.x) / g.x;
+        lo = max(lo, min(u, v));
+        hi = min(hi, max(u, v));
+    } else {
+        hi = mix(hi, vec4(-1e9), step(vec4(REACH), abs(xs - p_at0.x)));
+    }
+    if (abs(g.y) > 1e-9) {
+        vec4 u = (ys - REACH - p_at0.y) / g.y, v = (ys + REACH - p_at0.y) / g.y;
+        lo = max(lo, min(u, v));
+        hi = min(hi, max(u, v));
+    } else {
+        hi = mix(hi, vec4(-1e9), step(vec4(REACH), abs(ys - p_at0.y)));
+    }
+    lo = mix(vec4(1e9), lo, covered);
+    float done = -1e9;
+    for (int i = 0; i < 4; ++i) {
+        float a = min4(lo);
+        if (a >= 1e9) break;
+        vec4 these = step(lo, vec4(a));  // the nearest window (and any that starts with it)
+        float b = max4(mix(vec4(-1e9), hi, these));
+        lo = mix(lo, vec4(1e9), these);
+        a = max(a, done);
+        if (!(b > a)) continue;
+        vec3 hit = sheet_crossing(r, a, b);
+        if (hit.z >= 0.0) return hit;
+        done = b;
+    }
+    return vec3(-1.0);
+}

@@ -39,6 +39,7 @@ def baked(tmp_path_factory):
         ("ringpost", shapes.ring_on_post, 1),
         ("ringpost", shapes.ring_on_post, 3),
         ("rod", shapes.rod_on_post, 1),
+        ("cup", shapes.thin_cup, 3),
     ):
         make().export(root / f"{name}.ply")
         out[name, layers] = bake(root / f"{name}.ply", root / f"{name}{layers}", 256, layers=layers)
@@ -107,10 +108,66 @@ def test_a_round_underside_at_eye_level_stays_on_its_surface(gl_ctx, baked, eye)
     assert front.sum() <= 20, int(front.sum())
 
 
+def _against_mesh(ctx, scene, eye, target, texel, **settings):
+    """Missing, extra and wrong-depth (over two texels off) pixels of `offset` against the
+    mesh from one eye, as fractions of what either covers."""
+    spec = CameraSpec(np.array(eye, float), np.array(target, float), np.array([0, 0, 1.0]), 35.0)
+    offset, mesh = _frames(
+        ctx,
+        scene,
+        make_camera(spec, 256, 256),
+        [RenderSettings(mode="color", **settings), RenderSettings(mode="color", method="mesh")],
+    )
+    a, b = np.isfinite(offset.eye_depth), np.isfinite(mesh.eye_depth)
+    both, union = a & b, max(int((a | b).sum()), 1)
+    off = np.abs(np.where(both, offset.eye_depth, 0.0) - np.where(both, mesh.eye_depth, 0.0))
+    return (b & ~a).sum() / union, (a & ~b).sum() / union, (both & (off > 2 * texel)).sum() / union
+
+
+# Eyes a hair above the ledge's top (z = 0.3), which they see edge on, beside the tall block.
+LEDGE_EDGE_ON = [(1.3, -0.8, 0.31), (1.4, -0.3, 0.32), (1.2, 0.8, 0.33), (1.5, -0.6, 0.305)]
+
+
+@pytest.mark.parametrize("eye", LEDGE_EDGE_ON)
+def test_a_step_seen_edge_on_ends_where_the_mesh_does(gl_ctx, baked, eye) -> None:
+    """The ledge's top seen edge on, the tall block's wall rising behind it: a contour pixel's
+    own ray decides against the face's sheets (sheet_refine.glsl), so the step's edge lies
+    where the mesh's does — no pixel of the wall drawn over the ledge's edge, none of the
+    ledge's top drawn in front of the wall. Measured, extra + wrong depth: 0.00–0.14 % of
+    the pixels; with the contours where the warp's canvas texels end, 0.28–0.58 %."""
+    scene = load_scene(baked["ledge", 1])
+    texel = 0.8 / 256
+    missing, extra, wrong = _against_mesh(gl_ctx, scene, eye, (0, 0, 0.35), texel)
+    assert extra + wrong <= 0.002 and missing <= 0.004, (missing, extra, wrong)
+    _, extra_w, wrong_w = _against_mesh(
+        gl_ctx, scene, eye, (0, 0, 0.35), texel, sheet_contours=False
+    )
+    assert extra_w + wrong_w >= 0.0025, (extra_w, wrong_w)
+
+
+@pytest.mark.parametrize(
+    "eye", [(0.9, -0.7, 0.7), (1.0, 0.2, 0.45), (0.3, -1.0, 0.5), (0.7, -0.7, 1.0)]
+)
+def test_a_thin_rim_grows_no_fringe(gl_ctx, baked, eye) -> None:
+    """A thin-walled cup (three layers, for its inside) from around and above: its rim and
+    the wall's far side stay the mesh's width — where the warp left a contour at the edge
+    of its canvas texel, a thin part grew by a pixel either side. Measured, extra / wrong
+    depth: at most 0.19 / 0.12 % of the pixels; with the warp's contours up to 0.86 /
+    1.19 %."""
+    scene = load_scene(baked["cup", 3])
+    texel = 0.56 / 256
+    missing, extra, wrong = _against_mesh(gl_ctx, scene, eye, (0, 0, 0.25), texel)
+    assert missing <= 0.003 and extra <= 0.003 and wrong <= 0.0025, (missing, extra, wrong)
+    _, extra_w, wrong_w = _against_mesh(
+        gl_ctx, scene, eye, (0, 0, 0.25), texel, sheet_contours=False
+    )
+    assert extra_w + wrong_w >= 0.002, (extra_w, wrong_w)
+
+
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 25: a face's coverage ends at the midpoint between canvas texels, whatever "
-    "the contour's sub-texel position; where two faces meet, neither may reach the edge",
+    reason="issue 25: each face's sheet ends half a texel beyond its last texel centres; "
+    "where two faces meet at a corner both may end short of the edge",
 )
 @pytest.mark.parametrize("eye", [(-0.6, -1.2, 0.435), (-0.9, -0.9, 0.3), (-1.0, -0.6, 0.7)])
 def test_where_faces_meet_nothing_behind_shows_through(gl_ctx, baked, eye) -> None:
@@ -118,7 +175,9 @@ def test_where_faces_meet_nothing_behind_shows_through(gl_ctx, baked, eye) -> No
     eight neighbours the mesh covers too), every pixel is drawn — where the rod's end meets
     the post's side and along the post's corners, two faces' surfaces meet and each must
     reach the edge. Measured: 30, 18 and 28 such holes from these eyes, a crescent under
-    the rod's end and single pixels along the corners."""
+    the rod's end and single pixels along the corners; with contours by ray 88, 5 and 26,
+    the first a one-pixel crack down the post's two front corners, where each face's sheet
+    ends half a texel beyond its last texel centres (docs/objects.md, "Close up")."""
     scene = load_scene(baked["rod", 1])
     spec = CameraSpec(np.array(eye), np.array([0, 0, 0.3]), np.array([0, 0, 1.0]), 35.0)
     offset, mesh = _frames(
@@ -421,7 +480,8 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     with smooth normals where the figure is smooth (every vertex was split before), 369:
     193 of them farther than the mesh, the rest mostly on the rods, whose normals now turn
     around them. With the depth ties told by the normal maps (surface.glsl), 302 (379
-    before)."""
+    before). With contours by ray, read as the sheet is at a contour (sheet_refine.glsl),
+    212 (310 without)."""
     scene = load_scene(FIGURE)
     r = Renderer(gl_ctx)
     r.set_scene(scene)
@@ -444,7 +504,7 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     finally:
         t.release()
         r.release()
-    assert total <= 330, total
+    assert total <= 250, total
 
 
 @pytest.mark.parametrize("name", ["figure", "blob"])

@@ -136,6 +136,16 @@ def ring_on_post() -> trimesh.Trimesh:
     )
 
 
+def thin_cup() -> trimesh.Trimesh:
+    """A cup whose wall is a hundredth thick (about five texels of a 256² face) on a disc:
+    a thin rim, seen from above, and a wall seen edge on from beside."""
+    wall = trimesh.creation.annulus(r_min=0.27, r_max=0.28, height=0.4, sections=96)
+    wall.apply_translation([0, 0, 0.2])
+    base = trimesh.creation.cylinder(radius=0.28, height=0.02, sections=96)
+    base.apply_translation([0, 0, 0.01])
+    return _painted([wall, base], [(0.8, 0.5, 0.2), (0.3, 0.4, 0.7)])
+
+
 def rod_on_post() -> trimesh.Trimesh:
     post = trimesh.creation.box(extents=(0.12, 0.12, 0.8))
     post.apply_translation([0, 0, 0.4])

@@ -15,6 +15,9 @@
 
 uniform float u_sheet_threshold;  // the warp's joining threshold, in depth
 
+float min4(vec4 v) { return min(min(v.x, v.y), min(v.z, v.w)); }
+float max4(vec4 v) { return max(max(v.x, v.y), max(v.z, v.w)); }
+
 // Where (s, t) falls among the source texels, centres at integers (x right, y down).
 vec2 texel_pos(vec2 st) { return vec2(st.x, 1.0 - st.y) * vec2(textureSize(u_depth, 0)) - 0.5; }
 
@@ -156,8 +159,6 @@ vec3 sheet_crossing(Ray r, float lo, float hi) {
 // blob missing, 3 0.10 %, 4 0.06 %, as the canvas texel's contour did).
 const float REACH = 4.0;
 
-float min4(vec4 v) { return min(min(v.x, v.y), min(v.z, v.w)); }
-float max4(vec4 v) { return max(max(v.x, v.y), max(v.z, v.w)); }
 
 // The ray's first crossing into the face's sheets where it passes near the samples that the
 // covered texels of q hold, or vec3(-1). Each sample's window is the depths over which the
@@ -191,6 +192,12 @@ vec3 contour_hit(Ray r, Quad4 q) {
     } else {
         hi = mix(hi, vec4(-1e9), step(vec4(REACH), abs(ys - p_at0.y)));
     }
+    // And on to the sample's own depth: at a grazing angle the ray passes REACH texels in a
+    // sliver of depth, and meets a flat sheet far from its sample, at the sample's depth (a
+    // ledge's top seen from just above it: missing 0.53 → 0.18 % of the pixels).
+    vec4 ds = vec4(q.t00.z, q.t10.z, q.t01.z, q.t11.z);
+    lo = max(min(lo, ds), vec4(start));
+    hi = min(max(hi, ds), vec4(1.0));
     lo = mix(vec4(1e9), lo, covered);
     float done = -1e9;
     for (int i = 0; i < 4; ++i) {

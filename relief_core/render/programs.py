@@ -73,12 +73,14 @@ def _defines() -> str:
     return "\n".join(f"#define {k} {v}" for k, v in constants.defines().items())
 
 
-def shader_source(name: str) -> str:
+def shader_source(name: str, features: tuple[str, ...] = ()) -> str:
     """A shader's text with its #include "file.glsl" lines replaced by those files, and the
-    constants' table (constants.py) #defined after its #version line."""
+    constants' table (constants.py) #defined after its #version line — then each of
+    ``features`` #defined, for the shader's #ifdef variants."""
     version, _, rest = _expanded(name, 0).partition("\n")
     assert version.startswith("#version"), f"{name}: the first line is its #version"
-    return f"{version}\n{_defines()}\n#line 2 0\n{rest}\n"
+    extra = "".join(f"#define {f} 1\n" for f in features)
+    return f"{version}\n{_defines()}\n{extra}#line 2 0\n{rest}\n"
 
 
 def _named(error: Exception, top: str) -> str:
@@ -99,8 +101,11 @@ def declared_uniforms() -> frozenset[str]:
     )
 
 
-def program(ctx: moderngl.Context, vertex: str, fragment: str) -> moderngl.Program:
-    vs, fs = shader_source(vertex), shader_source(fragment)
+def program(
+    ctx: moderngl.Context, vertex: str, fragment: str, features: tuple[str, ...] = ()
+) -> moderngl.Program:
+    """The program of two shader files; ``features``: the fragment shader's #ifdef variant."""
+    vs, fs = shader_source(vertex), shader_source(fragment, features)
     try:
         prog = ctx.program(vertex_shader=vs, fragment_shader=fs)
     except moderngl.Error as e:

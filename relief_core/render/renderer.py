@@ -101,7 +101,9 @@ class Renderer:
         self._methods: dict[str, Method] = {}
         self._vbo = ctx.buffer(reserve=4 * 5 * 4)
         # The canvas quad's program and vertex array per fragment shader, made on first use.
-        self._quads: dict[str, tuple[moderngl.Program, moderngl.VertexArray]] = {}
+        self._quads: dict[
+            tuple[str, tuple[str, ...]], tuple[moderngl.Program, moderngl.VertexArray]
+        ] = {}
         self._reliefs: list[ReliefGPU] = []
         self._group_of: list[int] = []  # each relief's group (occlusion.py)
         self._groups: dict[int, list[int]] = {}
@@ -365,19 +367,27 @@ class Renderer:
         if not faces:
             return
         rot = camera.view()[:3, :3]
-        prog, vao = self._quad(method)
-        self._shading.apply(prog, camera, light, shading)
-        prog["u_proj"].write(proj.T.astype("f4").tobytes())
-        set_uniform(prog, "u_depth_scale", settings.depth_scale)
-        set_uniform(prog, "u_span_rule", settings.span_rule)
-        method.uniforms(prog, settings)
         anisotropy = self._anisotropy(settings)
+        # One program a variant of the method's shader: a face whose contour pixels cast rays
+        # (objects' faces, sheet_refine.glsl) takes the one that has that code; the others
+        # never pay for it (llvmpipe runs a branch no pixel takes at a fifth of the draw).
+        by_variant: dict[tuple[str, ...], list[tuple[Face, Warped | None]]] = {}
         for face, result in zip(faces, warped, strict=True):
-            if result is not None:
-                set_uniform(prog, "u_transposed", result.transposed)
-            self._face_geometry(prog, method, face, settings, camera, rot)
-            method.bind(prog, face, settings, anisotropy)
-            vao.render(moderngl.TRIANGLE_STRIP)
+            features = ("SHEET_CONTOURS",) if method.sheet_contours(face, settings) else ()
+            by_variant.setdefault(features, []).append((face, result))
+        for features, drawn in by_variant.items():
+            prog, vao = self._quad(method, features)
+            self._shading.apply(prog, camera, light, shading)
+            prog["u_proj"].write(proj.T.astype("f4").tobytes())
+            set_uniform(prog, "u_depth_scale", settings.depth_scale)
+            set_uniform(prog, "u_span_rule", settings.span_rule)
+            method.uniforms(prog, settings)
+            for face, result in drawn:
+                if result is not None:
+                    set_uniform(prog, "u_transposed", result.transposed)
+                self._face_geometry(prog, method, face, settings, camera, rot)
+                method.bind(prog, face, settings, anisotropy)
+                vao.render(moderngl.TRIANGLE_STRIP)
 
     @contextlib.contextmanager
     def _gpu_timed(self, stats: FrameStats) -> Iterator[None]:
@@ -532,18 +542,22 @@ class Renderer:
             fw = _view_limited(fw, relief, camera, rays)
         return fw
 
-    def _quad(self, method: Method) -> tuple[moderngl.Program, moderngl.VertexArray]:
-        """The method's canvas-quad program and vertex array (one per fragment shader)."""
+    def _quad(
+        self, method: Method, features: tuple[str, ...] = ()
+    ) -> tuple[moderngl.Program, moderngl.VertexArray]:
+        """The method's canvas-quad program and vertex array (one per fragment shader and
+        variant)."""
         assert method.fragment is not None
-        if method.fragment not in self._quads:
-            prog = program(self.ctx, "relief.vert.glsl", method.fragment)
+        key = (method.fragment, features)
+        if key not in self._quads:
+            prog = program(self.ctx, "relief.vert.glsl", method.fragment, features)
             layout = (
                 [(self._vbo, "3f 2f", "in_pos_eye", "in_canvas")]
                 if method.canvas
                 else [(self._vbo, "3f 8x", "in_pos_eye")]
             )
-            self._quads[method.fragment] = (prog, self.ctx.vertex_array(prog, layout))
-        return self._quads[method.fragment]
+            self._quads[key] = (prog, self.ctx.vertex_array(prog, layout))
+        return self._quads[key]
 
     def _anisotropy(self, settings: RenderSettings) -> float:
         return self.anisotropy if settings.anisotropy is None else settings.anisotropy
@@ -607,7 +621,6 @@ class Renderer:
             set_uniform(prog, "u_origin_eye", tuple(o))
             set_uniform(prog, "u_refine_sheet", relief.closed)
             set_uniform(prog, "u_depth_min", relief.extent.d0)
-        set_uniform(prog, "u_sheet_contours", method.sheet_contours(face, settings))
         set_uniform(prog, "u_sheet_threshold", min(threshold(relief, settings), _BIG))
 
     def _clip_planes(

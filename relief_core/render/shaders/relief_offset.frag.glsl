@@ -22,10 +22,11 @@ uniform vec2 u_texels;         // the source maps' size (W, H)
 #include "dependent_read.glsl"
 #include "tangent_normal.glsl"
 #include "refine.glsl"
+#ifdef SHEET_CONTOURS
 #include "sheet_refine.glsl"
+#endif
 
 uniform bool u_refine_sheet;   // an object's face: refine only within one sheet (no skins)
-uniform bool u_sheet_contours; // an object's face: contours to the sub-texel (sheet_refine.glsl)
 
 // Onto a neighbour's plane (u_cross) the point where a pixel's ray meets the face's plane
 // at depth d is ill-conditioned where that plane passes near the eye: a ray that grazes it
@@ -67,12 +68,14 @@ void main() {
         if (guess.w > 0.5) hit = refine_hit(ray, guess.z);
         if (hit.z < 0.0 && !u_refine_sheet && (!covered || ray_misses(ray, guess.z))) discard;
     }
-    // An object's face, where the pixel's four canvas texels are not one covered sheet: its
-    // ray decides, against the face's sheets (sheet_refine.glsl) — where it meets none, the
-    // pixel is not this face's, whatever the canvas texel's coverage.
     bool on_sheet = false;
-    if (u_sheet_contours && !(all(greaterThan(vec4(q.t00.w, q.t10.w, q.t01.w, q.t11.w),
-                                              vec4(0.5))) && one_sheet(q, vec4(1.0)))) {
+#ifdef SHEET_CONTOURS
+    // An object's face (the program's SHEET_CONTOURS variant), where the pixel's four canvas
+    // texels are not one covered sheet: its ray decides, against the face's sheets
+    // (sheet_refine.glsl) — where it meets none, the pixel is not this face's, whatever the
+    // canvas texel's coverage.
+    if (!(all(greaterThan(vec4(q.t00.w, q.t10.w, q.t01.w, q.t11.w), vec4(0.5)))
+          && one_sheet(q, vec4(1.0)))) {
         Ray ray = pixel_ray(v_pos_eye, u_texels);
         if (ray.deeper) {
             hit = contour_hit(ray, q);
@@ -80,6 +83,7 @@ void main() {
             on_sheet = true;
         }
     }
+#endif
     if (!covered && hit.z < 0.0) discard;
     vec3 p_eye = hit.z >= 0.0 ? u_origin_eye + u_tex_to_eye * hit
                               : bounded_surface_point(v_pos_eye, blend(q, w));
@@ -87,10 +91,13 @@ void main() {
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
     // Met on a sheet, the maps are read there as the sheet is: the contour's texels of the
     // surface beyond a step are not blended in (sheet_read).
+#ifdef SHEET_CONTOURS
     vec2 hit_texel = texel_pos(hit.xy);
     if (on_sheet && (reads_normal() || u_tie_bias > 0.0))
         n_eye = eye_normal(sheet_read(u_normal, hit_texel).xyz);
-    else if (reads_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w, normal_read(read)).xyz);
+    else
+#endif
+    if (reads_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w, normal_read(read)).xyz);
     if (hidden_side(p_eye, n_eye)) discard;
     if (u_tie_bias > 0.0) {
         // Read once at level 0 (normal_read) at the pixel's source point, the shading's
@@ -103,6 +110,9 @@ void main() {
     }
     vec3 stored = vec3(1.0);
     if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0)
-        stored = on_sheet ? sheet_read(u_color, hit_texel).rgb : dependent_read(u_color, q, w, read).rgb;
+#ifdef SHEET_CONTOURS
+        if (on_sheet) stored = sheet_read(u_color, hit_texel).rgb; else
+#endif
+        stored = dependent_read(u_color, q, w, read).rgb;
     f_color = vec4(shade(stored, v_light, p_eye, n_eye), 1.0);
 }

@@ -82,6 +82,22 @@ def test_every_shader_gets_the_table_after_its_version() -> None:
     assert src[len(constants.defines()) + 1] == "#line 2 0"
 
 
+def test_a_feature_is_defined_after_the_table_and_selects_its_code(gl_ctx) -> None:
+    """A program variant (programs.program's features): each feature #defined once after the
+    constants, before the source's first line; the offset shader's contours by ray are in
+    the SHEET_CONTOURS variant alone, and both variants compile."""
+    plain = programs.shader_source("relief_offset.frag.glsl").splitlines()
+    variant = programs.shader_source("relief_offset.frag.glsl", ("SHEET_CONTOURS",)).splitlines()
+    n = len(constants.defines())
+    assert variant[n + 1] == "#define SHEET_CONTOURS 1" and variant[n + 2] == "#line 2 0"
+    assert "#define SHEET_CONTOURS 1" not in plain
+    assert any("vec3 contour_hit(" in line for line in variant)
+    for features in ((), ("SHEET_CONTOURS",)):
+        prog = programs.program(gl_ctx, "relief.vert.glsl", "relief_offset.frag.glsl", features)
+        assert ("u_sheet_threshold" in prog) == bool(features)
+        prog.release()
+
+
 def test_a_file_is_included_once_however_many_include_it() -> None:
     """dependent_read.glsl includes reconstruct.glsl, as relief_offset.frag.glsl does: the
     struct is defined once (twice would not compile), and the order of includes is free."""

@@ -49,6 +49,9 @@ def _expanded(name: str, number: int) -> str:
     return "\n".join(_expand(name, number, set()))
 
 
+_CONDITIONAL_END = re.compile(r"\s*#\s*(endif|else|elif)\b")
+
+
 def _expand(name: str, number: int, seen: set[str]) -> list[str]:
     seen.add(name)
     out = []
@@ -57,6 +60,10 @@ def _expand(name: str, number: int, seen: set[str]) -> list[str]:
         m = _INCLUDE.match(line)
         if m is None:
             out.append(line)
+            if _CONDITIONAL_END.match(line):
+                # A #line inside a block the variant leaves out is skipped with it: say again
+                # where the text goes on.
+                out.append(f"#line {i + 1} {number}")
             continue
         included = m.group(1)
         if included in seen:

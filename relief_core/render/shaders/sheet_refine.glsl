@@ -104,7 +104,7 @@ float settle_sheet(Ray r, float a, float b, float fa, float fb) {
     return abs(fa) < abs(fb) ? a : b;
 }
 
-const int MAX_PIECES = 24;
+const int MAX_PIECES = 64;
 
 // The ray's first crossing into a sheet within depths [lo, hi], or vec3(-1). Within the
 // square about one texel centre (one nearest texel) the surface is continuous; it may step

@@ -367,8 +367,17 @@ def bake_with(
     _write(out_dir, images, options)
     two_sided = any(m.double_sided for m in mesh.materials)
     geometry = not any(m.normal_texture is not None for m in mesh.materials)
+    plain_colors = not any(m.base_texture is not None for m in mesh.materials)
     return _write_toml(
-        mesh_path, out_dir, center, box, options, len(images[FACES[0]]), two_sided, geometry
+        mesh_path,
+        out_dir,
+        center,
+        box,
+        options,
+        len(images[FACES[0]]),
+        two_sided,
+        geometry,
+        plain_colors,
     )
 
 
@@ -396,6 +405,7 @@ def _write_toml(
     layers: int,
     two_sided: bool,
     geometry_normals: bool,
+    geometry_colors: bool,
 ) -> Path:
     rel_mesh = os.path.relpath(mesh_path.resolve(), out_dir.resolve())
     what = "six" if layers == 1 else f"six faces × {layers} layers of"
@@ -420,6 +430,10 @@ def _write_toml(
         toml += 'normals = "geometry"   # the mesh\'s own normals (no normal texture)\n'
     else:
         toml += 'normals = "texture"   # a normal texture went into them\n'
+    if geometry_colors:
+        toml += 'colors = "geometry"   # the mesh\'s own colours (no colour texture)\n'
+    else:
+        toml += 'colors = "texture"   # a colour texture went into them\n'
     target = out_dir / "object.toml"
     tmp = out_dir / ".object.toml.tmp"
     tmp.write_text(toml, encoding="utf-8")

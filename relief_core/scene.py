@@ -278,6 +278,9 @@ class Relief:
     # An object's face whose normals are its mesh's own (no normal texture went into the
     # bake): they are geometry, read at full resolution however far (surface.glsl).
     geometry_normals: bool = False
+    # An object's face whose colours are the mesh's own (no colour texture went into the
+    # bake): a contour pixel reads them at full resolution (sheet_refine.glsl).
+    geometry_colors: bool = False
 
     @cached_property
     def extent(self) -> SurfaceExtent:

@@ -48,6 +48,7 @@ _OBJECT_KEYS = {
     "mesh_up",
     "two_sided",
     "normals",
+    "colors",
     "join_slope",
     "layers",
 }
@@ -178,6 +179,7 @@ def _object(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> BoxObject:
     layers = _layer_count(ctx, t, where, folder_meta, folder)
     two_sided = _two_sided(ctx, t, where, folder_meta, folder)
     geometry_normals = _normals(ctx, t, where, folder_meta, folder) == "geometry"
+    geometry_colors = _colors(ctx, t, where, folder_meta, folder) == "geometry"
     stack = [
         _face(folder, f, k, center, size, rotation, slope, f"{name}.{layer_stem(f, k)}")
         for k in range(1, layers + 1)
@@ -186,6 +188,7 @@ def _object(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> BoxObject:
     for r in stack:
         r.two_sided = two_sided
         r.geometry_normals = geometry_normals
+        r.geometry_colors = geometry_colors
     obj = BoxObject(
         name=str(name),
         center=center,
@@ -280,6 +283,20 @@ def _normals(
     if value not in NORMAL_SOURCES:
         what = f"expected one of {', '.join(repr(v) for v in NORMAL_SOURCES)}, got {value!r}"
         raise _object_error(ctx, where, "normals", what, own, folder)
+    return str(value)
+
+
+def _colors(
+    ctx: _Ctx, t: dict[str, Any], where: str, meta: dict[str, Any] | None, folder: Path
+) -> str:
+    """Where the faces' colours came from: "geometry" (the mesh's vertex colours and
+    material factors: a contour pixel reads them at full resolution) or "texture" (a colour
+    texture went into them: mip-mapped there too, as the mesh reads it). The [[object]]'s
+    ``colors``, else what the folder's object.toml records, else "texture"."""
+    value, own = _own_or_recorded(t, meta, "colors", "texture")
+    if value not in NORMAL_SOURCES:
+        what = f"expected one of {', '.join(repr(v) for v in NORMAL_SOURCES)}, got {value!r}"
+        raise _object_error(ctx, where, "colors", what, own, folder)
     return str(value)
 
 

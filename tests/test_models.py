@@ -309,6 +309,8 @@ def test_auto_layers_peel_until_nothing_new(tmp_path) -> None:
     assert count >= 2 and f"layers = {count}" in toml.read_text()
     assert "--layers auto" in toml.read_text()
     assert 'normals = "geometry"' in toml.read_text()  # no normal texture went in
+    assert 'colors = "geometry"' in toml.read_text()  # nor a colour texture
+    assert load_scene(toml).objects[0].faces[0].geometry_colors
 
 
 def test_a_y_up_model_and_its_truth_stand_up_together(gl_ctx, tmp_path) -> None:
@@ -319,8 +321,10 @@ def test_a_y_up_model_and_its_truth_stand_up_together(gl_ctx, tmp_path) -> None:
     toml = bake(path, tmp_path / "up", 128)
     assert 'mesh_up = "y"' in toml.read_text()
     assert 'normals = "texture"' in toml.read_text()  # its bricks' normal map went in
+    assert 'colors = "texture"' in toml.read_text()  # and their colour texture
     scene = load_scene(toml)
     assert not scene.objects[0].faces[0].geometry_normals
+    assert not scene.objects[0].faces[0].geometry_colors
     assert scene.objects[0].size[2] == pytest.approx(1.2, abs=1e-6)
     cam = _camera(load_model(path, "y"), (0.7, -1.0, 0.5), n=128)
     a, b = (_frame(gl_ctx, scene, cam, m) for m in ("offset", "mesh"))

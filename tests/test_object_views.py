@@ -16,6 +16,7 @@ from helpers import dilate, relief
 
 from relief_core.bake import bake
 from relief_core.camera import default_camera_spec, make_camera
+from relief_core.errors import InputError
 from relief_core.metrics import compare
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
 from relief_core.scene import CameraSpec, Light
@@ -106,6 +107,30 @@ def test_a_round_underside_at_eye_level_stays_on_its_surface(gl_ctx, baked, eye)
     gap = np.subtract(mesh.eye_depth, offset.eye_depth, out=np.zeros(both.shape), where=both)
     front = gap > 4 * texel
     assert front.sum() <= 20, int(front.sum())
+
+
+@pytest.mark.parametrize(
+    ("value", "geometry"), [("geometry", True), ("texture", False), (None, False)]
+)
+def test_an_objects_colors_say_where_they_came_from(tmp_path, value, geometry) -> None:
+    """`colors` (as the bake records it, or the [[object]]'s own): "geometry" — the mesh's
+    own colours, which a contour pixel reads at level 0 — or "texture", mip-mapped as the
+    mesh reads its texture there; a folder from before (no `colors`) is "texture". Any other
+    value is one line naming the key."""
+    folder = tmp_path / "fig"
+    shutil.copytree(ASSETS / "figure", folder)
+    toml = folder / "object.toml"
+    text = toml.read_text().replace('"../figure.ply"', f'"{(ASSETS / "figure.ply").as_posix()}"')
+    line = 'colors = "geometry"   # the mesh\'s own colours (no colour texture)\n'
+    assert line in text
+    toml.write_text(text.replace(line, "" if value is None else f'colors = "{value}"\n'))
+    faces = load_scene(toml).objects[0].faces
+    assert all(f.geometry_colors == geometry for f in faces)
+    toml.write_text(text.replace(line, 'colors = "shiny"\n'))
+    with pytest.raises(InputError) as e:
+        load_scene(toml)
+    assert "colors" in str(e.value) and "'geometry', 'texture'" in str(e.value)
+    assert "\n" not in str(e.value)
 
 
 def _against_mesh(ctx, scene, eye, target, texel, **settings):

@@ -24,6 +24,7 @@ uniform vec2 u_texels;         // the source maps' size (W, H)
 #include "refine.glsl"
 #ifdef SHEET_CONTOURS
 #include "sheet_refine.glsl"
+uniform bool u_colors_level0;  // an object's own colours (no colour texture): read at level 0
 #endif
 
 uniform bool u_refine_sheet;   // an object's face: refine only within one sheet (no skins)
@@ -49,6 +50,12 @@ vec3 bounded_surface_point(vec3 q, vec4 s) {
 }
 
 void main() {
+#ifdef SHEET_CONTOURS
+    // A pixel's angular size (its ray's screen derivatives, in uniform control flow): the
+    // footprint a contour pixel reads a textured object's maps with (sheet_read).
+    vec3 ray_dir = normalize(v_pos_eye);
+    float pixel_angle = max(length(dFdx(ray_dir)), length(dFdy(ray_dir)));
+#endif
     vec2 pc = storage_pos(v_canvas - u_canvas_offset);
     ivec2 size = storage_size(u_canvas_size);
     Quad4 q = fetch4(u_offset, pc, size);
@@ -93,8 +100,18 @@ void main() {
     // surface beyond a step are not blended in (sheet_read).
 #ifdef SHEET_CONTOURS
     vec2 hit_texel = texel_pos(hit.xy);
-    if (on_sheet && (reads_normal() || u_tie_bias > 0.0))
-        n_eye = eye_normal(sheet_read(u_normal, hit_texel).xyz);
+    // A textured object's maps are read at the mip level of the pixel's footprint on the
+    // sheet, as its truth reads its textures; the mesh's own normals and colours at level 0
+    // (u_normals_level0, u_colors_level0: what the bake recorded).
+    float lod = 0.0;
+    if (on_sheet && (reads_normal() || u_tie_bias > 0.0)) {
+        n_eye = eye_normal(sheet_read(u_normal, hit_texel, 0.0).xyz);
+        float texel_eye = length(u_tex_to_eye[0]) / u_texels.x;
+        float slant = max(abs(dot(n_eye, ray_dir)), 0.2);
+        lod = max(log2(length(p_eye) * pixel_angle / (texel_eye * slant)), 0.0);
+        if (!u_normals_level0 && reads_normal())
+            n_eye = eye_normal(sheet_read(u_normal, hit_texel, lod).xyz);
+    }
     else
 #endif
     if (reads_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w, normal_read(read)).xyz);
@@ -111,7 +128,7 @@ void main() {
     vec3 stored = vec3(1.0);
     if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0)
 #ifdef SHEET_CONTOURS
-        if (on_sheet) stored = sheet_read(u_color, hit_texel).rgb; else
+        if (on_sheet) stored = sheet_read(u_color, hit_texel, u_colors_level0 ? 0.0 : lod).rgb; else
 #endif
         stored = dependent_read(u_color, q, w, read).rgb;
     f_color = vec4(shade(stored, v_light, p_eye, n_eye), 1.0);

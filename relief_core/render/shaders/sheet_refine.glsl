@@ -70,13 +70,16 @@ float cell_height(Cell c, vec2 p) {
 
 float sheet_height(vec2 p) { return cell_height(cell_at(p), p); }
 
-// A source map read as the sheet at p is: bilinear within it, clamped at its edge, at level
-// 0 — never a texel of the surface beyond a step, which a filtered read at a contour blends in.
-vec4 sheet_read(sampler2D map, vec2 p) {
+// A source map read as the sheet at p is: its texels blended by the sheet's weights, each read
+// at its centre at mip level lod (0: the texel itself) — at level 0 never a texel of the
+// surface beyond a step, which one filtered read at a contour blends in.
+vec4 sheet_read(sampler2D map, vec2 p, float lod) {
     Cell c = cell_at(p);
     vec4 w = weights_at(c, p);
-    return texelFetch(map, c.lo, 0) * w.x + texelFetch(map, ivec2(c.hi.x, c.lo.y), 0) * w.y
-         + texelFetch(map, ivec2(c.lo.x, c.hi.y), 0) * w.z + texelFetch(map, c.hi, 0) * w.w;
+    vec2 size = vec2(textureSize(u_depth, 0));
+    vec2 lo = (vec2(c.lo) + 0.5) / size, hi = (vec2(c.hi) + 0.5) / size;
+    return textureLod(map, lo, lod) * w.x + textureLod(map, vec2(hi.x, lo.y), lod) * w.y
+         + textureLod(map, vec2(lo.x, hi.y), lod) * w.z + textureLod(map, hi, lod) * w.w;
 }
 
 float above_sheet(Ray r, float d) { return sheet_height(texel_pos(at_depth(r, d).xy)) - d; }

@@ -96,13 +96,12 @@ void main() {
                               : bounded_surface_point(v_pos_eye, blend(q, w));
     read.uv = hit.z >= 0.0 ? vec2(hit.x, 1.0 - hit.y) : (smooth_coords ? blend(q, w).xy : vec2(-1.0));
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
-    // Met on a sheet, the maps are read there as the sheet is: the contour's texels of the
-    // surface beyond a step are not blended in (sheet_read).
 #ifdef SHEET_CONTOURS
+    // Met on a sheet, the maps are read there as the sheet is: no texel of the surface beyond
+    // a step blended in (sheet_read). A textured object's at the mip level of the pixel's
+    // footprint on the sheet, as its truth reads its textures; the mesh's own normals and
+    // colours at level 0 (u_normals_level0, u_colors_level0: what the bake recorded).
     vec2 hit_texel = texel_pos(hit.xy);
-    // A textured object's maps are read at the mip level of the pixel's footprint on the
-    // sheet, as its truth reads its textures; the mesh's own normals and colours at level 0
-    // (u_normals_level0, u_colors_level0: what the bake recorded).
     float lod = 0.0;
     if (on_sheet && (reads_normal() || u_tie_bias > 0.0)) {
         n_eye = eye_normal(sheet_read(u_normal, hit_texel, 0.0).xyz);

@@ -482,7 +482,7 @@ LIMITS = {
     # (Depth ties told by the normal maps, steep faces pushed back further: the figure's
     # wrong depth 2.45 → 2.19 %, the blob's 1.22 → 0.88 %.)
     # (Contours by each contour pixel's ray, sheet_refine.glsl: the figure's missing
-    # 0.57 → 0.39 %, extra 0.75 → 0.27 %, wrong depth 2.19 → 0.76 %; the blob's extra
+    # 0.57 → 0.36 %, extra 0.75 → 0.27 %, wrong depth 2.19 → 0.74 %; the blob's extra
     # 0.74 → 0.12 %, wrong depth 0.88 → 0.07 %. software keeps the canvas texels' contours.)
     ("figure", "offset"): (0.005, 0.010, 0.0035, 0.010),
     ("blob", "offset"): (0.0015, 0.004, 0.003, 0.002),

@@ -189,12 +189,20 @@ def test_a_thin_rim_grows_no_fringe(gl_ctx, baked, eye) -> None:
     assert extra_w + wrong_w >= 0.002, (extra_w, wrong_w)
 
 
-@pytest.mark.xfail(
+_SHORT_ROW = pytest.mark.xfail(
     strict=True,
-    reason="issue 25: each face's sheet ends half a texel beyond its last texel centres; "
-    "where two faces meet at a corner both may end short of the edge",
+    reason="issue 25: a row of 3-4 pixels where the rod's top meets the post's side",
 )
-@pytest.mark.parametrize("eye", [(-0.6, -1.2, 0.435), (-0.9, -0.9, 0.3), (-1.0, -0.6, 0.7)])
+
+
+@pytest.mark.parametrize(
+    "eye",
+    [
+        (-0.6, -1.2, 0.435),
+        pytest.param((-0.9, -0.9, 0.3), marks=_SHORT_ROW),
+        pytest.param((-1.0, -0.6, 0.7), marks=_SHORT_ROW),
+    ],
+)
 def test_where_faces_meet_nothing_behind_shows_through(gl_ctx, baked, eye) -> None:
     """The rod across the post, from beside: inside the mesh's coverage (a pixel whose
     eight neighbours the mesh covers too), every pixel is drawn — where the rod's end meets
@@ -202,7 +210,8 @@ def test_where_faces_meet_nothing_behind_shows_through(gl_ctx, baked, eye) -> No
     reach the edge. Measured: 30, 18 and 28 such holes from these eyes, a crescent under
     the rod's end and single pixels along the corners; with contours by ray 88, 5 and 26,
     the first a one-pixel crack down the post's two front corners, where each face's sheet
-    ends half a texel beyond its last texel centres (docs/objects.md, "Close up")."""
+    ends half a texel beyond its last texel centres; with the sheets' skirts
+    (sheet_refine.glsl) 1, 3 and 4 — a short row where the rod's top meets the post."""
     scene = load_scene(baked["rod", 1])
     spec = CameraSpec(np.array(eye), np.array([0, 0, 0.3]), np.array([0, 0, 1.0]), 35.0)
     offset, mesh = _frames(

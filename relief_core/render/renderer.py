@@ -623,6 +623,7 @@ class Renderer:
             set_uniform(prog, "u_depth_min", relief.extent.d0)
         set_uniform(prog, "u_sheet_threshold", min(threshold(relief, settings), _BIG))
         set_uniform(prog, "u_colors_level0", relief.closed and relief.geometry_colors)
+        set_uniform(prog, "u_skirt_depth", float(texel / np.linalg.norm(d)))
 
     def _clip_planes(
         self,

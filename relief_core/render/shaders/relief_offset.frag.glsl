@@ -75,7 +75,7 @@ void main() {
         if (guess.w > 0.5) hit = refine_hit(ray, guess.z);
         if (hit.z < 0.0 && !u_refine_sheet && (!covered || ray_misses(ray, guess.z))) discard;
     }
-    bool on_sheet = false;
+    bool on_sheet = false, skirt = false;
 #ifdef SHEET_CONTOURS
     // An object's face (the program's SHEET_CONTOURS variant), where the pixel's four canvas
     // texels are not one covered sheet: its ray decides, against the face's sheets
@@ -85,7 +85,7 @@ void main() {
           && one_sheet(q, vec4(1.0)))) {
         Ray ray = pixel_ray(v_pos_eye, u_texels);
         if (ray.deeper) {
-            hit = contour_hit(ray, q);
+            hit = contour_hit(ray, q, skirt);
             if (hit.z < 0.0) discard;
             on_sheet = true;
         }
@@ -120,7 +120,9 @@ void main() {
         // normal is the tie's already.
         bool read_once = on_sheet || (reads_normal() && u_normals_level0 && read.uv.x >= 0.0);
         vec2 at = read.uv.x >= 0.0 ? read.uv : nearest(q, pc).xy;
-        write_depth(p_eye, read_once ? n_eye : tie_normal(u_normal, at));
+        // A sheet's skirt (sheet_refine.glsl) loses every tie: it fills a crack, nothing more.
+        if (skirt) write_depth_facing(p_eye, 0.0);
+        else write_depth(p_eye, read_once ? n_eye : tie_normal(u_normal, at));
     } else {
         write_depth(p_eye);
     }

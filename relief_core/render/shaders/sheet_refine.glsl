@@ -14,6 +14,7 @@
 // Needs refine.glsl (Ray, at_depth) and reconstruct.glsl (Quad4, onehot).
 
 uniform float u_sheet_threshold;  // the warp's joining threshold, in depth
+uniform float u_skirt_depth;      // a texel's width in depth: how far a sheet's edge hangs down
 
 float min4(vec4 v) { return min(min(v.x, v.y), min(v.z, v.w)); }
 float max4(vec4 v) { return max(max(v.x, v.y), max(v.z, v.w)); }
@@ -115,8 +116,14 @@ const int MAX_PIECES = 64;
 // square (a DDA over those lines, at most MAX_PIECES): a crossing within a square is settled
 // there; where the ray passes from above one square's sheet to under the next one's, that is
 // a crossing only if the two are joined (|Δd| ≤ the threshold) — else it is the next sheet's
-// edge, which has no wall, and the ray goes on under it.
-vec3 sheet_crossing(Ray r, float lo, float hi) {
+// edge, which has no wall, and the ray goes on under it. But from an empty square onto a
+// sheet, a ray less than a texel under the sheet's edge meets its skirt (skirt = true): where
+// two faces' surfaces meet at a corner, each sheet ends within half a texel of the edge,
+// and where both end short a crack showed what is behind (the rod's post: 122 pixels from
+// one eye, 35 with skirts). A skirt loses every depth tie (relief_offset.frag.glsl), so it
+// shows only where no other face draws the surface.
+vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
+    skirt = false;
     if (!(hi > lo)) return vec3(-1.0);
     vec2 p0 = texel_pos(at_depth(r, lo).xy);
     vec2 dp = texel_pos(at_depth(r, hi).xy) - p0;  // over the whole of [lo, hi]
@@ -149,6 +156,10 @@ vec3 sheet_crossing(Ray r, float lo, float hi) {
         float f_n = h_n - d_n;
         if (u1 < 1.0 && f_n <= 0.0 && f_b > 0.0 && f_b < 1e8 && abs(h_n - h_b) <= u_sheet_threshold)
             return at_depth(r, d_n);  // onto the next square's sheet, joined to this one's
+        if (u1 < 1.0 && f_b >= 1e8 && f_n <= 0.0 && f_n >= -u_skirt_depth) {
+            skirt = true;  // from nothing to just under a sheet's edge: its skirt
+            return at_depth(r, d_n);
+        }
         d_a = d_n;
         f_a = f_n;
         u0 = u1;
@@ -164,12 +175,13 @@ const float REACH = 4.0;
 
 
 // The ray's first crossing into the face's sheets where it passes near the samples that the
-// covered texels of q hold, or vec3(-1). Each sample's window is the depths over which the
+// covered texels of q hold, or vec3(-1); skirt: whether it met a sheet's skirt. Each sample's window is the depths over which the
 // ray passes within REACH texels of it; the windows are searched nearest first, each from
 // where the one before ended, so the first crossing found is the ray's first among them.
 // Vector arithmetic throughout: four windows in an array, indexed in a loop, cost llvmpipe
 // more than the search itself (the figure's draw 1.60× → 1.22× the warp's alone).
-vec3 contour_hit(Ray r, Quad4 q) {
+vec3 contour_hit(Ray r, Quad4 q, out bool skirt) {
+    skirt = false;
     // From just before the shallowest sample (or the eye, inside the slab): a surface at
     // that very depth must be crossed, not started on.
     float start = max(u_depth_min - 1e-3, r.eye.z);
@@ -211,7 +223,7 @@ vec3 contour_hit(Ray r, Quad4 q) {
         lo = mix(lo, vec4(1e9), these);
         a = max(a, done);
         if (!(b > a)) continue;
-        vec3 hit = sheet_crossing(r, a, b);
+        vec3 hit = sheet_crossing(r, a, b, skirt);
         if (hit.z >= 0.0) return hit;
         done = b;
     }

@@ -272,6 +272,8 @@ class Relief:
     min_view_angle: float = 0.0  # degrees
     # A face of an object's box (its surface is closed, and other faces see it too).
     closed: bool = False
+    # Which of its face's layers an object's relief is (1: the first, the outermost surfaces).
+    layer: int = 1
     # An object's face that may hold both sides of a surface (an open or double-sided
     # one): which side a sample shows is told by its normal, read in every mode.
     two_sided: bool = False

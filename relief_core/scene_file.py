@@ -393,6 +393,7 @@ def _face(
         mask=mask,
         min_view_angle=OBJECT_FACE_MIN_ANGLE,
         closed=True,
+        layer=layer,
     )
 
 

@@ -15,6 +15,7 @@
 
 uniform float u_sheet_threshold;  // the warp's joining threshold, in depth
 uniform float u_skirt_depth;      // a texel's width in depth: how far a sheet's edge hangs down
+                                  // (< 0: none, on a later layer)
 
 float min4(vec4 v) { return min(min(v.x, v.y), min(v.z, v.w)); }
 float max4(vec4 v) { return max(max(v.x, v.y), max(v.z, v.w)); }

@@ -623,10 +623,13 @@ class Renderer:
             set_uniform(prog, "u_depth_min", relief.extent.d0)
         set_uniform(prog, "u_sheet_threshold", min(threshold(relief, settings), _BIG))
         set_uniform(prog, "u_colors_level0", relief.closed and relief.geometry_colors)
-        # Skirts close corners between faces' outermost surfaces: a later layer's sheet ends
-        # where a deeper surface does, behind nearer ones, and a skirt there could stand in
-        # front of the truth (a thin cup from above: 0.12 -> 0.28 % at a wrong depth).
-        skirt = float(texel / np.linalg.norm(d)) if relief.layer == 1 else -1.0
+        # Skirts close corners between a closed surface's faces, on its outermost layer: a
+        # later layer's sheet ends where a deeper surface does, behind nearer ones, and a skirt
+        # there could stand in front of the truth (a thin cup from above: 0.12 -> 0.28 % at a
+        # wrong depth); an open surface's sheet may end where the surface does (the leaf
+        # card's leaves: extra 0.51 -> 1.51 %).
+        closed_surface = relief.layer == 1 and not relief.two_sided
+        skirt = float(texel / np.linalg.norm(d)) if closed_surface else -1.0
         set_uniform(prog, "u_skirt_depth", skirt)
 
     def _clip_planes(

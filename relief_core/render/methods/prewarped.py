@@ -57,7 +57,7 @@ class CpuPrewarped(Method):
     ) -> None:
         w, h = face.fw.width, face.fw.height
         set_uniform(prog, "u_texels", (float(w), float(h)))
-        if self.offset_refine(face, settings) > 0:
+        if self.steps_along_rays(face, settings):  # the refinement's or the contours' rays
             bind_texture(prog, "u_depth", face.gpu.depth_texture(), constants.UNIT_REFINE_DEPTH)
 
 
@@ -85,8 +85,6 @@ class Offset(CpuPrewarped):
     ) -> None:
         super().bind(prog, face, settings, anisotropy)
         gpu, fw = face.gpu, face.fw
-        if self.sheet_contours(face, settings):
-            bind_texture(prog, "u_depth", gpu.depth_texture(), constants.UNIT_REFINE_DEPTH)
         w, h = fw.width, fw.height
         bind_texture(
             prog, "u_offset", gpu.planes[self.plane_key(())][0].texture, constants.UNIT_WARPED

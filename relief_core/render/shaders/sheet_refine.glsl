@@ -17,8 +17,26 @@ uniform float u_sheet_threshold;  // the warp's joining threshold, in depth
 uniform float u_skirt_depth;      // a texel's width in depth: how far a sheet's edge hangs down
                                   // (< 0: none, on a later layer)
 
+// How far from a canvas texel's sample, in source texels along each axis, the ray may meet
+// its sheet: a contour seen at a grazing angle meets the ray a few texels from the sample
+// the warp put there (over the figure's and the blob's view spheres, 2 left 0.25 % of the
+// blob missing, 3 0.10 %, 4 0.06 %, as the canvas texel's contour did).
+const float REACH = 4.0;
+
 float min4(vec4 v) { return min(min(v.x, v.y), min(v.z, v.w)); }
 float max4(vec4 v) { return max(max(v.x, v.y), max(v.z, v.w)); }
+
+// Narrows the depths [lo, hi] of four samples, at texel positions xs along one axis, to
+// those over which the ray — at p0 + d·g along that axis at depth d — is within REACH of each.
+void within_reach(vec4 xs, float p0, float g, inout vec4 lo, inout vec4 hi) {
+    if (abs(g) > 1e-9) {
+        vec4 u = (xs - REACH - p0) / g, v = (xs + REACH - p0) / g;
+        lo = max(lo, min(u, v));
+        hi = min(hi, max(u, v));
+    } else {
+        hi = mix(hi, vec4(-1e9), step(vec4(REACH), abs(xs - p0)));
+    }
+}
 
 // Where (s, t) falls among the source texels, centres at integers (x right, y down).
 vec2 texel_pos(vec2 st) { return vec2(st.x, 1.0 - st.y) * vec2(textureSize(u_depth, 0)) - 0.5; }
@@ -168,11 +186,6 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
     return vec3(-1.0);
 }
 
-// How far from a canvas texel's sample, in source texels along each axis, the ray may meet
-// its sheet: a contour seen at a grazing angle meets the ray a few texels from the sample
-// the warp put there (over the figure's and the blob's view spheres, 2 left 0.25 % of the
-// blob missing, 3 0.10 %, 4 0.06 %, as the canvas texel's contour did).
-const float REACH = 4.0;
 
 
 // The ray's first crossing into the face's sheets where it passes near the samples that the
@@ -194,20 +207,8 @@ vec3 contour_hit(Ray r, Quad4 q, out bool skirt) {
     vec4 covered = step(vec4(0.5), vec4(q.t00.w, q.t10.w, q.t01.w, q.t11.w));
     // Per axis, the depths over which the ray is within REACH of each sample.
     vec4 lo = vec4(start), hi = vec4(1.0);
-    if (abs(g.x) > 1e-9) {
-        vec4 u = (xs - REACH - p_at0.x) / g.x, v = (xs + REACH - p_at0.x) / g.x;
-        lo = max(lo, min(u, v));
-        hi = min(hi, max(u, v));
-    } else {
-        hi = mix(hi, vec4(-1e9), step(vec4(REACH), abs(xs - p_at0.x)));
-    }
-    if (abs(g.y) > 1e-9) {
-        vec4 u = (ys - REACH - p_at0.y) / g.y, v = (ys + REACH - p_at0.y) / g.y;
-        lo = max(lo, min(u, v));
-        hi = min(hi, max(u, v));
-    } else {
-        hi = mix(hi, vec4(-1e9), step(vec4(REACH), abs(ys - p_at0.y)));
-    }
+    within_reach(xs, p_at0.x, g.x, lo, hi);
+    within_reach(ys, p_at0.y, g.y, lo, hi);
     // And on to the sample's own depth: at a grazing angle the ray passes REACH texels in a
     // sliver of depth, and meets a flat sheet far from its sample, at the sample's depth (a
     // ledge's top seen from just above it: missing 0.53 → 0.18 % of the pixels).

@@ -178,8 +178,8 @@ def _object(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> BoxObject:
     folder_meta = _folder_meta(folder)
     layers = _layer_count(ctx, t, where, folder_meta, folder)
     two_sided = _two_sided(ctx, t, where, folder_meta, folder)
-    geometry_normals = _normals(ctx, t, where, folder_meta, folder) == "geometry"
-    geometry_colors = _colors(ctx, t, where, folder_meta, folder) == "geometry"
+    geometry_normals = _maps_source(ctx, t, where, folder_meta, folder, "normals") == "geometry"
+    geometry_colors = _maps_source(ctx, t, where, folder_meta, folder, "colors") == "geometry"
     stack = [
         _face(folder, f, k, center, size, rotation, slope, f"{name}.{layer_stem(f, k)}")
         for k in range(1, layers + 1)
@@ -269,34 +269,21 @@ def _two_sided(
     return value
 
 
-NORMAL_SOURCES = ("geometry", "texture")
+MAP_SOURCES = ("geometry", "texture")
 
 
-def _normals(
-    ctx: _Ctx, t: dict[str, Any], where: str, meta: dict[str, Any] | None, folder: Path
+def _maps_source(
+    ctx: _Ctx, t: dict[str, Any], where: str, meta: dict[str, Any] | None, folder: Path, key: str
 ) -> str:
-    """Where the faces' normals came from: "geometry" (the mesh's own normals: read at full
-    resolution) or "texture" (a normal texture went into them: mip-mapped, as the mesh
-    reads it). The [[object]]'s ``normals``, else what the folder's object.toml records,
-    else "texture" (a folder baked before it was recorded draws as it did)."""
-    value, own = _own_or_recorded(t, meta, "normals", "texture")
-    if value not in NORMAL_SOURCES:
-        what = f"expected one of {', '.join(repr(v) for v in NORMAL_SOURCES)}, got {value!r}"
-        raise _object_error(ctx, where, "normals", what, own, folder)
-    return str(value)
-
-
-def _colors(
-    ctx: _Ctx, t: dict[str, Any], where: str, meta: dict[str, Any] | None, folder: Path
-) -> str:
-    """Where the faces' colours came from: "geometry" (the mesh's vertex colours and
-    material factors: a contour pixel reads them at full resolution) or "texture" (a colour
-    texture went into them: mip-mapped there too, as the mesh reads it). The [[object]]'s
-    ``colors``, else what the folder's object.toml records, else "texture"."""
-    value, own = _own_or_recorded(t, meta, "colors", "texture")
-    if value not in NORMAL_SOURCES:
-        what = f"expected one of {', '.join(repr(v) for v in NORMAL_SOURCES)}, got {value!r}"
-        raise _object_error(ctx, where, "colors", what, own, folder)
+    """Where the faces' ``key`` maps ("normals", "colors") came from: "geometry" (the mesh's
+    own normals, vertex colours and factors: read at full resolution) or "texture" (a
+    texture went into them: mip-mapped, as the mesh reads it). The [[object]]'s own value,
+    else what the folder's object.toml records, else "texture" (a folder baked before it was
+    recorded draws as it did)."""
+    value, own = _own_or_recorded(t, meta, key, "texture")
+    if value not in MAP_SOURCES:
+        what = f"expected one of {', '.join(repr(v) for v in MAP_SOURCES)}, got {value!r}"
+        raise _object_error(ctx, where, key, what, own, folder)
     return str(value)
 
 

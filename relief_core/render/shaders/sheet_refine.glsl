@@ -135,11 +135,14 @@ const int MAX_PIECES = 64;
 // square (a DDA over those lines, at most MAX_PIECES): a crossing within a square is settled
 // there; where the ray passes from above one square's sheet to under the next one's, that is
 // a crossing only if the two are joined (|Δd| ≤ the threshold) — else it is the next sheet's
-// edge, which has no wall, and the ray goes on under it. But from an empty square onto a
-// sheet, a ray less than a texel under the sheet's edge meets its skirt (skirt = true): where
-// two faces' surfaces meet at a corner, each sheet ends within half a texel of the edge,
-// and where both end short a crack showed what is behind (the rod's post: 122 pixels from
-// one eye, 35 with skirts). A skirt loses every depth tie (relief_offset.frag.glsl), so it
+// edge, which has no wall, and the ray goes on under it. But a ray that passes under a
+// sheet's edge by less than a texel — from an empty square, or from above a deeper sheet
+// it is not joined to — meets that edge's skirt (skirt = true). A sheet ends within half a
+// texel of where its surface does, and where two faces' sheets both end short, a crack
+// showed what is behind: at a corner of two faces (the rod's post: 122 pixels from one eye,
+// 35 with skirts onto empty squares), and where a surface turns away over a deeper one (the
+// figure's ring over its base, from above: 12 lone pixels of the surface behind, 4 with
+// skirts at steps too). A skirt loses every depth tie (relief_offset.frag.glsl), so it
 // shows only where no other face draws the surface.
 vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
     skirt = false;
@@ -175,8 +178,8 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
         float f_n = h_n - d_n;
         if (u1 < 1.0 && f_n <= 0.0 && f_b > 0.0 && f_b < 1e8 && abs(h_n - h_b) <= u_sheet_threshold)
             return at_depth(r, d_n);  // onto the next square's sheet, joined to this one's
-        if (u1 < 1.0 && f_b >= 1e8 && f_n <= 0.0 && f_n >= -u_skirt_depth) {
-            skirt = true;  // from nothing to just under a sheet's edge: its skirt
+        if (u1 < 1.0 && f_b > 0.0 && f_n <= 0.0 && f_n >= -u_skirt_depth) {
+            skirt = true;  // from nothing, or over a deeper sheet, to just under an edge
             return at_depth(r, d_n);
         }
         d_a = d_n;

@@ -27,7 +27,9 @@ from relief_core.models import MODEL_SUFFIXES, default_up, model_files
 from relief_core.scene import CameraSpec
 
 # Part of every key: a change to what a bake writes makes earlier entries stale.
-BAKE_VERSION = "4"  # 3: object.toml records where the normals came from; 4: the colours
+# 3: object.toml records where the normals came from; 4: the colours; 5: an inside-out
+# model's layers as its outward twin's (models._outward).
+BAKE_VERSION = "5"
 FLOOR_CELLS = 8
 CAMERA_DIRECTION = np.array([0.55, -1.0, 0.45])  # from the front right, a little above
 CAMERA_FOV = 40.0

@@ -388,13 +388,16 @@ def _piece(geom: Any, info: _FileInfo, path: Path) -> tuple[Mesh, Any, Material]
     raw_t = getattr(geom, "vertex_attributes", {}).get("_TANGENT")
     if raw_t is not None and len(raw_t) == len(v) and np.asarray(raw_t).shape[1] == 4:
         tangents = np.asarray(raw_t, np.float32)
+    closed = is_closed(v, f)
+    if closed:
+        f, normals, tangents = _outward(v, f, normals, tangents)
     mesh = shaded(v, f.astype(np.int32), colors, geom.metadata.get("name", "part"), normals, uv)
     if material.normal_texture is not None and mesh.uv is not None:
         if tangents is not None and normals is not None:
             mesh.tangents = tangents
         else:
             mesh.tangents = tangents_from_uv(mesh)
-    if not is_closed(v, f):
+    if not closed:
         # An open surface (a scan with holes, a sheet, a cup) is seen from both sides.
         material = _copy(material)
         material.double_sided = True
@@ -414,6 +417,39 @@ def is_closed(v: np.ndarray, f: np.ndarray) -> bool:
     edges = np.sort(np.concatenate([w[:, [0, 1]], w[:, [1, 2]], w[:, [2, 0]]]), axis=1)
     _, counts = np.unique(edges, axis=0, return_counts=True)
     return bool(np.all(counts == 2))
+
+
+def _outward(
+    v: np.ndarray, f: np.ndarray, normals: np.ndarray | None, tangents: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """A closed surface's triangles wound outward, and its normals and tangents (x, y, z,
+    handedness) with them: reversed where
+    they all wind inward (a model exported inside out, whose signed volume is negative).
+
+    The bake's later layers are the surfaces whose triangles face the box face, so an
+    inside-out model gave them its back sides: the three materials' pillar, behind the cone,
+    was in none of its layers, and 2.4 % of the pixels over its view sphere were at a wrong
+    depth. Triangles that wind both ways across an edge are left as they are (which way is
+    out is then not theirs to say), and so are the file's normals where they already point
+    out (only the winding was turned)."""
+    _, weld = np.unique(v, axis=0, return_inverse=True)
+    w = weld.reshape(-1)[f]
+    real = (w[:, 0] != w[:, 1]) & (w[:, 1] != w[:, 2]) & (w[:, 2] != w[:, 0])
+    w = w[real]
+    directed = np.concatenate([w[:, [0, 1]], w[:, [1, 2]], w[:, [2, 0]]])
+    if len(np.unique(directed, axis=0)) != len(directed):
+        return f, normals, tangents  # some edge is walked the same way by both its triangles
+    # About the centroid: the signed volume of a model far from the origin keeps its digits.
+    a, b, c = (v[f[real, k]] - v.mean(axis=0) for k in range(3))
+    n = np.cross(b - a, c - a)
+    if np.einsum("ij,ij->", a, n) >= 0.0:  # six times the signed volume
+        return f, normals, tangents
+    if normals is not None and np.einsum("fkc,fc->", normals[f[real]], n) > 0.0:
+        normals = -normals  # they followed the winding inward
+        if tangents is not None:
+            # The bitangent, handedness × (normal × tangent), stays where the surface has it.
+            tangents = tangents * np.array([1.0, 1.0, 1.0, -1.0], np.float32)
+    return np.ascontiguousarray(f[:, ::-1]), normals, tangents
 
 
 def _default_material() -> Material:

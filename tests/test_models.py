@@ -293,6 +293,31 @@ def test_an_open_bowl_is_seen_inside_from_above(gl_ctx, tmp_path, monkeypatch) -
     assert psnr < 26.0, psnr
 
 
+def test_an_inside_out_model_bakes_as_its_outward_twin(tmp_path) -> None:
+    """A closed model whose triangles all wind inward (an exporter's flipped handedness) is
+    turned outward when read: a later layer is the next surface facing the box face, told by
+    the winding, so two boxes one behind the other along x must give the +x face's second
+    layer the far box's near side (x = -0.3, d = 1/1.4) — inside out it held the near
+    box's back (x = 0.3, d = 0.4/1.4)."""
+    import trimesh
+
+    near = trimesh.creation.box(extents=(0.4, 0.4, 0.4))
+    near.apply_translation((0.5, 0.0, 0.2))
+    far = near.copy()
+    far.apply_translation((-1.0, 0.0, 0.0))
+    both = trimesh.util.concatenate([near, far])
+    for name, faces in (("outward", both.faces), ("inside-out", both.faces[:, ::-1])):
+        path = tmp_path / f"{name}.obj"
+        trimesh.Trimesh(both.vertices, faces, process=False).export(path)
+        mesh = load_model(path)
+        a, b, c = (mesh.vertices[mesh.faces[:, k]] for k in range(3))
+        assert np.einsum("ij,ij->", a, np.cross(b, c)) > 0.0, name  # six times its volume
+        obj = load_scene(bake(path, tmp_path / name, 32, layers=2)).objects[0]
+        second = next(r for r in obj.layers if r.name.endswith("px_layer2"))
+        centre = second.depth[8:24, 4:12][second.mask[8:24, 4:12]]  # the far box's rows
+        assert centre.size > 0 and np.allclose(centre, 1.0 / 1.4, atol=0.5 / 32), (name, centre)
+
+
 def test_auto_layers_peel_until_nothing_new(tmp_path) -> None:
     """--layers auto (the default): a ball needs one layer per face; the ring on a post
     needs more (the ring's inside and the post under it are in no face's first layer),

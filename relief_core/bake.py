@@ -40,13 +40,15 @@ from relief_core.scene_file import DEFAULT_JOIN_SLOPE
 # part two sheets of surface, not absorb rounding.
 _PEEL_GAP = 1e-5
 # --layers auto keeps a face's next layer while it adds at least this share of new surface
-# (texels that no other face or earlier layer sees frontally enough, over all the first
-# layers' texels). Measured: docs/objects.md, "Layers by default".
-AUTO_NEW_SURFACE = 0.002
+# (texels that the other faces' layers do not hold from every side it is seen from, over all
+# the first layers' texels: ``new_surface``). Measured: docs/objects.md, "Layers by default".
+AUTO_NEW_SURFACE = 0.003
 # A surface counts as seen by another face where that face holds it within this many of its
 # texels in depth, at most this far from facing it (|cos| of the angle to its axis).
 _SEEN_DEPTH_TEXELS = 2.0
 _SEEN_COS = 0.5
+# A normal's component along an axis that counts toward the directions it is seen from.
+_SEEN_FREE = 0.1
 
 Layer = dict[str, np.ndarray]  # "color" RGBA linear (alpha: coverage), "depth", "normal"
 
@@ -199,10 +201,16 @@ def render_faces(
 def new_surface(
     img: Layer, face: str, stacks: dict[str, list[Layer]], center: np.ndarray, size: np.ndarray
 ) -> int:
-    """How many of ``img``'s texels (a later layer of ``face``) hold surface that no other
-    face's layers so far see frontally: the same side of the surface (normals agreeing),
-    at most _SEEN_DEPTH_TEXELS away in that face's depth, within arccos(_SEEN_COS) of its
-    axis."""
+    """How many of ``img``'s texels (a later layer of ``face``) hold surface that the other
+    faces' layers so far do not hold for every direction it is seen from.
+
+    A face holds a texel's surface where one of its layers has it on the same side (normals
+    agreeing), at most _SEEN_DEPTH_TEXELS away in that face's depth, within arccos(_SEEN_COS)
+    of its axis; it draws it only from its own side of the box. So a surface under the
+    checker body's bulb that its side faces see at 45° is still new to the top face's second
+    layer: from an eye level with the side faces' slab (all of a 0° azimuth's views) neither
+    side face is drawn. (Counting it held by any face that sees it frontally left that
+    body one layer and 0.64 % of a view missing.)"""
     covered = img["color"][:, :, 3] > 0.5
     if not covered.any():
         return 0
@@ -213,7 +221,8 @@ def new_surface(
     dep = img["depth"][j, i].astype(np.float64)
     points = o + s[:, None] * u + t[:, None] * v + dep[:, None] * d
     normals = _world_normals(img["normal"][j, i], u, v, d)
-    seen = np.zeros(len(points), bool)
+    # Per axis, whether a face on its + side / its − side holds the texel's surface.
+    held_from = np.zeros((len(points), 3, 2), bool)
     for g, stack in stacks.items():
         if g == face:
             continue
@@ -224,14 +233,24 @@ def new_surface(
         gj = np.clip(((1.0 - gt) * n).astype(int), 0, n - 1)
         facing = np.abs(normals @ (gd / np.linalg.norm(gd))) >= _SEEN_COS
         texel = max(np.linalg.norm(gu), np.linalg.norm(gv)) / n / np.linalg.norm(gd)
+        outward = -gd / np.linalg.norm(gd)
+        axis = int(np.argmax(np.abs(outward)))
         for layer in stack:
             held = layer["color"][gj, gi, 3] > 0.5
             near = np.abs(layer["depth"][gj, gi] - gdep) <= _SEEN_DEPTH_TEXELS * texel
             side = np.einsum(
                 "ij,ij->i", _world_normals(layer["normal"][gj, gi], gu, gv, gd), normals
             )
-            seen |= held & near & facing & (side > 0.0)
-    return int(np.sum(~seen))
+            held_from[:, axis, int(outward[axis] < 0.0)] |= held & near & facing & (side > 0.0)
+    # The surface is seen from the directions w with w·n > 0; a face draws it only from its
+    # own side of the box (w·outward > 0: an eye level with a side face's slab sees neither
+    # side face). It is held already where no such direction is left to this layer: along no
+    # axis can w·n be made positive while every face that holds it is turned away.
+    plus, minus = held_from[:, :, 0], held_from[:, :, 1]
+    free = ~plus & ~minus
+    open_ = (free & (np.abs(normals) > _SEEN_FREE)) | (plus & ~minus & (normals < -_SEEN_FREE))
+    open_ |= minus & ~plus & (normals > _SEEN_FREE)
+    return int(np.sum(open_.any(axis=1)))
 
 
 def _world_normals(stored: np.ndarray, u: np.ndarray, v: np.ndarray, d: np.ndarray) -> np.ndarray:

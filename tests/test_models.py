@@ -338,6 +338,24 @@ def test_auto_layers_peel_until_nothing_new(tmp_path) -> None:
     assert load_scene(toml).objects[0].faces[0].geometry_colors
 
 
+def test_auto_layers_keep_what_an_eye_level_view_needs(gl_ctx, body) -> None:
+    """The checker body's shoulder under its bulb is in the top face's second layer; its
+    side faces see it at 45°, but from an eye level with their slab (azimuth 180°, 45° up)
+    neither is drawn, so --layers auto keeps that layer: against the mesh, that view misses
+    at most 0.3 % of its pixels (0.64 % with one layer)."""
+    from relief_core.tools.viewsphere import sphere_camera, sphere_directions
+
+    _, toml = body
+    scene = load_scene(toml)
+    assert scene.objects[0].layer_count >= 2
+    view = next(d for d in sphere_directions(50) if d.label == "az 180.0 el +45.0")
+    cam = sphere_camera(scene, view, (256, 256))
+    a, b = (_frame(gl_ctx, scene, cam, m) for m in ("offset", "mesh"))
+    has, truth = np.isfinite(a.eye_depth), np.isfinite(b.eye_depth)
+    missing = 100.0 * np.sum(truth & ~has) / np.sum(truth | has)
+    assert missing <= 0.3, missing
+
+
 def test_a_y_up_model_and_its_truth_stand_up_together(gl_ctx, tmp_path) -> None:
     """crate-and-ball.glb bakes turned Z-up (its default), object.toml records it, and
     the `mesh` truth is turned the same way: the two cover the same pixels (1 %). Baked

@@ -6,6 +6,7 @@ analytic geometry of a made shape."""
 from __future__ import annotations
 
 import math
+import re
 import shutil
 from pathlib import Path
 
@@ -452,10 +453,10 @@ def test_bad_layer_files_are_one_line_and_exit_2(tmp_path: Path, case: str) -> N
         (folder / "py_layer2_depth.png").unlink()
         word = "py_layer2_depth.png"
     elif case == "layer count zero":
-        text = text.replace("layers = 3", "layers = 0")
+        text = re.sub(r"(?m)^layers = \d+", "layers = 0", text)
         word = "layers"
     elif case == "layer count text":
-        text = text.replace("layers = 3", 'layers = "three"')
+        text = re.sub(r"(?m)^layers = \d+", 'layers = "three"', text)
         word = "layers"
     elif case == "normals unknown":
         text = text.replace('normals = "geometry"', 'normals = "smooth"')

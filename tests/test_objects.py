@@ -351,12 +351,14 @@ def _figure_errors(scene, settings: RenderSettings) -> tuple[float, float]:
 
 
 def test_the_joining_slope_keeps_steep_surfaces_and_grows_no_skins(tmp_path: Path) -> None:
-    """The bundled figure (collar, ring, arms, a hole through the base; three layers) against
+    """The bundled figure (collar, ring, arms, a hole through the base; four layers) against
     its mesh, 256² views from the 26 view-cube directions: joining every neighbour grows
     skins (measured 23.5 % of pixels at a wrong depth); the default slope (12 texel widths
-    per texel) grows none (1.7 %; 0.53 % with contours by ray) and keeps steep surfaces
+    per texel) grows none (1.7 %; 0.39 % with contours by ray) and keeps steep surfaces
     whole that slope 3 — the old default — breaks into lone samples (missing 0.75 → 0.98 %,
-    wrong depth 1.7 → 2.2 %, in the warp's own coverage)."""
+    wrong depth 1.7 → 2.2 %, in the warp's own coverage). With contours by ray the rays
+    close the gaps between lone samples: missing 0.34 % at either slope, wrong depth
+    0.39 → 0.52 %."""
     default = load_scene(FIGURE / "object.toml")
     toml = (FIGURE / "object.toml").read_text()
     steep = tmp_path / "object.toml"
@@ -369,7 +371,11 @@ def test_the_joining_slope_keeps_steep_surfaces_and_grows_no_skins(tmp_path: Pat
     _, wrong_all = _figure_errors(default, RenderSettings(join_threshold=np.inf))
     miss_3, wrong_3 = _figure_errors(load_scene(steep), RenderSettings())
     assert wrong <= 0.01 and wrong_all >= 20 * wrong, (wrong, wrong_all)
-    assert wrong_3 >= 1.15 * wrong and miss <= 0.012 and miss <= miss_3, (wrong, wrong_3, miss)
+    assert wrong_3 >= 1.15 * wrong and miss <= 0.012 and miss <= miss_3 + 2e-4, (
+        wrong,
+        wrong_3,
+        miss,
+    )
     # The lone samples show most in the warp's own coverage: a contour pixel's ray meets
     # their sheets between them (with it, wrong depth 0.53 % at slope 12, 0.65 at slope 3;
     # missing 0.52 and 0.55 %).

@@ -5,6 +5,7 @@ so that each can be remade when the code changes what it shows. The viewer's own
 
 from __future__ import annotations
 
+import re
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -182,8 +183,8 @@ def _eye_level_spec(scene: Scene, elevation: float, azimuth: float) -> CameraSpe
 
 
 def _figure_layers(ctx) -> list[Path]:
-    """The figure at eye level (5°) and from above (35°): one layer per face, three (the
-    bundled bake), the mesh, and the heat map of three against the mesh."""
+    """The figure at eye level (5°) and from above (35°): one layer per face, all of the
+    bundled bake's, the mesh, and the heat map of those against the mesh."""
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         one = Path(tmp) / "one.toml"
@@ -193,7 +194,7 @@ def _figure_layers(ctx) -> list[Path]:
         text = text.replace(
             '"../figure.ply"', f'"{(FIGURE.parent.parent / "figure.ply").as_posix()}"'
         )
-        one.write_text(text.replace("layers = 3", "layers = 1"))
+        one.write_text(re.sub(r"(?m)^layers = \d+", "layers = 1", text))
         scenes = [load_scene(one), load_scene(FIGURE)]
         for elevation, azimuth in ((5.0, 30.0), (35.0, 250.0)):
             spec = _eye_level_spec(scenes[1], elevation, azimuth)

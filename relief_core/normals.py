@@ -96,3 +96,31 @@ def normal_map(relief) -> np.ndarray:
     if relief.normal is not None:
         return relief.normal
     return np.round(encode(relief, world_normals_from_depth(relief)) * 255.0) / 255.0
+
+
+# The steepest slope ``depth_slopes`` gives, in d per texel (one slab a texel): a surface
+# seen edge on by its face has no finite one.
+MAX_DEPTH_SLOPE = 1.0
+
+
+def depth_slopes(relief, stored: np.ndarray) -> np.ndarray:
+    """H×W×2 float32: how fast the depth d changes per texel along x (columns) and y (rows,
+    downward) on the surface's tangent plane at each texel, from its stored normal map.
+
+    With n the world normal, a step (ds, dt, dd) along the surface is perpendicular to it:
+    (u·n) ds + (v·n) dt + (depth_axis·n) dd = 0, and a texel is ds = 1/W, dt = −1/H. An
+    object face's contour pixels tilt a lone texel's sheet by them (sheet_refine.glsl)."""
+    h, w = stored.shape[:2]
+    n = decode(relief, stored).reshape(-1, 3)
+    nu, nv, nd = (
+        n @ np.asarray(a, np.float64) for a in (relief.u_axis, relief.v_axis, relief.depth_axis)
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sx, sy = -nu / (w * nd), nv / (h * nd)
+    out = np.stack([sx, sy], axis=1)
+    out = np.clip(
+        np.nan_to_num(out, nan=0.0, posinf=MAX_DEPTH_SLOPE, neginf=-MAX_DEPTH_SLOPE),
+        -MAX_DEPTH_SLOPE,
+        MAX_DEPTH_SLOPE,
+    )
+    return out.reshape(h, w, 2).astype(np.float32)

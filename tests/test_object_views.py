@@ -272,6 +272,18 @@ def _sphere(ctx, scene, methods, count=50, size=256, elevations=(0.0, 5.0, 10.0,
         r.release()
 
 
+def test_a_lone_texels_sheet_lies_on_its_tangent_plane(gl_ctx) -> None:
+    """The blob from the 26 view-cube directions: where its surface turns away from a face
+    (its silhouettes, seen from the side faces' slabs), the face's texels are joined to no
+    neighbour, and a contour pixel's ray meets each on the surface's tangent plane there
+    (normals.depth_slopes), not on a flat tread at its depth, whose edge stood out past the
+    mesh's contour. Measured, extra pixels: 0.07 % of the pixels mean; 0.13 % with flat
+    treads."""
+    (result,) = _sphere(gl_ctx, load_scene(BLOB), ["offset"], 26).values()
+    extra = float(np.mean([v.extra for v in result.views]))
+    assert extra <= 0.0010, extra
+
+
 def test_the_figure_at_eye_level_against_its_mesh(gl_ctx) -> None:
     """The bundled figure from eye-level rings (0°, 5°, 15° above its centre, 8 azimuths
     each): pixels the mesh has and the object misses (the ring's top, the base under the

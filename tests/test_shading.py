@@ -33,7 +33,13 @@ from relief_core.envmap import (
 )
 from relief_core.errors import InputError
 from relief_core.imageio import write_image
-from relief_core.normals import decode, encode, world_normals_from_depth
+from relief_core.normals import (
+    MAX_DEPTH_SLOPE,
+    decode,
+    depth_slopes,
+    encode,
+    world_normals_from_depth,
+)
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
 from relief_core.scene import Light, LightMapSpec, Scene
 from relief_core.scene_file import load_scene
@@ -85,6 +91,25 @@ def test_tangent_space_round_trip_with_skewed_axes() -> None:
     world *= np.where(world @ side < 0, -1.0, 1.0)[..., None]  # on the viewer side
     back = decode(relief, encode(relief, world))
     assert _angle_deg(back, world).max() < 0.01
+
+
+def test_depth_slopes_are_the_planes_own() -> None:
+    """A tilted plane's tangent planes (normals.depth_slopes, which an object's contour
+    pixels tilt lone texels' sheets by) are the plane itself: its depth's change per texel
+    along x and y, whatever the face's axes — from normals made from the plane's own
+    tangents, not from its depth map."""
+    h, w, b, c = 6, 8, 0.013, -0.021  # d per texel along x (columns) and y (rows, down)
+    relief = make_relief(np.zeros((h, w)), u=(2.0, 0.3, 0.1), v=(0.4, 1.5, 0.0), d=(0.2, 0.1, -0.5))
+    u, v, d = (np.asarray(a, float) for a in (relief.u_axis, relief.v_axis, relief.depth_axis))
+    # A step of one texel along x is u/W + b·d; along y (down the rows) −v/H + c·d.
+    n = np.cross(u / w + b * d, -v / h + c * d)
+    world = np.broadcast_to(n / np.linalg.norm(n), (h, w, 3))
+    world = world * np.where(world @ np.cross(u, v) < 0, -1.0, 1.0)[..., None]
+    slopes = depth_slopes(relief, encode(relief, world))
+    assert np.allclose(slopes[..., 0], b, atol=1e-5) and np.allclose(slopes[..., 1], c, atol=1e-5)
+    # Seen edge on (the normal in the plane's own directions) the slope is bounded.
+    edge = np.broadcast_to(u / np.linalg.norm(u), (h, w, 3))
+    assert np.all(np.abs(depth_slopes(relief, encode(relief, edge))) <= MAX_DEPTH_SLOPE)
 
 
 # --- cube maps --------------------------------------------------------------------------------

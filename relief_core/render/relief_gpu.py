@@ -13,7 +13,7 @@ import numpy as np
 
 from relief_core import lod
 from relief_core.cpu_prewarp import Prewarper
-from relief_core.normals import normal_map
+from relief_core.normals import depth_slopes, normal_map
 from relief_core.prewarp import FaceWarp
 from relief_core.render.textures import StreamTexture
 from relief_core.scene import Relief
@@ -87,12 +87,18 @@ class ReliefGPU:
 
     def depth_texture(self) -> moderngl.Texture:
         """The depth as a filtered texture, for the ray-marching peers and the refinement
-        (8 where empty: deeper than the slab, so a ray never meets it)."""
+        (8 where empty: deeper than the slab, so a ray never meets it); an object's face's
+        also holds its tangent planes' slopes (``normals.depth_slopes``), in G and B, which
+        its contour pixels tilt lone texels' sheets by (sheet_refine.glsl)."""
         if self._depth_tex is None:
             r = self.relief
             h, w = r.depth.shape
             d = r.depth if r.mask is None else np.where(r.mask, r.depth, 8.0)
-            self._depth_tex = self.ctx.texture((w, h), 1, np.ascontiguousarray(d, "f4"), dtype="f4")
+            data = d[:, :, None]
+            if r.closed:
+                data = np.concatenate([data, depth_slopes(r, self.normal_map())], axis=2)
+            data = np.ascontiguousarray(data, "f4")
+            self._depth_tex = self.ctx.texture((w, h), data.shape[2], data, dtype="f4")
             self._depth_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
             self._depth_tex.repeat_x = self._depth_tex.repeat_y = False
         return self._depth_tex

@@ -8,9 +8,11 @@
 // The surface is the one the warp joins (docs/design.md's bilinear surface with its gaps):
 // in a 2×2 cell of source texels, bilinear among the texels joined to the nearest one (valid,
 // |Δd| ≤ the joining threshold), a missing one borrowing its row partner, a missing row the
-// other row — reconstruct.glsl's rule, in source space. A sheet ends half a texel beyond its
-// last texel centres, at their depth, and no skin spans a gap: refine.glsl's bilinear height
-// field, which does span them, is what an object's face must not be refined against.
+// other row — reconstruct.glsl's rule, in source space; along an axis where the nearest is
+// joined to neither neighbour (a steep surface's lone samples, a sheet's edge), on its
+// tangent plane (cell_height). A sheet ends half a texel beyond its last texel centres, and
+// no skin spans a gap: refine.glsl's bilinear height field, which does span them, is what an
+// object's face must not be refined against.
 // Needs refine.glsl (Ray, at_depth) and reconstruct.glsl (Quad4, onehot).
 
 uniform float u_sheet_threshold;  // the warp's joining threshold, in depth
@@ -41,14 +43,18 @@ void within_reach(vec4 xs, float p0, float g, inout vec4 lo, inout vec4 hi) {
 // Where (s, t) falls among the source texels, centres at integers (x right, y down).
 vec2 texel_pos(vec2 st) { return vec2(st.x, 1.0 - st.y) * vec2(textureSize(u_depth, 0)) - 0.5; }
 
-// The weights, in a cell of depths d, of the sheet that the texel nearest f (the position
-// in the cell, [0, 1]²) holds; all zero where that texel is empty (stored as 8). Straight
-// arithmetic, no indexing by the nearest texel and no branches: llvmpipe runs every lane of
-// a block through both sides of a branch.
-vec4 cell_weights(vec4 d, vec2 f) {
+// Which texels of a cell of depths d are joined to the one nearest f (the position in the
+// cell, [0, 1]²), itself included; none where that texel is empty (stored as 8).
+vec4 joined_to_nearest(vec4 d, vec2 f) {
     vec2 h = step(vec2(0.5), f);  // the nearest texel's column and row
     float dn = mix(mix(d.x, d.y, h.x), mix(d.z, d.w, h.x), h.y);
-    vec4 j = step(d, vec4(1.0)) * step(abs(d - dn), vec4(u_sheet_threshold)) * step(dn, 1.0);
+    return step(d, vec4(1.0)) * step(abs(d - dn), vec4(u_sheet_threshold)) * step(dn, 1.0);
+}
+
+// The weights, in a cell whose texels j are joined to the one nearest f, of the sheet that
+// texel holds. Straight arithmetic, no indexing by the nearest texel and no branches:
+// llvmpipe runs every lane of a block through both sides of a branch.
+vec4 cell_weights(vec4 j, vec2 f) {
     vec2 fx = vec2(1.0 - f.x, f.x);
     vec2 row0 = j.xy * mix(vec2(1.0), fx, j.x * j.y);  // a missing texel borrows its partner
     vec2 row1 = j.zw * mix(vec2(1.0), fx, j.z * j.w);
@@ -62,6 +68,7 @@ vec4 cell_weights(vec4 d, vec2 f) {
 struct Cell {
     ivec2 i0, lo, hi;  // the cell's corner, and its columns (lo.x, hi.x) and rows (lo.y, hi.y)
     vec4 d;            // depths of (lo.x lo.y), (hi.x lo.y), (lo.x hi.y), (hi.x hi.y)
+    vec4 sx, sy;       // their tangent planes' slopes, d per texel along x and y
 };
 
 Cell cell_at(vec2 p) {
@@ -70,8 +77,11 @@ Cell cell_at(vec2 p) {
     c.i0 = ivec2(floor(p));
     c.lo = clamp(c.i0, ivec2(0), size - 1);
     c.hi = clamp(c.i0 + 1, ivec2(0), size - 1);
-    c.d = vec4(texelFetch(u_depth, c.lo, 0).r, texelFetch(u_depth, ivec2(c.hi.x, c.lo.y), 0).r,
-               texelFetch(u_depth, ivec2(c.lo.x, c.hi.y), 0).r, texelFetch(u_depth, c.hi, 0).r);
+    vec3 a = texelFetch(u_depth, c.lo, 0).rgb, b = texelFetch(u_depth, ivec2(c.hi.x, c.lo.y), 0).rgb;
+    vec3 e = texelFetch(u_depth, ivec2(c.lo.x, c.hi.y), 0).rgb, g = texelFetch(u_depth, c.hi, 0).rgb;
+    c.d = vec4(a.x, b.x, e.x, g.x);
+    c.sx = vec4(a.y, b.y, e.y, g.y);
+    c.sy = vec4(a.z, b.z, e.z, g.z);
     return c;
 }
 
@@ -79,13 +89,37 @@ Cell cell_at(vec2 p) {
 vec4 weights_at(Cell c, vec2 p) {
     vec2 size = vec2(textureSize(u_depth, 0));
     if (any(lessThan(p, vec2(-0.5))) || any(greaterThan(p, size - 0.5))) return vec4(0.0);
-    return cell_weights(c.d, clamp(p - vec2(c.i0), 0.0, 1.0));
+    vec2 f = clamp(p - vec2(c.i0), 0.0, 1.0);
+    return cell_weights(joined_to_nearest(c.d, f), f);
 }
+
+// The steepest a lone texel's tread may tilt, in joining thresholds per texel (a quarter:
+// three texel widths of depth per texel at the default join_slope). Over the bench's
+// objects' view spheres, steeper treads took the extra pixels and wrong depths further
+// down but left more of frontal silhouettes missing (at 2: the teapot from straight
+// below, 0.36 → 0.69 % of its pixels missing).
+const float TREAD_SLOPE = 0.25;
 
 // The sheet's depth at p in cell c; 1e9 where there is none (never crossed).
 float cell_height(Cell c, vec2 p) {
-    vec4 w = weights_at(c, p);
-    return w == vec4(0.0) ? 1e9 : dot(w, c.d);
+    vec2 size = vec2(textureSize(u_depth, 0));
+    if (any(lessThan(p, vec2(-0.5))) || any(greaterThan(p, size - 0.5))) return 1e9;
+    vec2 f = clamp(p - vec2(c.i0), 0.0, 1.0);
+    vec4 j = joined_to_nearest(c.d, f);
+    vec4 w = cell_weights(j, f);
+    if (w == vec4(0.0)) return 1e9;
+    // Along an axis where the nearest texel is joined to neither neighbour in the cell (a
+    // steep surface's lone samples, a sheet's edge), the sheet is not flat at its depth but
+    // the surface's tangent plane there (the slopes its normal gives, normals.depth_slopes),
+    // at most TREAD_SLOPE thresholds a texel, and within the face's depths: a tread tilted
+    // off its slab is no surface the ray can meet.
+    vec2 hn = step(vec2(0.5), f);
+    vec4 nearest = onehot(int(hn.x + 2.0 * hn.y));
+    vec2 apart = vec2(1.0) - vec2(dot(j, onehot(int(1.0 - hn.x + 2.0 * hn.y))),
+                                  dot(j, onehot(int(hn.x + 2.0 * (1.0 - hn.y)))));
+    float limit = TREAD_SLOPE * u_sheet_threshold;
+    vec2 slope = clamp(vec2(dot(c.sx, nearest), dot(c.sy, nearest)), -limit, limit);
+    return clamp(dot(w, c.d) + dot(apart * slope, f - hn), u_depth_min, 1.0);
 }
 
 float sheet_height(vec2 p) { return cell_height(cell_at(p), p); }

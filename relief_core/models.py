@@ -423,8 +423,8 @@ def _outward(
     v: np.ndarray, f: np.ndarray, normals: np.ndarray | None, tangents: np.ndarray | None
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
     """A closed surface's triangles wound outward, and its normals and tangents (x, y, z,
-    handedness) with them: reversed where
-    they all wind inward (a model exported inside out, whose signed volume is negative).
+    handedness) with them: reversed where they all wind inward (a model exported inside
+    out, whose signed volume is negative).
 
     The bake's later layers are the surfaces whose triangles face the box face, so an
     inside-out model gave them its back sides: the three materials' pillar, behind the cone,

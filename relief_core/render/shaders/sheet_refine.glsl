@@ -8,9 +8,9 @@
 // The surface is the one the warp joins (docs/design.md's bilinear surface with its gaps):
 // in a 2×2 cell of source texels, bilinear among the texels joined to the nearest one (valid,
 // |Δd| ≤ the joining threshold), a missing one borrowing its row partner, a missing row the
-// other row — reconstruct.glsl's rule, in source space; along an axis where the nearest is
-// joined to neither neighbour (a steep surface's lone samples, a sheet's edge), on its
-// tangent plane (cell_height). A sheet ends half a texel beyond its last texel centres, and
+// other row — reconstruct.glsl's rule, in source space; toward a neighbour the nearest is not
+// joined to (a steep surface's lone samples, a sheet's edge), on the nearest's tangent plane
+// (cell_height). A sheet ends half a texel beyond its last texel centres, and
 // no skin spans a gap: refine.glsl's bilinear height field, which does span them, is what an
 // object's face must not be refined against.
 // Needs refine.glsl (Ray, at_depth) and reconstruct.glsl (Quad4, onehot).
@@ -108,9 +108,9 @@ float cell_height(Cell c, vec2 p) {
     vec4 j = joined_to_nearest(c.d, f);
     vec4 w = cell_weights(j, f);
     if (w == vec4(0.0)) return 1e9;
-    // Along an axis where the nearest texel is joined to neither neighbour in the cell (a
-    // steep surface's lone samples, a sheet's edge), the sheet is not flat at its depth but
-    // the surface's tangent plane there (the slopes its normal gives, normals.depth_slopes),
+    // Toward the neighbour in the cell that the nearest texel is not joined to, along either
+    // axis (a steep surface's lone samples, a sheet's edge), the sheet is not flat at the
+    // nearest's depth but the surface's tangent plane there (the slopes its normal gives, normals.depth_slopes),
     // at most TREAD_SLOPE thresholds a texel, and within the face's depths: a tread tilted
     // off its slab is no surface the ray can meet.
     vec2 hn = step(vec2(0.5), f);

@@ -232,3 +232,63 @@ def test_a_hull_holds_the_cross_plane_bound(n: int) -> None:
         out = np.sign(c - centre) * reach  # (away from the slab on every axis at once)
         s = np.linalg.solve(frame, c + out - o)
         assert np.all((s > 0.0) & (s < 1.0))
+
+
+def _copied(a):
+    return None if a is None else a.copy()
+
+
+def _own_arrays(r):
+    """The relief with copies of its arrays: placed from maps no other relief shares."""
+    return dataclasses.replace(
+        r,
+        color=r.color.copy(),
+        depth=r.depth.copy(),
+        mask=_copied(r.mask),
+        normal=_copied(r.normal),
+    )
+
+
+@pytest.mark.parametrize("method", ["offset", "software"])
+def test_copies_of_an_object_share_its_maps_and_draw_the_same(gl_ctx, method) -> None:
+    """A crowd's copies of an object are placed from one set of maps: they share its
+    textures and level-0 pre-warpers (at 256 objects the resident memory went 19.9 → 10.5
+    GB), and draw exactly what copies with their own arrays draw."""
+    from relief_core.tools.crowd_bench import crowd_scene, flight
+
+    scene = crowd_scene(4, seed=2)
+    own = dataclasses.replace(
+        scene,
+        objects=[
+            dataclasses.replace(
+                o,
+                faces=[_own_arrays(f) for f in o.faces],
+                layers=[_own_arrays(f) for f in o.layers],
+            )
+            for o in scene.objects
+        ],
+    )
+    spec = flight(4, 3)[1]
+    camera = make_camera(spec, 160, 120, scene)
+    pictures, shared = [], []
+    for s in (scene, own):
+        r = Renderer(gl_ctx)
+        r.set_scene(s)
+        t = OffscreenTarget(gl_ctx, 160, 120)
+        try:
+            settings = RenderSettings(mode="normal", method=method)
+            f = render_frame(r, t, camera, default_light(s), settings, np.zeros(3))
+            pictures.append((f.color.copy(), f.eye_depth.copy()))
+            shared.append(len({id(g.maps) for g in r._reliefs}))
+        finally:
+            t.release()
+            r.release()
+    faces = sum(len(o.faces) + len(o.layers) for o in scene.objects)
+    figure = load_scene(paths.OBJECTS["figure"]).objects[0]
+    blob = load_scene(paths.OBJECTS["blob"]).objects[0]
+    assert shared == [
+        len(figure.faces) + len(figure.layers) + len(blob.faces) + len(blob.layers),
+        faces,
+    ]
+    assert np.array_equal(pictures[0][0], pictures[1][0])
+    assert np.array_equal(pictures[0][1], pictures[1][1], equal_nan=True)

@@ -24,8 +24,21 @@ PlaneKey = tuple[str, tuple[str, ...]]
 Level = tuple[int, str]  # a pyramid level and the rule it was made by; (0, "") the relief
 
 
-class ReliefGPU:
-    """One relief's textures and pre-warpers (each made on first use by a method)."""
+def maps_key(relief: Relief) -> tuple[object, ...]:
+    """What a relief's ``SourceMaps`` depend on: its arrays (the same objects, as an object's
+    copies share them), how they are stored, and the shape of its axes (lengths and angles,
+    which its derived normals and slopes follow), not where it stands or how it is turned."""
+    axes = np.array([relief.u_axis, relief.v_axis, relief.depth_axis], np.float64)
+    gram = tuple(np.round(axes @ axes.T, 12).ravel())
+    arrays = (relief.color, relief.depth, relief.mask, relief.normal)
+    flags = (relief.color_bits, relief.color_is_linear, relief.normal_bits, relief.closed)
+    return (*(id(a) for a in arrays), *flags, *gram)
+
+
+class SourceMaps:
+    """A relief's maps on the GPU and its level-0 pre-warpers: what depends on its texels
+    alone, made once for every relief placed from the same maps (a crowd's copies of an
+    object held every copy's own: 17.9 GB resident at 256 objects)."""
 
     def __init__(self, ctx: moderngl.Context, relief: Relief) -> None:
         self.ctx = ctx
@@ -33,10 +46,32 @@ class ReliefGPU:
         self.color = _rgba_texture(
             ctx, relief.color, relief.color_bits <= 8 and not relief.color_is_linear
         )
-        self._normal: moderngl.Texture | None = None  # made when a mode first needs it
-        self._depth_tex: moderngl.Texture | None = None
-        self._normal_map: np.ndarray | None = None
-        # By plane key and level of detail, (level, rule): (0, "") is the relief itself.
+        self.normal: moderngl.Texture | None = None  # made when a mode first needs it
+        self.depth: moderngl.Texture | None = None
+        self.normal_map: np.ndarray | None = None
+        self.prewarpers: dict[PlaneKey, Prewarper] = {}
+        self.samples_buffers: dict[Level, moderngl.Buffer] = {}
+
+    def release(self) -> None:
+        self.color.release()
+        for t in (self.normal, self.depth, *self.samples_buffers.values()):
+            if t is not None:
+                t.release()
+
+
+class ReliefGPU:
+    """One relief's textures and pre-warpers (each made on first use by a method); those of
+    its maps alone (``maps``) it shares with every relief placed from the same ones."""
+
+    def __init__(
+        self, ctx: moderngl.Context, relief: Relief, maps: SourceMaps | None = None
+    ) -> None:
+        self.ctx = ctx
+        self.relief = relief
+        self.maps = SourceMaps(ctx, relief) if maps is None else maps
+        self._owns_maps = maps is None
+        self.color = self.maps.color
+        # By plane key and level of detail, (level, rule), beyond level 0 (the maps').
         self._prewarpers: dict[tuple[PlaneKey, Level], Prewarper] = {}
         self._samples_buffers: dict[Level, moderngl.Buffer] = {}
         # The pyramid (lod.py), made a level at a time as views need them: level 0 is the
@@ -90,7 +125,8 @@ class ReliefGPU:
         (8 where empty: deeper than the slab, so a ray never meets it); an object's face's
         also holds its tangent planes' slopes (``normals.depth_slopes``), in G and B, which
         its contour pixels tilt lone texels' sheets by (sheet_refine.glsl)."""
-        if self._depth_tex is None:
+        m = self.maps
+        if m.depth is None:
             r = self.relief
             h, w = r.depth.shape
             d = r.depth if r.mask is None else np.where(r.mask, r.depth, 8.0)
@@ -98,26 +134,27 @@ class ReliefGPU:
             if r.closed:
                 data = np.concatenate([data, depth_slopes(r, self.normal_map())], axis=2)
             data = np.ascontiguousarray(data, "f4")
-            self._depth_tex = self.ctx.texture((w, h), data.shape[2], data, dtype="f4")
-            self._depth_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
-            self._depth_tex.repeat_x = self._depth_tex.repeat_y = False
-        return self._depth_tex
+            m.depth = self.ctx.texture((w, h), data.shape[2], data, dtype="f4")
+            m.depth.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            m.depth.repeat_x = m.depth.repeat_y = False
+        return m.depth
 
     def normal_map(self) -> np.ndarray:
         """The stored (tangent-space) normal map: the file's, or derived from depth."""
-        if self._normal_map is None:
-            self._normal_map = normal_map(self.relief)
-        return self._normal_map
+        if self.maps.normal_map is None:
+            self.maps.normal_map = normal_map(self.relief)
+        return self.maps.normal_map
 
     def normal_texture(self) -> moderngl.Texture:
-        if self._normal is None:
+        m = self.maps
+        if m.normal is None:
             # 8-bit normals (an image's, or derived ones, quantised): RGBA8 holds them
             # exactly, and is filtered faster than floats; 16-bit or float ones keep floats.
             r = self.relief
-            self._normal = _rgba_texture(
+            m.normal = _rgba_texture(
                 self.ctx, self.normal_map(), r.normal is None or r.normal_bits <= 8
             )
-        return self._normal
+        return m.normal
 
     def stream(self, plane: int, components: int) -> StreamTexture:
         if (plane, components) not in self._streams:
@@ -126,25 +163,33 @@ class ReliefGPU:
 
     def samples_buffer(self, level: Level, make: Callable[[], np.ndarray]) -> moderngl.Buffer:
         """A storage buffer of ``make()``'s samples of a level, made once (offset-gpu's)."""
-        if level not in self._samples_buffers:
-            self._samples_buffers[level] = self.ctx.buffer(make().tobytes())
-        return self._samples_buffers[level]
+        buffers = self.maps.samples_buffers if level == (0, "") else self._samples_buffers
+        if level not in buffers:
+            buffers[level] = self.ctx.buffer(make().tobytes())
+        return buffers[level]
 
     def prewarper(self, key: PlaneKey, level: Level, make: Callable[[], Prewarper]) -> Prewarper:
         """The CPU pre-warper for ``key`` at a level of the pyramid, made once; the upload
         textures, one per plane, are the key's at every level (a face draws one a frame)."""
-        if (key, level) not in self._prewarpers:
-            pw = make()
-            self._prewarpers[key, level] = pw
-            if key not in self.planes:
-                self.planes[key] = [self.stream(i, len(p)) for i, p in enumerate(pw.planes)]
-        return self._prewarpers[key, level]
+        # (Level 0's is the maps' alone: a run keeps nothing of one relief for the next.)
+        if level == (0, ""):
+            if key not in self.maps.prewarpers:
+                self.maps.prewarpers[key] = make()
+            pw = self.maps.prewarpers[key]
+        else:
+            if (key, level) not in self._prewarpers:
+                self._prewarpers[key, level] = make()
+            pw = self._prewarpers[key, level]
+        if key not in self.planes:
+            self.planes[key] = [self.stream(i, len(p)) for i, p in enumerate(pw.planes)]
+        return pw
 
     def release(self) -> None:
-        self.color.release()
-        for t in (self._normal, self._depth_tex, *self._samples_buffers.values()):
-            if t is not None:
-                t.release()
+        """Its own textures; the shared maps too if it made them (else their maker's)."""
+        if self._owns_maps:
+            self.maps.release()
+        for t in self._samples_buffers.values():
+            t.release()
         for t in self._streams.values():
             t.release()
 

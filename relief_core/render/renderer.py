@@ -45,7 +45,7 @@ from relief_core.render.occlusion import (
     outside_view,
 )
 from relief_core.render.programs import program, set_uniform
-from relief_core.render.relief_gpu import Face, KeptWarp, ReliefGPU
+from relief_core.render.relief_gpu import Face, KeptWarp, ReliefGPU, maps_key
 from relief_core.render.settings import RenderSettings
 from relief_core.render.shading import Shading, ShadingOptions
 from relief_core.render.textures import default_anisotropy
@@ -138,7 +138,15 @@ class Renderer:
         object's faces and layers share one; None: each relief its own)."""
         for r in self._reliefs:
             r.release()
-        self._reliefs = [ReliefGPU(self.ctx, r) for r in reliefs]
+        # Reliefs placed from the same maps (an object's copies) share their textures and
+        # level-0 pre-warpers: the first of them makes and releases them.
+        first: dict[tuple[object, ...], ReliefGPU] = {}
+        self._reliefs = []
+        for r in reliefs:
+            maker = first.get(maps_key(r))
+            gpu = ReliefGPU(self.ctx, r, None if maker is None else maker.maps)
+            first.setdefault(maps_key(r), gpu)
+            self._reliefs.append(gpu)
         self._group_of = list(range(len(reliefs))) if groups is None else list(groups)
         members: dict[int, list[int]] = {}
         for i, g in enumerate(self._group_of):

@@ -47,24 +47,45 @@ vec3 at_depth(Ray r, float d) { return vec3(r.eye.xy + (d - r.eye.z) * r.slope, 
 // f(d) = h(s, t) − d along the ray: > 0 above the surface, ≤ 0 on or under it.
 float above(Ray r, float d) { return height_at(at_depth(r, d).xy) - d; }
 
-// Regula falsi, Illinois variant, on a bracket with f(a) > 0 ≥ f(b): u_refine steps.
-float settle(Ray r, float a, float b, float fa, float fb) {
-    int side = 0;
-    float wa = fa, wb = fb;  // the weights of the secant (Illinois halves the stale one)
-    for (int k = 0; k < u_refine; ++k) {
-        float c = wb == wa ? 0.5 * (a + b) : (a * wb - b * wa) / (wb - wa);
-        float fc = above(r, c);
-        if (fc <= 0.0) {
-            b = c; fb = fc; wb = fc;
-            wa = side == -1 ? 0.5 * wa : fa;
-            side = -1;
-        } else {
-            a = c; fa = fc; wa = fc;
-            wb = side == 1 ? 0.5 * wb : fb;
-            side = 1;
-        }
+// Regula falsi, Illinois variant, on a bracket [a, b] of depths with f(a) > 0 ≥ f(b): each
+// step puts the secant's point c in place of the end on its side; the weights of the secant
+// are the ends' values, but the stale end's is halved when the same side moves twice. The
+// loop calls its own f (here `above`, sheet_refine.glsl's `above_sheet`): GLSL passes no
+// functions.
+struct Bracket {
+    float a, b, fa, fb;
+    float wa, wb;  // the secant's weights
+    int side;      // which end moved last: -1 b, 1 a, 0 none yet
+};
+
+Bracket bracket(float a, float b, float fa, float fb) { return Bracket(a, b, fa, fb, fa, fb, 0); }
+
+float secant(Bracket k) {
+    return k.wb == k.wa ? 0.5 * (k.a + k.b) : (k.a * k.wb - k.b * k.wa) / (k.wb - k.wa);
+}
+
+void narrow(inout Bracket k, float c, float fc) {
+    if (fc <= 0.0) {
+        k.b = c; k.fb = fc; k.wb = fc;
+        k.wa = k.side == -1 ? 0.5 * k.wa : k.fa;
+        k.side = -1;
+    } else {
+        k.a = c; k.fa = fc; k.wa = fc;
+        k.wb = k.side == 1 ? 0.5 * k.wb : k.fb;
+        k.side = 1;
     }
-    return abs(fa) < abs(fb) ? a : b;  // the end nearer the surface
+}
+
+float nearer_end(Bracket k) { return abs(k.fa) < abs(k.fb) ? k.a : k.b; }
+
+// The surface's crossing in [a, b] after u_refine steps.
+float settle(Ray r, float a, float b, float fa, float fb) {
+    Bracket k = bracket(a, b, fa, fb);
+    for (int i = 0; i < u_refine; ++i) {
+        float c = secant(k);
+        narrow(k, c, above(r, c));
+    }
+    return nearer_end(k);
 }
 
 // The first crossing of the ray into the surface in [a, b], in n equal steps, then

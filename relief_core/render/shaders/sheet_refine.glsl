@@ -13,7 +13,7 @@
 // (cell_height). A sheet ends half a texel beyond its last texel centres, and
 // no skin spans a gap: refine.glsl's bilinear height field, which does span them, is what an
 // object's face must not be refined against.
-// Needs refine.glsl (Ray, at_depth) and reconstruct.glsl (Quad4, onehot).
+// Needs refine.glsl (Ray, at_depth, Bracket) and reconstruct.glsl (Quad4, onehot).
 
 uniform float u_sheet_threshold;  // the warp's joining threshold, in depth
 uniform float u_skirt_depth;      // a texel's width in depth: how far a sheet's edge hangs down
@@ -138,27 +138,17 @@ vec4 sheet_read(sampler2D map, vec2 p, float lod) {
 
 float above_sheet(Ray r, float d) { return sheet_height(texel_pos(at_depth(r, d).xy)) - d; }
 
-// Regula falsi (Illinois) on a bracket within one piece of the surface, f(a) > 0 ≥ f(b):
-// the end nearer the surface after SETTLE steps (3 place the figure's and the blob's
+// Regula falsi (refine.glsl's Illinois bracket) within one piece of the surface, f(a) > 0 ≥
+// f(b): the end nearer the surface after SETTLE steps (3 place the figure's and the blob's
 // contours as 6 do, over their view spheres).
 const int SETTLE = 3;
 float settle_sheet(Ray r, float a, float b, float fa, float fb) {
-    int side = 0;
-    float wa = fa, wb = fb;
-    for (int k = 0; k < SETTLE; ++k) {
-        float c = wb == wa ? 0.5 * (a + b) : (a * wb - b * wa) / (wb - wa);
-        float fc = above_sheet(r, c);
-        if (fc <= 0.0) {
-            b = c; fb = fc; wb = fc;
-            wa = side == -1 ? 0.5 * wa : fa;
-            side = -1;
-        } else {
-            a = c; fa = fc; wa = fc;
-            wb = side == 1 ? 0.5 * wb : fb;
-            side = 1;
-        }
+    Bracket k = bracket(a, b, fa, fb);
+    for (int i = 0; i < SETTLE; ++i) {
+        float c = secant(k);
+        narrow(k, c, above_sheet(r, c));
     }
-    return abs(fa) < abs(fb) ? a : b;
+    return nearer_end(k);
 }
 
 const int MAX_PIECES = 64;

@@ -410,13 +410,20 @@ def is_closed(v: np.ndarray, f: np.ndarray) -> bool:
     texture's seams split them), every edge is shared by exactly two triangles."""
     if len(f) == 0:
         return False
-    _, weld = np.unique(v, axis=0, return_inverse=True)
-    w = weld.reshape(-1)[f]
-    # A triangle with two corners at one position (at a pole of a UV sphere) is no surface.
-    w = w[(w[:, 0] != w[:, 1]) & (w[:, 1] != w[:, 2]) & (w[:, 2] != w[:, 0])]
+    w = _welded(v, f)[0]
     edges = np.sort(np.concatenate([w[:, [0, 1]], w[:, [1, 2]], w[:, [2, 0]]]), axis=1)
     _, counts = np.unique(edges, axis=0, return_counts=True)
     return bool(np.all(counts == 2))
+
+
+def _welded(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The triangles with vertices at one position taken as one (a texture's seams split
+    them), and which of ``f`` they are: a triangle with two corners at one position (at a
+    pole of a UV sphere) is no surface, and is left out."""
+    _, weld = np.unique(v, axis=0, return_inverse=True)
+    w = weld.reshape(-1)[f]
+    real = (w[:, 0] != w[:, 1]) & (w[:, 1] != w[:, 2]) & (w[:, 2] != w[:, 0])
+    return w[real], real
 
 
 def _outward(
@@ -432,10 +439,7 @@ def _outward(
     depth. Triangles that wind both ways across an edge are left as they are (which way is
     out is then not theirs to say), and so are the file's normals where they already point
     out (only the winding was turned)."""
-    _, weld = np.unique(v, axis=0, return_inverse=True)
-    w = weld.reshape(-1)[f]
-    real = (w[:, 0] != w[:, 1]) & (w[:, 1] != w[:, 2]) & (w[:, 2] != w[:, 0])
-    w = w[real]
+    w, real = _welded(v, f)
     directed = np.concatenate([w[:, [0, 1]], w[:, [1, 2]], w[:, [2, 0]]])
     if len(np.unique(directed, axis=0)) != len(directed):
         return f, normals, tangents  # some edge is walked the same way by both its triangles

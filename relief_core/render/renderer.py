@@ -143,9 +143,10 @@ class Renderer:
         first: dict[tuple[object, ...], ReliefGPU] = {}
         self._reliefs = []
         for r in reliefs:
-            maker = first.get(maps_key(r))
+            key = maps_key(r)
+            maker = first.get(key)
             gpu = ReliefGPU(self.ctx, r, None if maker is None else maker.maps)
-            first.setdefault(maps_key(r), gpu)
+            first.setdefault(key, gpu)
             self._reliefs.append(gpu)
         self._group_of = list(range(len(reliefs))) if groups is None else list(groups)
         members: dict[int, list[int]] = {}

@@ -85,10 +85,15 @@ Cell cell_at(vec2 p) {
     return c;
 }
 
-// The weights of the sheet under p in cell c; zero off the quad (beyond the half-texel border).
-vec4 weights_at(Cell c, vec2 p) {
+// Whether texel position p lies beyond the quad (past the half-texel border).
+bool off_quad(vec2 p) {
     vec2 size = vec2(textureSize(u_depth, 0));
-    if (any(lessThan(p, vec2(-0.5))) || any(greaterThan(p, size - 0.5))) return vec4(0.0);
+    return any(lessThan(p, vec2(-0.5))) || any(greaterThan(p, size - 0.5));
+}
+
+// The weights of the sheet under p in cell c; zero off the quad.
+vec4 weights_at(Cell c, vec2 p) {
+    if (off_quad(p)) return vec4(0.0);
     vec2 f = clamp(p - vec2(c.i0), 0.0, 1.0);
     return cell_weights(joined_to_nearest(c.d, f), f);
 }
@@ -102,8 +107,7 @@ const float TREAD_SLOPE = 0.25;
 
 // The sheet's depth at p in cell c; 1e9 where there is none (never crossed).
 float cell_height(Cell c, vec2 p) {
-    vec2 size = vec2(textureSize(u_depth, 0));
-    if (any(lessThan(p, vec2(-0.5))) || any(greaterThan(p, size - 0.5))) return 1e9;
+    if (off_quad(p)) return 1e9;
     vec2 f = clamp(p - vec2(c.i0), 0.0, 1.0);
     vec4 j = joined_to_nearest(c.d, f);
     vec4 w = cell_weights(j, f);

@@ -42,6 +42,7 @@ def baked(tmp_path_factory):
         ("ringpost", shapes.ring_on_post, 3),
         ("rod", shapes.rod_on_post, 1),
         ("cup", shapes.thin_cup, 3),
+        ("table", shapes.table, None),
     ):
         make().export(root / f"{name}.ply")
         out[name, layers] = bake(root / f"{name}.ply", root / f"{name}{layers}", 256, layers=layers)
@@ -228,6 +229,30 @@ def test_where_faces_meet_nothing_behind_shows_through(gl_ctx, baked, eye) -> No
             inside &= np.roll(drawn, (dy, dx), (0, 1))
     holes = inside & ~np.isfinite(offset.eye_depth)
     assert holes.sum() <= 2, int(holes.sum())
+
+
+@pytest.mark.parametrize("azimuth", [45.0, 135.0, 225.0, 315.0])
+def test_a_slabs_edge_seen_from_its_side_has_no_dotted_gaps(gl_ctx, baked, azimuth) -> None:
+    """The table from eye level, across a corner: the top's long edges are a row of pixels
+    where each face's last samples of the slab land far apart in its canvas (the warp
+    stretches the sheet's end along the ray), and a pixel whose four canvas texels are all
+    empty was missing though its ray meets the sheet a canvas texel on: a dotted line along
+    the edge. The halo of contour samples (sheet_refine.glsl's contour_samples) closes it.
+    Measured, pixels the mesh has and the object misses: 0.61–0.65 % without the halo,
+    0.48–0.52 % with it."""
+    scene = load_scene(baked["table", None])
+    (direction,) = (
+        d for d in sphere_directions(50, (0.0,)) if d.elevation == 0 and d.azimuth == azimuth
+    )
+    offset, mesh = _frames(
+        gl_ctx,
+        scene,
+        sphere_camera(scene, direction, (256, 256)),
+        [RenderSettings(mode="color", method=m) for m in ("offset", "mesh")],
+    )
+    a, b = np.isfinite(offset.eye_depth), np.isfinite(mesh.eye_depth)
+    missing = float((b & ~a).sum() / (a | b).sum())
+    assert missing <= 0.0056, missing
 
 
 def test_where_two_faces_draw_a_ball_the_more_frontal_one_wins(gl_ctx, tmp_path) -> None:
@@ -528,7 +553,9 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     193 of them farther than the mesh, the rest mostly on the rods, whose normals now turn
     around them. With the depth ties told by the normal maps (surface.glsl), 302 (379
     before). With contours by ray, read as the sheet is at a contour (sheet_refine.glsl),
-    212 (310 without)."""
+    212 (310 without). With the contour samples' halo (a pixel whose four canvas texels are
+    empty searched near the next ones along its ray, sheet_refine.glsl), 182 (216
+    without)."""
     scene = load_scene(FIGURE)
     r = Renderer(gl_ctx)
     r.set_scene(scene)
@@ -551,7 +578,7 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     finally:
         t.release()
         r.release()
-    assert total <= 250, total
+    assert total <= 195, total
 
 
 @pytest.mark.parametrize("name", ["figure", "blob"])

@@ -85,7 +85,7 @@ void main() {
           && one_sheet(q, vec4(1.0)))) {
         Ray ray = pixel_ray(v_pos_eye, u_texels);
         if (ray.deeper) {
-            hit = contour_hit(ray, q, skirt);
+            hit = contour_hit(ray, contour_samples(u_offset, q, ray, pc, size), skirt);
             if (hit.z < 0.0) discard;
             on_sheet = true;
         }

@@ -262,3 +262,26 @@ vec3 contour_hit(Ray r, Quad4 q, out bool skirt) {
     }
     return vec3(-1.0);
 }
+
+
+// The samples a contour pixel's ray is searched near: its four canvas texels' or, where all
+// four are empty, the next texel out either side along the canvas axis the ray crosses the
+// face's texels along most (a halo). Where a surface turns away from the face, its last
+// sample lands far from the sheet's end in the canvas (the warp stretches half a source
+// texel over many canvas texels along the ray's parallax), so a pixel a canvas texel past
+// the warp's coverage may yet see that sheet: the figure's ring top from eye level and the
+// table's top edge were dotted with pixels of the surface behind or of nothing. Over the
+// figure's 50 directions, lone pixels 227 → 182 and wrong depth 0.53 → 0.48 %; the 8
+// texels of the ring all round also took the lone pixels to 178, but grew the rods seen from
+// above by a pixel (extra 0.60 → 1.79 % there): across the ray's path the halo only
+// widens a sheet's half-texel end.
+Quad4 contour_samples(sampler2D offset, Quad4 q, Ray r, vec2 pc, ivec2 size) {
+    if (max4(vec4(q.t00.w, q.t10.w, q.t01.w, q.t11.w)) > 0.5) return q;
+    vec2 g = abs(r.slope * vec2(textureSize(u_depth, 0)));  // texels crossed per unit depth
+    bool along_x = (u_transposed ? g.y : g.x) >= (u_transposed ? g.x : g.y);
+    ivec2 i = ivec2(floor(pc));
+    ivec2 a = along_x ? ivec2(-1, 0) : ivec2(0, -1), b = along_x ? ivec2(2, 0) : ivec2(1, -1);
+    ivec2 c = along_x ? ivec2(-1, 1) : ivec2(0, 2), e = along_x ? ivec2(2, 1) : ivec2(1, 2);
+    return Quad4(canvas_fetch(offset, i + a, size), canvas_fetch(offset, i + b, size),
+                 canvas_fetch(offset, i + c, size), canvas_fetch(offset, i + e, size));
+}

@@ -255,6 +255,34 @@ def test_a_slabs_edge_seen_from_its_side_has_no_dotted_gaps(gl_ctx, baked, azimu
     assert missing <= 0.0056, missing
 
 
+@pytest.mark.parametrize("elevation", [5.0, 20.0])
+def test_an_objects_own_colours_are_read_where_its_rays_land(gl_ctx, tmp_path, elevation) -> None:
+    """A slab of eight bars, brown and white by turns (per-vertex colours, as the figure's),
+    seen at a grazing angle: a pixel's footprint on the top face runs over many texels,
+    and a mip-mapped read of the colours blended the bars, where the mesh shows each bar's
+    own colour. They are read at level 0, as the bake recorded them. Measured, the largest
+    channel's error where both cover, mean over the pixels: 1.1–1.9 levels of 255, 5.6–10.5
+    mip-mapped."""
+    bars = []
+    for i in range(8):
+        bar = trimesh.creation.box(extents=(0.1, 0.8, 0.1))
+        bar.apply_translation([-0.35 + 0.1 * i, 0, 0])
+        bars.append(bar)
+    shapes._painted(
+        bars, [(0.8, 0.8, 0.8) if i % 2 else (0.5, 0.2, 0.05) for i in range(8)]
+    ).export(tmp_path / "bars.ply")
+    scene = load_scene(bake(tmp_path / "bars.ply", tmp_path / "bars", 128, layers=1))
+    offset, mesh = _frames(
+        gl_ctx,
+        scene,
+        sphere_camera(scene, _eye_level(elevation, 30.0), (256, 256)),
+        [RenderSettings(mode="color", method=m) for m in ("offset", "mesh")],
+    )
+    both = np.isfinite(offset.eye_depth) & np.isfinite(mesh.eye_depth)
+    error = np.abs(offset.color[..., :3].astype(int) - mesh.color[..., :3].astype(int)).max(axis=2)
+    assert error[both].mean() <= 3.0, error[both].mean()
+
+
 def test_where_two_faces_draw_a_ball_the_more_frontal_one_wins(gl_ctx, tmp_path) -> None:
     """A ball (an icosphere, 128² faces) from the 26 view-cube directions. Seen along a box
     edge, two faces draw most of it, each seeing half of it steeply — sampled many times

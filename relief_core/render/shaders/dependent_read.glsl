@@ -70,14 +70,15 @@ SourceRead source_read(Quad4 q, vec2 pc, vec2 canvas_pos) {
     return r;
 }
 
-// The read of an object's normal map: level 0 (u_normals_level0, surface.glsl).
-SourceRead normal_read(SourceRead r) {
-    if (u_normals_level0) {
-        r.grad_x = vec2(0.0);
-        r.grad_y = vec2(0.0);
-    }
+// A read at level 0: what an object's bake recorded, texel by texel, unfiltered.
+SourceRead level0_read(SourceRead r) {
+    r.grad_x = vec2(0.0);
+    r.grad_y = vec2(0.0);
     return r;
 }
+
+// The read of an object's normal map: level 0 (u_normals_level0, surface.glsl).
+SourceRead normal_read(SourceRead r) { return u_normals_level0 ? level0_read(r) : r; }
 
 vec4 read_at(sampler2D map, vec2 uv, SourceRead r) {
     return textureGrad(map, uv, r.grad_x, r.grad_y);

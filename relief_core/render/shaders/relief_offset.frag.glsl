@@ -127,10 +127,18 @@ void main() {
         write_depth(p_eye);
     }
     vec3 stored = vec3(1.0);
+    SourceRead color_read = read;
+#ifdef SHEET_CONTOURS
+    // An object's own colours at level 0 everywhere, as its truth has them: mip-mapped, a
+    // grazing view's long footprint blended in texels beyond the sheet (the figure's ring
+    // top from eye level, read by the top face: specks of the body's brown and the rods'
+    // blue; lone pixels over 50 directions 182 -> 159, colour where both cover 35.4 -> 37.7 dB).
+    if (u_colors_level0) color_read = level0_read(read);
+#endif
     if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0)
 #ifdef SHEET_CONTOURS
         if (on_sheet) stored = sheet_read(u_color, hit_texel, u_colors_level0 ? 0.0 : lod).rgb; else
 #endif
-        stored = dependent_read(u_color, q, w, read).rgb;
+        stored = dependent_read(u_color, q, w, color_read).rgb;
     f_color = vec4(shade(stored, v_light, p_eye, n_eye), 1.0);
 }

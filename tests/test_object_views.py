@@ -193,7 +193,7 @@ def test_a_thin_rim_grows_no_fringe(gl_ctx, baked, eye) -> None:
 
 _SHORT_ROW = pytest.mark.xfail(
     strict=True,
-    reason="issue 25: a row of 3-4 pixels where the rod's top meets the post's side",
+    reason="issue 25: a row of 3 pixels where the rod's top meets the post's side",
 )
 
 
@@ -201,7 +201,7 @@ _SHORT_ROW = pytest.mark.xfail(
     "eye",
     [
         (-0.6, -1.2, 0.435),
-        pytest.param((-0.9, -0.9, 0.3), marks=_SHORT_ROW),
+        (-0.9, -0.9, 0.3),
         pytest.param((-1.0, -0.6, 0.7), marks=_SHORT_ROW),
     ],
 )
@@ -213,7 +213,8 @@ def test_where_faces_meet_nothing_behind_shows_through(gl_ctx, baked, eye) -> No
     the rod's end and single pixels along the corners; with contours by ray 88, 5 and 26,
     the first a one-pixel crack down the post's two front corners, where each face's sheet
     ends half a texel beyond its last texel centres; with the sheets' skirts
-    (sheet_refine.glsl) 1, 3 and 4 — a short row where the rod's top meets the post."""
+    (sheet_refine.glsl) 1, 3 and 4 — a short row where the rod's top meets the post; with
+    the contour samples' halo 1, 2 and 3."""
     scene = load_scene(baked["rod", 1])
     spec = CameraSpec(np.array(eye), np.array([0, 0, 0.3]), np.array([0, 0, 1.0]), 35.0)
     offset, mesh = _frames(

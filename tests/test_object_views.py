@@ -284,6 +284,47 @@ def test_an_objects_own_colours_are_read_where_its_rays_land(gl_ctx, tmp_path, e
     assert error[both].mean() <= 3.0, error[both].mean()
 
 
+@pytest.mark.parametrize("direction", [(10.0, 10.0), (-10.0, 10.0), (15.0, 5.0)])
+def test_a_crease_is_one_face_or_the_other_never_between(gl_ctx, tmp_path, direction) -> None:
+    """A cube turned 45° in its box, so that each box face sees two of its faces meeting
+    at a vertical edge, in `normal` mode lit from the eye: the edge is a crease, where the
+    mesh's normal is one face's or the other's. The bilinear normal across it turned half
+    way, toward the eye and the light, and caught the highlight: a bright line down each
+    edge (19–51 pixels brighter than the mesh by over 30 levels). Each pixel takes the
+    normal of the texel whose tangent plane it lies on (sheet_refine.glsl, crease_normal):
+    0–1."""
+    azimuth, elevation = direction
+    cube = trimesh.creation.box(extents=(0.5, 0.5, 0.5))
+    cube.apply_transform(trimesh.transformations.rotation_matrix(math.radians(45), [0, 0, 1]))
+    shapes._painted([cube], [(0.6, 0.4, 0.3)]).export(tmp_path / "cube.ply")
+    scene = load_scene(bake(tmp_path / "cube.ply", tmp_path / "cube", 128, layers=1))
+    view = _eye_level(elevation, azimuth)
+    r = Renderer(gl_ctx)
+    r.set_scene(scene)
+    t = OffscreenTarget(gl_ctx, 256, 256)
+    try:
+        cam = sphere_camera(scene, view, (256, 256))
+        offset, mesh = (
+            render_frame(
+                r,
+                t,
+                cam,
+                Light(direction=view.vector),
+                RenderSettings(mode="normal", method=m),
+                BLACK,
+            )
+            for m in ("offset", "mesh")
+        )
+    finally:
+        t.release()
+        r.release()
+    both = np.isfinite(offset.eye_depth) & np.isfinite(mesh.eye_depth)
+    brighter = offset.color[..., :3].astype(int).mean(axis=2) - mesh.color[..., :3].astype(
+        int
+    ).mean(axis=2)
+    assert int((brighter > 30)[both].sum()) <= 5, int((brighter > 30)[both].sum())
+
+
 def test_where_two_faces_draw_a_ball_the_more_frontal_one_wins(gl_ctx, tmp_path) -> None:
     """A ball (an icosphere, 128² faces) from the 26 view-cube directions. Seen along a box
     edge, two faces draw most of it, each seeing half of it steeply — sampled many times

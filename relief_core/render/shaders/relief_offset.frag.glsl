@@ -105,6 +105,8 @@ void main() {
     float lod = 0.0;
     if (on_sheet && (reads_normal() || u_tie_bias > 0.0)) {
         n_eye = eye_normal(sheet_read(u_normal, hit_texel, 0.0).xyz);
+        vec4 crease = u_normals_level0 ? crease_normal(u_normal, hit_texel) : vec4(0.0);
+        if (crease.w > 0.0) n_eye = eye_normal(crease.xyz);
         float texel_eye = length(u_tex_to_eye[0]) / u_texels.x;
         float slant = max(abs(dot(n_eye, ray_dir)), 0.2);
         lod = max(log2(length(p_eye) * pixel_angle / (texel_eye * slant)), 0.0);
@@ -113,7 +115,16 @@ void main() {
     }
     else
 #endif
-    if (reads_normal()) n_eye = eye_normal(dependent_read(u_normal, q, w, normal_read(read)).xyz);
+    if (reads_normal()) {
+        n_eye = eye_normal(dependent_read(u_normal, q, w, normal_read(read)).xyz);
+#ifdef SHEET_CONTOURS
+        // The mesh's own normals, split at its creases: not bent across one (crease_normal).
+        if (u_normals_level0 && read.uv.x >= 0.0) {
+            vec4 crease = crease_normal(u_normal, texel_pos(vec2(read.uv.x, 1.0 - read.uv.y)));
+            if (crease.w > 0.0) n_eye = eye_normal(crease.xyz);
+        }
+#endif
+    }
     if (hidden_side(p_eye, n_eye)) discard;
     if (u_tie_bias > 0.0) {
         // Read once at level 0 (normal_read) at the pixel's source point, the shading's

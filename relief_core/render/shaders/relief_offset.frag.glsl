@@ -96,6 +96,10 @@ void main() {
                               : bounded_surface_point(v_pos_eye, blend(q, w));
     read.uv = hit.z >= 0.0 ? vec2(hit.x, 1.0 - hit.y) : (smooth_coords ? blend(q, w).xy : vec2(-1.0));
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
+    // The normal a depth tie is told by: the sheet's own, before a crease turns the shading's
+    // (crease_normal) — told by that one, `color` mode's ties moved where two parts meet (the
+    // teapot's lone pixels over 50 directions 116 -> 155), with nothing in the picture to gain.
+    vec3 n_tie = n_eye;
 #ifdef SHEET_CONTOURS
     // Met on a sheet, the maps are read there as the sheet is: no texel of the surface beyond
     // a step blended in (sheet_read). A textured object's at the mip level of the pixel's
@@ -105,6 +109,7 @@ void main() {
     float lod = 0.0;
     if (on_sheet && (reads_normal() || u_tie_bias > 0.0)) {
         n_eye = eye_normal(sheet_read(u_normal, hit_texel, 0.0).xyz);
+        n_tie = n_eye;
         vec4 crease = u_normals_level0 ? crease_normal(u_normal, hit_texel) : vec4(0.0);
         if (crease.w > 0.0) n_eye = eye_normal(crease.xyz);
         float texel_eye = length(u_tex_to_eye[0]) / u_texels.x;
@@ -117,6 +122,7 @@ void main() {
 #endif
     if (reads_normal()) {
         n_eye = eye_normal(dependent_read(u_normal, q, w, normal_read(read)).xyz);
+        n_tie = n_eye;
 #ifdef SHEET_CONTOURS
         // The mesh's own normals, split at its creases: not bent across one (crease_normal).
         if (u_normals_level0 && read.uv.x >= 0.0) {
@@ -133,7 +139,7 @@ void main() {
         vec2 at = read.uv.x >= 0.0 ? read.uv : nearest(q, pc).xy;
         // A sheet's skirt (sheet_refine.glsl) loses every tie: it fills a crack, nothing more.
         if (skirt) write_depth_facing(p_eye, 0.0);
-        else write_depth(p_eye, read_once ? n_eye : tie_normal(u_normal, at));
+        else write_depth(p_eye, read_once ? n_tie : tie_normal(u_normal, at));
     } else {
         write_depth(p_eye);
     }

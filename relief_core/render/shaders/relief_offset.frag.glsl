@@ -110,7 +110,7 @@ void main() {
     if (on_sheet && (reads_normal() || u_tie_bias > 0.0)) {
         n_eye = eye_normal(sheet_read(u_normal, hit_texel, 0.0).xyz);
         n_tie = n_eye;
-        vec4 crease = u_normals_level0 ? crease_normal(u_normal, hit_texel) : vec4(0.0);
+        vec4 crease = u_normals_level0 && reads_normal() ? crease_normal(u_normal, hit_texel) : vec4(0.0);
         if (crease.w > 0.0) n_eye = eye_normal(crease.xyz);
         float texel_eye = length(u_tex_to_eye[0]) / u_texels.x;
         float slant = max(abs(dot(n_eye, ray_dir)), 0.2);

@@ -291,7 +291,7 @@ def test_a_crease_is_one_face_or_the_other_never_between(gl_ctx, tmp_path, direc
     mesh's normal is one face's or the other's. The bilinear normal across it turned half
     way, toward the eye and the light, and caught the highlight: a bright line down each
     edge (19–51 pixels brighter than the mesh by over 30 levels). Each pixel takes the
-    normal of the texel whose tangent plane it lies on (sheet_refine.glsl, crease_normal):
+    normal of the texel whose tangent plane it lies on (sheet_refine.glsl, crease_at):
     0–1."""
     azimuth, elevation = direction
     cube = trimesh.creation.box(extents=(0.5, 0.5, 0.5))
@@ -323,6 +323,44 @@ def test_a_crease_is_one_face_or_the_other_never_between(gl_ctx, tmp_path, direc
         int
     ).mean(axis=2)
     assert int((brighter > 30)[both].sum()) <= 5, int((brighter > 30)[both].sum())
+
+
+def test_where_two_parts_meet_a_pixel_has_one_parts_colour(gl_ctx, tmp_path) -> None:
+    """A red cube with a blue bar through its corner, turned 30° (per-vertex colours, one
+    per part), from the 26 view-cube directions: where the bar's faces meet the cube's they
+    meet at a crease, and the mesh's pixel is red or blue. A bilinear read of the colours
+    there drew purple; the texel of the plane the point lies on gives one part's colour
+    (sheet_refine.glsl, crease_at). Measured, pixels where both cover of neither colour (over
+    40 levels off both): 749 before, 412 now — the rest where a face joins the bar to the
+    cube across a step within its joining threshold, with no crease to tell them apart."""
+    red, blue = np.array([200, 60, 40]), np.array([40, 60, 200])
+    cube = trimesh.creation.box(extents=(0.6, 0.6, 0.6))
+    cube.visual.vertex_colors = np.tile([*red, 255], (len(cube.vertices), 1))
+    bar = trimesh.creation.box(extents=(0.2, 0.2, 0.5))
+    bar.apply_transform(trimesh.transformations.rotation_matrix(math.radians(30), [1, 1, 0]))
+    bar.apply_translation([0.25, 0.1, 0.2])
+    bar.visual.vertex_colors = np.tile([*blue, 255], (len(bar.vertices), 1))
+    trimesh.util.concatenate([cube, bar]).export(tmp_path / "parts.ply")
+    scene = load_scene(bake(tmp_path / "parts.ply", tmp_path / "parts", 128, layers=1))
+    r = Renderer(gl_ctx)
+    r.set_scene(scene)
+    t = OffscreenTarget(gl_ctx, 256, 256)
+    neither = 0
+    try:
+        for d in sphere_directions(26):
+            cam = sphere_camera(scene, d, (256, 256))
+            offset, mesh = (
+                render_frame(r, t, cam, LIGHT, RenderSettings(mode="color", method=m), BLACK)
+                for m in ("offset", "mesh")
+            )
+            both = np.isfinite(offset.eye_depth) & np.isfinite(mesh.eye_depth)
+            c = offset.color[..., :3].astype(int)
+            off = (np.abs(c - red).max(axis=2) > 40) & (np.abs(c - blue).max(axis=2) > 40)
+            neither += int((off & both).sum())
+    finally:
+        t.release()
+        r.release()
+    assert neither <= 550, neither
 
 
 def test_where_two_faces_draw_a_ball_the_more_frontal_one_wins(gl_ctx, tmp_path) -> None:

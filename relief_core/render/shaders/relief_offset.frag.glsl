@@ -97,7 +97,7 @@ void main() {
     read.uv = hit.z >= 0.0 ? vec2(hit.x, 1.0 - hit.y) : (smooth_coords ? blend(q, w).xy : vec2(-1.0));
     vec3 n_eye = vec3(0.0, 0.0, 1.0);
     // The normal a depth tie is told by: the sheet's own, before a crease turns the shading's
-    // (crease_normal) — told by that one, `color` mode's ties moved where two parts meet (the
+    // (crease_at) — told by that one, `color` mode's ties moved where two parts meet (the
     // teapot's lone pixels over 50 directions 116 -> 155), with nothing in the picture to gain.
     vec3 n_tie = n_eye;
 #ifdef SHEET_CONTOURS
@@ -107,11 +107,18 @@ void main() {
     // colours at level 0 (u_normals_level0, u_colors_level0: what the bake recorded).
     vec2 hit_texel = texel_pos(hit.xy);
     float lod = 0.0;
+    // Between texels of the mesh's own that meet at a crease, the side the pixel's point lies
+    // on gives its shading normal and its colour (crease_at).
+    Crease crease;
+    crease.found = false;
+    if (u_normals_level0 && (reads_normal() || u_colors_level0)) {
+        if (on_sheet) crease = crease_at(u_normal, hit_texel);
+        else if (read.uv.x >= 0.0) crease = crease_at(u_normal, texel_pos(vec2(read.uv.x, 1.0 - read.uv.y)));
+    }
     if (on_sheet && (reads_normal() || u_tie_bias > 0.0)) {
         n_eye = eye_normal(sheet_read(u_normal, hit_texel, 0.0).xyz);
         n_tie = n_eye;
-        vec4 crease = u_normals_level0 && reads_normal() ? crease_normal(u_normal, hit_texel) : vec4(0.0);
-        if (crease.w > 0.0) n_eye = eye_normal(crease.xyz);
+        if (crease.found && reads_normal()) n_eye = eye_normal(crease.normal);
         float texel_eye = length(u_tex_to_eye[0]) / u_texels.x;
         float slant = max(abs(dot(n_eye, ray_dir)), 0.2);
         lod = max(log2(length(p_eye) * pixel_angle / (texel_eye * slant)), 0.0);
@@ -124,11 +131,7 @@ void main() {
         n_eye = eye_normal(dependent_read(u_normal, q, w, normal_read(read)).xyz);
         n_tie = n_eye;
 #ifdef SHEET_CONTOURS
-        // The mesh's own normals, split at its creases: not bent across one (crease_normal).
-        if (u_normals_level0 && read.uv.x >= 0.0) {
-            vec4 crease = crease_normal(u_normal, texel_pos(vec2(read.uv.x, 1.0 - read.uv.y)));
-            if (crease.w > 0.0) n_eye = eye_normal(crease.xyz);
-        }
+        if (crease.found) n_eye = eye_normal(crease.normal);
 #endif
     }
     if (hidden_side(p_eye, n_eye)) discard;
@@ -154,7 +157,8 @@ void main() {
 #endif
     if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0)
 #ifdef SHEET_CONTOURS
-        if (on_sheet) stored = sheet_read(u_color, hit_texel, u_colors_level0 ? 0.0 : lod).rgb; else
+        if (crease.found && u_colors_level0) stored = texelFetch(u_color, crease.texel, 0).rgb;
+        else if (on_sheet) stored = sheet_read(u_color, hit_texel, u_colors_level0 ? 0.0 : lod).rgb; else
 #endif
         stored = dependent_read(u_color, q, w, color_read).rgb;
     f_color = vec4(shade(stored, v_light, p_eye, n_eye), 1.0);

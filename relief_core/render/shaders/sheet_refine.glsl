@@ -290,27 +290,35 @@ Quad4 contour_samples(sampler2D offset, Quad4 q, Ray r, vec2 pc, ivec2 size) {
 // crease: the bake's normals are the mesh's, split there.
 const float CREASE_COS = 0.7;
 
-// The stored normal (0.5·n + 0.5, as the map holds it) of the texel of a sheet at texel
-// position p whose tangent plane the surface is at p, where the sheet's texels meet at a
-// crease (w = 1); w = 0 elsewhere. Between two texels that meet at a crease the surface is
-// one plane or the other, never between: the bilinear normal, turned half way, caught the
-// highlight (a bright dashed line along the figure's rim from below, 1.00 → 0.52 % of
-// that close-up's pixels off). Which plane: of the texels' tangent planes at p (their
-// slopes, normals.depth_slopes) the deepest at a ridge — the nearest texel's plane passing
-// in front of the others' samples — and the shallowest in a valley.
-vec4 crease_normal(sampler2D map, vec2 p) {
+// Where a sheet's texels meet at a crease, the texel whose tangent plane the surface is at
+// texel position p (found): its stored normal (0.5·n + 0.5, as the map holds it) and where
+// it is. Between two texels that meet at a crease the surface is one plane or the other,
+// never between — and so is the mesh's part: where two of its parts meet (the teapot's
+// spout and body, the figure's ring and body) they meet at a crease. The bilinear normal,
+// turned half way, caught the highlight (a bright dashed line along the figure's rim from
+// below, 1.00 → 0.52 % of that close-up's pixels off); bilinear colours drew a pixel of
+// neither part's colour where the mesh has one or the other (lone pixels over 50 directions:
+// the teapot 116 → 5, the torus through the sphere 271 → 43, the figure 159 → 147). Which
+// plane: of the texels' tangent planes at p (their slopes, normals.depth_slopes) the
+// deepest at a ridge — the nearest texel's plane passing in front of the others' samples —
+// and the shallowest in a valley.
+struct Crease { bool found; vec3 normal; ivec2 texel; };
+
+Crease crease_at(sampler2D normals, vec2 p) {
+    Crease out_;
+    out_.found = false;
     Cell c = cell_at(p);
     vec4 on = step(vec4(1e-6), weights_at(c, p));
     ivec2 i1 = ivec2(c.hi.x, c.lo.y), i2 = ivec2(c.lo.x, c.hi.y);
-    vec4 s0 = texelFetch(map, c.lo, 0), s1 = texelFetch(map, i1, 0);
-    vec4 s2 = texelFetch(map, i2, 0), s3 = texelFetch(map, c.hi, 0);
+    vec4 s0 = texelFetch(normals, c.lo, 0), s1 = texelFetch(normals, i1, 0);
+    vec4 s2 = texelFetch(normals, i2, 0), s3 = texelFetch(normals, c.hi, 0);
     vec3 n0 = normalize(s0.xyz - 0.5), n1 = normalize(s1.xyz - 0.5);
     vec3 n2 = normalize(s2.xyz - 0.5), n3 = normalize(s3.xyz - 0.5);
     // The smallest cosine between two texels of the sheet (1 for a pair not both in it).
     vec3 k = min(mix(vec3(1.0), vec3(dot(n0, n1), dot(n0, n2), dot(n0, n3)), on.x * on.yzw),
                  mix(vec3(1.0), vec3(dot(n1, n2), dot(n1, n3), dot(n2, n3)),
                      vec3(on.y * on.z, on.y * on.w, on.z * on.w)));
-    if (min(min(k.x, k.y), k.z) >= CREASE_COS) return vec4(0.0);
+    if (min(min(k.x, k.y), k.z) >= CREASE_COS) return out_;
     vec4 xs = vec4(c.lo.x, c.hi.x, c.lo.x, c.hi.x), ys = vec4(c.lo.y, c.lo.y, c.hi.y, c.hi.y);
     vec4 plane = c.d + c.sx * (p.x - xs) + c.sy * (p.y - ys);  // each texel's plane at p
     vec2 hn = step(vec2(0.5), clamp(p - vec2(c.i0), 0.0, 1.0));
@@ -320,6 +328,8 @@ vec4 crease_normal(sampler2D map, vec2 p) {
     bool ridge = dot(on * (1.0 - nearest), from_nearest - c.d) < 0.0;
     vec4 score = mix(vec4(-1e9), ridge ? plane : -plane, on);
     vec4 pick = step(vec4(max4(score)), score);
-    vec3 stored = pick.x > 0.0 ? s0.xyz : (pick.y > 0.0 ? s1.xyz : (pick.z > 0.0 ? s2.xyz : s3.xyz));
-    return vec4(stored, 1.0);
+    out_.found = true;
+    out_.normal = pick.x > 0.0 ? s0.xyz : (pick.y > 0.0 ? s1.xyz : (pick.z > 0.0 ? s2.xyz : s3.xyz));
+    out_.texel = pick.x > 0.0 ? c.lo : (pick.y > 0.0 ? i1 : (pick.z > 0.0 ? i2 : c.hi));
+    return out_;
 }

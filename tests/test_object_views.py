@@ -325,19 +325,22 @@ def test_a_crease_is_one_face_or_the_other_never_between(gl_ctx, tmp_path, direc
     assert int((brighter > 30)[both].sum()) <= 5, int((brighter > 30)[both].sum())
 
 
-def test_where_two_parts_meet_a_pixel_has_one_parts_colour(gl_ctx, tmp_path) -> None:
-    """A red cube with a blue bar through its corner, turned 30° (per-vertex colours, one
-    per part), from the 26 view-cube directions: where the bar's faces meet the cube's they
-    meet at a crease, and the mesh's pixel is red or blue. A bilinear read of the colours
-    there drew purple; the texel of the plane the point lies on gives one part's colour
-    (sheet_refine.glsl, crease_at). Measured, pixels where both cover of neither colour (over
-    40 levels off both): 749 before, 412 now — the rest where a face joins the bar to the
-    cube across a step within its joining threshold, with no crease to tell them apart."""
+@pytest.mark.parametrize("turned, most", [(True, 300), (False, 100)])
+def test_where_two_parts_meet_a_pixel_has_one_parts_colour(gl_ctx, tmp_path, turned, most) -> None:
+    """A red cube with a blue bar through its corner (per-vertex colours, one per part),
+    from the 26 view-cube directions: the mesh's pixel is red or blue. Turned 30°, the bar's
+    faces meet the cube's at creases; upright, the bar stands out of the cube's faces by
+    less than the joining threshold, a step with the same normal either side. A bilinear read
+    of the colours there drew purple; the texel of the plane the point lies on gives one
+    part's colour (sheet_refine.glsl, crease_at). Measured, pixels where both cover of
+    neither colour (over 40 levels off both), turned / upright: 749 / 954 before, 412 / 954
+    with the creases, 194 / 22 with the steps too."""
     red, blue = np.array([200, 60, 40]), np.array([40, 60, 200])
     cube = trimesh.creation.box(extents=(0.6, 0.6, 0.6))
     cube.visual.vertex_colors = np.tile([*red, 255], (len(cube.vertices), 1))
     bar = trimesh.creation.box(extents=(0.2, 0.2, 0.5))
-    bar.apply_transform(trimesh.transformations.rotation_matrix(math.radians(30), [1, 1, 0]))
+    if turned:
+        bar.apply_transform(trimesh.transformations.rotation_matrix(math.radians(30), [1, 1, 0]))
     bar.apply_translation([0.25, 0.1, 0.2])
     bar.visual.vertex_colors = np.tile([*blue, 255], (len(bar.vertices), 1))
     trimesh.util.concatenate([cube, bar]).export(tmp_path / "parts.ply")
@@ -360,7 +363,7 @@ def test_where_two_parts_meet_a_pixel_has_one_parts_colour(gl_ctx, tmp_path) -> 
     finally:
         t.release()
         r.release()
-    assert neither <= 550, neither
+    assert neither <= most, neither
 
 
 def test_where_two_faces_draw_a_ball_the_more_frontal_one_wins(gl_ctx, tmp_path) -> None:

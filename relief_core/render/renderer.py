@@ -637,9 +637,10 @@ class Renderer:
         # there could stand in front of the truth (a thin cup from above: 0.12 -> 0.28 % at a
         # wrong depth); an open surface's sheet may end where the surface does (the leaf
         # card's leaves: extra 0.51 -> 1.51 %).
+        texel_depth = float(texel / np.linalg.norm(d))
         closed_surface = relief.layer == 1 and not relief.two_sided
-        skirt = float(texel / np.linalg.norm(d)) if closed_surface else -1.0
-        set_uniform(prog, "u_skirt_depth", skirt)
+        set_uniform(prog, "u_skirt_depth", texel_depth if closed_surface else -1.0)
+        set_uniform(prog, "u_texel_depth", texel_depth)
 
     def _clip_planes(
         self,

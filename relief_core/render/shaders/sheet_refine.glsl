@@ -18,6 +18,7 @@
 uniform float u_sheet_threshold;  // the warp's joining threshold, in depth
 uniform float u_skirt_depth;      // a texel's width in depth: how far a sheet's edge hangs down
                                   // (< 0: none, on a later layer)
+uniform float u_texel_depth;      // a texel's width in depth
 
 // How far from a canvas texel's sample, in source texels along each axis, the ray may meet
 // its sheet: a contour seen at a grazing angle meets the ray a few texels from the sample
@@ -289,16 +290,22 @@ Quad4 contour_samples(sampler2D offset, Quad4 q, Ray r, vec2 pc, ivec2 size) {
 // Two texels of a sheet whose normals are further apart than this (about 46°) meet at a
 // crease: the bake's normals are the mesh's, split there.
 const float CREASE_COS = 0.7;
+// And two whose depths step by more than this many texel widths beyond what the nearest
+// one's tangent plane says, with no crease between (a part standing out of another by less
+// than the joining threshold, the same normal either side), meet at a step.
+const float STEP_TEXELS = 2.0;
 
-// Where a sheet's texels meet at a crease, the texel whose tangent plane the surface is at
-// texel position p (found): its stored normal (0.5·n + 0.5, as the map holds it) and where
+// Where a sheet's texels meet at a crease or a step, the texel whose tangent plane the
+// surface is at texel position p (found): its stored normal (0.5·n + 0.5, as the map holds it) and where
 // it is. Between two texels that meet at a crease the surface is one plane or the other,
 // never between — and so is the mesh's part: where two of its parts meet (the teapot's
 // spout and body, the figure's ring and body) they meet at a crease. The bilinear normal,
 // turned half way, caught the highlight (a bright dashed line along the figure's rim from
 // below, 1.00 → 0.52 % of that close-up's pixels off); bilinear colours drew a pixel of
 // neither part's colour where the mesh has one or the other (lone pixels over 50 directions:
-// the teapot 116 → 5, the torus through the sphere 271 → 43, the figure 159 → 147). Which
+// the teapot 116 → 5, the torus through the sphere 271 → 43, the figure 159 → 147; a step:
+// a bar standing out of a cube, from the 26 view-cube directions, 954 → 22 pixels of
+// neither part's colour). Which
 // plane: of the texels' tangent planes at p (their slopes, normals.depth_slopes) the
 // deepest at a ridge — the nearest texel's plane passing in front of the others' samples —
 // and the shallowest in a valley.
@@ -318,13 +325,14 @@ Crease crease_at(sampler2D normals, vec2 p) {
     vec3 k = min(mix(vec3(1.0), vec3(dot(n0, n1), dot(n0, n2), dot(n0, n3)), on.x * on.yzw),
                  mix(vec3(1.0), vec3(dot(n1, n2), dot(n1, n3), dot(n2, n3)),
                      vec3(on.y * on.z, on.y * on.w, on.z * on.w)));
-    if (min(min(k.x, k.y), k.z) >= CREASE_COS) return out_;
     vec4 xs = vec4(c.lo.x, c.hi.x, c.lo.x, c.hi.x), ys = vec4(c.lo.y, c.lo.y, c.hi.y, c.hi.y);
-    vec4 plane = c.d + c.sx * (p.x - xs) + c.sy * (p.y - ys);  // each texel's plane at p
     vec2 hn = step(vec2(0.5), clamp(p - vec2(c.i0), 0.0, 1.0));
     vec4 nearest = onehot(int(hn.x + 2.0 * hn.y));
     vec4 from_nearest = dot(c.d, nearest) + dot(c.sx, nearest) * (xs - dot(xs, nearest))
                       + dot(c.sy, nearest) * (ys - dot(ys, nearest));
+    bool stepped = max4(on * abs(from_nearest - c.d)) > STEP_TEXELS * u_texel_depth;
+    if (min(min(k.x, k.y), k.z) >= CREASE_COS && !stepped) return out_;
+    vec4 plane = c.d + c.sx * (p.x - xs) + c.sy * (p.y - ys);  // each texel's plane at p
     bool ridge = dot(on * (1.0 - nearest), from_nearest - c.d) < 0.0;
     vec4 score = mix(vec4(-1e9), ridge ? plane : -plane, on);
     vec4 pick = step(vec4(max4(score)), score);

@@ -666,7 +666,8 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     before). With contours by ray, read as the sheet is at a contour (sheet_refine.glsl),
     212 (310 without). With the contour samples' halo (a pixel whose four canvas texels are
     empty searched near the next ones along its ray, sheet_refine.glsl), 182 (216
-    without)."""
+    without); lit by one side's normal at a crease and with one part's colour where two
+    meet (crease_at), and the colours read at level 0, 161."""
     scene = load_scene(FIGURE)
     r = Renderer(gl_ctx)
     r.set_scene(scene)
@@ -689,7 +690,7 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     finally:
         t.release()
         r.release()
-    assert total <= 195, total
+    assert total <= 180, total
 
 
 @pytest.mark.parametrize("name", ["figure", "blob"])

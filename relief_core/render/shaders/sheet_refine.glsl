@@ -264,7 +264,6 @@ vec3 contour_hit(Ray r, Quad4 q, out bool skirt) {
     return vec3(-1.0);
 }
 
-
 // The samples a contour pixel's ray is searched near: its four canvas texels' or, where all
 // four are empty, the next texel out either side along the canvas axis the ray crosses the
 // face's texels along most (a halo). Where a surface turns away from the face, its last
@@ -296,19 +295,19 @@ const float CREASE_COS = 0.7;
 const float STEP_TEXELS = 2.0;
 
 // Where a sheet's texels meet at a crease or a step, the texel whose tangent plane the
-// surface is at texel position p (found): its stored normal (0.5·n + 0.5, as the map holds it) and where
-// it is. Between two texels that meet at a crease the surface is one plane or the other,
-// never between — and so is the mesh's part: where two of its parts meet (the teapot's
-// spout and body, the figure's ring and body) they meet at a crease. The bilinear normal,
-// turned half way, caught the highlight (a bright dashed line along the figure's rim from
-// below, 1.00 → 0.52 % of that close-up's pixels off); bilinear colours drew a pixel of
-// neither part's colour where the mesh has one or the other (lone pixels over 50 directions:
-// the teapot 116 → 5, the torus through the sphere 271 → 43, the figure 159 → 147; a step:
-// a bar standing out of a cube, from the 26 view-cube directions, 954 → 22 pixels of
-// neither part's colour). Which
-// plane: of the texels' tangent planes at p (their slopes, normals.depth_slopes) the
-// deepest at a ridge — the nearest texel's plane passing in front of the others' samples —
-// and the shallowest in a valley.
+// surface is at texel position p (found): its stored normal (0.5·n + 0.5, as the map holds
+// it) and where it is (the colour and normal maps share the depth's grid). Between two
+// texels that meet at a crease the surface is one plane or the other, never between — and
+// so is the mesh's part: where two of its parts meet (the teapot's spout and body, the
+// figure's ring and body) they meet at a crease. The bilinear normal, turned half way,
+// caught the highlight (a bright dashed line along the figure's rim from below, 1.00 → 0.52
+// % of that close-up's pixels off); bilinear colours drew a pixel of neither part's colour
+// where the mesh has one or the other (lone pixels over 50 directions: the teapot 116 → 5,
+// the torus through the sphere 271 → 43, the figure 159 → 147; at a step, a bar standing
+// out of a cube, from the 26 view-cube directions: 954 → 22 pixels of neither part's
+// colour). Which plane: of the texels' tangent planes at p (their slopes,
+// normals.depth_slopes) the deepest at a ridge — the nearest texel's plane passing in front
+// of the others' samples — and the shallowest in a valley.
 struct Crease { bool found; vec3 normal; ivec2 texel; };
 
 Crease crease_at(sampler2D normals, vec2 p) {

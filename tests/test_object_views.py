@@ -60,6 +60,23 @@ def _frames(ctx, scene, camera, settings):
         r.release()
 
 
+def _with_mesh(ctx, scene, directions, mode, light=LIGHT):
+    """`offset`'s frame and the mesh's from each of the directions (256²), in turn."""
+    r = Renderer(ctx)
+    r.set_scene(scene)
+    t = OffscreenTarget(ctx, 256, 256)
+    try:
+        for d in directions:
+            cam = sphere_camera(scene, d, (256, 256))
+            yield tuple(
+                render_frame(r, t, cam, light, RenderSettings(mode=mode, method=m), BLACK)
+                for m in ("offset", "mesh")
+            )
+    finally:
+        t.release()
+        r.release()
+
+
 def _eye_level(elevation: float, azimuth: float) -> Direction:
     e, a = math.radians(elevation), math.radians(azimuth)
     v = np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
@@ -299,30 +316,11 @@ def test_a_crease_is_one_face_or_the_other_never_between(gl_ctx, tmp_path, direc
     shapes._painted([cube], [(0.6, 0.4, 0.3)]).export(tmp_path / "cube.ply")
     scene = load_scene(bake(tmp_path / "cube.ply", tmp_path / "cube", 128, layers=1))
     view = _eye_level(elevation, azimuth)
-    r = Renderer(gl_ctx)
-    r.set_scene(scene)
-    t = OffscreenTarget(gl_ctx, 256, 256)
-    try:
-        cam = sphere_camera(scene, view, (256, 256))
-        offset, mesh = (
-            render_frame(
-                r,
-                t,
-                cam,
-                Light(direction=view.vector),
-                RenderSettings(mode="normal", method=m),
-                BLACK,
-            )
-            for m in ("offset", "mesh")
-        )
-    finally:
-        t.release()
-        r.release()
+    ((offset, mesh),) = _with_mesh(gl_ctx, scene, [view], "normal", Light(direction=view.vector))
     both = np.isfinite(offset.eye_depth) & np.isfinite(mesh.eye_depth)
-    brighter = offset.color[..., :3].astype(int).mean(axis=2) - mesh.color[..., :3].astype(
-        int
-    ).mean(axis=2)
-    assert int((brighter > 30)[both].sum()) <= 5, int((brighter > 30)[both].sum())
+    lum = [f.color[..., :3].astype(int).mean(axis=2) for f in (offset, mesh)]
+    bright = int(((lum[0] - lum[1] > 30) & both).sum())
+    assert bright <= 5, bright
 
 
 @pytest.mark.parametrize("turned, most", [(True, 300), (False, 100)])
@@ -345,24 +343,12 @@ def test_where_two_parts_meet_a_pixel_has_one_parts_colour(gl_ctx, tmp_path, tur
     bar.visual.vertex_colors = np.tile([*blue, 255], (len(bar.vertices), 1))
     trimesh.util.concatenate([cube, bar]).export(tmp_path / "parts.ply")
     scene = load_scene(bake(tmp_path / "parts.ply", tmp_path / "parts", 128, layers=1))
-    r = Renderer(gl_ctx)
-    r.set_scene(scene)
-    t = OffscreenTarget(gl_ctx, 256, 256)
     neither = 0
-    try:
-        for d in sphere_directions(26):
-            cam = sphere_camera(scene, d, (256, 256))
-            offset, mesh = (
-                render_frame(r, t, cam, LIGHT, RenderSettings(mode="color", method=m), BLACK)
-                for m in ("offset", "mesh")
-            )
-            both = np.isfinite(offset.eye_depth) & np.isfinite(mesh.eye_depth)
-            c = offset.color[..., :3].astype(int)
-            off = (np.abs(c - red).max(axis=2) > 40) & (np.abs(c - blue).max(axis=2) > 40)
-            neither += int((off & both).sum())
-    finally:
-        t.release()
-        r.release()
+    for offset, mesh in _with_mesh(gl_ctx, scene, sphere_directions(26), "color"):
+        both = np.isfinite(offset.eye_depth) & np.isfinite(mesh.eye_depth)
+        c = offset.color[..., :3].astype(int)
+        off = (np.abs(c - red).max(axis=2) > 40) & (np.abs(c - blue).max(axis=2) > 40)
+        neither += int((off & both).sum())
     assert neither <= most, neither
 
 
@@ -669,27 +655,12 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     without); lit by one side's normal at a crease and with one part's colour where two
     meet (crease_at), and the colours read at level 0, 161."""
     scene = load_scene(FIGURE)
-    r = Renderer(gl_ctx)
-    r.set_scene(scene)
-    t = OffscreenTarget(gl_ctx, 256, 256)
     from relief_core.tools.viewsphere import speckles
 
     total = 0
-    try:
-        for d in sphere_directions(50):
-            cam = sphere_camera(scene, d, (256, 256))
-            a, b = (
-                render_frame(r, t, cam, LIGHT, RenderSettings(mode="gouraud", method=m), BLACK)
-                for m in ("offset", "mesh")
-            )
-            total += int(
-                speckles(
-                    a.color, b.color, np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
-                ).sum()
-            )
-    finally:
-        t.release()
-        r.release()
+    for a, b in _with_mesh(gl_ctx, scene, sphere_directions(50), "gouraud"):
+        both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
+        total += int(speckles(a.color, b.color, both).sum())
     assert total <= 180, total
 
 

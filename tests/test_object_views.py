@@ -653,7 +653,7 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     212 (310 without). With the contour samples' halo (a pixel whose four canvas texels are
     empty searched near the next ones along its ray, sheet_refine.glsl), 182 (216
     without); lit by one side's normal at a crease and with one part's colour where two
-    meet (crease_at), and the colours read at level 0, 161."""
+    meet (crease_at), and the colours read at level 0, 159."""
     scene = load_scene(FIGURE)
     from relief_core.tools.viewsphere import speckles
 

@@ -286,9 +286,12 @@ Quad4 contour_samples(sampler2D offset, Quad4 q, Ray r, vec2 pc, ivec2 size) {
                  canvas_fetch(offset, i + c, size), canvas_fetch(offset, i + e, size));
 }
 
-// Two texels of a sheet whose normals are further apart than this (about 46°) meet at a
-// crease: the bake's normals are the mesh's, split there.
-const float CREASE_COS = 0.7;
+// Two texels of a sheet whose normals are further apart than this (about 32°) meet at a
+// crease: the bake's normals are the mesh's, split there. Over 50 directions, lone pixels
+// at 46° / 32° / 26°: the figure 147 / 135 / 127, the torus through the sphere 38 / 2 / 2;
+// but the blob baked at 64² lost 0.1 dB of colour in `normal` mode at 26° (its smooth
+// surface's texels a few degrees apart, steeply seen, taken for creases), none at 32°.
+const float CREASE_COS = 0.85;
 // And two whose depths step by more than this many texel widths beyond what the nearest
 // one's tangent plane says, with no crease between (a part standing out of another by less
 // than the joining threshold, the same normal either side), meet at a step.

@@ -108,22 +108,25 @@ void main() {
     vec2 hit_texel = texel_pos(hit.xy);
     float lod = 0.0;
     // Between texels of the mesh's own that meet at a crease, the side the pixel's point lies
-    // on gives its shading normal and its colour (crease_at).
+    // on gives its shading normal and its colour (crease_at). The source cell the point lies
+    // in is fetched once, for that and for the sheet's reads.
+    bool wants_crease = u_normals_level0 && (reads_normal() || u_colors_level0);
+    vec2 cell_p = on_sheet ? hit_texel : texel_pos(vec2(read.uv.x, 1.0 - read.uv.y));
+    bool in_cell = on_sheet || read.uv.x >= 0.0;
+    Cell cell;
+    if (on_sheet || (wants_crease && in_cell)) cell = cell_at(cell_p);
     Crease crease;
     crease.found = false;
-    if (u_normals_level0 && (reads_normal() || u_colors_level0)) {
-        if (on_sheet) crease = crease_at(u_normal, hit_texel);
-        else if (read.uv.x >= 0.0) crease = crease_at(u_normal, texel_pos(vec2(read.uv.x, 1.0 - read.uv.y)));
-    }
+    if (wants_crease && in_cell) crease = crease_at(u_normal, cell, cell_p);
     if (on_sheet && (reads_normal() || u_tie_bias > 0.0)) {
-        n_eye = eye_normal(sheet_read(u_normal, hit_texel, 0.0).xyz);
+        n_eye = eye_normal(sheet_read(u_normal, cell, hit_texel, 0.0).xyz);
         n_tie = n_eye;
         if (crease.found && reads_normal()) n_eye = eye_normal(crease.normal);
         float texel_eye = length(u_tex_to_eye[0]) / u_texels.x;
         float slant = max(abs(dot(n_eye, ray_dir)), 0.2);
         lod = max(log2(length(p_eye) * pixel_angle / (texel_eye * slant)), 0.0);
         if (!u_normals_level0 && reads_normal())
-            n_eye = eye_normal(sheet_read(u_normal, hit_texel, lod).xyz);
+            n_eye = eye_normal(sheet_read(u_normal, cell, hit_texel, lod).xyz);
     }
     else
 #endif
@@ -158,7 +161,7 @@ void main() {
     if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0)
 #ifdef SHEET_CONTOURS
         if (crease.found && u_colors_level0) stored = texelFetch(u_color, crease.texel, 0).rgb;
-        else if (on_sheet) stored = sheet_read(u_color, hit_texel, u_colors_level0 ? 0.0 : lod).rgb; else
+        else if (on_sheet) stored = sheet_read(u_color, cell, hit_texel, u_colors_level0 ? 0.0 : lod).rgb; else
 #endif
         stored = dependent_read(u_color, q, w, color_read).rgb;
     f_color = vec4(shade(stored, v_light, p_eye, n_eye), 1.0);

@@ -129,11 +129,11 @@ float cell_height(Cell c, vec2 p) {
 
 float sheet_height(vec2 p) { return cell_height(cell_at(p), p); }
 
-// A source map read as the sheet at p is: its texels blended by the sheet's weights, each read
-// at its centre at mip level lod (0: the texel itself) — at level 0 never a texel of the
-// surface beyond a step, which one filtered read at a contour blends in.
-vec4 sheet_read(sampler2D map, vec2 p, float lod) {
-    Cell c = cell_at(p);
+// A source map read as the sheet at p (in cell c: cell_at(p), fetched once for every map a
+// pixel reads) is: its texels blended by the sheet's weights, each read at its centre at mip
+// level lod (0: the texel itself) — at level 0 never a texel of the surface beyond a step,
+// which one filtered read at a contour blends in.
+vec4 sheet_read(sampler2D map, Cell c, vec2 p, float lod) {
     vec4 w = weights_at(c, p);
     vec2 size = vec2(textureSize(u_depth, 0));
     vec2 lo = (vec2(c.lo) + 0.5) / size, hi = (vec2(c.hi) + 0.5) / size;
@@ -298,8 +298,8 @@ const float CREASE_COS = 0.85;
 const float STEP_TEXELS = 2.0;
 
 // Where a sheet's texels meet at a crease or a step, the texel whose tangent plane the
-// surface is at texel position p (found): its stored normal (0.5·n + 0.5, as the map holds
-// it) and where it is (the colour and normal maps share the depth's grid). Between two
+// surface is at texel position p, in cell c (found): its stored normal (0.5·n + 0.5, as the
+// map holds it) and where it is (the colour and normal maps share the depth's grid). Between two
 // texels that meet at a crease the surface is one plane or the other, never between — and
 // so is the mesh's part: where two of its parts meet (the teapot's spout and body, the
 // figure's ring and body) they meet at a crease. The bilinear normal, turned half way,
@@ -313,10 +313,9 @@ const float STEP_TEXELS = 2.0;
 // of the others' samples — and the shallowest in a valley.
 struct Crease { bool found; vec3 normal; ivec2 texel; };
 
-Crease crease_at(sampler2D normals, vec2 p) {
+Crease crease_at(sampler2D normals, Cell c, vec2 p) {
     Crease out_;
     out_.found = false;
-    Cell c = cell_at(p);
     vec4 on = step(vec4(1e-6), weights_at(c, p));
     ivec2 i1 = ivec2(c.hi.x, c.lo.y), i2 = ivec2(c.lo.x, c.hi.y);
     vec4 s0 = texelFetch(normals, c.lo, 0), s1 = texelFetch(normals, i1, 0);

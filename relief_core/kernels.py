@@ -260,17 +260,32 @@ def _walker(k: int):  # noqa: C901, PLR0915 (a factory: mccabe counts the kernel
         across = RUNS_ACROSS if (runs[su] & runs[su + np.uint64(1)]) != 0 else 0
         on = _code(first + s, RUNS_ALONG | across)
         end = on - RUNS_ALONG
+        # Where the neighbour is the previous write's end and that write was the chain's
+        # next segment, the two show one sheet without asking ``_one_sheet``: their shared
+        # sample lies between the two positions (the one ends at the floor, the other starts
+        # at the ceiling of where they meet). That is most fills of a stretched line.
         if i1 + 1 <= whi:  # the next position has a writer: does this segment run on to it?
-            w = pseg if i1 + 1 == pi0 else _writer(out[np.uint64(i1 + 1), kk]) - first
-            if w >= 0 and _one_sheet(pos, links, s, w, i1):
-                end = on
+            if i1 + 1 == pi0:
+                if pseg >= 0 and (
+                    pseg - s == 1 or s - pseg == 1 or _one_sheet(pos, links, s, pseg, i1)
+                ):
+                    end = on
+            else:
+                w = _writer(out[np.uint64(i1 + 1), kk]) - first
+                if w >= 0 and _one_sheet(pos, links, s, w, i1):
+                    end = on
         if i0 - 1 >= wlo:  # the position before has one: does it run on to this segment?
-            q = pcode if i0 - 1 == pi1 else int(out[np.uint64(i0 - 1), kk])
-            if q > 0:
+            if i0 - 1 == pi1:
+                q = pcode
+                joined = pseg >= 0 and (
+                    pseg - s == 1 or s - pseg == 1 or _one_sheet(pos, links, pseg, s, i0 - 1)
+                )
+            else:
+                q = int(out[np.uint64(i0 - 1), kk])
                 w = _writer(q) - first
-                code = q & ~RUNS_ALONG
-                if w >= 0 and _one_sheet(pos, links, w, s, i0 - 1):
-                    code |= RUNS_ALONG
+                joined = q > 0 and w >= 0 and _one_sheet(pos, links, w, s, i0 - 1)
+            if q > 0:
+                code = (q & ~RUNS_ALONG) | (RUNS_ALONG if joined else 0)
                 out[np.uint64(i0 - 1), kk] = np.float32(code)
         f_on, f_end = np.float32(on), np.float32(end)
         for i in range(i0, i1 + 1):

@@ -27,7 +27,6 @@ from relief_core.kernels import (
     Sheets,
     SourceLines,
     close_pinholes,
-    encode_links,
     passes,
     rescue_lost,
 )
@@ -329,10 +328,7 @@ class Prewarper:
             rescue_lost(b.lost, run.canvas, b.layout, marks)
             close_pinholes(b.lost, run.canvas, b.layout, thr, marks)
             t3 = time.perf_counter()
-        t_encode = time.perf_counter()
-        encode_links(run.canvas, b.layout, threads)
-        encoding = time.perf_counter() - t_encode  # (pass 2's: what it found, written down)
-        return ((t1 - t0) * 1e3, (t2 - t1 + encoding) * 1e3, (t3 - t2) * 1e3)
+        return ((t1 - t0) * 1e3, (t2 - t1) * 1e3, (t3 - t2) * 1e3)
 
 
 class _Run(NamedTuple):

@@ -168,7 +168,8 @@ class CanvasLines(NamedTuple):
 
 class Marks(NamedTuple):
     """The rescue's depth per canvas texel, valid where ``stamp`` equals ``frame`` (a number
-    new for each run, so that neither needs clearing)."""
+    new for each run, so that neither needs clearing); −frame where ``close_pinholes``
+    filled the texel."""
 
     best: np.ndarray
     stamp: np.ndarray
@@ -193,8 +194,7 @@ def _code(w, bits):
 
 @njit(inline="always", **_JIT)
 def _writer(cov):
-    """The segment a coverage code names; < 0: none (uncovered, a splat, the rescue's 1 or
-    a pinhole's FILLED)."""
+    """The segment a coverage code names; < 0: none (uncovered or a splat)."""
     return int(cov) // 4 - 2
 
 
@@ -517,6 +517,11 @@ def _overrun(src, j, lw, walked, cand, out):
     return m
 
 
+# The coverage of a covered texel that runs on to nothing (``link_coverage(False, False)``):
+# what the rescue and the pinholes write, after pass 2 has encoded its lines' links.
+ALONE = 0.625
+
+
 @njit(**_JIT_NO_NRT)
 def rescue_lost(lost, canvas, out, marks):
     """After pass 2: draw the samples pass 1 lost, each at its nearest canvas texel (wc
@@ -552,15 +557,14 @@ def rescue_lost(lost, canvas, out, marks):
                 continue  # a nearer lost sample is there
             for ch in range(c):
                 dst[u(dst_off[ch] + dst_c[ch]) + p * u(dst_n[ch])] = e[ch]
-            dst[cov + p * u(dst_n[c])] = 1.0
+            dst[cov + p * u(dst_n[c])] = ALONE  # (from no chain: it runs on to nothing)
             stamp[p] = frame
             best[p] = d
 
 
-# Coverage written where close_pinholes filled a texel: covered for the shaders (> ½), but
-# never itself a neighbour that lets another texel be filled (< 1), so the result does not
-# depend on the order the texels are visited in (the GPU visits them all at once).
-FILLED = 0.75
+# close_pinholes stamps a texel it filled −frame (``Marks``): such a texel is covered for the
+# shaders but never itself a neighbour that lets another texel be filled, so the result does
+# not depend on the order the texels are visited in (the GPU visits them all at once).
 
 
 @njit(**_JIT_NO_NRT)
@@ -568,8 +572,9 @@ def close_pinholes(lost, canvas, out, thr, marks):
     """After the rescue: fill the pinholes it left where it drew a region of lost samples
     one texel each. An uncovered texel next to a rescued one is filled with the mean of its
     two neighbours along a canvas axis when both are covered, joined (|Δd| ≤ thr) and one
-    of them was rescued — along the axis whose pair differs less in depth; coverage FILLED.
-    Only the rescued texels' neighbours are looked at (the lost list says where they are).
+    of them was rescued — along the axis whose pair differs less in depth; it runs on to
+    nothing (``ALONE``) and is stamped −frame. Only the rescued texels' neighbours are looked
+    at (the lost list says where they are).
     The arguments as ``rescue_lost``'s, and the joining threshold."""
     hc, wc, shift, dch = canvas
     stamp, frame = marks.stamp, marks.frame
@@ -603,8 +608,10 @@ def close_pinholes(lost, canvas, out, thr, marks):
                         continue
                     step = u(1) if axis == 0 else u(hc)
                     pa, pb = p - step, p + step
-                    # (both drawn by the passes or the rescue: coverage ≥ 1; FILLED is less)
-                    if dst[cov + pa * step_c] < 1.0 or dst[cov + pb * step_c] < 1.0:
+                    # (both drawn by the passes or the rescue, neither filled here)
+                    if dst[cov + pa * step_c] <= 0.5 or dst[cov + pb * step_c] <= 0.5:
+                        continue
+                    if stamp[pa] == -frame or stamp[pb] == -frame:
                         continue
                     if stamp[pa] != frame and stamp[pb] != frame:
                         continue
@@ -617,7 +624,8 @@ def close_pinholes(lost, canvas, out, thr, marks):
                     base = u(dst_off[ch] + dst_c[ch])
                     n = u(dst_n[ch])
                     dst[base + p * n] = 0.5 * (dst[base + a * n] + dst[base + b * n])
-                dst[cov + p * step_c] = FILLED
+                dst[cov + p * step_c] = ALONE
+                stamp[p] = -frame
 
 
 @njit(inline="always", **_JIT)
@@ -628,62 +636,54 @@ def link_coverage(along, across):
     return 0.5 + (1.0 + (1.0 if along else 0.0) + (2.0 if across else 0.0)) / 8.0
 
 
-@njit(**_JIT_NO_NRT)
-def _encode_lines(canvas, out, x0, x1, seam):
-    """``encode_links`` over canvas lines x0..x1−1, in order. ``seam``: line x1's coverage
-    as pass 2 left it (another thread may be rewriting line x1), read for line x1−1's
-    links across; unused where x1 is the last line."""
+@njit(inline="always", **_JIT)
+def encode_line(canvas, out, x, seam, from_seam):
+    """Turn canvas line x's coverage codes (``_code``, as pass 2 left them) into
+    ``link_coverage``: which of its neighbours each texel shows one sheet of surface with.
+    Along — the next texel of its pass-2 line, the texture's next column — where the walk's
+    chain ran on (RUNS_ALONG); across — the same position of the next line, the texture's
+    next row — where both samples pass 2 placed it between ran on to the next line in pass 1
+    (RUNS_ACROSS) and the next line's texel came from the same or an adjacent pair. Line
+    x + 1 must still hold its codes: in ``out``, or with ``from_seam`` in ``seam`` (a copy,
+    where another thread may already be rewriting it). ``canvas``: ``CanvasLines``."""
     hc, wc = canvas.length, canvas.lines
     dst, dst_off, dst_n, dst_c = out
     c = dst_n.shape[0] - 1
     u = np.uint64
     cov = u(dst_off[c] + dst_c[c])
     step = u(dst_n[c])
-    for x in range(x0, x1):
-        for y in range(hc):
-            p = u(x * hc + y)
-            q = dst[cov + p * step]
-            if q <= 0.5:
-                dst[cov + p * step] = 0.0
-                continue
-            w = _writer(q)
-            bits = int(q) & (RUNS_ALONG | RUNS_ACROSS) if w >= 0 else 0
-            along = (bits & RUNS_ALONG) != 0 and y + 1 < hc and dst[cov + (p + u(1)) * step] > 0.5
-            across = False
-            if (bits & RUNS_ACROSS) != 0 and x + 1 < wc:
-                nq = seam[u(y)] if x + 1 == x1 else dst[cov + (p + u(hc)) * step]
-                wn = _writer(nq)
-                across = wn >= 0 and abs(wn - w) <= 1
-            dst[cov + p * step] = link_coverage(along, across)
+    for y in range(hc):
+        p = u(x * hc + y)
+        q = dst[cov + p * step]
+        if q <= 0.5:
+            dst[cov + p * step] = 0.0
+            continue
+        w = _writer(q)
+        bits = int(q) & (RUNS_ALONG | RUNS_ACROSS) if w >= 0 else 0
+        along = (bits & RUNS_ALONG) != 0 and y + 1 < hc and dst[cov + (p + u(1)) * step] > 0.5
+        across = False
+        if (bits & RUNS_ACROSS) != 0 and x + 1 < wc:
+            nq = seam[u(y)] if from_seam else dst[cov + (p + u(hc)) * step]
+            wn = _writer(nq)
+            across = wn >= 0 and abs(wn - w) <= 1
+        dst[cov + p * step] = link_coverage(along, across)
 
 
-def _encode_links(canvas, out, nt):
-    """Turn each canvas texel's coverage code (``_code``, as pass 2 left it) into
-    ``link_coverage``: which of its neighbours it shows one sheet of surface with. Along —
-    the next texel of its pass-2 line, the texture's next column — where the walk's chain
-    ran on (RUNS_ALONG); across — the same position of the next line, the texture's next row
-    — where both samples pass 2 placed it between ran on to the next line in pass 1
-    (RUNS_ACROSS) and the next line's texel came from the same or an adjacent pair. A texel
-    the rescue drew, or that closes a pinhole, came from no chain: it runs on to nothing.
-    Each texel reads only neighbours not yet rewritten (the next along and across): the
-    lines go in nt blocks, one a thread, each in order, with the first line of every block
-    but the first copied before any is rewritten (what the block before reads across).
-    ``canvas``: ``CanvasLines``."""
-    hc, wc = canvas.length, canvas.lines
-    dst, dst_off, dst_n, dst_c = out
-    c = dst_n.shape[0] - 1
-    cov, step = dst_off[c] + dst_c[c], dst_n[c]
-    blocks = max(1, min(nt, wc))
-    seams = np.empty((blocks + 1, hc), np.float32)
-    for b in range(1, blocks):
-        x = b * wc // blocks
-        for y in range(hc):
-            seams[b, y] = dst[cov + (x * hc + y) * step]
-    for b in prange(blocks):
-        _encode_lines(canvas, out, b * wc // blocks, (b + 1) * wc // blocks, seams[b + 1])
-
-
-encode_links = _cached_as(_encode_links, "encode_links", parallel=True)
+@njit(inline="always", **_JIT)
+def encode_behind(canvas, out, x, x0, seam):
+    """Once pass 2 has written line x of a block that starts at line x0: line x − 1's links
+    written down while both lines are in cache (a sweep over the canvas after the pass read
+    it all back: 8 % of the bundled scene's pre-warp). The block's first line is copied to
+    ``seam`` instead: the block before reads it across when it encodes its own last line,
+    after the parallel loop, by when this block has rewritten it."""
+    if x == x0:
+        dst, dst_off, dst_n, dst_c = out
+        c = dst_n.shape[0] - 1
+        cov, step, hc = dst_off[c] + dst_c[c], dst_n[c], canvas.length
+        for i in range(hc):
+            seam[i] = dst[cov + (x * hc + i) * step]
+    else:
+        encode_line(canvas, out, x - 1, seam, False)
 
 
 @functools.cache
@@ -798,6 +798,8 @@ def passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kernel
             single_plane = (
                 single_plane and dst_n[ch] == c + 1 and dst_c[ch] == ch and dst_off[ch] == 0
             )
+        # Each block's first line's codes (``encode_behind``), and after it none.
+        seams = np.zeros((nt + 1, hc), np.float32)
         for t in prange(nt):
             pos = np.empty(h2)
             ok = np.empty(h2, np.bool_)
@@ -805,7 +807,8 @@ def passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kernel
             inv = np.empty(h2)
             res = np.empty((hc, c + 1), np.float32)
             runs = np.empty(h2, np.uint8)
-            for x in range(t * wc // nt, (t + 1) * wc // nt):
+            x0 = t * wc // nt
+            for x in range(x0, (t + 1) * wc // nt):
                 src = inter[x]
                 for i in range(h2):
                     pos[i] = src[i, c] - shift  # float64: exact
@@ -843,6 +846,11 @@ def passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kernel
                         p = x * hc + i
                         for ch in range(c + 1):
                             dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = res[i, ch]
+                encode_behind(canvas, layout, x, x0, seams[t])
+        for t in range(nt):  # each block's last line, across to the next block's first
+            x0, x1 = t * wc // nt, (t + 1) * wc // nt
+            if x1 > x0:
+                encode_line(canvas, layout, x1 - 1, seams[t + 1], True)
 
     return (
         _cached_as(pass_rows, f"pass_rows_c{c}", parallel=True),

@@ -203,7 +203,7 @@ def _rows_first(
 
 def _second_pass(first, pos, dch, c, split, reverse, thr, length):
     """Pass 2 over pass 1's result, and the links written into the coverage
-    (``kernels.encode_links``): (Hc, Wc, C+1)."""
+    (``kernels.encode_line``): (Hc, Wc, C+1)."""
     inter, who1, joined1 = first
     runs_on_1 = one_sheet(who1, pos, joined1)  # (source lines, Wc): x to x + 1 in pass 1
     cols = inter.transpose(1, 0, 2)  # (Wc, source lines, C+2)

@@ -210,7 +210,7 @@ class GpuPrewarp:
 
     def _encode_links(self, positions: int, lines: int, target: StreamTexture) -> None:
         """Which neighbours each texel shows one sheet with, into its coverage
-        (``kernels.encode_links``)."""
+        (``kernels.encode_line``)."""
         p = self.links
         set_uniform(p, "u_size", (positions, lines))
         assert target.texture is not None and self._came_from is not None

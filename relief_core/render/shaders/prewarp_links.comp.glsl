@@ -1,6 +1,6 @@
 #version 430
 // GPU pre-warp, last: write into each covered texel's coverage which neighbours it shows
-// one sheet of surface with (the CPU kernel's encode_links): ½ + (1 + along + 2·across)/8,
+// one sheet of surface with (the CPU kernel's encode_line): ½ + (1 + along + 2·across)/8,
 // along = the next position of its pass-2 line, across = the same position of the next
 // line; 0 where uncovered. A texel the rescue drew, or that closes a pinhole, came from no
 // chain. Neighbours only change between covered values here, so the order does not matter.

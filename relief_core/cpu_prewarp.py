@@ -157,6 +157,7 @@ class Prewarper:
         # The rescue's per-texel depth and the run that wrote it (see ``_rescue``).
         self._rescued_d = np.empty(0, np.float32)
         self._rescued_at = np.zeros(0, np.int32)
+        self._drawn = np.empty(0, np.int64)  # the texels it drew
         self._runs = 0
         self._buf = np.empty(0, np.float32)
         counts = [len(p) for p in planes]
@@ -302,6 +303,7 @@ class Prewarper:
             if self._rescued_at.size < texels:
                 self._rescued_d = np.empty(texels, np.float32)
                 self._rescued_at = np.zeros(texels, np.int32)
+                self._drawn = np.empty(texels, np.int64)
                 self._runs = 0
             self._runs = self._runs % (2**31 - 1) + 1  # never 0: what the stamps start as
             if self._runs == 1:
@@ -324,9 +326,9 @@ class Prewarper:
         pass_columns(b.inter, run.canvas, Sheets(run.split2, reverse, thr), b.layout, threads)
         t2 = t3 = time.perf_counter()
         if rescue:
-            marks = Marks(self._rescued_d, self._rescued_at, self._runs)
-            rescue_lost(b.lost, run.canvas, b.layout, marks)
-            close_pinholes(b.lost, run.canvas, b.layout, thr, marks)
+            marks = Marks(self._rescued_d, self._rescued_at, self._runs, self._drawn)
+            drawn = rescue_lost(b.lost, run.canvas, b.layout, marks)
+            close_pinholes(self._drawn[:drawn], run.canvas, b.layout, thr, marks)
             t3 = time.perf_counter()
         return ((t1 - t0) * 1e3, (t2 - t1) * 1e3, (t3 - t2) * 1e3)
 

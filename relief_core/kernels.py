@@ -169,11 +169,13 @@ class CanvasLines(NamedTuple):
 class Marks(NamedTuple):
     """The rescue's depth per canvas texel, valid where ``stamp`` equals ``frame`` (a number
     new for each run, so that neither needs clearing); −frame where ``close_pinholes``
-    filled the texel."""
+    filled the texel. ``drawn``: the texels the rescue drew, each once, in the order it
+    first drew them (as many as the canvas has texels, at most)."""
 
     best: np.ndarray
     stamp: np.ndarray
     frame: int
+    drawn: np.ndarray
 
 
 JOINED, LONE = np.uint8(1), np.uint8(2)  # a sample's links (see walk_line)
@@ -526,7 +528,7 @@ ALONE = 0.625
 def rescue_lost(lost, canvas, out, marks):
     """After pass 2: draw the samples pass 1 lost, each at its nearest canvas texel (wc
     lines of hc), where the two passes left the texel uncovered; the nearest (smallest d)
-    wins among them.
+    wins among them. Returns how many texels it drew (listed in ``marks.drawn``).
 
     ``lost`` (``Lost``): each line's entries (attributes…, position, target row); ``canvas``
     (``CanvasLines``) the canvas they are drawn on; ``marks`` (``Marks``) the depth rescued
@@ -534,7 +536,8 @@ def rescue_lost(lost, canvas, out, marks):
     entry (docs/speed.md has the alternatives measured).
     """
     hc, wc, shift, dch = canvas
-    best, stamp, frame = marks
+    best, stamp, frame, drawn = marks
+    n = 0
     c = lost.entries.shape[2] - 2
     dst, dst_off, dst_n, dst_c = out
     # Unsigned indices, as in the walk: numba tests every signed one for wrap-around.
@@ -558,8 +561,12 @@ def rescue_lost(lost, canvas, out, marks):
             for ch in range(c):
                 dst[u(dst_off[ch] + dst_c[ch]) + p * u(dst_n[ch])] = e[ch]
             dst[cov + p * u(dst_n[c])] = ALONE  # (from no chain: it runs on to nothing)
+            if not rescued:
+                drawn[n] = p
+                n += 1
             stamp[p] = frame
             best[p] = d
+    return n
 
 
 # close_pinholes stamps a texel it filled −frame (``Marks``): such a texel is covered for the
@@ -568,15 +575,16 @@ def rescue_lost(lost, canvas, out, marks):
 
 
 @njit(**_JIT_NO_NRT)
-def close_pinholes(lost, canvas, out, thr, marks):
+def close_pinholes(drawn, canvas, out, thr, marks):
     """After the rescue: fill the pinholes it left where it drew a region of lost samples
     one texel each. An uncovered texel next to a rescued one is filled with the mean of its
     two neighbours along a canvas axis when both are covered, joined (|Δd| ≤ thr) and one
     of them was rescued — along the axis whose pair differs less in depth; it runs on to
-    nothing (``ALONE``) and is stamped −frame. Only the rescued texels' neighbours are looked
-    at (the lost list says where they are).
-    The arguments as ``rescue_lost``'s, and the joining threshold."""
-    hc, wc, shift, dch = canvas
+    nothing (``ALONE``) and is stamped −frame. Only the neighbours of the texels the rescue
+    drew are looked at: ``drawn``, what ``rescue_lost`` listed (reading every lost sample
+    again instead, seven in eight of them not drawn, cost 4 % of the bundled scene's
+    pre-warp). The other arguments as ``rescue_lost``'s, and the joining threshold."""
+    hc, wc, _, dch = canvas
     stamp, frame = marks.stamp, marks.frame
     dst, dst_off, dst_n, dst_c = out
     c = dst_n.shape[0] - 1
@@ -584,48 +592,42 @@ def close_pinholes(lost, canvas, out, thr, marks):
     cov = u(dst_off[c] + dst_c[c])
     dd = u(dst_off[dch] + dst_c[dch])
     step_c, step_d = u(dst_n[c]), u(dst_n[dch])
-    for j in range(lost.entries.shape[0]):
-        entries = lost.entries[j]
-        for m in range(lost.listed[j]):
-            e = entries[u(m)]
-            x0 = int(math.floor(e[c] + 0.5))
-            y0 = int(math.floor(e[c + 1] - shift + 0.5))
-            if x0 < 0 or x0 >= wc or y0 < 0 or y0 >= hc or stamp[u(x0 * hc + y0)] != frame:
-                continue  # off the canvas, or not what the rescue drew there
-            for k in range(4):
-                x = x0 + (1 if k == 0 else (-1 if k == 1 else 0))
-                y = y0 + (1 if k == 2 else (-1 if k == 3 else 0))
-                if x < 0 or x >= wc or y < 0 or y >= hc:
+    for m in range(drawn.shape[0]):  # (each once: a texel's neighbours are visited once)
+        x0, y0 = drawn[m] // hc, drawn[m] % hc
+        for k in range(4):
+            x = x0 + (1 if k == 0 else (-1 if k == 1 else 0))
+            y = y0 + (1 if k == 2 else (-1 if k == 3 else 0))
+            if x < 0 or x >= wc or y < 0 or y >= hc:
+                continue
+            p = u(x * hc + y)
+            if dst[cov + p * step_c] > 0.5:
+                continue  # covered (or filled already)
+            best, a, b = math.inf, u(0), u(0)
+            for axis in range(2):  # along the line first, as the GPU does
+                if axis == 0 and not 0 < y < hc - 1:
                     continue
-                p = u(x * hc + y)
-                if dst[cov + p * step_c] > 0.5:
-                    continue  # covered (or filled already)
-                best, a, b = math.inf, u(0), u(0)
-                for axis in range(2):  # along the line first, as the GPU does
-                    if axis == 0 and not 0 < y < hc - 1:
-                        continue
-                    if axis == 1 and not 0 < x < wc - 1:
-                        continue
-                    step = u(1) if axis == 0 else u(hc)
-                    pa, pb = p - step, p + step
-                    # (both drawn by the passes or the rescue, neither filled here)
-                    if dst[cov + pa * step_c] <= 0.5 or dst[cov + pb * step_c] <= 0.5:
-                        continue
-                    if stamp[pa] == -frame or stamp[pb] == -frame:
-                        continue
-                    if stamp[pa] != frame and stamp[pb] != frame:
-                        continue
-                    gap = abs(dst[dd + pa * step_d] - dst[dd + pb * step_d])
-                    if gap <= thr and gap < best:
-                        best, a, b = gap, pa, pb
-                if best == math.inf:
+                if axis == 1 and not 0 < x < wc - 1:
                     continue
-                for ch in range(c):
-                    base = u(dst_off[ch] + dst_c[ch])
-                    n = u(dst_n[ch])
-                    dst[base + p * n] = 0.5 * (dst[base + a * n] + dst[base + b * n])
-                dst[cov + p * step_c] = ALONE
-                stamp[p] = -frame
+                step = u(1) if axis == 0 else u(hc)
+                pa, pb = p - step, p + step
+                # (both drawn by the passes or the rescue, neither filled here)
+                if dst[cov + pa * step_c] <= 0.5 or dst[cov + pb * step_c] <= 0.5:
+                    continue
+                if stamp[pa] == -frame or stamp[pb] == -frame:
+                    continue
+                if stamp[pa] != frame and stamp[pb] != frame:
+                    continue
+                gap = abs(dst[dd + pa * step_d] - dst[dd + pb * step_d])
+                if gap <= thr and gap < best:
+                    best, a, b = gap, pa, pb
+            if best == math.inf:
+                continue
+            for ch in range(c):
+                base = u(dst_off[ch] + dst_c[ch])
+                n = u(dst_n[ch])
+                dst[base + p * n] = 0.5 * (dst[base + a * n] + dst[base + b * n])
+            dst[cov + p * step_c] = ALONE
+            stamp[p] = -frame
 
 
 @njit(inline="always", **_JIT)

@@ -658,8 +658,7 @@ def encode_line(canvas, out, x, seam, from_seam):
         p = u(x * hc + y)
         q = dst[cov + p * step]
         if q <= 0.5:
-            dst[cov + p * step] = 0.0
-            continue
+            continue  # (uncovered: 0 already, as pass 2 cleared the line)
         w = _writer(q)
         bits = int(q) & (RUNS_ALONG | RUNS_ACROSS) if w >= 0 else 0
         along = (bits & RUNS_ALONG) != 0 and y + 1 < hc and dst[cov + (p + u(1)) * step] > 0.5

@@ -55,6 +55,39 @@ def test_software_layout_matches_reference() -> None:
 
 
 @pytest.mark.parametrize("order", ["rows", "columns"])
+def test_the_warp_does_not_depend_on_how_many_blocks_its_lines_go_in(order, monkeypatch) -> None:
+    """Each pass cuts its lines into one block a thread, and pass 2 writes each line's links
+    down behind its walk — a block's last line after the parallel loop, reading across into
+    the next block's first as it was before that block rewrote it. An object's face (its
+    lost samples rescued) and the software method's two planes: the same bits from 1, 2, 3
+    and 7 blocks (more blocks than threads run in turn)."""
+    import relief_core.cpu_prewarp as cp
+
+    ball = hemisphere_face()
+    bumps = make_relief(bumpy_depth(33, 20))
+    rgbd = np.concatenate([bumps.color, bumps.depth[:, :, None]], axis=2)
+    cases = [
+        (offset_prewarper(ball.depth, ball.mask), face_warp(ball, np.array([0.9, -1.4, 1.1]))),
+        (
+            Prewarper(edge_padded(rgbd), 3, [[0, 1, 2, COVERAGE], [3]]),
+            face_warp(bumps, np.array([0.7, -1.9, 1.1])),
+        ),
+    ]
+    for (pw, fw), thr in zip(cases, [ball.join_threshold, 0.05], strict=True):
+        assert fw is not None
+        runs = []
+        for blocks in (1, 2, 3, 7):
+            monkeypatch.setattr(cp, "get_num_threads", lambda blocks=blocks: blocks)
+            res = pw.run(fw, thr, order=order)
+            runs.append([np.array(p) for p in res.planes])
+        for planes in runs[1:]:
+            for got, want in zip(planes, runs[0], strict=True):
+                assert np.array_equal(got, want)
+        covered = runs[0][0][:, :, -1 if len(runs[0]) == 1 else 3] > 0.5
+        assert covered.mean() > 0.1  # (something was warped)
+
+
+@pytest.mark.parametrize("order", ["rows", "columns"])
 @pytest.mark.parametrize("eye", [(0.9, -1.4, 1.1), (-2.0, 0.6, 0.7), (0.2, 0.1, 0.9)])
 def test_numba_matches_reference_with_contours(eye, order) -> None:
     """A masked face (its contour samples moved half a texel off the grid): the same warp."""

@@ -14,18 +14,33 @@ import numpy as np
 from relief_core.scene import CameraSpec, Light, Scene
 
 
+def _length(v: np.ndarray) -> float:
+    """What ``np.linalg.norm`` gives a vector, bit for bit (the square root of its dot with
+    itself), without its dispatch: a frame asks for the view matrix several times."""
+    return math.sqrt(float(v @ v))
+
+
 def _normalize(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v)
+    return v / _length(v)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b of two 3-vectors: ``np.cross``'s products and differences, without its axis
+    handling (a tenth of its time)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
     """World → eye (view) matrix, 4×4 float64; the camera looks down −z."""
-    f = _normalize(target - eye)
-    side = np.cross(f, up)
-    if not np.linalg.norm(side) > 1e-12 * np.linalg.norm(up):
+    up = np.asarray(up, np.float64)
+    f = _normalize(np.asarray(target, np.float64) - eye)
+    side = _cross(f, up)
+    if not _length(side) > 1e-12 * _length(up):
         raise ValueError("look_at: up is parallel to the viewing direction")
     s = _normalize(side)
-    u = np.cross(s, f)
+    u = _cross(s, f)
     m = np.eye(4)
     m[0, :3], m[1, :3], m[2, :3] = s, u, -f
     m[:3, 3] = -m[:3, :3] @ eye

@@ -77,6 +77,13 @@ class Coefficients:
         return self.base + (self.min_den - 1.0) / self.k3 if self.k3 > 0.0 else -math.inf
 
 
+def _length(v: np.ndarray) -> float:
+    """The length of a vector: what ``np.linalg.norm`` computes for one (the square root of
+    its dot with itself, bit for bit) without its 3 µs of dispatch — the face views ask for
+    dozens a frame."""
+    return math.sqrt(float(v @ v))
+
+
 def coefficients(
     relief: Relief,
     eye: np.ndarray,
@@ -92,12 +99,11 @@ def coefficients(
     k2 = f_v − c_v k3 — the paper's triple-product ratios, written so no triple product is
     recomputed.
     """
-    a, b, f = relief.u_axis, relief.v_axis, relief.depth_axis
-    n = relief.plane_normal
+    f = relief.depth_axis
     c = relief.origin + base * f - np.asarray(eye, dtype=np.float64)
-    (cu, fu), (cv, fv), (cn, fn) = np.linalg.solve(
-        np.column_stack([a, b, n]), np.column_stack([c, f])
-    )
+    rhs = np.empty((3, 2))
+    rhs[:, 0], rhs[:, 1] = c, f
+    (cu, fu), (cv, fv), (cn, fn) = np.linalg.solve(relief.plane_frame, rhs)
     # Visible iff dot(eye - origin, n) and dot(depth_axis, n) have opposite signs,
     # i.e. c_n and f_n have the same sign. On the plane (c_n == 0) it is culled.
     # cull=False (tests of the kernels' robustness) keeps the far side, k3 < 0.
@@ -160,7 +166,7 @@ def _neighbour_plane(relief: Relief, eye: np.ndarray) -> tuple[int, float] | Non
         for side in (0.0, 1.0):
             if not (st[axis] > 1.0 if side else st[axis] < 0.0):
                 continue
-            outward = vec / np.linalg.norm(vec) * (1.0 if side else -1.0)
+            outward = vec / _length(vec) * (1.0 if side else -1.0)
             cos = float(to_eye @ outward)
             if cos > best_cos:
                 best, best_cos = (axis, side), cos
@@ -178,25 +184,25 @@ def cross_warp(relief: Relief, eye: np.ndarray) -> FaceWarp | None:
     w, h = relief.size
     xs, ys = padded_positions(w), padded_positions(h)
     c = relief.origin - eye  # Q = c + s·a + t·b + d·f: a surface point relative to the eye
-    f_len = float(np.linalg.norm(f))
+    f_len = float(_length(f))
     f_hat = f / f_len
     columns_first = axis == 0  # the plane's normal along u: λ is constant down each column
-    normal = (a if columns_first else b) / float(np.linalg.norm(a if columns_first else b))
+    normal = (a if columns_first else b) / float(_length(a if columns_first else b))
     normal = normal * (1.0 if side else -1.0)
     plane_point = relief.origin + side * (a if columns_first else b)
     dist = float((plane_point - eye) @ normal)  # < 0: the eye is outside, beyond the plane
     if columns_first:  # lines: padded columns; in-line: y (t = 1 − (y + ½)/H), x along −v
         line_param = (xs + 0.5) / w
         qn = float(c @ normal) + line_param * float(a @ normal)
-        tau = float(np.linalg.norm(b)) / h
-        in_hat = -b / float(np.linalg.norm(b))
-        kappa = 0.5 - h + float(c @ (b / np.linalg.norm(b))) * -1.0 / tau
+        tau = float(_length(b)) / h
+        in_hat = -b / float(_length(b))
+        kappa = 0.5 - h + float(c @ (b / _length(b))) * -1.0 / tau
         other = xs
     else:  # lines: padded rows (t = 1 − (y + ½)/H); in-line: x (s = (x + ½)/W), x along u
         line_param = 1.0 - (ys + 0.5) / h
         qn = float(c @ normal) + line_param * float(b @ normal)
-        tau = float(np.linalg.norm(a)) / w
-        in_hat = a / float(np.linalg.norm(a))
+        tau = float(_length(a)) / w
+        in_hat = a / float(_length(a))
         kappa = float(c @ in_hat) / tau + 0.5
         other = ys
     lam = dist / qn  # in (0, 1]: every sample lies beyond the plane
@@ -276,7 +282,7 @@ def seen_edge_on(relief: Relief, eye: np.ndarray, origin: np.ndarray) -> bool:
     n = relief.plane_normal
     centre = origin + 0.5 * (relief.u_axis + relief.v_axis)
     to_eye = np.asarray(eye, np.float64) - centre
-    sin_angle = abs(float(to_eye @ n)) / (np.linalg.norm(n) * np.linalg.norm(to_eye) + 1e-300)
+    sin_angle = abs(float(to_eye @ n)) / (_length(n) * _length(to_eye) + 1e-300)
     return sin_angle < math.sin(math.radians(relief.min_view_angle))
 
 
@@ -417,9 +423,7 @@ class FaceWarp:
         if self.cross is not None:
             return self.cross.distance
         n = relief.plane_normal
-        return abs(float((np.asarray(eye) - self.plane_origin(relief)) @ n)) / float(
-            np.linalg.norm(n)
-        )
+        return abs(float((np.asarray(eye) - self.plane_origin(relief)) @ n)) / float(_length(n))
 
     @property
     def epipole(self) -> tuple[float, float]:
@@ -472,14 +476,18 @@ def face_warp(
     xs, ys = padded_positions(w), padded_positions(h)
     ax = w * k.k1 - k.k3 * (xs + 0.5)
     ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
-    canvas = enlarged_canvas(k, w, h, canvas_cap, relief.extent, grid)
+    canvas = enlarged_canvas(k, w, h, canvas_cap, relief.extent, grid, (ax, ay))
     # (The walk's order — the sheets' splits about the epipole — is the plan's:
     # warp_plan.plan_warp.)
     return FaceWarp(coeffs=k, width=w, height=h, ax=ax, ay=ay, canvas=canvas)
 
 
 def warp_bounds(
-    k: Coefficients, w: int, h: int, extent: SurfaceExtent | None = None
+    k: Coefficients,
+    w: int,
+    h: int,
+    extent: SurfaceExtent | None = None,
+    axes: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[float, float, float, float]:
     """Bounds of the pre-warped surface: the extent's corners at its nearest and deepest d.
 
@@ -487,10 +495,12 @@ def warp_bounds(
     the image of the extent at any depth in [d0, d1] lies in the hull of those 8 points.
     (With the eye behind the plane, k3 < 0, samples near 1 + k3 d = 0 fly off to
     infinity; the bound then stops at a large finite scale and the canvas cap does the rest.)
+    ``axes``: the padded lines' displacement factors (``FaceWarp.ax``, ``.ay``) when the
+    caller has them already.
     """
     e = extent or SurfaceExtent.whole(w, h)
     if e.lines is not None:
-        return _exact_warp_bounds(k, w, h, e.lines)
+        return _exact_warp_bounds(k, w, h, e.lines, axes)
     xs = np.array([e.x0, e.x1])
     ys = np.array([e.y0, e.y1])
     ax = w * k.k1 - k.k3 * (xs + 0.5)
@@ -523,7 +533,11 @@ TABLE_SLACK = 0.5 / 255.0
 
 
 def _exact_warp_bounds(
-    k: Coefficients, w: int, h: int, lines: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    k: Coefficients,
+    w: int,
+    h: int,
+    lines: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    axes: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[float, float, float, float]:
     """The bounding box of the pre-warped samples themselves.
 
@@ -534,8 +548,9 @@ def _exact_warp_bounds(
     """
     col_lo, col_hi, row_lo, row_hi = lines
     xs, ys = padded_positions(w), padded_positions(h)
-    ax = w * k.k1 - k.k3 * (xs + 0.5)
-    ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
+    if axes is None:
+        axes = (w * k.k1 - k.k3 * (xs + 0.5), h * (k.k3 - k.k2) - k.k3 * (ys + 0.5))
+    ax, ay = axes
     # line_reach of every column and row, reduced (numba; kernels_ref.exact_warp_bounds is
     # the numpy form, which the tests hold it to).
     at = (float(k.nearest_depth), float(k.base), float(k.k3), float(k.min_den), TABLE_SLACK)
@@ -570,6 +585,7 @@ def enlarged_canvas(
     cap: int | None = None,
     extent: SurfaceExtent | None = None,
     grid: float = 1.0,
+    axes: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Canvas:
     """The canvas that holds the pre-warped surface.
 
@@ -577,9 +593,9 @@ def enlarged_canvas(
     ``grid_for_view``) aligned to the source grid, so a view straight on is the identity.
     Tiny textures get finer texels — at least MIN_CANVAS_TEXELS across — or a surface
     warped to less than a texel would fall between texel centres and vanish; a canvas that
-    would exceed the cap gets coarser ones.
+    would exceed the cap gets coarser ones. ``axes`` as ``warp_bounds``'.
     """
-    x0, y0, x1, y1 = warp_bounds(k, w, h, extent)
+    x0, y0, x1, y1 = warp_bounds(k, w, h, extent, axes)
     if cap is None:
         cap = min(max(CANVAS_SCALE_CAP * max(w, h), 64), CANVAS_MAX_TEXELS)
     small = min(w, h)
@@ -637,10 +653,10 @@ def frustum_footprint(
     origin = relief.origin if origin is None else origin
     o = origin - eye
     den = corner_rays @ n
-    if np.any(den == 0.0):
+    if (den == 0.0).any():
         return None
     t = float(o @ n) / den
-    if not np.all(t > 0.0):
+    if not (t > 0.0).all():
         return None
     rel = t[:, None] * corner_rays - o  # (4, 3): where each ray meets the plane, from origin
     # (s, t) of the four points at once (u and v need not be orthogonal).
@@ -687,8 +703,8 @@ def grid_for_view(relief: Relief, eye: np.ndarray, pixels_per_radian: float) -> 
     st = np.linalg.lstsq(np.column_stack([u, v]), eye - relief.origin, rcond=None)[0]
     s, t = np.clip(st, 0.0, 1.0)
     nearest = relief.origin + s * u + t * v
-    dist = float(np.linalg.norm(eye - nearest))
-    texel = min(float(np.linalg.norm(u)) / w, float(np.linalg.norm(v)) / h)
+    dist = float(_length(eye - nearest))
+    texel = min(float(_length(u)) / w, float(_length(v)) / h)
     ppt = pixels_per_radian * texel / max(dist, 1e-12)
     if ppt >= 2.0:
         return 0.5

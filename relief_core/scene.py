@@ -295,6 +295,12 @@ class Relief:
         return np.cross(self.u_axis, self.v_axis)
 
     @cached_property
+    def plane_frame(self) -> np.ndarray:
+        """(u_axis, v_axis, plane_normal) as the columns of a 3×3 matrix, made once: each
+        frame solves against it (``prewarp.coefficients``)."""
+        return np.column_stack([self.u_axis, self.v_axis, self.plane_normal])
+
+    @cached_property
     def contour(self) -> Contour | None:
         """Where its mask ends the surface (None without a mask), computed once."""
         return None if self.mask is None else Contour.of(self.mask)

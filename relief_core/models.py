@@ -388,9 +388,10 @@ def _piece(geom: Any, info: _FileInfo, path: Path) -> tuple[Mesh, Any, Material]
     raw_t = getattr(geom, "vertex_attributes", {}).get("_TANGENT")
     if raw_t is not None and len(raw_t) == len(v) and np.asarray(raw_t).shape[1] == 4:
         tangents = np.asarray(raw_t, np.float32)
-    closed = is_closed(v, f)
+    welded = _welded(v, f)  # (once: both questions below take it)
+    closed = is_closed(v, f, welded)
     if closed:
-        f, normals, tangents = _outward(v, f, normals, tangents)
+        f, normals, tangents = _outward(v, f, normals, tangents, welded)
     mesh = shaded(v, f.astype(np.int32), colors, geom.metadata.get("name", "part"), normals, uv)
     if material.normal_texture is not None and mesh.uv is not None:
         if tangents is not None and normals is not None:
@@ -405,18 +406,22 @@ def _piece(geom: Any, info: _FileInfo, path: Path) -> tuple[Mesh, Any, Material]
     return mesh, key, material
 
 
-def is_closed(v: np.ndarray, f: np.ndarray) -> bool:
+Welded = tuple[np.ndarray, np.ndarray]  # what _welded gives
+
+
+def is_closed(v: np.ndarray, f: np.ndarray, welded: Welded | None = None) -> bool:
     """Whether the triangles close a volume: with vertices at one position taken as one (a
-    texture's seams split them), every edge is shared by exactly two triangles."""
+    texture's seams split them), every edge is shared by exactly two triangles. ``welded``:
+    ``_welded(v, f)``, where the caller has it."""
     if len(f) == 0:
         return False
-    w = _welded(v, f)[0]
+    w = (welded or _welded(v, f))[0]
     edges = np.sort(np.concatenate([w[:, [0, 1]], w[:, [1, 2]], w[:, [2, 0]]]), axis=1)
     _, counts = np.unique(edges, axis=0, return_counts=True)
     return bool(np.all(counts == 2))
 
 
-def _welded(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _welded(v: np.ndarray, f: np.ndarray) -> Welded:
     """The triangles with vertices at one position taken as one (a texture's seams split
     them), and which of ``f`` they are: a triangle with two corners at one position (at a
     pole of a UV sphere) is no surface, and is left out."""
@@ -427,7 +432,11 @@ def _welded(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _outward(
-    v: np.ndarray, f: np.ndarray, normals: np.ndarray | None, tangents: np.ndarray | None
+    v: np.ndarray,
+    f: np.ndarray,
+    normals: np.ndarray | None,
+    tangents: np.ndarray | None,
+    welded: Welded | None = None,
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
     """A closed surface's triangles wound outward, and its normals and tangents (x, y, z,
     handedness) with them: reversed where they all wind inward (a model exported inside
@@ -438,8 +447,8 @@ def _outward(
     was in none of its layers, and 2.4 % of the pixels over its view sphere were at a wrong
     depth. Triangles that wind both ways across an edge are left as they are (which way is
     out is then not theirs to say), and so are the file's normals where they already point
-    out (only the winding was turned)."""
-    w, real = _welded(v, f)
+    out (only the winding was turned). ``welded`` as ``is_closed``'s."""
+    w, real = welded or _welded(v, f)
     directed = np.concatenate([w[:, [0, 1]], w[:, [1, 2]], w[:, [2, 0]]])
     if len(np.unique(directed, axis=0)) != len(directed):
         return f, normals, tangents  # some edge is walked the same way by both its triangles

@@ -288,7 +288,7 @@ def test_an_open_bowl_is_seen_inside_from_above(gl_ctx, tmp_path, monkeypatch) -
     assert obj.layer_count >= 2 and all(r.two_sided for r in obj.faces)
     psnr, sil = worst(load_scene(toml))
     assert psnr >= 27.0 and sil <= 2.0, (psnr, sil)
-    monkeypatch.setattr("relief_core.models.is_closed", lambda v, f: True)
+    monkeypatch.setattr("relief_core.models.is_closed", lambda v, f, welded=None: True)
     psnr, _ = worst(load_scene(bake(path, tmp_path / "one-sided", 256)))
     assert psnr < 26.0, psnr
 

@@ -569,18 +569,16 @@ def rescue_lost(lost, canvas, out, marks):
     return n
 
 
-# close_pinholes stamps a texel it filled −frame (``Marks``): such a texel is covered for the
-# shaders but never itself a neighbour that lets another texel be filled, so the result does
-# not depend on the order the texels are visited in (the GPU visits them all at once).
-
-
 @njit(**_JIT_NO_NRT)
 def close_pinholes(drawn, canvas, out, thr, marks):
     """After the rescue: fill the pinholes it left where it drew a region of lost samples
     one texel each. An uncovered texel next to a rescued one is filled with the mean of its
     two neighbours along a canvas axis when both are covered, joined (|Δd| ≤ thr) and one
     of them was rescued — along the axis whose pair differs less in depth; it runs on to
-    nothing (``ALONE``) and is stamped −frame. Only the neighbours of the texels the rescue
+    nothing (``ALONE``) and is stamped −frame (``Marks``): covered for the shaders, but never
+    itself a neighbour that lets another texel be filled, so the result does not depend on
+    the order the texels are visited in (the GPU visits them all at once). Only the
+    neighbours of the texels the rescue
     drew are looked at: ``drawn``, what ``rescue_lost`` listed (reading every lost sample
     again instead, seven in eight of them not drawn, cost 4 % of the bundled scene's
     pre-warp). The other arguments as ``rescue_lost``'s, and the joining threshold."""
@@ -799,7 +797,9 @@ def passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kernel
             single_plane = (
                 single_plane and dst_n[ch] == c + 1 and dst_c[ch] == ch and dst_off[ch] == 0
             )
-        # Each block's first line's codes (``encode_behind``), and after it none.
+        # Each block's first line's codes (``encode_behind``), and after it none. No block
+        # may be empty: the one before it would read across from the wrong seam.
+        nt = max(1, min(nt, wc))
         seams = np.zeros((nt + 1, hc), np.float32)
         for t in prange(nt):
             pos = np.empty(h2)

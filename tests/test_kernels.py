@@ -59,8 +59,10 @@ def test_the_warp_does_not_depend_on_how_many_blocks_its_lines_go_in(order, monk
     """Each pass cuts its lines into one block a thread, and pass 2 writes each line's links
     down behind its walk — a block's last line after the parallel loop, reading across into
     the next block's first as it was before that block rewrote it. An object's face (its
-    lost samples rescued) and the software method's two planes: the same bits from 1, 2, 3
-    and 7 blocks (more blocks than threads run in turn)."""
+    lost samples rescued) and the software method's two planes: the same bits from 1, 2, 3,
+    7 and 500 blocks (more blocks than threads run in turn; more than the canvas has lines,
+    as on a many-core machine with a small face, left a block empty and the one before it
+    reading across from the wrong seam)."""
     import relief_core.cpu_prewarp as cp
 
     ball = hemisphere_face()
@@ -76,7 +78,7 @@ def test_the_warp_does_not_depend_on_how_many_blocks_its_lines_go_in(order, monk
     for (pw, fw), thr in zip(cases, [ball.join_threshold, 0.05], strict=True):
         assert fw is not None
         runs = []
-        for blocks in (1, 2, 3, 7):
+        for blocks in (1, 2, 3, 7, 500):
             monkeypatch.setattr(cp, "get_num_threads", lambda blocks=blocks: blocks)
             res = pw.run(fw, thr, order=order)
             runs.append([np.array(p) for p in res.planes])

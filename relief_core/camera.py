@@ -14,14 +14,15 @@ import numpy as np
 from relief_core.scene import CameraSpec, Light, Scene
 
 
-def _length(v: np.ndarray) -> float:
+def vector_length(v: np.ndarray) -> float:
     """What ``np.linalg.norm`` gives a vector, bit for bit (the square root of its dot with
-    itself), without its dispatch: a frame asks for the view matrix several times."""
+    itself), without its 3 µs of dispatch: a frame asks for dozens (the view matrix, the
+    face views)."""
     return math.sqrt(float(v @ v))
 
 
 def _normalize(v: np.ndarray) -> np.ndarray:
-    return v / _length(v)
+    return v / vector_length(v)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -37,7 +38,7 @@ def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
     up = np.asarray(up, np.float64)
     f = _normalize(np.asarray(target, np.float64) - eye)
     side = _cross(f, up)
-    if not _length(side) > 1e-12 * _length(up):
+    if not vector_length(side) > 1e-12 * vector_length(up):
         raise ValueError("look_at: up is parallel to the viewing direction")
     s = _normalize(side)
     u = _cross(s, f)

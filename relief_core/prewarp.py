@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from relief_core.camera import vector_length as _length
 from relief_core.kernels import reach_bounds
 from relief_core.scene import Relief, SurfaceExtent
 
@@ -75,13 +76,6 @@ class Coefficients:
     def nearest_depth(self) -> float:
         """The smallest d a kept sample can have (where 1 + k3 (d − base) = min_den)."""
         return self.base + (self.min_den - 1.0) / self.k3 if self.k3 > 0.0 else -math.inf
-
-
-def _length(v: np.ndarray) -> float:
-    """The length of a vector: what ``np.linalg.norm`` computes for one (the square root of
-    its dot with itself, bit for bit) without its 3 µs of dispatch — the face views ask for
-    dozens a frame."""
-    return math.sqrt(float(v @ v))
 
 
 def coefficients(

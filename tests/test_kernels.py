@@ -85,7 +85,7 @@ def test_the_warp_does_not_depend_on_how_many_blocks_its_lines_go_in(order, monk
         for planes in runs[1:]:
             for got, want in zip(planes, runs[0], strict=True):
                 assert np.array_equal(got, want)
-        covered = runs[0][0][:, :, -1 if len(runs[0]) == 1 else 3] > 0.5
+        covered = runs[0][0][:, :, 3] > 0.5  # (the coverage: the last of four channels)
         assert covered.mean() > 0.1  # (something was warped)
 
 

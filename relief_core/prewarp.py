@@ -178,25 +178,27 @@ def cross_warp(relief: Relief, eye: np.ndarray) -> FaceWarp | None:
     w, h = relief.size
     xs, ys = padded_positions(w), padded_positions(h)
     c = relief.origin - eye  # Q = c + s·a + t·b + d·f: a surface point relative to the eye
-    f_len = float(_length(f))
+    f_len = _length(f)
     f_hat = f / f_len
     columns_first = axis == 0  # the plane's normal along u: λ is constant down each column
-    normal = (a if columns_first else b) / float(_length(a if columns_first else b))
+    normal = (a if columns_first else b) / _length(a if columns_first else b)
     normal = normal * (1.0 if side else -1.0)
     plane_point = relief.origin + side * (a if columns_first else b)
     dist = float((plane_point - eye) @ normal)  # < 0: the eye is outside, beyond the plane
     if columns_first:  # lines: padded columns; in-line: y (t = 1 − (y + ½)/H), x along −v
         line_param = (xs + 0.5) / w
         qn = float(c @ normal) + line_param * float(a @ normal)
-        tau = float(_length(b)) / h
-        in_hat = -b / float(_length(b))
-        kappa = 0.5 - h + float(c @ (b / _length(b))) * -1.0 / tau
+        b_len = _length(b)
+        tau = b_len / h
+        in_hat = -b / b_len
+        kappa = 0.5 - h + float(c @ (b / b_len)) * -1.0 / tau
         other = xs
     else:  # lines: padded rows (t = 1 − (y + ½)/H); in-line: x (s = (x + ½)/W), x along u
         line_param = 1.0 - (ys + 0.5) / h
         qn = float(c @ normal) + line_param * float(b @ normal)
-        tau = float(_length(a)) / w
-        in_hat = a / float(_length(a))
+        a_len = _length(a)
+        tau = a_len / w
+        in_hat = a / a_len
         kappa = float(c @ in_hat) / tau + 0.5
         other = ys
     lam = dist / qn  # in (0, 1]: every sample lies beyond the plane
@@ -417,7 +419,7 @@ class FaceWarp:
         if self.cross is not None:
             return self.cross.distance
         n = relief.plane_normal
-        return abs(float((np.asarray(eye) - self.plane_origin(relief)) @ n)) / float(_length(n))
+        return abs(float((np.asarray(eye) - self.plane_origin(relief)) @ n)) / _length(n)
 
     @property
     def epipole(self) -> tuple[float, float]:
@@ -697,8 +699,8 @@ def grid_for_view(relief: Relief, eye: np.ndarray, pixels_per_radian: float) -> 
     st = np.linalg.lstsq(np.column_stack([u, v]), eye - relief.origin, rcond=None)[0]
     s, t = np.clip(st, 0.0, 1.0)
     nearest = relief.origin + s * u + t * v
-    dist = float(_length(eye - nearest))
-    texel = min(float(_length(u)) / w, float(_length(v)) / h)
+    dist = _length(eye - nearest)
+    texel = min(_length(u) / w, _length(v) / h)
     ppt = pixels_per_radian * texel / max(dist, 1e-12)
     if ppt >= 2.0:
         return 0.5

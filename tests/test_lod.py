@@ -107,3 +107,42 @@ def test_a_far_relief_from_a_coarse_level_draws_the_same_surface(gl_ctx) -> None
     both = got_f & got_c
     rel = np.abs(full.eye_depth[both] - coarse.eye_depth[both]) / full.eye_depth[both]
     assert np.percentile(rel, 99) < 2e-3
+
+
+def test_an_objects_faces_and_layers_are_coarsened_together(gl_ctx) -> None:
+    """The bundled figure far away, with levels of detail: its faces and layers are
+    pre-warped from one level, so where they meet their surfaces still close. Against the
+    mesh its silhouette and colour stay near the full resolution's (0.50 against 0.42 % of
+    the silhouette, 29.4 against 29.8 dB) while a quarter of the texels are warped; each
+    face at the level its own canvas needs (as before 2026-12-24), the cracks between them
+    took them to 1.48 % and 25.6 dB."""
+    from relief_core.camera import default_camera_spec, default_light, make_camera
+    from relief_core.metrics import compare
+    from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
+    from relief_core.scene import CameraSpec
+    from relief_core.scene_file import load_scene
+    from relief_core.tools import paths
+
+    scene = load_scene(paths.OBJECTS["figure"])
+    home = default_camera_spec(scene)
+    spec = CameraSpec(home.target + (home.eye - home.target) * 8.0, home.target, home.up, home.fov)
+    camera = make_camera(spec, 1280, 720)
+    r = Renderer(gl_ctx)
+    r.set_scene(scene)
+    target = OffscreenTarget(gl_ctx, 1280, 720)
+    try:
+
+        def frame(method: str, **kw: object):
+            s = RenderSettings(mode="color", method=method, **kw)
+            return render_frame(r, target, camera, default_light(scene), s, scene.background)
+
+        mesh, full = frame("mesh"), frame("offset")
+        coarse = frame("offset", lod=True, lod_texels_per_pixel=4.0)
+    finally:
+        target.release()
+        r.release()
+    assert coarse.stats.canvas_texels <= full.stats.canvas_texels / 3
+    at_full = compare(full.color, full.eye_depth, mesh.color, mesh.eye_depth)
+    at_level = compare(coarse.color, coarse.eye_depth, mesh.color, mesh.eye_depth)
+    assert at_level.silhouette <= at_full.silhouette + 0.0025
+    assert at_level.psnr >= at_full.psnr - 1.0

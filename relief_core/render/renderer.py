@@ -456,12 +456,16 @@ class Renderer:
             if len(members) > 1 and outside_view(self._hull(group, settings), camera, rot):
                 stats.culled += len(shown)
                 continue
+            seen: list[Face] = []
             for i in shown:
                 face = self._view_face(i, self._reliefs[i], camera, settings, method, rays)
                 if face is None:
                     stats.culled += 1
                 else:
-                    faces.append(face)
+                    seen.append(face)
+            if settings.lod and method.canvas and seen:
+                seen = self._at_one_level(seen, camera, settings, method, rays)
+            faces.extend(seen)
         return faces
 
     def _hull(self, group: int, settings: RenderSettings) -> np.ndarray:
@@ -482,8 +486,8 @@ class Renderer:
         method: Method,
         rays: np.ndarray,
     ) -> Face | None:
-        """How this eye sees one relief: its warp, at the level of detail its canvas needs
-        on screen; None where it is out of view or seen edge on."""
+        """How this eye sees one relief: its warp at full resolution; None where it is out
+        of view or seen edge on."""
         relief = gpu.at_depth_scale(settings.depth_scale)
         fw = self._warp(relief, camera, settings, method, rays)
         if fw is None:
@@ -491,19 +495,49 @@ class Renderer:
         face = Face(index, gpu, relief, fw, camera.eye, settings.maps_for(relief))
         if fw.cross is None and seen_edge_on(relief, camera.eye, face.plane_origin):
             return None
-        if not (settings.lod and method.canvas):
-            return face
-        # The pyramid's level the face's canvas needs on screen (lod.py).
-        texels = fw.canvas.width * fw.canvas.height
-        pixels = _screen_area(face.cut_quad, camera)
-        level = level_for(texels, pixels, gpu.top_level, settings.lod_texels_per_pixel)
+        return face
+
+    def _at_one_level(
+        self,
+        faces: list[Face],
+        camera: Camera,
+        settings: RenderSettings,
+        method: Method,
+        rays: np.ndarray,
+    ) -> list[Face]:
+        """A group's faces (an object's, or a lone quad) re-viewed from the pyramid level
+        (lod.py) that the finest of their canvases needs on screen: one level for all of
+        them. Faces and layers at different levels end their surfaces at different places
+        where they meet, and the cracks show what is behind: the figure at 8× its distance,
+        each face at its own level, 1.48 % of its silhouette wrong against the mesh, 0.50 %
+        at one level (docs/speed.md, "Levels of detail")."""
+        level = min(face.gpu.top_level for face in faces)
+        for face in faces:
+            texels = face.fw.canvas.width * face.fw.canvas.height
+            pixels = _screen_area(face.cut_quad, camera)
+            level = min(level, level_for(texels, pixels, level, settings.lod_texels_per_pixel))
         if level == 0:
-            return face
-        coarse = gpu.level(level, settings.depth_scale, settings.lod_rule)
-        coarse_fw = self._warp(coarse, camera, settings, method, rays)
-        if coarse_fw is None:
-            return face
-        return Face(index, gpu, coarse, coarse_fw, camera.eye, face.maps, level, settings.lod_rule)
+            return faces
+        out = []
+        for face in faces:
+            coarse = face.gpu.level(level, settings.depth_scale, settings.lod_rule)
+            fw = self._warp(coarse, camera, settings, method, rays)
+            if fw is None:  # (the coarser surface out of view: keep the face's own)
+                out.append(face)
+                continue
+            out.append(
+                Face(
+                    face.index,
+                    face.gpu,
+                    coarse,
+                    fw,
+                    camera.eye,
+                    face.maps,
+                    level,
+                    settings.lod_rule,
+                )
+            )
+        return out
 
     @staticmethod
     def _warp_key(method: Method, face: Face, settings: RenderSettings) -> tuple[object, ...]:

@@ -233,6 +233,11 @@ def _bad_cases(tmp: Path) -> list[tuple[str, list[str], str]]:
         ("eye model", ["render", str(s), "--out", "OUT", "--eye-model", "x"], "--eye-model"),
         ("exponent", ["render", str(s), "--out", "OUT", "--exponent", "0"], "--exponent"),
         (
+            "level of detail density",
+            ["render", str(s), "--out", "OUT", "--lod-texels-per-pixel", "0"],
+            "--lod-texels-per-pixel",
+        ),
+        (
             "unwritable folder",
             ["render", str(s), "--out", str(tmp / "no" / "such" / "x.png")],
             "does not exist",

@@ -146,3 +146,28 @@ def test_an_objects_faces_and_layers_are_coarsened_together(gl_ctx) -> None:
     at_level = compare(coarse.color, coarse.eye_depth, mesh.color, mesh.eye_depth)
     assert at_level.silhouette <= at_full.silhouette + 0.0025
     assert at_level.psnr >= at_full.psnr - 1.0
+
+
+def test_the_command_line_asks_for_a_level_of_detail_density() -> None:
+    from viewer.cli.main import build_parser
+    from viewer.cli.option_groups import shading_settings
+
+    render = ["render", "s.toml", "--out", "x.png"]
+    plain = shading_settings(build_parser().parse_args(render))
+    dense = shading_settings(build_parser().parse_args([*render, "--lod-texels-per-pixel", "0.5"]))
+    assert "lod" not in plain and "lod_texels_per_pixel" not in plain
+    assert dense["lod"] is True and dense["lod_texels_per_pixel"] == 0.5
+
+
+def test_a_big_relief_from_a_coarse_level_beats_its_resized_images() -> None:
+    """`relief bench lod`'s big relief, at 512² in a small view: from the level that warps as
+    many texels as its images resized to 64², it is drawn closer to its own mesh than they
+    are — the offset map reads the full maps, and the refinement the full height field."""
+    from relief_core.tools.lod_bench import bench_big
+
+    rows, _ = bench_big(1, (320, 180), side=512, resamples=(64,))
+    by = {r.relief: r for r in rows}
+    small, coarse = by["64²"], by["512², --lod 0.25"]
+    assert coarse.canvas_texels == small.canvas_texels < by["512²"].canvas_texels / 16
+    assert coarse.psnr_mesh >= small.psnr_mesh + 1.0
+    assert coarse.silhouette_mesh <= small.silhouette_mesh

@@ -264,7 +264,19 @@ def _draw_relief_controls(state: ViewerState) -> None:
         imgui.text(f"kept {state.kept[0]} of {state.kept[1]} face(s) last frame")
     _, s.lod = imgui.checkbox("level of detail (coarser far away)", s.lod)
     if imgui.is_item_hovered():
-        imgui.set_tooltip("pre-warp a face small on screen from a coarser level of its relief")
+        imgui.set_tooltip(
+            "pre-warp an object (all its faces) or a relief quad small on screen from a "
+            "coarser level of its reliefs"
+        )
+    if s.lod:
+        _, s.lod_texels_per_pixel = imgui.slider_float(
+            "texels a pixel kept",
+            s.lod_texels_per_pixel,
+            0.25,
+            8.0,
+            "%.2f",
+            imgui.SliderFlags_.logarithmic,
+        )
     _, s.adaptive_grid = imgui.checkbox("adaptive grid (finer close up)", s.adaptive_grid)
     _, s.rescue = imgui.checkbox("objects: rescue what pass 1 loses", s.rescue)
     if imgui.radio_button("exact float", not s.depth_tables):

@@ -127,8 +127,17 @@ def method_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--lod",
         action="store_true",
-        help="level of detail: pre-warp a face that is small on screen from a coarser level of "
-        "its pyramid (cheaper far away, but thin parts and contours suffer: docs/speed.md)",
+        help="level of detail: pre-warp an object (all its faces and layers) or a relief quad "
+        "that is small on screen from a coarser level of its pyramid (cheaper far away, but "
+        "thin parts and contours suffer: docs/speed.md)",
+    )
+    p.add_argument(
+        "--lod-texels-per-pixel",
+        type=ranged(float, 0.05, 64.0),
+        metavar="F",
+        help="with --lod (implies it): the coarsest level kept has at least F canvas texels a "
+        "pixel on screen (default 4). Lower is cheaper and coarser: at 0.25 a 2048² height "
+        "field costs what its 256² version does, with better colour (docs/speed.md)",
     )
     p.add_argument(
         "--adaptive-grid",
@@ -233,9 +242,12 @@ def shading_settings(args: argparse.Namespace) -> dict[str, Any]:
         ("refine", "offset_refine"),
         ("binary_steps", "binary_steps"),
         ("storage", "offset_storage"),
+        ("lod_texels_per_pixel", "lod_texels_per_pixel"),
     ):
         if getattr(args, arg, None) is not None:
             out[key] = getattr(args, arg)
+    if getattr(args, "lod_texels_per_pixel", None) is not None:
+        out["lod"] = True
     for flag, key, value in (
         ("whole_canvas", "view_limited", False),
         ("no_occlusion_culling", "occlusion_culling", False),

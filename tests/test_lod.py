@@ -171,3 +171,34 @@ def test_a_big_relief_from_a_coarse_level_beats_its_resized_images() -> None:
     assert coarse.canvas_texels == small.canvas_texels < by["512²"].canvas_texels / 16
     assert coarse.psnr_mesh >= small.psnr_mesh + 1.0
     assert coarse.silhouette_mesh <= small.silhouette_mesh
+
+
+def test_a_coarse_levels_contours_reach_as_far_as_its_samples_are_spaced(gl_ctx) -> None:
+    """The bundled blob small on screen, from a coarser level: its contour pixels search
+    the full-resolution depth for their sheet within four of the coarse level's texels
+    (sheet_refine.glsl's u_reach). Within four of the full resolution's, a ring of its
+    silhouette was lost: 34 of its 6 k pixels here, against the mesh."""
+    from relief_core.camera import default_camera_spec, default_light, make_camera
+    from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
+    from relief_core.scene_file import load_scene
+    from relief_core.tools import paths
+
+    scene = load_scene(paths.OBJECTS["blob"])
+    camera = make_camera(default_camera_spec(scene), 320, 180)
+    r = Renderer(gl_ctx)
+    r.set_scene(scene)
+    target = OffscreenTarget(gl_ctx, 320, 180)
+    try:
+
+        def frame(method: str, **kw: object):
+            s = RenderSettings(mode="color", method=method, **kw)
+            return render_frame(r, target, camera, default_light(scene), s, scene.background)
+
+        mesh, full = frame("mesh"), frame("offset")
+        coarse = frame("offset", lod=True, lod_texels_per_pixel=0.25)
+    finally:
+        target.release()
+        r.release()
+    assert coarse.stats.canvas_texels <= full.stats.canvas_texels / 3
+    truth, got = np.isfinite(mesh.eye_depth), np.isfinite(coarse.eye_depth)
+    assert (truth & ~got).sum() <= 0.002 * truth.sum()

@@ -20,24 +20,27 @@ uniform float u_skirt_depth;      // a texel's width in depth: how far a sheet's
                                   // (< 0: none, on a later layer)
 uniform float u_texel_depth;      // a texel's width in depth
 
-// How far from a canvas texel's sample, in source texels along each axis, the ray may meet
-// its sheet: a contour seen at a grazing angle meets the ray a few texels from the sample
-// the warp put there (over the figure's and the blob's view spheres, 2 left 0.25 % of the
-// blob missing, 3 0.10 %, 4 0.06 %, as the canvas texel's contour did).
-const float REACH = 4.0;
+// How far from a canvas texel's sample, in the depth texture's texels along each axis, the
+// ray may meet its sheet: a contour seen at a grazing angle meets the ray a few texels from
+// the sample the warp put there (over the figure's and the blob's view spheres, 2 left
+// 0.25 % of the blob missing, 3 0.10 %, 4 0.06 %, as the canvas texel's contour did). Four
+// texels of the level the samples come from (renderer.py): from a coarser level's samples,
+// spaced 2^k texels of the full-resolution depth apart, four of those fell a ring of the
+// blob's contour short (55 of its 22.6 k pixels, at level 1).
+uniform float u_reach;
 
 float min4(vec4 v) { return min(min(v.x, v.y), min(v.z, v.w)); }
 float max4(vec4 v) { return max(max(v.x, v.y), max(v.z, v.w)); }
 
 // Narrows the depths [lo, hi] of four samples, at texel positions xs along one axis, to
-// those over which the ray — at p0 + d·g along that axis at depth d — is within REACH of each.
+// those over which the ray — at p0 + d·g along that axis at depth d — is within u_reach of each.
 void within_reach(vec4 xs, float p0, float g, inout vec4 lo, inout vec4 hi) {
     if (abs(g) > 1e-9) {
-        vec4 u = (xs - REACH - p0) / g, v = (xs + REACH - p0) / g;
+        vec4 u = (xs - u_reach - p0) / g, v = (xs + u_reach - p0) / g;
         lo = max(lo, min(u, v));
         hi = min(hi, max(u, v));
     } else {
-        hi = mix(hi, vec4(-1e9), step(vec4(REACH), abs(xs - p0)));
+        hi = mix(hi, vec4(-1e9), step(vec4(u_reach), abs(xs - p0)));
     }
 }
 
@@ -222,7 +225,7 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
 
 // The ray's first crossing into the face's sheets where it passes near the samples that the
 // covered texels of q hold, or vec3(-1); skirt: whether it met a sheet's skirt. Each sample's window is the depths over which the
-// ray passes within REACH texels of it; the windows are searched nearest first, each from
+// ray passes within u_reach texels of it; the windows are searched nearest first, each from
 // where the one before ended, so the first crossing found is the ray's first among them.
 // Vector arithmetic throughout: four windows in an array, indexed in a loop, cost llvmpipe
 // more than the search itself (the figure's draw 1.60× → 1.22× the warp's alone).
@@ -237,11 +240,11 @@ vec3 contour_hit(Ray r, Quad4 q, out bool skirt) {
     vec4 xs = vec4(q.t00.x, q.t10.x, q.t01.x, q.t11.x) * size.x - 0.5;
     vec4 ys = vec4(q.t00.y, q.t10.y, q.t01.y, q.t11.y) * size.y - 0.5;
     vec4 covered = step(vec4(0.5), vec4(q.t00.w, q.t10.w, q.t01.w, q.t11.w));
-    // Per axis, the depths over which the ray is within REACH of each sample.
+    // Per axis, the depths over which the ray is within u_reach of each sample.
     vec4 lo = vec4(start), hi = vec4(1.0);
     within_reach(xs, p_at0.x, g.x, lo, hi);
     within_reach(ys, p_at0.y, g.y, lo, hi);
-    // And on to the sample's own depth: at a grazing angle the ray passes REACH texels in a
+    // And on to the sample's own depth: at a grazing angle the ray passes u_reach texels in a
     // sliver of depth, and meets a flat sheet far from its sample, at the sample's depth (a
     // ledge's top seen from just above it: missing 0.53 → 0.18 % of the pixels).
     vec4 ds = vec4(q.t00.z, q.t10.z, q.t01.z, q.t11.z);

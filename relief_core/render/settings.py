@@ -33,14 +33,16 @@ class RenderSettings:
     # occlusion queries between batches of groups drawn nearest first (occlusion.py):
     # exact, so on by default; off draws every group in one batch.
     occlusion_culling: bool = True
-    # Opt-in: pre-warp each face from the level of detail its canvas needs (lod.py). Off by
-    # default: it saves CPU only far away, and there it costs 1.6-5 dB against the mesh
-    # (`relief bench lod`, docs/speed.md "Levels of detail").
+    # Opt-in: pre-warp each object (all its faces and layers) or relief quad from the level
+    # of detail its canvases need (lod.py). Off by default: it saves CPU only far away, and
+    # there a relief quad's edges move with the coarser texel (the courtyard at 8x its
+    # distance: 1.6 dB against the mesh; the bundled objects lose nothing) (`relief bench
+    # lod`, docs/speed.md "Levels of detail").
     lod: bool = False
     lod_rule: str = "sheet"  # how a coarser level's depth is made (lod.RULES)
-    # The coarsest level used keeps this many canvas texels a pixel: 4 (a face is coarsened
-    # only where its full canvas has 16 a pixel or more) costs least accuracy against the
-    # mesh for what it saves (`relief bench lod`, docs/speed.md "Levels of detail").
+    # The coarsest level used keeps this many canvas texels a pixel: 4 (a canvas is
+    # coarsened only where it has 16 a pixel or more at full resolution) costs least
+    # accuracy against the mesh for what it saves (docs/speed.md "Levels of detail").
     lod_texels_per_pixel: float = 4.0
     adaptive_grid: bool = False  # opt-in: the canvas grid from the face's on-screen size
     # A face keeps its last pre-warp while no point of it would be drawn more than this many

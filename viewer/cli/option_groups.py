@@ -128,8 +128,8 @@ def method_options(p: argparse.ArgumentParser) -> None:
         "--lod",
         action="store_true",
         help="level of detail: pre-warp an object (all its faces and layers) or a relief quad "
-        "that is small on screen from a coarser level of its pyramid (cheaper far away, but "
-        "thin parts and contours suffer: docs/speed.md)",
+        "that is small on screen from a coarser level of its pyramid (cheaper far away; a "
+        "relief quad's edges may move by a pixel: docs/speed.md)",
     )
     p.add_argument(
         "--lod-texels-per-pixel",

@@ -170,3 +170,28 @@ def test_multisampling_smooths_polygon_edges_and_leaves_interiors(gl_ctx, tmp_pa
     d1, d4 = frames[1].eye_depth, frames[4].eye_depth
     both = np.isfinite(d1) & np.isfinite(d4) & ~edge
     assert np.allclose(d1[both], d4[both], rtol=1e-6)
+
+
+def test_a_quads_silhouette_reaches_past_the_warps_coverage(gl_ctx) -> None:
+    """Bumps seen from low and to the side: where a bump's far side turns away, its last
+    samples land more than a canvas texel short of the silhouette its surface makes, so
+    the pixels' rays are refined from a covered texel up to two texels out (covered_near).
+    Against the float64 ray caster, the pixels missed over three views: from the four
+    nearest canvas texels alone 0.34 % (measured), now 0.23 %; and no more drawn where the
+    ray caster finds nothing than from the four (0.16 %)."""
+    n = 128
+    yy, xx = np.mgrid[0:n, 0:n] / n
+    relief = make_relief(
+        (0.5 + 0.45 * np.sin(xx * 25.0) * np.cos(yy * 25.0)).astype(np.float32), thr=0.2
+    )
+    missed = extra = total = 0
+    for eye in [(0.5, -1.6, 0.6), (0.5, -1.2, 0.35), (-0.8, -0.8, 0.5)]:
+        camera = cam(eye, w=160, h=120, fov=50.0)
+        truth = raycast(relief, camera)
+        got = np.isfinite(draw(gl_ctx, [relief], camera, mode="color").eye_depth)
+        missed += int((truth.hit & ~got).sum())
+        extra += int((got & ~truth.hit).sum())
+        total += int(truth.hit.sum())
+    assert total > 30_000
+    assert missed <= 0.0028 * total, (missed, total)
+    assert extra <= 0.002 * total, (extra, total)

@@ -55,6 +55,22 @@ vec4 any_covered(Quad4 q) {
     return q.t00.w > 0.5 ? q.t00 : (q.t10.w > 0.5 ? q.t10 : (q.t01.w > 0.5 ? q.t01 : q.t11));
 }
 
+// A covered texel of the four q about canvas position pc, else of the eight next to them
+// (left, right, above, below: the first found), or one with w = 0 where none is. A relief
+// quad's ray decides its silhouette from such a texel's depth (relief_offset.frag.glsl):
+// where a surface turns away, its last samples land more than a canvas texel from where its
+// silhouette is, and from the four alone the courtyard along the sweep's six views missed
+// 906 of the mesh's 905 k pixels; from the twelve 730, its colour 36.75 → 37.17 dB against
+// the mesh (every view better; extra pixels 201 → 203).
+vec4 covered_near(sampler2D map, Quad4 q, vec2 pc, ivec2 size) {
+    vec4 t = any_covered(q);
+    ivec2 i0 = ivec2(floor(pc));
+    const ivec2 RING[8] = ivec2[8](ivec2(-1, 0), ivec2(-1, 1), ivec2(2, 0), ivec2(2, 1),
+                                   ivec2(0, -1), ivec2(1, -1), ivec2(0, 2), ivec2(1, 2));
+    for (int k = 0; k < 8 && !(t.w > 0.5); ++k) t = canvas_fetch(map, i0 + RING[k], size);
+    return t;
+}
+
 // The texel of the four nearest canvas position pc.
 vec4 nearest(Quad4 q, vec2 pc) {
     vec2 f = pc - floor(pc);

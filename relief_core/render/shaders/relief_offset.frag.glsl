@@ -65,12 +65,14 @@ void main() {
     SourceRead read = source_read(q, pc, v_canvas - u_canvas_offset);
     bool smooth_coords = covered && coords_interpolable(q, w, u_texels);
     // Refined, the point is exact and the maps are read there, once; on a relief quad the
-    // ray also decides the silhouette, a texel either side of the warp's coverage. An
-    // object's face (u_refine_sheet) is refined only within one sheet, keeping its
-    // coverage: its height field steps across its gaps, which the bilinear one would skin.
+    // ray also decides the silhouette, up to two texels beyond the warp's coverage
+    // (covered_near). An object's face (u_refine_sheet) is refined only within one sheet,
+    // keeping its coverage: its height field steps across its gaps, which the bilinear one
+    // would skin.
     vec3 hit = vec3(-1.0);
     if (u_refine > 0 && (!u_refine_sheet || (covered && one_sheet(q, w)))) {
-        vec4 guess = covered ? (smooth_coords ? blend(q, w) : nearest(q, pc)) : any_covered(q);
+        vec4 guess = covered ? (smooth_coords ? blend(q, w) : nearest(q, pc))
+                             : covered_near(u_offset, q, pc, size);
         Ray ray = pixel_ray(v_pos_eye, u_texels);
         if (guess.w > 0.5) hit = refine_hit(ray, guess.z);
         if (hit.z < 0.0 && !u_refine_sheet && (!covered || ray_misses(ray, guess.z))) discard;

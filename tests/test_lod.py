@@ -109,27 +109,22 @@ def test_a_far_relief_from_a_coarse_level_draws_the_same_surface(gl_ctx) -> None
     assert np.percentile(rel, 99) < 2e-3
 
 
-def test_an_objects_faces_and_layers_are_coarsened_together(gl_ctx) -> None:
-    """The bundled figure far away, with levels of detail: its faces and layers are
-    pre-warped from one level, so where they meet their surfaces still close. Against the
-    mesh its silhouette and colour stay near the full resolution's (0.50 against 0.42 % of
-    the silhouette, 29.4 against 29.8 dB) while a quarter of the texels are warped; each
-    face at the level its own canvas needs (as before 2026-12-24), the cracks between them
-    took them to 1.48 % and 25.6 dB."""
+def _bundled_far(ctx, name: str, size: tuple[int, int], distance: float, density: float):
+    """The bundled object ``name`` from ``distance`` times its starting distance: its mesh,
+    its full-resolution warp and its warp with levels of detail at ``density``."""
     from relief_core.camera import default_camera_spec, default_light, make_camera
-    from relief_core.metrics import compare
     from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
     from relief_core.scene import CameraSpec
     from relief_core.scene_file import load_scene
     from relief_core.tools import paths
 
-    scene = load_scene(paths.OBJECTS["figure"])
+    scene = load_scene(paths.OBJECTS[name])
     home = default_camera_spec(scene)
-    spec = CameraSpec(home.target + (home.eye - home.target) * 8.0, home.target, home.up, home.fov)
-    camera = make_camera(spec, 1280, 720)
-    r = Renderer(gl_ctx)
+    eye = home.target + (home.eye - home.target) * distance
+    camera = make_camera(CameraSpec(eye, home.target, home.up, home.fov), *size)
+    r = Renderer(ctx)
     r.set_scene(scene)
-    target = OffscreenTarget(gl_ctx, 1280, 720)
+    target = OffscreenTarget(ctx, *size)
     try:
 
         def frame(method: str, **kw: object):
@@ -137,10 +132,23 @@ def test_an_objects_faces_and_layers_are_coarsened_together(gl_ctx) -> None:
             return render_frame(r, target, camera, default_light(scene), s, scene.background)
 
         mesh, full = frame("mesh"), frame("offset")
-        coarse = frame("offset", lod=True, lod_texels_per_pixel=4.0)
+        return mesh, full, frame("offset", lod=True, lod_texels_per_pixel=density)
     finally:
         target.release()
         r.release()
+
+
+def test_an_objects_faces_and_layers_are_coarsened_together(gl_ctx) -> None:
+    """The bundled figure far away, with levels of detail: its faces and layers are
+    pre-warped from one level, so where they meet their surfaces still close. Against the
+    mesh its silhouette and colour stay near the full resolution's while a quarter of the
+    texels are warped (one level: 0.50 against 0.42 % of the silhouette, 29.4 against 29.8
+    dB; with the contours' reach following the level, the full resolution's); each face at
+    the level its own canvas needs (as before 2026-12-24), the cracks between them took them
+    to 1.48 % and 25.6 dB."""
+    from relief_core.metrics import compare
+
+    mesh, full, coarse = _bundled_far(gl_ctx, "figure", (1280, 720), 8.0, 4.0)
     assert coarse.stats.canvas_texels <= full.stats.canvas_texels / 3
     at_full = compare(full.color, full.eye_depth, mesh.color, mesh.eye_depth)
     at_level = compare(coarse.color, coarse.eye_depth, mesh.color, mesh.eye_depth)
@@ -178,27 +186,7 @@ def test_a_coarse_levels_contours_reach_as_far_as_its_samples_are_spaced(gl_ctx)
     the full-resolution depth for their sheet within four of the coarse level's texels
     (sheet_refine.glsl's u_reach). Within four of the full resolution's, a ring of its
     silhouette was lost: 34 of its 6 k pixels here, against the mesh."""
-    from relief_core.camera import default_camera_spec, default_light, make_camera
-    from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
-    from relief_core.scene_file import load_scene
-    from relief_core.tools import paths
-
-    scene = load_scene(paths.OBJECTS["blob"])
-    camera = make_camera(default_camera_spec(scene), 320, 180)
-    r = Renderer(gl_ctx)
-    r.set_scene(scene)
-    target = OffscreenTarget(gl_ctx, 320, 180)
-    try:
-
-        def frame(method: str, **kw: object):
-            s = RenderSettings(mode="color", method=method, **kw)
-            return render_frame(r, target, camera, default_light(scene), s, scene.background)
-
-        mesh, full = frame("mesh"), frame("offset")
-        coarse = frame("offset", lod=True, lod_texels_per_pixel=0.25)
-    finally:
-        target.release()
-        r.release()
+    mesh, full, coarse = _bundled_far(gl_ctx, "blob", (320, 180), 1.0, 0.25)
     assert coarse.stats.canvas_texels <= full.stats.canvas_texels / 3
     truth, got = np.isfinite(mesh.eye_depth), np.isfinite(coarse.eye_depth)
     assert (truth & ~got).sum() <= 0.002 * truth.sum()

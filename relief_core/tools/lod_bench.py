@@ -183,7 +183,7 @@ class BigRow:
     relief: str  # its side, and the --lod density asked for
     cpu_ms: float  # median pre-warp + upload
     canvas_texels: int
-    psnr_mesh: float  # colour against the 2048² mesh, dB (union of coverage)
+    psnr_mesh: float  # colour against the relief's own mesh, dB (union of coverage)
     silhouette_mesh: float
 
     def as_json(self) -> dict[str, object]:

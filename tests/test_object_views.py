@@ -406,6 +406,17 @@ def test_a_lone_texels_sheet_lies_on_its_tangent_plane(gl_ctx) -> None:
     assert extra <= 0.0010, extra
 
 
+def test_a_contour_pixel_reaches_the_blobs_silhouette(gl_ctx) -> None:
+    """The blob from the 26 view-cube directions: a contour pixel's ray meets a sheet
+    that turns away from the face a few texels from the sample the warp put there; searched
+    within eight texels of its samples (sheet_refine.glsl's reach) it finds the silhouette
+    the mesh has. Measured, missing pixels: 0.025 % of the pixels mean; within four texels
+    (the reach before 2026-12-24) 0.045 %."""
+    (result,) = _sphere(gl_ctx, load_scene(BLOB), ["offset"], 26).values()
+    missing = float(np.mean([v.missing for v in result.views]))
+    assert missing <= 0.00035, missing
+
+
 def test_the_figure_at_eye_level_against_its_mesh(gl_ctx) -> None:
     """The bundled figure from eye-level rings (0°, 5°, 15° above its centre, 8 azimuths
     each): pixels the mesh has and the object misses (the ring's top, the base under the

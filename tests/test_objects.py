@@ -357,8 +357,9 @@ def test_the_joining_slope_keeps_steep_surfaces_and_grows_no_skins(tmp_path: Pat
     per texel) grows none (1.7 %; 0.39 % with contours by ray) and keeps steep surfaces
     whole that slope 3 — the old default — breaks into lone samples (missing 0.75 → 0.98 %,
     wrong depth 1.7 → 2.2 %, in the warp's own coverage). With contours by ray the rays
-    close the gaps between lone samples: missing 0.34 % at either slope, wrong depth
-    0.39 → 0.52 %."""
+    close the gaps between lone samples: missing 0.34 % at either slope when they searched
+    within four texels of the samples, 0.28 and 0.26 % within eight (their reach since
+    2026-12-24, which closes more of slope 3's gaps); wrong depth 0.29 → 0.39 %."""
     default = load_scene(FIGURE / "object.toml")
     toml = (FIGURE / "object.toml").read_text()
     steep = tmp_path / "object.toml"
@@ -371,7 +372,7 @@ def test_the_joining_slope_keeps_steep_surfaces_and_grows_no_skins(tmp_path: Pat
     _, wrong_all = _figure_errors(default, RenderSettings(join_threshold=np.inf))
     miss_3, wrong_3 = _figure_errors(load_scene(steep), RenderSettings())
     assert wrong <= 0.01 and wrong_all >= 20 * wrong, (wrong, wrong_all)
-    assert wrong_3 >= 1.15 * wrong and miss <= 0.012 and miss <= miss_3 + 2e-4, (
+    assert wrong_3 >= 1.15 * wrong and miss <= 0.012 and miss <= miss_3 + 5e-4, (
         wrong,
         wrong_3,
         miss,

@@ -55,7 +55,7 @@ from relief_core.warp_reuse import still_serves
 _BIG = 1e30  # GLSL has no portable infinity: "join everything" as a huge threshold
 # How far, in the samples' own texels, an object's contour pixel searches for its sheet
 # (sheet_refine.glsl's u_reach, measured there).
-CONTOUR_REACH_TEXELS = 4.0
+CONTOUR_REACH_TEXELS = 8.0
 
 
 @dataclass
@@ -678,7 +678,7 @@ class Renderer:
         closed_surface = relief.layer == 1 and not relief.two_sided
         set_uniform(prog, "u_skirt_depth", texel_depth if closed_surface else -1.0)
         set_uniform(prog, "u_texel_depth", texel_depth)
-        # The contours' search reaches 4 of the samples' texels (sheet_refine.glsl): from a
+        # The contours' search reaches 8 of the samples' texels (sheet_refine.glsl): from a
         # coarser level's, spaced further apart in the full-resolution depth it steps against.
         spacing = face.gpu.relief.depth.shape[1] / relief.depth.shape[1] if face.level else 1.0
         set_uniform(prog, "u_reach", CONTOUR_REACH_TEXELS * spacing)

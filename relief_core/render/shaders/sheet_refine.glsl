@@ -22,11 +22,14 @@ uniform float u_texel_depth;      // a texel's width in depth
 
 // How far from a canvas texel's sample, in the depth texture's texels along each axis, the
 // ray may meet its sheet: a contour seen at a grazing angle meets the ray a few texels from
-// the sample the warp put there (over the figure's and the blob's view spheres, 2 left
-// 0.25 % of the blob missing, 3 0.10 %, 4 0.06 %, as the canvas texel's contour did). Four
-// texels of the level the samples come from (renderer.py): from a coarser level's samples,
-// spaced 2^k texels of the full-resolution depth apart, four of those fell a ring of the
-// blob's contour short (55 of its 22.6 k pixels, at level 1).
+// the sample the warp put there. Eight texels of the level the samples come from
+// (renderer.py's CONTOUR_REACH_TEXELS). Over 50 directions, 256² views: 2 left 0.25 % of the
+// blob missing, 3 0.10 %, 4 0.07 %, 8 0.03 % (and the figure 0.21 → 0.16 %, its lone
+// pixels 135 → 128, three-materials' worst missing 1.95 → 0.89 %; extra up by at most
+// 0.02 %, the draw by 7 % on llvmpipe); 12 and 16 no better. From a coarser level's
+// samples, spaced 2^k texels of the full-resolution depth apart, the reach in
+// full-resolution texels fell a ring of the blob's contour short (55 of its 22.6 k pixels,
+// at level 1).
 uniform float u_reach;
 
 float min4(vec4 v) { return min(min(v.x, v.y), min(v.z, v.w)); }

@@ -36,8 +36,8 @@ class RenderSettings:
     # Opt-in: pre-warp each object (all its faces and layers) or relief quad from the level
     # of detail its canvases need (lod.py). Off by default: it saves CPU only far away, and
     # there a relief quad's edges move with the coarser texel (the courtyard at 8x its
-    # distance: 1.6 dB against the mesh; the bundled objects lose nothing) (`relief bench
-    # lod`, docs/speed.md "Levels of detail").
+    # distance: 1.3 dB against the mesh; the bundled objects lose nothing, but the figure
+    # flickers 4x more) (`relief bench lod`, docs/speed.md "Levels of detail").
     lod: bool = False
     lod_rule: str = "sheet"  # how a coarser level's depth is made (lod.RULES)
     # The coarsest level used keeps this many canvas texels a pixel: 4 (a canvas is

@@ -223,6 +223,16 @@ def _one_sheet(pos, links, wa, wb, i):
     return True
 
 
+@njit(inline="always", **_JIT)
+def _after_previous(pos, links, wa, wb, i):
+    """``_one_sheet`` for positions i and i + 1 where one is the previous write's end: then
+    a write by the chain's next (or previous) segment runs on to it by construction — their
+    shared sample lies between the two positions (the one ends at the floor, the other
+    starts at the ceiling of where they meet) — and the loop is asked only otherwise. That
+    is most fills of a stretched line."""
+    return wa - wb == 1 or wb - wa == 1 or _one_sheet(pos, links, wa, wb, i)
+
+
 def _walker(k: int):  # noqa: C901, PLR0915 (a factory: mccabe counts the kernels it makes)
     """``walk_line`` for lines carrying k interpolated channels (then coverage); k = 0:
     any number, read from ``out``. With k a compile-time constant numba unrolls the
@@ -262,15 +272,10 @@ def _walker(k: int):  # noqa: C901, PLR0915 (a factory: mccabe counts the kernel
         across = RUNS_ACROSS if (runs[su] & runs[su + np.uint64(1)]) != 0 else 0
         on = _code(first + s, RUNS_ALONG | across)
         end = on - RUNS_ALONG
-        # Where the neighbour is the previous write's end and that write was the chain's
-        # next segment, the two show one sheet without asking ``_one_sheet``: their shared
-        # sample lies between the two positions (the one ends at the floor, the other starts
-        # at the ceiling of where they meet). That is most fills of a stretched line.
+        # (Where the neighbour is the previous write's end: ``_after_previous``.)
         if i1 + 1 <= whi:  # the next position has a writer: does this segment run on to it?
             if i1 + 1 == pi0:
-                if pseg >= 0 and (
-                    pseg - s == 1 or s - pseg == 1 or _one_sheet(pos, links, s, pseg, i1)
-                ):
+                if pseg >= 0 and _after_previous(pos, links, s, pseg, i1):
                     end = on
             else:
                 w = _writer(out[np.uint64(i1 + 1), kk]) - first
@@ -279,9 +284,7 @@ def _walker(k: int):  # noqa: C901, PLR0915 (a factory: mccabe counts the kernel
         if i0 - 1 >= wlo:  # the position before has one: does it run on to this segment?
             if i0 - 1 == pi1:
                 q = pcode
-                joined = pseg >= 0 and (
-                    pseg - s == 1 or s - pseg == 1 or _one_sheet(pos, links, pseg, s, i0 - 1)
-                )
+                joined = pseg >= 0 and _after_previous(pos, links, pseg, s, i0 - 1)
             else:
                 q = int(out[np.uint64(i0 - 1), kk])
                 w = _writer(q) - first

@@ -469,13 +469,20 @@ def face_warp(
     if k is None:
         return None
     w, h = relief.size
-    xs, ys = padded_positions(w), padded_positions(h)
-    ax = w * k.k1 - k.k3 * (xs + 0.5)
-    ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
+    ax, ay = line_factors(k, w, h, padded_positions(w), padded_positions(h))
     canvas = enlarged_canvas(k, w, h, canvas_cap, relief.extent, grid, (ax, ay))
     # (The walk's order — the sheets' splits about the epipole — is the plan's:
     # warp_plan.plan_warp.)
     return FaceWarp(coeffs=k, width=w, height=h, ax=ax, ay=ay, canvas=canvas)
+
+
+def line_factors(
+    k: Coefficients, w: int, h: int, xs: np.ndarray, ys: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(ax, ay): how far each column at xs and each row at ys moves per unit of r(d) —
+    equations 1–2's numerators, x' = x + ax·r(d), y' = y + ay·r(d) (``FaceWarp.ax``, ``.ay``
+    at the padded positions)."""
+    return w * k.k1 - k.k3 * (xs + 0.5), h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
 
 
 def warp_bounds(
@@ -499,8 +506,7 @@ def warp_bounds(
         return _exact_warp_bounds(k, w, h, e.lines, axes)
     xs = np.array([e.x0, e.x1])
     ys = np.array([e.y0, e.y1])
-    ax = w * k.k1 - k.k3 * (xs + 0.5)
-    ay = h * (k.k3 - k.k2) - k.k3 * (ys + 0.5)
+    ax, ay = line_factors(k, w, h, xs, ys)
     px, py = [], []
     for d in _kept_depth_range(k, e.d0, e.d1):
         dr = _bounded_ratio(k, d)
@@ -544,9 +550,7 @@ def _exact_warp_bounds(
     """
     col_lo, col_hi, row_lo, row_hi = lines
     xs, ys = padded_positions(w), padded_positions(h)
-    if axes is None:
-        axes = (w * k.k1 - k.k3 * (xs + 0.5), h * (k.k3 - k.k2) - k.k3 * (ys + 0.5))
-    ax, ay = axes
+    ax, ay = line_factors(k, w, h, xs, ys) if axes is None else axes
     # line_reach of every column and row, reduced (numba; kernels_ref.exact_warp_bounds is
     # the numpy form, which the tests hold it to).
     at = (float(k.nearest_depth), float(k.base), float(k.k3), float(k.min_den), TABLE_SLACK)

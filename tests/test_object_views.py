@@ -249,6 +249,25 @@ def test_where_faces_meet_nothing_behind_shows_through(gl_ctx, baked, eye) -> No
     assert holes.sum() <= 2, int(holes.sum())
 
 
+def test_a_sharp_edge_two_faces_share_shows_nothing_behind(gl_ctx) -> None:
+    """The figure's ring, a flat top on a vertical outer wall, from eye level: the side
+    faces hold the wall, the top face the top, and the edge between them lies anywhere
+    between two texel centres, where each face's sheet ends half a texel beyond its last:
+    both ended short, and a dotted crack along the edge showed the body behind or nothing.
+    An edge's skirt reaches to the next texel centre where the sheet faces the face there
+    (sheet_refine.glsl, edge_skirt). Measured, pixels inside the mesh's coverage (all eight
+    neighbours covered) that the object misses, over these twelve directions: 66 with
+    skirts of a texel's depth, 18 now."""
+    scene = load_scene(FIGURE)
+    views = [_eye_level(0.0, a) for a in (0.0, 45.0, 135.0, 180.0, 225.0, 315.0)]
+    views += [_eye_level(5.0, a) for a in (30.0, 90.0, 150.0, 210.0, 270.0, 330.0)]
+    holes = 0
+    for offset, mesh in _with_mesh(gl_ctx, scene, views, "color"):
+        inside = ~dilate(~np.isfinite(mesh.eye_depth), 1)
+        holes += int((inside & ~np.isfinite(offset.eye_depth)).sum())
+    assert holes <= 30, holes
+
+
 @pytest.mark.parametrize("azimuth", [45.0, 135.0, 225.0, 315.0])
 def test_a_slabs_edge_seen_from_its_side_has_no_dotted_gaps(gl_ctx, baked, azimuth) -> None:
     """The table from eye level, across a corner: the top's long edges are a row of pixels
@@ -309,7 +328,10 @@ def test_a_crease_is_one_face_or_the_other_never_between(gl_ctx, tmp_path, direc
     way, toward the eye and the light, and caught the highlight: a bright line down each
     edge (19–51 pixels brighter than the mesh by over 30 levels). Each pixel takes the
     normal of the texel whose tangent plane it lies on (sheet_refine.glsl, crease_at):
-    0–1."""
+    0–1. The edge skirts (edge_skirt) added 5 and 7 from 10° up, none on the crease: along
+    the top's front edge, where the top face's contours fall a pixel row short at that
+    grazing angle, the side face's wall skirt fills what were holes with the wall's shade
+    where the mesh's pixel centre meets the top."""
     azimuth, elevation = direction
     cube = trimesh.creation.box(extents=(0.5, 0.5, 0.5))
     cube.apply_transform(trimesh.transformations.rotation_matrix(math.radians(45), [0, 0, 1]))
@@ -320,10 +342,10 @@ def test_a_crease_is_one_face_or_the_other_never_between(gl_ctx, tmp_path, direc
     both = np.isfinite(offset.eye_depth) & np.isfinite(mesh.eye_depth)
     lum = [f.color[..., :3].astype(int).mean(axis=2) for f in (offset, mesh)]
     bright = int(((lum[0] - lum[1] > 30) & both).sum())
-    assert bright <= 5, bright
+    assert bright <= 8, bright
 
 
-@pytest.mark.parametrize("turned, most", [(True, 300), (False, 100)])
+@pytest.mark.parametrize("turned, most", [(True, 40), (False, 100)])
 def test_where_two_parts_meet_a_pixel_has_one_parts_colour(gl_ctx, tmp_path, turned, most) -> None:
     """A red cube with a blue bar through its corner (per-vertex colours, one per part),
     from the 26 view-cube directions: the mesh's pixel is red or blue. Turned 30°, the bar's
@@ -332,7 +354,8 @@ def test_where_two_parts_meet_a_pixel_has_one_parts_colour(gl_ctx, tmp_path, tur
     of the colours there drew purple; the texel of the plane the point lies on gives one
     part's colour (sheet_refine.glsl, crease_at). Measured, pixels where both cover of
     neither colour (over 40 levels off both), turned / upright: 749 / 954 before, 412 / 954
-    with the creases, 194 / 22 with the steps too."""
+    with the creases, 194 / 22 with the steps too, 2 / 21 with each side of an edge between
+    two parts' colours within a cell reading its own part's texels (parted_read)."""
     red, blue = np.array([200, 60, 40]), np.array([40, 60, 200])
     cube = trimesh.creation.box(extents=(0.6, 0.6, 0.6))
     cube.visual.vertex_colors = np.tile([*red, 255], (len(cube.vertices), 1))

@@ -677,6 +677,10 @@ class Renderer:
         texel_depth = float(texel / np.linalg.norm(d))
         closed_surface = relief.layer == 1 and not relief.two_sided
         set_uniform(prog, "u_skirt_depth", texel_depth if closed_surface else -1.0)
+        # A sheet that faces its face at a sharp edge is a wall whose edge lies up to the next
+        # texel centre, on every layer (sheet_refine.glsl's edge_skirt): no crack between
+        # two faces' sheets that both end short of it.
+        set_uniform(prog, "u_edge_skirts", not relief.two_sided)
         set_uniform(prog, "u_texel_depth", texel_depth)
         # The contours' search reaches 8 of the samples' texels (sheet_refine.glsl): from a
         # coarser level's, spaced further apart in the full-resolution depth it steps against.

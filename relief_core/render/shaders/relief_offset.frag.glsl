@@ -116,7 +116,7 @@ void main() {
     vec2 cell_p = on_sheet ? hit_texel : texel_pos(vec2(read.uv.x, 1.0 - read.uv.y));
     bool in_cell = on_sheet || read.uv.x >= 0.0;
     Cell cell;
-    if (on_sheet || (wants_crease && in_cell)) cell = cell_at(cell_p);
+    if (on_sheet || ((wants_crease || u_colors_level0) && in_cell)) cell = cell_at(cell_p);
     Crease crease;
     crease.found = false;
     if (wants_crease && in_cell) crease = crease_at(u_normal, cell, cell_p);
@@ -160,11 +160,23 @@ void main() {
     // blue; lone pixels over 50 directions 182 -> 159, colour where both cover 35.4 -> 37.7 dB).
     if (u_colors_level0) color_read = level0_read(read);
 #endif
-    if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0)
+    if (u_mode != MODE_REFLECTION || u_reflect_mix < 1.0) {
+        bool read_yet = false;
 #ifdef SHEET_CONTOURS
-        if (crease.found && u_colors_level0) stored = texelFetch(u_color, crease.texel, 0).rgb;
-        else if (on_sheet) stored = sheet_read(u_color, cell, hit_texel, u_colors_level0 ? 0.0 : lod).rgb; else
+        // Where two of the mesh's parts meet within a cell, each side reads its own part's
+        // colours (parted_read).
+        if (crease.found && u_colors_level0) {
+            stored = texelFetch(u_color, crease.texel, 0).rgb;
+            read_yet = true;
+        } else if (u_colors_level0 && !u_two_sided && in_cell) {
+            stored = parted_read(u_color, cell, cell_p, read_yet);
+        }
+        if (!read_yet && on_sheet) {
+            stored = sheet_read(u_color, cell, hit_texel, u_colors_level0 ? 0.0 : lod).rgb;
+            read_yet = true;
+        }
 #endif
-        stored = dependent_read(u_color, q, w, color_read).rgb;
+        if (!read_yet) stored = dependent_read(u_color, q, w, color_read).rgb;
+    }
     f_color = vec4(shade(stored, v_light, p_eye, n_eye), 1.0);
 }

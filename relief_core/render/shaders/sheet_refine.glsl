@@ -19,6 +19,8 @@ uniform float u_sheet_threshold;  // the warp's joining threshold, in depth
 uniform float u_skirt_depth;      // a texel's width in depth: how far a sheet's edge hangs down
                                   // (< 0: none, on a later layer)
 uniform float u_texel_depth;      // a texel's width in depth
+uniform bool u_edge_skirts;       // a closed surface's face, every layer: skirts at sharp edges
+                                  // reach to the next texel centre (edge_skirt)
 
 // How far from a canvas texel's sample, in the depth texture's texels along each axis, the
 // ray may meet its sheet: a contour seen at a grazing angle meets the ray a few texels from
@@ -164,6 +166,30 @@ float settle_sheet(Ray r, float a, float b, float fa, float fb) {
 
 const int MAX_PIECES = 64;
 
+// A sheet ends half a texel beyond its last texel centres, but the surface's edge lies
+// anywhere up to the next texel centre. Where the sheet faces the face at its edge (its
+// tangent plane there tilts by at most a texel of depth a texel along the axis crossed) the
+// surface is a flat wall that ends at a sharp edge, and another face holds what lies
+// beyond it (a ring's flat top beyond its outer wall, seen from eye level): both faces' sheets
+// ended short of that edge, and a dotted crack along it showed what is behind. So its skirt
+// reaches down to where the ray is SKIRT_REACH texels past the sheet's end — the rest of the
+// way to the next texel centre — at most SKIRT_MAX texels of depth. A sheet that tilts away
+// at its edge is a surface turning toward a silhouette, whose skirt would widen it (the
+// blob: extra 0.089 -> 0.094 % over 50 directions with every edge's skirt reaching so).
+const float SKIRT_REACH = 0.5;
+const float SKIRT_MAX = 4.0;
+
+// How far below the sheet at p (in cell c, just past a half-texel line the ray crosses with
+// per_texel of depth a texel) an edge's skirt reaches: 0 where the sheet tilts away there.
+float edge_skirt(Cell c, vec2 p, float per_texel) {
+    // The axis crossed: the one whose coordinate lies on a half-texel line.
+    bool cross_x = abs(fract(p.x) - 0.5) < abs(fract(p.y) - 0.5);
+    vec2 f = clamp(p - vec2(c.i0), 0.0, 1.0);
+    vec4 nearest = onehot(int(step(0.5, f.x) + 2.0 * step(0.5, f.y)));
+    float tilt = abs(dot(cross_x ? c.sx : c.sy, nearest));
+    return tilt > u_texel_depth ? 0.0 : min(SKIRT_REACH * per_texel, SKIRT_MAX * u_texel_depth);
+}
+
 // The ray's first crossing into a sheet within depths [lo, hi], or vec3(-1). Within the
 // square about one texel centre (one nearest texel) the surface is continuous; it may step
 // where the nearest texel changes, on the half-texel lines. So the ray is followed square by
@@ -198,6 +224,8 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
     float u0 = 0.0;
     for (int k = 0; k < MAX_PIECES && u0 < 1.0; ++k) {
         float u1 = min(min(next_u.x, next_u.y), 1.0);
+        // The ray's depth per texel along the axis whose line it crosses here.
+        float per_texel = span * (next_u.x <= next_u.y ? step_u.x : step_u.y);
         if (next_u.x <= next_u.y) next_u.x += step_u.x; else next_u.y += step_u.y;
         if (u1 <= u0) continue;
         // This square's end and the next one's start: either side of the line at u1, in one
@@ -213,7 +241,9 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
         float f_n = h_n - d_n;
         if (u1 < 1.0 && f_n <= 0.0 && f_b > 0.0 && f_b < 1e8 && abs(h_n - h_b) <= u_sheet_threshold)
             return at_depth(r, d_n);  // onto the next square's sheet, joined to this one's
-        if (u1 < 1.0 && f_b > 0.0 && f_n <= 0.0 && f_n >= -u_skirt_depth) {
+        float skirt_depth = u_skirt_depth;
+        if (u_edge_skirts) skirt_depth = max(skirt_depth, edge_skirt(c, p0 + (u1 + inset) * dp, per_texel));
+        if (u1 < 1.0 && f_b > 0.0 && f_n <= 0.0 && f_n >= -skirt_depth) {
             skirt = true;  // from nothing, or over a deeper sheet, to just under an edge
             return at_depth(r, d_n);
         }
@@ -347,4 +377,39 @@ Crease crease_at(sampler2D normals, Cell c, vec2 p) {
     out_.normal = pick.x > 0.0 ? s0.xyz : (pick.y > 0.0 ? s1.xyz : (pick.z > 0.0 ? s2.xyz : s3.xyz));
     out_.texel = pick.x > 0.0 ? c.lo : (pick.y > 0.0 ? i1 : (pick.z > 0.0 ? i2 : c.hi));
     return out_;
+}
+
+// Two texels of an object's own colours (the mesh's, no colour texture) further apart than
+// this, in their largest channel as stored, belong to two parts: the mesh's colours change
+// smoothly within a part and step only where one part meets another.
+const float PART_STEP = 0.1;
+
+float color_step(vec3 a, vec3 b) { vec3 d = abs(a - b); return max(max(d.x, d.y), d.z); }
+
+// The colour of an object's own colours map at texel position p in cell c (found), where
+// the sheet's texels there belong to two parts; parted false where they do not. Blended
+// across the edge, the pixel took a colour of neither part (the figure's rods where they
+// enter its body, which the top face sees at one depth: lone pixels of the rod's blue and
+// the body's brown mixed). The edge lies where the bilinear share of one part's texels is
+// one half, so it is a smooth curve between texels, not their staircase; each side reads
+// its own part's texels only.
+vec3 parted_read(sampler2D map, Cell c, vec2 p, out bool parted) {
+    parted = false;
+    vec4 w = weights_at(c, p);
+    vec4 on = step(vec4(1e-6), w);
+    vec3 k0 = texelFetch(map, c.lo, 0).rgb, k1 = texelFetch(map, ivec2(c.hi.x, c.lo.y), 0).rgb;
+    vec3 k2 = texelFetch(map, ivec2(c.lo.x, c.hi.y), 0).rgb, k3 = texelFetch(map, c.hi, 0).rgb;
+    // One part's texel: the heaviest; the other's: the one of the sheet furthest from it.
+    float wm = max4(w);
+    vec3 a = w.x == wm ? k0 : (w.y == wm ? k1 : (w.z == wm ? k2 : k3));
+    vec4 from_a = on * vec4(color_step(k0, a), color_step(k1, a), color_step(k2, a), color_step(k3, a));
+    float far = max4(from_a);
+    if (far <= PART_STEP) return vec3(0.0);
+    vec3 b = from_a.x == far ? k0 : (from_a.y == far ? k1 : (from_a.z == far ? k2 : k3));
+    vec4 from_b = vec4(color_step(k0, b), color_step(k1, b), color_step(k2, b), color_step(k3, b));
+    vec4 in_a = on * step(from_a, from_b);
+    vec4 side = dot(w, in_a) >= 0.5 * dot(w, on) ? in_a : on - in_a;
+    vec4 ws = w * side;
+    parted = true;
+    return (ws.x * k0 + ws.y * k1 + ws.z * k2 + ws.w * k3) / dot(ws, vec4(1.0));
 }

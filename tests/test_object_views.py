@@ -687,7 +687,9 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     212 (310 without). With the contour samples' halo (a pixel whose four canvas texels are
     empty searched near the next ones along its ray, sheet_refine.glsl), 182 (216
     without); lit by one side's normal at a crease and with one part's colour where two
-    meet (crease_at), and the colours read at level 0, 159."""
+    meet (crease_at), and the colours read at level 0, 159; 148 before skirts that reach
+    the next texel centre at a sharp edge and each side of an edge between two parts
+    reading its own part's colours (edge_skirt, parted_read), 128 with them."""
     scene = load_scene(FIGURE)
     from relief_core.tools.viewsphere import speckles
 
@@ -695,7 +697,7 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     for a, b in _with_mesh(gl_ctx, scene, sphere_directions(50), "gouraud"):
         both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
         total += int(speckles(a.color, b.color, both).sum())
-    assert total <= 180, total
+    assert total <= 140, total
 
 
 @pytest.mark.parametrize("name", ["figure", "blob"])

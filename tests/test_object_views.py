@@ -23,7 +23,13 @@ from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render
 from relief_core.scene import CameraSpec, Light
 from relief_core.scene_file import load_scene
 from relief_core.tools import paths, shapes
-from relief_core.tools.viewsphere import Direction, measure_sphere, sphere_camera, sphere_directions
+from relief_core.tools.viewsphere import (
+    Direction,
+    measure_sphere,
+    scene_texel,
+    sphere_camera,
+    sphere_directions,
+)
 
 LIGHT = Light(direction=np.array([0.3, -0.4, 0.87]) / np.linalg.norm([0.3, -0.4, 0.87]))
 BLACK = np.zeros(3)
@@ -396,6 +402,42 @@ def test_where_two_faces_draw_a_ball_the_more_frontal_one_wins(gl_ctx, tmp_path)
         or (round(v.elevation) == 0 and round(v.azimuth) % 90 == 45)
     ]
     assert len(edges) == 12 and max(edges) <= 0.003, edges
+
+
+@pytest.mark.parametrize(
+    "azimuth, elevation", [(0, 0), (90, 0), (180, 0), (270, 0), (0, 90), (0, -90)]
+)
+def test_a_ray_that_grazes_a_sheets_ridge_meets_it(gl_ctx, tmp_path, azimuth, elevation) -> None:
+    """A ball (an icosphere, 128² faces) seen straight along a box axis: near its silhouette
+    the side faces see it steeply, and a pixel's ray grazes their sheets. Within a texel's
+    square the sheet is bilinear in each quarter and kinks on the lines through the texel
+    centre, so a ray above it at both ends of the square may dip under it at a ridge there
+    and out again. Looked for only at the two ends, such a ray went on and met the sheet
+    further along, behind the mesh's point (sheet_refine.glsl, dip_crossing). Measured,
+    pixels over two texels off the mesh's depth: 16 from each of these six directions
+    before, 8 now."""
+    ball = trimesh.creation.icosphere(subdivisions=4, radius=0.5)
+    ball.visual.vertex_colors = np.tile([200, 120, 60, 255], (len(ball.vertices), 1))
+    ball.export(tmp_path / "ball.ply")
+    scene = load_scene(bake(tmp_path / "ball.ply", tmp_path / "ball", 128, layers=1))
+    e, a = math.radians(elevation), math.radians(azimuth)
+    v = np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
+    cam = sphere_camera(scene, Direction(v, azimuth, elevation), (192, 192))
+    r = Renderer(gl_ctx)
+    r.set_scene(scene)
+    t = OffscreenTarget(gl_ctx, 192, 192)
+    try:
+        offset, mesh = (
+            render_frame(r, t, cam, LIGHT, RenderSettings(mode="color", method=m), BLACK)
+            for m in ("offset", "mesh")
+        )
+    finally:
+        t.release()
+        r.release()
+    both = np.isfinite(offset.eye_depth) & np.isfinite(mesh.eye_depth)
+    off = np.abs(offset.eye_depth[both] - mesh.eye_depth[both])
+    wrong = int((off > 2 * scene_texel(scene)).sum())
+    assert wrong <= 12, wrong
 
 
 def _sphere(ctx, scene, methods, count=50, size=256, elevations=(0.0, 5.0, 10.0, 15.0), **settings):

@@ -166,6 +166,38 @@ float settle_sheet(Ray r, float a, float b, float fa, float fb) {
 
 const int MAX_PIECES = 64;
 
+// Within a square the sheet is bilinear in each of its four quarters and kinks where they
+// meet, on the lines through the texel centre: a ray above the sheet at both ends of its
+// piece in the square may yet dip under it at a kink and out again (a valley between two
+// joined texels, grazed). dip_crossing looks at those lines where the ray crosses them
+// within [u0, u1] of the ray's span [lo, lo + span] (p0 + u·dp in texels) and returns the
+// depth where it enters the sheet, or -1. Asked once a search, of the piece where the ray
+// passed nearest above the sheet at its ends (within a texel of depth): the figure's body
+// where it meets the neck under the head's overhang, from 35° above, showed the rod inside
+// it through such a miss.
+float dip_crossing(Ray r, vec2 p0, vec2 dp, float lo, float span, float u0, float u1,
+                   float d_a, float f_a) {
+    vec2 centre = floor(p0 + 0.5 * (u0 + u1) * dp + 0.5);
+    vec2 uc = vec2(dp.x != 0.0 ? (centre.x - p0.x) / dp.x : -1.0,
+                   dp.y != 0.0 ? (centre.y - p0.y) / dp.y : -1.0);
+    vec2 uk = vec2(min(uc.x, uc.y), max(uc.x, uc.y));
+    // A dip needs a ridge: the texel centre's own depth no deeper than the ray there.
+    float d_c = texelFetch(u_depth, clamp(ivec2(centre), ivec2(0), textureSize(u_depth, 0) - 1), 0).x;
+    float u_mid = clamp(0.5 * (uk.x + uk.y), u0, u1);
+    if (d_c > lo + u_mid * span + u_texel_depth) return -1.0;
+    float d_prev = d_a, f_prev = f_a;
+    for (int m = 0; m < 2; ++m) {
+        float u = m == 0 ? uk.x : uk.y;
+        if (!(u > u0 && u < u1)) continue;
+        float d_k = lo + u * span;
+        float f_k = sheet_height(p0 + u * dp) - d_k;
+        if (f_k <= 0.0) return settle_sheet(r, d_prev, d_k, f_prev, f_k);
+        d_prev = d_k;
+        f_prev = f_k;
+    }
+    return -1.0;
+}
+
 // A sheet ends half a texel beyond its last texel centres, but the surface's edge lies
 // anywhere up to the next texel centre. Where the sheet faces the face at its edge (its
 // tangent plane there tilts by at most a texel of depth a texel along the axis crossed) the
@@ -222,6 +254,16 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
     float d_a = lo;
     float f_a = sheet_height(p0) - lo;
     float u0 = 0.0;
+    // What the walk finds: a crossing within a square, to settle between d_a and d_b; or a
+    // depth where it meets a sheet on a line (joined, or a skirt); and before either, the
+    // piece where it passed nearest above the sheet, within a texel of depth
+    // (dip_crossing's). Both settled after the walk: inside it, llvmpipe paid for that code
+    // on every piece, taken or not (the objects' draw 1.2-1.3x).
+    bool settle = false;
+    vec4 settle_at = vec4(0.0);  // d_a, d_b, f_a, f_b
+    float met = -1e9;
+    vec4 near = vec4(-1.0);     // u0, u1, d_a, f_a of the piece it passes nearest above
+    float near_gap = u_texel_depth;
     for (int k = 0; k < MAX_PIECES && u0 < 1.0; ++k) {
         float u1 = min(min(next_u.x, next_u.y), 1.0);
         // The ray's depth per texel along the axis whose line it crosses here.
@@ -235,23 +277,42 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
         Cell c = cell_at(p0 + u1 * dp);
         float h_b = cell_height(c, p0 + (u1 - inset) * dp);
         float f_b = h_b - d_b;
-        if (f_b <= 0.0 && f_a > 0.0 && f_a < 1e8)  // into the sheet within this square
-            return at_depth(r, settle_sheet(r, d_a, d_b, f_a, f_b));
+        if (f_b <= 0.0 && f_a > 0.0 && f_a < 1e8) {  // into the sheet within this square
+            settle = true;
+            settle_at = vec4(d_a, d_b, f_a, f_b);
+            break;
+        }
+        float gap = min(f_a, f_b);
+        if (f_a > 0.0 && f_b > 0.0 && gap < near_gap) {
+            near = vec4(u0, u1, d_a, f_a);
+            near_gap = gap;
+        }
         float h_n = cell_height(c, p0 + (u1 + inset) * dp);
         float f_n = h_n - d_n;
-        if (u1 < 1.0 && f_n <= 0.0 && f_b > 0.0 && f_b < 1e8 && abs(h_n - h_b) <= u_sheet_threshold)
-            return at_depth(r, d_n);  // onto the next square's sheet, joined to this one's
+        if (u1 < 1.0 && f_n <= 0.0 && f_b > 0.0 && f_b < 1e8 && abs(h_n - h_b) <= u_sheet_threshold) {
+            met = d_n;  // onto the next square's sheet, joined to this one's
+            break;
+        }
         float skirt_depth = u_skirt_depth;
         if (u_edge_skirts) skirt_depth = max(skirt_depth, edge_skirt(c, p0 + (u1 + inset) * dp, per_texel));
         if (u1 < 1.0 && f_b > 0.0 && f_n <= 0.0 && f_n >= -skirt_depth) {
             skirt = true;  // from nothing, or over a deeper sheet, to just under an edge
-            return at_depth(r, d_n);
+            met = d_n;
+            break;
         }
         d_a = d_n;
         f_a = f_n;
         u0 = u1;
     }
-    return vec3(-1.0);
+    if (near.x >= 0.0) {
+        float d_dip = dip_crossing(r, p0, dp, lo, span, near.x, near.y, near.z, near.w);
+        if (d_dip >= 0.0) {
+            skirt = false;
+            return at_depth(r, d_dip);
+        }
+    }
+    if (settle) return at_depth(r, settle_sheet(r, settle_at.x, settle_at.y, settle_at.z, settle_at.w));
+    return met > -1e8 ? at_depth(r, met) : vec3(-1.0);
 }
 
 

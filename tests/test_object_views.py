@@ -731,7 +731,8 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     without); lit by one side's normal at a crease and with one part's colour where two
     meet (crease_at), and the colours read at level 0, 159; 148 before skirts that reach
     the next texel centre at a sharp edge and each side of an edge between two parts
-    reading its own part's colours (edge_skirt, parted_read), 128 with them."""
+    reading its own part's colours (edge_skirt, parted_read), 128 with them; 118 with a
+    ray that grazes a sheet's ridge meeting it (dip_crossing)."""
     scene = load_scene(FIGURE)
     from relief_core.tools.viewsphere import speckles
 
@@ -739,7 +740,7 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     for a, b in _with_mesh(gl_ctx, scene, sphere_directions(50), "gouraud"):
         both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
         total += int(speckles(a.color, b.color, both).sum())
-    assert total <= 140, total
+    assert total <= 125, total
 
 
 @pytest.mark.parametrize("name", ["figure", "blob"])

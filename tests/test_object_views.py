@@ -66,14 +66,14 @@ def _frames(ctx, scene, camera, settings):
         r.release()
 
 
-def _with_mesh(ctx, scene, directions, mode, light=LIGHT):
-    """`offset`'s frame and the mesh's from each of the directions (256²), in turn."""
+def _with_mesh(ctx, scene, directions, mode, light=LIGHT, size=256):
+    """`offset`'s frame and the mesh's from each of the directions (size²), in turn."""
     r = Renderer(ctx)
     r.set_scene(scene)
-    t = OffscreenTarget(ctx, 256, 256)
+    t = OffscreenTarget(ctx, size, size)
     try:
         for d in directions:
-            cam = sphere_camera(scene, d, (256, 256))
+            cam = sphere_camera(scene, d, (size, size))
             yield tuple(
                 render_frame(r, t, cam, light, RenderSettings(mode=mode, method=m), BLACK)
                 for m in ("offset", "mesh")
@@ -381,6 +381,14 @@ def test_where_two_parts_meet_a_pixel_has_one_parts_colour(gl_ctx, tmp_path, tur
     assert neither <= most, neither
 
 
+def _ball(tmp_path):
+    """A ball (an icosphere of radius 0.5, one colour) baked with 128² faces, one layer."""
+    ball = trimesh.creation.icosphere(subdivisions=4, radius=0.5)
+    ball.visual.vertex_colors = np.tile([200, 120, 60, 255], (len(ball.vertices), 1))
+    ball.export(tmp_path / "ball.ply")
+    return load_scene(bake(tmp_path / "ball.ply", tmp_path / "ball", 128, layers=1))
+
+
 def test_where_two_faces_draw_a_ball_the_more_frontal_one_wins(gl_ctx, tmp_path) -> None:
     """A ball (an icosphere, 128² faces) from the 26 view-cube directions. Seen along a box
     edge, two faces draw most of it, each seeing half of it steeply — sampled many times
@@ -389,10 +397,7 @@ def test_where_two_faces_draw_a_ball_the_more_frontal_one_wins(gl_ctx, tmp_path)
     map) and the face. Pixels over two texels off the mesh's depth, from the 12 edge
     directions: 0.52–0.54 % when the push was at most a texel (1 − |cos|, from the points'
     screen derivatives), now 0.20–0.22 %; over all 26, 0.87 → 0.58 % mean."""
-    ball = trimesh.creation.icosphere(subdivisions=4, radius=0.5)
-    ball.visual.vertex_colors = np.tile([200, 120, 60, 255], (len(ball.vertices), 1))
-    ball.export(tmp_path / "ball.ply")
-    scene = load_scene(bake(tmp_path / "ball.ply", tmp_path / "ball", 128, layers=1))
+    scene = _ball(tmp_path)
     result = _sphere(gl_ctx, scene, ["offset"], count=26, size=192)["offset"]
     assert result.summary()["wrong_depth_mean"] <= 0.007, result.summary()
     edges = [
@@ -416,24 +421,9 @@ def test_a_ray_that_grazes_a_sheets_ridge_meets_it(gl_ctx, tmp_path, azimuth, el
     further along, behind the mesh's point (sheet_refine.glsl, dip_crossing). Measured,
     pixels over two texels off the mesh's depth: 16 from each of these six directions
     before, 8 now."""
-    ball = trimesh.creation.icosphere(subdivisions=4, radius=0.5)
-    ball.visual.vertex_colors = np.tile([200, 120, 60, 255], (len(ball.vertices), 1))
-    ball.export(tmp_path / "ball.ply")
-    scene = load_scene(bake(tmp_path / "ball.ply", tmp_path / "ball", 128, layers=1))
-    e, a = math.radians(elevation), math.radians(azimuth)
-    v = np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
-    cam = sphere_camera(scene, Direction(v, azimuth, elevation), (192, 192))
-    r = Renderer(gl_ctx)
-    r.set_scene(scene)
-    t = OffscreenTarget(gl_ctx, 192, 192)
-    try:
-        offset, mesh = (
-            render_frame(r, t, cam, LIGHT, RenderSettings(mode="color", method=m), BLACK)
-            for m in ("offset", "mesh")
-        )
-    finally:
-        t.release()
-        r.release()
+    scene = _ball(tmp_path)
+    view = _eye_level(elevation, azimuth)
+    ((offset, mesh),) = _with_mesh(gl_ctx, scene, [view], "color", size=192)
     both = np.isfinite(offset.eye_depth) & np.isfinite(mesh.eye_depth)
     off = np.abs(offset.eye_depth[both] - mesh.eye_depth[both])
     wrong = int((off > 2 * scene_texel(scene)).sum())

@@ -211,11 +211,10 @@ float dip_crossing(Ray r, vec2 p0, vec2 dp, float lo, float span, float u0, floa
 const float SKIRT_REACH = 0.5;
 const float SKIRT_MAX = 4.0;
 
-// How far below the sheet at p (in cell c, just past a half-texel line the ray crosses with
-// per_texel of depth a texel) an edge's skirt reaches: 0 where the sheet tilts away there.
-float edge_skirt(Cell c, vec2 p, float per_texel) {
-    // The axis crossed: the one whose coordinate lies on a half-texel line.
-    bool cross_x = abs(fract(p.x) - 0.5) < abs(fract(p.y) - 0.5);
+// How far below the sheet at p (in cell c, just past a half-texel line the ray crosses —
+// a column's line where cross_x — with per_texel of depth a texel) an edge's skirt reaches:
+// 0 where the sheet tilts away there.
+float edge_skirt(Cell c, vec2 p, bool cross_x, float per_texel) {
     vec2 f = clamp(p - vec2(c.i0), 0.0, 1.0);
     vec4 nearest = onehot(int(step(0.5, f.x) + 2.0 * step(0.5, f.y)));
     float tilt = abs(dot(cross_x ? c.sx : c.sy, nearest));
@@ -266,9 +265,10 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
     float near_gap = u_texel_depth;
     for (int k = 0; k < MAX_PIECES && u0 < 1.0; ++k) {
         float u1 = min(min(next_u.x, next_u.y), 1.0);
-        // The ray's depth per texel along the axis whose line it crosses here.
-        float per_texel = span * (next_u.x <= next_u.y ? step_u.x : step_u.y);
-        if (next_u.x <= next_u.y) next_u.x += step_u.x; else next_u.y += step_u.y;
+        // The axis whose line the ray crosses here, and its depth per texel along it.
+        bool cross_x = next_u.x <= next_u.y;
+        float per_texel = span * (cross_x ? step_u.x : step_u.y);
+        if (cross_x) next_u.x += step_u.x; else next_u.y += step_u.y;
         if (u1 <= u0) continue;
         // This square's end and the next one's start: either side of the line at u1, in one
         // cell (a half-texel line runs through the middle of a cell), fetched once.
@@ -294,7 +294,7 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
             break;
         }
         float skirt_depth = u_skirt_depth;
-        if (u_edge_skirts) skirt_depth = max(skirt_depth, edge_skirt(c, p0 + (u1 + inset) * dp, per_texel));
+        if (u_edge_skirts) skirt_depth = max(skirt_depth, edge_skirt(c, p0 + (u1 + inset) * dp, cross_x, per_texel));
         if (u1 < 1.0 && f_b > 0.0 && f_n <= 0.0 && f_n >= -skirt_depth) {
             skirt = true;  // from nothing, or over a deeper sheet, to just under an edge
             met = d_n;

@@ -86,6 +86,7 @@ def coarser(relief: Relief, rule: str = "sheet") -> Relief:
         mask=None if relief.mask is None else covered,
         # The same slope, in the coarser texels: the threshold is in d units.
         join_threshold=relief.join_threshold * 2.0,
+        edge_reach=None,  # (in the full resolution's texels, where the contours are found)
     )
 
 

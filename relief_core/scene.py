@@ -283,6 +283,10 @@ class Relief:
     # An object's face whose colours are the mesh's own (no colour texture went into the
     # bake): a contour pixel reads them at full resolution (sheet_refine.glsl).
     geometry_colors: bool = False
+    # An object's face: H×W×4, texels from each texel centre to where its sheet ends along
+    # +x, -x, +y, -y (x right, y down), read from the object's other faces
+    # (edge_reach.exit_reaches); None on a relief quad.
+    edge_reach: np.ndarray | None = None
 
     @cached_property
     def extent(self) -> SurfaceExtent:
@@ -311,7 +315,10 @@ class Relief:
         direction."""
         if scale == 1.0:
             return self
-        scaled = dataclasses.replace(self, depth_axis=self.depth_axis * max(scale, 1e-9))
+        # (Its sheets' ends were read from the walls of the unscaled box: dropped.)
+        scaled = dataclasses.replace(
+            self, depth_axis=self.depth_axis * max(scale, 1e-9), edge_reach=None
+        )
         # What the maps alone decide carries over: its contour and extent (in texels and
         # depth units) and the plane's normal. Worked out again, a drag of the depth scale
         # cost every face 10 ms of Contour.of a frame.

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from relief_core.edge_reach import exit_reaches
 from relief_core.envmap import CUBE_FACES, load_faces, load_latlong
 from relief_core.errors import InputError
 from relief_core.imageio import Image, read_image
@@ -189,6 +190,10 @@ def _object(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> BoxObject:
         r.two_sided = two_sided
         r.geometry_normals = geometry_normals
         r.geometry_colors = geometry_colors
+    # Where each face's sheets end between texel centres, from the box's other faces.
+    held = [r for r in stack if r.mask is None or r.mask.any()]
+    for r in held:
+        r.edge_reach = exit_reaches(r, held)
     obj = BoxObject(
         name=str(name),
         center=center,

@@ -722,7 +722,10 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     meet (crease_at), and the colours read at level 0, 159; 148 before skirts that reach
     the next texel centre at a sharp edge and each side of an edge between two parts
     reading its own part's colours (edge_skirt, parted_read), 128 with them; 118 with a
-    ray that grazes a sheet's ridge meeting it (dip_crossing)."""
+    ray that grazes a sheet's ridge meeting it (dip_crossing). 127 with flat sheets ending
+    where the box's other faces put their edges (edge_reach.py): the ring's top from 35°
+    above, where the read edge falls within a hundredth of a texel of a pixel's centre
+    that the mesh has on the ring — the trade for 3 dB of colour (docs/objects.md)."""
     scene = load_scene(FIGURE)
     from relief_core.tools.viewsphere import speckles
 
@@ -730,7 +733,7 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     for a, b in _with_mesh(gl_ctx, scene, sphere_directions(50), "gouraud"):
         both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
         total += int(speckles(a.color, b.color, both).sum())
-    assert total <= 125, total
+    assert total <= 135, total
 
 
 @pytest.mark.parametrize("name", ["figure", "blob"])

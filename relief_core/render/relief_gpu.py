@@ -13,6 +13,7 @@ import numpy as np
 
 from relief_core import lod
 from relief_core.cpu_prewarp import Prewarper
+from relief_core.edge_reach import FAR, packed
 from relief_core.normals import depth_slopes, normal_map
 from relief_core.prewarp import FaceWarp
 from relief_core.render.textures import StreamTexture
@@ -30,7 +31,7 @@ def maps_key(relief: Relief) -> tuple[object, ...]:
     which its derived normals and slopes follow), not where it stands or how it is turned."""
     axes = np.array([relief.u_axis, relief.v_axis, relief.depth_axis], np.float64)
     gram = tuple(np.round(axes @ axes.T, 12).ravel())
-    arrays = (relief.color, relief.depth, relief.mask, relief.normal)
+    arrays = (relief.color, relief.depth, relief.mask, relief.normal, relief.edge_reach)
     flags = (relief.color_bits, relief.color_is_linear, relief.normal_bits, relief.closed)
     return (*(id(a) for a in arrays), *flags, *gram)
 
@@ -48,6 +49,7 @@ class SourceMaps:
         )
         self.normal: moderngl.Texture | None = None  # made when a mode first needs it
         self.depth: moderngl.Texture | None = None
+        self.edge_reaches = False  # (whether depth's A holds where flat sheets end)
         self.normal_map: np.ndarray | None = None
         self.prewarpers: dict[PlaneKey, Prewarper] = {}
         self.samples_buffers: dict[Level, moderngl.Buffer] = {}
@@ -124,7 +126,8 @@ class ReliefGPU:
         """The depth as a filtered texture, for the ray-marching peers and the refinement
         (8 where empty: deeper than the slab, so a ray never meets it); an object's face's
         also holds its tangent planes' slopes (``normals.depth_slopes``), in G and B, which
-        its contour pixels tilt lone texels' sheets by (sheet_refine.glsl)."""
+        its contour pixels tilt lone texels' sheets by, and in A where its sheets end between
+        texel centres (``edge_reach.packed``; sheet_refine.glsl)."""
         m = self.maps
         if m.depth is None:
             r = self.relief
@@ -132,12 +135,23 @@ class ReliefGPU:
             d = r.depth if r.mask is None else np.where(r.mask, r.depth, 8.0)
             data = d[:, :, None]
             if r.closed:
-                data = np.concatenate([data, depth_slopes(r, self.normal_map())], axis=2)
+                slopes = depth_slopes(r, self.normal_map())
+                data = np.concatenate([data, slopes], axis=2)
+                reach = flat_reaches(r, slopes)
+                m.edge_reaches = reach is not None
+                if reach is not None:
+                    data = np.concatenate([data, packed(reach)[:, :, None]], axis=2)
             data = np.ascontiguousarray(data, "f4")
             m.depth = self.ctx.texture((w, h), data.shape[2], data, dtype="f4")
             m.depth.filter = (moderngl.LINEAR, moderngl.LINEAR)
             m.depth.repeat_x = m.depth.repeat_y = False
         return m.depth
+
+    def edge_reaches(self) -> bool:
+        """Whether the depth texture says where its flat sheets end (edge_reach.py): none
+        where no sheet is flat at its edge (a smooth body's), and its draw skips them."""
+        self.depth_texture()
+        return self.maps.edge_reaches
 
     def normal_map(self) -> np.ndarray:
         """The stored (tangent-space) normal map: the file's, or derived from depth."""
@@ -267,3 +281,16 @@ def _rgba_texture(ctx: moderngl.Context, rgb: np.ndarray, eight_bit: bool) -> mo
     tex.repeat_x = tex.repeat_y = False
     tex.build_mipmaps()
     return tex
+
+
+def flat_reaches(relief: Relief, slopes: np.ndarray) -> np.ndarray | None:
+    """The relief's sheet ends (``edge_reach``) along the axes along which each texel is
+    flat (its tangent plane tilts by at most a texel of depth a texel): where
+    sheet_refine.glsl uses them; None where it has none within a texel."""
+    if relief.edge_reach is None:
+        return None
+    h, w = relief.depth.shape
+    texel = min(np.linalg.norm(relief.u_axis) / w, np.linalg.norm(relief.v_axis) / h)
+    flat = np.abs(slopes) <= texel / np.linalg.norm(relief.depth_axis)  # along x, y
+    reach = np.where(np.repeat(flat, 2, axis=2), relief.edge_reach, FAR)
+    return reach if bool((reach < 1.0).any()) else None

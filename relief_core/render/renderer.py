@@ -681,6 +681,9 @@ class Renderer:
         # texel centre, on every layer (sheet_refine.glsl's edge_skirt): no crack between
         # two faces' sheets that both end short of it.
         set_uniform(prog, "u_edge_skirts", not relief.two_sided)
+        # Where its sheets end between texel centres, from the box's other faces (edge_reach).
+        reaches = face.gpu.edge_reaches() and not relief.two_sided
+        set_uniform(prog, "u_edge_reaches", reaches)
         set_uniform(prog, "u_texel_depth", texel_depth)
         # The contours' search reaches 8 of the samples' texels (sheet_refine.glsl): from a
         # coarser level's, spaced further apart in the full-resolution depth it steps against.

@@ -21,6 +21,7 @@ uniform float u_skirt_depth;      // a texel's width in depth: how far a sheet's
 uniform float u_texel_depth;      // a texel's width in depth
 uniform bool u_edge_skirts;       // a closed surface's face, every layer: skirts at sharp edges
                                   // reach to the next texel centre (edge_skirt)
+uniform bool u_edge_reaches;      // the depth texture's A holds where its sheets end (edge_reach.py)
 
 // How far from a canvas texel's sample, in the depth texture's texels along each axis, the
 // ray may meet its sheet: a contour seen at a grazing angle meets the ray a few texels from
@@ -78,6 +79,7 @@ struct Cell {
     ivec2 i0, lo, hi;  // the cell's corner, and its columns (lo.x, hi.x) and rows (lo.y, hi.y)
     vec4 d;            // depths of (lo.x lo.y), (hi.x lo.y), (lo.x hi.y), (hi.x hi.y)
     vec4 sx, sy;       // their tangent planes' slopes, d per texel along x and y
+    vec4 e;            // where their sheets end, four distances packed (reach_of)
 };
 
 Cell cell_at(vec2 p) {
@@ -86,11 +88,12 @@ Cell cell_at(vec2 p) {
     c.i0 = ivec2(floor(p));
     c.lo = clamp(c.i0, ivec2(0), size - 1);
     c.hi = clamp(c.i0 + 1, ivec2(0), size - 1);
-    vec3 a = texelFetch(u_depth, c.lo, 0).rgb, b = texelFetch(u_depth, ivec2(c.hi.x, c.lo.y), 0).rgb;
-    vec3 e = texelFetch(u_depth, ivec2(c.lo.x, c.hi.y), 0).rgb, g = texelFetch(u_depth, c.hi, 0).rgb;
+    vec4 a = texelFetch(u_depth, c.lo, 0), b = texelFetch(u_depth, ivec2(c.hi.x, c.lo.y), 0);
+    vec4 e = texelFetch(u_depth, ivec2(c.lo.x, c.hi.y), 0), g = texelFetch(u_depth, c.hi, 0);
     c.d = vec4(a.x, b.x, e.x, g.x);
     c.sx = vec4(a.y, b.y, e.y, g.y);
     c.sy = vec4(a.z, b.z, e.z, g.z);
+    c.e = vec4(a.w, b.w, e.w, g.w);
     return c;
 }
 
@@ -221,6 +224,89 @@ float edge_skirt(Cell c, vec2 p, bool cross_x, float per_texel) {
     return tilt > u_texel_depth ? 0.0 : min(SKIRT_REACH * per_texel, SKIRT_MAX * u_texel_depth);
 }
 
+// Where a sheet ends between texel centres. A sheet ends half a texel past its last texel
+// centre by the nearest-texel rule, but a flat one ends at a wall that another face of the
+// box holds: edge_reach.py reads, for each texel and each direction along the axes, how far
+// from its centre (in texels) its solid is left, and that distance — under a texel — is
+// where the sheet ends, short of the half-texel line or past it. Along an edge that is not
+// parallel to an axis the distance changes from texel to texel, so the edge near a texel is
+// the line through its distances along the two axes, or, along one axis, between its own
+// and its joined partner's across the other. On the figure over 50 directions, against the
+// mesh: colour 31.3 -> 34.3 dB (42.1 where both cover), extra 0.25 -> 0.17 %, wrong depth
+// 0.44 -> 0.37 % (worst 0.97 -> 0.73); the table's extra 0.15 -> 0.02 % (docs/objects.md).
+const float REACH_FAR = 1.0;  // edge_reach.FAR: no end within it
+
+// Texel distance k (0 +x, 1 -x, 2 +y, 3 -y) of a packed code: 6 bits each (edge_reach.packed).
+float reach_of(float code, int k) {
+    return mod(floor(code / exp2(6.0 * float(k))), 64.0) * (REACH_FAR / 63.0);
+}
+
+// How far past the end of the sheet of texel n (one-hot in cell c) a point dxy from its
+// centre lies: over 1 beyond it. unjoined: whether its neighbour in the cell along each axis
+// (on the point's side) is another sheet or none, on an axis along which it is flat; flat:
+// whether it is flat along each axis; h: its column and row in the cell.
+float edge_measure(Cell c, vec4 n, vec2 dxy, vec2 unjoined, vec2 flat_, vec2 h) {
+    float code = dot(c.e, n);
+    int kx = dxy.x >= 0.0 ? 0 : 1, ky = dxy.y >= 0.0 ? 2 : 3;
+    vec2 near_e = vec2(reach_of(code, kx), reach_of(code, ky));
+    vec2 far_e = vec2(reach_of(code, 1 - kx), reach_of(code, 5 - ky));
+    // Along x, between its distance and its partner's across y (the cell's other row, on the
+    // point's side) where that one is joined to it and ends within a texel too; so along y.
+    vec4 partner_y = onehot(int(h.x + 2.0 * (1.0 - h.y)));
+    vec4 partner_x = onehot(int(1.0 - h.x + 2.0 * h.y));
+    vec2 partner_e = vec2(reach_of(dot(c.e, partner_y), kx), reach_of(dot(c.e, partner_x), ky));
+    vec2 along = (vec2(1.0) - unjoined.yx) * step(partner_e, vec2(0.999)) * step(near_e, vec2(0.999));
+    near_e = mix(near_e, mix(near_e, partner_e, abs(dxy.yx)), along);
+    vec2 a = abs(dxy);
+    // An end on the point's side counts toward it; an end only on the other side of the
+    // other axis tilts the line back (a diagonal edge: further along x a row further in).
+    vec2 has_near = unjoined * step(near_e, vec2(0.999));
+    vec2 toward = has_near * a / max(near_e, vec2(1e-3));
+    vec2 back = (vec2(1.0) - has_near) * flat_ * step(far_e, vec2(0.999)) * a / max(far_e, vec2(1e-3));
+    return toward.x + toward.y - back.x - back.y;
+}
+
+// The one-hot nearest texel of p in cell c, its column and row, whether its neighbours in
+// the cell (on p's side) hold another sheet or none along each axis, and whether it is flat
+// along each (its tangent plane tilts by at most a texel of depth a texel).
+struct Nearest { vec4 n; vec2 h, unjoined, flat_; };
+
+Nearest nearest_of(Cell c, vec2 p) {
+    Nearest q;
+    vec2 f = clamp(p - vec2(c.i0), 0.0, 1.0);
+    q.h = step(vec2(0.5), f);
+    q.n = onehot(int(q.h.x + 2.0 * q.h.y));
+    vec4 j = joined_to_nearest(c.d, f);
+    q.unjoined = vec2(1.0) - vec2(dot(j, onehot(int(1.0 - q.h.x + 2.0 * q.h.y))),
+                                  dot(j, onehot(int(q.h.x + 2.0 * (1.0 - q.h.y)))));
+    q.flat_ = step(vec2(abs(dot(c.sx, q.n)), abs(dot(c.sy, q.n))), vec2(u_texel_depth));
+    q.unjoined *= q.flat_;
+    return q;
+}
+
+// Whether p (in cell c), on its nearest texel's sheet, lies past where that sheet ends.
+bool past_end(Cell c, vec2 p) {
+    if (!u_edge_reaches) return false;
+    Nearest q = nearest_of(c, p);
+    return edge_measure(c, q.n, p - (vec2(c.i0) + q.h), q.unjoined, q.flat_, q.h) > 1.0;
+}
+
+// A ray that leaves the square of texel pb's sheet (in cell c) above it, across the
+// half-texel line of one axis (cross_x) into a deeper sheet or none, and meets the sheet's
+// depth at p_hit before the sheet ends past that line (a brim): where, as a source point
+// read as that texel's (at pb) at the sheet's depth h_b; z < 0 where it does not.
+vec3 brim(Cell c, vec2 pb, vec2 p_hit, float h_b, bool cross_x) {
+    if (!u_edge_reaches || off_quad(p_hit)) return vec3(-1.0);
+    Nearest q = nearest_of(c, pb);
+    if ((cross_x ? q.flat_.x : q.flat_.y) < 0.5) return vec3(-1.0);
+    vec2 dxy = p_hit - (vec2(c.i0) + q.h);
+    float e = reach_of(dot(c.e, q.n), cross_x ? (dxy.x >= 0.0 ? 0 : 1) : (dxy.y >= 0.0 ? 2 : 3));
+    if (!(e > 0.5 && e < 0.999) || edge_measure(c, q.n, dxy, q.unjoined, q.flat_, q.h) > 1.0)
+        return vec3(-1.0);
+    vec2 size = vec2(textureSize(u_depth, 0));
+    return vec3((pb.x + 0.5) / size.x, 1.0 - (pb.y + 0.5) / size.y, h_b);
+}
+
 // The ray's first crossing into a sheet within depths [lo, hi], or vec3(-1). Within the
 // square about one texel centre (one nearest texel) the surface is continuous; it may step
 // where the nearest texel changes, on the half-texel lines. So the ray is followed square by
@@ -263,6 +349,7 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
     float met = -1e9;
     vec4 near = vec4(-1.0);     // u0, u1, d_a, f_a of the piece it passes nearest above
     float near_gap = u_texel_depth;
+    vec3 brim_at = vec3(-1.0);
     for (int k = 0; k < MAX_PIECES && u0 < 1.0; ++k) {
         float u1 = min(min(next_u.x, next_u.y), 1.0);
         // The axis whose line the ray crosses here, and its depth per texel along it.
@@ -277,7 +364,9 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
         Cell c = cell_at(p0 + u1 * dp);
         float h_b = cell_height(c, p0 + (u1 - inset) * dp);
         float f_b = h_b - d_b;
-        if (f_b <= 0.0 && f_a > 0.0 && f_a < 1e8) {  // into the sheet within this square
+        // Into the sheet within this square — unless where it does the sheet has ended.
+        if (f_b <= 0.0 && f_a > 0.0 && f_a < 1e8
+            && !past_end(c, p0 + mix(u0, u1, f_a / (f_a - f_b)) * dp)) {
             settle = true;
             settle_at = vec4(d_a, d_b, f_a, f_b);
             break;
@@ -300,6 +389,16 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
             met = d_n;
             break;
         }
+        // Over a deeper sheet or none, from above this one: its end may lie past the line.
+        float u_brim = (h_b - lo) / span;
+        if (u1 < 1.0 && f_b > 0.0 && f_b < 1e8 && f_n > 0.0 && h_n > h_b + u_sheet_threshold
+            && u_brim > u1 && u_brim <= 1.0) {
+            brim_at = brim(c, p0 + (u1 - inset) * dp, p0 + u_brim * dp, h_b, cross_x);
+            if (brim_at.z >= 0.0) {
+                skirt = true;  // (loses every depth tie, as a skirt)
+                break;
+            }
+        }
         d_a = d_n;
         f_a = f_n;
         u0 = u1;
@@ -311,6 +410,7 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
             return at_depth(r, d_dip);
         }
     }
+    if (brim_at.z >= 0.0) return brim_at;
     if (settle) return at_depth(r, settle_sheet(r, settle_at.x, settle_at.y, settle_at.z, settle_at.w));
     return met > -1e8 ? at_depth(r, met) : vec3(-1.0);
 }

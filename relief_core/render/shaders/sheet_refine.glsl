@@ -232,7 +232,7 @@ float edge_skirt(Cell c, vec2 p, bool cross_x, float per_texel) {
 // parallel to an axis the distance changes from texel to texel, so the edge near a texel is
 // the line through its distances along the two axes, or, along one axis, between its own
 // and its joined partner's across the other. On the figure over 50 directions, against the
-// mesh: colour 31.3 -> 34.3 dB (42.1 where both cover), extra 0.25 -> 0.17 %, wrong depth
+// mesh: colour 31.3 -> 34.4 dB (42.1 where both cover), extra 0.25 -> 0.17 %, wrong depth
 // 0.44 -> 0.37 % (worst 0.97 -> 0.73); the table's extra 0.15 -> 0.02 % (docs/objects.md).
 const float REACH_FAR = 1.0;  // edge_reach.FAR: no end within it
 

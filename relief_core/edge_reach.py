@@ -11,7 +11,7 @@ box face on that side, whose layers hold the surfaces facing it — is read from
 the deepest of its layers' surfaces short of the point (bilinear among four of its texels on
 one sheet). ``sheet_refine.glsl`` ends the sheet there (``edge_measure``) where it is flat and
 the distance is under a texel, instead of half a texel past the centre: measured on the
-figure over 50 directions, colour against the mesh 31.3 → 34.4 dB (docs/objects.md).
+figure over 50 directions, colour against the mesh 31.3 → 34.5 dB (docs/objects.md).
 """
 
 from __future__ import annotations

@@ -232,8 +232,8 @@ float edge_skirt(Cell c, vec2 p, bool cross_x, float per_texel) {
 // parallel to an axis the distance changes from texel to texel, so the edge near a texel is
 // the line through its distances along the two axes, or, along one axis, between its own
 // and its joined partner's across the other. On the figure over 50 directions, against the
-// mesh: colour 31.3 -> 34.4 dB (42.1 where both cover), extra 0.25 -> 0.17 %, wrong depth
-// 0.44 -> 0.37 % (worst 0.97 -> 0.73); the table's extra 0.15 -> 0.02 % (docs/objects.md).
+// mesh: colour 31.3 -> 34.5 dB (42.1 where both cover), extra 0.25 -> 0.17 %, wrong depth
+// 0.44 -> 0.35 % (worst 0.97 -> 0.73); the table's extra 0.15 -> 0.02 % (docs/objects.md).
 const float REACH_FAR = 1.0;  // edge_reach.FAR: no end within it
 
 // Texel distance k (0 +x, 1 -x, 2 +y, 3 -y) of a packed code: 6 bits each (edge_reach.packed).
@@ -259,10 +259,13 @@ float edge_measure(Cell c, vec4 n, vec2 dxy, vec2 unjoined, vec2 flat_, vec2 h) 
     near_e = mix(near_e, mix(near_e, partner_e, abs(dxy.yx)), along);
     vec2 a = abs(dxy);
     // An end on the point's side counts toward it; an end only on the other side of the
-    // other axis tilts the line back (a diagonal edge: further along x a row further in).
+    // other axis tilts the line back (a diagonal edge: further along x a row further in),
+    // by at most a texel a texel: at a corner the two ends lie on two walls, and the line
+    // through them drew the crate's top over its wall (its wrong depth 0.046 -> 0.063 %;
+    // with the limit 0.049).
     vec2 has_near = unjoined * step(near_e, vec2(0.999));
     vec2 toward = has_near * a / max(near_e, vec2(1e-3));
-    vec2 back = (vec2(1.0) - has_near) * flat_ * step(far_e, vec2(0.999)) * a / max(far_e, vec2(1e-3));
+    vec2 back = (vec2(1.0) - has_near) * flat_ * step(far_e, vec2(0.999)) * a / max(max(far_e, near_e.yx), vec2(1e-3));
     return toward.x + toward.y - back.x - back.y;
 }
 

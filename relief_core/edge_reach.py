@@ -46,6 +46,18 @@ def exit_reaches(face: Relief, group: Sequence[Relief]) -> np.ndarray:
     return out
 
 
+def flat_reaches(relief: Relief, slopes: np.ndarray) -> np.ndarray | None:
+    """The relief's sheet ends (``Relief.edge_reach``) along the axes along which each
+    texel is flat (its tangent plane, ``slopes`` as normals.depth_slopes gives them, tilts by
+    at most a texel of depth a texel): the ones sheet_refine.glsl uses; None where it has
+    none within a texel (a smooth body's: its draw then skips them)."""
+    if relief.edge_reach is None:
+        return None
+    flat = np.abs(slopes) <= relief.texel_depth  # along x, y
+    reach = np.where(np.repeat(flat, 2, axis=2), relief.edge_reach, FAR)
+    return reach if bool((reach < 1.0).any()) else None
+
+
 def packed(reaches: np.ndarray) -> np.ndarray:
     """The four distances of each texel in one float32, 6 bits each (+x lowest)."""
     q = np.round(np.clip(reaches, 0.0, FAR) / FAR * STEPS).astype(np.int64)

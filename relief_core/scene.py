@@ -294,6 +294,15 @@ class Relief:
         return surface_extent(self.depth, self.mask, self.contour)
 
     @cached_property
+    def texel_depth(self) -> float:
+        """A texel's width (the smaller side) in depth units: how far its tangent plane may
+        tilt across a texel for its sheet to count as flat there (sheet_refine.glsl's
+        u_texel_depth; the sheet ends edge_reach.flat_reaches keeps)."""
+        h, w = self.depth.shape
+        texel = min(np.linalg.norm(self.u_axis) / w, np.linalg.norm(self.v_axis) / h)
+        return float(texel / np.linalg.norm(self.depth_axis))
+
+    @cached_property
     def plane_normal(self) -> np.ndarray:
         """u_axis × v_axis (not unit length), computed once: every frame asks for it."""
         return np.cross(self.u_axis, self.v_axis)

@@ -190,10 +190,12 @@ def _object(ctx: _Ctx, t: dict[str, Any], i: int, base: Path) -> BoxObject:
         r.two_sided = two_sided
         r.geometry_normals = geometry_normals
         r.geometry_colors = geometry_colors
-    # Where each face's sheets end between texel centres, from the box's other faces.
-    held = [r for r in stack if r.mask is None or r.mask.any()]
-    for r in held:
-        r.edge_reach = exit_reaches(r, held)
+    # Where each face's sheets end between texel centres, from the box's other faces: the
+    # walls of a solid, so not on a two-sided surface (its faces hold either side of it).
+    if not two_sided:
+        held = [r for r in stack if r.mask is None or r.mask.any()]
+        for r in held:
+            r.edge_reach = exit_reaches(r, held)
     obj = BoxObject(
         name=str(name),
         center=center,

@@ -13,7 +13,7 @@ import numpy as np
 
 from relief_core import lod
 from relief_core.cpu_prewarp import Prewarper
-from relief_core.edge_reach import FAR, packed
+from relief_core.edge_reach import flat_reaches, packed
 from relief_core.normals import depth_slopes, normal_map
 from relief_core.prewarp import FaceWarp
 from relief_core.render.textures import StreamTexture
@@ -281,16 +281,3 @@ def _rgba_texture(ctx: moderngl.Context, rgb: np.ndarray, eight_bit: bool) -> mo
     tex.repeat_x = tex.repeat_y = False
     tex.build_mipmaps()
     return tex
-
-
-def flat_reaches(relief: Relief, slopes: np.ndarray) -> np.ndarray | None:
-    """The relief's sheet ends (``edge_reach``) along the axes along which each texel is
-    flat (its tangent plane tilts by at most a texel of depth a texel): where
-    sheet_refine.glsl uses them; None where it has none within a texel."""
-    if relief.edge_reach is None:
-        return None
-    h, w = relief.depth.shape
-    texel = min(np.linalg.norm(relief.u_axis) / w, np.linalg.norm(relief.v_axis) / h)
-    flat = np.abs(slopes) <= texel / np.linalg.norm(relief.depth_axis)  # along x, y
-    reach = np.where(np.repeat(flat, 2, axis=2), relief.edge_reach, FAR)
-    return reach if bool((reach < 1.0).any()) else None

@@ -674,7 +674,7 @@ class Renderer:
         # there could stand in front of the truth (a thin cup from above: 0.12 -> 0.28 % at a
         # wrong depth); an open surface's sheet may end where the surface does (the leaf
         # card's leaves: extra 0.51 -> 1.51 %).
-        texel_depth = float(texel / np.linalg.norm(d))
+        texel_depth = relief.texel_depth
         closed_surface = relief.layer == 1 and not relief.two_sided
         set_uniform(prog, "u_skirt_depth", texel_depth if closed_surface else -1.0)
         # A sheet that faces its face at a sharp edge is a wall whose edge lies up to the next
@@ -682,8 +682,7 @@ class Renderer:
         # two faces' sheets that both end short of it.
         set_uniform(prog, "u_edge_skirts", not relief.two_sided)
         # Where its sheets end between texel centres, from the box's other faces (edge_reach).
-        reaches = face.gpu.edge_reaches() and not relief.two_sided
-        set_uniform(prog, "u_edge_reaches", reaches)
+        set_uniform(prog, "u_edge_reaches", face.gpu.edge_reaches())
         set_uniform(prog, "u_texel_depth", texel_depth)
         # The contours' search reaches 8 of the samples' texels (sheet_refine.glsl): from a
         # coarser level's, spaced further apart in the full-resolution depth it steps against.

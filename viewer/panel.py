@@ -247,6 +247,12 @@ def _draw_relief_controls(state: ViewerState) -> None:
     _, s.sheet_contours = imgui.checkbox("objects' contours by each pixel's ray", s.sheet_contours)
     if imgui.is_item_hovered():
         imgui.set_tooltip("a contour pixel's ray decides against the face's surface (sub-texel)")
+    _, s.step_brims = imgui.checkbox("objects' sheets end half a texel out at steps", s.step_brims)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip(
+            "where a sheet steps over a deeper one, its half-texel brim is written "
+            "into the offset map, for the contour rays to end it (step_brims.py)"
+        )
     culling = "skip objects nearer surface hides"
     _, s.occlusion_culling = imgui.checkbox(culling, s.occlusion_culling)
     if imgui.is_item_hovered():

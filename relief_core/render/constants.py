@@ -36,6 +36,7 @@ BIND_LINES = 5  # the source lines the first pass walks
 BIND_WHO = 6
 BIND_CAME_FROM = 6
 BIND_RUNS_ON = 7  # whether a canvas texel's run goes on to the next (the links)
+BIND_BRIMS = 8  # per canvas texel, the step brim it takes (step_brims.py)
 IMAGE_OFFSET_MAP = 0  # the offset map, as an image the compute passes write
 
 # --- codes the shaders switch on ----------------------------------------------------------

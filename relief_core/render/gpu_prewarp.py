@@ -35,6 +35,8 @@ class GpuPrewarp:
         self.rescue = compute_shader(ctx, "prewarp_rescue.comp.glsl")
         self.close = compute_shader(ctx, "prewarp_close.comp.glsl")
         self.links = compute_shader(ctx, "prewarp_links.comp.glsl")
+        self.brims = compute_shader(ctx, "prewarp_brims.comp.glsl")
+        self._brims: moderngl.Buffer | None = None  # per canvas texel: its step brim
         self._who: moderngl.Buffer | None = None  # pass 1: what wrote each position
         self._came_from: moderngl.Buffer | None = None  # pass 2's record per texel
         self._runs_on: moderngl.Buffer | None = None
@@ -208,6 +210,26 @@ class GpuPrewarp:
         p.run((positions + 7) // 8, (lines + 7) // 8)
         self.ctx.memory_barrier()
 
+    def step_brims(self, target: StreamTexture, source: moderngl.Texture, thr: float) -> None:
+        """A face's sheets' brims at steps, written into the offset map ``run`` left in
+        ``target`` (step_brims.brims); ``source``: its depth texture, with where its sheets
+        end."""
+        assert target.texture is not None
+        positions, lines = target.size
+        self._brims = self._grown(self._brims, positions * lines * 16)
+        p = self.brims
+        set_uniform(p, "u_size", (positions, lines))
+        set_uniform(p, "u_threshold", min(thr, 1e30))
+        target.texture.bind_to_image(constants.IMAGE_OFFSET_MAP, read=True, write=True)
+        p["u_offset_map"].value = 0
+        source.use(constants.UNIT_REFINE_DEPTH)
+        p["u_source"].value = constants.UNIT_REFINE_DEPTH
+        self._brims.bind_to_storage_buffer(constants.BIND_BRIMS)
+        for stage in (0, 1):
+            p["u_stage"].value = stage
+            p.run((positions + 7) // 8, (lines + 7) // 8)
+            self.ctx.memory_barrier()
+
     def _encode_links(self, positions: int, lines: int, target: StreamTexture) -> None:
         """Which neighbours each texel shows one sheet with, into its coverage
         (``kernels.encode_line``)."""
@@ -229,6 +251,8 @@ class GpuPrewarp:
             self.rescue,
             self.close,
             self.links,
+            self.brims,
+            self._brims,
             self._who,
             self._came_from,
             self._runs_on,

@@ -18,6 +18,7 @@ from relief_core.normals import depth_slopes, normal_map
 from relief_core.prewarp import FaceWarp
 from relief_core.render.textures import StreamTexture
 from relief_core.scene import Relief
+from relief_core.step_brims import source_table
 from relief_core.warp_plan import WarpPlan, plan_warp
 
 # Which upload textures of a relief hold a method's pre-warp: (family, maps warped).
@@ -50,6 +51,8 @@ class SourceMaps:
         self.normal: moderngl.Texture | None = None  # made when a mode first needs it
         self.depth: moderngl.Texture | None = None
         self.edge_reaches = False  # (whether depth's A holds where flat sheets end)
+        self.flat_reach: np.ndarray | None = None  # (those ends: edge_reach.flat_reaches)
+        self.brim_source: np.ndarray | None = None  # (step_brims.source_table)
         self.normal_map: np.ndarray | None = None
         self.prewarpers: dict[PlaneKey, Prewarper] = {}
         self.samples_buffers: dict[Level, moderngl.Buffer] = {}
@@ -138,6 +141,7 @@ class ReliefGPU:
                 slopes = depth_slopes(r, self.normal_map())
                 data = np.concatenate([data, slopes], axis=2)
                 reach = flat_reaches(r, slopes)
+                m.flat_reach = reach
                 m.edge_reaches = reach is not None
                 if reach is not None:
                     data = np.concatenate([data, packed(reach)[:, :, None]], axis=2)
@@ -146,6 +150,16 @@ class ReliefGPU:
             m.depth.filter = (moderngl.LINEAR, moderngl.LINEAR)
             m.depth.repeat_x = m.depth.repeat_y = False
         return m.depth
+
+    def brim_source(self) -> np.ndarray:
+        """The source texels' depths and flat sheet ends, as the step brims read them
+        (``step_brims.source_table``; an object's face)."""
+        m = self.maps
+        if m.brim_source is None:
+            self.depth_texture()
+            r = self.relief
+            m.brim_source = source_table(r.depth, r.mask, m.flat_reach)
+        return m.brim_source
 
     def edge_reaches(self) -> bool:
         """Whether the depth texture says where its flat sheets end (edge_reach.py): none

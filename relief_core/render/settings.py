@@ -68,6 +68,9 @@ class RenderSettings:
     # sheets in source space (sheet_refine.glsl), placing contours to the sub-texel; False:
     # contours where the warp's canvas texels leave them.
     sheet_contours: bool = True
+    # offset, offset-gpu: an object's face's sheets end half a texel past their last sample
+    # at a step as well (step_brims.py), written into the offset map after the warp.
+    step_brims: bool = True
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:

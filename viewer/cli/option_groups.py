@@ -113,6 +113,12 @@ def method_options(p: argparse.ArgumentParser) -> None:
         "not where each contour pixel's own ray meets the face's surface (for comparison)",
     )
     p.add_argument(
+        "--no-step-brims",
+        action="store_true",
+        help="objects: end a sheet at its last sample where it steps over a deeper one, not "
+        "half a texel past it (for comparison: the deeper surface shows through as dots)",
+    )
+    p.add_argument(
         "--no-mipmaps",
         action="store_true",
         help="read the colour and normal maps bilinearly on the full map alone (no mip-maps): "
@@ -254,6 +260,7 @@ def shading_settings(args: argparse.Namespace) -> dict[str, Any]:
         ("adaptive_grid", "adaptive_grid", True),
         ("no_rescue", "rescue", False),
         ("no_sheet_contours", "sheet_contours", False),
+        ("no_step_brims", "step_brims", False),
         ("lod", "lod", True),
         ("span_rule", "span_rule", True),
         ("no_mipmaps", "mipmaps", False),

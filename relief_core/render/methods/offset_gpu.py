@@ -67,6 +67,8 @@ class OffsetGpu(Offset):
             target,
             rescue=settings.rescue and rescued_by_default(thr),
         )
+        if self.step_brims(face, settings):
+            compute.step_brims(target, gpu.depth_texture(), thr)
         return Warped(planes=[], transposed=transposed)
 
     def finish_prewarp(self) -> None:

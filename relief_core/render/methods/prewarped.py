@@ -18,6 +18,7 @@ from relief_core.render.registry import Control
 from relief_core.render.relief_gpu import Face, PlaneKey
 from relief_core.render.settings import RenderSettings
 from relief_core.render.textures import filtered
+from relief_core.step_brims import BrimWriter
 
 
 class CpuPrewarped(Method):
@@ -66,6 +67,10 @@ class Offset(CpuPrewarped):
     help = "hardware-assisted: CPU pre-warps an offset map, GPU dependent reads"
     fragment = "relief_offset.frag.glsl"
 
+    def __init__(self, ctx: moderngl.Context) -> None:
+        super().__init__(ctx)
+        self._brims = BrimWriter()
+
     def plane_key(self, maps: tuple[str, ...]) -> PlaneKey:
         return ("offset", ())  # one offset map serves every mode
 
@@ -73,6 +78,24 @@ class Offset(CpuPrewarped):
         r = face.relief
         # (u_s, v_s, d, coverage): the offset map.
         return offset_prewarper(r.depth, r.mask, r.contour)
+
+    def prewarp(self, face: Face, settings: RenderSettings, workspace: Workspace) -> Warped | None:
+        warped = super().prewarp(face, settings, workspace)
+        if warped is not None and self.step_brims(face, settings):
+            self._brims(warped.planes[0], face.gpu.brim_source(), threshold(face.relief, settings))
+        return warped
+
+    def step_brims(self, face: Face, settings: RenderSettings) -> bool:
+        """Whether the face's offset map gets its sheets' brims at steps (step_brims.py):
+        an object's face drawn with contours by ray, pre-warped from its full resolution
+        (where its sheet ends were read) and seen from its capture side."""
+        return (
+            settings.step_brims
+            and self.sheet_contours(face, settings)
+            and face.level == 0
+            and face.fw.k3 > 0.0
+            and face.gpu.edge_reaches()
+        )
 
     def storage(self, settings: RenderSettings) -> str:
         return settings.offset_storage

@@ -725,7 +725,9 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     ray that grazes a sheet's ridge meeting it (dip_crossing). 127 with flat sheets ending
     where the box's other faces put their edges (edge_reach.py): the ring's top from 35°
     above, where the read edge falls within a hundredth of a texel of a pixel's centre
-    that the mesh has on the ring — the trade for 3 dB of colour (docs/objects.md)."""
+    that the mesh has on the ring — the trade for 3 dB of colour (docs/objects.md). 73 with
+    a sheet's half-texel brim at a step written into the offset map (step_brims.py) and met
+    from outside by a ray that passes over a sharp edge (sheet_refine.glsl)."""
     scene = load_scene(FIGURE)
     from relief_core.tools.viewsphere import speckles
 
@@ -733,7 +735,7 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     for a, b in _with_mesh(gl_ctx, scene, sphere_directions(50), "gouraud"):
         both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
         total += int(speckles(a.color, b.color, both).sum())
-    assert total <= 135, total
+    assert total <= 80, total
 
 
 @pytest.mark.parametrize("name", ["figure", "blob"])

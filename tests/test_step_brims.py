@@ -145,3 +145,20 @@ def test_the_command_line_turns_them_off() -> None:
     args = parse(["render", "s.toml", "--out", "x.png", "--no-step-brims"])
     assert shading_settings(args)["step_brims"] is False
     assert RenderSettings().step_brims
+
+
+def test_faces_meeting_at_a_sharp_edge_close_it(gl_ctx, figure) -> None:
+    """At eye level the figure's ring shows its top as a sliver: the top face's sheet ends
+    at the ring's outer edge, the side face's wall at its top edge, both where the box's
+    other faces put them — and a pixel's ray passing just over the corner went between
+    them to the body behind, a line of brown dots along the ring's top. Its ray meets the
+    wall's depth over the empty square beyond the wall's last texel, within the wall's end:
+    a brim met from outside (sheet_refine.glsl). Measured over eight eye-level azimuths:
+    lone pixels 23 before, 11 now; pixels behind the mesh's surface 104 → 86; in front 130
+    → 138 (the wall's top drawn over the ring's top a pixel high, where the ring's edge is
+    rounded: its end is read a texel under the surface)."""
+    views = [(az, 0.0) for az in (30.0, 45.0, 135.0, 150.0, 210.0, 225.0, 315.0, 330.0)]
+    got = _against_mesh(gl_ctx, figure, views, True)
+    assert got["lone"] <= 15, got
+    assert got["behind"] <= 95, got
+    assert got["front"] <= 145, got

@@ -93,7 +93,7 @@ class Offset(CpuPrewarped):
             settings.step_brims
             and self.sheet_contours(face, settings)
             and face.level == 0
-            and face.fw.k3 > 0.0
+            and (face.fw.k3 > 0.0 or face.fw.cross is not None)
             and face.gpu.edge_reaches()
         )
 

@@ -296,8 +296,10 @@ bool past_end(Cell c, vec2 p) {
 
 // A ray that leaves the square of texel pb's sheet (in cell c) above it, across the
 // half-texel line of one axis (cross_x) into a deeper sheet or none, and meets the sheet's
-// depth at p_hit before the sheet ends past that line (a brim): where, as a source point
-// read as that texel's (at pb) at the sheet's depth h_b; z < 0 where it does not.
+// depth at p_hit before the sheet ends past that line (a brim) — or that comes from over a
+// deeper sheet or none into that square already under the sheet, having met its depth at
+// p_hit short of the line: where, as a source point read as that texel's (at pb) at the
+// sheet's depth h_b; z < 0 where it does not.
 vec3 brim(Cell c, vec2 pb, vec2 p_hit, float h_b, bool cross_x) {
     if (!u_edge_reaches || off_quad(p_hit)) return vec3(-1.0);
     Nearest q = nearest_of(c, pb);
@@ -391,6 +393,28 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
             skirt = true;  // from nothing, or over a deeper sheet, to just under an edge
             met = d_n;
             break;
+        }
+        // From over a deeper sheet or none into this one's square, already under it: where
+        // the ray met its depth, short of the line, may still be before its end (a brim
+        // met from outside: the figure's ring seen at eye level, its wall's top edge and its
+        // top's outer edge both ending at the corner they share, and a pixel's ray passing
+        // between them to the body behind — lone pixels over 50 directions 57 -> 41).
+        float u_entry = (h_n - lo) / span;
+        if (u1 < 1.0 && f_b > 0.0 && f_n < 0.0 && h_b > h_n + u_sheet_threshold && u_entry < u1) {
+            // Read in the texel of the row crossed into that lies beside where it met that
+            // depth (the ray moves along the row too).
+            vec2 p_met = p0 + u_entry * dp, p_in = p0 + (u1 + inset) * dp;
+            vec2 pb = cross_x ? vec2(p_in.x, p_met.y) : vec2(p_met.x, p_in.y);
+            Cell cb = cell_at(pb);
+            float h_e = cell_height(cb, pb);
+            if (abs(h_e - h_n) <= u_sheet_threshold) {
+                vec2 p_e = p0 + ((h_e - lo) / span) * dp;
+                brim_at = brim(cb, pb, p_e, h_e, cross_x);
+            }
+            if (brim_at.z >= 0.0) {
+                skirt = true;
+                break;
+            }
         }
         // Over a deeper sheet or none, from above this one: its end may lie past the line.
         float u_brim = (h_b - lo) / span;

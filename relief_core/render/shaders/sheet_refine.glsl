@@ -327,6 +327,20 @@ vec3 brim(Cell c, vec2 pb, vec2 p_hit, float h_b, bool cross_x) {
 // figure's ring over its base, from above: 12 lone pixels of the surface behind, 4 with
 // skirts at steps too). A skirt loses every depth tie (relief_offset.frag.glsl), so it
 // shows only where no other face draws the surface.
+// The brim a ray met from outside (sheet_crossing's entry: u past the line it crossed into
+// the sheet's square, u where it met the depth h there, h, cross_x), read in the texel of
+// the row crossed into that lies beside where it met that depth (the ray moves along the
+// row too), or z < 0.
+vec3 entry_brim(vec2 p0, vec2 dp, float lo, float span, vec4 entry) {
+    vec2 p_met = p0 + entry.y * dp, p_in = p0 + entry.x * dp;
+    bool cross_x = entry.w > 0.5;
+    vec2 pb = cross_x ? vec2(p_in.x, p_met.y) : vec2(p_met.x, p_in.y);
+    Cell cb = cell_at(pb);
+    float h_e = cell_height(cb, pb);
+    if (abs(h_e - entry.z) > u_sheet_threshold) return vec3(-1.0);
+    return brim(cb, pb, p0 + ((h_e - lo) / span) * dp, h_e, cross_x);
+}
+
 vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
     skirt = false;
     if (!(hi > lo)) return vec3(-1.0);
@@ -355,6 +369,7 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
     vec4 near = vec4(-1.0);     // u0, u1, d_a, f_a of the piece it passes nearest above
     float near_gap = u_texel_depth;
     vec3 brim_at = vec3(-1.0);
+    vec4 entry = vec4(-1.0);    // u past the line, u where it met the depth h, h, cross_x
     for (int k = 0; k < MAX_PIECES && u0 < 1.0; ++k) {
         float u1 = min(min(next_u.x, next_u.y), 1.0);
         // The axis whose line the ray crosses here, and its depth per texel along it.
@@ -398,23 +413,12 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
         // the ray met its depth, short of the line, may still be before its end (a brim
         // met from outside: the figure's ring seen at eye level, its wall's top edge and its
         // top's outer edge both ending at the corner they share, and a pixel's ray passing
-        // between them to the body behind — lone pixels over 50 directions 57 -> 41).
+        // between them to the body behind — lone pixels over 50 directions 57 -> 41). The
+        // first such line is kept and settled after the walk, as the dip is.
         float u_entry = (h_n - lo) / span;
-        if (u1 < 1.0 && f_b > 0.0 && f_n < 0.0 && h_b > h_n + u_sheet_threshold && u_entry < u1) {
-            // Read in the texel of the row crossed into that lies beside where it met that
-            // depth (the ray moves along the row too).
-            vec2 p_met = p0 + u_entry * dp, p_in = p0 + (u1 + inset) * dp;
-            vec2 pb = cross_x ? vec2(p_in.x, p_met.y) : vec2(p_met.x, p_in.y);
-            Cell cb = cell_at(pb);
-            float h_e = cell_height(cb, pb);
-            if (abs(h_e - h_n) <= u_sheet_threshold) {
-                vec2 p_e = p0 + ((h_e - lo) / span) * dp;
-                brim_at = brim(cb, pb, p_e, h_e, cross_x);
-            }
-            if (brim_at.z >= 0.0) {
-                skirt = true;
-                break;
-            }
+        if (entry.x < 0.0 && u1 < 1.0 && f_b > 0.0 && f_n < 0.0 && h_b > h_n + u_sheet_threshold
+            && u_entry < u1) {
+            entry = vec4(u1 + inset, u_entry, h_n, cross_x ? 1.0 : 0.0);
         }
         // Over a deeper sheet or none, from above this one: its end may lie past the line.
         float u_brim = (h_b - lo) / span;
@@ -430,12 +434,17 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
         f_a = f_n;
         u0 = u1;
     }
-    if (near.x >= 0.0) {
-        float d_dip = dip_crossing(r, p0, dp, lo, span, near.x, near.y, near.z, near.w);
-        if (d_dip >= 0.0) {
-            skirt = false;
-            return at_depth(r, d_dip);
-        }
+    // Both before where the walk stopped: the nearer along the ray first.
+    float d_dip = near.x >= 0.0 ? dip_crossing(r, p0, dp, lo, span, near.x, near.y, near.z, near.w)
+                                : -1.0;
+    vec3 met_entry = entry.x >= 0.0 ? entry_brim(p0, dp, lo, span, entry) : vec3(-1.0);
+    if (d_dip >= 0.0 && (met_entry.z < 0.0 || d_dip <= lo + entry.y * span)) {
+        skirt = false;
+        return at_depth(r, d_dip);
+    }
+    if (met_entry.z >= 0.0) {
+        skirt = true;  // (loses every depth tie, as a skirt)
+        return met_entry;
     }
     if (brim_at.z >= 0.0) return brim_at;
     if (settle) return at_depth(r, settle_sheet(r, settle_at.x, settle_at.y, settle_at.z, settle_at.w));

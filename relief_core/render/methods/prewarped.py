@@ -88,7 +88,8 @@ class Offset(CpuPrewarped):
     def step_brims(self, face: Face, settings: RenderSettings) -> bool:
         """Whether the face's offset map gets its sheets' brims at steps (step_brims.py):
         an object's face drawn with contours by ray, pre-warped from its full resolution
-        (where its sheet ends were read) and seen from its capture side."""
+        (where its sheet ends were read), seen from its capture side or warped onto a
+        neighbour's plane."""
         return (
             settings.step_brims
             and self.sheet_contours(face, settings)

@@ -312,6 +312,20 @@ vec3 brim(Cell c, vec2 pb, vec2 p_hit, float h_b, bool cross_x) {
     return vec3((pb.x + 0.5) / size.x, 1.0 - (pb.y + 0.5) / size.y, h_b);
 }
 
+// The brim a ray met from outside (sheet_crossing's entry: u past the line it crossed into
+// the sheet's square, u where it met the depth h there, h, cross_x), read in the texel of
+// the row crossed into that lies beside where it met that depth (the ray moves along the
+// row too), or z < 0.
+vec3 entry_brim(vec2 p0, vec2 dp, float lo, float span, vec4 entry) {
+    vec2 p_met = p0 + entry.y * dp, p_in = p0 + entry.x * dp;
+    bool cross_x = entry.w > 0.5;
+    vec2 pb = cross_x ? vec2(p_in.x, p_met.y) : vec2(p_met.x, p_in.y);
+    Cell cb = cell_at(pb);
+    float h_e = cell_height(cb, pb);
+    if (abs(h_e - entry.z) > u_sheet_threshold) return vec3(-1.0);
+    return brim(cb, pb, p0 + ((h_e - lo) / span) * dp, h_e, cross_x);
+}
+
 // The ray's first crossing into a sheet within depths [lo, hi], or vec3(-1). Within the
 // square about one texel centre (one nearest texel) the surface is continuous; it may step
 // where the nearest texel changes, on the half-texel lines. So the ray is followed square by
@@ -327,20 +341,6 @@ vec3 brim(Cell c, vec2 pb, vec2 p_hit, float h_b, bool cross_x) {
 // figure's ring over its base, from above: 12 lone pixels of the surface behind, 4 with
 // skirts at steps too). A skirt loses every depth tie (relief_offset.frag.glsl), so it
 // shows only where no other face draws the surface.
-// The brim a ray met from outside (sheet_crossing's entry: u past the line it crossed into
-// the sheet's square, u where it met the depth h there, h, cross_x), read in the texel of
-// the row crossed into that lies beside where it met that depth (the ray moves along the
-// row too), or z < 0.
-vec3 entry_brim(vec2 p0, vec2 dp, float lo, float span, vec4 entry) {
-    vec2 p_met = p0 + entry.y * dp, p_in = p0 + entry.x * dp;
-    bool cross_x = entry.w > 0.5;
-    vec2 pb = cross_x ? vec2(p_in.x, p_met.y) : vec2(p_met.x, p_in.y);
-    Cell cb = cell_at(pb);
-    float h_e = cell_height(cb, pb);
-    if (abs(h_e - entry.z) > u_sheet_threshold) return vec3(-1.0);
-    return brim(cb, pb, p0 + ((h_e - lo) / span) * dp, h_e, cross_x);
-}
-
 vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
     skirt = false;
     if (!(hi > lo)) return vec3(-1.0);

@@ -58,9 +58,14 @@ def flat_reaches(relief: Relief, slopes: np.ndarray) -> np.ndarray | None:
     return reach if bool((reach < 1.0).any()) else None
 
 
+def quantised(reaches: np.ndarray) -> np.ndarray:
+    """The distances in STEPS steps of FAR, as ``packed`` stores them (int64)."""
+    return np.round(np.clip(reaches, 0.0, FAR) / FAR * STEPS).astype(np.int64)
+
+
 def packed(reaches: np.ndarray) -> np.ndarray:
     """The four distances of each texel in one float32, 6 bits each (+x lowest)."""
-    q = np.round(np.clip(reaches, 0.0, FAR) / FAR * STEPS).astype(np.int64)
+    q = quantised(reaches)
     code = q[..., 0] + 64 * q[..., 1] + 4096 * q[..., 2] + 262144 * q[..., 3]
     return code.astype(np.float32)
 

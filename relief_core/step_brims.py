@@ -36,7 +36,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from relief_core.edge_reach import FAR, STEPS
+from relief_core.edge_reach import FAR, STEPS, quantised
 
 # Compiled without numba's reference counting, the helpers inlined: a helper that takes an
 # array pays an atomic increment and decrement per call (docs/speed.md, "What the links
@@ -65,7 +65,7 @@ def source_table(
     if reach is None:
         out[:, :, 1:] = FAR
     else:
-        out[:, :, 1:] = np.round(np.clip(reach, 0.0, FAR) / FAR * STEPS) * (FAR / STEPS)
+        out[:, :, 1:] = quantised(reach) * (FAR / STEPS)
     return out
 
 
@@ -161,10 +161,10 @@ def _drop_link(plane, y, x, bit):
 @njit(**_KERNEL, parallel=True)
 def brims(plane, src, thr, found, count):
     """Write the brims into ``plane`` (the offset map as stored: lines × positions × (u_s,
-    v_s, d, coverage)); ``src``: ``source_table``. Scratch: ``found`` (lines·positions ×
-    5 at least: line y's brims from row y·positions on) and ``count`` (lines). The lines
-    are decided in parallel on the warp's canvas, the brims written after. Returns the
-    texels written."""
+    v_s, d, coverage)); ``src``: ``source_table``. Scratch: ``found`` (lines·positions × 4
+    at least: line y's brims from row y·positions on, each its position and point) and
+    ``count`` (lines). The lines are decided in parallel on the warp's canvas, the brims
+    written after. Returns the texels written."""
     lines, length = plane.shape[0], plane.shape[1]
     h, w = src.shape[0], src.shape[1]
     for y in prange(lines):
@@ -173,13 +173,10 @@ def brims(plane, src, thr, found, count):
             c = plane[y, x, 3]
             if c <= 0.5:
                 continue
-            # Most texels lie inside a sheet, linked all round: told from the three codes
-            # alone (link_coverage: 1 links along and across, 0.75 along only, 0.875 across).
-            if c == 1.0 and y > 0 and x > 0 and plane[y - 1, x, 3] >= 0.8:
-                left = plane[y, x - 1, 3]
-                if left == 1.0 or left == 0.75:
-                    continue
-            ie, je, de = _brim_of(plane, src, y, x, thr, _joined(plane, y, x))
+            joined = _joined(plane, y, x)
+            if joined == 15:
+                continue  # (most texels: inside a sheet, linked all round)
+            ie, je, de = _brim_of(plane, src, y, x, thr, joined)
             if de < math.inf:
                 found[n, 0] = x
                 found[n, 1], found[n, 2], found[n, 3] = (ie + 0.5) / w, (je + 0.5) / h, de
@@ -219,11 +216,6 @@ class BrimWriter:
         if self._count.shape[0] < plane.shape[0]:
             self._count = np.empty(plane.shape[0], np.int64)
         return int(brims(plane, src, float(thr), self._found, self._count))
-
-
-def write_brims(plane: np.ndarray, src: np.ndarray, thr: float) -> int:
-    """``brims`` on an offset map, with scratch of its own; the texels written."""
-    return BrimWriter()(plane, src, thr)
 
 
 def brims_ref(plane: np.ndarray, src: np.ndarray, thr: float) -> int:

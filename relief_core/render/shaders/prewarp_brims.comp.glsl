@@ -15,13 +15,11 @@ uniform int u_stage;
 uniform sampler2D u_source;  // the face's depth texture: R depth (8: empty), A its sheets' ends
 
 const float LONE_COVERAGE = 0.625;  // covered, joined to neither neighbour
-const float FAR = 1.0;              // edge_reach.FAR
 const float EMPTY_DEPTH = 4.0;
 const float STILL = 0.1;
 
-int links_of(float c) { return c > 0.5 ? int(floor((c - 0.5) * 8.0 + 0.5)) - 1 : 0; }
-
-float end_of(float code, int k) { return mod(floor(code / exp2(6.0 * float(k))), 64.0) * (FAR / 63.0); }
+#include "coverage_links.glsl"
+#include "sheet_ends.glsl"
 
 // step_brims._known_end.
 bool known_end(ivec2 n, float o, float g, int axis, bool leading, ivec2 texels) {
@@ -33,8 +31,8 @@ bool known_end(ivec2 n, float o, float g, int axis, bool leading, ivec2 texels) 
         float dn = texelFetch(u_source, s, 0).r;
         if (dn <= EMPTY_DEPTH && abs(dn - here.r) <= u_threshold) return !leading;
     }
-    float e = end_of(here.a, axis == 0 ? (side > 0 ? 0 : 1) : (side > 0 ? 2 : 3));
-    return e < FAR - 1e-3 && max(o * float(side), 0.0) <= e;
+    float e = reach_of(here.a, axis == 0 ? (side > 0 ? 0 : 1) : (side > 0 ? 2 : 3));
+    return e < REACH_FAR - 1e-3 && max(o * float(side), 0.0) <= e;
 }
 
 // step_brims._brim_of: (u_s, v_s, d, 1), or w = 0 where there is none.
@@ -44,10 +42,10 @@ vec4 brim_of(ivec2 p, vec4 t) {
     float db = t.z;
     // Linked to the texel before it that way (the link kept by the one first along the
     // axis): one sheet with it, not past its end.
-    int mine = links_of(t.w);
-    int up = p.y > 0 ? links_of(imageLoad(u_offset_map, p - ivec2(0, 1)).w) & 2 : 0;
-    int left = p.x > 0 ? links_of(imageLoad(u_offset_map, p - ivec2(1, 0)).w) & 1 : 0;
-    bvec4 joined = bvec4(up != 0, (mine & 2) != 0, left != 0, (mine & 1) != 0);
+    ivec2 mine = links_of(t.w);
+    bool up = p.y > 0 && links_of(imageLoad(u_offset_map, p - ivec2(0, 1)).w).y == 1;
+    bool left = p.x > 0 && links_of(imageLoad(u_offset_map, p - ivec2(1, 0)).w).x == 1;
+    bvec4 joined = bvec4(up, mine.y == 1, left, mine.x == 1);
     if (all(joined)) return best;
     for (int k = 0; k < 4; ++k) {  // from the line before, the line after, the position before, after
         if (joined[k]) continue;
@@ -74,7 +72,11 @@ vec4 brim_of(ivec2 p, vec4 t) {
     return best;
 }
 
-float without_link(float c, int bit) { return 0.5 + float(1 + (links_of(c) & ~bit)) / 8.0; }
+// A covered texel's coverage with one of its links (x along, y across) dropped.
+float without_link(float c, ivec2 drop) {
+    ivec2 l = links_of(c) * (ivec2(1) - drop);
+    return 0.5 + float(1 + l.x + 2 * l.y) / 8.0;
+}
 
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
@@ -93,7 +95,7 @@ void main() {
     // next line).
     if (t.w <= 0.5) return;
     float c = t.w;
-    if (p.x + 1 < u_size.x && brims[at + 1].w > 0.5) c = without_link(c, 1);
-    if (p.y + 1 < u_size.y && brims[at + u_size.x].w > 0.5) c = without_link(c, 2);
+    if (p.x + 1 < u_size.x && brims[at + 1].w > 0.5) c = without_link(c, ivec2(1, 0));
+    if (p.y + 1 < u_size.y && brims[at + u_size.x].w > 0.5) c = without_link(c, ivec2(0, 1));
     if (c != t.w) imageStore(u_offset_map, p, vec4(t.xyz, c));
 }

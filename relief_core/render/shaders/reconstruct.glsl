@@ -77,14 +77,7 @@ vec4 nearest(Quad4 q, vec2 pc) {
     return f.y < 0.5 ? (f.x < 0.5 ? q.t00 : q.t10) : (f.x < 0.5 ? q.t01 : q.t11);
 }
 
-// The links the warp recorded in a covered texel's coverage (kernels.link_coverage:
-// ½ + (1 + along + 2·across)/8): whether it shows one sheet of surface with its neighbour
-// along the stored row (+x) and with the one in the next stored row (+y).
-ivec2 links_of(float coverage) {
-    if (!(coverage > 0.5)) return ivec2(0);  // uncovered: no links
-    int bits = int(floor((coverage - 0.5) * 8.0 + 0.5)) - 1;
-    return ivec2(bits & 1, (bits >> 1) & 1);
-}
+#include "coverage_links.glsl"
 
 // Whether the texels the weights w use are one sheet: every edge of the 2×2 quad between
 // two of them is a link the warp recorded.

@@ -234,12 +234,7 @@ float edge_skirt(Cell c, vec2 p, bool cross_x, float per_texel) {
 // and its joined partner's across the other. On the figure over 50 directions, against the
 // mesh: colour 31.3 -> 34.5 dB (42.1 where both cover), extra 0.25 -> 0.17 %, wrong depth
 // 0.44 -> 0.35 % (worst 0.97 -> 0.73); the table's extra 0.15 -> 0.02 % (docs/objects.md).
-const float REACH_FAR = 1.0;  // edge_reach.FAR: no end within it
-
-// Texel distance k (0 +x, 1 -x, 2 +y, 3 -y) of a packed code: 6 bits each (edge_reach.packed).
-float reach_of(float code, int k) {
-    return mod(floor(code / exp2(6.0 * float(k))), 64.0) * (REACH_FAR / 63.0);
-}
+#include "sheet_ends.glsl"
 
 // How far past the end of the sheet of texel n (one-hot in cell c) a point dxy from its
 // centre lies: over 1 beyond it. unjoined: whether its neighbour in the cell along each axis

@@ -7,7 +7,8 @@ import select
 import subprocess
 from collections.abc import Iterator
 
-from helpers import IN_CI, need_tool
+from helpers import ENV, IN_CI, need_tool
+from warm_kernels import cache_is_current, warm
 
 os.environ.setdefault("GALLIUM_DRIVER", "llvmpipe")
 # A uniform no shader declares is a misspelling: an error in tests (render/programs.py).
@@ -28,6 +29,13 @@ def gl_ctx():
         pytest.skip(f"no headless OpenGL here: {e}")
     yield ctx
     ctx.release()
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """In the first process, before the others start (xdist starts them after this hook):
+    numba's cache filled once (warm_kernels.py), not by every process at the same time."""
+    if not hasattr(session.config, "workerinput") and not cache_is_current():
+        warm(ENV)
 
 
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:

@@ -78,3 +78,20 @@ def test_help_explains(tmp_path: Path) -> None:
     assert r.returncode == 0
     for word in ("--depth-out", "--method", "offset", "software", "gouraud", "WxH"):
         assert word in r.stdout
+
+
+def test_a_slow_first_frame_says_why_and_a_quick_one_says_nothing(capsys) -> None:
+    """The line comes once the block has run past its delay (a fresh install compiling the
+    kernels), and not at all for a block that ends before (its timer is cancelled)."""
+    import time
+
+    from viewer.cli.outputs import slow_first_frame
+
+    with slow_first_frame("relief view", after_s=0.05):
+        time.sleep(1.0)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("relief view: the first frame compiles")
+    with slow_first_frame("relief view", after_s=0.3):
+        pass
+    time.sleep(0.6)  # past the delay: a timer left running would have spoken by now
+    assert capsys.readouterr().err == ""

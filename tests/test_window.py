@@ -201,3 +201,54 @@ def test_a_model_opens_in_the_window_as_headless_renders_it(display, tmp_path) -
     a, b = read_image(win).pixels, read_image(head).pixels
     assert psnr(a, b) >= 40.0
     assert (np.abs(a - a[0, 0]).max(axis=2) > 0.05).mean() > 0.2  # the model and its floor
+
+
+NOTICE_SCRIPT = """
+import sys
+import glfw
+from relief_core.imageio import write_image
+from relief_core.tools.paths import DEFAULT_SCENE
+from viewer.app import Viewer
+from viewer.options import ViewerOptions
+
+viewer = Viewer(DEFAULT_SCENE, ViewerOptions(size=(480, 240)))
+swap, shown = glfw.swap_buffers, []
+
+def grab(window):  # each picture the window shows, read before its swap
+    shown.append(viewer.read_screen())
+    swap(window)
+
+glfw.swap_buffers = grab
+viewer.run(frames=2)
+write_image(sys.argv[1], shown[0])
+write_image(sys.argv[2], shown[1])
+viewer.close()
+"""
+
+
+def test_the_window_says_what_it_prepares_before_the_first_frame(display, tmp_path) -> None:
+    """The first picture the window shows is the scene's background with one box of text in
+    its middle (the first frame may compile the kernels for a minute, during which the
+    window handles nothing); the next is the scene."""
+    first, second = tmp_path / "notice.png", tmp_path / "scene.png"
+    r = subprocess.run(
+        [sys.executable, "-c", NOTICE_SCRIPT, str(first), str(second)],
+        env=_env(display),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    notice, scene = read_image(first).pixels, read_image(second).pixels
+    h, w = notice.shape[:2]
+    background = np.median(notice.reshape(-1, 3), axis=0)
+    differs = np.abs(notice - background).max(axis=2) > 0.1
+    rows, cols = np.nonzero(differs)
+    assert rows.size > 200  # text, not a blank frame
+    # All of it in one box about the middle, which does not reach the edges.
+    assert (
+        abs((rows.min() + rows.max()) / 2 - h / 2) < 4
+        and abs((cols.min() + cols.max()) / 2 - w / 2) < 4
+    )
+    assert rows.min() > 0.2 * h and cols.min() > 0.05 * w
+    assert np.abs(scene - notice).max(axis=2).mean() > 0.05  # then the scene itself

@@ -26,6 +26,7 @@ from relief_core.render.method_view import MethodView
 from relief_core.scene import CameraSpec, Scene
 from relief_core.scene_file import load_scene
 from relief_core.tools import paths
+from viewer.cli.outputs import FIRST_FRAME_NOTICE, slow_first_frame
 from viewer.controls import CameraControl, Keys
 from viewer.imgui_renderer import ImGuiRenderer
 from viewer.options import REUSE_PIXELS, ViewerOptions
@@ -295,6 +296,7 @@ class Viewer:
     # --- the loop --------------------------------------------------------------------------
 
     def run(self, frames: int | None = None, screenshot: Path | None = None) -> int:
+        self._show_notice(f"Preparing the first frame. It {FIRST_FRAME_NOTICE}.")
         last = time.perf_counter()
         count = 0
         while not glfw.window_should_close(self.window) and not self._quit:
@@ -306,7 +308,11 @@ class Viewer:
             glfw.poll_events()
             now = time.perf_counter()
             dt, last = min(now - last, 0.25), now
-            self.frame(dt, now)
+            if count == 0:
+                with slow_first_frame("relief view"):
+                    self.frame(dt, now)
+            else:
+                self.frame(dt, now)
             count += 1
             if frames is not None and count >= frames:
                 if screenshot is not None:
@@ -314,6 +320,38 @@ class Viewer:
                 break
             glfw.swap_buffers(self.window)
         return 0
+
+    def _show_notice(self, text: str) -> None:
+        """One frame of the scene's background with a line of text in its middle: what the
+        window shows while the first frame is made, which handles no events meanwhile."""
+        glfw.poll_events()
+        ww, wh = glfw.get_window_size(self.window)
+        fw, fh = glfw.get_framebuffer_size(self.window)
+        if fw == 0 or fh == 0:
+            return
+        io = imgui.get_io()
+        io.display_size = (ww, wh)
+        io.display_framebuffer_scale = (fw / max(ww, 1), fh / max(wh, 1))
+        imgui.new_frame()
+        # (Sized here: a window that sizes itself is hidden on its first frame.)
+        wrap = 0.8 * ww
+        size = imgui.calc_text_size(text, wrap_width=wrap)
+        pad = imgui.get_style().window_padding
+        imgui.set_next_window_pos((ww / 2, wh / 2), imgui.Cond_.always, (0.5, 0.5))
+        imgui.set_next_window_size((size.x + 2 * pad.x + 1, size.y + 2 * pad.y + 1))
+        flags = imgui.WindowFlags_.no_decoration | imgui.WindowFlags_.no_inputs
+        imgui.begin("##notice", flags=flags)
+        imgui.push_text_wrap_pos(wrap + pad.x)
+        imgui.text(text)
+        imgui.pop_text_wrap_pos()
+        imgui.end()
+        imgui.render()
+        self.screen.viewport = (0, 0, fw, fh)
+        self.screen.use()
+        bg = self.state.scene.background
+        self.screen.clear(float(bg[0]), float(bg[1]), float(bg[2]), 1.0, depth=1.0)
+        self.gui.render(imgui.get_draw_data(), self.screen)
+        glfw.swap_buffers(self.window)
 
     def frame(self, dt: float, now: float) -> None:
         st = self.state

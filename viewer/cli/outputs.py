@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import json
 import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -66,3 +69,30 @@ class Progress:
         if self._bar is not None:
             self._bar.close()
             self._bar = None
+
+
+# What the first frame does that takes long: numba compiles the pre-warp kernels for this
+# machine the first time they run after an install (about a minute on 2 cores; cached
+# after), and a silent minute looks like a hang.
+FIRST_FRAME_NOTICE = (
+    "compiles the pre-warp kernels for this machine (after an install or an update: about a "
+    "minute, once; cached after)"
+)
+
+
+@contextmanager
+def slow_first_frame(command: str, after_s: float = 3.0) -> Iterator[None]:
+    """Say on stderr why, once the block has run ``after_s`` seconds (then it is not a warm
+    start); nothing when it ends sooner."""
+    timer = threading.Timer(
+        after_s,
+        lambda: print(
+            f"{command}: the first frame {FIRST_FRAME_NOTICE}…", file=sys.stderr, flush=True
+        ),
+    )
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()

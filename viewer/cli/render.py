@@ -111,7 +111,8 @@ def run(args: argparse.Namespace) -> int:
     # The first frame loads the compiled kernels and compiles shaders, and the next still
     # touches new memory: the figures are the medians of the WARM frames after it.
     t0 = time.perf_counter()
-    render_frame(renderer, target, camera, light, settings, scene.background, want_depth=False)
+    with outputs.slow_first_frame("relief render"):
+        render_frame(renderer, target, camera, light, settings, scene.background, want_depth=False)
     first_ms = (time.perf_counter() - t0) * 1e3
     frames = [
         render_frame(

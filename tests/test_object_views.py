@@ -727,7 +727,8 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     above, where the read edge falls within a hundredth of a texel of a pixel's centre
     that the mesh has on the ring — the trade for 3 dB of colour (docs/objects.md). 73 with
     a sheet's half-texel brim at a step written into the offset map (step_brims.py) and met
-    from outside by a ray that passes over a sharp edge (sheet_refine.glsl)."""
+    from outside by a ray that passes over a sharp edge (sheet_refine.glsl); 61 with a
+    contour's point found and returned by its ray's walk, not recomputed from its depth."""
     scene = load_scene(FIGURE)
     from relief_core.tools.viewsphere import speckles
 
@@ -735,7 +736,26 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     for a, b in _with_mesh(gl_ctx, scene, sphere_directions(50), "gouraud"):
         both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
         total += int(speckles(a.color, b.color, both).sum())
-    assert total <= 80, total
+    assert total <= 65, total
+
+
+def test_a_flat_top_seen_edge_on_is_read_where_its_ray_met_it(gl_ctx) -> None:
+    """The figure from the 14 eye-level directions of the sphere, where the ring's flat top
+    lies in the plane of the eye: a row of pixels whose rays cross many of the top face's
+    texels within a float's rounding of depth. A contour pixel's point recomputed from its
+    depth landed tenths of a texel from where the ray's walk had found the ring's edge, in
+    the square of the base beyond it, and read the base's brown on the ring (lone pixels 11;
+    found and returned by the walk's own parameter, sheet_refine.glsl, 4)."""
+    from relief_core.tools.viewsphere import speckles
+
+    scene = load_scene(FIGURE)
+    level = [d for d in sphere_directions(50) if d.elevation == 0.0]
+    assert len(level) == 14
+    total = 0
+    for a, b in _with_mesh(gl_ctx, scene, level, "color"):
+        both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
+        total += int(speckles(a.color, b.color, both).sum())
+    assert total <= 6, total
 
 
 @pytest.mark.parametrize("name", ["figure", "blob"])

@@ -152,17 +152,31 @@ vec4 sheet_read(sampler2D map, Cell c, vec2 p, float lod) {
          + textureLod(map, vec2(lo.x, hi.y), lod) * w.z + textureLod(map, hi, lod) * w.w;
 }
 
-float above_sheet(Ray r, float d) { return sheet_height(texel_pos(at_depth(r, d).xy)) - d; }
+// A stretch of the ray, walked by its own parameter u in [0, 1]: at u it is at texel
+// position p0 + u·dp and depth lo + u·span. Its points are found and returned in u, not in
+// depth: seen edge on, a plane's row of pixels has rays that cross many texels within a
+// float's rounding of depth, and a point recomputed from its depth (at_depth) landed tenths
+// of a texel from where the walk had found it — in the square of the deeper sheet beyond a
+// ring's edge, whose colour it then read (the figure's ring top at eye level: brown dots).
+struct Walk { vec2 p0, dp; float lo, span; };
+
+float above_sheet(Walk w, float u) { return sheet_height(w.p0 + u * w.dp) - (w.lo + u * w.span); }
+
+// The walk's point at u, as a hit: (s, t) and d.
+vec3 walk_at(Walk w, float u) {
+    vec2 p = w.p0 + u * w.dp, size = vec2(textureSize(u_depth, 0));
+    return vec3((p.x + 0.5) / size.x, 1.0 - (p.y + 0.5) / size.y, w.lo + u * w.span);
+}
 
 // Regula falsi (refine.glsl's Illinois bracket) within one piece of the surface, f(a) > 0 ≥
-// f(b): the end nearer the surface after SETTLE steps (3 place the figure's and the blob's
-// contours as 6 do, over their view spheres).
+// f(b), in u: the end nearer the surface after SETTLE steps (3 place the figure's and the
+// blob's contours as 6 do, over their view spheres).
 const int SETTLE = 3;
-float settle_sheet(Ray r, float a, float b, float fa, float fb) {
+float settle_sheet(Walk w, float a, float b, float fa, float fb) {
     Bracket k = bracket(a, b, fa, fb);
     for (int i = 0; i < SETTLE; ++i) {
         float c = secant(k);
-        narrow(k, c, above_sheet(r, c));
+        narrow(k, c, above_sheet(w, c));
     }
     return nearer_end(k);
 }
@@ -173,13 +187,14 @@ const int MAX_PIECES = 64;
 // meet, on the lines through the texel centre: a ray above the sheet at both ends of its
 // piece in the square may yet dip under it at a kink and out again (a valley between two
 // joined texels, grazed). dip_crossing looks at those lines where the ray crosses them
-// within [u0, u1] of the ray's span [lo, lo + span] (p0 + u·dp in texels) and returns the
-// depth where it enters the sheet, or -1. Asked once a search, of the piece where the ray
+// within [u0, u1] of the walk wk (above the sheet by f_a at u_a) and returns the u where it
+// enters the sheet, or -1. Asked once a search, of the piece where the ray
 // passed nearest above the sheet at its ends (within a texel of depth): the figure's body
 // where it meets the neck under the head's overhang, from 35° above, showed the rod inside
 // it through such a miss.
-float dip_crossing(Ray r, vec2 p0, vec2 dp, float lo, float span, float u0, float u1,
-                   float d_a, float f_a) {
+float dip_crossing(Walk wk, float u0, float u1, float u_a, float f_a) {
+    vec2 p0 = wk.p0, dp = wk.dp;
+    float lo = wk.lo, span = wk.span;
     vec2 centre = floor(p0 + 0.5 * (u0 + u1) * dp + 0.5);
     vec2 uc = vec2(dp.x != 0.0 ? (centre.x - p0.x) / dp.x : -1.0,
                    dp.y != 0.0 ? (centre.y - p0.y) / dp.y : -1.0);
@@ -188,14 +203,13 @@ float dip_crossing(Ray r, vec2 p0, vec2 dp, float lo, float span, float u0, floa
     float d_c = texelFetch(u_depth, clamp(ivec2(centre), ivec2(0), textureSize(u_depth, 0) - 1), 0).x;
     float u_mid = clamp(0.5 * (uk.x + uk.y), u0, u1);
     if (d_c > lo + u_mid * span + u_texel_depth) return -1.0;
-    float d_prev = d_a, f_prev = f_a;
+    float u_prev = u_a, f_prev = f_a;
     for (int m = 0; m < 2; ++m) {
         float u = m == 0 ? uk.x : uk.y;
         if (!(u > u0 && u < u1)) continue;
-        float d_k = lo + u * span;
-        float f_k = sheet_height(p0 + u * dp) - d_k;
-        if (f_k <= 0.0) return settle_sheet(r, d_prev, d_k, f_prev, f_k);
-        d_prev = d_k;
+        float f_k = above_sheet(wk, u);
+        if (f_k <= 0.0) return settle_sheet(wk, u_prev, u, f_prev, f_k);
+        u_prev = u;
         f_prev = f_k;
     }
     return -1.0;
@@ -349,19 +363,20 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
     vec2 next_u = vec2(dp.x != 0.0 ? (first.x - p0.x) / dp.x : 2.0,
                        dp.y != 0.0 ? (first.y - p0.y) / dp.y : 2.0);
     float span = hi - lo;
-    // The square the ray is in, entered at depth d_a: above its sheet there where f_a > 0.
-    float d_a = lo;
+    Walk wk = Walk(p0, dp, lo, span);
+    // The square the ray is in, entered at u_a: above its sheet there where f_a > 0.
+    float u_a = 0.0;
     float f_a = sheet_height(p0) - lo;
     float u0 = 0.0;
-    // What the walk finds: a crossing within a square, to settle between d_a and d_b; or a
+    // What the walk finds: a crossing within a square, to settle between u_a and u1; or a
     // depth where it meets a sheet on a line (joined, or a skirt); and before either, the
     // piece where it passed nearest above the sheet, within a texel of depth
     // (dip_crossing's). Both settled after the walk: inside it, llvmpipe paid for that code
     // on every piece, taken or not (the objects' draw 1.2-1.3x).
     bool settle = false;
-    vec4 settle_at = vec4(0.0);  // d_a, d_b, f_a, f_b
-    float met = -1e9;
-    vec4 near = vec4(-1.0);     // u0, u1, d_a, f_a of the piece it passes nearest above
+    vec4 settle_at = vec4(0.0);  // u0, u1 (less the inset), f_a, f_b
+    float met = -1.0;           // the u where it meets a sheet on a line
+    vec4 near = vec4(-1.0);     // u0, u1, u_a, f_a of the piece it passes nearest above
     float near_gap = u_texel_depth;
     vec3 brim_at = vec3(-1.0);
     vec4 entry = vec4(-1.0);    // u past the line, u where it met the depth h, h, cross_x
@@ -383,25 +398,25 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
         if (f_b <= 0.0 && f_a > 0.0 && f_a < 1e8
             && !past_end(c, p0 + mix(u0, u1, f_a / (f_a - f_b)) * dp)) {
             settle = true;
-            settle_at = vec4(d_a, d_b, f_a, f_b);
+            settle_at = vec4(u_a, u1 - inset, f_a, f_b);
             break;
         }
         float gap = min(f_a, f_b);
         if (f_a > 0.0 && f_b > 0.0 && gap < near_gap) {
-            near = vec4(u0, u1, d_a, f_a);
+            near = vec4(u0, u1, u_a, f_a);
             near_gap = gap;
         }
         float h_n = cell_height(c, p0 + (u1 + inset) * dp);
         float f_n = h_n - d_n;
         if (u1 < 1.0 && f_n <= 0.0 && f_b > 0.0 && f_b < 1e8 && abs(h_n - h_b) <= u_sheet_threshold) {
-            met = d_n;  // onto the next square's sheet, joined to this one's
+            met = u1 + inset;  // onto the next square's sheet, joined to this one's
             break;
         }
         float skirt_depth = u_skirt_depth;
         if (u_edge_skirts) skirt_depth = max(skirt_depth, edge_skirt(c, p0 + (u1 + inset) * dp, cross_x, per_texel));
         if (u1 < 1.0 && f_b > 0.0 && f_n <= 0.0 && f_n >= -skirt_depth) {
             skirt = true;  // from nothing, or over a deeper sheet, to just under an edge
-            met = d_n;
+            met = u1 + inset;
             break;
         }
         // From over a deeper sheet or none into this one's square, already under it: where
@@ -425,25 +440,24 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
                 break;
             }
         }
-        d_a = d_n;
+        u_a = u1 + inset;
         f_a = f_n;
         u0 = u1;
     }
     // Both before where the walk stopped: the nearer along the ray first.
-    float d_dip = near.x >= 0.0 ? dip_crossing(r, p0, dp, lo, span, near.x, near.y, near.z, near.w)
-                                : -1.0;
+    float u_dip = near.x >= 0.0 ? dip_crossing(wk, near.x, near.y, near.z, near.w) : -1.0;
     vec3 met_entry = entry.x >= 0.0 ? entry_brim(p0, dp, lo, span, entry) : vec3(-1.0);
-    if (d_dip >= 0.0 && (met_entry.z < 0.0 || d_dip <= lo + entry.y * span)) {
+    if (u_dip >= 0.0 && (met_entry.z < 0.0 || u_dip <= entry.y)) {
         skirt = false;
-        return at_depth(r, d_dip);
+        return walk_at(wk, u_dip);
     }
     if (met_entry.z >= 0.0) {
         skirt = true;  // (loses every depth tie, as a skirt)
         return met_entry;
     }
     if (brim_at.z >= 0.0) return brim_at;
-    if (settle) return at_depth(r, settle_sheet(r, settle_at.x, settle_at.y, settle_at.z, settle_at.w));
-    return met > -1e8 ? at_depth(r, met) : vec3(-1.0);
+    if (settle) return walk_at(wk, settle_sheet(wk, settle_at.x, settle_at.y, settle_at.z, settle_at.w));
+    return met >= 0.0 ? walk_at(wk, met) : vec3(-1.0);
 }
 
 

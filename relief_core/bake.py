@@ -27,12 +27,12 @@ import numpy as np
 
 from relief_core.errors import InputError
 from relief_core.imageio import write_image
-from relief_core.models import UP_AXES, default_up, linear_to_srgb, load_model
+from relief_core.models import UP_AXES, bounds_volume, default_up, linear_to_srgb, load_model
 from relief_core.render.material_gpu import MaterialGPU
 from relief_core.render.mesh_pass import VERTEX_FORMAT, vertex_data
 from relief_core.render.offscreen import create_context
 from relief_core.render.programs import program, set_uniform
-from relief_core.scene import FACES, MAX_LAYERS, Mesh, box_face_axes, layer_stem
+from relief_core.scene import FACES, MAX_LAYERS, Mesh, Part, box_face_axes, layer_stem
 from relief_core.scene_file import DEFAULT_JOIN_SLOPE
 
 # A later layer lies at least this much deeper than the one before it (d units): the same
@@ -43,6 +43,10 @@ _PEEL_GAP = 1e-5
 # (texels that the other faces' layers do not hold from every side it is seen from, over all
 # the first layers' texels: ``new_surface``). Measured: docs/objects.md, "Layers by default".
 AUTO_NEW_SURFACE = 0.003
+# A later layer's texel whose surface lies inside a closed volume is peeled again, behind
+# it, at most this many times (then left empty): the surfaces of parts that run into one
+# another (an arm through the body), none of which an eye outside can see.
+_MAX_INSIDE = 16
 # A surface counts as seen by another face where that face holds it within this many of its
 # texels in depth, at most this far from facing it (|cos| of the angle to its axis).
 _SEEN_DEPTH_TEXELS = 2.0
@@ -88,7 +92,8 @@ def bake_box(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
 
 class FaceRenderer:
     """The mesh on the GPU once, rendered orthographically from any face of its box, one
-    layer at a time."""
+    layer at a time. A later layer holds only surface that an eye outside the mesh could
+    see: where the mesh's closed parts bound volumes, none inside one of them."""
 
     def __init__(
         self, ctx: moderngl.Context, mesh: Mesh, center: np.ndarray, size: np.ndarray, n: int
@@ -108,26 +113,84 @@ class FaceRenderer:
         self.previous.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self.zbuf = ctx.depth_texture((n, n))
         self.fbo = ctx.framebuffer([self.color, self.depth, self.normal], self.zbuf)
+        self.solid = solid_parts(mesh)
+        self.winding_prog = program(ctx, "bake.vert.glsl", "bake_winding.frag.glsl")
+        self.winding_vao = ctx.vertex_array(
+            self.winding_prog,
+            [(self.vbo, "3f 12x 16x 8x 16x", "in_pos")],  # VERTEX_FORMAT's position only
+            index_buffer=self.ibo,
+            index_element_size=4,
+        )
+        self.winding = ctx.texture((n, n), 1, dtype="f4")
+        self.winding_fbo = ctx.framebuffer([self.winding])
 
     def layer(self, face: str, before: Layer | None) -> Layer:
         """The first surface along each texel's line from ``face`` (``before`` None), or the
-        next one behind ``before``, the layer before it."""
+        next one behind ``before``, the layer before it, that lies inside no closed volume
+        of the mesh: where one is inside, the line is peeled again behind it."""
+        if before is None:
+            return self._peel(face, None)
+        img = self._peel(face, np.where(before["color"][:, :, 3] > 0.5, before["depth"], 2.0))
+        if not self.solid:
+            return img
+        for k in range(_MAX_INSIDE + 1):
+            inside = (img["color"][:, :, 3] > 0.5) & (self._winding(face, img["depth"]) > 0.5)
+            if not inside.any():
+                break
+            behind = self._peel(face, np.where(inside, img["depth"], 2.0))
+            if k == _MAX_INSIDE:
+                behind = _empty_layer(self.n)
+            for key in ("color", "depth", "normal"):
+                img[key][inside] = behind[key][inside]
+        return img
+
+    def _face_uniforms(self, p: moderngl.Program, face: str) -> None:
+        """The orthographic view from ``face`` (bake.vert.glsl's uniforms)."""
         o, u, v, d = box_face_axes(np.zeros(3), self.size, face)
-        p = self.prog
         p["u_to_face"].write(
             np.stack([u / (u @ u), v / (v @ v), d / (d @ d)]).T.astype("f4").tobytes()
         )
-        p["u_tangent"].write(
-            np.stack([u / np.linalg.norm(u), v / np.linalg.norm(v), -d / np.linalg.norm(d)])
-            .T.astype("f4")
-            .tobytes()
-        )  # GLSL is column-major
+        if "u_tangent" in p:  # the winding pass has no normals
+            p["u_tangent"].write(
+                np.stack([u / np.linalg.norm(u), v / np.linalg.norm(v), -d / np.linalg.norm(d)])
+                .T.astype("f4")
+                .tobytes()
+            )  # GLSL is column-major
         set_uniform(p, "u_face_origin", tuple(float(x) for x in o))
         set_uniform(p, "u_gap", _PEEL_GAP)
-        set_uniform(p, "u_peel", before is not None)
-        if before is not None:
-            seen = np.where(before["color"][:, :, 3] > 0.5, before["depth"], 2.0)
-            self.previous.write(np.ascontiguousarray(seen[::-1], np.float32))  # GL: bottom-up
+
+    def _winding(self, face: str, depth: np.ndarray) -> np.ndarray:
+        """Per texel, how many closed volumes of the mesh its line is inside just before
+        ``depth`` (entered minus left; bake_winding.frag.glsl), top row first."""
+        p = self.winding_prog
+        self._face_uniforms(p, face)
+        self.previous.write(np.ascontiguousarray(depth[::-1], np.float32))  # GL: bottom-up
+        self.previous.use(0)
+        set_uniform(p, "u_layer", 0)
+        self.winding_fbo.use()
+        self.ctx.viewport = (0, 0, self.n, self.n)
+        self.winding_fbo.clear(0.0, 0.0, 0.0, 0.0)
+        self.ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        self.ctx.enable(moderngl.BLEND)
+        self.ctx.blend_func = moderngl.ONE, moderngl.ONE
+        for part in self.solid:
+            self.winding_vao.render(
+                moderngl.TRIANGLES, vertices=3 * part.count, first=3 * part.first
+            )
+        self.ctx.disable(moderngl.BLEND)
+        self.ctx.finish()
+        a = np.frombuffer(self.winding.read(), np.float32).reshape(self.n, self.n)
+        return a[::-1].copy()
+
+    def _peel(self, face: str, previous: np.ndarray | None) -> Layer:
+        """The first surface along each texel's line, or (``previous``: d per texel, 2
+        where nothing is to be found) the first one deeper than ``previous`` that faces the
+        box face (bake.frag.glsl)."""
+        p = self.prog
+        self._face_uniforms(p, face)
+        set_uniform(p, "u_peel", previous is not None)
+        if previous is not None:
+            self.previous.write(np.ascontiguousarray(previous[::-1], np.float32))  # bottom-up
             self.previous.use(0)
             set_uniform(p, "u_previous", 0)
         self.fbo.use()
@@ -146,10 +209,29 @@ class FaceRenderer:
     def release(self) -> None:
         for obj in (self.fbo, self.color, self.depth, self.normal, self.previous, self.zbuf):
             obj.release()
+        for obj in (self.winding_fbo, self.winding, self.winding_vao, self.winding_prog):
+            obj.release()
         for obj in (self.vao, self.vbo, self.ibo, self.prog):
             obj.release()
         for m in self.materials:
             m.release()
+
+
+def solid_parts(mesh: Mesh) -> list[Part]:
+    """The mesh's one-sided, opaque parts (the loader makes an open piece two-sided and
+    winds a closed one outward), if together they bound volumes (``models.bounds_volume``);
+    else none. Only then does a line's count of the surfaces it entered minus those it left
+    say whether a point is inside."""
+    parts = [
+        p
+        for p in mesh.part_list()
+        if not mesh.materials[p.material].double_sided
+        and mesh.materials[p.material].alpha_mode == "OPAQUE"
+    ]
+    if not parts:
+        return []
+    faces = np.concatenate([mesh.faces[p.first : p.first + p.count] for p in parts])
+    return parts if bounds_volume(mesh.vertices, faces) else []
 
 
 def render_faces(

@@ -421,6 +421,18 @@ def is_closed(v: np.ndarray, f: np.ndarray, welded: Welded | None = None) -> boo
     return bool(np.all(counts == 2))
 
 
+def bounds_volume(v: np.ndarray, f: np.ndarray) -> bool:
+    """Whether the triangles close volumes and all wind one way round them: every edge
+    shared by two triangles that walk it in opposite directions (``is_closed``, and no edge
+    walked the same way twice). Along any line the surfaces it enters then outnumber those
+    it leaves by how many volumes it is inside (the bake's ``winding``)."""
+    if not is_closed(v, f):
+        return False
+    w = _welded(v, f)[0]
+    directed = np.concatenate([w[:, [0, 1]], w[:, [1, 2]], w[:, [2, 0]]])
+    return len(np.unique(directed, axis=0)) == len(directed)
+
+
 def _welded(v: np.ndarray, f: np.ndarray) -> Welded:
     """The triangles with vertices at one position taken as one (a texture's seams split
     them), and which of ``f`` they are: a triangle with two corners at one position (at a

@@ -318,6 +318,66 @@ def test_an_inside_out_model_bakes_as_its_outward_twin(tmp_path) -> None:
         assert centre.size > 0 and np.allclose(centre, 1.0 / 1.4, atol=0.5 / 32), (name, centre)
 
 
+def _held_points(quad) -> np.ndarray:
+    """The surface points a relief's texels hold (texel centres at their depths), world."""
+    j, i = np.nonzero(quad.mask if quad.mask is not None else np.ones(quad.depth.shape))
+    h, w = quad.depth.shape
+    s, t, d = (i + 0.5) / w, 1.0 - (j + 0.5) / h, quad.depth[j, i].astype(np.float64)
+    return (
+        np.asarray(quad.origin)
+        + s[:, None] * np.asarray(quad.u_axis)
+        + t[:, None] * np.asarray(quad.v_axis)
+        + d[:, None] * np.asarray(quad.depth_axis)
+    )
+
+
+def test_a_part_that_runs_through_another_bakes_none_of_its_inside(tmp_path) -> None:
+    """A rod through a block (two closed parts of one mesh): the rod's surface inside the
+    block can be seen from nowhere outside, so no layer may hold it — analytically, no
+    texel's point strictly inside the block. Peeling alone gave the +z face's second layer
+    the rod's top inside it (where the figure's arms run through its body, that surface won
+    pixels at the mesh's depth with the arm's colour). The rod's ends outside still show."""
+    import trimesh
+
+    block = trimesh.creation.box(extents=(0.6, 0.6, 0.6))
+    rod = trimesh.creation.cylinder(radius=0.1, height=1.4, sections=24)
+    rod.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
+    path = tmp_path / "rod-through-block.ply"
+    trimesh.util.concatenate([block, rod]).export(path)
+    obj = load_scene(bake(path, tmp_path / "baked", 64, layers=3)).objects[0]
+    texel = 1.4 / 64
+    for quad in obj.faces + obj.layers:
+        p = _held_points(quad)
+        inside = np.all(np.abs(p) < 0.3 - texel, axis=1)
+        assert not inside.any(), (quad.name, int(inside.sum()), p[inside][:3])
+    top = _held_points(next(r for r in obj.faces if r.name.endswith("pz")))
+    rod = top[np.abs(top[:, 0]) > 0.3 + texel]  # beyond the block: the rod's top
+    assert len(rod) >= 2 * 17 * 10, len(rod)  # 17 columns each side, 21 rows of 0.2 wide
+    assert np.all((rod[:, 2] > 0.0) & (rod[:, 2] <= 0.1 + 0.01)), rod[:, 2]
+
+
+def test_only_surfaces_that_bound_volumes_say_what_is_inside(tmp_path) -> None:
+    """The bake counts the surfaces a line has entered and left only where the one-sided
+    parts close volumes wound one way: a box does; with one triangle turned, or one
+    missing (a hole), it does not, and an open bowl (two-sided when read) has no such part:
+    its layers are peeled as before, every surface the line meets."""
+    import trimesh
+
+    from relief_core.bake import solid_parts
+    from relief_core.models import bounds_volume, is_closed
+
+    box = trimesh.creation.box()
+    v, f = np.asarray(box.vertices), np.asarray(box.faces)
+    assert bounds_volume(v, f)
+    turned = f.copy()
+    turned[0] = turned[0, ::-1]
+    assert is_closed(v, turned) and not bounds_volume(v, turned)
+    assert not bounds_volume(v, f[1:])
+    box.export(tmp_path / "box.ply")
+    assert solid_parts(load_model(tmp_path / "box.ply"))
+    assert solid_parts(load_model(textured.open_bowl(tmp_path))) == []
+
+
 def test_auto_layers_peel_until_nothing_new(tmp_path) -> None:
     """--layers auto (the default): a ball needs one layer per face; the ring on a post
     needs more (the ring's inside and the post under it are in no face's first layer),

@@ -728,7 +728,9 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     that the mesh has on the ring — the trade for 3 dB of colour (docs/objects.md). 73 with
     a sheet's half-texel brim at a step written into the offset map (step_brims.py) and met
     from outside by a ray that passes over a sharp edge (sheet_refine.glsl); 61 with a
-    contour's point found and returned by its ray's walk, not recomputed from its depth."""
+    contour's point found and returned by its ray's walk, not recomputed from its depth;
+    50 with a bake whose layers hold no surface inside another part (the arms' inside the
+    body, which won depth ties beside where they enter it with the arm's colour)."""
     scene = load_scene(FIGURE)
     from relief_core.tools.viewsphere import speckles
 
@@ -736,7 +738,7 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     for a, b in _with_mesh(gl_ctx, scene, sphere_directions(50), "gouraud"):
         both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
         total += int(speckles(a.color, b.color, both).sum())
-    assert total <= 65, total
+    assert total <= 54, total
 
 
 def test_a_flat_top_seen_edge_on_is_read_where_its_ray_met_it(gl_ctx) -> None:

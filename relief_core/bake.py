@@ -9,10 +9,11 @@ applied), and alpha 0 where the line misses the mesh or crosses it only where an
 mask cuts it away. Later layers hold the surfaces behind the first one (undercuts: the
 inside of a ring, the neck under a collar), each the next surface along the line that
 faces the box face — or either side of an open or double-sided surface (depth peeling) —
-as a masked relief texture of its own. ``layers="auto"`` peels until a layer adds less new
-surface than AUTO_NEW_SURFACE. ``object.toml`` beside them is an [[object]] that puts the
-box exactly where the mesh is, records the layers and the model's up axis, and is itself
-a valid scene file.
+as a masked relief texture of its own, and none inside another closed part (an arm's
+surface where it runs through the body: no eye outside sees it). ``layers="auto"`` peels
+until a layer adds less new surface than AUTO_NEW_SURFACE. ``object.toml`` beside them is
+an [[object]] that puts the box exactly where the mesh is, records the layers and the
+model's up axis, and is itself a valid scene file.
 """
 
 from __future__ import annotations

@@ -352,7 +352,7 @@ def test_a_part_that_runs_through_another_bakes_none_of_its_inside(tmp_path) -> 
         assert not inside.any(), (quad.name, int(inside.sum()), p[inside][:3])
     top = _held_points(next(r for r in obj.faces if r.name.endswith("pz")))
     rod = top[np.abs(top[:, 0]) > 0.3 + texel]  # beyond the block: the rod's top
-    assert len(rod) >= 2 * 17 * 10, len(rod)  # 17 columns each side, 21 rows of 0.2 wide
+    assert len(rod) >= 2 * 17 * 10, len(rod)  # half of 17 columns x 21 rows, each side
     assert np.all((rod[:, 2] > 0.0) & (rod[:, 2] <= 0.1 + 0.01)), rod[:, 2]
 
 

@@ -760,6 +760,27 @@ def test_a_flat_top_seen_edge_on_is_read_where_its_ray_met_it(gl_ctx) -> None:
     assert total <= 6, total
 
 
+def test_a_curved_walls_top_edge_is_met_above_its_last_row(gl_ctx) -> None:
+    """The figure from the sphere's 20 directions at 0° and 5° up: the ring's outer wall,
+    seen across a side face's rows, ends at its top edge almost a texel above its last row
+    of texel centres (edge_reach.py). A ray that passes over the row's half-texel line
+    already under the wall met it in that brim, but the point where, found in one step
+    from the depth at the crossing, fell past the line on a curved wall (its depth changes
+    along the row) — the wrong side of the texel for its end — and the pixel showed the
+    body behind. Found by bisection along the row (sheet_refine.glsl, entry_brim), pixels
+    at a wrong depth over these views 842 -> 794."""
+    scene = load_scene(FIGURE)
+    texel = scene_texel(scene)
+    views = [d for d in sphere_directions(50) if d.elevation in (0.0, 5.0)]
+    assert len(views) == 20
+    wrong = 0
+    for a, b in _with_mesh(gl_ctx, scene, views, "color"):
+        both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
+        off = np.abs(np.where(both, a.eye_depth, 0.0) - np.where(both, b.eye_depth, 0.0))
+        wrong += int((off > 2.0 * texel).sum())
+    assert wrong <= 815, wrong
+
+
 @pytest.mark.parametrize("name", ["figure", "blob"])
 def test_every_method_against_the_mesh_over_the_sphere(gl_ctx, name: str) -> None:
     """`offset` and `offset-gpu` draw the same pixels (the same warp on the CPU and in

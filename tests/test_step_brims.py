@@ -98,11 +98,13 @@ def test_a_sheets_end_at_a_step_is_not_dotted_with_what_is_behind(gl_ctx, figure
     edge, where its wall ends under the body behind, the canvas texels past the wall's last
     sample held the body and drew it — dots of brown on the grey ring, eight or nine a view,
     on every other pixel row. Measured: lone pixels 35 without the brims, 5 with; pixels
-    behind the mesh's surface 55 → 9; in front 67 both."""
+    behind the mesh's surface 55 → 9; in front 67 both. With the brim that a contour ray
+    meets from outside found by bisection (sheet_refine.glsl's entry_brim), which closes
+    some of them without the brims too: lone 16 → 0, behind 40 → 8, in front 60 both."""
     views = [(az, DIAGONAL) for az in (45.0, 135.0, 225.0, 315.0)]
     now = _against_mesh(gl_ctx, figure, views, True)
     before = _against_mesh(gl_ctx, figure, views, False)
-    assert before["lone"] >= 20  # the case shows the defect without the brims
+    assert before["lone"] >= 12, (now, before)  # the case shows the defect without the brims
     assert now["lone"] <= 0.3 * before["lone"], (now, before)
     assert now["behind"] <= 0.3 * before["behind"], (now, before)
     assert now["front"] <= before["front"] + 4, (now, before)

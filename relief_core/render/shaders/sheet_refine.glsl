@@ -326,13 +326,32 @@ vec3 brim(Cell c, vec2 pb, vec2 p_hit, float h_b, bool cross_x) {
 // the row crossed into that lies beside where it met that depth (the ray moves along the
 // row too), or z < 0.
 vec3 entry_brim(vec2 p0, vec2 dp, float lo, float span, vec4 entry) {
-    vec2 p_met = p0 + entry.y * dp, p_in = p0 + entry.x * dp;
+    vec2 p_in = p0 + entry.x * dp;
     bool cross_x = entry.w > 0.5;
-    vec2 pb = cross_x ? vec2(p_in.x, p_met.y) : vec2(p_met.x, p_in.y);
-    Cell cb = cell_at(pb);
-    float h_e = cell_height(cb, pb);
+    // The sheet carried across the line unchanged along the axis crossed: its height at the
+    // point of the row (column) crossed into beside the ray's.
+    vec2 beside = cross_x ? vec2(1.0, 0.0) : vec2(0.0, 1.0);
+    vec2 pb = mix(p0 + entry.y * dp, p_in, beside);
+    float h_e = cell_height(cell_at(pb), pb);
+    float u_hit = (h_e - lo) / span;
+    // Where that sheet slopes along the line (a curved wall's top row, seen across it), the
+    // ray meets it between where it met the depth at the crossing and the crossing itself:
+    // found there by bisection. One step from the crossing's depth put the point past the
+    // line, in the sheet proper, on the wrong side of the texel for its end (the figure's
+    // ring from eye level at 30°: lone pixels of the body through the ring's wall).
+    if (lo + entry.y * span < h_e) {
+        float a = entry.y, b = entry.x;
+        for (int i = 0; i < 12; ++i) {
+            float m = 0.5 * (a + b);
+            vec2 pm = mix(p0 + m * dp, p_in, beside);
+            if (lo + m * span < cell_height(cell_at(pm), pm)) a = m; else b = m;
+        }
+        u_hit = 0.5 * (a + b);
+        pb = mix(p0 + u_hit * dp, p_in, beside);
+        h_e = cell_height(cell_at(pb), pb);
+    }
     if (abs(h_e - entry.z) > u_sheet_threshold) return vec3(-1.0);
-    return brim(cb, pb, p0 + ((h_e - lo) / span) * dp, h_e, cross_x);
+    return brim(cell_at(pb), pb, p0 + u_hit * dp, h_e, cross_x);
 }
 
 // The ray's first crossing into a sheet within depths [lo, hi], or vec3(-1). Within the

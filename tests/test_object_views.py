@@ -760,6 +760,24 @@ def test_a_flat_top_seen_edge_on_is_read_where_its_ray_met_it(gl_ctx) -> None:
     assert total <= 6, total
 
 
+def test_the_figures_lone_pixels_over_the_sphere_are_at_most_ten(gl_ctx) -> None:
+    """Issue 25's target: lone pixels (viewsphere.speckles, as `relief bench sphere` counts
+    them: `color`, 256²) over the 50 directions at most 10. Measured 41 before a contour's
+    point came from its ray's walk, 28 after; 13 with a bake that holds no surface inside
+    another part; 12 with a brim met from outside found by bisection; 8 with that brim
+    taken wherever the ray meets a sheet there (not only one within the joining threshold
+    of the depth at the crossing): all 8 behind the mesh, the body through the ring's wall
+    at its top edge."""
+    from relief_core.tools.viewsphere import speckles
+
+    scene = load_scene(FIGURE)
+    total = 0
+    for a, b in _with_mesh(gl_ctx, scene, sphere_directions(50), "color"):
+        both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
+        total += int(speckles(a.color, b.color, both).sum())
+    assert total <= 10, total
+
+
 def test_a_curved_walls_top_edge_is_met_above_its_last_row(gl_ctx) -> None:
     """The figure from the sphere's 20 directions at 0° and 5° up: the ring's outer wall,
     seen across a side face's rows, ends at its top edge almost a texel above its last row

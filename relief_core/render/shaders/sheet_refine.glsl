@@ -349,6 +349,12 @@ vec3 entry_brim(vec2 p0, vec2 dp, float lo, float span, vec4 entry) {
         u_hit = 0.5 * (a + b);
         pb = mix(p0 + u_hit * dp, p_in, beside);
         h_e = cell_height(cell_at(pb), pb);
+        // A crossing, not a step the bisection closed on: the sheet there at the ray's depth.
+        // (Not within the threshold of the depth met at the crossing: along a curved row the
+        // ray passes texels whose depths differ by more — lone pixels over 50 directions
+        // 12 -> 8.)
+        if (abs(h_e - lo - u_hit * span) > u_sheet_threshold) return vec3(-1.0);
+        return brim(cell_at(pb), pb, p0 + u_hit * dp, h_e, cross_x);
     }
     if (abs(h_e - entry.z) > u_sheet_threshold) return vec3(-1.0);
     return brim(cell_at(pb), pb, p0 + u_hit * dp, h_e, cross_x);

@@ -426,9 +426,13 @@ def bounds_volume(v: np.ndarray, f: np.ndarray) -> bool:
     shared by two triangles that walk it in opposite directions (``is_closed``, and no edge
     walked the same way twice). Along any line the surfaces it enters then outnumber those
     it leaves by how many volumes it is inside (the bake's ``winding``)."""
-    if not is_closed(v, f):
-        return False
-    w = _welded(v, f)[0]
+    welded = _welded(v, f)
+    return is_closed(v, f, welded) and _wound_one_way(welded[0])
+
+
+def _wound_one_way(w: np.ndarray) -> bool:
+    """Whether no edge of the welded triangles ``w`` is walked the same way by two of them
+    (where it is, which side is out is not theirs to say)."""
     directed = np.concatenate([w[:, [0, 1]], w[:, [1, 2]], w[:, [2, 0]]])
     return len(np.unique(directed, axis=0)) == len(directed)
 
@@ -461,8 +465,7 @@ def _outward(
     out is then not theirs to say), and so are the file's normals where they already point
     out (only the winding was turned). ``welded`` as ``is_closed``'s."""
     w, real = welded or _welded(v, f)
-    directed = np.concatenate([w[:, [0, 1]], w[:, [1, 2]], w[:, [2, 0]]])
-    if len(np.unique(directed, axis=0)) != len(directed):
+    if not _wound_one_way(w):
         return f, normals, tangents  # some edge is walked the same way by both its triangles
     # About the centroid: the signed volume of a model far from the origin keeps its digits.
     a, b, c = (v[f[real, k]] - v.mean(axis=0) for k in range(3))

@@ -741,26 +741,38 @@ def test_few_lone_pixels_on_the_figure_from_any_direction(gl_ctx) -> None:
     assert total <= 54, total
 
 
-def test_a_flat_top_seen_edge_on_is_read_where_its_ray_met_it(gl_ctx) -> None:
+@pytest.fixture(scope="module")
+def figure_in_color(gl_ctx) -> list[tuple[Direction, int, int]]:
+    """The figure in `color` from the sphere's 50 directions against its mesh (256²): each
+    direction's lone pixels (viewsphere.speckles, as `relief bench sphere` counts them) and
+    pixels over two texels from the mesh's depth. Rendered once for the tests below."""
+    from relief_core.tools.viewsphere import speckles
+
+    scene = load_scene(FIGURE)
+    texel = scene_texel(scene)
+    directions = sphere_directions(50)
+    out = []
+    for d, (a, b) in zip(directions, _with_mesh(gl_ctx, scene, directions, "color"), strict=True):
+        both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
+        off = np.abs(np.where(both, a.eye_depth, 0.0) - np.where(both, b.eye_depth, 0.0))
+        out.append((d, int(speckles(a.color, b.color, both).sum()), int((off > 2.0 * texel).sum())))
+    return out
+
+
+def test_a_flat_top_seen_edge_on_is_read_where_its_ray_met_it(figure_in_color) -> None:
     """The figure from the 14 eye-level directions of the sphere, where the ring's flat top
     lies in the plane of the eye: a row of pixels whose rays cross many of the top face's
     texels within a float's rounding of depth. A contour pixel's point recomputed from its
     depth landed tenths of a texel from where the ray's walk had found the ring's edge, in
     the square of the base beyond it, and read the base's brown on the ring (lone pixels 11;
     found and returned by the walk's own parameter, sheet_refine.glsl, 4)."""
-    from relief_core.tools.viewsphere import speckles
-
-    scene = load_scene(FIGURE)
-    level = [d for d in sphere_directions(50) if d.elevation == 0.0]
+    level = [lone for d, lone, _ in figure_in_color if d.elevation == 0.0]
     assert len(level) == 14
-    total = 0
-    for a, b in _with_mesh(gl_ctx, scene, level, "color"):
-        both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
-        total += int(speckles(a.color, b.color, both).sum())
+    total = sum(level)
     assert total <= 6, total
 
 
-def test_the_figures_lone_pixels_over_the_sphere_are_at_most_ten(gl_ctx) -> None:
+def test_the_figures_lone_pixels_over_the_sphere_are_at_most_ten(figure_in_color) -> None:
     """Issue 25's target: lone pixels (viewsphere.speckles, as `relief bench sphere` counts
     them: `color`, 256²) over the 50 directions at most 10. Measured 41 before a contour's
     point came from its ray's walk, 28 after; 13 with a bake that holds no surface inside
@@ -768,17 +780,12 @@ def test_the_figures_lone_pixels_over_the_sphere_are_at_most_ten(gl_ctx) -> None
     taken wherever the ray meets a sheet there (not only one within the joining threshold
     of the depth at the crossing): all 8 behind the mesh, the body through the ring's wall
     at its top edge."""
-    from relief_core.tools.viewsphere import speckles
-
-    scene = load_scene(FIGURE)
-    total = 0
-    for a, b in _with_mesh(gl_ctx, scene, sphere_directions(50), "color"):
-        both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
-        total += int(speckles(a.color, b.color, both).sum())
+    assert len(figure_in_color) == 50
+    total = sum(lone for _, lone, _ in figure_in_color)
     assert total <= 10, total
 
 
-def test_a_curved_walls_top_edge_is_met_above_its_last_row(gl_ctx) -> None:
+def test_a_curved_walls_top_edge_is_met_above_its_last_row(figure_in_color) -> None:
     """The figure from the sphere's 20 directions at 0° and 5° up: the ring's outer wall,
     seen across a side face's rows, ends at its top edge almost a texel above its last row
     of texel centres (edge_reach.py). A ray that passes over the row's half-texel line
@@ -786,16 +793,10 @@ def test_a_curved_walls_top_edge_is_met_above_its_last_row(gl_ctx) -> None:
     from the depth at the crossing, fell past the line on a curved wall (its depth changes
     along the row) — the wrong side of the texel for its end — and the pixel showed the
     body behind. Found by bisection along the row (sheet_refine.glsl, entry_brim), pixels
-    at a wrong depth over these views 842 -> 794."""
-    scene = load_scene(FIGURE)
-    texel = scene_texel(scene)
-    views = [d for d in sphere_directions(50) if d.elevation in (0.0, 5.0)]
+    at a wrong depth over these views 842 -> 790."""
+    views = [wrong for d, _, wrong in figure_in_color if d.elevation in (0.0, 5.0)]
     assert len(views) == 20
-    wrong = 0
-    for a, b in _with_mesh(gl_ctx, scene, views, "color"):
-        both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
-        off = np.abs(np.where(both, a.eye_depth, 0.0) - np.where(both, b.eye_depth, 0.0))
-        wrong += int((off > 2.0 * texel).sum())
+    wrong = sum(views)
     assert wrong <= 815, wrong
 
 

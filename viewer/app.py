@@ -7,6 +7,7 @@ shared Renderer into the window's framebuffer → draw the panel → (screenshot
 from __future__ import annotations
 
 import time
+from contextlib import nullcontext
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -308,10 +309,7 @@ class Viewer:
             glfw.poll_events()
             now = time.perf_counter()
             dt, last = min(now - last, 0.25), now
-            if count == 0:
-                with slow_first_frame("relief view"):
-                    self.frame(dt, now)
-            else:
+            with slow_first_frame("relief view") if count == 0 else nullcontext():
                 self.frame(dt, now)
             count += 1
             if frames is not None and count >= frames:

@@ -332,7 +332,8 @@ vec3 entry_brim(vec2 p0, vec2 dp, float lo, float span, vec4 entry) {
     // point of the row (column) crossed into beside the ray's.
     vec2 beside = cross_x ? vec2(1.0, 0.0) : vec2(0.0, 1.0);
     vec2 pb = mix(p0 + entry.y * dp, p_in, beside);
-    float h_e = cell_height(cell_at(pb), pb);
+    Cell cb = cell_at(pb);
+    float h_e = cell_height(cb, pb);
     float u_hit = (h_e - lo) / span;
     // Where that sheet slopes along the line (a curved wall's top row, seen across it), the
     // ray meets it between where it met the depth at the crossing and the crossing itself:
@@ -348,16 +349,17 @@ vec3 entry_brim(vec2 p0, vec2 dp, float lo, float span, vec4 entry) {
         }
         u_hit = 0.5 * (a + b);
         pb = mix(p0 + u_hit * dp, p_in, beside);
-        h_e = cell_height(cell_at(pb), pb);
+        cb = cell_at(pb);
+        h_e = cell_height(cb, pb);
         // A crossing, not a step the bisection closed on: the sheet there at the ray's depth.
         // (Not within the threshold of the depth met at the crossing: along a curved row the
         // ray passes texels whose depths differ by more — lone pixels over 50 directions
         // 12 -> 8.)
         if (abs(h_e - lo - u_hit * span) > u_sheet_threshold) return vec3(-1.0);
-        return brim(cell_at(pb), pb, p0 + u_hit * dp, h_e, cross_x);
+        return brim(cb, pb, p0 + u_hit * dp, h_e, cross_x);
     }
     if (abs(h_e - entry.z) > u_sheet_threshold) return vec3(-1.0);
-    return brim(cell_at(pb), pb, p0 + u_hit * dp, h_e, cross_x);
+    return brim(cb, pb, p0 + u_hit * dp, h_e, cross_x);
 }
 
 // The ray's first crossing into a sheet within depths [lo, hi], or vec3(-1). Within the

@@ -10,8 +10,9 @@ refinement still steps against the full height field, from the coarser guess.
 Level k + 1 is made from level k (``coarser``): each texel is the surface of level k at
 its centre — bilinear between the four nearest texels of the sheet the nearest of them is
 on (those within the joining threshold of its depth, and holding surface), so that a
-coarse sample never floats between two sheets across a step; it holds surface where that
-nearest texel does. (The rules measured against it: docs/speed.md, "Levels of detail".)
+coarse sample never floats between two sheets across a step; it holds surface where all
+four do, so that a surface's edge errs inward, where a contour ray finds it in the full
+resolution. (The rules measured against it: docs/speed.md, "Levels of detail".)
 """
 
 from __future__ import annotations
@@ -26,13 +27,19 @@ from relief_core.scene import Relief
 MAX_LEVEL = 5
 MIN_TEXELS = 8  # no level is coarser than this many texels along its shorter side
 RULES = ("sheet", "bilinear", "nearest", "min", "any")  # how a coarser level's depth is made
+# The joining threshold (in d) of each next level. The same slope in texels twice as wide
+# would be 2; at 2 a step between one and two thresholds deep is joined into a skin (the
+# figure's collar drawn over its rod from level 1), at 1.5 a steep continuous slope still
+# joins: measured on the figure and the blob from two and four times their distance.
+THRESHOLD_GROWTH = 1.5
 
 
 def coarser(relief: Relief, rule: str = "sheet") -> Relief:
     """The relief at half its resolution (rounded up), over the same quad. ``rule``: how a
     coarse texel's depth comes from the finer ones — "sheet" (the default: bilinear within
-    the nearest texel's sheet), "bilinear" (across everything), "nearest" (the nearest
-    texel), "min" (the shallowest of the four)."""
+    the nearest texel's sheet; surface only where all four taps hold it), "bilinear"
+    (across everything), "nearest" (the nearest texel), "min" (the shallowest of the four),
+    "any" (the nearest tap that holds surface)."""
     h, w = relief.depth.shape
     w2, h2 = max(1, math.ceil(w / 2)), max(1, math.ceil(h / 2))
     x0, fx = _taps(w, w2)
@@ -51,6 +58,14 @@ def coarser(relief: Relief, rule: str = "sheet") -> Relief:
         near = np.argmax(np.where(m, wts, -1.0), axis=0)
     d_near = np.take_along_axis(d, near[None], 0)[0]
     covered = np.take_along_axis(m, near[None], 0)[0]
+    if rule == "sheet":
+        # Surface only where all four taps hold it: a coarse texel at a surface's edge would
+        # carry it up to a fine texel past its end (its nearest tap's), and a pixel whose
+        # canvas texels are all covered casts no contour ray to find the true edge in the
+        # full-resolution depth; short of it, the ray does. The figure at twice its distance
+        # from level 1: 373 -> 178 pixels drawn beyond the mesh's over six views, colour
+        # 31.9 -> 34.2 dB (docs/speed.md, "Levels of detail").
+        covered &= m.all(axis=0)
     if rule == "nearest":
         use = np.zeros_like(m)
         np.put_along_axis(use, near[None], True, 0)
@@ -84,8 +99,7 @@ def coarser(relief: Relief, rule: str = "sheet") -> Relief:
         depth=np.clip(depth, 0.0, 1.0),
         normal=normal,
         mask=None if relief.mask is None else covered,
-        # The same slope, in the coarser texels: the threshold is in d units.
-        join_threshold=relief.join_threshold * 2.0,
+        join_threshold=relief.join_threshold * THRESHOLD_GROWTH,
         edge_reach=None,  # (in the full resolution's texels, where the contours are found)
     )
 

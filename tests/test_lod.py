@@ -10,6 +10,8 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 from helpers import cam, draw, make_relief
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from relief_core.lod import coarser, level_for, levels
 
@@ -56,16 +58,38 @@ def test_a_coarse_texel_never_floats_between_two_sheets() -> None:
     assert np.any(~(np.isclose(blended, 0.2) | np.isclose(blended, 0.8)))
 
 
-def test_a_coarser_mask_holds_surface_where_its_nearest_texel_does() -> None:
+def test_a_coarser_mask_holds_surface_where_all_four_of_its_texels_do() -> None:
     depth = np.full((16, 16), 0.5, np.float32)
     mask = np.zeros((16, 16), bool)
     mask[4:12, 2:9] = True
     relief = dataclasses.replace(make_relief(depth, thr=0.1), mask=mask)
     r = coarser(relief)
-    # Coarse centre (i + 0.5)·2 − 0.5 = 2i + 0.5: its nearest fine texel is 2i (ties go to
-    # the first), so the coarse mask is the fine one at even indices.
-    np.testing.assert_array_equal(r.mask, mask[::2, ::2])
-    assert r.join_threshold == pytest.approx(0.2)  # the same slope in coarser texels
+    # Coarse texel (i, j) spans fine texels 2i, 2i + 1 and 2j, 2j + 1: rows 4..11 are whole
+    # blocks 2..5; columns 2..8 hold blocks 1..3 whole, and only half of block 4 (8, 9).
+    want = np.zeros((8, 8), bool)
+    want[2:6, 1:4] = True
+    np.testing.assert_array_equal(r.mask, want)
+    assert r.join_threshold == pytest.approx(0.15)  # lod.THRESHOLD_GROWTH
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(2, 12).map(lambda k: 2 * k),  # (a pyramid's sides above its top are even)
+    st.integers(2, 12).map(lambda k: 2 * k),
+    st.integers(0, 2**32 - 1),
+    st.floats(0.2, 0.8),
+)
+def test_a_coarser_surface_never_reaches_past_the_finer_ones(w, h, seed, fill) -> None:
+    """Wherever a coarse texel holds surface, so does every fine texel it spans: a surface's
+    edge at a coarser level errs inward, where the contour rays find it in the full
+    resolution (a pixel whose canvas texels are all covered casts none)."""
+    rng = np.random.default_rng(seed)
+    mask = rng.random((h, w)) < fill
+    relief = dataclasses.replace(make_relief(np.full((h, w), 0.5, np.float32), thr=0.1), mask=mask)
+    coarse = coarser(relief).mask
+    assert coarse is not None
+    for i, j in zip(*np.nonzero(coarse), strict=True):
+        assert mask[2 * i : 2 * i + 2, 2 * j : 2 * j + 2].all(), (i, j)
 
 
 @pytest.mark.parametrize(
@@ -109,9 +133,12 @@ def test_a_far_relief_from_a_coarse_level_draws_the_same_surface(gl_ctx) -> None
     assert np.percentile(rel, 99) < 2e-3
 
 
-def _bundled_far(ctx, name: str, size: tuple[int, int], distance: float, density: float):
-    """The bundled object ``name`` from ``distance`` times its starting distance: its mesh,
-    its full-resolution warp and its warp with levels of detail at ``density``."""
+def _bundled_far(
+    ctx, name: str, size: tuple[int, int], distance: float, density: float, turn: float = 0.0
+):
+    """The bundled object ``name`` from ``distance`` times its starting distance, turned
+    ``turn`` degrees about its up axis (z): its mesh, its full-resolution warp and its warp
+    with levels of detail at ``density``."""
     from relief_core.camera import default_camera_spec, default_light, make_camera
     from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
     from relief_core.scene import CameraSpec
@@ -120,7 +147,9 @@ def _bundled_far(ctx, name: str, size: tuple[int, int], distance: float, density
 
     scene = load_scene(paths.OBJECTS[name])
     home = default_camera_spec(scene)
-    eye = home.target + (home.eye - home.target) * distance
+    a = np.radians(turn)
+    turned = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0, 0, 1]])
+    eye = home.target + turned @ (home.eye - home.target) * distance
     camera = make_camera(CameraSpec(eye, home.target, home.up, home.fov), *size)
     r = Renderer(ctx)
     r.set_scene(scene)
@@ -139,21 +168,52 @@ def _bundled_far(ctx, name: str, size: tuple[int, int], distance: float, density
 
 
 def test_an_objects_faces_and_layers_are_coarsened_together(gl_ctx) -> None:
-    """The bundled figure far away, with levels of detail: its faces and layers are
-    pre-warped from one level, so where they meet their surfaces still close. Against the
-    mesh its silhouette and colour stay near the full resolution's while a quarter of the
-    texels are warped (one level: 0.50 against 0.42 % of the silhouette, 29.4 against 29.8
-    dB; with the contours' reach following the level, the full resolution's); each face at
-    the level its own canvas needs (as before 2026-12-24), the cracks between them took them
-    to 1.48 % and 25.6 dB."""
+    """The bundled figure at eight times its distance, with levels of detail (a quarter of
+    the texels warped): its faces and layers are pre-warped from one level, so where they
+    meet their surfaces still close. Against the mesh, over four turns of the view (the
+    figure repeats every 90°), its silhouette stays within a quarter of a percent of the
+    full resolution's (0.28 against 0.19 %) and its colour, pooled, within 3 dB (2.5). Each
+    face at the level its own canvas needs (as before 2026-12-24), the cracks between them
+    took the first view to 1.48 % of the silhouette and 25.6 dB (the full resolution's 0.42
+    % and 29.8 then); with coarse surfaces reaching a fine texel past their ends (before
+    2026-12-25) the colour was 5.6 dB below."""
     from relief_core.metrics import compare
 
-    mesh, full, coarse = _bundled_far(gl_ctx, "figure", (1280, 720), 8.0, 4.0)
+    full_err, level_err, full_px, level_px, full_sil, level_sil = 0.0, 0.0, 0, 0, [], []
+    for turn in (0.0, 20.0, 45.0, 70.0):
+        mesh, full, coarse = _bundled_far(gl_ctx, "figure", (1280, 720), 8.0, 4.0, turn)
+        assert coarse.stats.canvas_texels <= full.stats.canvas_texels / 3
+        at_full = compare(full.color, full.eye_depth, mesh.color, mesh.eye_depth)
+        at_level = compare(coarse.color, coarse.eye_depth, mesh.color, mesh.eye_depth)
+        full_err += at_full.color_rmse**2 * at_full.pixels
+        level_err += at_level.color_rmse**2 * at_level.pixels
+        full_px += at_full.pixels
+        level_px += at_level.pixels
+        full_sil.append(at_full.silhouette)
+        level_sil.append(at_level.silhouette)
+    assert np.mean(level_sil) <= np.mean(full_sil) + 0.0025
+    # (PSNR over the four views pooled: the ratio of their mean squared errors, in dB.)
+    assert 10.0 * np.log10((level_err / level_px) / (full_err / full_px)) <= 3.0
+
+
+def test_a_coarse_level_draws_the_figure_no_wider_than_the_full_resolution(gl_ctx) -> None:
+    """The bundled figure at twice its distance from level 1 (a quarter of the texels): it
+    draws hardly a pixel more beyond the mesh's silhouette than the full resolution does (6
+    there, 7 here), and its colour stays within 2 dB of it. With each coarse texel holding
+    surface where its nearest fine one did, the surfaces reached up to a fine texel past
+    their ends with no contour ray cast there: 25 pixels beyond, 3.9 dB below."""
+    from relief_core.metrics import compare
+
+    mesh, full, coarse = _bundled_far(gl_ctx, "figure", (1280, 720), 2.0, 0.25)
     assert coarse.stats.canvas_texels <= full.stats.canvas_texels / 3
+    truth = np.isfinite(mesh.eye_depth)
+    beyond_full = (np.isfinite(full.eye_depth) & ~truth).sum()
+    beyond_coarse = (np.isfinite(coarse.eye_depth) & ~truth).sum()
+    assert beyond_coarse <= beyond_full + 4
     at_full = compare(full.color, full.eye_depth, mesh.color, mesh.eye_depth)
     at_level = compare(coarse.color, coarse.eye_depth, mesh.color, mesh.eye_depth)
-    assert at_level.silhouette <= at_full.silhouette + 0.0025
-    assert at_level.psnr >= at_full.psnr - 1.0
+    assert at_level.silhouette <= at_full.silhouette + 0.0006
+    assert at_level.psnr >= at_full.psnr - 2.5
 
 
 def test_the_command_line_asks_for_a_level_of_detail_density() -> None:

@@ -250,3 +250,15 @@ def test_a_coarse_levels_contours_reach_as_far_as_its_samples_are_spaced(gl_ctx)
     assert coarse.stats.canvas_texels <= full.stats.canvas_texels / 3
     truth, got = np.isfinite(mesh.eye_depth), np.isfinite(coarse.eye_depth)
     assert (truth & ~got).sum() <= 0.002 * truth.sum()
+
+
+def test_a_coarse_levels_contour_walk_is_as_long_as_its_reach(gl_ctx) -> None:
+    """The bundled blob small on screen from level 2 (a sixteenth of the texels): its contour
+    rays search a reach four times the full resolution's, and each window's walk may cross
+    four times as many squares (sheet_refine.glsl's u_max_pieces). With the full
+    resolution's 64, the walk stopped short of the crossing and a ring of the silhouette was
+    lost: 150 of its 5.8 k pixels here, against the mesh (the full resolution: none)."""
+    mesh, full, coarse = _bundled_far(gl_ctx, "blob", (640, 360), 2.0, 0.25, 30.0)
+    assert coarse.stats.canvas_texels <= full.stats.canvas_texels / 12
+    truth, got = np.isfinite(mesh.eye_depth), np.isfinite(coarse.eye_depth)
+    assert (truth & ~got).sum() <= 0.002 * truth.sum()

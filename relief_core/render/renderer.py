@@ -56,6 +56,9 @@ _BIG = 1e30  # GLSL has no portable infinity: "join everything" as a huge thresh
 # How far, in the samples' own texels, an object's contour pixel searches for its sheet
 # (sheet_refine.glsl's u_reach, measured there).
 CONTOUR_REACH_TEXELS = 8.0
+# And how many squares one window of that search may walk at the full resolution: both grow
+# with a coarser level's spacing (sheet_refine.glsl's u_max_pieces).
+CONTOUR_PIECES = 64
 
 
 @dataclass
@@ -688,6 +691,7 @@ class Renderer:
         # coarser level's, spaced further apart in the full-resolution depth it steps against.
         spacing = face.gpu.relief.depth.shape[1] / relief.depth.shape[1] if face.level else 1.0
         set_uniform(prog, "u_reach", CONTOUR_REACH_TEXELS * spacing)
+        set_uniform(prog, "u_max_pieces", int(round(CONTOUR_PIECES * spacing)))
 
     def _clip_planes(
         self,

@@ -181,7 +181,12 @@ float settle_sheet(Walk w, float a, float b, float fa, float fb) {
     return nearer_end(k);
 }
 
-const int MAX_PIECES = 64;
+// The squares one window's walk may cross: 64 at the full resolution, whose windows span
+// at most twice the reach; from a coarser level's samples the reach grows with their
+// spacing, and so does this (u_max_pieces). At 64 from level 2 the walk stopped short of
+// the crossing: a ring of the blob's silhouette lost from four times its distance (110 of
+// its 5.7 k pixels; 1 at 160).
+uniform int u_max_pieces;
 
 // Within a square the sheet is bilinear in each of its four quarters and kinks where they
 // meet, on the lines through the texel centre: a ray above the sheet at both ends of its
@@ -407,7 +412,7 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
     float near_gap = u_texel_depth;
     vec3 brim_at = vec3(-1.0);
     vec4 entry = vec4(-1.0);    // u past the line, u where it met the depth h, h, cross_x
-    for (int k = 0; k < MAX_PIECES && u0 < 1.0; ++k) {
+    for (int k = 0; k < u_max_pieces && u0 < 1.0; ++k) {
         float u1 = min(min(next_u.x, next_u.y), 1.0);
         // The axis whose line the ray crosses here, and its depth per texel along it.
         bool cross_x = next_u.x <= next_u.y;

@@ -262,3 +262,26 @@ def test_a_coarse_levels_contour_walk_is_as_long_as_its_reach(gl_ctx) -> None:
     assert coarse.stats.canvas_texels <= full.stats.canvas_texels / 12
     truth, got = np.isfinite(mesh.eye_depth), np.isfinite(coarse.eye_depth)
     assert (truth & ~got).sum() <= 0.002 * truth.sum()
+
+
+def test_a_coarse_levels_sheets_keep_their_brims_at_steps(gl_ctx) -> None:
+    """The bundled figure at four times its distance from level 1, over four turns: where a
+    nearer sheet ends at a step its offset map gets its brim (step_brims.py) as at the full
+    resolution, so it shows the surface behind (over two texels deeper than the mesh's)
+    hardly more often than the full resolution does: 48 pixels there, 64 here; without the
+    brims at coarser levels (before 2026-12-25), 81."""
+    from relief_core.scene_file import load_scene
+    from relief_core.tools import paths
+    from relief_core.tools.viewsphere import scene_texel
+
+    texel = scene_texel(load_scene(paths.OBJECTS["figure"]))
+    behind = {"full": 0, "level": 0}
+    for turn in (0.0, 20.0, 45.0, 70.0):
+        mesh, full, coarse = _bundled_far(gl_ctx, "figure", (1280, 720), 4.0, 1.0, turn)
+        assert coarse.stats.canvas_texels <= full.stats.canvas_texels / 3
+        for key, f in (("full", full), ("level", coarse)):
+            both = np.isfinite(f.eye_depth) & np.isfinite(mesh.eye_depth)
+            deeper = np.zeros_like(f.eye_depth)
+            np.subtract(f.eye_depth, mesh.eye_depth, out=deeper, where=both)
+            behind[key] += int((deeper > 2.0 * texel).sum())
+    assert behind["level"] <= behind["full"] + 20

@@ -370,7 +370,7 @@ vec3 entry_brim(vec2 p0, vec2 dp, float lo, float span, vec4 entry) {
 // The ray's first crossing into a sheet within depths [lo, hi], or vec3(-1). Within the
 // square about one texel centre (one nearest texel) the surface is continuous; it may step
 // where the nearest texel changes, on the half-texel lines. So the ray is followed square by
-// square (a DDA over those lines, at most MAX_PIECES): a crossing within a square is settled
+// square (a DDA over those lines, at most u_max_pieces): a crossing within a square is settled
 // there; where the ray passes from above one square's sheet to under the next one's, that is
 // a crossing only if the two are joined (|Δd| ≤ the threshold) — else it is the next sheet's
 // edge, which has no wall, and the ray goes on under it. But a ray that passes under a

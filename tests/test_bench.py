@@ -37,8 +37,10 @@ def test_mesh_against_itself_and_8bit_offsets_at_1024() -> None:
     assert u8.psnr < f32.psnr - 1.0
     assert u8.depth_rmse > f32.depth_rmse
     # Refined, the map is only a guess: the read is at the ray's own hit, whatever the
-    # storage held (measured: 34.42 against 34.51 dB; unrefined 31.11 against 33.65).
-    assert abs(u8_refined.psnr - f32_refined.psnr) < 0.3
+    # storage held (measured: 34.77 against 35.08 dB; unrefined 31.11 against 33.65; before
+    # the refinement's steps kept to the ray's part over the quad, 34.42 against 34.51: both
+    # gained, the exact guess more, its edge pixels found).
+    assert abs(u8_refined.psnr - f32_refined.psnr) < 0.4
     for r in rows:
         assert r.ms > 0 and r.ms >= r.prewarp_ms + r.upload_ms
         assert (r.triangles is not None) == (r.method == "mesh")

@@ -195,3 +195,34 @@ def test_a_quads_silhouette_reaches_past_the_warps_coverage(gl_ctx) -> None:
     assert total > 30_000
     assert missed <= 0.0028 * total, (missed, total)
     assert extra <= 0.002 * total, (extra, total)
+
+
+def test_a_quads_edge_seen_from_its_side_is_met_where_the_ray_comes_onto_it(gl_ctx) -> None:
+    """Bumps up to the quad's edges, seen from outside a side, low: a pixel's ray comes onto
+    the quad through its side (it has no side walls) and meets a bump near the edge. The
+    refinement's steps span only the part of the ray over the quad (refine.glsl's on_quad);
+    a coarse step from off the quad to under the surface had stepped over that crossing.
+    Against the float64 ray caster over four such views: 747 of its 33.6 k pixels missed
+    before, 280 now, and no more drawn where it finds nothing (54 both)."""
+    n = 128
+    yy, xx = np.mgrid[0:n, 0:n] / n
+    relief = make_relief(
+        (0.5 + 0.45 * np.sin(xx * 25.0) * np.cos(yy * 25.0)).astype(np.float32), thr=0.2
+    )
+    views = [
+        ((-2.2, 0.3, 0.25), (0.0, 0.0, -0.1)),
+        ((-1.8, -1.2, 0.2), (0.0, 0.0, -0.1)),
+        ((-2.5, 0.0, 0.12), (-0.5, 0.0, -0.1)),
+        ((0.3, -2.4, 0.15), (0.0, -0.4, -0.1)),
+    ]
+    missed = extra = total = 0
+    for eye, target in views:
+        camera = cam(eye, target, w=200, h=150, fov=40.0)
+        truth = raycast(relief, camera)
+        got = np.isfinite(draw(gl_ctx, [relief], camera, mode="color").eye_depth)
+        missed += int((truth.hit & ~got).sum())
+        extra += int((got & ~truth.hit).sum())
+        total += int(truth.hit.sum())
+    assert total > 30_000
+    assert missed <= 0.012 * total, (missed, total)
+    assert extra <= 60, extra

@@ -88,11 +88,36 @@ float settle(Ray r, float a, float b, float fa, float fb) {
     return nearer_end(k);
 }
 
+// The depths along the ray over which it is on the quad ((s, t) in [0, 1]², linear in
+// depth along it): (enter, leave), empty (enter > leave) where it never is.
+vec2 on_quad(Ray r) {
+    vec2 span = vec2(-1e9, 1e9);
+    for (int i = 0; i < 2; ++i) {
+        float g = r.slope[i], e = r.eye[i] - r.eye.z * g;  // s_i(d) = e + d g
+        if (g == 0.0) {
+            if (e < 0.0 || e > 1.0) return vec2(1.0, 0.0);
+            continue;
+        }
+        float d0 = -e / g, d1 = (1.0 - e) / g;
+        span = vec2(max(span.x, min(d0, d1)), min(span.y, max(d0, d1)));
+    }
+    return span;
+}
+
 // The first crossing of the ray into the surface in [a, b], in n equal steps, then
 // settled; vec3(-1) without one. A crossing is from above the surface on the quad to on
 // or under it: not where the ray comes onto the quad already under it (it has no side
-// walls: off the quad is "above", 1e9), where it goes on until it leaves the surface.
+// walls), where it goes on until it leaves the surface. The steps span only the part of
+// [a, b] where the ray is over the quad (on_quad): a step from off the quad, where nothing
+// is crossed, to under the surface hid a crossing where the ray came onto the quad above it
+// (a quad's edge seen from the side, the guess too far along the ray for the fine steps to
+// reach: the courtyard at its starting distance missed 205 of the mesh's 295 k pixels,
+// along the cobbles' edges; 77 now).
 vec3 crossing_in(Ray r, float a, float b, int n) {
+    vec2 q = on_quad(r);
+    float eps = 1e-6 * (b - a);
+    a = max(a, q.x + eps);
+    b = min(b, q.y - eps);
     if (!(b > a)) return vec3(-1.0);
     float step_d = (b - a) / float(n);
     float fa = above(r, a);

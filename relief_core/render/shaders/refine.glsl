@@ -112,7 +112,7 @@ vec2 on_quad(Ray r) {
 // is crossed, to under the surface hid a crossing where the ray came onto the quad above it
 // (a quad's edge seen from the side, the guess too far along the ray for the fine steps to
 // reach: the courtyard at its starting distance missed 205 of the mesh's 295 k pixels,
-// along the cobbles' edges; 77 now).
+// along the cobbles' edges; 61 now).
 vec3 crossing_in(Ray r, float a, float b, int n) {
     vec2 q = on_quad(r);
     float eps = 1e-6 * (b - a);

@@ -133,6 +133,10 @@ def test_a_far_relief_from_a_coarse_level_draws_the_same_surface(gl_ctx) -> None
     assert np.percentile(rel, 99) < 2e-3
 
 
+# Turns of an object's starting view about its up axis (the figure repeats every 90°).
+_TURNS = (0.0, 20.0, 45.0, 70.0)
+
+
 def _bundled_far(
     ctx, name: str, size: tuple[int, int], distance: float, density: float, turn: float = 0.0
 ):
@@ -180,7 +184,7 @@ def test_an_objects_faces_and_layers_are_coarsened_together(gl_ctx) -> None:
     from relief_core.metrics import compare
 
     full_err, level_err, full_px, level_px, full_sil, level_sil = 0.0, 0.0, 0, 0, [], []
-    for turn in (0.0, 20.0, 45.0, 70.0):
+    for turn in _TURNS:
         mesh, full, coarse = _bundled_far(gl_ctx, "figure", (1280, 720), 8.0, 4.0, turn)
         assert coarse.stats.canvas_texels <= full.stats.canvas_texels / 3
         at_full = compare(full.color, full.eye_depth, mesh.color, mesh.eye_depth)
@@ -276,7 +280,7 @@ def test_a_coarse_levels_sheets_keep_their_brims_at_steps(gl_ctx) -> None:
 
     texel = scene_texel(load_scene(paths.OBJECTS["figure"]))
     behind = {"full": 0, "level": 0}
-    for turn in (0.0, 20.0, 45.0, 70.0):
+    for turn in _TURNS:
         mesh, full, coarse = _bundled_far(gl_ctx, "figure", (1280, 720), 4.0, 1.0, turn)
         assert coarse.stats.canvas_texels <= full.stats.canvas_texels / 3
         for key, f in (("full", full), ("level", coarse)):

@@ -12,7 +12,7 @@ from helpers import BLACK, LIGHT, bumpy_depth, cam, dilate, draw, make_relief
 
 from relief_core.reference import _bilinear_taps, raycast
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
-from relief_core.scene import Scene
+from relief_core.scene import Relief, Scene
 
 
 def _checker(n: int, cells: int) -> np.ndarray:
@@ -172,6 +172,28 @@ def test_multisampling_smooths_polygon_edges_and_leaves_interiors(gl_ctx, tmp_pa
     assert np.allclose(d1[both], d4[both], rtol=1e-6)
 
 
+def _bumps() -> Relief:
+    """Bumps over the whole quad, up to its edges (128²)."""
+    n = 128
+    yy, xx = np.mgrid[0:n, 0:n] / n
+    return make_relief(
+        (0.5 + 0.45 * np.sin(xx * 25.0) * np.cos(yy * 25.0)).astype(np.float32), thr=0.2
+    )
+
+
+def _coverage_against_raycast(ctx, relief: Relief, cameras) -> tuple[int, int, int]:
+    """Over the views: the pixels the float64 ray caster hits that `offset` misses, those it
+    draws where the ray caster hits nothing, and the ray caster's hits."""
+    missed = extra = total = 0
+    for camera in cameras:
+        truth = raycast(relief, camera)
+        got = np.isfinite(draw(ctx, [relief], camera, mode="color").eye_depth)
+        missed += int((truth.hit & ~got).sum())
+        extra += int((got & ~truth.hit).sum())
+        total += int(truth.hit.sum())
+    return missed, extra, total
+
+
 def test_a_quads_silhouette_reaches_past_the_warps_coverage(gl_ctx) -> None:
     """Bumps seen from low and to the side: where a bump's far side turns away, its last
     samples land more than a canvas texel short of the silhouette its surface makes, so
@@ -179,19 +201,9 @@ def test_a_quads_silhouette_reaches_past_the_warps_coverage(gl_ctx) -> None:
     Against the float64 ray caster, the pixels missed over three views: from the four
     nearest canvas texels alone 0.34 % (measured), now 0.23 %; and no more drawn where the
     ray caster finds nothing than from the four (0.16 %)."""
-    n = 128
-    yy, xx = np.mgrid[0:n, 0:n] / n
-    relief = make_relief(
-        (0.5 + 0.45 * np.sin(xx * 25.0) * np.cos(yy * 25.0)).astype(np.float32), thr=0.2
-    )
-    missed = extra = total = 0
-    for eye in [(0.5, -1.6, 0.6), (0.5, -1.2, 0.35), (-0.8, -0.8, 0.5)]:
-        camera = cam(eye, w=160, h=120, fov=50.0)
-        truth = raycast(relief, camera)
-        got = np.isfinite(draw(gl_ctx, [relief], camera, mode="color").eye_depth)
-        missed += int((truth.hit & ~got).sum())
-        extra += int((got & ~truth.hit).sum())
-        total += int(truth.hit.sum())
+    eyes = [(0.5, -1.6, 0.6), (0.5, -1.2, 0.35), (-0.8, -0.8, 0.5)]
+    cameras = [cam(eye, w=160, h=120, fov=50.0) for eye in eyes]
+    missed, extra, total = _coverage_against_raycast(gl_ctx, _bumps(), cameras)
     assert total > 30_000
     assert missed <= 0.0028 * total, (missed, total)
     assert extra <= 0.002 * total, (extra, total)
@@ -204,25 +216,14 @@ def test_a_quads_edge_seen_from_its_side_is_met_where_the_ray_comes_onto_it(gl_c
     a coarse step from off the quad to under the surface had stepped over that crossing.
     Against the float64 ray caster over four such views: 747 of its 33.6 k pixels missed
     before, 280 now, and no more drawn where it finds nothing (54 both)."""
-    n = 128
-    yy, xx = np.mgrid[0:n, 0:n] / n
-    relief = make_relief(
-        (0.5 + 0.45 * np.sin(xx * 25.0) * np.cos(yy * 25.0)).astype(np.float32), thr=0.2
-    )
     views = [
         ((-2.2, 0.3, 0.25), (0.0, 0.0, -0.1)),
         ((-1.8, -1.2, 0.2), (0.0, 0.0, -0.1)),
         ((-2.5, 0.0, 0.12), (-0.5, 0.0, -0.1)),
         ((0.3, -2.4, 0.15), (0.0, -0.4, -0.1)),
     ]
-    missed = extra = total = 0
-    for eye, target in views:
-        camera = cam(eye, target, w=200, h=150, fov=40.0)
-        truth = raycast(relief, camera)
-        got = np.isfinite(draw(gl_ctx, [relief], camera, mode="color").eye_depth)
-        missed += int((truth.hit & ~got).sum())
-        extra += int((got & ~truth.hit).sum())
-        total += int(truth.hit.sum())
+    cameras = [cam(eye, target, w=200, h=150, fov=40.0) for eye, target in views]
+    missed, extra, total = _coverage_against_raycast(gl_ctx, _bumps(), cameras)
     assert total > 30_000
     assert missed <= 0.012 * total, (missed, total)
     assert extra <= 60, extra

@@ -138,9 +138,11 @@ class FaceRenderer:
             inside = (img["color"][:, :, 3] > 0.5) & (self._winding(face, img["depth"]) > 0.5)
             if not inside.any():
                 break
-            behind = self._peel(face, np.where(inside, img["depth"], 2.0))
-            if k == _MAX_INSIDE:
-                behind = _empty_layer(self.n)
+            behind = (
+                _empty_layer(self.n)
+                if k == _MAX_INSIDE
+                else self._peel(face, np.where(inside, img["depth"], 2.0))
+            )
             for key in ("color", "depth", "normal"):
                 img[key][inside] = behind[key][inside]
         return img

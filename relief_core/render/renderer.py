@@ -665,8 +665,8 @@ class Renderer:
             # pixel's point near its sample's own (relief_offset.frag.glsl).
             to_eye = np.column_stack([u, v, d])  # (s, t, d) → eye space, about the origin
             for name, m in (("u_tex_to_eye", to_eye), ("u_eye_to_tex", np.linalg.inv(to_eye))):
-                if name in prog:
-                    prog[name].write(m.T.astype("f4").tobytes())
+                if (member := prog.get(name, None)) is not None:
+                    member.write(m.T.astype("f4").tobytes())
             set_uniform(prog, "u_origin_eye", tuple(o))
             set_uniform(prog, "u_refine_sheet", relief.closed)
             set_uniform(prog, "u_depth_min", relief.extent.d0)

@@ -156,9 +156,9 @@ class Shading:
         }
         for name, value in values.items():
             set_uniform(prog, name, value)
-        if "u_eye_to_world" in prog:
+        if (member := prog.get("u_eye_to_world", None)) is not None:
             # Eye → world is the view rotation's transpose; GLSL wants column-major.
-            prog["u_eye_to_world"].write(rot.astype("f4").tobytes())
+            member.write(rot.astype("f4").tobytes())
         if opts.mode == "reflection" and self._env_tex is not None:
             self._env_tex.use(constants.UNIT_ENVIRONMENT)
         if opts.mode == "lightmap" and self._light_tex is not None:

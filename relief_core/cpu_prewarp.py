@@ -70,6 +70,9 @@ class Workspace:
     another from a per-frame arena (they must live until the upload) and reused by the next
     frame, so the frame holds what its canvases need, not every pre-warper its last
     canvas' size.
+
+    One workspace serves one thread: a frame whose faces go a face a thread gives each
+    thread its own (render/face_threads.py).
     """
 
     def __init__(self) -> None:
@@ -142,6 +145,7 @@ class Prewarper:
         # Each line's [first, last + 1) valid sample, rows and columns: what pass 1 walks.
         self._row_spans = _valid_spans(valid[self._rows, self._cols])
         self._col_spans = _valid_spans(valid[self._rows, self._cols].T)
+        self.samples_walked = int(np.sum(self._row_spans[:, 1] - self._row_spans[:, 0]))
         self._samples_t: np.ndarray | None = None  # columns-first copy, made when first needed
         # Each sample's offset from its grid position (``contour_shifts``; 0 without a mask).
         self._shifts = np.zeros((*cropped.shape[:2], 2), np.float32)
@@ -318,7 +322,9 @@ class Prewarper:
         """Pass 1, pass 2 (with the links it found written down), the rescue: their times
         in ms."""
         pass_rows, pass_columns = passes(self.channels)
-        threads = get_num_threads()  # (called in a kernel it makes numba refuse to cache it)
+        # (Numba's threads for this thread: 1 on a face thread. Called in a kernel it makes
+        # numba refuse to cache it.)
+        threads = get_num_threads()
         t0 = time.perf_counter()
         source = SourceLines(run.samples, run.spans, self.dch, thr, run.split1)
         pass_rows(source, run.lw, run.cross, b.inter, b.lost, threads)

@@ -34,7 +34,13 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-_JIT = {"cache": True, "error_model": "numpy", "fastmath": {"contract", "arcp", "nsz"}}
+# nogil: a frame's faces are warped on several threads at once (render/face_threads.py).
+_JIT = {
+    "cache": True,
+    "error_model": "numpy",
+    "fastmath": {"contract", "arcp", "nsz"},
+    "nogil": True,
+}
 _JIT_NO_NRT = {**_JIT, "_nrt": False}
 
 

@@ -32,6 +32,7 @@ left it (every texel's neighbours before any brim is written).
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 from numba import njit, prange
@@ -42,7 +43,7 @@ from relief_core.edge_reach import FAR, STEPS, quantised
 # array pays an atomic increment and decrement per call (docs/speed.md, "What the links
 # cost"), here per canvas texel — the pass took 1.4 ms on a 280×344 canvas with them. No
 # fastmath: the decisions must be the numpy reference's to the bit.
-_KERNEL = {"cache": True, "error_model": "numpy", "_nrt": False}
+_KERNEL = {"cache": True, "error_model": "numpy", "_nrt": False, "nogil": True}
 _HELPER = {**_KERNEL, "inline": "always"}
 
 # A covered texel joined to neither neighbour (kernels.link_coverage with no links).
@@ -202,20 +203,21 @@ def brims(plane, src, thr, found, count):
 
 class BrimWriter:
     """``brims`` with its scratch, kept from one face to the next (grown when a canvas
-    needs more): one per renderer method."""
+    needs more): one per renderer method, the scratch one per thread that calls it (a
+    frame's faces may go a face a thread: render/face_threads.py)."""
 
     def __init__(self) -> None:
-        self._found = np.empty((0, 4), np.float64)
-        self._count = np.empty(0, np.int64)
+        self._scratch = threading.local()
 
     def __call__(self, plane: np.ndarray, src: np.ndarray, thr: float) -> int:
         """Write the brims into an offset map; the texels written."""
         texels = plane.shape[0] * plane.shape[1]
-        if self._found.shape[0] < texels:
-            self._found = np.empty((texels, 4), np.float64)
-        if self._count.shape[0] < plane.shape[0]:
-            self._count = np.empty(plane.shape[0], np.int64)
-        return int(brims(plane, src, float(thr), self._found, self._count))
+        mine = self._scratch
+        if getattr(mine, "found", None) is None or mine.found.shape[0] < texels:
+            mine.found = np.empty((texels, 4), np.float64)
+        if getattr(mine, "count", None) is None or mine.count.shape[0] < plane.shape[0]:
+            mine.count = np.empty(plane.shape[0], np.int64)
+        return int(brims(plane, src, float(thr), mine.found, mine.count))
 
 
 def brims_ref(plane: np.ndarray, src: np.ndarray, thr: float) -> int:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import moderngl
 import numpy as np
+from numba import get_num_threads
 
 from relief_core.camera import Camera, perspective
 from relief_core.cpu_prewarp import Warped, Workspace
@@ -34,6 +35,14 @@ from relief_core.prewarp import (
     seen_edge_on,
 )
 from relief_core.render import registry
+from relief_core.render.face_threads import (
+    BALANCE,
+    FaceThreads,
+    balance,
+    cost,
+    groups_by_cost,
+    layer_takes_threads,
+)
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
 from relief_core.render.methods import Method
 from relief_core.render.methods.base import threshold
@@ -71,7 +80,8 @@ class FrameStats:
     prepare_ms: float = 0.0
     draw_ms: float = 0.0
     # The CPU pre-warp's stages summed over the faces (Warped.stage_ms): pass 1 (with the
-    # listing of what it loses), pass 2, the rescue's drawing.
+    # listing of what it loses), pass 2, the rescue's drawing. With faces warped a face a
+    # thread (face_threads.py) the sums are of every thread's time: more than prewarp_ms.
     pass1_ms: float = 0.0
     pass2_ms: float = 0.0
     rescue_ms: float = 0.0
@@ -117,6 +127,7 @@ class Renderer:
         self._occlusion = OcclusionQueries(ctx)
         self._shading = Shading(ctx)
         self._workspace = Workspace()  # the frame's pre-warp memory, shared by every face
+        self._face_threads = FaceThreads()  # (or whole faces a thread, each its own memory)
         # The last frame's view and its faces (``_faces_for``): (key, faces, culled).
         self._last_views: tuple[tuple[object, ...], list[Face], int] | None = None
         # GPU time of the draw, where the driver has timer queries that mean something.
@@ -227,6 +238,7 @@ class Renderer:
             prog.release()
         self._vbo.release()
         self._occlusion.release()
+        self._face_threads.release()
 
     def _method(self, name: str) -> Method:
         if name not in self._methods:
@@ -274,6 +286,7 @@ class Renderer:
         self.ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
         anisotropy = self._anisotropy(settings)
         self._workspace.new_frame()
+        self._face_threads.new_frame()
         self.last_warps = []
 
         # 3. The reliefs by groups (an object, a [[relief]] quad), nearest first, in
@@ -323,17 +336,39 @@ class Renderer:
         settings: RenderSettings,
         stats: FrameStats,
     ) -> list[Warped | None]:
-        """Each face's pre-warp (an empty one where it keeps its last), timed."""
+        """Each face's pre-warp (an empty one where it keeps its last), timed. On the CPU
+        with more than one thread, whole faces go to the threads (face_threads.py)."""
         t = time.perf_counter()
+        todo = [face for face in faces if face.index not in kept]
+        jobs = [method.prepare_prewarp(face, settings) for face in todo]
+        canvases = [face.fw.canvas.width * face.fw.canvas.height for face in todo]
+        stats.canvas_texels += sum(canvases)
+        threads = get_num_threads()
+        groups: list[list[int]] = []
+        if (
+            threads > 1
+            and len(todo) > 1
+            and all(job is not None for job in jobs)
+            and layer_takes_threads()
+        ):
+            costs = [cost(job, n) for job, n in zip(jobs, canvases, strict=True) if job]
+            groups = groups_by_cost([job for job in jobs if job], costs)
+            if balance(groups, costs, threads) > BALANCE:
+                groups = []  # (too few faces to share out evenly: each split instead)
+        if groups:
+            warp = lambda f, ws: method.prewarp(f, settings, ws)  # noqa: E731
+            fresh = self._face_threads.run(threads, todo, groups, warp)
+        else:
+            fresh = [method.prewarp(face, settings, self._workspace) for face in todo]
+        method.finish_prewarp()
+        made = dict(zip((face.index for face in todo), fresh, strict=True))
         warped: list[Warped | None] = []
         for face in faces:
             if face.index in kept:
                 warped.append(Warped(planes=[], transposed=kept[face.index].transposed))
                 stats.kept += 1
-                continue
-            stats.canvas_texels += face.fw.canvas.width * face.fw.canvas.height
-            warped.append(method.prewarp(face, settings, self._workspace))
-        method.finish_prewarp()
+            else:
+                warped.append(made[face.index])
         stats.prewarp_ms += (time.perf_counter() - t) * 1e3
         for result in warped:
             if result is not None:

@@ -1,7 +1,9 @@
 """What a rendering method is, to the renderer: the small interface every family meets.
 
 A frame (renderer.Renderer.render) asks each method, in this order:
-  ``prewarp``  each visible face's pre-warp (None: nothing to pre-warp),
+  ``prepare_prewarp``  on the context's thread, what each face's pre-warp reads of the GL,
+  ``prewarp``  each visible face's pre-warp (None: nothing to pre-warp; on the CPU, faces
+               may go to threads of their own),
   ``upload``   its planes into the face's textures,
   ``meshes``   polygons of its own to draw (the ground truth),
   ``bind``     the face's textures and uniforms before its canvas quad is drawn.
@@ -15,6 +17,7 @@ from typing import ClassVar
 import moderngl
 
 from relief_core.cpu_prewarp import Warped, Workspace
+from relief_core.render.face_threads import Job
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
 from relief_core.render.programs import set_uniform
 from relief_core.render.registry import Control
@@ -49,6 +52,12 @@ class Method:
     def plane_key(self, maps: tuple[str, ...]) -> PlaneKey:
         """Which of a relief's upload textures hold this method's pre-warp."""
         return (self.name, maps)
+
+    def prepare_prewarp(self, face: Face, settings: RenderSettings) -> Job | None:
+        """Make, on the context's thread, what the face's pre-warp needs from the GL side;
+        say what the warp writes besides its workspace and how much it walks, for warps on
+        other threads (render/face_threads.py), or None where it must run on this one."""
+        return None
 
     def prewarp(self, face: Face, settings: RenderSettings, workspace: Workspace) -> Warped | None:
         return None

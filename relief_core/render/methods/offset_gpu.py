@@ -10,6 +10,7 @@ import moderngl
 
 from relief_core.cpu_prewarp import Warped, Workspace, rescued_by_default
 from relief_core.padded_samples import offset_samples
+from relief_core.render.face_threads import Job
 from relief_core.render.gpu_prewarp import GpuPrewarp, compute_supported
 from relief_core.render.methods.base import threshold
 from relief_core.render.methods.prewarped import Offset
@@ -45,6 +46,11 @@ class OffsetGpu(Offset):
                 )
                 print(f"relief: {self.note}", file=sys.stderr)
         return self._gpu
+
+    def prepare_prewarp(self, face: Face, settings: RenderSettings) -> Job | None:
+        if self._compute() is None:
+            return super().prepare_prewarp(face, settings)  # (the CPU's, as offset's)
+        return None  # (compute passes: on the context's thread)
 
     def prewarp(self, face: Face, settings: RenderSettings, workspace: Workspace) -> Warped | None:
         compute = self._compute()

@@ -12,6 +12,7 @@ from relief_core.cpu_prewarp import COVERAGE, Prewarper, Warped, Workspace, offs
 from relief_core.padded_samples import contour_padded, contour_shifts, masked_depth
 from relief_core.prewarp import depth_table
 from relief_core.render import constants
+from relief_core.render.face_threads import Job
 from relief_core.render.methods.base import Method, bind_texture, threshold
 from relief_core.render.programs import set_uniform
 from relief_core.render.registry import Control
@@ -39,10 +40,17 @@ class CpuPrewarped(Method):
         """The pre-warper of the face's relief at its level of detail."""
         raise NotImplementedError
 
-    def prewarp(self, face: Face, settings: RenderSettings, workspace: Workspace) -> Warped | None:
+    def prepare_prewarp(self, face: Face, settings: RenderSettings) -> Job | None:
+        pw = self._prewarper(face)  # (made here, if new: its planes' upload textures too)
+        return Job(pw, pw.samples_walked)
+
+    def _prewarper(self, face: Face) -> Prewarper:
         maps = face.maps
         key = self.plane_key(maps)
-        pw = face.gpu.prewarper(key, face.level_key, lambda: self.make_prewarper(face, maps))
+        return face.gpu.prewarper(key, face.level_key, lambda: self.make_prewarper(face, maps))
+
+    def prewarp(self, face: Face, settings: RenderSettings, workspace: Workspace) -> Warped | None:
+        pw = self._prewarper(face)
         table = depth_table(face.fw.coeffs) if settings.depth_tables else None
         rescue = None if settings.rescue else False
         thr = threshold(face.relief, settings)
@@ -79,10 +87,16 @@ class Offset(CpuPrewarped):
         # (u_s, v_s, d, coverage): the offset map.
         return offset_prewarper(r.depth, r.mask, r.contour)
 
+    def prepare_prewarp(self, face: Face, settings: RenderSettings) -> Job | None:
+        if self.step_brims(face, settings):  # (makes the depth texture the brims' ends are from)
+            face.gpu.brim_source()
+        return super().prepare_prewarp(face, settings)
+
     def prewarp(self, face: Face, settings: RenderSettings, workspace: Workspace) -> Warped | None:
         warped = super().prewarp(face, settings, workspace)
         if warped is not None and self.step_brims(face, settings):
-            self._brims(warped.planes[0], face.gpu.brim_source(), threshold(face.relief, settings))
+            thr = threshold(face.relief, settings)
+            self._brims(warped.planes[0], face.gpu.brim_source(), thr)
         return warped
 
     def step_brims(self, face: Face, settings: RenderSettings) -> bool:

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 from helpers import relief
 
-import relief_core.render.renderer as renderer_module
+import relief_core.render.face_threads as face_threads
 from relief_core.camera import default_camera_spec, default_light, make_camera
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
-from relief_core.render.face_threads import FaceThreads, Job, balance, groups_by_cost
+from relief_core.render.face_threads import FaceThreads, Job, balance, groups_by_cost, schedule
 from relief_core.scene_file import load_scene
 from relief_core.tools import paths
 from relief_core.tools.crowd_bench import crowd_scene, flight
@@ -30,7 +30,7 @@ def _pictures(gl_ctx, scene, cameras, settings, threads: bool, monkeypatch) -> l
     """Color and depth of each camera's frame from a fresh renderer (its first frame makes
     every GL object the warps read), with faces a thread on or off; and how often the
     frames went a face a thread."""
-    monkeypatch.setattr(renderer_module, "BALANCE", np.inf if threads else 0.0)
+    monkeypatch.setattr(face_threads, "BALANCE", np.inf if threads else 0.0)
     spread = []
     run = FaceThreads.run
 
@@ -120,6 +120,16 @@ def test_faces_of_one_owner_go_together_costliest_group_first() -> None:
     jobs = [Job("a", 10), Job("b", 50), Job("a", 30), Job("c", 5), Job("b", 1)]
     costs = [10.0, 50.0, 30.0, 5.0, 1.0]
     assert groups_by_cost(jobs, costs) == [[1, 4], [0, 2], [3]]
+
+
+def test_the_schedule_splits_faces_where_threads_would_not_pay() -> None:
+    big, small = Job("a", 60_000), Job("b", 50_000)
+    many = [Job(k, 40_000) for k in range(8)]
+    assert schedule(many, [50_000] * 8, 2) == [[k] for k in range(8)]  # (equal: in order)
+    assert schedule(many, [50_000] * 8, 1) == []  # one thread
+    assert schedule([big], [50_000], 2) == []  # one face
+    assert schedule([big, small, None], [1, 1, 1], 2) == []  # one must stay on this thread
+    assert schedule([big, small, Job("c", 55_000)], [0, 0, 0], 2) == []  # 2 of 3 on one
 
 
 def test_balance_is_the_longest_threads_share_of_an_even_split() -> None:

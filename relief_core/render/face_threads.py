@@ -92,6 +92,22 @@ def layer_takes_threads() -> bool:
     return numba.threading_layer() in ("omp", "tbb")
 
 
+def schedule(jobs: Sequence[Job | None], canvases: Sequence[int], threads: int) -> list[list[int]]:
+    """How a frame's faces (``jobs``, their canvases' texels) go to ``threads`` threads:
+    groups of indices (``groups_by_cost``), or none where each face is to be split over
+    the threads instead — one thread or one face, a face that must stay on the context's
+    thread (a job of None), a threading layer that takes no launches from two threads, or
+    faces too few to share out evenly (``BALANCE``)."""
+    if threads < 2 or len(jobs) < 2 or any(job is None for job in jobs):
+        return []
+    if not layer_takes_threads():
+        return []
+    known = [job for job in jobs if job is not None]
+    costs = [cost(job, n) for job, n in zip(known, canvases, strict=True)]
+    groups = groups_by_cost(known, costs)
+    return groups if balance(groups, costs, threads) <= BALANCE else []
+
+
 class FaceThreads:
     """Threads and their workspaces for a renderer's frames, made when first needed."""
 

@@ -35,14 +35,7 @@ from relief_core.prewarp import (
     seen_edge_on,
 )
 from relief_core.render import registry
-from relief_core.render.face_threads import (
-    BALANCE,
-    FaceThreads,
-    balance,
-    cost,
-    groups_by_cost,
-    layer_takes_threads,
-)
+from relief_core.render.face_threads import FaceThreads, schedule
 from relief_core.render.mesh_pass import MeshGPU, MeshPass
 from relief_core.render.methods import Method
 from relief_core.render.methods.base import threshold
@@ -344,17 +337,7 @@ class Renderer:
         canvases = [face.fw.canvas.width * face.fw.canvas.height for face in todo]
         stats.canvas_texels += sum(canvases)
         threads = get_num_threads()
-        groups: list[list[int]] = []
-        if (
-            threads > 1
-            and len(todo) > 1
-            and all(job is not None for job in jobs)
-            and layer_takes_threads()
-        ):
-            costs = [cost(job, n) for job, n in zip(jobs, canvases, strict=True) if job]
-            groups = groups_by_cost([job for job in jobs if job], costs)
-            if balance(groups, costs, threads) > BALANCE:
-                groups = []  # (too few faces to share out evenly: each split instead)
+        groups = schedule(jobs, canvases, threads)
         if groups:
             warp = lambda f, ws: method.prewarp(f, settings, ws)  # noqa: E731
             fresh = self._face_threads.run(threads, todo, groups, warp)

@@ -341,12 +341,19 @@ class Relief:
         return int(self.depth.shape[1]), int(self.depth.shape[0])
 
     def corners(self) -> np.ndarray:
-        """The 8 corners of the relief's slab (capture plane d=0 and d=1), world space."""
+        """The 8 corners of the relief's slab (capture plane d=0 and d=1), world space
+        (read-only: made once, every frame's clip planes ask for them)."""
+        return self._corners
+
+    @cached_property
+    def _corners(self) -> np.ndarray:
         out = []
         for d in (0.0, 1.0):
             for s, t in ((0, 0), (1, 0), (1, 1), (0, 1)):
                 out.append(self.origin + s * self.u_axis + t * self.v_axis + d * self.depth_axis)
-        return np.array(out)
+        pts = np.array(out)
+        pts.flags.writeable = False
+        return pts
 
 
 @dataclass

@@ -109,18 +109,29 @@ def test_gpu_offset_map_is_the_cpu_one(gl_ctx, view, order) -> None:
 
 
 @pytest.mark.parametrize("refine", [0, 4])
-def test_offset_gpu_renders_what_offset_renders(gl_ctx, refine: int) -> None:
-    """The same picture from the GPU's offset map as from the CPU's. Refined, each pixel's
-    search starts from its map's guess, which differs by a thousandth of a texel: the
-    settled hits agree to the settling's own precision (measured: at most 0.25 % of the
-    relief's depth, the median exact)."""
+def test_offset_gpu_renders_what_offset_renders(gl_ctx, refine: int, monkeypatch) -> None:
+    """The same picture from the GPU's offset map as from the CPU's, with nothing uploaded.
+    Refined, each pixel's search starts from its map's guess, which differs by a thousandth
+    of a texel: the settled hits agree to the settling's own precision (measured: at most
+    0.25 % of the relief's depth, the median exact)."""
     relief = make_relief(bumpy_depth(48, 48), d=(0.0, 0.0, -0.3))
     camera = cam((0.4, -2.2, 1.3), w=160, h=120)
+    uploads = []
+    write = StreamTexture.write
+
+    def counted(self, data, storage="f32"):
+        uploads.append(data.shape)
+        return write(self, data, storage)
+
+    monkeypatch.setattr(StreamTexture, "write", counted)
     for mode in ("color", "normal"):
         kw = {"mode": mode, "offset_refine": refine}
+        uploads.clear()
         a = render_checked(gl_ctx, [relief], camera, method="offset", **kw)
+        assert uploads  # (the CPU's offset map goes up)
+        uploads.clear()
         b = render_checked(gl_ctx, [relief], camera, method="offset-gpu", **kw)
-        assert b.stats.upload_ms < a.stats.upload_ms + 0.5  # nothing is uploaded
+        assert not uploads  # (the GPU's is written in place: a timed check of it was flaky)
         assert psnr(a.color, b.color) >= 60.0
         both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
         assert np.mean(np.isfinite(a.eye_depth) == np.isfinite(b.eye_depth)) >= 0.999

@@ -91,7 +91,9 @@ def live_gl_objects(ctx) -> dict[str, int]:
         out[name] = sum(
             1
             for o in gc.get_objects()
-            if isinstance(o, types)
+            # (by type(o), not isinstance: isinstance asks a weak proxy whose object is gone
+            # for its class, which raises ReferenceError; no proxy is a GL object)
+            if issubclass(type(o), types)
             and getattr(o, "ctx", None) is ctx
             and type(o.mglo).__name__ != "InvalidObject"
         )

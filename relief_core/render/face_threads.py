@@ -42,8 +42,9 @@ F = TypeVar("F")
 _PER_CANVAS_TEXEL = 0.3
 _PER_FACE = 35_000.0
 # Whole faces a thread only where the largest faces first leave the threads this close to
-# even; else each face's passes split over the threads, as a lone face's do (the blob's
-# three faces from a corner: 5.5 ms split, 6.3–6.6 a face a thread, two on one of them).
+# even; else each face's passes split over the threads, as a lone face's do. (The blob's
+# three like faces from a corner put two on one thread, 4/3 of an even share: in an
+# earlier form of this, 6.3–6.6 ms a face a thread against 5.5 split.)
 BALANCE = 1.2
 
 

@@ -137,8 +137,8 @@ def strict_uniforms() -> bool:
 def set_uniform(prog: moderngl.Program | moderngl.ComputeShader, name: str, value: object) -> None:
     """Set a uniform if the program uses it; in strict mode, fail on a name no shader
     declares."""
-    # (get, not ``in``: a program's ``in`` walks its members one by one, 13 µs a call at the
-    # bundled scene's 475 calls a frame)
+    # (get, not ``in``: a program's ``in`` walks its members one by one; the bundled scene's
+    # 466 calls a frame took 0.80 ms that way, 0.29 this way)
     member = prog.get(name, None)
     if member is not None:
         member.value = value

@@ -29,6 +29,7 @@ from relief_core.kernels import (
     close_pinholes,
     passes,
     rescue_lost,
+    widen_written,
 )
 from relief_core.padded_samples import contour_of, contour_shifts, offset_samples
 from relief_core.prewarp import FaceWarp, padded_positions
@@ -49,11 +50,15 @@ class Warped:
 
     ``stage_ms``: how long this warp's stages took — pass 1 (with the listing of what it
     loses, when rescued), pass 2, the rescue's drawing — for the benchmarks' breakdown.
+    ``written``: (lines, 2) each stored line's [first, last + 1) covered texels, outside
+    which it is all zero (None: not known) — what a pass over the planes afterwards need
+    look at (step_brims.py).
     """
 
     planes: list[np.ndarray]
     transposed: bool
     stage_ms: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    written: np.ndarray | None = None
 
     def plane(self, i: int) -> np.ndarray:
         """Plane i as (Hc, Wc, n), rows of the canvas first (a view, no copy)."""
@@ -214,7 +219,8 @@ class Prewarper:
             rescue = rescued_by_default(thr)
         rescue = rescue and fw.k3 > 0.0 and fw.cross is None
         buffers = self._buffers(run, workspace, rescue)
-        stage_ms = self._stages(run, buffers, thr, plan.reverse, rescue)
+        written = np.empty((run.canvas.lines, 2), np.int64)  # (the result's own: tiny)
+        stage_ms = self._stages(run, buffers, thr, plan.reverse, rescue, written)
         lines, length = run.canvas.lines, run.canvas.length
         texels = lines * length
         planes = []
@@ -223,7 +229,7 @@ class Prewarper:
             flat = buffers.layout.dst[start : start + texels * len(plane)]
             planes.append(flat.reshape(lines, length, len(plane)))
         # Pass 2 writes canvas columns (rows first) or rows (columns first) as they come.
-        return Warped(planes=planes, transposed=plan.transposed, stage_ms=stage_ms)
+        return Warped(planes=planes, transposed=plan.transposed, stage_ms=stage_ms, written=written)
 
     def _run_of(self, plan: WarpPlan, fw: FaceWarp, table: np.ndarray | None) -> _Run:
         """The plan on this pre-warper's crop: the source lines it walks (those the plan
@@ -317,10 +323,10 @@ class Prewarper:
         return _Buffers(inter, layout, lost)
 
     def _stages(
-        self, run: _Run, b: _Buffers, thr: float, reverse: bool, rescue: bool
+        self, run: _Run, b: _Buffers, thr: float, reverse: bool, rescue: bool, written: np.ndarray
     ) -> tuple[float, float, float]:
         """Pass 1, pass 2 (with the links it found written down), the rescue: their times
-        in ms."""
+        in ms. ``written`` receives each canvas line's covered texels (``Warped.written``)."""
         pass_rows, pass_columns = passes(self.channels)
         # (Numba's threads for this thread: 1 on a face thread. Called in a kernel it makes
         # numba refuse to cache it.)
@@ -329,12 +335,14 @@ class Prewarper:
         source = SourceLines(run.samples, run.spans, self.dch, thr, run.split1)
         pass_rows(source, run.lw, run.cross, b.inter, b.lost, threads)
         t1 = time.perf_counter()
-        pass_columns(b.inter, run.canvas, Sheets(run.split2, reverse, thr), b.layout, threads)
+        sheets = Sheets(run.split2, reverse, thr)
+        pass_columns(b.inter, run.canvas, sheets, b.layout, written, threads)
         t2 = t3 = time.perf_counter()
         if rescue:
             marks = Marks(self._rescued_d, self._rescued_at, self._runs, self._drawn)
             drawn = rescue_lost(b.lost, run.canvas, b.layout, marks)
             close_pinholes(self._drawn[:drawn], run.canvas, b.layout, thr, marks)
+            widen_written(self._drawn[:drawn], run.canvas.length, written)
             t3 = time.perf_counter()
         return ((t1 - t0) * 1e3, (t2 - t1) * 1e3, (t3 - t2) * 1e3)
 

@@ -346,6 +346,9 @@ def _walker(k: int):  # noqa: C901, PLR0915 (a factory: mccabe counts the kernel
         straddling the epipole; a later write wins.
         ``reverse`` (k3 < 0, eye behind the plane) runs the same walk backwards. Coverage
         is written as codes (``_code``, ``fill``). ``out`` must arrive uncovered.
+
+        Returns the positions written, [first, last + 1) ([L, L) where none): outside them
+        the line is as it came.
         """
         pos, ok, dkey = line.pos, line.ok, line.dkey
         split, reverse, thr = sheets
@@ -399,6 +402,7 @@ def _walker(k: int):  # noqa: C901, PLR0915 (a factory: mccabe counts the kernel
                     state = fill(line, out, a, a + 1, inv[ua], links, state)
                 if links[ua] & LONE:
                     state = splat(line, out, a, state)
+        return min(state[0], out.shape[0]), max(state[1] + 1, min(state[0], out.shape[0]))
 
     return _cached_as(walk_line, f"walk_line_k{k}", nrt=False)
 
@@ -637,6 +641,21 @@ def close_pinholes(drawn, canvas, out, thr, marks):
             stamp[p] = -frame
 
 
+@njit(**_JIT_NO_NRT)
+def widen_written(drawn, hc, written):
+    """Widen each canvas line's covered texels (``written``, [first, last + 1)) to hold
+    what the rescue drew (``drawn``, texels x·hc + y) and the pinholes ``close_pinholes``
+    may fill beside them: (x, y ± 1) and (x ± 1, y)."""
+    wc = written.shape[0]
+    for m in range(drawn.shape[0]):
+        x0, y = drawn[m] // hc, drawn[m] % hc
+        for x in range(max(x0 - 1, 0), min(x0 + 2, wc)):
+            lo, hi = (max(y - 1, 0), min(y + 2, hc)) if x == x0 else (y, y + 1)
+            if written[x, 0] < written[x, 1]:
+                lo, hi = min(lo, written[x, 0]), max(hi, written[x, 1])
+            written[x, 0], written[x, 1] = lo, hi
+
+
 @njit(inline="always", **_JIT)
 def link_coverage(along, across):
     """A covered texel's coverage: ½ + (1 + along + 2·across)/8 — above ½ like any covered
@@ -646,7 +665,7 @@ def link_coverage(along, across):
 
 
 @njit(inline="always", **_JIT)
-def encode_line(canvas, out, x, seam, from_seam):
+def encode_line(canvas, out, x, seam, from_seam, written):
     """Turn canvas line x's coverage codes (``_code``, as pass 2 left them) into
     ``link_coverage``: which of its neighbours each texel shows one sheet of surface with.
     Along — the next texel of its pass-2 line, the texture's next column — where the walk's
@@ -654,14 +673,17 @@ def encode_line(canvas, out, x, seam, from_seam):
     next row — where both samples pass 2 placed it between ran on to the next line in pass 1
     (RUNS_ACROSS) and the next line's texel came from the same or an adjacent pair. Line
     x + 1 must still hold its codes: in ``out``, or with ``from_seam`` in ``seam`` (a copy,
-    where another thread may already be rewriting it). ``canvas``: ``CanvasLines``."""
+    where another thread may already be rewriting it). ``canvas``: ``CanvasLines``;
+    ``written``: the line's [first, last + 1) covered texels (``walk_line``'s), outside
+    which it is all zero — an object face's canvas is mostly empty (the figure's top face
+    from the bundled camera covers 7 % of its 334 k texels)."""
     hc, wc = canvas.length, canvas.lines
     dst, dst_off, dst_n, dst_c = out
     c = dst_n.shape[0] - 1
     u = np.uint64
     cov = u(dst_off[c] + dst_c[c])
     step = u(dst_n[c])
-    for y in range(hc):
+    for y in range(written[0], written[1]):
         p = u(x * hc + y)
         q = dst[cov + p * step]
         if q <= 0.5:
@@ -678,12 +700,13 @@ def encode_line(canvas, out, x, seam, from_seam):
 
 
 @njit(inline="always", **_JIT)
-def encode_behind(canvas, out, x, x0, seam):
+def encode_behind(canvas, out, x, x0, seam, written):
     """Once pass 2 has written line x of a block that starts at line x0: line x − 1's links
     written down while both lines are in cache (a sweep over the canvas after the pass read
     it all back: 8 % of the bundled scene's pre-warp). The block's first line is copied to
     ``seam`` instead: the block before reads it across when it encodes its own last line,
-    after the parallel loop, by when this block has rewritten it."""
+    after the parallel loop, by when this block has rewritten it. ``written``: each line's
+    covered texels (``encode_line``)."""
     if x == x0:
         dst, dst_off, dst_n, dst_c = out
         c = dst_n.shape[0] - 1
@@ -691,7 +714,7 @@ def encode_behind(canvas, out, x, x0, seam):
         for i in range(hc):
             seam[i] = dst[cov + (x * hc + i) * step]
     else:
-        encode_line(canvas, out, x - 1, seam, False)
+        encode_line(canvas, out, x - 1, seam, False, written[x - 1])
 
 
 @functools.cache
@@ -790,11 +813,12 @@ def passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kernel
                     walked = Walked(pos, ok, links, lo, hi)
                     lost_listed[j] = _overrun(src, j, lw, walked, cand, lost_entries[j])
 
-    def pass_columns(inter, canvas, sheets, layout, nt):
+    def pass_columns(inter, canvas, sheets, layout, written, nt):
         """Pass 2: each line x of the intermediate image → line x of the canvas, written as
         it comes (line-major) into texture-ready planes (``layout``: texel i of line x is
         canvas texel x*hc + i). The offset map, one plane of (attributes, coverage), is
-        walked straight into place.
+        walked straight into place. ``written`` (wc, 2) receives each canvas line's
+        [first, last + 1) covered texels, for the passes after it to look only there.
         """
         dst, dst_off, dst_n, dst_c = layout
         hc, _, shift, dch = canvas
@@ -843,24 +867,25 @@ def passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kernel
                     Scratch(links[lo:hi], inv[lo:hi]),
                 )
                 if k2 == 3:
-                    _WALK3(*args2)
+                    first, end = _WALK3(*args2)
                 elif k2 == 4:
-                    _WALK4(*args2)
+                    first, end = _WALK4(*args2)
                 elif k2 == 7:
-                    _WALK7(*args2)
+                    first, end = _WALK7(*args2)
                 else:
-                    _WALK_ANY(*args2)
+                    first, end = _WALK_ANY(*args2)
+                written[x, 0], written[x, 1] = first, end
                 src[lo:hi, :] = 0.0  # leave the scratch all zero for pass 1 (its doc says why)
                 if not single_plane:
                     for i in range(hc):
                         p = x * hc + i
                         for ch in range(c + 1):
                             dst[dst_off[ch] + p * dst_n[ch] + dst_c[ch]] = res[i, ch]
-                encode_behind(canvas, layout, x, x0, seams[t])
+                encode_behind(canvas, layout, x, x0, seams[t], written)
         for t in range(nt):  # each block's last line, across to the next block's first
             x0, x1 = t * wc // nt, (t + 1) * wc // nt
             if x1 > x0:
-                encode_line(canvas, layout, x1 - 1, seams[t + 1], True)
+                encode_line(canvas, layout, x1 - 1, seams[t + 1], True, written[x1 - 1])
 
     return (
         _cached_as(pass_rows, f"pass_rows_c{c}", parallel=True),

@@ -160,17 +160,18 @@ def _drop_link(plane, y, x, bit):
 
 
 @njit(**_KERNEL, parallel=True)
-def brims(plane, src, thr, found, count):
+def brims(plane, src, thr, found, count, written):
     """Write the brims into ``plane`` (the offset map as stored: lines × positions × (u_s,
-    v_s, d, coverage)); ``src``: ``source_table``. Scratch: ``found`` (lines·positions × 4
-    at least: line y's brims from row y·positions on, each its position and point) and
-    ``count`` (lines). The lines are decided in parallel on the warp's canvas, the brims
-    written after. Returns the texels written."""
+    v_s, d, coverage)); ``src``: ``source_table``; ``written``: each line's [first, last +
+    1) covered texels (``cpu_prewarp.Warped.written``), the only ones looked at. Scratch:
+    ``found`` (lines·positions × 4 at least: line y's brims from row y·positions on, each
+    its position and point) and ``count`` (lines). The lines are decided in parallel on the
+    warp's canvas, the brims written after. Returns the texels written."""
     lines, length = plane.shape[0], plane.shape[1]
     h, w = src.shape[0], src.shape[1]
     for y in prange(lines):
         n = y * length
-        for x in range(length):
+        for x in range(max(written[y, 0], 0), min(written[y, 1], length)):
             c = plane[y, x, 3]
             if c <= 0.5:
                 continue
@@ -209,15 +210,21 @@ class BrimWriter:
     def __init__(self) -> None:
         self._scratch = threading.local()
 
-    def __call__(self, plane: np.ndarray, src: np.ndarray, thr: float) -> int:
-        """Write the brims into an offset map; the texels written."""
+    def __call__(
+        self, plane: np.ndarray, src: np.ndarray, thr: float, written: np.ndarray | None = None
+    ) -> int:
+        """Write the brims into an offset map; the texels written. ``written``: each line's
+        covered texels (``brims``); None, every texel."""
         texels = plane.shape[0] * plane.shape[1]
+        if written is None:
+            written = np.zeros((plane.shape[0], 2), np.int64)
+            written[:, 1] = plane.shape[1]
         mine = self._scratch
         if getattr(mine, "found", None) is None or mine.found.shape[0] < texels:
             mine.found = np.empty((texels, 4), np.float64)
         if getattr(mine, "count", None) is None or mine.count.shape[0] < plane.shape[0]:
             mine.count = np.empty(plane.shape[0], np.int64)
-        return int(brims(plane, src, float(thr), mine.found, mine.count))
+        return int(brims(plane, src, float(thr), mine.found, mine.count, written))
 
 
 def brims_ref(plane: np.ndarray, src: np.ndarray, thr: float) -> int:

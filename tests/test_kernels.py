@@ -242,6 +242,55 @@ def test_the_rescue_draws_what_pass_1_lost(eye) -> None:
     assert err.max() < 0.1 and np.median(err) <= 2.0 / n, (err.max(), np.median(err))
 
 
+def _covered_span(cov: np.ndarray) -> np.ndarray:
+    """Each line's [first, last + 1) covered texel, by a plain scan; (L, L) where none."""
+    any_ = cov.any(axis=1)
+    length = cov.shape[1]
+    first = np.where(any_, np.argmax(cov, axis=1), length)
+    end = np.where(any_, length - np.argmax(cov[:, ::-1], axis=1), length)
+    return np.stack([first, end], axis=1)
+
+
+@pytest.mark.parametrize("eye", [(1.3, 1.3, 1.3), (0.0, -1.6, 1.6), (1.2, 0.3, 0.9)])
+def test_each_lines_written_texels_hold_all_it_covers(eye) -> None:
+    """``Warped.written``, which the passes after the warp (the links' encoding, the brims)
+    look within: each stored line's covered texels, by a scan of the planes. Without the
+    rescue exactly the first and last covered texel; with it every texel it and the pinhole
+    closing drew lies inside too, and outside every plane is zero — on the ball's face,
+    whose rescue draws outside what the two passes covered, and on a face of colour and
+    depth planes (the software method's layout)."""
+    rel = hemisphere_face()
+    fw = face_warp(rel, np.array(eye, float))
+    assert fw is not None
+    pw = offset_prewarper(rel.depth, rel.mask)
+    plain = pw.run(fw, rel.join_threshold, rescue=False)
+    assert plain.written is not None
+    cov0 = plain.planes[0][..., 3] > 0.5  # (a copy: the next run reuses the planes)
+    np.testing.assert_array_equal(plain.written, _covered_span(cov0))
+    out = pw.run(fw, rel.join_threshold)
+    cov = out.planes[0][..., 3] > 0.5
+    assert (cov & ~cov0).sum() >= 200  # the rescue drew
+    span = _covered_span(cov)
+    assert out.written is not None
+    first, end = out.written[:, 0], out.written[:, 1]
+    has = span[:, 0] < span[:, 1]
+    assert np.all(first[has] <= span[has, 0]) and np.all(end[has] >= span[has, 1])
+    # Rescued texels outside the two passes' span, which only the widening holds.
+    assert np.any((span[:, 0] < plain.written[:, 0]) | (span[:, 1] > plain.written[:, 1]))
+    at = np.arange(cov.shape[1])[None, :]
+    outside = (at < first[:, None]) | (at >= end[:, None])
+    assert not np.any(out.planes[0][outside])
+    relief = make_relief(bumpy_depth(33, 20))
+    rgbd = np.concatenate([relief.color, relief.depth[:, :, None]], axis=2)
+    soft = Prewarper(edge_padded(rgbd), 3, [[0, 1, 2, COVERAGE], [3]])
+    w = soft.run(face_warp(relief, np.array(eye, float)), np.inf)
+    assert w.written is not None
+    np.testing.assert_array_equal(w.written, _covered_span(w.planes[0][..., 3] > 0.5))
+    at = np.arange(w.planes[0].shape[1])[None, :]
+    outside = (at < w.written[:, :1]) | (at >= w.written[:, 1:])
+    assert all(not np.any(p[outside]) for p in w.planes)
+
+
 _WARP_IN_A_FRESH_PROCESS = """
 import sys
 import numpy as np

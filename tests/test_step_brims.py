@@ -33,14 +33,15 @@ def figure():
 def test_the_kernel_writes_what_the_reference_does(gl_ctx, figure, monkeypatch) -> None:
     """Every offset map the figure's faces get from 35° above, with the brims written by the
     numba kernel and by the numpy reference (float64, texel by texel): the same texels, the
-    same links dropped, the same points."""
+    same links dropped, the same points — the kernel looking only within each line's
+    covered texels as the warp reported them, the reference at every texel."""
     seen = []
     kernel = BrimWriter.__call__
 
-    def both(self, plane, src, thr):
+    def both(self, plane, src, thr, written=None):
         ref = plane.copy()
-        n_ref = brims_ref(ref, src, thr)
-        n = kernel(self, plane, src, thr)
+        n_ref = brims_ref(ref, src, thr)  # (every texel: none of the warp's extents)
+        n = kernel(self, plane, src, thr, written)
         seen.append((n, n_ref, plane.copy(), ref))
         return n
 

@@ -95,7 +95,8 @@ class Offset(CpuPrewarped):
     def prewarp(self, face: Face, settings: RenderSettings, workspace: Workspace) -> Warped | None:
         warped = super().prewarp(face, settings, workspace)
         if warped is not None and self.step_brims(face, settings):
-            self._brims(warped.planes[0], face.gpu.brim_source(), threshold(face.relief, settings))
+            thr = threshold(face.relief, settings)
+            self._brims(warped.planes[0], face.gpu.brim_source(), thr, warped.written)
         return warped
 
     def step_brims(self, face: Face, settings: RenderSettings) -> bool:

@@ -154,6 +154,19 @@ class Walked(NamedTuple):
     end: int
 
 
+class NextLine(NamedTuple):
+    """The source line after the one ``_overrun`` lists, as pass 1 walked it: its samples'
+    positions, validity and target rows (float64, before they are stored as float32),
+    meaningful within [first, end) — empty ([0, 0)) where it was not walked yet (another
+    thread's), and then ``_overrun`` works them out itself."""
+
+    pos: np.ndarray
+    ok: np.ndarray
+    row: np.ndarray
+    first: int
+    end: int
+
+
 class Lost(NamedTuple):
     """Pass 1's lost samples (``_overrun``): line j's listed[j] entries (attributes…,
     position, target row) in entries[j]. Empty (one line of none): no rescue."""
@@ -460,7 +473,7 @@ def _on_grid(moved, j, a):
 
 
 @njit(**_JIT_NO_NRT)
-def _overrun(src, j, lw, walked, cand, out):
+def _overrun(src, j, lw, walked, nxt, cand, out):
     """Samples of source line j that pass 1 loses though pass 2 could need them: those a
     later sample of the walk lands on or behind (the surface folds over along this axis),
     and those ``_unrepresented``. Only those whose surface faces the eye are kept — the
@@ -468,9 +481,9 @@ def _overrun(src, j, lw, walked, cand, out):
     the capture direction see the same side); a sample seen from behind is hidden on a
     closed object. Contour samples are not listed. Each is listed in ``out`` as
     (attributes…, position, target row); returns how many. ``src``: the lines pass 1 walks
-    (``SourceLines``), ``walked``: line j as it walked it. ``cand``: scratch for the
-    candidates' indices — found first by a branch-free sweep (most samples are none), then
-    tested."""
+    (``SourceLines``), ``walked``: line j as it walked it, ``nxt`` (``NextLine``) line j + 1.
+    ``cand``: scratch for the candidates' indices — found first by a branch-free sweep (most
+    samples are none), then tested."""
     samples, dch, split = src.samples, src.dch, src.split
     pos, ok, links, first, end = walked
     vals = samples[j]
@@ -504,22 +517,30 @@ def _overrun(src, j, lw, walked, cand, out):
             # one tell a sample's orientation below.)
             continue
         # The warped grid's orientation at sample a, from a neighbour along the line and
-        # one across it (recomputed: the next line is another thread's).
+        # one across it: the next line as pass 1 walked it (the same arithmetic: a sample
+        # on the grid moves by nothing), worked out again where that line is another
+        # thread's, or for the line before.
         up = a + 1 < end and ok[a + 1] and _on_grid(lw.moved, j, a + 1)
         b, sb = (a + 1, 1.0) if up else (a - 1, -1.0)
         if b < first or not ok[b] or not _on_grid(lw.moved, j, b):
             b = -1
-        r = math.nan
-        jn, sj = j, 1.0
+        found = False
+        jn, sj, xn, yn = j, 1.0, 0.0, 0.0
         for side in range(2):  # the next line, else the previous one
             jn, sj = (j + 1, 1.0) if side == 0 else (j - 1, -1.0)
-            if 0 <= jn < h2 and _on_grid(lw.moved, jn, a):
+            if side == 0 and nxt.first < nxt.end:
+                # (Outside its span the line holds no sample: no point there.)
+                if nxt.first <= a < nxt.end and nxt.ok[a] and _on_grid(lw.moved, jn, a):
+                    found, xn, yn = True, nxt.pos[a], nxt.row[a]
+            elif 0 <= jn < h2 and _on_grid(lw.moved, jn, a):
                 r = _depth_ratio(samples[jn, a, dch], lw.k3, lw.base, lw.min_den, lw.table, levels)
-            if r == r:  # (not NaN: a point there)
+                if r == r:  # (not NaN: a point there)
+                    found = True
+                    xn = _on_canvas(lw.xs[a], lw.ax[a], r, lw.ox, lw.inv_pitch) - lw.sx
+                    yn = _on_canvas(lw.ys[jn], lw.ay[jn], r, lw.oy, lw.inv_pitch)
+            if found:
                 break
-        if b >= 0 and r == r:
-            xn = _on_canvas(lw.xs[a], lw.ax[a], r, lw.ox, lw.inv_pitch) - lw.sx
-            yn = _on_canvas(lw.ys[jn], lw.ay[jn], r, lw.oy, lw.inv_pitch)
+        if b >= 0 and found:
             ya = vals[a, c - 1]
             det = (pos[b] - pos[a]) * (yn - ya) - (vals[b, c - 1] - ya) * (xn - pos[a])
             if det * sb * sj <= 0.0:
@@ -760,18 +781,37 @@ def passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kernel
         levels = table.shape[0] - 1  # −1: no table (see _depth_ratio)
         reverse = k3 < 0.0
         onto_neighbour = lines.shape[0] > 0
+        listing = lost_entries.shape[0] > 0
         for t in prange(nt):
-            # Scratch once per thread, not per row (an allocation per line cost ~0.1 ms).
-            pos = np.empty(w2)
-            ok = np.empty(w2, np.bool_)
-            links = np.empty(w2, np.uint8)
+            # Scratch once per thread, not per row (an allocation per line cost ~0.1 ms):
+            # two of each that a row's listing reads, which waits for the next row (below).
+            pos2 = np.empty((2, w2))
+            ok2 = np.empty((2, w2), np.bool_)
+            links2 = np.empty((2, w2), np.uint8)
+            row2 = np.empty((2, w2))
             inv = np.empty(w2)
             cand = np.empty(w2, np.int64)
             norun = np.zeros(w2, np.uint8)  # (pass 1 has no earlier pass to run on from)
-            for j in range(t * h2 // nt, (t + 1) * h2 // nt):
-                lo, hi = spans[j, 0], spans[j, 1]
-                if hi <= lo:
-                    continue  # a row without surface
+            none = NextLine(pos2[0], ok2[0], row2[0], 0, 0)
+            # A row's lost samples are listed once the next row is walked: the test of which
+            # way its surface faces reads the next row's positions, just worked out here
+            # (worked out again by the listing, from samples not yet in cache, it cost 8 %
+            # of pass 1). ``pending``: the row walked last, not listed yet (−1: none).
+            pending, p_lo, p_hi = -1, 0, 0
+            j0, j1 = t * h2 // nt, (t + 1) * h2 // nt
+            for j in range(j0, j1 + 1):
+                lo, hi = (spans[j, 0], spans[j, 1]) if j < j1 else (0, 0)
+                if hi <= lo:  # a row without surface (or the block's end)
+                    if pending >= 0:
+                        q = pending & 1
+                        walked = Walked(pos2[q], ok2[q], links2[q], p_lo, p_hi)
+                        lost_listed[pending] = _overrun(
+                            src, pending, lw, walked, none, cand, lost_entries[pending]
+                        )
+                        pending = -1
+                    continue
+                s = j & 1
+                pos, ok, links, row = pos2[s], ok2[s], links2[s], row2[s]
                 line = inter[:, j, :]
                 vals = samples[j]
                 ayj = ay[j]
@@ -792,7 +832,8 @@ def passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kernel
                     dx, dy = moved[j, a, 0], moved[j, a, 1]
                     pos[a] = _on_canvas(xs[a] + dx, ax[a] - k3 * dx, dr, ox, inv_pitch) - sx
                     # (the target row: pass 2 shifts it)
-                    samples[j, a, c] = _on_canvas(ys[j] + dy, ayj - k3 * dy, dr, oy, inv_pitch)
+                    row[a] = _on_canvas(ys[j] + dy, ayj - k3 * dy, dr, oy, inv_pitch)
+                    samples[j, a, c] = row[a]
                 # The walk sees the span alone; outside it nothing is valid, so nothing is
                 # joined across its ends and the sheets' split just clamps to it.
                 args1 = (
@@ -809,9 +850,16 @@ def passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kernel
                     _WALK8(*args1)
                 else:
                     _WALK_ANY(*args1)
-                if lost_entries.shape[0] > 0:
-                    walked = Walked(pos, ok, links, lo, hi)
-                    lost_listed[j] = _overrun(src, j, lw, walked, cand, lost_entries[j])
+                if pending >= 0:  # (the row before this one)
+                    q = pending & 1
+                    walked = Walked(pos2[q], ok2[q], links2[q], p_lo, p_hi)
+                    # (Onto a neighbour's plane the positions are not equations 1–2's.)
+                    nxt = none if onto_neighbour else NextLine(pos, ok, row, lo, hi)
+                    lost_listed[pending] = _overrun(
+                        src, pending, lw, walked, nxt, cand, lost_entries[pending]
+                    )
+                if listing:
+                    pending, p_lo, p_hi = j, lo, hi
 
     def pass_columns(inter, canvas, sheets, layout, written, nt):
         """Pass 2: each line x of the intermediate image → line x of the canvas, written as

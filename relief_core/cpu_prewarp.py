@@ -51,8 +51,8 @@ class Warped:
     ``stage_ms``: how long this warp's stages took — pass 1 (with the listing of what it
     loses, when rescued), pass 2, the rescue's drawing — for the benchmarks' breakdown.
     ``written``: (lines, 2) each stored line's [first, last + 1) covered texels, outside
-    which it is all zero (None: not known) — what a pass over the planes afterwards need
-    look at (step_brims.py).
+    which every plane is zero (None: not known) — all that a pass over the planes after
+    the warp needs to look at (step_brims.py).
     """
 
     planes: list[np.ndarray]

@@ -801,65 +801,57 @@ def passes(c: int):  # noqa: C901, PLR0915 (a factory: the counts are its kernel
             j0, j1 = t * h2 // nt, (t + 1) * h2 // nt
             for j in range(j0, j1 + 1):
                 lo, hi = (spans[j, 0], spans[j, 1]) if j < j1 else (0, 0)
-                if hi <= lo:  # a row without surface (or the block's end)
-                    if pending >= 0:
-                        q = pending & 1
-                        walked = Walked(pos2[q], ok2[q], links2[q], p_lo, p_hi)
-                        lost_listed[pending] = _overrun(
-                            src, pending, lw, walked, none, cand, lost_entries[pending]
-                        )
-                        pending = -1
-                    continue
                 s = j & 1
                 pos, ok, links, row = pos2[s], ok2[s], links2[s], row2[s]
-                line = inter[:, j, :]
-                vals = samples[j]
-                ayj = ay[j]
-                if onto_neighbour:
-                    la, lb, lc, ld = lines[j, 0], lines[j, 1], lines[j, 2], lines[j, 3]
-                    for a in range(lo, hi):
-                        d = samples[j, a, dch]
-                        ok[a] = (d >= 0.0) & (d > d_min)
-                        pos[a] = la * (xs[a] + moved[j, a, 0]) + lb - sx
-                        samples[j, a, c] = lc * d + ld
-                for a in range(lo, hi):
+                walks = hi > lo  # (a row without surface, or the block's end, walks nothing)
+                if walks:
+                    line = inter[:, j, :]
+                    vals = samples[j]
+                    ayj = ay[j]
                     if onto_neighbour:
-                        break
-                    dr = _depth_ratio(samples[j, a, dch], k3, base, min_den, table, levels)
-                    good = dr == dr  # (not NaN)
-                    dr = dr if good else 0.0
-                    ok[a] = good
-                    dx, dy = moved[j, a, 0], moved[j, a, 1]
-                    pos[a] = _on_canvas(xs[a] + dx, ax[a] - k3 * dx, dr, ox, inv_pitch) - sx
-                    # (the target row: pass 2 shifts it)
-                    row[a] = _on_canvas(ys[j] + dy, ayj - k3 * dy, dr, oy, inv_pitch)
-                    samples[j, a, c] = row[a]
-                # The walk sees the span alone; outside it nothing is valid, so nothing is
-                # joined across its ends and the sheets' split just clamps to it.
-                args1 = (
-                    Line(pos[lo:hi], ok[lo:hi], samples[j, lo:hi, dch], vals[lo:hi], norun, 0),
-                    line,
-                    Sheets(min(max(split - lo, 0), hi - lo), reverse, thr),
-                    Scratch(links[lo:hi], inv[lo:hi]),
-                )
-                if k1 == 4:
-                    _WALK4(*args1)
-                elif k1 == 5:
-                    _WALK5(*args1)
-                elif k1 == 8:
-                    _WALK8(*args1)
-                else:
-                    _WALK_ANY(*args1)
-                if pending >= 0:  # (the row before this one)
+                        la, lb, lc, ld = lines[j, 0], lines[j, 1], lines[j, 2], lines[j, 3]
+                        for a in range(lo, hi):
+                            d = samples[j, a, dch]
+                            ok[a] = (d >= 0.0) & (d > d_min)
+                            pos[a] = la * (xs[a] + moved[j, a, 0]) + lb - sx
+                            samples[j, a, c] = lc * d + ld
+                    for a in range(lo, hi):
+                        if onto_neighbour:
+                            break
+                        dr = _depth_ratio(samples[j, a, dch], k3, base, min_den, table, levels)
+                        good = dr == dr  # (not NaN)
+                        dr = dr if good else 0.0
+                        ok[a] = good
+                        dx, dy = moved[j, a, 0], moved[j, a, 1]
+                        pos[a] = _on_canvas(xs[a] + dx, ax[a] - k3 * dx, dr, ox, inv_pitch) - sx
+                        # (the target row: pass 2 shifts it)
+                        row[a] = _on_canvas(ys[j] + dy, ayj - k3 * dy, dr, oy, inv_pitch)
+                        samples[j, a, c] = row[a]
+                    # The walk sees the span alone; outside it nothing is valid, so nothing is
+                    # joined across its ends and the sheets' split just clamps to it.
+                    args1 = (
+                        Line(pos[lo:hi], ok[lo:hi], samples[j, lo:hi, dch], vals[lo:hi], norun, 0),
+                        line,
+                        Sheets(min(max(split - lo, 0), hi - lo), reverse, thr),
+                        Scratch(links[lo:hi], inv[lo:hi]),
+                    )
+                    if k1 == 4:
+                        _WALK4(*args1)
+                    elif k1 == 5:
+                        _WALK5(*args1)
+                    elif k1 == 8:
+                        _WALK8(*args1)
+                    else:
+                        _WALK_ANY(*args1)
+                if pending >= 0:  # the row before this one
                     q = pending & 1
                     walked = Walked(pos2[q], ok2[q], links2[q], p_lo, p_hi)
                     # (Onto a neighbour's plane the positions are not equations 1–2's.)
-                    nxt = none if onto_neighbour else NextLine(pos, ok, row, lo, hi)
+                    nxt = NextLine(pos, ok, row, lo, hi) if walks and not onto_neighbour else none
                     lost_listed[pending] = _overrun(
                         src, pending, lw, walked, nxt, cand, lost_entries[pending]
                     )
-                if listing:
-                    pending, p_lo, p_hi = j, lo, hi
+                pending, p_lo, p_hi = (j, lo, hi) if walks and listing else (-1, 0, 0)
 
     def pass_columns(inter, canvas, sheets, layout, written, nt):
         """Pass 2: each line x of the intermediate image → line x of the canvas, written as

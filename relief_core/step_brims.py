@@ -210,15 +210,10 @@ class BrimWriter:
     def __init__(self) -> None:
         self._scratch = threading.local()
 
-    def __call__(
-        self, plane: np.ndarray, src: np.ndarray, thr: float, written: np.ndarray | None = None
-    ) -> int:
+    def __call__(self, plane: np.ndarray, src: np.ndarray, thr: float, written: np.ndarray) -> int:
         """Write the brims into an offset map; the texels written. ``written``: each line's
-        covered texels (``brims``); None, every texel."""
+        covered texels (``brims``)."""
         texels = plane.shape[0] * plane.shape[1]
-        if written is None:
-            written = np.zeros((plane.shape[0], 2), np.int64)
-            written[:, 1] = plane.shape[1]
         mine = self._scratch
         if getattr(mine, "found", None) is None or mine.found.shape[0] < texels:
             mine.found = np.empty((texels, 4), np.float64)

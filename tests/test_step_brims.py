@@ -38,7 +38,7 @@ def test_the_kernel_writes_what_the_reference_does(gl_ctx, figure, monkeypatch) 
     seen = []
     kernel = BrimWriter.__call__
 
-    def both(self, plane, src, thr, written=None):
+    def both(self, plane, src, thr, written):
         ref = plane.copy()
         n_ref = brims_ref(ref, src, thr)  # (every texel: none of the warp's extents)
         n = kernel(self, plane, src, thr, written)

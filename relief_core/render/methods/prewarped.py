@@ -95,6 +95,7 @@ class Offset(CpuPrewarped):
     def prewarp(self, face: Face, settings: RenderSettings, workspace: Workspace) -> Warped | None:
         warped = super().prewarp(face, settings, workspace)
         if warped is not None and self.step_brims(face, settings):
+            assert warped.written is not None  # (a CPU warp reports its lines' texels)
             thr = threshold(face.relief, settings)
             self._brims(warped.planes[0], face.gpu.brim_source(), thr, warped.written)
         return warped

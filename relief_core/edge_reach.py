@@ -12,6 +12,14 @@ the deepest of its layers' surfaces short of the point (bilinear among four of i
 one sheet). ``sheet_refine.glsl`` ends the sheet there (``edge_measure``) where it is flat and
 the distance is under a texel, instead of half a texel past the centre: measured on the
 figure over 50 directions, colour against the mesh 31.3 → 34.5 dB (docs/objects.md).
+
+A sheet also ends where it runs into a nearer part: a post's wall where a rod comes out of
+it, a floor at the foot of a wall. There the solid under it goes on, but the free space in
+front of it does not: walking from just in front of the surface, the first surface met is
+the nearer part's side, which faces the walk and so is held by the faces on the other side
+(their depth axes point along the walk). Whichever end comes first is stored. Such an end
+lies anywhere up to the next texel centre, under the nearer part as the face sees it, where
+the half-texel rule left a gap between the two parts that showed what is behind.
 """
 
 from __future__ import annotations
@@ -33,9 +41,10 @@ DIRECTIONS = (("u", 1.0), ("u", -1.0), ("v", -1.0), ("v", 1.0))  # +x, -x, +y, -
 
 def exit_reaches(face: Relief, group: Sequence[Relief]) -> np.ndarray:
     """H×W×4 float32: for each texel of ``face`` and each of DIRECTIONS, the texels from its
-    centre to where its solid is left along that axis, from the faces of ``group`` (the
-    object's faces and layers) on that side; FAR where none is within FAR, and wherever the
-    neighbour that way holds the same sheet (the shaders read it only at a sheet's edge)."""
+    centre to where its sheet ends along that axis — its solid left, or a nearer part run
+    into — from the faces of ``group`` (the object's faces and layers) that look across
+    that axis; FAR where neither is within FAR, and wherever the neighbour that way holds
+    the same sheet (the shaders read it only at a sheet's edge)."""
     h, w = face.depth.shape
     out = np.full((h, w, 4), FAR, np.float32)
     for k, (axis, sign) in enumerate(DIRECTIONS):
@@ -88,9 +97,13 @@ def _edges(face: Relief, k: int) -> np.ndarray:
 def _reach_along(
     face: Relief, group: Sequence[Relief], axis: str, sign: float, jj: np.ndarray, ii: np.ndarray
 ) -> np.ndarray:
-    """For texels (jj, ii) of ``face``: texels from each centre, one texel of the far face's
-    depth under its surface, to the nearest surface the faces on that side hold; inf where
-    none."""
+    """For texels (jj, ii) of ``face``: texels from each centre to where its sheet ends that
+    way, whichever comes first — where the solid under its surface is left (a convex edge:
+    one texel of the far face's depth under the surface, to the nearest surface the faces on
+    that side hold), or where the free space in front of it is (a concave one: one texel in
+    front of the surface, to the nearest surface the faces on the other side hold, which
+    face the walk: a post's wall runs into the rod that comes out of it); inf where
+    neither."""
     h, w = face.depth.shape
     along = np.asarray(face.u_axis if axis == "u" else face.v_axis, np.float64)
     texel = float(np.linalg.norm(along)) / (w if axis == "u" else h)
@@ -100,26 +113,31 @@ def _reach_along(
     inward = depth_axis / depth_len
     s, t = (ii + 0.5) / w, 1.0 - (jj + 0.5) / h
     best = np.full(len(jj), np.inf)
-    # The faces on that side look back along the heading: their depth axes point against it.
     for far in group:
         far_axis = np.asarray(far.depth_axis, np.float64)
-        if float(np.dot(far_axis, heading)) > -0.99 * float(np.linalg.norm(far_axis)):
+        facing = float(np.dot(far_axis, heading)) / float(np.linalg.norm(far_axis))
+        # Against the heading, a face holds where the solid under the surface is left (its
+        # surfaces face the walk's way); along it, the surfaces the walk in front runs into.
+        if abs(facing) < 0.99:
             continue
+        side = 1.0 if facing < 0 else -1.0  # under the surface, or in front of it
         fh, fw = far.depth.shape
-        # One of the far face's texels along this face's depth: just under the surface, in
-        # the row or column of the far face's texels that holds the wall below an edge.
-        under = max(
+        # One of the far face's texels along this face's depth: just off the surface, in
+        # the row or column of the far face's texels that holds the wall beside an edge.
+        off = max(
             abs(float(np.dot(far.u_axis, inward))) / fw, abs(float(np.dot(far.v_axis, inward))) / fh
         )
-        d = face.depth[jj, ii].astype(np.float64) + under / depth_len
+        d = face.depth[jj, ii].astype(np.float64) + side * off / depth_len
         # Relative to the far face's origin (precision at large coordinates).
         offset = np.asarray(face.origin, np.float64) - np.asarray(far.origin, np.float64)
         p = offset + s[:, None] * face.u_axis + t[:, None] * face.v_axis + d[:, None] * depth_axis
         basis = np.column_stack([far.u_axis, far.v_axis, far.depth_axis]).astype(np.float64)
         local = p @ np.linalg.inv(basis).T
         wall = _far_depth(far, local[:, 0], local[:, 1])
-        ahead = np.isfinite(wall) & (wall <= local[:, 2])
-        dist = (local[:, 2] - wall) * float(np.linalg.norm(far_axis)) / texel
+        dist = side * (local[:, 2] - wall) * float(np.linalg.norm(far_axis)) / texel
+        # (In front of a surface on the box's face the walk starts outside the box, where
+        # no face holds anything: the far face's texels there are its edge's, clamped.)
+        ahead = np.isfinite(wall) & (dist >= 0.0) & (d >= 0.0)
         best = np.where(ahead, np.minimum(best, dist), best)
     return best
 

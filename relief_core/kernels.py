@@ -662,6 +662,15 @@ def close_pinholes(drawn, canvas, out, thr, marks):
             stamp[p] = -frame
 
 
+@njit(inline="always", **_JIT_NO_NRT)
+def widen_line(written, x, lo, hi):
+    """Widen canvas line x's covered texels (``written[x]``, [first, last + 1); empty where
+    first >= last) to hold [lo, hi)."""
+    if written[x, 0] < written[x, 1]:
+        lo, hi = min(lo, written[x, 0]), max(hi, written[x, 1])
+    written[x, 0], written[x, 1] = lo, hi
+
+
 @njit(**_JIT_NO_NRT)
 def widen_written(drawn, hc, written):
     """Widen each canvas line's covered texels (``written``, [first, last + 1)) to hold
@@ -672,9 +681,7 @@ def widen_written(drawn, hc, written):
         x0, y = drawn[m] // hc, drawn[m] % hc
         for x in range(max(x0 - 1, 0), min(x0 + 2, wc)):
             lo, hi = (max(y - 1, 0), min(y + 2, hc)) if x == x0 else (y, y + 1)
-            if written[x, 0] < written[x, 1]:
-                lo, hi = min(lo, written[x, 0]), max(hi, written[x, 1])
-            written[x, 0], written[x, 1] = lo, hi
+            widen_line(written, x, lo, hi)
 
 
 @njit(inline="always", **_JIT)

@@ -1,5 +1,6 @@
 """Where an object face's sheets end between texel centres (edge_reach.py), read from the
-box's other faces: against a cylinder's analytic edge, and in the picture against its mesh."""
+box's other faces: against a cylinder's analytic edge (a flat top's, and a floor's where the
+cylinder stands on it), and in the picture against its mesh."""
 
 from __future__ import annotations
 
@@ -66,6 +67,54 @@ def test_a_flat_tops_round_edge_is_read_where_it_is(cylinder) -> None:
     code = packed(reach).astype(np.int64)
     back = np.stack([(code >> (6 * k)) & 63 for k in range(4)], axis=2) * (FAR / 63)
     assert np.abs(back - reach).max() <= FAR / 126 + 1e-6
+
+
+@pytest.fixture(scope="module")
+def post_on_floor(tmp_path_factory):
+    """A cylinder standing on a square slab, baked at 64²: seen from above, the slab's top
+    runs into the cylinder's wall, a nearer part (a concave end)."""
+    root = tmp_path_factory.mktemp("post")
+    slab = trimesh.creation.box(extents=(1.0, 1.0, 0.1))
+    post = trimesh.creation.cylinder(radius=RADIUS, height=HEIGHT, sections=256)
+    post.apply_translation([0.0, 0.0, 0.05 + HEIGHT / 2])
+    trimesh.util.concatenate([slab, post]).export(root / "p.ply")
+    return bake(root / "p.ply", root / "baked", 64, layers=1)
+
+
+def test_a_floor_ends_where_it_runs_into_a_nearer_part(post_on_floor) -> None:
+    """The top face's texels of the slab beside the cylinder, whose neighbour toward it
+    holds the cylinder's top: the distance from each centre, along each axis, to where the
+    slab's top meets the wall is the circle's — read from the side faces that look along
+    that axis, which hold the wall. With only the solid's exits read (a convex end), the
+    slab ran on to half a texel past its last centre, under the cylinder's top."""
+    scene = load_scene(post_on_floor)
+    (obj,) = scene.objects
+    (top,) = (r for r in obj.faces if r.name.endswith(".pz"))
+    reach = exit_reaches(top, obj.faces + obj.layers)
+    h, w = top.depth.shape
+    texel_u, texel_v = np.linalg.norm(top.u_axis) / w, np.linalg.norm(top.v_axis) / h
+    jj, ii = np.mgrid[0:h, 0:w]
+    x = top.origin[0] + (ii + 0.5) / w * top.u_axis[0]
+    y = top.origin[1] + (1 - (jj + 0.5) / h) * top.v_axis[1]
+    span_x = np.sqrt(np.maximum(RADIUS**2 - y**2, 0.0))
+    span_y = np.sqrt(np.maximum(RADIUS**2 - x**2, 0.0))
+    truth = np.stack(
+        [
+            (-span_x - x) / texel_u,
+            (x - span_x) / texel_u,
+            (y - span_y) / texel_v,
+            (-span_y - y) / texel_v,
+        ],
+        axis=2,
+    )  # +x, -x, +y (down: -v), -y: toward the circle from outside it
+    floor = top.depth > top.depth.min() + 0.5 * HEIGHT / float(np.linalg.norm(top.depth_axis))
+    beside = np.zeros_like(reach, bool)  # the slab's texels whose neighbour that way is the post's
+    for k, (oy, ox) in enumerate(((0, 1), (0, -1), (1, 0), (-1, 0))):
+        nearer = np.roll(~floor, (-oy, -ox), (0, 1))
+        beside[..., k] = floor & nearer & (truth[..., k] >= 0) & (truth[..., k] < 1)
+    assert beside.sum() >= 4 * 20, int(beside.sum())
+    err = np.abs(reach - truth)[beside]
+    assert np.percentile(err, 95) <= 0.05 and err.max() <= 0.15, (np.percentile(err, 95), err.max())
 
 
 def _views(scene, elevation):

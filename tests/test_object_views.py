@@ -214,20 +214,7 @@ def test_a_thin_rim_grows_no_fringe(gl_ctx, baked, eye) -> None:
     assert extra_w + wrong_w >= 0.002, (extra_w, wrong_w)
 
 
-_SHORT_ROW = pytest.mark.xfail(
-    strict=True,
-    reason="issue 25: a row of 3 pixels where the rod's top meets the post's side",
-)
-
-
-@pytest.mark.parametrize(
-    "eye",
-    [
-        (-0.6, -1.2, 0.435),
-        (-0.9, -0.9, 0.3),
-        pytest.param((-1.0, -0.6, 0.7), marks=_SHORT_ROW),
-    ],
-)
+@pytest.mark.parametrize("eye", [(-0.6, -1.2, 0.435), (-0.9, -0.9, 0.3), (-1.0, -0.6, 0.7)])
 def test_where_faces_meet_nothing_behind_shows_through(gl_ctx, baked, eye) -> None:
     """The rod across the post, from beside: inside the mesh's coverage (a pixel whose
     eight neighbours the mesh covers too), every pixel is drawn — where the rod's end meets
@@ -237,7 +224,12 @@ def test_where_faces_meet_nothing_behind_shows_through(gl_ctx, baked, eye) -> No
     the first a one-pixel crack down the post's two front corners, where each face's sheet
     ends half a texel beyond its last texel centres; with the sheets' skirts
     (sheet_refine.glsl) 1, 3 and 4 — a short row where the rod's top meets the post; with
-    the contour samples' halo 1, 2 and 3."""
+    the contour samples' halo 1, 2 and 3. That row is the post's wall, seen past the rod's
+    top, where it runs into the rod: it ends where it meets it (edge_reach's concave ends),
+    up to a texel past its last centre, and brims written into the empty canvas texels past
+    its last sample (step_brims) and met beside where the ray reaches its depth
+    (sheet_refine.glsl's beside_brim) hold it there: 0, 1 and 1 (1, 2 and 5 with the ends
+    alone; 0, 1 and 2 without beside_brim)."""
     scene = load_scene(baked["rod", 1])
     spec = CameraSpec(np.array(eye), np.array([0, 0, 0.3]), np.array([0, 0, 1.0]), 35.0)
     offset, mesh = _frames(
@@ -252,7 +244,7 @@ def test_where_faces_meet_nothing_behind_shows_through(gl_ctx, baked, eye) -> No
         for dx in (-1, 0, 1):
             inside &= np.roll(drawn, (dy, dx), (0, 1))
     holes = inside & ~np.isfinite(offset.eye_depth)
-    assert holes.sum() <= 2, int(holes.sum())
+    assert holes.sum() <= 1, int(holes.sum())
 
 
 def test_a_sharp_edge_two_faces_share_shows_nothing_behind(gl_ctx) -> None:
@@ -779,7 +771,8 @@ def test_the_figures_lone_pixels_over_the_sphere_are_at_most_ten(figure_in_color
     another part; 12 with a brim met from outside found by bisection; 8 with that brim
     taken wherever the ray meets a sheet there (not only one within the joining threshold
     of the depth at the crossing): all 8 behind the mesh, the body through the ring's wall
-    at its top edge."""
+    at its top edge; 0 with the step brims written into empty canvas texels past a sheet's
+    last sample too, and up to a texel past its half-texel line (step_brims)."""
     assert len(figure_in_color) == 50
     total = sum(lone for _, lone, _ in figure_in_color)
     assert total <= 10, total

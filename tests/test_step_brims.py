@@ -8,10 +8,11 @@ import math
 import numpy as np
 import pytest
 
+from relief_core.edge_reach import FAR
 from relief_core.render import OffscreenTarget, Renderer, RenderSettings, render_frame
 from relief_core.scene import Light
 from relief_core.scene_file import load_scene
-from relief_core.step_brims import LONE_COVERAGE, BrimWriter, brims_ref
+from relief_core.step_brims import LONE_COVERAGE, BrimWriter, brims_ref, source_table
 from relief_core.tools import paths
 from relief_core.tools.viewsphere import Direction, scene_texel, speckles, sphere_camera
 
@@ -40,7 +41,7 @@ def test_the_kernel_writes_what_the_reference_does(gl_ctx, figure, monkeypatch) 
 
     def both(self, plane, src, thr, written):
         ref = plane.copy()
-        n_ref = brims_ref(ref, src, thr)  # (every texel: none of the warp's extents)
+        n_ref = brims_ref(ref, src.table, thr)  # (every texel: none of the warp's extents)
         n = kernel(self, plane, src, thr, written)
         seen.append((n, n_ref, plane.copy(), ref))
         return n
@@ -92,6 +93,52 @@ def _against_mesh(ctx, scene, views, brims: bool) -> dict[str, int]:
         t.release()
         r.release()
     return got
+
+
+def _sheet_ending_in_empty_canvas(end: float):
+    """A flat sheet of 4 source columns (8×8 texels, the rest empty) whose last column's
+    end along +x is ``end`` texels from its centre, warped onto a canvas of half-texel
+    steps: its last sample (source column 3) at canvas position 6, nothing past it."""
+    h = w = 8
+    depth = np.full((h, w), 0.5, np.float32)
+    mask = np.zeros((h, w), bool)
+    mask[:, :4] = True
+    reach = np.full((h, w, 4), FAR, np.float32)
+    reach[:, 3, 0] = end
+    lines, length = h, 12
+    plane = np.zeros((lines, length, 4), np.float32)
+    for y in range(lines):
+        for x in range(7):
+            along, across = x < 6, y < lines - 1
+            plane[y, x] = (
+                (0.5 * x + 0.5) / w,
+                (y + 0.5) / h,
+                0.5,
+                0.5 + (1 + along + 2 * across) / 8,
+            )
+    written = np.tile(np.array([[0, 7]], np.int64), (lines, 1))
+    return plane, source_table(depth, mask, reach), written
+
+
+@pytest.mark.parametrize(("end", "brim"), [(0.8, True), (0.4, False), (FAR, False)])
+def test_an_empty_canvas_texel_past_a_sheets_last_sample_takes_its_end(end, brim) -> None:
+    """The canvas texel past the sheet's last sample shows source column 3.5: past the
+    half-texel line, so the texel it is nearest (column 4) is empty and the point is the
+    last column's. Where that column's known end reaches 0.5 texels, the empty texel takes
+    the point (joined to nothing, and the line's covered texels widened to hold it); where
+    the end is short of it or unknown, it stays empty — in the kernel and the reference."""
+    plane, src, written = _sheet_ending_in_empty_canvas(end)
+    ref = plane.copy()
+    n_ref = brims_ref(ref, src.table, 0.01)
+    n = BrimWriter()(plane, src, 0.01, written)
+    assert n == n_ref == (plane.shape[0] if brim else 0)
+    assert np.array_equal(plane, ref)
+    if brim:
+        assert np.all(plane[:, 7, 3] == LONE_COVERAGE)
+        assert np.allclose(plane[:, 7, 0] * 8 - 0.5, 3.5) and np.allclose(plane[:, 7, 2], 0.5)
+        assert np.all(np.isin(plane[:, 6, 3], (0.625, 0.875)))  # (not linked along to it)
+        assert np.all(written == [0, 8])
+    assert np.all(plane[:, 8:, 3] == 0)
 
 
 def test_a_sheets_end_at_a_step_is_not_dotted_with_what_is_behind(gl_ctx, figure) -> None:

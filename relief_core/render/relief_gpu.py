@@ -18,7 +18,7 @@ from relief_core.normals import depth_slopes, normal_map
 from relief_core.prewarp import FaceWarp
 from relief_core.render.textures import StreamTexture
 from relief_core.scene import Relief
-from relief_core.step_brims import source_table
+from relief_core.step_brims import BrimSource, source_table
 from relief_core.warp_plan import WarpPlan, plan_warp
 
 # Which upload textures of a relief hold a method's pre-warp: (family, maps warped).
@@ -52,7 +52,7 @@ class SourceMaps:
         self.depth: moderngl.Texture | None = None
         self.edge_reaches = False  # (whether depth's A holds where flat sheets end)
         self.flat_reach: np.ndarray | None = None  # (those ends: edge_reach.flat_reaches)
-        self.brim_source: np.ndarray | None = None  # (step_brims.source_table)
+        self.brim_source: BrimSource | None = None  # (step_brims.source_table)
         self.normal_map: np.ndarray | None = None
         self.prewarpers: dict[PlaneKey, Prewarper] = {}
         self.samples_buffers: dict[Level, moderngl.Buffer] = {}
@@ -151,7 +151,7 @@ class ReliefGPU:
             m.depth.repeat_x = m.depth.repeat_y = False
         return m.depth
 
-    def brim_source(self) -> np.ndarray:
+    def brim_source(self) -> BrimSource:
         """The source texels' depths and flat sheet ends, as the step brims read them
         (``step_brims.source_table``; an object's face)."""
         m = self.maps

@@ -1,8 +1,9 @@
 #version 430
 // GPU pre-warp, last on an object's face: a sheet's half-texel brim at a step (the CPU
-// kernel step_brims.brims, whose docstring says why and when). Stage 0: each covered canvas
-// texel whose source point, extrapolated from the two texels before it along a canvas axis,
-// lies past a nearer sheet's last texel but before its known end records that point;
+// kernel step_brims.brims, whose docstring says why and when). Stage 0: each canvas texel,
+// covered by a deeper sheet or by none, whose source point, extrapolated from the two texels
+// before it along a canvas axis, lies past a nearer sheet's last texel but before its known
+// end records that point;
 // stage 1 writes it, joined to nothing, and drops the links into it.
 layout(local_size_x = 8, local_size_y = 8) in;
 
@@ -35,17 +36,25 @@ bool known_end(ivec2 n, float o, float g, int axis, bool leading, ivec2 texels) 
     return e < REACH_FAR - 1e-3 && max(o * float(side), 0.0) <= e;
 }
 
+// step_brims._on_sheet.
+bool on_sheet(ivec2 n, float de, ivec2 texels) {
+    if (any(lessThan(n, ivec2(0))) || any(greaterThanEqual(n, texels))) return false;
+    float dn = texelFetch(u_source, n, 0).r;
+    return dn <= EMPTY_DEPTH && abs(dn - de) <= u_threshold;
+}
+
 // step_brims._brim_of: (u_s, v_s, d, 1), or w = 0 where there is none.
 vec4 brim_of(ivec2 p, vec4 t) {
     ivec2 texels = textureSize(u_source, 0);
     vec4 best = vec4(0.0, 0.0, 1e30, 0.0);
-    float db = t.z;
+    bool covered = t.w > 0.5;
+    float db = covered ? t.z : 1e30;  // (an empty texel lies behind any sheet)
     // Linked to the texel before it that way (the link kept by the one first along the
     // axis): one sheet with it, not past its end.
     ivec2 mine = links_of(t.w);
     bool up = p.y > 0 && links_of(imageLoad(u_offset_map, p - ivec2(0, 1)).w).y == 1;
     bool left = p.x > 0 && links_of(imageLoad(u_offset_map, p - ivec2(1, 0)).w).x == 1;
-    bvec4 joined = bvec4(up, mine.y == 1, left, mine.x == 1);
+    bvec4 joined = bvec4(covered && up, mine.y == 1, covered && left, mine.x == 1);
     if (all(joined)) return best;
     for (int k = 0; k < 4; ++k) {  // from the line before, the line after, the position before, after
         if (joined[k]) continue;
@@ -59,12 +68,15 @@ vec4 brim_of(ivec2 p, vec4 t) {
         if (!(db > de + u_threshold) || de >= best.z) continue;
         vec2 ia = ta.xy * vec2(texels) - 0.5;
         vec2 ie = 2.0 * ia - (tb.xy * vec2(texels) - 0.5);
-        ivec2 n = ivec2(floor(ie + 0.5));
-        if (any(lessThan(n, ivec2(0))) || any(greaterThanEqual(n, texels))) continue;
-        float dn = texelFetch(u_source, n, 0).r;
-        if (dn > EMPTY_DEPTH || abs(dn - de) > u_threshold) continue;
-        vec2 o = ie - vec2(n), g = ie - ia;
+        vec2 g = ie - ia;
         bool lead_x = abs(g.x) >= abs(g.y);
+        // step_brims._sheet_texel: the texel it is nearest, or the one before it that way.
+        ivec2 n = ivec2(floor(ie + 0.5));
+        if (!on_sheet(n, de, texels)) {
+            n -= lead_x ? ivec2(g.x >= 0.0 ? 1 : -1, 0) : ivec2(0, g.y >= 0.0 ? 1 : -1);
+            if (!on_sheet(n, de, texels)) continue;
+        }
+        vec2 o = ie - vec2(n);
         if (!known_end(n, o.x, g.x, 0, lead_x, texels) || !known_end(n, o.y, g.y, 1, !lead_x, texels))
             continue;
         best = vec4((ie + 0.5) / vec2(texels), de, 1.0);
@@ -84,7 +96,7 @@ void main() {
     int at = p.y * u_size.x + p.x;
     vec4 t = imageLoad(u_offset_map, p);
     if (u_stage == 0) {
-        brims[at] = t.w > 0.5 ? brim_of(p, t) : vec4(0.0);
+        brims[at] = brim_of(p, t);
         return;
     }
     if (brims[at].w > 0.5) {

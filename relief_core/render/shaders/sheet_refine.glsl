@@ -326,6 +326,20 @@ vec3 brim(Cell c, vec2 pb, vec2 p_hit, float h_b, bool cross_x) {
     return vec3((pb.x + 0.5) / size.x, 1.0 - (pb.y + 0.5) / size.y, h_b);
 }
 
+// The brim a ray met from above the sheet at pb, where it crossed the half-texel line of one
+// axis (cross_x), at p_hit, where it reached the sheet's depth h_b: read in the texel of
+// pb's row (column) that lies beside p_hit, or z < 0. The ray moves along the line too, at a
+// grazing angle by several texels (the rod's top seen across the post: five), and the end
+// that holds is that texel's, not the one where it crossed.
+vec3 beside_brim(vec2 pb, vec2 p_hit, float h_b, bool cross_x) {
+    if (!u_edge_reaches) return vec3(-1.0);  // (no sheet ends read: no brims, and no fetch)
+    vec2 p = cross_x ? vec2(pb.x, p_hit.y) : vec2(p_hit.x, pb.y);
+    Cell c = cell_at(p);
+    float h = cell_height(c, p);
+    if (abs(h - h_b) > u_sheet_threshold) return vec3(-1.0);
+    return brim(c, p, p_hit, h, cross_x);
+}
+
 // The brim a ray met from outside (sheet_crossing's entry: u past the line it crossed into
 // the sheet's square, u where it met the depth h there, h, cross_x), read in the texel of
 // the row crossed into that lies beside where it met that depth (the ray moves along the
@@ -410,8 +424,9 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
     float met = -1.0;           // the u where it meets a sheet on a line
     vec4 near = vec4(-1.0);     // u0, u1, u_a, f_a of the piece it passes nearest above
     float near_gap = u_texel_depth;
-    vec3 brim_at = vec3(-1.0);
     vec4 entry = vec4(-1.0);    // u past the line, u where it met the depth h, h, cross_x
+    vec4 brim_from = vec4(-1.0);  // the first brim's square end, u where it meets its depth, cross_x
+    int k_near = -1, k_entry = -1, k_brim = -1;  // the pieces each was found on
     for (int k = 0; k < u_max_pieces && u0 < 1.0; ++k) {
         float u1 = min(min(next_u.x, next_u.y), 1.0);
         // The axis whose line the ray crosses here, and its depth per texel along it.
@@ -437,6 +452,7 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
         if (f_a > 0.0 && f_b > 0.0 && gap < near_gap) {
             near = vec4(u0, u1, u_a, f_a);
             near_gap = gap;
+            k_near = k;
         }
         float h_n = cell_height(c, p0 + (u1 + inset) * dp);
         float f_n = h_n - d_n;
@@ -461,20 +477,38 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
         if (entry.x < 0.0 && u1 < 1.0 && f_b > 0.0 && f_n < 0.0 && h_b > h_n + u_sheet_threshold
             && u_entry < u1) {
             entry = vec4(u1 + inset, u_entry, h_n, cross_x ? 1.0 : 0.0);
+            k_entry = k;
         }
         // Over a deeper sheet or none, from above this one: its end may lie past the line.
+        // So under a nearer one, whose square the ray enters from the side: a sheet that
+        // runs into a nearer part (a post's wall where a rod comes out of it) ends where it
+        // meets it (edge_reach's concave ends), and a ray between the rod's top and the
+        // post met neither (the rod across the post, from above: 3 pixels of the post).
+        // The first such line is kept and its brim read after the walk (beside_brim fetches
+        // a cell: inside the walk llvmpipe paid for it on every piece, the blob's draw
+        // 1.7x, though none of its faces has a brim).
         float u_brim = (h_b - lo) / span;
-        if (u1 < 1.0 && f_b > 0.0 && f_b < 1e8 && f_n > 0.0 && h_n > h_b + u_sheet_threshold
-            && u_brim > u1 && u_brim <= 1.0) {
-            brim_at = brim(c, p0 + (u1 - inset) * dp, p0 + u_brim * dp, h_b, cross_x);
-            if (brim_at.z >= 0.0) {
-                skirt = true;  // (loses every depth tie, as a skirt)
-                break;
-            }
+        bool beyond = h_n > h_b + u_sheet_threshold
+            ? f_n > 0.0
+            : u_edge_reaches && f_n <= 0.0 && h_n < h_b - u_sheet_threshold;
+        if (k_brim < 0 && u1 < 1.0 && f_b > 0.0 && f_b < 1e8 && beyond && u_brim > u1
+            && u_brim <= 1.0) {
+            brim_from = vec4(p0 + (u1 - inset) * dp, u_brim, cross_x ? 1.0 : 0.0);
+            k_brim = k;
         }
         u_a = u1 + inset;
         f_a = f_n;
         u0 = u1;
+    }
+    // A brim met stops the walk at its line: what the walk found past it is further along.
+    vec3 brim_at = k_brim >= 0 ? beside_brim(brim_from.xy, p0 + brim_from.z * dp,
+                                             lo + brim_from.z * span, brim_from.w > 0.5)
+                               : vec3(-1.0);
+    if (brim_at.z >= 0.0) {
+        settle = false;
+        met = -1.0;
+        if (k_near > k_brim) near = vec4(-1.0);
+        if (k_entry > k_brim) entry = vec4(-1.0);
     }
     // Both before where the walk stopped: the nearer along the ray first.
     float u_dip = near.x >= 0.0 ? dip_crossing(wk, near.x, near.y, near.z, near.w) : -1.0;
@@ -487,7 +521,10 @@ vec3 sheet_crossing(Ray r, float lo, float hi, out bool skirt) {
         skirt = true;  // (loses every depth tie, as a skirt)
         return met_entry;
     }
-    if (brim_at.z >= 0.0) return brim_at;
+    if (brim_at.z >= 0.0) {
+        skirt = true;  // (loses every depth tie, as a skirt)
+        return brim_at;
+    }
     if (settle) return walk_at(wk, settle_sheet(wk, settle_at.x, settle_at.y, settle_at.z, settle_at.w));
     return met >= 0.0 ? walk_at(wk, met) : vec3(-1.0);
 }

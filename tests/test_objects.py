@@ -196,12 +196,45 @@ def test_eye_inside_on_a_face_or_at_a_corner(sphere: Path, where: str) -> None:
         b = dirs @ e
         lam = -b + np.sqrt(b * b - (e @ e - 0.25))
         drawn = np.isfinite(frame.eye_depth)
-        assert frame.stats.faces >= 1
+        assert frame.stats.faces + frame.stats.meshed >= 1
         off = np.abs(frame.eye_depth - lam * (dirs @ cam.forward()))[drawn]
         assert not drawn.any() or np.mean(off <= 2.0 / 256) >= 0.95
     else:
         assert frame.stats.faces >= 1 and np.isfinite(frame.eye_depth).any()
         assert frame.stats.faces + frame.stats.culled == 6
+
+
+# An eye in a corner of the ball's box, outside the ball (its box is the ball's bounds),
+# looking at the centre, along the surface and back up past it.
+_CORNER_EYE = (0.42, 0.42, 0.15)
+
+
+@pytest.mark.parametrize("target", [(0.0, 0.0, 0.0), (0.42, -0.6, 0.0), (-0.6, 0.3, 0.5)])
+def test_eye_inside_the_box_outside_the_surface(sphere: Path, target) -> None:
+    """From inside an object's box no plane holds its faces' samples at their density
+    (height_field.py): the faces are drawn as their height fields' meshes, and the ball is
+    where the analytic sphere is, pixel for pixel — before, warped onto their deepest
+    planes, the surface near the eye came out torn into blocks and spikes."""
+    scene = load_scene(sphere)
+    cam = _cam(_CORNER_EYE, target=target, n=256, fov=60.0)
+    (frame,) = _frames(scene, cam, methods=("offset",))
+    assert frame.stats.meshed >= 1
+    dirs, e = cam.pixel_rays()
+    b = dirs @ e
+    disc = b * b - (e @ e - 0.25)
+    lam = -b - np.sqrt(np.maximum(disc, 0.0))
+    hit = (disc > 0.0) & (lam > 0.0)
+    drawn = np.isfinite(frame.eye_depth)
+    assert hit.sum() > 2000
+    # Every pixel whose ray meets the ball shows it, at its depth within two texels (the
+    # mesh is the bake's samples: chords of the sphere); no pixel off the ball is drawn,
+    # but along its outline.
+    outline = dilate(hit, 1) & ~hit
+    assert np.mean(drawn[hit]) >= 0.995
+    assert (drawn & ~hit & ~outline).sum() <= 0.002 * hit.sum()
+    truth = lam * (dirs @ cam.forward())
+    off = np.abs(frame.eye_depth - truth)[hit & drawn & ~dilate(outline, 1)]
+    assert np.mean(off <= 2.0 / 256) >= 0.99
 
 
 def test_faces_follow_the_culling_rule() -> None:

@@ -400,6 +400,7 @@ class Viewer:
         cpu = stats.setup_ms + stats.prewarp_ms + stats.occlusion_ms
         st.timings.add(now, cpu, stats.upload_ms, stats.prepare_ms, stats.draw_ms, dt * 1e3)
         st.kept = (stats.kept, stats.faces)
+        st.meshed = stats.meshed
         if stats.lightmap_ms > 0.0:
             st.lightmap_ms = stats.lightmap_ms
         recent = list(st.timings.frame)[-30:]  # the median of recent frames: steady, honest

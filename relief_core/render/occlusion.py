@@ -163,7 +163,7 @@ class OcclusionQueries:
         try:
             for h, query in zip(hulls, self._queries, strict=False):
                 pos = h - eye
-                if float(np.max(pos @ back)) > -2.0 * near or _holds(h, eye):
+                if float(np.max(pos @ back)) > -2.0 * near or holds(h, eye):
                     queried.append(None)  # (reaches the eye's side of the near plane)
                     continue
                 self._vbo.write((pos @ rot.T).astype("f4").tobytes())
@@ -184,7 +184,7 @@ class OcclusionQueries:
         self._prog.release()
 
 
-def _holds(corners: np.ndarray, eye: np.ndarray) -> bool:
+def holds(corners: np.ndarray, eye: np.ndarray) -> bool:
     """Whether the eye is inside the parallelepiped (corners in Relief.corners' order)."""
     o = corners[0]
     basis = np.column_stack([corners[1] - o, corners[3] - o, corners[4] - o])

@@ -43,11 +43,13 @@ from relief_core.render.occlusion import (
     OcclusionQueries,
     batches,
     groups_nearest_first,
+    holds,
     hull,
     outside_view,
 )
 from relief_core.render.programs import program, set_uniform
 from relief_core.render.relief_gpu import Face, KeptWarp, ReliefGPU, maps_key
+from relief_core.render.relief_mesh import InsideFace, ReliefMeshPass
 from relief_core.render.settings import RenderSettings
 from relief_core.render.shading import Shading, ShadingOptions
 from relief_core.render.textures import default_anisotropy
@@ -79,6 +81,9 @@ class FrameStats:
     pass2_ms: float = 0.0
     rescue_ms: float = 0.0
     faces: int = 0  # pre-warped and drawn
+    # An object's reliefs drawn as their height fields' meshes, the eye inside its box
+    # (relief_mesh.py).
+    meshed: int = 0
     culled: int = 0  # seen from behind their capture plane
     occluded: int = 0  # in a group whose hull nearer surface hides (occlusion.py)
     occlusion_ms: float = 0.0  # ordering the groups, their hulls and queries (with the wait)
@@ -121,8 +126,9 @@ class Renderer:
         self._shading = Shading(ctx)
         self._workspace = Workspace()  # the frame's pre-warp memory, shared by every face
         self._face_threads = FaceThreads()  # (or whole faces a thread, each its own memory)
-        # The last frame's view and its faces (``_faces_for``): (key, faces, culled).
-        self._last_views: tuple[tuple[object, ...], list[Face], int] | None = None
+        # The last frame's view and its faces (``_faces_for``): (key, faces, the reliefs seen
+        # from inside their object's box, culled).
+        self._last_views: tuple[tuple[object, ...], list[Face], list[InsideFace], int] | None = None
         # GPU time of the draw, where the driver has timer queries that mean something.
         # llvmpipe's answered 0.01 ms for a 12 ms draw (its "GPU" is the CPU, working at
         # ctx.finish): there the finish-timed draw is the GPU time.
@@ -136,6 +142,7 @@ class Renderer:
         self._lightmap_spec = LightMapSpec()
         self.anisotropy = default_anisotropy(ctx)
         self._mesh_pass = MeshPass(ctx)
+        self._inside_pass: ReliefMeshPass | None = None  # (made when an eye first enters a box)
         self._meshes: list[MeshGPU] = []  # the scene's [[mesh]] geometry, drawn by every method
         self._scene: Scene | None = None
         # The last frame's pre-warps, for whoever wants to look at them (the viewer).
@@ -167,6 +174,8 @@ class Renderer:
         self._last_views = None
         for m in self._methods.values():
             m.forget_scene()
+        if self._inside_pass is not None:
+            self._inside_pass.forget_scene()
 
     def set_scene(self, scene: Scene) -> None:
         """Reliefs (the [[relief]] quads and every object's faces), meshes, ground truth."""
@@ -223,6 +232,8 @@ class Renderer:
         for m in self._meshes:
             m.release()
         self._mesh_pass.release()
+        if self._inside_pass is not None:
+            self._inside_pass.release()
         self._shading.release()
         for method in self._methods.values():
             method.release()
@@ -247,9 +258,12 @@ class Renderer:
 
         # 1. Which reliefs the eye sees, and their pre-warp geometry for this eye (the last
         # frame's, when it had the same view and asks to keep what it can). A face whose
-        # textures hold a warp that still serves this eye keeps it (warp_reuse).
+        # textures hold a warp that still serves this eye keeps it (warp_reuse). An object
+        # whose box holds the eye is drawn as its reliefs' height-field meshes instead
+        # (``inside``, relief_mesh.py).
         t = time.perf_counter()
-        faces = self._faces_for(camera, settings, method, stats)
+        faces, inside = self._faces_for(camera, settings, method, stats)
+        stats.meshed = len(inside)
         stats.setup_ms = (time.perf_counter() - t) * 1e3
         t = time.perf_counter()
         keys = [self._warp_key(method, face, settings) for face in faces]
@@ -272,7 +286,7 @@ class Renderer:
         self._shading.prepare(light, shading)
         stats.lightmap_ms = self._shading.lightmap_ms
         meshes = self._meshes + method.meshes(self._mesh_pass, self._scene, settings.depth_scale)
-        near, far = self._clip_planes(camera, faces, meshes)
+        near, far = self._clip_planes(camera, faces, meshes, inside)
         proj = perspective(camera.fov, camera.aspect, near, far)
         stats.prepare_ms = (time.perf_counter() - t) * 1e3
         self.ctx.enable(moderngl.DEPTH_TEST)
@@ -316,6 +330,11 @@ class Renderer:
                 if k == 0 and meshes:
                     self._shading.apply(self._mesh_pass.prog, camera, light, shading)
                     self._mesh_pass.draw(meshes, camera, proj, settings.mipmaps, anisotropy)
+                if k == 0 and inside:
+                    inside_pass = self._meshes_inside()
+                    self._shading.apply(inside_pass.prog, camera, light, shading)
+                    ds, mip = settings.depth_scale, settings.mipmaps
+                    inside_pass.draw(inside, camera, proj, ds, mip, anisotropy)
                 self._draw_faces(method, drawn, warped, settings, camera, light, shading, proj)
             self.ctx.finish()
             stats.draw_ms += (time.perf_counter() - t) * 1e3
@@ -422,6 +441,11 @@ class Renderer:
                 method.bind(prog, face, settings, anisotropy)
                 vao.render(moderngl.TRIANGLE_STRIP)
 
+    def _meshes_inside(self) -> ReliefMeshPass:
+        if self._inside_pass is None:
+            self._inside_pass = ReliefMeshPass(self.ctx)
+        return self._inside_pass
+
     @contextlib.contextmanager
     def _gpu_timed(self, stats: FrameStats) -> Iterator[None]:
         """The GPU time of what is drawn inside, added to the frame's (where the driver has
@@ -435,7 +459,7 @@ class Renderer:
 
     def _faces_for(
         self, camera: Camera, settings: RenderSettings, method: Method, stats: FrameStats
-    ) -> list[Face]:
+    ) -> tuple[list[Face], list[InsideFace]]:
         """``_visible_faces``, or — with reuse asked for, and the camera and everything that
         chooses the faces as in the last frame — the last frame's (3.9 ms of face views a
         frame on the bundled scene, for a still eye)."""
@@ -457,18 +481,22 @@ class Renderer:
         )
         last = self._last_views
         if settings.reuse_pixels is not None and last is not None and last[0] == key:
-            stats.culled = last[2]
-            return [dataclasses.replace(f, maps=settings.maps_for(f.relief)) for f in last[1]]
-        faces = self._visible_faces(camera, settings, method, stats)
+            stats.culled = last[3]
+            faces = [dataclasses.replace(f, maps=settings.maps_for(f.relief)) for f in last[1]]
+            return faces, last[2]
+        faces, inside = self._visible_faces(camera, settings, method, stats)
         # (A copy of the list: the frame replaces the faces that keep a warp; they are frozen.)
-        self._last_views = (key, list(faces), stats.culled)
-        return faces
+        self._last_views = (key, list(faces), inside, stats.culled)
+        return faces, inside
 
     def _visible_faces(
         self, camera: Camera, settings: RenderSettings, method: Method, stats: FrameStats
-    ) -> list[Face]:
-        """The reliefs the eye sees (the others counted as culled), each as a face view."""
+    ) -> tuple[list[Face], list[InsideFace]]:
+        """The reliefs the eye sees (the others counted as culled), each as a face view;
+        and, apart, those of every object whose box holds the eye, where the method draws
+        them as meshes (``Method.inside_as_mesh``)."""
         faces: list[Face] = []
+        inside: list[InsideFace] = []
         rays = camera.corner_rays()  # (the view frustum's edges, for every face's cut)
         rot = camera.view()[:3, :3]
         for group, members in self._groups.items() if method.fragment is not None else []:
@@ -480,6 +508,11 @@ class Renderer:
             if len(members) > 1 and outside_view(self._hull(group, settings), camera, rot):
                 stats.culled += len(shown)
                 continue
+            if len(members) > 1 and method.inside_as_mesh:
+                box = self._reliefs[members[0]].at_depth_scale(settings.depth_scale)
+                if holds(box.corners(), camera.eye):
+                    inside += [self._inside_face(i, settings) for i in shown]
+                    continue
             seen: list[Face] = []
             for i in shown:
                 face = self._view_face(i, self._reliefs[i], camera, settings, method, rays)
@@ -490,7 +523,12 @@ class Renderer:
             if settings.lod and method.canvas and seen:
                 seen = self._at_one_level(seen, camera, settings, method, rays)
             faces.extend(seen)
-        return faces
+        return faces, inside
+
+    def _inside_face(self, index: int, settings: RenderSettings) -> InsideFace:
+        gpu = self._reliefs[index]
+        relief = gpu.at_depth_scale(settings.depth_scale)
+        return InsideFace(index, gpu, relief, threshold(relief, settings))
 
     def _hull(self, group: int, settings: RenderSettings) -> np.ndarray:
         """The group's hull at the frame's depth scale (occlusion.hull), made once."""
@@ -716,6 +754,7 @@ class Renderer:
         camera: Camera,
         faces: list[Face],
         meshes: list[MeshGPU] | None = None,
+        inside: list[InsideFace] | None = None,
     ) -> tuple[float, float]:
         """Near and far planes for this frame's geometry.
 
@@ -725,7 +764,7 @@ class Renderer:
         closer than the surface rebuilt from it, which lies at 1 + k3 (d − base) times its
         distance: at least 1 on the capture plane, at least min_den on a plane beyond.
         """
-        if not faces and not meshes:
+        if not faces and not meshes and not inside:
             return 0.1, 100.0
         fwd = camera.forward()
         far = 0.0
@@ -739,6 +778,11 @@ class Renderer:
             dist = face.plane_distance
             nearer = 1.0 if fw.base == 0.0 else min(fw.coeffs.min_den, 1.0)
             near = min(near, nearer * dist * math.cos(min(half_diag, math.radians(89.0))))
+        for inside_face in inside or []:
+            # A height-field mesh: no nearer than its nearest tile's box (height_field.py).
+            far = max(far, float(np.max((inside_face.relief.corners() - camera.eye) @ fwd)))
+            dist = self._meshes_inside().nearest(inside_face, camera.eye)
+            near = min(near, dist * math.cos(min(half_diag, math.radians(89.0))))
         for m in meshes or []:
             # Any point of a mesh is at least as far as its bounding box from the eye.
             lo, hi = m.mesh.bounds()

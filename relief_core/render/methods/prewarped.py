@@ -25,6 +25,8 @@ from relief_core.step_brims import BrimWriter
 class CpuPrewarped(Method):
     """A method whose faces the CPU pre-warps (cpu_prewarp.Prewarper), one per relief."""
 
+    inside_as_mesh = True
+
     controls = (
         Control(
             "refine steps",

@@ -1,0 +1,131 @@
+"""Object faces seen from inside their box, drawn as their height fields' meshes
+(height_field.py says why): one static mesh per relief's maps and join threshold, made the
+first time an eye enters the box, read and shaded as the pre-warped faces are."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from relief_core.camera import Camera
+from relief_core.height_field import HeightFieldMesh, height_field_mesh, nearest_distance
+from relief_core.normals import tangent_frame
+from relief_core.render import constants
+from relief_core.render.programs import program, set_uniform
+from relief_core.render.relief_gpu import ReliefGPU
+from relief_core.render.textures import filtered
+from relief_core.scene import Relief
+
+
+@dataclass(frozen=True)
+class InsideFace:
+    """One of an object's reliefs (a face or a layer) in a frame whose eye is inside the
+    object's box: which, its GPU side, the relief at the frame's depth scale, and the join
+    threshold in force."""
+
+    index: int
+    gpu: ReliefGPU
+    relief: Relief
+    threshold: float
+
+
+class HeightFieldGPU:
+    """One relief's height-field mesh in buffers, with its vertex array for the pass."""
+
+    def __init__(self, ctx: moderngl.Context, prog: moderngl.Program, mesh: HeightFieldMesh):
+        self.mesh = mesh
+        self.count = 3 * len(mesh.triangles)
+        self.vbo = ctx.buffer(mesh.vertices.astype("f4").tobytes() or b"\0" * 12)
+        self.ibo = ctx.buffer(mesh.triangles.astype("i4").tobytes() or b"\0" * 12)
+        self.vao = ctx.vertex_array(
+            prog, [(self.vbo, "3f", "in_std")], index_buffer=self.ibo, index_element_size=4
+        )
+
+    def release(self) -> None:
+        for o in (self.vao, self.vbo, self.ibo):
+            o.release()
+
+
+class ReliefMeshPass:
+    """Draws faces as their height fields' meshes into the bound framebuffer."""
+
+    def __init__(self, ctx: moderngl.Context) -> None:
+        self.ctx = ctx
+        self.prog = program(ctx, "relief_mesh.vert.glsl", "relief_mesh.frag.glsl")
+        # By the relief's maps (shared by its placed copies) and the join threshold.
+        self._meshes: dict[tuple[int, float], HeightFieldGPU] = {}
+
+    def mesh(self, face: InsideFace) -> HeightFieldGPU:
+        """The face's mesh at full resolution, made once per maps and threshold."""
+        r = face.gpu.relief
+        key = (id(face.gpu.maps), face.threshold)
+        if key not in self._meshes:
+            made = height_field_mesh(r.depth, r.mask, face.threshold)
+            self._meshes[key] = HeightFieldGPU(self.ctx, self.prog, made)
+        return self._meshes[key]
+
+    def nearest(self, face: InsideFace, eye: np.ndarray) -> float:
+        """A lower bound on the eye's distance to the face's mesh (for the near plane)."""
+        r = face.relief
+        frame = np.column_stack([r.u_axis, r.v_axis, r.depth_axis])
+        return nearest_distance(self.mesh(face).mesh.tiles, r.origin, frame, eye)
+
+    def draw(
+        self,
+        faces: list[InsideFace],
+        camera: Camera,
+        proj: np.ndarray,
+        depth_scale: float,
+        mipmaps: bool,
+        anisotropy: float,
+    ) -> None:
+        """Each face's mesh; the caller has set the shading uniforms."""
+        prog = self.prog
+        prog["u_proj"].write(proj.T.astype("f4").tobytes())
+        set_uniform(prog, "u_depth_scale", depth_scale)
+        rot = camera.view()[:3, :3]
+        for face in faces:
+            mesh = self.mesh(face)
+            if mesh.count == 0:
+                continue
+            self._face_uniforms(face, camera, rot)
+            gpu = face.gpu
+            filtered(gpu.color, mipmaps, anisotropy).use(constants.UNIT_COLOR)
+            set_uniform(prog, "u_color", constants.UNIT_COLOR)
+            filtered(gpu.normal_texture(), mipmaps, anisotropy).use(constants.UNIT_NORMAL)
+            set_uniform(prog, "u_normal", constants.UNIT_NORMAL)
+            mesh.vao.render(moderngl.TRIANGLES, vertices=mesh.count)
+
+    def _face_uniforms(self, face: InsideFace, camera: Camera, rot: np.ndarray) -> None:
+        """What renderer._face_geometry sets for a pre-warped face, of what the mesh reads:
+        the frame in eye space (float64, relative to the eye), the tie, the maps' kinds."""
+        prog = self.prog
+        r = face.relief
+        u, v, d = rot @ r.u_axis, rot @ r.v_axis, rot @ r.depth_axis
+        to_eye = np.column_stack([u, v, d])
+        prog["u_tex_to_eye"].write(to_eye.T.astype("f4").tobytes())
+        set_uniform(prog, "u_origin_eye", tuple(rot @ (r.origin - camera.eye)))
+        n = rot @ r.plane_normal
+        n = -n * math.copysign(1.0, float(np.dot(n, d))) / np.linalg.norm(n)
+        set_uniform(prog, "u_normal_eye", tuple(n))
+        w, h = r.size
+        texel = min(np.linalg.norm(r.u_axis) / w, np.linalg.norm(r.v_axis) / h)
+        set_uniform(prog, "u_tie_bias", float(texel))
+        set_uniform(prog, "u_color_linear", r.color_is_linear)
+        set_uniform(prog, "u_lit_by_normal", True)
+        set_uniform(prog, "u_normals_level0", r.geometry_normals)
+        set_uniform(prog, "u_colors_level0", r.geometry_colors)
+        set_uniform(prog, "u_two_sided", r.two_sided)
+        prog["u_tangent_eye"].write((rot @ tangent_frame(r)).T.astype("f4").tobytes())
+
+    def forget_scene(self) -> None:
+        for m in self._meshes.values():
+            m.release()
+        self._meshes = {}
+
+    def release(self) -> None:
+        self.forget_scene()
+        self.prog.release()

@@ -1,0 +1,24 @@
+#version 330 core
+// An object's face seen from inside its box, drawn as its height field's mesh
+// (height_field.py): each vertex one texel's sample, in the relief's own (s, t, d).
+in vec3 in_std;
+
+uniform mat4 u_proj;
+uniform vec3 u_origin_eye;    // the relief's origin relative to the eye, eye space (float64 on the CPU)
+uniform mat3 u_tex_to_eye;    // (s, t, d) → eye space, about the origin: columns u, v, depth axis
+uniform vec3 u_normal_eye;    // the face's normal on the viewer side, eye space
+uniform vec3 u_light_eye;
+uniform vec3 u_light_color;
+uniform float u_ambient;
+
+out vec2 v_uv;        // the sample's source coordinates, v from the top row (as the offset map's)
+out vec3 v_pos_eye;
+out vec3 v_light;
+
+void main() {
+    v_uv = vec2(in_std.x, 1.0 - in_std.y);
+    v_pos_eye = u_origin_eye + u_tex_to_eye * in_std;
+    float lambert = max(dot(u_normal_eye, u_light_eye), 0.0);
+    v_light = vec3(u_ambient) + (1.0 - u_ambient) * lambert * u_light_color;
+    gl_Position = u_proj * vec4(v_pos_eye, 1.0);
+}

@@ -478,6 +478,7 @@ class Renderer:
             settings.lod,
             settings.lod_rule,
             settings.lod_texels_per_pixel,
+            settings.inside_meshes,
         )
         last = self._last_views
         if settings.reuse_pixels is not None and last is not None and last[0] == key:
@@ -508,7 +509,7 @@ class Renderer:
             if len(members) > 1 and outside_view(self._hull(group, settings), camera, rot):
                 stats.culled += len(shown)
                 continue
-            if len(members) > 1 and method.inside_as_mesh:
+            if len(members) > 1 and method.inside_as_mesh and settings.inside_meshes:
                 box = self._reliefs[members[0]].at_depth_scale(settings.depth_scale)
                 if holds(box.corners(), camera.eye):
                     inside += [self._inside_face(i, settings) for i in shown]

@@ -119,6 +119,13 @@ def method_options(p: argparse.ArgumentParser) -> None:
         "half a texel past it (for comparison: the deeper surface shows through as dots)",
     )
     p.add_argument(
+        "--no-inside-meshes",
+        action="store_true",
+        help="objects: with the eye inside an object's box, pre-warp its faces from inside "
+        "(onto their deepest planes) instead of drawing them as their height fields' meshes "
+        "(for comparison: the surface near the eye tears into blocks and spikes)",
+    )
+    p.add_argument(
         "--no-mipmaps",
         action="store_true",
         help="read the colour and normal maps bilinearly on the full map alone (no mip-maps): "
@@ -261,6 +268,7 @@ def shading_settings(args: argparse.Namespace) -> dict[str, Any]:
         ("no_rescue", "rescue", False),
         ("no_sheet_contours", "sheet_contours", False),
         ("no_step_brims", "step_brims", False),
+        ("no_inside_meshes", "inside_meshes", False),
         ("lod", "lod", True),
         ("span_rule", "span_rule", True),
         ("no_mipmaps", "mipmaps", False),

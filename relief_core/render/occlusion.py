@@ -184,11 +184,12 @@ class OcclusionQueries:
         self._prog.release()
 
 
-def holds(corners: np.ndarray, eye: np.ndarray) -> bool:
-    """Whether the eye is inside the parallelepiped (corners in Relief.corners' order)."""
+def holds(corners: np.ndarray, eye: np.ndarray, flat: bool = True) -> bool:
+    """Whether the eye is inside the parallelepiped (corners in Relief.corners' order);
+    ``flat``: the answer for one with no volume."""
     o = corners[0]
     basis = np.column_stack([corners[1] - o, corners[3] - o, corners[4] - o])
     if abs(np.linalg.det(basis)) < 1e-30:
-        return True  # (flat: no inside to trust; draw it)
+        return flat  # (no inside to trust: a query draws it; the renderer pre-warps it)
     s = np.linalg.solve(basis, eye - o)
     return bool(np.all(s >= 0.0) and np.all(s <= 1.0)) or not math.isfinite(float(s.sum()))

@@ -511,7 +511,7 @@ class Renderer:
                 continue
             if len(members) > 1 and method.inside_as_mesh and settings.inside_meshes:
                 box = self._reliefs[members[0]].at_depth_scale(settings.depth_scale)
-                if holds(box.corners(), camera.eye):
+                if holds(box.corners(), camera.eye, flat=False):
                     inside += [self._inside_face(i, settings) for i in shown]
                     continue
             seen: list[Face] = []

@@ -256,6 +256,7 @@ def cross_warp(relief: Relief, eye: np.ndarray) -> FaceWarp | None:
         split=split,
         corners=corners,
         distance=abs(dist),
+        squeeze=float(np.min(lam[alive])),
     )
     zero = Coefficients(0.0, 0.0, 0.0)
     return FaceWarp(
@@ -357,6 +358,10 @@ class CrossPlane:
     # (W − ½, −½), (−½, H − ½), (W − ½, H − ½).
     corners: np.ndarray
     distance: float  # from the eye to the plane (every sample lies beyond it)
+    # The smallest ray–plane ratio λ over the lines that hold samples the eye may see: a
+    # canvas texel shows 1/λ of its samples' texels on screen (the plane is that much
+    # nearer the eye than they are), so a small one is a coarse picture.
+    squeeze: float = 1.0
 
 
 @dataclass(frozen=True)

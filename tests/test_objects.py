@@ -204,19 +204,27 @@ def test_eye_inside_on_a_face_or_at_a_corner(sphere: Path, where: str) -> None:
         assert frame.stats.faces + frame.stats.culled == 6
 
 
-# An eye in a corner of the ball's box, outside the ball (its box is the ball's bounds),
-# looking at the centre, along the surface and back up past it.
-_CORNER_EYE = (0.42, 0.42, 0.15)
+# Eyes near the ball where no plane holds its faces' samples (its box is the ball's bounds):
+# in a corner of the box, outside the ball, looking at the centre, along the surface and
+# back up past it; and just outside the box's +x face (2 % of the ball's size), where the
+# +x face's capture plane and the other faces' neighbour plane pass by the eye.
+_NEAR_VIEWS = [
+    ((0.42, 0.42, 0.15), (0.0, 0.0, 0.0)),
+    ((0.42, 0.42, 0.15), (0.42, -0.6, 0.0)),
+    ((0.42, 0.42, 0.15), (-0.6, 0.3, 0.5)),
+    ((0.52, 0.3, 0.35), (-0.2, -0.3, 0.0)),
+]
 
 
-@pytest.mark.parametrize("target", [(0.0, 0.0, 0.0), (0.42, -0.6, 0.0), (-0.6, 0.3, 0.5)])
-def test_eye_inside_the_box_outside_the_surface(sphere: Path, target) -> None:
-    """From inside an object's box no plane holds its faces' samples at their density
-    (height_field.py): the faces are drawn as their height fields' meshes, and the ball is
-    where the analytic sphere is, pixel for pixel — before, warped onto their deepest
-    planes, the surface near the eye came out torn into blocks and spikes."""
+@pytest.mark.parametrize(("eye", "target"), _NEAR_VIEWS)
+def test_eye_where_no_plane_holds_the_samples(sphere: Path, eye, target) -> None:
+    """Inside an object's box, or just outside it, the samples near the eye's own depth
+    land arbitrarily far out on any plane parallel to their face, and crowd together on a
+    plane the eye nearly touches (height_field.py): the faces are drawn as their height
+    fields' meshes, and the ball is where the analytic sphere is, pixel for pixel — before,
+    pre-warped there, the surface near the eye came out torn into blocks and spikes."""
     scene = load_scene(sphere)
-    cam = _cam(_CORNER_EYE, target=target, n=256, fov=60.0)
+    cam = _cam(eye, target=target, n=256, fov=60.0)
     (frame,) = _frames(scene, cam, methods=("offset",))
     assert frame.stats.meshed >= 1
     dirs, e = cam.pixel_rays()
@@ -235,6 +243,32 @@ def test_eye_inside_the_box_outside_the_surface(sphere: Path, target) -> None:
     truth = lam * (dirs @ cam.forward())
     off = np.abs(frame.eye_depth - truth)[hit & drawn & ~dilate(outline, 1)]
     assert np.mean(off <= 2.0 / 256) >= 0.99
+
+
+@pytest.mark.parametrize(
+    ("eye", "target"),
+    [
+        ((0.306, 0.515, 0.015), (-0.069, -0.056, -0.272)),  # beside the box, down at the ring
+        ((-0.436, 0.179, 0.53), (0.2375, 0.224, -0.289)),  # just over its top, down the body
+        ((0.35, 0.52, -0.2), (-0.1, -0.1, 0.1)),  # beside it, up at the collar
+    ],
+)
+def test_the_figure_from_just_outside_its_box(eye, target) -> None:
+    """Eyes 1–3 % of its size outside the bundled figure's box (as fractions of the size
+    from its centre): the faces' warp planes pass by the eye and would squeeze their samples
+    (renderer._squeezed), so they are drawn as their height fields' meshes. Against the
+    mesh, pixels drawn by one only or over two texels apart in depth, of those either draws:
+    pre-warped 7–20 %, meshes 0.3–1.8 %."""
+    scene = load_scene(paths.OBJECTS["figure"])
+    box = scene.objects[0]
+    c, size = np.asarray(box.center), np.asarray(box.size)
+    cam = _cam(c + np.asarray(eye) * size, target=c + np.asarray(target) * size, n=256, fov=60.0)
+    a, b = _frames(scene, cam)
+    assert a.stats.meshed >= 1
+    da, db = np.isfinite(a.eye_depth), np.isfinite(b.eye_depth)
+    apart = np.abs(np.nan_to_num(a.eye_depth) - np.nan_to_num(b.eye_depth)) > 2 * size.max() / 256
+    wrong = (da != db) | (da & db & apart)
+    assert wrong.sum() <= 0.03 * (da | db).sum()
 
 
 def test_faces_follow_the_culling_rule() -> None:

@@ -88,7 +88,7 @@ class ViewerState:
     # (pixels; 0: nothing clipped), from ImGui's own record of the items' extent.
     overflow: float = 0.0
     kept: tuple[int, int] = (0, 0)  # last frame: faces drawn from a kept warp, faces drawn
-    meshed: int = 0  # last frame: reliefs drawn as meshes, the eye inside their object's box
+    meshed: int = 0  # last frame: object reliefs drawn as height-field meshes (relief_mesh)
     rects: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
 
     def set_light(self, light: Light) -> None:
@@ -271,8 +271,8 @@ def _draw_relief_controls(state: ViewerState) -> None:
         imgui.text(f"kept {state.kept[0]} of {state.kept[1]} face(s) last frame")
     if state.meshed:
         imgui.text_wrapped(
-            f"eye inside an object's box: its {state.meshed} relief(s) drawn as height-field "
-            "meshes, not pre-warped"
+            f"{state.meshed} object relief(s) drawn as height-field meshes, not pre-warped: "
+            "the eye is inside their box, or too near their warp planes"
         )
     _, s.lod = imgui.checkbox("level of detail (coarser far away)", s.lod)
     if imgui.is_item_hovered():

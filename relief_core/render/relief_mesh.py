@@ -1,6 +1,7 @@
-"""Object faces seen from inside their box, drawn as their height fields' meshes
-(height_field.py says why): one static mesh per relief's maps and join threshold, made the
-first time an eye enters the box, read and shaded as the pre-warped faces are."""
+"""Object faces drawn as their height fields' meshes where no plane holds their samples —
+the eye inside the box, or a warp plane much nearer the eye than the samples
+(height_field.py says why; renderer._squeezed): one static mesh per relief's maps and join
+threshold, made the first time it is needed, read and shaded as the pre-warped faces are."""
 
 from __future__ import annotations
 
@@ -21,10 +22,9 @@ from relief_core.scene import Relief
 
 
 @dataclass(frozen=True)
-class InsideFace:
-    """One of an object's reliefs (a face or a layer) in a frame whose eye is inside the
-    object's box: which, its GPU side, the relief at the frame's depth scale, and the join
-    threshold in force."""
+class MeshedFace:
+    """One of an object's reliefs (a face or a layer) that a frame draws as its mesh: which,
+    its GPU side, the relief at the frame's depth scale, and the join threshold in force."""
 
     index: int
     gpu: ReliefGPU
@@ -58,7 +58,7 @@ class ReliefMeshPass:
         # By the relief's maps (shared by its placed copies) and the join threshold.
         self._meshes: dict[tuple[int, float], HeightFieldGPU] = {}
 
-    def mesh(self, face: InsideFace) -> HeightFieldGPU:
+    def mesh(self, face: MeshedFace) -> HeightFieldGPU:
         """The face's mesh at full resolution, made once per maps and threshold."""
         r = face.gpu.relief
         key = (id(face.gpu.maps), face.threshold)
@@ -67,7 +67,7 @@ class ReliefMeshPass:
             self._meshes[key] = HeightFieldGPU(self.ctx, self.prog, made)
         return self._meshes[key]
 
-    def nearest(self, face: InsideFace, eye: np.ndarray) -> float:
+    def nearest(self, face: MeshedFace, eye: np.ndarray) -> float:
         """A lower bound on the eye's distance to the face's mesh (for the near plane)."""
         r = face.relief
         frame = np.column_stack([r.u_axis, r.v_axis, r.depth_axis])
@@ -75,7 +75,7 @@ class ReliefMeshPass:
 
     def draw(
         self,
-        faces: list[InsideFace],
+        faces: list[MeshedFace],
         camera: Camera,
         proj: np.ndarray,
         depth_scale: float,
@@ -99,7 +99,7 @@ class ReliefMeshPass:
             set_uniform(prog, "u_normal", constants.UNIT_NORMAL)
             mesh.vao.render(moderngl.TRIANGLES, vertices=mesh.count)
 
-    def _face_uniforms(self, face: InsideFace, camera: Camera, rot: np.ndarray) -> None:
+    def _face_uniforms(self, face: MeshedFace, camera: Camera, rot: np.ndarray) -> None:
         """What renderer._face_geometry sets for a pre-warped face, of what the mesh reads:
         the frame in eye space (float64, relative to the eye), the tie, the maps' kinds."""
         prog = self.prog

@@ -49,7 +49,7 @@ from relief_core.render.occlusion import (
 )
 from relief_core.render.programs import program, set_uniform
 from relief_core.render.relief_gpu import Face, KeptWarp, ReliefGPU, maps_key
-from relief_core.render.relief_mesh import InsideFace, ReliefMeshPass
+from relief_core.render.relief_mesh import MeshedFace, ReliefMeshPass
 from relief_core.render.settings import RenderSettings
 from relief_core.render.shading import Shading, ShadingOptions
 from relief_core.render.textures import default_anisotropy
@@ -63,6 +63,11 @@ CONTOUR_REACH_TEXELS = 8.0
 # And how many squares one window of that search may walk at the full resolution: both grow
 # with a coarser level's spacing (sheet_refine.glsl's u_max_pieces).
 CONTOUR_PIECES = 64
+# An object's face whose warp squeezes its deepest samples below this (``_squeezed``) is
+# drawn as its height field's mesh: its canvas would be 1/MIN_SQUEEZE times coarser on
+# screen than those samples. The view sphere's eyes (3.2 bounding radii off) squeeze the
+# figure's to at least 0.6 and are warped.
+MIN_SQUEEZE = 0.25
 
 
 @dataclass
@@ -81,8 +86,8 @@ class FrameStats:
     pass2_ms: float = 0.0
     rescue_ms: float = 0.0
     faces: int = 0  # pre-warped and drawn
-    # An object's reliefs drawn as their height fields' meshes, the eye inside its box
-    # (relief_mesh.py).
+    # An object's reliefs drawn as their height fields' meshes (relief_mesh.py): the eye
+    # inside its box, or their warp plane too near the eye (renderer._squeezed).
     meshed: int = 0
     culled: int = 0  # seen from behind their capture plane
     occluded: int = 0  # in a group whose hull nearer surface hides (occlusion.py)
@@ -126,9 +131,9 @@ class Renderer:
         self._shading = Shading(ctx)
         self._workspace = Workspace()  # the frame's pre-warp memory, shared by every face
         self._face_threads = FaceThreads()  # (or whole faces a thread, each its own memory)
-        # The last frame's view and its faces (``_faces_for``): (key, faces, the reliefs seen
-        # from inside their object's box, culled).
-        self._last_views: tuple[tuple[object, ...], list[Face], list[InsideFace], int] | None = None
+        # The last frame's view and its faces (``_faces_for``): (key, faces, the reliefs
+        # drawn as meshes, culled).
+        self._last_views: tuple[tuple[object, ...], list[Face], list[MeshedFace], int] | None = None
         # GPU time of the draw, where the driver has timer queries that mean something.
         # llvmpipe's answered 0.01 ms for a 12 ms draw (its "GPU" is the CPU, working at
         # ctx.finish): there the finish-timed draw is the GPU time.
@@ -142,7 +147,7 @@ class Renderer:
         self._lightmap_spec = LightMapSpec()
         self.anisotropy = default_anisotropy(ctx)
         self._mesh_pass = MeshPass(ctx)
-        self._inside_pass: ReliefMeshPass | None = None  # (made when an eye first enters a box)
+        self._face_meshes: ReliefMeshPass | None = None  # (made when an eye first enters a box)
         self._meshes: list[MeshGPU] = []  # the scene's [[mesh]] geometry, drawn by every method
         self._scene: Scene | None = None
         # The last frame's pre-warps, for whoever wants to look at them (the viewer).
@@ -174,8 +179,8 @@ class Renderer:
         self._last_views = None
         for m in self._methods.values():
             m.forget_scene()
-        if self._inside_pass is not None:
-            self._inside_pass.forget_scene()
+        if self._face_meshes is not None:
+            self._face_meshes.forget_scene()
 
     def set_scene(self, scene: Scene) -> None:
         """Reliefs (the [[relief]] quads and every object's faces), meshes, ground truth."""
@@ -232,8 +237,8 @@ class Renderer:
         for m in self._meshes:
             m.release()
         self._mesh_pass.release()
-        if self._inside_pass is not None:
-            self._inside_pass.release()
+        if self._face_meshes is not None:
+            self._face_meshes.release()
         self._shading.release()
         for method in self._methods.values():
             method.release()
@@ -259,11 +264,12 @@ class Renderer:
         # 1. Which reliefs the eye sees, and their pre-warp geometry for this eye (the last
         # frame's, when it had the same view and asks to keep what it can). A face whose
         # textures hold a warp that still serves this eye keeps it (warp_reuse). An object
-        # whose box holds the eye is drawn as its reliefs' height-field meshes instead
-        # (``inside``, relief_mesh.py).
+        # whose box holds the eye, and an object's face whose warp plane is too near the eye
+        # for its samples, are drawn as height-field meshes instead (``meshed``,
+        # relief_mesh.py).
         t = time.perf_counter()
-        faces, inside = self._faces_for(camera, settings, method, stats)
-        stats.meshed = len(inside)
+        faces, meshed = self._faces_for(camera, settings, method, stats)
+        stats.meshed = len(meshed)
         stats.setup_ms = (time.perf_counter() - t) * 1e3
         t = time.perf_counter()
         keys = [self._warp_key(method, face, settings) for face in faces]
@@ -286,7 +292,7 @@ class Renderer:
         self._shading.prepare(light, shading)
         stats.lightmap_ms = self._shading.lightmap_ms
         meshes = self._meshes + method.meshes(self._mesh_pass, self._scene, settings.depth_scale)
-        near, far = self._clip_planes(camera, faces, meshes, inside)
+        near, far = self._clip_planes(camera, faces, meshes, meshed)
         proj = perspective(camera.fov, camera.aspect, near, far)
         stats.prepare_ms = (time.perf_counter() - t) * 1e3
         self.ctx.enable(moderngl.DEPTH_TEST)
@@ -330,11 +336,11 @@ class Renderer:
                 if k == 0 and meshes:
                     self._shading.apply(self._mesh_pass.prog, camera, light, shading)
                     self._mesh_pass.draw(meshes, camera, proj, settings.mipmaps, anisotropy)
-                if k == 0 and inside:
-                    inside_pass = self._meshes_inside()
-                    self._shading.apply(inside_pass.prog, camera, light, shading)
+                if k == 0 and meshed:
+                    mesh_pass = self._face_mesh_pass()
+                    self._shading.apply(mesh_pass.prog, camera, light, shading)
                     ds, mip = settings.depth_scale, settings.mipmaps
-                    inside_pass.draw(inside, camera, proj, ds, mip, anisotropy)
+                    mesh_pass.draw(meshed, camera, proj, ds, mip, anisotropy)
                 self._draw_faces(method, drawn, warped, settings, camera, light, shading, proj)
             self.ctx.finish()
             stats.draw_ms += (time.perf_counter() - t) * 1e3
@@ -441,10 +447,10 @@ class Renderer:
                 method.bind(prog, face, settings, anisotropy)
                 vao.render(moderngl.TRIANGLE_STRIP)
 
-    def _meshes_inside(self) -> ReliefMeshPass:
-        if self._inside_pass is None:
-            self._inside_pass = ReliefMeshPass(self.ctx)
-        return self._inside_pass
+    def _face_mesh_pass(self) -> ReliefMeshPass:
+        if self._face_meshes is None:
+            self._face_meshes = ReliefMeshPass(self.ctx)
+        return self._face_meshes
 
     @contextlib.contextmanager
     def _gpu_timed(self, stats: FrameStats) -> Iterator[None]:
@@ -459,7 +465,7 @@ class Renderer:
 
     def _faces_for(
         self, camera: Camera, settings: RenderSettings, method: Method, stats: FrameStats
-    ) -> tuple[list[Face], list[InsideFace]]:
+    ) -> tuple[list[Face], list[MeshedFace]]:
         """``_visible_faces``, or — with reuse asked for, and the camera and everything that
         chooses the faces as in the last frame — the last frame's (3.9 ms of face views a
         frame on the bundled scene, for a still eye)."""
@@ -478,26 +484,27 @@ class Renderer:
             settings.lod,
             settings.lod_rule,
             settings.lod_texels_per_pixel,
-            settings.inside_meshes,
+            settings.face_meshes,
         )
         last = self._last_views
         if settings.reuse_pixels is not None and last is not None and last[0] == key:
             stats.culled = last[3]
             faces = [dataclasses.replace(f, maps=settings.maps_for(f.relief)) for f in last[1]]
             return faces, last[2]
-        faces, inside = self._visible_faces(camera, settings, method, stats)
+        faces, meshed = self._visible_faces(camera, settings, method, stats)
         # (A copy of the list: the frame replaces the faces that keep a warp; they are frozen.)
-        self._last_views = (key, list(faces), inside, stats.culled)
-        return faces, inside
+        self._last_views = (key, list(faces), meshed, stats.culled)
+        return faces, meshed
 
     def _visible_faces(
         self, camera: Camera, settings: RenderSettings, method: Method, stats: FrameStats
-    ) -> tuple[list[Face], list[InsideFace]]:
+    ) -> tuple[list[Face], list[MeshedFace]]:
         """The reliefs the eye sees (the others counted as culled), each as a face view;
-        and, apart, those of every object whose box holds the eye, where the method draws
-        them as meshes (``Method.inside_as_mesh``)."""
+        and, apart, those the method draws as meshes (``Method.draws_face_meshes``): every
+        relief of an object whose box holds the eye, and an object's face whose warp would
+        squeeze its samples (``_squeezed``)."""
         faces: list[Face] = []
-        inside: list[InsideFace] = []
+        meshed: list[MeshedFace] = []
         rays = camera.corner_rays()  # (the view frustum's edges, for every face's cut)
         rot = camera.view()[:3, :3]
         for group, members in self._groups.items() if method.fragment is not None else []:
@@ -509,27 +516,30 @@ class Renderer:
             if len(members) > 1 and outside_view(self._hull(group, settings), camera, rot):
                 stats.culled += len(shown)
                 continue
-            if len(members) > 1 and method.inside_as_mesh and settings.inside_meshes:
+            meshing = method.draws_face_meshes and settings.face_meshes
+            if len(members) > 1 and meshing:
                 box = self._reliefs[members[0]].at_depth_scale(settings.depth_scale)
                 if holds(box.corners(), camera.eye, flat=False):
-                    inside += [self._inside_face(i, settings) for i in shown]
+                    meshed += [self._meshed_face(i, settings) for i in shown]
                     continue
             seen: list[Face] = []
             for i in shown:
                 face = self._view_face(i, self._reliefs[i], camera, settings, method, rays)
                 if face is None:
                     stats.culled += 1
+                elif meshing and face.relief.closed and _squeezed(face):
+                    meshed.append(self._meshed_face(i, settings))
                 else:
                     seen.append(face)
             if settings.lod and method.canvas and seen:
                 seen = self._at_one_level(seen, camera, settings, method, rays)
             faces.extend(seen)
-        return faces, inside
+        return faces, meshed
 
-    def _inside_face(self, index: int, settings: RenderSettings) -> InsideFace:
+    def _meshed_face(self, index: int, settings: RenderSettings) -> MeshedFace:
         gpu = self._reliefs[index]
         relief = gpu.at_depth_scale(settings.depth_scale)
-        return InsideFace(index, gpu, relief, threshold(relief, settings))
+        return MeshedFace(index, gpu, relief, threshold(relief, settings))
 
     def _hull(self, group: int, settings: RenderSettings) -> np.ndarray:
         """The group's hull at the frame's depth scale (occlusion.hull), made once."""
@@ -755,7 +765,7 @@ class Renderer:
         camera: Camera,
         faces: list[Face],
         meshes: list[MeshGPU] | None = None,
-        inside: list[InsideFace] | None = None,
+        meshed: list[MeshedFace] | None = None,
     ) -> tuple[float, float]:
         """Near and far planes for this frame's geometry.
 
@@ -765,7 +775,7 @@ class Renderer:
         closer than the surface rebuilt from it, which lies at 1 + k3 (d − base) times its
         distance: at least 1 on the capture plane, at least min_den on a plane beyond.
         """
-        if not faces and not meshes and not inside:
+        if not faces and not meshes and not meshed:
             return 0.1, 100.0
         fwd = camera.forward()
         far = 0.0
@@ -779,10 +789,10 @@ class Renderer:
             dist = face.plane_distance
             nearer = 1.0 if fw.base == 0.0 else min(fw.coeffs.min_den, 1.0)
             near = min(near, nearer * dist * math.cos(min(half_diag, math.radians(89.0))))
-        for inside_face in inside or []:
+        for meshed_face in meshed or []:
             # A height-field mesh: no nearer than its nearest tile's box (height_field.py).
-            far = max(far, float(np.max((inside_face.relief.corners() - camera.eye) @ fwd)))
-            dist = self._meshes_inside().nearest(inside_face, camera.eye)
+            far = max(far, float(np.max((meshed_face.relief.corners() - camera.eye) @ fwd)))
+            dist = self._face_mesh_pass().nearest(meshed_face, camera.eye)
             near = min(near, dist * math.cos(min(half_diag, math.radians(89.0))))
         for m in meshes or []:
             # Any point of a mesh is at least as far as its bounding box from the eye.
@@ -796,6 +806,20 @@ class Renderer:
         far = max(far * 1.01, 1e-6)
         near = min(max(near * 0.5, far * 1e-6), far * 0.5)
         return near, far
+
+
+def _squeezed(face: Face) -> bool:
+    """Whether the face is warped onto a plane so much nearer the eye than its deepest
+    samples that a canvas texel would show more than 1/MIN_SQUEEZE of their texels on
+    screen: drawn as its height field's mesh instead (relief_mesh.py). On a neighbour's
+    plane that is its smallest ray–plane ratio (CrossPlane.squeeze); on a parallel plane
+    1 / (1 + k3 (d − base)) at its deepest sample (equation 1's denominator: the canvas is
+    at the source's texel pitch, a sample at depth d lands that much nearer the epipole)."""
+    fw = face.fw
+    if fw.cross is not None:
+        return fw.cross.squeeze < MIN_SQUEEZE
+    spread = fw.k3 * (face.relief.extent.d1 - fw.base)
+    return spread > 0.0 and 1.0 / (1.0 + spread) < MIN_SQUEEZE
 
 
 def _half_diagonal(camera: Camera) -> float:

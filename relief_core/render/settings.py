@@ -71,10 +71,10 @@ class RenderSettings:
     # offset, offset-gpu: an object's face's sheets end half a texel past their last sample
     # at a step as well (step_brims.py), written into the offset map after the warp.
     step_brims: bool = True
-    # The pre-warping methods: an object whose box holds the eye is drawn as its reliefs'
-    # height-field meshes (render/relief_mesh.py); False: pre-warped from inside, onto each
-    # face's deepest plane, as before (for comparison).
-    inside_meshes: bool = True
+    # The pre-warping methods: an object whose box holds the eye, and an object's face
+    # whose warp plane is much nearer the eye than its samples, are drawn as height-field
+    # meshes (render/relief_mesh.py); False: pre-warped as before (for comparison).
+    face_meshes: bool = True
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:

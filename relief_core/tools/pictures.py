@@ -395,23 +395,26 @@ def _close_ups(ctx) -> list[Path]:
     return [_save("close-ups.png", close_up_sheet(ctx)[0])]
 
 
-# Eyes inside the bundled objects' boxes, outside their surfaces: (eye, target).
+# Eyes inside the bundled objects' boxes, outside their surfaces, and just outside one:
+# (eye, target).
 INSIDE_BOX_VIEWS = (
     ((1.0, 0.15, 0.55), (-0.6, 0.15, 0.55)),  # inside the blob's box, at its shoulder
     ((-0.28, -0.18, 0.85), (-0.6, 0.15, 0.5)),  # a top corner of the figure's box
     ((-0.27, -0.19, 0.36), (-0.6, 0.25, 0.3)),  # by the figure's ring
+    ((-0.38, 0.521, 0.541), (-0.65, 0.11, 0.239)),  # 1 cm outside the figure's box
 )
 
 
 def _inside_box(ctx) -> list[Path]:
-    """The eye inside an object's box: pre-warped from inside as before | drawn as its
-    reliefs' height-field meshes (now) | the mesh, `normal` mode, a row a view."""
+    """The eye inside or just outside an object's box: every face pre-warped, as before |
+    the faces no plane holds drawn as their height fields' meshes (now) | the mesh, in
+    `normal` mode, a row a view."""
     scene = load_scene(SCENES["default"])
     frames = _Frames(ctx, scene, (320, 240))
     rows = []
     for eye, target in INSIDE_BOX_VIEWS:
         spec = CameraSpec(np.array(eye), np.array(target), np.array([0.0, 0.0, 1.0]), 60.0)
-        before = frames(spec, mode="normal", inside_meshes=False)[0]
+        before = frames(spec, mode="normal", face_meshes=False)[0]
         now = frames(spec, mode="normal")[0]
         truth = frames(spec, mode="normal", method=registry.truth())[0]
         rows.append(_padded_row([_float(before), _float(now), _float(truth)]))

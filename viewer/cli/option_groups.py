@@ -119,11 +119,12 @@ def method_options(p: argparse.ArgumentParser) -> None:
         "half a texel past it (for comparison: the deeper surface shows through as dots)",
     )
     p.add_argument(
-        "--no-inside-meshes",
+        "--no-face-meshes",
         action="store_true",
-        help="objects: with the eye inside an object's box, pre-warp its faces from inside "
-        "(onto their deepest planes) instead of drawing them as their height fields' meshes "
-        "(for comparison: the surface near the eye tears into blocks and spikes)",
+        help="objects: pre-warp every face, also where no plane holds its samples (the eye "
+        "inside the box, or a face's warp plane much nearer the eye than its samples), "
+        "instead of drawing it as its height field's mesh (for comparison: the surface near "
+        "the eye tears into blocks and spikes)",
     )
     p.add_argument(
         "--no-mipmaps",
@@ -268,7 +269,7 @@ def shading_settings(args: argparse.Namespace) -> dict[str, Any]:
         ("no_rescue", "rescue", False),
         ("no_sheet_contours", "sheet_contours", False),
         ("no_step_brims", "step_brims", False),
-        ("no_inside_meshes", "inside_meshes", False),
+        ("no_face_meshes", "face_meshes", False),
         ("lod", "lod", True),
         ("span_rule", "span_rule", True),
         ("no_mipmaps", "mipmaps", False),

@@ -143,8 +143,8 @@ def run(args: argparse.Namespace) -> int:
 
     # (Faces of an object that nearer surface hides, and the queries that found it.)
     occluded = f", {s.occluded} hidden ({ms('occlusion_ms'):.2f} ms)" if s.occluded else ""
-    # (An object's faces seen from inside its box: drawn as their height fields' meshes.)
-    meshed = f", {s.meshed} from inside their box as meshes" if s.meshed else ""
+    # (An object's reliefs that no plane holds: drawn as their height fields' meshes.)
+    meshed = f", {s.meshed} as height-field meshes" if s.meshed else ""
     print(
         f"{args.out}: {width}x{height} {args.mode}/{args.method}, {s.faces} face(s) drawn{meshed}, "
         f"{s.culled} culled{occluded}; views {ms('setup_ms'):.2f} ms, "

@@ -45,10 +45,11 @@ class Method:
     fragment: ClassVar[str | None] = None
     # Whether its quad carries canvas texel coordinates (the peers march without them).
     canvas: ClassVar[bool] = True
-    # Whether an object's face seen from inside its box (Face.from_inside), which no plane
-    # holds at its samples' density, is drawn as its height field's mesh instead of being
-    # pre-warped (render/relief_mesh.py): the pre-warping family's; the peers march.
-    inside_as_mesh: ClassVar[bool] = False
+    # Whether an object's face that no plane holds at its samples' density (the eye inside
+    # the box, or a warp plane much nearer the eye than its samples: renderer._squeezed) is
+    # drawn as its height field's mesh instead of being pre-warped (render/relief_mesh.py):
+    # the pre-warping family's; the peers march.
+    draws_face_meshes: ClassVar[bool] = False
 
     def __init__(self, ctx: moderngl.Context) -> None:
         self.ctx = ctx

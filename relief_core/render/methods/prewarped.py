@@ -25,7 +25,7 @@ from relief_core.step_brims import BrimWriter
 class CpuPrewarped(Method):
     """A method whose faces the CPU pre-warps (cpu_prewarp.Prewarper), one per relief."""
 
-    inside_as_mesh = True
+    draws_face_meshes = True
 
     controls = (
         Control(

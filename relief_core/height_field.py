@@ -58,7 +58,7 @@ def height_field_mesh(
         [(xs + 0.5) / w, 1.0 - (ys + 0.5) / h, depth[ys, xs].astype(np.float64)]
     ).astype(np.float32)
     triangles = _cell_triangles(index, ok, d, threshold)
-    return HeightFieldMesh(vertices, triangles, _tiles(vertices, xs, ys))
+    return HeightFieldMesh(vertices, triangles, _tiles(depth.astype(np.float64), ok))
 
 
 def _cell_triangles(
@@ -94,30 +94,31 @@ def _cell_triangles(
     return np.concatenate(out).astype(np.int32) if out else np.zeros((0, 3), np.int32)
 
 
-def _tiles(vertices: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
-    """Each TILE×TILE block's box of its vertices (and those one texel past it, which its
-    cells reach), in (s, t, d)."""
-    if len(vertices) == 0:
-        return np.zeros((0, 2, 3))
-    v = vertices.astype(np.float64)
-    boxes = []
-    for dy in (0, 1):  # a texel on a tile's far edge also belongs to the cells before it
-        for dx in (0, 1):
-            key = ((ys - dy) // TILE) * (1 << 20) + (xs - dx) // TILE
-            keys, inverse = np.unique(key, return_inverse=True)
-            lo = np.full((len(keys), 3), np.inf)
-            hi = np.full((len(keys), 3), -np.inf)
-            np.minimum.at(lo, inverse, v)
-            np.maximum.at(hi, inverse, v)
-            boxes.append((keys, lo, hi))
-    keys = np.unique(np.concatenate([k for k, _, _ in boxes]))
-    lo = np.full((len(keys), 3), np.inf)
-    hi = np.full((len(keys), 3), -np.inf)
-    for k, blo, bhi in boxes:
-        at = np.searchsorted(keys, k)
-        np.minimum.at(lo, at, blo)
-        np.maximum.at(hi, at, bhi)
-    return np.stack([lo, hi], axis=1)
+def _tiles(depth: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """Each TILE×TILE block's box in (s, t, d): its texels' span and one texel on along x
+    and y (every cell whose first texel lies in the block lies there), and the depths of its
+    samples and of its neighbours' along +x, +y and both; blocks with none dropped."""
+    h, w = depth.shape
+    by, bx = -(-h // TILE), -(-w // TILE)
+    lo = np.full((by * TILE, bx * TILE), np.inf)
+    hi = np.full((by * TILE, bx * TILE), -np.inf)
+    lo[:h, :w] = np.where(ok, depth, np.inf)
+    hi[:h, :w] = np.where(ok, depth, -np.inf)
+    lo = lo.reshape(by, TILE, bx, TILE).min(axis=(1, 3))
+    hi = hi.reshape(by, TILE, bx, TILE).max(axis=(1, 3))
+    for dy, dx in ((0, 1), (1, 0), (1, 1)):
+        ny, nx = by - dy, bx - dx
+        lo[:ny, :nx] = np.minimum(lo[:ny, :nx], lo[dy:, dx:])
+        hi[:ny, :nx] = np.maximum(hi[:ny, :nx], hi[dy:, dx:])
+    # (Also a block with no sample of its own: a cell starting at its last texel may hold a
+    # triangle of its neighbours' three.)
+    keep = np.isfinite(lo)
+    ty, tx = np.nonzero(keep)
+    x0, x1 = tx * TILE, np.minimum(tx * TILE + TILE, w - 1)
+    y0, y1 = ty * TILE, np.minimum(ty * TILE + TILE, h - 1)
+    low = np.column_stack([(x0 + 0.5) / w, 1.0 - (y1 + 0.5) / h, lo[keep]])
+    high = np.column_stack([(x1 + 0.5) / w, 1.0 - (y0 + 0.5) / h, hi[keep]])
+    return np.stack([low, high], axis=1)
 
 
 def nearest_distance(

@@ -85,6 +85,36 @@ def test_the_diagonal_follows_a_ridge() -> None:
         assert (1, 2) in edges and (0, 3) not in edges
 
 
+def _nearest_point(m, origin: np.ndarray, frame: np.ndarray, eye: np.ndarray) -> float:
+    """Brute force: the eye's distance to the mesh's vertices and to points spread over
+    each triangle (its centroid, its edges' midpoints and points between them)."""
+    v = m.vertices.astype(np.float64)
+    pts = [v]
+    if len(m.triangles):
+        a, b, c = (v[m.triangles[:, k]] for k in range(3))
+        for wa, wb in itertools.product(np.linspace(0.0, 1.0, 7), repeat=2):
+            if wa + wb <= 1.0:
+                pts.append(wa * a + wb * b + (1.0 - wa - wb) * c)
+    world = origin + np.concatenate(pts) @ frame.T
+    return float(np.min(np.linalg.norm(world - eye, axis=1)))
+
+
+def test_the_near_bound_holds_a_triangle_of_three_tiles() -> None:
+    # A cell on a tile's corner whose own first texel is empty: its one triangle has its
+    # three texels in the three tiles beyond (right, below, diagonal).
+    n = 2 * TILE
+    depth = np.full((n, n), 0.5, np.float32)
+    mask = np.zeros((n, n), bool)
+    mask[TILE - 1, TILE] = mask[TILE, TILE - 1] = mask[TILE, TILE] = True
+    m = height_field_mesh(depth, mask, 0.1)
+    assert len(m.triangles) == 1
+    origin, frame = np.zeros(3), np.eye(3)
+    centre = m.vertices.astype(np.float64).mean(axis=0)
+    for lift in (0.0, 1e-3, 0.05):
+        eye = centre + np.array([0.0, 0.0, lift])
+        assert nearest_distance(m.tiles, origin, frame, eye) <= lift + 1e-9
+
+
 @settings(max_examples=40, deadline=None)
 @given(
     st.integers(1, 3 * TILE),
@@ -109,8 +139,7 @@ def test_the_near_bound_is_never_farther_than_a_vertex(w, h, ex, ey, ez, shear, 
     if len(m.vertices) == 0:
         assert bound == np.inf
         return
-    world = origin + m.vertices.astype(np.float64) @ frame.T
-    truth = float(np.min(np.linalg.norm(world - eye, axis=1)))
+    truth = _nearest_point(m, origin, frame, eye)
     assert bound <= truth + 1e-9
     if not shear:  # orthogonal axes: the bound is a tile box's, within a tile of the truth
         tile = np.linalg.norm(frame @ np.array([TILE / w, TILE / h, 1.0]))

@@ -1,19 +1,22 @@
-"""A relief's height field as a triangle mesh: what an object's face is drawn as from
-inside its box (render/relief_mesh.py).
+"""A relief's height field as a triangle mesh: what an object's face is drawn as where no
+plane holds its samples (render/relief_mesh.py).
 
-From inside an object's box no plane holds a face's samples at their density. Every
-sample whose depth lies near the eye's own lands arbitrarily far out on any plane
-parallel to the face — equation 1's denominator, 1 + k3 (d − base), nears zero there —
-so the pre-warp onto the deepest plane (prewarp.warp_plane) magnifies them at most
-MAX_MAGNIFICATION times and drops the rest: the surface nearest the eye, the one that
-fills the view, came out torn into blocks and spikes. A face's samples are already a
-height field over its texel grid, and a mesh of it is exact at every eye: each texel's
-sample is a vertex, and two neighbours the pre-warp would join (both valid, |Δd| at most
-the join threshold) share an edge — the same sheets, and the same steps left open.
+Inside an object's box, every sample whose depth lies near the eye's own lands arbitrarily
+far out on any plane parallel to its face — equation 1's denominator, 1 + k3 (d − base),
+nears zero there — so the pre-warp onto the deepest plane (prewarp.warp_plane) magnified
+them at most MAX_MAGNIFICATION times and dropped the rest; just outside the box a warp
+plane that passes by the eye crowds the samples onto a few canvas texels. The surface
+nearest the eye, the one that fills the view, came out torn into blocks and spikes. A
+face's samples are already a height field over its texel grid, and a mesh of it is right
+at every eye: each sample is a vertex, and two neighbours the pre-warp would join (both
+valid, |Δd| at most the join threshold) share an edge — the same sheets, and the same
+steps left open.
 
-Vertices are (s, t, d), the relief's own coordinates (docs/design.md): s = (x + ½)/W,
-t = 1 − (y + ½)/H, d the stored depth, so a vertex is where the warp puts its texel's
-sample, and a placed copy of the same maps shares one mesh.
+The samples are the warp's own (``padded_samples.offset_samples``): the texel centres, the
+half-texel border ring on the quad's edge and the contour samples half a texel past a
+masked surface's last centres, so the mesh ends where docs/design.md's surface does, as
+the pre-warped face's does. A vertex is (s, t, d), the relief's own coordinates (s =
+u_s, t = 1 − v_s), so a placed copy of the same maps shares one mesh.
 """
 
 from __future__ import annotations
@@ -22,43 +25,186 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from relief_core.edge_reach import FAR
+from relief_core.padded_samples import offset_samples
+from relief_core.scene import Contour
+
 # The tiles whose boxes bound the mesh for the frame's near plane (``nearest_distance``):
-# this many texels a side.
+# this many samples a side.
 TILE = 16
 
 
 @dataclass(frozen=True)
 class HeightFieldMesh:
-    vertices: np.ndarray  # (N, 3) float32: (s, t, d) of each valid texel
+    vertices: np.ndarray  # (N, 3) float32: (s, t, d) of each sample
     triangles: np.ndarray  # (M, 3) int32, into vertices
-    tiles: np.ndarray  # (K, 2, 3) float64: each non-empty tile's (s, t, d) box, low and high
-
-
-def valid_texels(depth: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
-    """Where a texel holds a sample of surface: in its mask, with a depth in [0, 1]."""
-    ok = np.isfinite(depth) & (depth >= 0.0) & (depth <= 1.0)
-    return ok if mask is None else ok & mask
+    tiles: np.ndarray  # (K, 2, 3) float64: each tile's (s, t, d) box, low and high
+    # (N, 2) float32: where each vertex reads the maps, (u_s, v_s from the top): its own
+    # position, but a step's brim reads its sheet's last sample (``_step_brims``).
+    reads: np.ndarray
 
 
 def height_field_mesh(
-    depth: np.ndarray, mask: np.ndarray | None, threshold: float
+    depth: np.ndarray,
+    mask: np.ndarray | None,
+    threshold: float,
+    contour: Contour | None = None,
+    reach: np.ndarray | None = None,
 ) -> HeightFieldMesh:
-    """The mesh of one relief's samples: every 2×2 cell of texels split along one diagonal,
-    each triangle kept where its three texels are valid and pairwise joined (|Δd| ≤
+    """The mesh of one relief's padded samples (``offset_samples``; ``contour``: the
+    mask's, when not given); ``reach``: where its flat sheets end between texel centres
+    (``edge_reach.flat_reaches``, H×W×4), for the brims at steps."""
+    samples = offset_samples(depth, mask, contour).astype(np.float64)
+    grid = np.stack([samples[..., 0], 1.0 - samples[..., 1], samples[..., 2]], axis=-1)
+    padded = None if reach is None else np.pad(reach, ((1, 1), (1, 1), (0, 0)), constant_values=FAR)
+    return grid_mesh(grid, threshold, padded)
+
+
+def grid_mesh(
+    grid: np.ndarray, threshold: float, reach: np.ndarray | None = None
+) -> HeightFieldMesh:
+    """The mesh of a grid of samples, (rows, columns, 3) of (s, t, d): a vertex at every
+    sample with d in [0, 1] (the others hold no surface), every 2×2 cell split along one
+    diagonal, each triangle kept where its three samples are pairwise joined (|Δd| ≤
     ``threshold``). The diagonal is the one that keeps more of the cell (a cell with a
     corner missing keeps the triangle of the other three), then the one across the smaller
-    step in depth (a ridge or a valley along the diagonal stays one)."""
-    h, w = depth.shape
-    ok = valid_texels(depth, mask)
-    d = np.where(ok, depth, 0.0).astype(np.float64)
-    index = np.full((h, w), -1, np.int64)
+    step in depth (a ridge or a valley along the diagonal stays one). ``reach``: (rows,
+    columns, 4), how far each sample's sheet goes on along +x, −x, +y (down the rows) and
+    −y, in samples, FAR where unknown: where two neighbours hold different sheets, each
+    known end there gets a brim (``_step_brims``)."""
+    d = grid[..., 2]
+    ok = np.isfinite(d) & (d >= 0.0) & (d <= 1.0)
+    index = np.full(d.shape, -1, np.int64)
     index[ok] = np.arange(int(ok.sum()))
-    ys, xs = np.nonzero(ok)
-    vertices = np.column_stack(
-        [(xs + 0.5) / w, 1.0 - (ys + 0.5) / h, depth[ys, xs].astype(np.float64)]
-    ).astype(np.float32)
-    triangles = _cell_triangles(index, ok, d, threshold)
-    return HeightFieldMesh(vertices, triangles, _tiles(depth.astype(np.float64), ok))
+    vertices = [grid[ok]]
+    reads = [np.column_stack([grid[ok][:, 0], 1.0 - grid[ok][:, 1]])]
+    triangles = [_cell_triangles(index, ok, np.where(ok, d, 0.0), threshold)]
+    count = len(vertices[0])
+    # The brims where neighbours along x, then along y (the grid turned), hold different
+    # sheets: (H, W−1) and (W, H−1) indices of each side's brim vertex, −1 where no step.
+    brims = []
+    none = np.full((*ok.shape, 4), FAR)
+    ends = none if reach is None else reach
+    for g, o, e in (
+        (grid, ok, (ends[..., 0], ends[..., 1])),
+        (grid.transpose(1, 0, 2), ok.T, (ends[..., 2].T, ends[..., 3].T)),
+    ):
+        v, r, sides = _step_brims(g, o, threshold, count, e)
+        vertices.append(v)
+        reads.append(r)
+        brims.append(sides)
+        count += len(v)
+    bx, by = brims[0], tuple(b.T for b in brims[1])
+    triangles += [_brim_strips(index, bx, d, threshold)]
+    triangles += [_brim_strips(index.T, brims[1], d.T, threshold)]
+    triangles += [_brim_corners(index, ok, d, threshold, bx, by)]
+    return HeightFieldMesh(
+        np.concatenate(vertices).astype(np.float32),
+        np.concatenate(triangles).astype(np.int32),
+        _tiles(grid, ok),
+        np.concatenate(reads).astype(np.float32),
+    )
+
+
+def _step_brims(
+    grid: np.ndarray,
+    ok: np.ndarray,
+    threshold: float,
+    first: int,
+    ends: tuple[np.ndarray, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    """Where two neighbours along x hold different sheets (both valid, not joined), a sheet
+    whose end there is known (``ends``: each sample's along +x and along −x, in samples;
+    FAR: unknown) goes on to it at its own depth, as the pre-warp's step brims take it: a
+    brim vertex there, reading its sheet's last sample. Where the end is not known the
+    sheet ends at its sample: the half-texel rule, applied at a smooth body's silhouette,
+    made the figure's body a pixel fatter than its mesh all along its outline. New vertices
+    are numbered from ``first``; returns their (s, t, d) and reads, and each side's
+    (H, W−1) brim indices (−1: none)."""
+    d = grid[..., 2]
+    step = ok[:, :-1] & ok[:, 1:] & (np.abs(d[:, :-1] - d[:, 1:]) > threshold)
+    vertices, reads, sides = [], [], []
+    for side, reach in enumerate((ends[0][:, :-1], ends[1][:, 1:])):  # at x, at x + 1
+        ys, xs = np.nonzero(step & (reach < FAR))
+        own, other = xs + side, xs + 1 - side
+        toward = grid[ys, other, :2] - grid[ys, own, :2]
+        at = grid[ys, own, :2] + reach[ys, xs, None] * toward
+        vertices.append(np.column_stack([at, d[ys, own]]))
+        reads.append(np.column_stack([grid[ys, own, 0], 1.0 - grid[ys, own, 1]]))
+        brim = np.full(step.shape, -1, np.int64)
+        brim[ys, xs] = first + np.arange(len(ys))
+        first += len(ys)
+        sides.append(brim)
+    return np.concatenate(vertices), np.concatenate(reads), (sides[0], sides[1])
+
+
+def _brim_strips(
+    index: np.ndarray, brims: tuple[np.ndarray, np.ndarray], d: np.ndarray, threshold: float
+) -> np.ndarray:
+    """Two triangles between the brims of neighbouring rows that step at the same x, on
+    each side whose samples there are joined: a sheet's edge along a step, to its middle."""
+    out = []
+    for side, brim in enumerate(brims):
+        own = index[:, side : side + brim.shape[1]]
+        ds = d[:, side : side + brim.shape[1]]
+        keep = (brim[:-1] >= 0) & (brim[1:] >= 0) & (np.abs(ds[:-1] - ds[1:]) <= threshold)
+        qy, qx = np.nonzero(keep)
+        s0, s1 = own[qy, qx], own[qy + 1, qx]
+        b0, b1 = brim[qy, qx], brim[qy + 1, qx]
+        out += [np.column_stack([s0, s1, b1]), np.column_stack([s0, b1, b0])]
+    return np.concatenate(out)
+
+
+def _brim_corners(
+    index: np.ndarray,
+    ok: np.ndarray,
+    d: np.ndarray,
+    threshold: float,
+    bx: tuple[np.ndarray, np.ndarray],
+    by: tuple[np.ndarray, np.ndarray],
+) -> np.ndarray:
+    """A cell's corners where the strips leave notches: a sheet that holds one corner of
+    the cell, with steps to both its neighbours, ends on the line between the two steps'
+    middles (a triangle); one that holds three, with steps to the fourth, ends on the same
+    line (two more triangles beside the cell's triangle of the three). Along a staircase
+    of texels — a curved edge in a texel grid — that closes the sheet to a polygon through
+    the steps' middles instead of a saw of half-texel teeth."""
+    # Per cell (y, x): corners a (y, x), b (y, x+1), c (y+1, x), e (y+1, x+1); the brims on
+    # either side of its four edges.
+    ia, ib, ic, ie = index[:-1, :-1], index[:-1, 1:], index[1:, :-1], index[1:, 1:]
+    ab_a, ab_b = bx[0][:-1, :], bx[1][:-1, :]  # a–b: the x step in row y
+    ce_c, ce_e = bx[0][1:, :], bx[1][1:, :]  # c–e: in row y + 1
+    ac_a, ac_c = by[0][:, :-1], by[1][:, :-1]  # a–c: the y step in column x
+    be_b, be_e = by[0][:, 1:], by[1][:, 1:]  # b–e: in column x + 1
+    da, db, dc, de = d[:-1, :-1], d[:-1, 1:], d[1:, :-1], d[1:, 1:]
+    oa, ob, oc, oe = ok[:-1, :-1], ok[:-1, 1:], ok[1:, :-1], ok[1:, 1:]
+
+    def joined(p: np.ndarray, q: np.ndarray, op: np.ndarray, oq: np.ndarray) -> np.ndarray:
+        return op & oq & (np.abs(p - q) <= threshold)
+
+    j_ab, j_ac = joined(da, db, oa, ob), joined(da, dc, oa, oc)
+    j_be, j_ce = joined(db, de, ob, oe), joined(dc, de, oc, oe)
+    j_bc, j_ae = joined(db, dc, ob, oc), joined(da, de, oa, oe)
+    out = []
+
+    def add(keep: np.ndarray, *corners: np.ndarray) -> None:
+        out.append(np.column_stack([c[keep] for c in corners]))
+
+    # One corner alone: the triangle to its two steps' middles.
+    for k, m1, m2 in ((ia, ab_a, ac_a), (ib, ab_b, be_b), (ie, be_e, ce_e), (ic, ce_c, ac_c)):
+        add((m1 >= 0) & (m2 >= 0), k, m1, m2)
+    # Three joined, the fourth across two steps: from the three's outer corners to the
+    # middles (the cell's triangle of the three is there already).
+    for keep, p, mp, mn, n in (
+        (j_ab & j_ac & j_bc, ib, be_b, ce_c, ic),  # a, b, c; e beyond
+        (j_ab & j_be & j_ae, ia, ac_a, ce_e, ie),  # a, b, e; c beyond
+        (j_be & j_ce & j_bc, ib, ab_b, ac_c, ic),  # b, e, c; a beyond
+        (j_ce & j_ac & j_ae, ie, be_e, ab_a, ia),  # c, e, a; b beyond
+    ):
+        k = keep & (mp >= 0) & (mn >= 0)
+        add(k, p, mp, mn)
+        add(k, p, mn, n)
+    return np.concatenate(out)
 
 
 def _cell_triangles(
@@ -94,31 +240,26 @@ def _cell_triangles(
     return np.concatenate(out).astype(np.int32) if out else np.zeros((0, 3), np.int32)
 
 
-def _tiles(depth: np.ndarray, ok: np.ndarray) -> np.ndarray:
-    """Each TILE×TILE block's box in (s, t, d): its texels' span and one texel on along x
-    and y (every cell whose first texel lies in the block lies there), and the depths of its
-    samples and of its neighbours' along +x, +y and both; blocks with none dropped."""
-    h, w = depth.shape
+def _tiles(grid: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """Each TILE×TILE block's box in (s, t, d) of its samples and of its neighbours' along
+    +x, +y and both — every cell whose first sample lies in the block has its others there —
+    for the blocks that hold any."""
+    h, w = ok.shape
     by, bx = -(-h // TILE), -(-w // TILE)
-    lo = np.full((by * TILE, bx * TILE), np.inf)
-    hi = np.full((by * TILE, bx * TILE), -np.inf)
-    lo[:h, :w] = np.where(ok, depth, np.inf)
-    hi[:h, :w] = np.where(ok, depth, -np.inf)
-    lo = lo.reshape(by, TILE, bx, TILE).min(axis=(1, 3))
-    hi = hi.reshape(by, TILE, bx, TILE).max(axis=(1, 3))
+    lo = np.full((by * TILE, bx * TILE, 3), np.inf)
+    hi = np.full((by * TILE, bx * TILE, 3), -np.inf)
+    lo[:h, :w] = np.where(ok[..., None], grid, np.inf)
+    hi[:h, :w] = np.where(ok[..., None], grid, -np.inf)
+    lo = lo.reshape(by, TILE, bx, TILE, 3).min(axis=(1, 3))
+    hi = hi.reshape(by, TILE, bx, TILE, 3).max(axis=(1, 3))
     for dy, dx in ((0, 1), (1, 0), (1, 1)):
         ny, nx = by - dy, bx - dx
         lo[:ny, :nx] = np.minimum(lo[:ny, :nx], lo[dy:, dx:])
         hi[:ny, :nx] = np.maximum(hi[:ny, :nx], hi[dy:, dx:])
-    # (Also a block with no sample of its own: a cell starting at its last texel may hold a
-    # triangle of its neighbours' three.)
-    keep = np.isfinite(lo)
-    ty, tx = np.nonzero(keep)
-    x0, x1 = tx * TILE, np.minimum(tx * TILE + TILE, w - 1)
-    y0, y1 = ty * TILE, np.minimum(ty * TILE + TILE, h - 1)
-    low = np.column_stack([(x0 + 0.5) / w, 1.0 - (y1 + 0.5) / h, lo[keep]])
-    high = np.column_stack([(x1 + 0.5) / w, 1.0 - (y0 + 0.5) / h, hi[keep]])
-    return np.stack([low, high], axis=1)
+    # (Also a block with no sample of its own: a cell starting at its last sample may hold
+    # a triangle of its neighbours' three.)
+    keep = np.isfinite(lo[..., 0])
+    return np.stack([lo[keep], hi[keep]], axis=1)
 
 
 def nearest_distance(

@@ -9,7 +9,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from relief_core.height_field import TILE, height_field_mesh, nearest_distance, valid_texels
+from relief_core.edge_reach import FAR
+from relief_core.height_field import TILE, grid_mesh, height_field_mesh, nearest_distance
 
 
 def _edges(triangles: np.ndarray) -> set[tuple[int, int]]:
@@ -20,68 +21,165 @@ def _edges(triangles: np.ndarray) -> set[tuple[int, int]]:
     return out
 
 
-def test_a_full_plane_is_two_triangles_a_cell_at_its_samples() -> None:
+def test_a_full_plane_is_its_samples_to_the_quads_edge() -> None:
     h, w = 5, 7
     y, x = np.mgrid[0:h, 0:w]
     depth = (0.1 + 0.02 * x + 0.01 * y).astype(np.float32)
     m = height_field_mesh(depth, None, 0.05)
-    assert len(m.vertices) == h * w and len(m.triangles) == 2 * (h - 1) * (w - 1)
-    # Each vertex is its texel's sample in (s, t, d): s = (x + ½)/W, t = 1 − (y + ½)/H.
-    s, t, d = m.vertices.T
-    xs, ys = np.round(s * w - 0.5).astype(int), np.round((1.0 - t) * h - 0.5).astype(int)
-    assert np.allclose(s, (xs + 0.5) / w) and np.allclose(d, depth[ys, xs])
-    # The triangles tile the grid's rectangle once: their areas in (s, t) sum to it.
+    # Every texel centre and the half-texel border ring on the quad's edge (clamped depth).
+    assert len(m.vertices) == (h + 2) * (w + 2) and len(m.triangles) == 2 * (h + 1) * (w + 1)
+    s, t, d = m.vertices.astype(np.float64).T
+    inner = (s > 0.0) & (s < 1.0) & (t > 0.0) & (t < 1.0)
+    xs, ys = np.round(s[inner] * w - 0.5).astype(int), np.round((1.0 - t[inner]) * h - 0.5)
+    ys = ys.astype(int)
+    assert inner.sum() == h * w and np.allclose(s[inner], (xs + 0.5) / w)
+    assert np.allclose(d[inner], depth[ys, xs])
+    # The triangles tile the quad once: their areas in (s, t) sum to it.
     p = m.vertices[m.triangles][:, :, :2].astype(np.float64)
     u, v = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
     area = 0.5 * np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
-    assert np.isclose(area.sum(), (w - 1) / w * (h - 1) / h)
+    assert np.isclose(area.sum(), 1.0)
 
 
-def test_no_triangle_crosses_a_step_or_touches_an_empty_texel() -> None:
+def _area_texels(m, n: int) -> float:
+    p = m.vertices[m.triangles][:, :, :2].astype(np.float64)
+    u, v = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    return float(0.5 * np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]).sum() * n * n)
+
+
+def test_a_masked_disc_ends_half_a_texel_past_its_last_centres() -> None:
+    # The mesh's surface is the warp's (docs/design.md): a masked surface ends at its
+    # contour samples, half a texel past its last texel centres. A disc of radius r texels:
+    # the mesh of its centres alone falls short by about half a texel all round; with the
+    # contour samples it holds the disc's area, π r².
+    n, r = 40, 14.0
+    y, x = np.mgrid[0:n, 0:n]
+    mask = (x + 0.5 - n / 2) ** 2 + (y + 0.5 - n / 2) ** 2 < r**2
+    depth = np.full((n, n), 0.5, np.float32)
+    disc = np.pi * r**2
+    with_contour = _area_texels(height_field_mesh(depth, mask, 0.1), n)
+    grid = np.stack([(x + 0.5) / n, 1.0 - (y + 0.5) / n, np.where(mask, 0.5, -1.0)], axis=-1)
+    centres_only = _area_texels(grid_mesh(grid, 0.1), n)
+    assert abs(with_contour - disc) <= 0.04 * disc
+    assert abs(with_contour - disc) < 0.6 * abs(centres_only - disc)  # (+3.3 % against −6.3 %)
+
+
+def test_no_triangle_crosses_a_step_or_touches_an_empty_sample() -> None:
     rng = np.random.default_rng(3)
-    depth = rng.uniform(0.0, 1.0, (24, 20)).astype(np.float32)
-    depth[rng.uniform(size=depth.shape) < 0.1] = 1.5  # beyond the slab: no sample
-    mask = rng.uniform(size=depth.shape) > 0.15
+    grid = np.zeros((24, 20, 3))
+    grid[..., 0], grid[..., 1] = np.meshgrid(np.arange(20) / 20, np.arange(24) / 24)
+    grid[..., 2] = rng.uniform(0.0, 1.0, (24, 20))
+    grid[rng.uniform(size=(24, 20)) < 0.1, 2] = 1.5  # beyond the slab: no sample
+    grid[rng.uniform(size=(24, 20)) < 0.1, 2] = -1.0  # empty
     thr = 0.3
-    m = height_field_mesh(depth, mask, thr)
-    ok = valid_texels(depth, mask)
-    assert len(m.vertices) == ok.sum()
-    d = m.vertices[:, 2]
+    m = grid_mesh(grid, thr)
+    d = grid[..., 2]
+    ok = (d >= 0.0) & (d <= 1.0)
+    assert len(m.vertices) == ok.sum()  # (no sheet's end known: no brims)
+    # With every end known, two brims a step between neighbours, one for either sheet.
+    steps = sum(
+        int((o[:, :-1] & o[:, 1:] & (np.abs(dd[:, :-1] - dd[:, 1:]) > thr)).sum())
+        for o, dd in ((ok, d), (ok.T, d.T))
+    )
+    m = grid_mesh(grid, thr, np.full((*d.shape, 4), 0.5))
+    assert steps > 0 and len(m.vertices) == ok.sum() + 2 * steps
+    dv = m.vertices[:, 2]
     for a, b in _edges(m.triangles):
-        assert abs(d[a] - d[b]) <= thr + 1e-6  # every edge joins what the warp would join
-    # And every joined pair of axis neighbours that some cell keeps a triangle over is an
-    # edge: brute force over the cells with all four texels joined, which must keep both.
-    index = -np.ones(depth.shape, int)
+        assert abs(dv[a] - dv[b]) <= thr + 1e-6
+    dv = m.vertices[:, 2]
+    for a, b in _edges(m.triangles):
+        assert abs(dv[a] - dv[b]) <= thr + 1e-6  # every edge joins what the warp would join
+    # Every cell whose four samples are pairwise joined is whole: its four sides are edges.
+    index = -np.ones(d.shape, int)
     index[ok] = np.arange(ok.sum())
     edges = _edges(m.triangles)
-    for y, x in itertools.product(range(depth.shape[0] - 1), range(depth.shape[1] - 1)):
+    for y, x in itertools.product(range(d.shape[0] - 1), range(d.shape[1] - 1)):
         cell = [(y, x), (y, x + 1), (y + 1, x), (y + 1, x + 1)]
         if not all(ok[p] for p in cell):
             continue
-        ds = [float(depth[p]) for p in cell]
-        if max(ds) - min(ds) <= thr:  # every pair joined: the whole cell is surface
+        ds = [float(d[p]) for p in cell]
+        if max(ds) - min(ds) <= thr:
             i = [index[p] for p in cell]
             for p, q in ((0, 1), (0, 2), (1, 3), (2, 3)):
                 assert (min(i[p], i[q]), max(i[p], i[q])) in edges
 
 
+def test_a_step_ends_each_sheet_where_its_end_is_known() -> None:
+    # Two flat sheets side by side, a step between columns 3 and 4: each goes on to its
+    # known end at its own depth (the near one 0.3 of a texel past its last sample, the
+    # far one 0.6 back), reading its own last sample; with no end known, neither does.
+    h, w = 6, 8
+    grid = np.zeros((h, w, 3))
+    grid[..., 0], grid[..., 1] = np.meshgrid((np.arange(w) + 0.5) / w, 1 - (np.arange(h) + 0.5) / h)
+    grid[..., 2] = np.where(np.arange(w) < 4, 0.2, 0.7)[None, :]
+    reach = np.full((h, w, 4), FAR)
+    reach[:, 3, 0], reach[:, 4, 1] = 0.3, 0.6  # (+x of column 3, −x of column 4)
+    bare = grid_mesh(grid, 0.1)
+    assert np.isclose(bare.vertices[:, 0].max(), 7.5 / w) and len(bare.vertices) == h * w
+    m = grid_mesh(grid, 0.1, reach)
+    for depth, lo, hi in ((0.2, 0.5 / w, 3.8 / w), (0.7, 3.9 / w, 7.5 / w)):
+        sheet = np.isclose(m.vertices[:, 2], depth)
+        assert np.isclose(m.vertices[sheet, 0].min(), lo) and np.isclose(
+            m.vertices[sheet, 0].max(), hi
+        )
+        # Its area: the sheet's width to the step's middle, between the first and last rows.
+        tri = m.triangles[np.all(sheet[m.triangles], axis=1)]
+        p = m.vertices[tri][:, :, :2].astype(np.float64)
+        u, v = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+        area = 0.5 * np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]).sum()
+        assert np.isclose(area, (hi - lo) * (h - 1) / h)
+    brims = np.isclose(m.vertices[:, 0], 3.8 / w) | np.isclose(m.vertices[:, 0], 3.9 / w)
+    # A brim reads its own sheet's last sample, not where it ends.
+    reads = m.reads[brims, 0]
+    assert np.allclose(np.sort(np.unique(np.round(reads * w - 0.5))), [3.0, 4.0])
+
+
+def test_a_staircase_of_steps_ends_on_the_line_through_their_middles() -> None:
+    # A nearer sheet where x + y < n, a deeper one elsewhere: a diagonal edge, a staircase
+    # in the texel grid, each sheet's end known half-way to the other. The two sheets tile
+    # the grid's square with no hole and no overlap, and the nearer one ends on the
+    # straight line through the steps' middles, x + y = n − ½ — no saw of half-texel teeth.
+    n = 12
+    y, x = np.mgrid[0:n, 0:n]
+    grid = np.stack([x * 1.0, y * 1.0, np.where(x + y < n, 0.2, 0.7)], axis=-1)
+    m = grid_mesh(grid, 0.1, np.full((n, n, 4), 0.5))  # (every end half-way)
+    near = np.isclose(m.vertices[:, 2], 0.2)
+
+    def area(tri: np.ndarray) -> float:
+        p = m.vertices[tri][:, :, :2].astype(np.float64)
+        u, v = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+        return float(0.5 * np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]).sum())
+
+    a_near = area(m.triangles[np.all(near[m.triangles], axis=1)])
+    a_far = area(m.triangles[np.all(~near[m.triangles], axis=1)])
+    assert np.isclose(a_near + a_far, (n - 1) ** 2)
+    # The square [0, n−1]² below the line x + y = n − ½: all of it but the corner triangle
+    # beyond, whose legs are n − 1.5.
+    assert np.isclose(a_near, (n - 1) ** 2 - 0.5 * (n - 1.5) ** 2, atol=0.05)
+
+
+def _cell(a: float, b: float, c: float, e: float) -> np.ndarray:
+    grid = np.zeros((2, 2, 3))
+    grid[..., 0], grid[..., 1] = np.meshgrid([0.0, 1.0], [1.0, 0.0])
+    grid[..., 2] = [[a, b], [c, e]]
+    return grid
+
+
 def test_a_cell_missing_a_corner_keeps_the_triangle_of_the_other_three() -> None:
-    depth = np.full((2, 2), 0.5, np.float32)
     for missing in range(4):
-        mask = np.ones((2, 2), bool)
-        mask.flat[missing] = False
-        m = height_field_mesh(depth, mask, 0.1)
+        depths = [0.5] * 4
+        depths[missing] = -1.0
+        m = grid_mesh(_cell(*depths), 0.1)
         assert len(m.triangles) == 1 and len(m.vertices) == 3
 
 
 def test_the_diagonal_follows_a_ridge() -> None:
-    # A ridge along the a–e diagonal: a and e near each other, b and c far below. Split
+    # A ridge along the a–e diagonal: a and e near each other, b and c far apart. Split
     # along a–e the ridge stays one edge; along b–c the cell would be folded across it.
     for (a, e), (b, c) in (((0.2, 0.3), (0.6, 0.9)), ((0.7, 0.8), (0.1, 0.4))):
-        depth = np.array([[a, b], [c, e]], np.float32)
-        edges = _edges(height_field_mesh(depth, None, 1.0).triangles)
+        edges = _edges(grid_mesh(_cell(a, b, c, e), 1.0).triangles)
         assert (0, 3) in edges and (1, 2) not in edges
-        edges = _edges(height_field_mesh(depth.T[::-1].copy(), None, 1.0).triangles)
+        edges = _edges(grid_mesh(_cell(b, e, a, c), 1.0).triangles)  # (turned a quarter)
         assert (1, 2) in edges and (0, 3) not in edges
 
 
@@ -103,10 +201,11 @@ def test_the_near_bound_holds_a_triangle_of_three_tiles() -> None:
     # A cell on a tile's corner whose own first texel is empty: its one triangle has its
     # three texels in the three tiles beyond (right, below, diagonal).
     n = 2 * TILE
-    depth = np.full((n, n), 0.5, np.float32)
-    mask = np.zeros((n, n), bool)
-    mask[TILE - 1, TILE] = mask[TILE, TILE - 1] = mask[TILE, TILE] = True
-    m = height_field_mesh(depth, mask, 0.1)
+    grid = np.zeros((n, n, 3))
+    grid[..., 0], grid[..., 1] = np.meshgrid(np.arange(n) / n, 1.0 - np.arange(n) / n)
+    grid[..., 2] = -1.0
+    grid[TILE - 1, TILE, 2] = grid[TILE, TILE - 1, 2] = grid[TILE, TILE, 2] = 0.5
+    m = grid_mesh(grid, 0.1)
     assert len(m.triangles) == 1
     origin, frame = np.zeros(3), np.eye(3)
     centre = m.vertices.astype(np.float64).mean(axis=0)

@@ -258,7 +258,7 @@ def test_the_figure_from_just_outside_its_box(eye, target) -> None:
     from its centre): the faces' warp planes pass by the eye and would squeeze their samples
     (renderer._squeezed), so they are drawn as their height fields' meshes. Against the
     mesh, pixels drawn by one only or over two texels apart in depth, of those either draws:
-    pre-warped 7–20 %, meshes 0.3–1.8 %."""
+    pre-warped 7–20 %, meshes 0.4–0.6 %."""
     scene = load_scene(paths.OBJECTS["figure"])
     box = scene.objects[0]
     c, size = np.asarray(box.center), np.asarray(box.size)
@@ -268,7 +268,7 @@ def test_the_figure_from_just_outside_its_box(eye, target) -> None:
     da, db = np.isfinite(a.eye_depth), np.isfinite(b.eye_depth)
     apart = np.abs(np.nan_to_num(a.eye_depth) - np.nan_to_num(b.eye_depth)) > 2 * size.max() / 256
     wrong = (da != db) | (da & db & apart)
-    assert wrong.sum() <= 0.03 * (da | db).sum()
+    assert wrong.sum() <= 0.015 * (da | db).sum()
 
 
 def test_faces_follow_the_culling_rule() -> None:

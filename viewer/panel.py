@@ -228,6 +228,33 @@ def _draw_shading_controls(state: ViewerState) -> None:
         imgui.text(f"light map: {spec.size}² faces, last built in {state.lightmap_ms:.1f} ms")
 
 
+def _draw_object_controls(state: ViewerState) -> None:
+    """What an object's faces do beyond the paper's warp, each to be turned off for
+    comparison."""
+    s = state.settings
+    _, s.sheet_contours = imgui.checkbox("objects' contours by each pixel's ray", s.sheet_contours)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("a contour pixel's ray decides against the face's surface (sub-texel)")
+    _, s.step_brims = imgui.checkbox("objects' sheets end half a texel out at steps", s.step_brims)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip(
+            "where a sheet steps over a deeper one, its half-texel brim is written "
+            "into the offset map, for the contour rays to end it (step_brims.py)"
+        )
+    _, s.face_meshes = imgui.checkbox("objects: meshes where no plane holds a face", s.face_meshes)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip(
+            "with the eye inside an object's box, or a face's warp plane much nearer the eye "
+            "than its samples, draw the face as its height field's mesh (off: pre-warp it)"
+        )
+    if state.meshed and s.face_meshes:
+        imgui.text_wrapped(
+            f"{state.meshed} object relief(s) drawn as height-field meshes, not pre-warped: "
+            "the eye is inside their box, or too near their warp planes"
+        )
+    _, s.rescue = imgui.checkbox("objects: rescue what pass 1 loses", s.rescue)
+
+
 def _draw_relief_controls(state: ViewerState) -> None:
     s = state.settings
     imgui.separator_text("Relief")
@@ -245,15 +272,7 @@ def _draw_relief_controls(state: ViewerState) -> None:
             "discontinuity |Δd|", s.join_threshold, 0.0, 1.0, "%.3f", imgui.SliderFlags_.logarithmic
         )
     _, s.view_limited = imgui.checkbox("pre-warp only what the view sees", s.view_limited)
-    _, s.sheet_contours = imgui.checkbox("objects' contours by each pixel's ray", s.sheet_contours)
-    if imgui.is_item_hovered():
-        imgui.set_tooltip("a contour pixel's ray decides against the face's surface (sub-texel)")
-    _, s.step_brims = imgui.checkbox("objects' sheets end half a texel out at steps", s.step_brims)
-    if imgui.is_item_hovered():
-        imgui.set_tooltip(
-            "where a sheet steps over a deeper one, its half-texel brim is written "
-            "into the offset map, for the contour rays to end it (step_brims.py)"
-        )
+    _draw_object_controls(state)
     culling = "skip objects nearer surface hides"
     _, s.occlusion_culling = imgui.checkbox(culling, s.occlusion_culling)
     if imgui.is_item_hovered():
@@ -269,11 +288,6 @@ def _draw_relief_controls(state: ViewerState) -> None:
     if s.reuse_pixels is not None:
         _, s.reuse_pixels = imgui.slider_float("reuse within (pixels)", s.reuse_pixels, 0.0, 2.0)
         imgui.text(f"kept {state.kept[0]} of {state.kept[1]} face(s) last frame")
-    if state.meshed:
-        imgui.text_wrapped(
-            f"{state.meshed} object relief(s) drawn as height-field meshes, not pre-warped: "
-            "the eye is inside their box, or too near their warp planes"
-        )
     _, s.lod = imgui.checkbox("level of detail (coarser far away)", s.lod)
     if imgui.is_item_hovered():
         imgui.set_tooltip(
@@ -290,7 +304,6 @@ def _draw_relief_controls(state: ViewerState) -> None:
             imgui.SliderFlags_.logarithmic,
         )
     _, s.adaptive_grid = imgui.checkbox("adaptive grid (finer close up)", s.adaptive_grid)
-    _, s.rescue = imgui.checkbox("objects: rescue what pass 1 loses", s.rescue)
     if imgui.radio_button("exact float", not s.depth_tables):
         s.depth_tables = False
     imgui.same_line()

@@ -161,6 +161,12 @@ class ReliefGPU:
             m.brim_source = source_table(r.depth, r.mask, m.flat_reach)
         return m.brim_source
 
+    def flat_reach(self) -> np.ndarray | None:
+        """Where its flat sheets end between texel centres (``edge_reach.flat_reaches``: H×W×4
+        texels along +x, −x, +y, −y, FAR where unknown); None where none is known."""
+        self.depth_texture()
+        return self.maps.flat_reach
+
     def edge_reaches(self) -> bool:
         """Whether the depth texture says where its flat sheets end (edge_reach.py): none
         where no sheet is flat at its edge (a smooth body's), and its draw skips them."""

@@ -38,10 +38,14 @@ class HeightFieldGPU:
     def __init__(self, ctx: moderngl.Context, prog: moderngl.Program, mesh: HeightFieldMesh):
         self.mesh = mesh
         self.count = 3 * len(mesh.triangles)
-        self.vbo = ctx.buffer(mesh.vertices.astype("f4").tobytes() or b"\0" * 12)
+        data = np.concatenate([mesh.vertices, mesh.reads], axis=1).astype("f4")
+        self.vbo = ctx.buffer(data.tobytes() or b"\0" * 20)
         self.ibo = ctx.buffer(mesh.triangles.astype("i4").tobytes() or b"\0" * 12)
         self.vao = ctx.vertex_array(
-            prog, [(self.vbo, "3f", "in_std")], index_buffer=self.ibo, index_element_size=4
+            prog,
+            [(self.vbo, "3f 2f", "in_std", "in_read")],
+            index_buffer=self.ibo,
+            index_element_size=4,
         )
 
     def release(self) -> None:
@@ -63,7 +67,8 @@ class ReliefMeshPass:
         r = face.gpu.relief
         key = (id(face.gpu.maps), face.threshold)
         if key not in self._meshes:
-            made = height_field_mesh(r.depth, r.mask, face.threshold)
+            reach = face.gpu.flat_reach()
+            made = height_field_mesh(r.depth, r.mask, face.threshold, r.contour, reach)
             self._meshes[key] = HeightFieldGPU(self.ctx, self.prog, made)
         return self._meshes[key]
 

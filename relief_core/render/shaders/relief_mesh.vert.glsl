@@ -2,6 +2,7 @@
 // An object's face seen from inside its box, drawn as its height field's mesh
 // (height_field.py): each vertex one texel's sample, in the relief's own (s, t, d).
 in vec3 in_std;
+in vec2 in_read;      // where it reads the maps (u_s, v_s from the top): a step's brim, its sheet's last sample
 
 uniform mat4 u_proj;
 uniform vec3 u_origin_eye;    // the relief's origin relative to the eye, eye space (float64 on the CPU)
@@ -16,7 +17,7 @@ out vec3 v_pos_eye;
 out vec3 v_light;
 
 void main() {
-    v_uv = vec2(in_std.x, 1.0 - in_std.y);
+    v_uv = in_read;
     v_pos_eye = u_origin_eye + u_tex_to_eye * in_std;
     float lambert = max(dot(u_normal_eye, u_light_eye), 0.0);
     v_light = vec3(u_ambient) + (1.0 - u_ambient) * lambert * u_light_color;

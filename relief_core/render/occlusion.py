@@ -163,7 +163,7 @@ class OcclusionQueries:
         try:
             for h, query in zip(hulls, self._queries, strict=False):
                 pos = h - eye
-                if float(np.max(pos @ back)) > -2.0 * near or holds(h, eye):
+                if float(np.max(pos @ back)) > -2.0 * near or _holds(h, eye):
                     queried.append(None)  # (reaches the eye's side of the near plane)
                     continue
                 self._vbo.write((pos @ rot.T).astype("f4").tobytes())
@@ -184,12 +184,11 @@ class OcclusionQueries:
         self._prog.release()
 
 
-def holds(corners: np.ndarray, eye: np.ndarray, flat: bool = True) -> bool:
-    """Whether the eye is inside the parallelepiped (corners in Relief.corners' order);
-    ``flat``: the answer for one with no volume."""
+def _holds(corners: np.ndarray, eye: np.ndarray) -> bool:
+    """Whether the eye is inside the parallelepiped (corners in Relief.corners' order)."""
     o = corners[0]
     basis = np.column_stack([corners[1] - o, corners[3] - o, corners[4] - o])
     if abs(np.linalg.det(basis)) < 1e-30:
-        return flat  # (no inside to trust: a query draws it; the renderer pre-warps it)
+        return True  # (flat: no inside to trust; draw it)
     s = np.linalg.solve(basis, eye - o)
     return bool(np.all(s >= 0.0) and np.all(s <= 1.0)) or not math.isfinite(float(s.sum()))

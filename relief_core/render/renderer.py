@@ -43,7 +43,6 @@ from relief_core.render.occlusion import (
     OcclusionQueries,
     batches,
     groups_nearest_first,
-    holds,
     hull,
     outside_view,
 )
@@ -127,6 +126,8 @@ class Renderer:
         self._group_of: list[int] = []  # each relief's group (occlusion.py)
         self._groups: dict[int, list[int]] = {}
         self._hulls: dict[tuple[int, float], np.ndarray] = {}
+        # (group, depth scale) → its box's origin and inverted frame (``_box_holds``).
+        self._boxes: dict[tuple[int, float], tuple[np.ndarray, np.ndarray] | None] = {}
         self._occlusion = OcclusionQueries(ctx)
         self._shading = Shading(ctx)
         self._workspace = Workspace()  # the frame's pre-warp memory, shared by every face
@@ -176,6 +177,7 @@ class Renderer:
             members.setdefault(g, []).append(i)
         self._groups = members  # each group's reliefs, in the reliefs' order
         self._hulls = {}  # (group, depth scale) → hull, made on first use
+        self._boxes = {}
         self._last_views = None
         for m in self._methods.values():
             m.forget_scene()
@@ -517,11 +519,9 @@ class Renderer:
                 stats.culled += len(shown)
                 continue
             meshing = method.draws_face_meshes and settings.face_meshes
-            if len(members) > 1 and meshing:
-                box = self._reliefs[members[0]].at_depth_scale(settings.depth_scale)
-                if holds(box.corners(), camera.eye, flat=False):
-                    meshed += [self._meshed_face(i, settings) for i in shown]
-                    continue
+            if len(members) > 1 and meshing and self._box_holds(group, settings, camera.eye):
+                meshed += [self._meshed_face(i, settings) for i in shown]
+                continue
             seen: list[Face] = []
             for i in shown:
                 face = self._view_face(i, self._reliefs[i], camera, settings, method, rays)
@@ -535,6 +535,22 @@ class Renderer:
                 seen = self._at_one_level(seen, camera, settings, method, rays)
             faces.extend(seen)
         return faces, meshed
+
+    def _box_holds(self, group: int, settings: RenderSettings, eye: np.ndarray) -> bool:
+        """Whether the eye is inside the group's box (its first relief's slab, which is an
+        object's box), its frame inverted once per depth scale (a frame's check: 0.12 ms
+        for the bundled scene's two objects with ``occlusion.holds``)."""
+        key = (group, settings.depth_scale)
+        if key not in self._boxes:
+            r = self._reliefs[self._groups[group][0]].at_depth_scale(settings.depth_scale)
+            frame = np.column_stack([r.u_axis, r.v_axis, r.depth_axis])
+            flat = abs(np.linalg.det(frame)) < 1e-30  # (no inside: never meshed whole)
+            self._boxes[key] = None if flat else (r.origin, np.linalg.inv(frame))
+        box = self._boxes[key]
+        if box is None:
+            return False
+        p = box[1] @ (eye - box[0])
+        return bool(np.all(p >= 0.0) and np.all(p <= 1.0))
 
     def _meshed_face(self, index: int, settings: RenderSettings) -> MeshedFace:
         gpu = self._reliefs[index]

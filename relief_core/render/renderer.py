@@ -64,8 +64,10 @@ CONTOUR_REACH_TEXELS = 8.0
 CONTOUR_PIECES = 64
 # An object's face whose warp squeezes its deepest samples below this (``_squeezed``) is
 # drawn as its height field's mesh: its canvas would be 1/MIN_SQUEEZE times coarser on
-# screen than those samples. The view sphere's eyes (3.2 bounding radii off) squeeze the
-# figure's to at least 0.6 and are warped.
+# screen than those samples — an eye within about a third of the box's depth of the plane.
+# The view sphere's eyes (3.07 bounding radii off) squeeze the figure's faces to 0.44 at
+# the least (the top face's base from a corner direction): none is meshed there, and at
+# 0.5 twenty of them were.
 MIN_SQUEEZE = 0.25
 
 

@@ -258,7 +258,7 @@ def test_the_figure_from_just_outside_its_box(eye, target) -> None:
     from its centre): the faces' warp planes pass by the eye and would squeeze their samples
     (renderer._squeezed), so they are drawn as their height fields' meshes. Against the
     mesh, pixels drawn by one only or over two texels apart in depth, of those either draws:
-    pre-warped 7–20 %, meshes 0.4–0.6 %."""
+    pre-warped 7–20 %, meshes 0.3–0.7 %."""
     scene = load_scene(paths.OBJECTS["figure"])
     box = scene.objects[0]
     c, size = np.asarray(box.center), np.asarray(box.size)

@@ -32,6 +32,17 @@ class MeshedFace:
     threshold: float
 
 
+# A mesh joins neighbours at most this many texel widths of depth apart (72°), steeper than
+# the faces' own join rule allows only where that is stricter. A surface steeper than this
+# in one face is less steep than 55° in another (a box's faces are at right angles), which
+# holds it better; joined in both, the steep face's chamfer between a flat top's last
+# texel and a wall's first cut the top's rim into a saw of texel teeth close up. Over the
+# bundled scene's 32 eyes just outside the objects' boxes, pixels off the mesh with the
+# faces' own rule (12 texels), 6, 4, 3 and 2: 11 596, 11 232, 10 728, 10 457 and 11 047;
+# the 24 inside them 22 583, 22 249, 21 648, 21 244 and 21 365.
+MESH_JOIN_SLOPE = 3.0
+
+
 class HeightFieldGPU:
     """One relief's height-field mesh in buffers, with its vertex array for the pass."""
 
@@ -63,12 +74,14 @@ class ReliefMeshPass:
         self._meshes: dict[tuple[int, float], HeightFieldGPU] = {}
 
     def mesh(self, face: MeshedFace) -> HeightFieldGPU:
-        """The face's mesh at full resolution, made once per maps and threshold."""
+        """The face's mesh at full resolution, made once per maps and threshold; joined by
+        the threshold or by MESH_JOIN_SLOPE, whichever is stricter."""
         r = face.gpu.relief
         key = (id(face.gpu.maps), face.threshold)
         if key not in self._meshes:
             reach = face.gpu.flat_reach()
-            made = height_field_mesh(r.depth, r.mask, face.threshold, r.contour, reach)
+            thr = min(face.threshold, MESH_JOIN_SLOPE * r.texel_depth)
+            made = height_field_mesh(r.depth, r.mask, thr, r.contour, reach)
             self._meshes[key] = HeightFieldGPU(self.ctx, self.prog, made)
         return self._meshes[key]
 

@@ -50,54 +50,63 @@ def height_field_mesh(
     threshold: float,
     contour: Contour | None = None,
     reach: np.ndarray | None = None,
+    ridge: tuple[float, float] | None = None,
 ) -> HeightFieldMesh:
     """The mesh of one relief's padded samples (``offset_samples``; ``contour``: the
     mask's, when not given); ``reach``: where its flat sheets end between texel centres
-    (``edge_reach.flat_reaches``, H×W×4), for the brims at steps."""
+    (``edge_reach.flat_reaches``, H×W×4), for the brims at steps; ``ridge``: the stricter
+    joining at ridges (``grid_mesh``)."""
     samples = offset_samples(depth, mask, contour).astype(np.float64)
     grid = np.stack([samples[..., 0], 1.0 - samples[..., 1], samples[..., 2]], axis=-1)
     padded = None if reach is None else np.pad(reach, ((1, 1), (1, 1), (0, 0)), constant_values=FAR)
-    return grid_mesh(grid, threshold, padded)
+    return grid_mesh(grid, threshold, padded, ridge)
 
 
 def grid_mesh(
-    grid: np.ndarray, threshold: float, reach: np.ndarray | None = None
+    grid: np.ndarray,
+    threshold: float,
+    reach: np.ndarray | None = None,
+    ridge: tuple[float, float] | None = None,
 ) -> HeightFieldMesh:
     """The mesh of a grid of samples, (rows, columns, 3) of (s, t, d): a vertex at every
     sample with d in [0, 1] (the others hold no surface), every 2×2 cell split along one
-    diagonal, each triangle kept where its three samples are pairwise joined (|Δd| ≤
-    ``threshold``). The diagonal is the one that keeps more of the cell (a cell with a
-    corner missing keeps the triangle of the other three), then the one across the smaller
-    step in depth (a ridge or a valley along the diagonal stays one). ``reach``: (rows,
-    columns, 4), how far each sample's sheet goes on along +x, −x, +y (down the rows) and
-    −y, in samples, FAR where unknown: where two neighbours hold different sheets, each
-    known end there gets a brim (``_step_brims``)."""
+    diagonal, each triangle kept where its three samples are pairwise joined (``_joins``:
+    |Δd| ≤ ``threshold``, and where ``ridge`` = (steep, bend) is given, at most ``steep``
+    unless neither end bends away from the face by over ``bend``). The diagonal is the one
+    that keeps more of the cell (a cell with a corner missing keeps the triangle of the
+    other three), then the one across the smaller step in depth (a ridge or a valley along
+    the diagonal stays one). ``reach``: (rows, columns, 4), how far each sample's sheet goes
+    on along +x, −x, +y (down the rows) and −y, in samples, FAR where unknown: where two
+    neighbours hold different sheets, each known end there gets a brim (``_step_brims``)."""
     d = grid[..., 2]
     ok = np.isfinite(d) & (d >= 0.0) & (d <= 1.0)
     index = np.full(d.shape, -1, np.int64)
     index[ok] = np.arange(int(ok.sum()))
+    dz = np.where(ok, d, 0.0)
+    joins = _joins(dz, ok, threshold, ridge)
+    jx, jy = joins[(0, 1)], joins[(1, 0)]
     vertices = [grid[ok]]
     reads = [np.column_stack([grid[ok][:, 0], 1.0 - grid[ok][:, 1]])]
-    triangles = [_cell_triangles(index, ok, np.where(ok, d, 0.0), threshold)]
+    triangles = [_cell_triangles(index, dz, joins)]
     count = len(vertices[0])
     # The brims where neighbours along x, then along y (the grid turned), hold different
     # sheets: (H, W−1) and (W, H−1) indices of each side's brim vertex, −1 where no step.
     brims = []
     none = np.full((*ok.shape, 4), FAR)
     ends = none if reach is None else reach
-    for g, o, e in (
-        (grid, ok, (ends[..., 0], ends[..., 1])),
-        (grid.transpose(1, 0, 2), ok.T, (ends[..., 2].T, ends[..., 3].T)),
+    for g, o, j, e in (
+        (grid, ok, jx, (ends[..., 0], ends[..., 1])),
+        (grid.transpose(1, 0, 2), ok.T, jy.T, (ends[..., 2].T, ends[..., 3].T)),
     ):
-        v, r, sides = _step_brims(g, o, threshold, count, e)
+        v, r, sides = _step_brims(g, o, j, count, e)
         vertices.append(v)
         reads.append(r)
         brims.append(sides)
         count += len(v)
     bx, by = brims[0], tuple(b.T for b in brims[1])
-    triangles += [_brim_strips(index, bx, d, threshold)]
-    triangles += [_brim_strips(index.T, brims[1], d.T, threshold)]
-    triangles += [_brim_corners(index, ok, d, threshold, bx, by)]
+    triangles += [_brim_strips(index, bx, jy)]
+    triangles += [_brim_strips(index.T, brims[1], jx.T)]
+    triangles += [_brim_corners(index, joins, bx, by)]
     return HeightFieldMesh(
         np.concatenate(vertices).astype(np.float32),
         np.concatenate(triangles).astype(np.int32),
@@ -106,14 +115,60 @@ def grid_mesh(
     )
 
 
+# The four directions a sample is joined to a neighbour in: along x, along y (down the
+# rows), along a cell's a–e diagonal and along its b–c one (from b, at the cell's top right).
+_DIRECTIONS = ((0, 1), (1, 0), (1, 1), (1, -1))
+
+
+def _joins(
+    d: np.ndarray, ok: np.ndarray, threshold: float, ridge: tuple[float, float] | None
+) -> dict[tuple[int, int], np.ndarray]:
+    """Whether each sample and its neighbour along each of _DIRECTIONS hold one sheet:
+    both valid and |Δd| ≤ ``threshold``; (H − dy, W − |dx|) each, indexed by the first
+    sample's (y, x) (by the cell's for b–c). ``ridge`` = (steep, bend): a step over
+    ``steep`` is joined only where it bends toward the face at both ends — along the line,
+    d's second difference at most ``bend`` at each of the two samples. Across a ridge a
+    steep face's chord cuts under the rim that another face holds flat (its teeth show past
+    that face's last texel); across a valley the chord runs over the crease in front of the
+    surface, and left open there neither face closes the crease (a crack where a flared
+    neck meets a shoulder, each face seeing it steeply)."""
+    h, w = d.shape
+    out = {}
+    for dy, dx in _DIRECTIONS:
+        x0, x1 = max(0, -dx), w - max(0, dx)
+        p = (slice(0, h - dy), slice(x0, x1))
+        q = (slice(dy, h), slice(x0 + dx, x1 + dx))
+        step = d[q] - d[p]
+        joined = ok[p] & ok[q] & (np.abs(step) <= threshold)
+        if ridge is not None:
+            steep, bend = ridge
+            # Each sample's neighbour before it and after it along the line: NaN where
+            # empty, infinite off the grid, where the line is taken to run on straight.
+            pad = np.pad(np.where(ok, d, np.nan), 2, constant_values=np.inf)
+            before = pad[2 - dy : 2 - dy + h - dy, 2 + x0 - dx : 2 + x1 - dx]
+            after = pad[2 + 2 * dy : 2 + 2 * dy + h - dy, 2 + x0 + 2 * dx : 2 + x1 + 2 * dx]
+            with np.errstate(invalid="ignore"):
+                into, out_of = d[p] - before, after - d[q]
+                known = []
+                for slope in (into, out_of):
+                    off = np.isinf(slope)
+                    known.append((np.abs(slope) <= threshold) | off)
+                    slope[off] = step[off]
+            # (An outer neighbour empty or across a step: no valley known.)
+            valley = known[0] & known[1] & (step - into <= bend) & (out_of - step <= bend)
+            joined &= (np.abs(step) <= steep) | valley
+        out[(dy, dx)] = joined
+    return out
+
+
 def _step_brims(
     grid: np.ndarray,
     ok: np.ndarray,
-    threshold: float,
+    joined: np.ndarray,
     first: int,
     ends: tuple[np.ndarray, np.ndarray],
 ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
-    """Where two neighbours along x hold different sheets (both valid, not joined), a sheet
+    """Where two neighbours along x hold different sheets (both valid, not ``joined``), a sheet
     whose end there is known (``ends``: each sample's along +x and along −x, in samples;
     FAR: unknown) goes on to it at its own depth, as the pre-warp's step brims take it: a
     brim vertex there, reading its sheet's last sample. Where the end is not known the
@@ -122,7 +177,7 @@ def _step_brims(
     are numbered from ``first``; returns their (s, t, d) and reads, and each side's
     (H, W−1) brim indices (−1: none)."""
     d = grid[..., 2]
-    step = ok[:, :-1] & ok[:, 1:] & (np.abs(d[:, :-1] - d[:, 1:]) > threshold)
+    step = ok[:, :-1] & ok[:, 1:] & ~joined
     vertices, reads, sides = [], [], []
     for side, reach in enumerate((ends[0][:, :-1], ends[1][:, 1:])):  # at x, at x + 1
         ys, xs = np.nonzero(step & (reach < FAR))
@@ -139,15 +194,15 @@ def _step_brims(
 
 
 def _brim_strips(
-    index: np.ndarray, brims: tuple[np.ndarray, np.ndarray], d: np.ndarray, threshold: float
+    index: np.ndarray, brims: tuple[np.ndarray, np.ndarray], down: np.ndarray
 ) -> np.ndarray:
     """Two triangles between the brims of neighbouring rows that step at the same x, on
-    each side whose samples there are joined: a sheet's edge along a step, to its middle."""
+    each side whose samples there are joined (``down``: each sample to the next row's):
+    a sheet's edge along a step, to its middle."""
     out = []
     for side, brim in enumerate(brims):
         own = index[:, side : side + brim.shape[1]]
-        ds = d[:, side : side + brim.shape[1]]
-        keep = (brim[:-1] >= 0) & (brim[1:] >= 0) & (np.abs(ds[:-1] - ds[1:]) <= threshold)
+        keep = (brim[:-1] >= 0) & (brim[1:] >= 0) & down[:, side : side + brim.shape[1]]
         qy, qx = np.nonzero(keep)
         s0, s1 = own[qy, qx], own[qy + 1, qx]
         b0, b1 = brim[qy, qx], brim[qy + 1, qx]
@@ -157,9 +212,7 @@ def _brim_strips(
 
 def _brim_corners(
     index: np.ndarray,
-    ok: np.ndarray,
-    d: np.ndarray,
-    threshold: float,
+    joins: dict[tuple[int, int], np.ndarray],
     bx: tuple[np.ndarray, np.ndarray],
     by: tuple[np.ndarray, np.ndarray],
 ) -> np.ndarray:
@@ -176,15 +229,7 @@ def _brim_corners(
     ce_c, ce_e = bx[0][1:, :], bx[1][1:, :]  # c–e: in row y + 1
     ac_a, ac_c = by[0][:, :-1], by[1][:, :-1]  # a–c: the y step in column x
     be_b, be_e = by[0][:, 1:], by[1][:, 1:]  # b–e: in column x + 1
-    da, db, dc, de = d[:-1, :-1], d[:-1, 1:], d[1:, :-1], d[1:, 1:]
-    oa, ob, oc, oe = ok[:-1, :-1], ok[:-1, 1:], ok[1:, :-1], ok[1:, 1:]
-
-    def joined(p: np.ndarray, q: np.ndarray, op: np.ndarray, oq: np.ndarray) -> np.ndarray:
-        return op & oq & (np.abs(p - q) <= threshold)
-
-    j_ab, j_ac = joined(da, db, oa, ob), joined(da, dc, oa, oc)
-    j_be, j_ce = joined(db, de, ob, oe), joined(dc, de, oc, oe)
-    j_bc, j_ae = joined(db, dc, ob, oc), joined(da, de, oa, oe)
+    j_ab, j_ac, j_be, j_ce, j_ae, j_bc = _cell_joins(joins)
     out = []
 
     def add(keep: np.ndarray, *corners: np.ndarray) -> None:
@@ -207,26 +252,26 @@ def _brim_corners(
     return np.concatenate(out)
 
 
+def _cell_joins(joins: dict[tuple[int, int], np.ndarray]) -> tuple[np.ndarray, ...]:
+    """Each cell's six joins: a–b, a–c, b–e, c–e and the diagonals a–e and b–c."""
+    jx, jy = joins[(0, 1)], joins[(1, 0)]
+    return jx[:-1], jy[:, :-1], jy[:, 1:], jx[1:], joins[(1, 1)], joins[(1, -1)]
+
+
 def _cell_triangles(
-    index: np.ndarray, ok: np.ndarray, d: np.ndarray, threshold: float
+    index: np.ndarray, d: np.ndarray, joins: dict[tuple[int, int], np.ndarray]
 ) -> np.ndarray:
     # The cell's corners: a (y, x), b (y, x+1), c (y+1, x), e (y+1, x+1).
     corners = [(slice(None, -1), slice(None, -1)), (slice(None, -1), slice(1, None))]
     corners += [(slice(1, None), slice(None, -1)), (slice(1, None), slice(1, None))]
     ia, ib, ic, ie = (index[s] for s in corners)
-    oa, ob, oc, oe = (ok[s] for s in corners)
     da, db, dc, de = (d[s] for s in corners)
-
-    def joined(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-        return np.abs(p - q) <= threshold
-
-    ab, ac, be, ce = joined(da, db), joined(da, dc), joined(db, de), joined(dc, de)
-    ae, bc = joined(da, de), joined(db, dc)
+    ab, ac, be, ce, ae, bc = _cell_joins(joins)  # (each join holds both samples' validity)
     # Along a–e: (a, b, e) and (a, e, c); along b–c: (a, b, c) and (b, e, c).
-    t_abe = oa & ob & oe & ab & be & ae
-    t_aec = oa & oe & oc & ae & ce & ac
-    t_abc = oa & ob & oc & ab & bc & ac
-    t_bec = ob & oe & oc & be & ce & bc
+    t_abe = ab & be & ae
+    t_aec = ae & ce & ac
+    t_abc = ab & bc & ac
+    t_bec = be & ce & bc
     kept_ae = t_abe.astype(np.int8) + t_aec
     kept_bc = t_abc.astype(np.int8) + t_bec
     along_ae = (kept_ae > kept_bc) | ((kept_ae == kept_bc) & (np.abs(da - de) <= np.abs(db - dc)))

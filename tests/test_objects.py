@@ -271,6 +271,37 @@ def test_the_figure_from_just_outside_its_box(eye, target) -> None:
     assert wrong.sum() <= 0.015 * (da | db).sum()
 
 
+def test_where_the_figures_neck_meets_its_shoulder_nothing_behind_shows() -> None:
+    """From just over the figure's box, down at its neck: where the neck's flare meets the
+    shoulder, the side faces see the crease steeply and so does the top face's second layer
+    (over three texel widths of depth a texel, MESH_JOIN_SLOPE); with both cells open a
+    dotted ring of the ring below showed through. The crease is a valley — each face's
+    depth bends toward it — so its chord is kept (height_field._joins). Pixels inside the
+    mesh's own surface (two pixels from any of its depth steps) that show surface over two
+    texels behind it: 22 before, 3 now, at 512²."""
+    scene = load_scene(paths.OBJECTS["figure"])
+    box = scene.objects[0]
+    c, size = np.asarray(box.center), np.asarray(box.size)
+    eye, target = (-0.436, 0.179, 0.53), (0.2375, 0.224, -0.289)
+    cam = _cam(c + np.asarray(eye) * size, target=c + np.asarray(target) * size, n=512, fov=60.0)
+    a, b = _frames(scene, cam)
+    assert a.stats.meshed >= 1
+    tol = 2 * size.max() / 256
+    truth = np.nan_to_num(b.eye_depth, nan=1e9)
+    steps = np.zeros(truth.shape, bool)
+    for axis in (0, 1):
+        jump = np.abs(np.diff(truth, axis=axis)) > tol
+        lo = [slice(None)] * 2
+        hi = [slice(None)] * 2
+        lo[axis], hi[axis] = slice(None, -1), slice(1, None)
+        steps[tuple(lo)] |= jump
+        steps[tuple(hi)] |= jump
+    inside = np.isfinite(b.eye_depth) & ~dilate(steps, 2)
+    assert inside.sum() > 100_000
+    behind = inside & (np.nan_to_num(a.eye_depth, nan=1e9) > truth + tol)
+    assert behind.sum() <= 8
+
+
 def test_faces_follow_the_culling_rule() -> None:
     """u × v is each face's outward normal and depth runs inward, so a face is drawn exactly
     when the eye is outside its plane."""

@@ -32,8 +32,8 @@ class MeshedFace:
     threshold: float
 
 
-# A mesh joins neighbours at most this many texel widths of depth apart (72°), steeper than
-# the faces' own join rule allows only where that is stricter. A surface steeper than this
+# At a ridge a mesh joins neighbours at most this many texel widths of depth apart (72°),
+# steeper than the faces' own join rule allows only where that is stricter. A surface steeper than this
 # in one face is less steep than 55° in another (a box's faces are at right angles), which
 # holds it better; joined in both, the steep face's chamfer between a flat top's last
 # texel and a wall's first cut the top's rim into a saw of texel teeth close up. Over the
@@ -41,6 +41,12 @@ class MeshedFace:
 # faces' own rule (12 texels), 6, 4, 3 and 2: 11 596, 11 232, 10 728, 10 457 and 11 047;
 # the 24 inside them 22 583, 22 249, 21 648, 21 244 and 21 365.
 MESH_JOIN_SLOPE = 3.0
+# A ridge: where a steeper step's depth profile bends away from the face by more than this
+# many texel widths of depth at either end (height_field._joins); across a valley a step
+# up to the faces' own threshold is joined. The bundled scene's seeded eyes just outside
+# the boxes (docs/objects.md), pixels off the mesh with 0, 1/2, 1 and 2: 44 065, 42 494,
+# 42 097 and 42 046 (44 201 with every step over 3 open).
+MESH_RIDGE_BEND = 1.0
 
 
 class HeightFieldGPU:
@@ -80,8 +86,8 @@ class ReliefMeshPass:
         key = (id(face.gpu.maps), face.threshold)
         if key not in self._meshes:
             reach = face.gpu.flat_reach()
-            thr = min(face.threshold, MESH_JOIN_SLOPE * r.texel_depth)
-            made = height_field_mesh(r.depth, r.mask, thr, r.contour, reach)
+            ridge = (MESH_JOIN_SLOPE * r.texel_depth, MESH_RIDGE_BEND * r.texel_depth)
+            made = height_field_mesh(r.depth, r.mask, face.threshold, r.contour, reach, ridge)
             self._meshes[key] = HeightFieldGPU(self.ctx, self.prog, made)
         return self._meshes[key]
 

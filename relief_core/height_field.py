@@ -72,7 +72,7 @@ def grid_mesh(
     sample with d in [0, 1] (the others hold no surface), every 2×2 cell split along one
     diagonal, each triangle kept where its three samples are pairwise joined (``_joins``:
     |Δd| ≤ ``threshold``, and where ``ridge`` = (steep, bend) is given, at most ``steep``
-    unless neither end bends away from the face by over ``bend``). The diagonal is the one
+    but across a valley). The diagonal is the one
     that keeps more of the cell (a cell with a corner missing keeps the triangle of the
     other three), then the one across the smaller step in depth (a ridge or a valley along
     the diagonal stays one). ``reach``: (rows, columns, 4), how far each sample's sheet goes
@@ -126,8 +126,8 @@ def _joins(
     """Whether each sample and its neighbour along each of _DIRECTIONS hold one sheet:
     both valid and |Δd| ≤ ``threshold``; (H − dy, W − |dx|) each, indexed by the first
     sample's (y, x) (by the cell's for b–c). ``ridge`` = (steep, bend): a step over
-    ``steep`` is joined only where it bends toward the face at both ends — along the line,
-    d's second difference at most ``bend`` at each of the two samples. Across a ridge a
+    ``steep`` is joined only across a valley — along the line, d's second difference at most
+    ``bend`` at each of the two samples and under −``bend`` at one. Across a ridge a
     steep face's chord cuts under the rim that another face holds flat (its teeth show past
     that face's last texel); across a valley the chord runs over the crease in front of the
     surface, and left open there neither face closes the crease (a crack where a flared
@@ -154,8 +154,12 @@ def _joins(
                     off = np.isinf(slope)
                     known.append((np.abs(slope) <= threshold) | off)
                     slope[off] = step[off]
-            # (An outer neighbour empty or across a step: no valley known.)
-            valley = known[0] & known[1] & (step - into <= bend) & (out_of - step <= bend)
+            # (An outer neighbour empty or across a step: no valley known.) A valley bends
+            # at one end at least: a straight steep slope stays open, for the face that
+            # sees it more frontally to hold.
+            bends = (step - into, out_of - step)
+            valley = known[0] & known[1] & (np.maximum(*bends) <= bend)
+            valley &= np.minimum(*bends) < -bend
             joined &= (np.abs(step) <= steep) | valley
         out[(dy, dx)] = joined
     return out

@@ -256,37 +256,43 @@ def _profile_grid(profile: list[float], rows: int = 4) -> np.ndarray:
     return grid
 
 
+def _joined(m, p: float, q: float) -> bool:
+    """Whether any edge of the mesh joins a sample of depth p to one of depth q."""
+    d = m.vertices[:, 2].astype(np.float64)
+    return any(
+        {round(d[a], 6), round(d[b], 6)} == {round(p, 6), round(q, 6)}
+        for a, b in _edges(m.triangles)
+    )
+
+
 def test_a_steep_step_is_joined_across_a_valley_not_across_a_ridge() -> None:
     # A face sees a flat floor run into a wall that flares up toward it (a neck into a
     # shoulder, seen from the top face): the profile bends toward the face, the chord across
     # the crease runs in front of the surface, and the cell must be kept — left open, the
-    # other face, which sees the wall's flare steeply, does not close it either. The same
+    # other face, which sees the crease steeply too, does not close it either. The same
     # steps the other way round (a flat top falling away at a rim) bend away from the face:
-    # the chord would cut under the rim that the other face holds flat, so the rim's cell is
-    # left open. Steps of 0.06 and 0.08 against a steep limit of 0.05 and a join of 0.1.
-    steep, bend, thr = 0.05, 0.02, 0.1
+    # the chord would cut under the rim that another face holds flat, so the rim's cell is
+    # left open; so is a straight steep slope, which another face sees more frontally.
+    # Steps of 0.06 against a steep limit of 0.05, a bend of 0.02 and a join of 0.1.
+    rule, thr = (0.05, 0.02), 0.1
     w, rows = 8, 4
-    cell_area = (rows - 1) / rows / w  # one column of cells, in (s, t)
+    column = (rows - 1) / rows / w  # one column of cells, in (s, t)
     full = (w - 1) / w * (rows - 1) / rows
-    valley = _profile_grid([0.5, 0.5, 0.5, 0.5, 0.44, 0.36, 0.28, 0.2], rows)
-    ridge = _profile_grid([0.5, 0.5, 0.5, 0.5, 0.56, 0.64, 0.72, 0.8], rows)
+    valley = _profile_grid([0.5, 0.5, 0.5, 0.5, 0.44, 0.38, 0.32, 0.26], rows)
+    ridge = _profile_grid([0.5, 0.5, 0.5, 0.5, 0.56, 0.62, 0.68, 0.74], rows)
 
-    def area(grid: np.ndarray, rule: tuple[float, float] | None) -> float:
-        return _area_texels(grid_mesh(grid, thr, None, rule), 1)
+    def area(grid: np.ndarray, ridge_rule: tuple[float, float] | None) -> float:
+        return _area_texels(grid_mesh(grid, thr, None, ridge_rule), 1)
 
-    # Without the rule every step under the join is a sheet; with it the valley is whole
-    # (its steep flare too: d bends by 0 there), the ridge loses its rim's column alone.
+    # Without the rule every step under the join is a sheet. With it the valley keeps its
+    # crease's column (bending by −0.06 there) and drops the three of its straight flare;
+    # the ridge drops all four.
     assert np.isclose(area(valley, None), full) and np.isclose(area(ridge, None), full)
-    assert np.isclose(area(valley, (steep, bend)), full)
-    assert np.isclose(area(ridge, (steep, bend)), full - cell_area)
-    # The rim's own cell is the one dropped: no triangle spans the step from 0.5 to 0.56.
-    m = grid_mesh(ridge, thr, None, (steep, bend))
-    for a, b in _edges(m.triangles):
-        da, db = sorted((float(m.vertices[a, 2]), float(m.vertices[b, 2])))
-        assert not (np.isclose(da, 0.5, atol=1e-6) and np.isclose(db, 0.56, atol=1e-6))
-    # A straight steep slope is no ridge (kept). Off the grid the line runs on straight (the
-    # diagonals of the first and last rows), but beside an empty sample no valley is known.
-    straight = _profile_grid([0.1, 0.16, 0.22, 0.28, 0.34, 0.4, 0.46, 0.52], rows)
-    assert np.isclose(area(straight, (steep, bend)), full)
-    cut = _profile_grid([-1.0, 0.5, 0.44, 0.36, 0.28, 0.2, 0.12, 0.04], rows)
-    assert np.isclose(area(cut, (steep, bend)), full - 2 * cell_area)
+    assert np.isclose(area(valley, rule), full - 3 * column)
+    assert np.isclose(area(ridge, rule), full - 4 * column)
+    assert _joined(grid_mesh(valley, thr, None, rule), 0.5, 0.44)
+    assert not _joined(grid_mesh(ridge, thr, None, rule), 0.5, 0.56)
+    # Off the grid the line runs on straight (the diagonals of the first and last rows),
+    # but beside an empty sample no valley is known.
+    cut = _profile_grid([-1.0, 0.5, 0.44, 0.38, 0.32, 0.26, 0.2, 0.14], rows)
+    assert not _joined(grid_mesh(cut, thr, None, rule), 0.5, 0.44)

@@ -32,20 +32,20 @@ class MeshedFace:
     threshold: float
 
 
-# At a ridge a mesh joins neighbours at most this many texel widths of depth apart (72°),
-# steeper than the faces' own join rule allows only where that is stricter. A surface steeper than this
-# in one face is less steep than 55° in another (a box's faces are at right angles), which
-# holds it better; joined in both, the steep face's chamfer between a flat top's last
-# texel and a wall's first cut the top's rim into a saw of texel teeth close up. Over the
-# bundled scene's 32 eyes just outside the objects' boxes, pixels off the mesh with the
-# faces' own rule (12 texels), 6, 4, 3 and 2: 11 596, 11 232, 10 728, 10 457 and 11 047;
-# the 24 inside them 22 583, 22 249, 21 648, 21 244 and 21 365.
+# But across a valley a mesh joins neighbours at most this many texel widths of depth apart
+# (72°), steeper than the faces' own join rule allows only where that is stricter. A
+# surface steeper than this in one face is less steep than 55° in another (a box's faces
+# are at right angles), which holds it better; joined in both, the steep face's chamfer
+# between a flat top's last texel and a wall's first cut the top's rim into a saw of texel
+# teeth close up. Over the bundled scene's 32 eyes just outside the objects' boxes, pixels
+# off the mesh with the faces' own rule (12 texels), 6, 4, 3 and 2: 11 596, 11 232,
+# 10 728, 10 457 and 11 047; the 24 inside them 22 583, 22 249, 21 648, 21 244 and 21 365.
 MESH_JOIN_SLOPE = 3.0
-# A ridge: where a steeper step's depth profile bends away from the face by more than this
-# many texel widths of depth at either end (height_field._joins); across a valley a step
-# up to the faces' own threshold is joined. The bundled scene's seeded eyes just outside
-# the boxes (docs/objects.md), pixels off the mesh with 0, 1/2, 1 and 2: 44 065, 42 494,
-# 42 097 and 42 046 (44 201 with every step over 3 open).
+# Where a steeper step's depth profile bends toward the face by more than this many texel
+# widths of depth at one end and away from it by no more at either (a valley: a crease
+# that both faces see steeply, the figure's neck into its shoulder), a step up to the
+# faces' own threshold is joined (height_field._joins); a ridge or a straight steep slope
+# stays open.
 MESH_RIDGE_BEND = 1.0
 
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from relief_core.edge_reach import FAR
-from relief_core.padded_samples import offset_samples
+from relief_core.padded_samples import contour_of, offset_samples
 from relief_core.scene import Contour
 
 # The tiles whose boxes bound the mesh for the frame's near plane (``nearest_distance``):
@@ -57,9 +57,30 @@ def height_field_mesh(
     (``edge_reach.flat_reaches``, H×W×4), for the brims at steps; ``ridge``: the stricter
     joining at ridges (``grid_mesh``)."""
     samples = offset_samples(depth, mask, contour).astype(np.float64)
+    c = contour_of(mask, contour)
+    if c is not None and reach is not None:
+        _contour_to_known_ends(samples, c, reach)
     grid = np.stack([samples[..., 0], 1.0 - samples[..., 1], samples[..., 2]], axis=-1)
     padded = None if reach is None else np.pad(reach, ((1, 1), (1, 1), (0, 0)), constant_values=FAR)
     return grid_mesh(grid, threshold, padded, ridge)
+
+
+def _contour_to_known_ends(samples: np.ndarray, contour: Contour, reach: np.ndarray) -> None:
+    """Moves each contour sample along a side (not a corner's) from half a texel past its
+    source texel's centre to where that texel's sheet is known to end (``reach``, toward
+    the empty texel; FAR: unknown), in place. The half-texel rule leaves up to half a texel
+    of a wall unheld under a rim that another face holds flat (the figure's ring's inner
+    wall, seen from beside its box, showed what is behind along its top edge)."""
+    h, w = contour.source.shape
+    sx, sy = np.sign(contour.shift[..., 0]), np.sign(contour.shift[..., 1])
+    side = (contour.source >= 0) & ((sx == 0) != (sy == 0))
+    # The direction from the source toward the empty texel, as reach's (+x, −x, +y, −y).
+    k = np.where(sx < 0, 0, np.where(sx > 0, 1, np.where(sy < 0, 2, 3)))
+    ends = reach.reshape(h * w, 4)[np.maximum(contour.source, 0), k]
+    known = side & (ends < FAR)
+    move = np.where(known, 0.5 - ends, 0.0)  # (the shift was ±½; it is now ±(1 − end))
+    samples[1:-1, 1:-1, 0] += sx * move / w
+    samples[1:-1, 1:-1, 1] += sy * move / h
 
 
 def grid_mesh(

@@ -296,3 +296,34 @@ def test_a_steep_step_is_joined_across_a_valley_not_across_a_ridge() -> None:
     # but beside an empty sample no valley is known.
     cut = _profile_grid([-1.0, 0.5, 0.44, 0.38, 0.32, 0.26, 0.2, 0.14], rows)
     assert not _joined(grid_mesh(cut, thr, None, rule), 0.5, 0.44)
+
+
+def test_a_masked_sheet_ends_where_its_end_is_known() -> None:
+    # A plateau of 10 columns, empty beyond: its contour samples stand half a texel past
+    # the last centres, unless the sheet's end is known (edge_reach: a wall's top, which
+    # another face holds flat). Each row's mesh then reaches its own end: where the
+    # triangles of the row's centre line end, in texels.
+    h, w = 6, 14
+    mask = np.zeros((h, w), bool)
+    mask[:, :10] = True
+    depth = np.full((h, w), 0.4, np.float32)
+    reach = np.full((h, w, 4), FAR, np.float32)
+
+    def row_ends(m) -> np.ndarray:
+        used = np.unique(m.triangles)
+        x = m.vertices[used, 0].astype(np.float64) * w - 0.5
+        row = (1.0 - m.vertices[used, 1].astype(np.float64)) * h - 0.5
+        return np.array([x[np.isclose(row, y, atol=1e-4)].max() for y in range(h)])
+
+    assert np.allclose(row_ends(height_field_mesh(depth, mask, 0.1, None, reach)), 9.5)
+    ends = np.linspace(0.2, 0.95, h)
+    reach[:, 9, 0] = ends
+    assert np.allclose(row_ends(height_field_mesh(depth, mask, 0.1, None, reach)), 9.0 + ends)
+    # A corner's diagonal contour sample stays where it was, half a texel out both ways:
+    # rows 3..5 end at column 8, and (3, 9) borders (2, 9) and (3, 8).
+    corner = mask.copy()
+    corner[3:, 9] = False
+    m = height_field_mesh(depth, corner, 0.1, None, np.full((h, w, 4), 0.8, np.float32))
+    assert np.allclose(row_ends(m)[:2], 9.8) and np.allclose(row_ends(m)[4:], 8.8)
+    at = m.vertices[:, :2].astype(np.float64) * [w, -h] + [-0.5, h - 0.5]
+    assert np.isclose(np.abs(at - [8.5, 2.5]).sum(axis=1), 0.0, atol=1e-4).any()

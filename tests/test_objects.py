@@ -271,18 +271,30 @@ def test_the_figure_from_just_outside_its_box(eye, target) -> None:
     assert wrong.sum() <= 0.015 * (da | db).sum()
 
 
-def test_where_the_figures_neck_meets_its_shoulder_nothing_behind_shows() -> None:
-    """From just over the figure's box, down at its neck: where the neck's flare meets the
-    shoulder, the side faces see the crease steeply and so does the top face's second layer
-    (over three texel widths of depth a texel, MESH_JOIN_SLOPE); with both cells open a
-    dotted ring of the ring below showed through. The crease is a valley — each face's
-    depth bends toward it — so its chord is kept (height_field._joins). Pixels inside the
-    mesh's own surface (two pixels from any of its depth steps) that show surface over two
-    texels behind it: 22 before, 3 now, at 512²."""
+@pytest.mark.parametrize(
+    ("eye", "target", "most"),
+    [
+        # Just over the box, down at the neck: where the neck's flare meets the shoulder,
+        # the side faces see the crease steeply and so does the top face's second layer
+        # (over three texel widths of depth a texel, MESH_JOIN_SLOPE); with both cells open
+        # a dotted ring of the ring below showed through. The crease is a valley, so its
+        # chord is kept (height_field._joins): 22 pixels before, 3 with it, 1 now.
+        ((-0.436, 0.179, 0.53), (0.2375, 0.224, -0.289), 8),
+        # Beside the box, down at the ring: the inner wall's sheet in the side face's layer
+        # ended half a texel past its last row, under the rim the top face holds flat; its
+        # end there is known (edge_reach), and the contour sample now stands at it
+        # (height_field._contour_to_known_ends): 726 pixels before, 642 with the
+        # valley's chords, 171 now.
+        ((0.306, 0.515, 0.015), (-0.069, -0.056, -0.272), 300),
+    ],
+)
+def test_inside_the_figures_surface_nothing_behind_shows(eye, target, most) -> None:
+    """From just outside the figure's box (its faces drawn as height-field meshes), pixels
+    inside the mesh's own surface — two pixels from any of its depth steps — that show
+    surface over two texels behind it, at 512²."""
     scene = load_scene(paths.OBJECTS["figure"])
     box = scene.objects[0]
     c, size = np.asarray(box.center), np.asarray(box.size)
-    eye, target = (-0.436, 0.179, 0.53), (0.2375, 0.224, -0.289)
     cam = _cam(c + np.asarray(eye) * size, target=c + np.asarray(target) * size, n=512, fov=60.0)
     a, b = _frames(scene, cam)
     assert a.stats.meshed >= 1
@@ -299,7 +311,7 @@ def test_where_the_figures_neck_meets_its_shoulder_nothing_behind_shows() -> Non
     inside = np.isfinite(b.eye_depth) & ~dilate(steps, 2)
     assert inside.sum() > 100_000
     behind = inside & (np.nan_to_num(a.eye_depth, nan=1e9) > truth + tol)
-    assert behind.sum() <= 8
+    assert behind.sum() <= most
 
 
 def test_faces_follow_the_culling_rule() -> None:

@@ -80,8 +80,9 @@ class ReliefMeshPass:
         self._meshes: dict[tuple[int, float], HeightFieldGPU] = {}
 
     def mesh(self, face: MeshedFace) -> HeightFieldGPU:
-        """The face's mesh at full resolution, made once per maps and threshold; joined by
-        the threshold or by MESH_JOIN_SLOPE, whichever is stricter."""
+        """The face's mesh at full resolution, made once per maps and threshold: joined by
+        the threshold, at a ridge by MESH_JOIN_SLOPE too; its sheets ending where their
+        flat ends are known (``flat_reach``)."""
         r = face.gpu.relief
         key = (id(face.gpu.maps), face.threshold)
         if key not in self._meshes:

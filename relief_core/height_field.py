@@ -42,6 +42,10 @@ class HeightFieldMesh:
     # (N, 2) float32: where each vertex reads the maps, (u_s, v_s from the top): its own
     # position, but a step's brim reads its sheet's last sample (``_step_brims``).
     reads: np.ndarray
+    # (N,) float32: 1 where a vertex's sample has a neighbour off its sheet (empty, or
+    # over the join apart), so that its triangles' reads may blend texels beyond the sheet
+    # (render/shaders/sheet_read.glsl reads those one tap at a time); else 0.
+    edges: np.ndarray
 
 
 def height_field_mesh(
@@ -128,12 +132,28 @@ def grid_mesh(
     triangles += [_brim_strips(index, bx, jy)]
     triangles += [_brim_strips(index.T, brims[1], jx.T)]
     triangles += [_brim_corners(index, joins, bx, by)]
+    edges = np.ones(count, np.float32)  # (a brim is at a step)
+    edges[: int(ok.sum())] = _at_sheet_edges(ok, _joins(dz, ok, threshold, None))[ok]
     return HeightFieldMesh(
         np.concatenate(vertices).astype(np.float32),
         np.concatenate(triangles).astype(np.int32),
         _tiles(grid, ok),
         np.concatenate(reads).astype(np.float32),
+        edges,
     )
+
+
+def _at_sheet_edges(ok: np.ndarray, joins: dict[tuple[int, int], np.ndarray]) -> np.ndarray:
+    """(H, W) bool: the samples any of whose eight neighbours on the grid is not joined to
+    them (``joins``, as _joins gives them)."""
+    h, w = ok.shape
+    edge = np.zeros((h, w), bool)
+    for (dy, dx), joined in joins.items():
+        x0, x1 = max(0, -dx), w - max(0, dx)
+        apart = ~joined
+        edge[0 : h - dy, x0:x1] |= apart  # (the first sample of each pair)
+        edge[dy:h, x0 + dx : x1 + dx] |= apart  # (and the second)
+    return edge
 
 
 # The four directions a sample is joined to a neighbour in: along x, along y (down the

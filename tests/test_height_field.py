@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from relief_core.edge_reach import FAR
 from relief_core.height_field import TILE, grid_mesh, height_field_mesh, nearest_distance
+from relief_core.padded_samples import offset_samples
 
 
 def _edges(triangles: np.ndarray) -> set[tuple[int, int]]:
@@ -327,3 +328,28 @@ def test_a_masked_sheet_ends_where_its_end_is_known() -> None:
     assert np.allclose(row_ends(m)[:2], 9.8) and np.allclose(row_ends(m)[4:], 8.8)
     at = m.vertices[:, :2].astype(np.float64) * [w, -h] + [-0.5, h - 0.5]
     assert np.isclose(np.abs(at - [8.5, 2.5]).sum(axis=1), 0.0, atol=1e-4).any()
+
+
+def test_edge_flags_mark_the_samples_beside_another_sheet() -> None:
+    # Brute force: a sample is flagged where any of its eight neighbours on the padded grid
+    # is empty or over the join apart; the brims (at steps) are flagged too.
+    rng = np.random.default_rng(5)
+    n = 12
+    depth = np.where(rng.uniform(size=(n, n)) < 0.2, 0.8, 0.3).astype(np.float32)
+    mask = rng.uniform(size=(n, n)) > 0.1
+    m = height_field_mesh(depth, mask, 0.1, None, np.full((n, n, 4), 0.5, np.float32))
+    grid = offset_samples(depth, mask)
+    d = grid[..., 2]
+    ok = (d >= 0.0) & (d <= 1.0)
+    ys, xs = np.nonzero(ok)
+    expect = []
+    for y, x in zip(ys, xs, strict=True):
+        off = False
+        for dy, dx in itertools.product((-1, 0, 1), repeat=2):
+            q = (y + dy, x + dx)
+            if (dy, dx) == (0, 0) or not (0 <= q[0] < n + 2 and 0 <= q[1] < n + 2):
+                continue
+            off |= not ok[q] or abs(float(d[q]) - float(d[y, x])) > 0.1
+        expect.append(off)
+    assert np.array_equal(m.edges[: len(expect)] > 0, np.array(expect))
+    assert np.all(m.edges[len(expect) :] == 1.0) and len(m.edges) > len(expect)

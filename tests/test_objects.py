@@ -314,6 +314,27 @@ def test_inside_the_figures_surface_nothing_behind_shows(eye, target, most) -> N
     assert behind.sum() <= most
 
 
+def test_a_meshed_sheet_reads_no_colour_beyond_its_edge() -> None:
+    """Beside the figure's box, down at its ring (its faces drawn as height-field meshes):
+    along a staircase of texels at the ring's rim the hardware's bilinear read blended in
+    the texel beyond it — the base's brown under the rim, in teeth along the rim close up —
+    and a contour sample at its known end read the empty texel's fill. The mesh reads the
+    taps of its own sheet only (sheet_read.glsl). Pixels at the mesh's depth whose colour
+    is over 12 of 255 off the mesh's, at 512²: 526 before, 0 now."""
+    scene = load_scene(paths.OBJECTS["figure"])
+    box = scene.objects[0]
+    c, size = np.asarray(box.center), np.asarray(box.size)
+    eye, target = (0.306, 0.515, 0.015), (-0.069, -0.056, -0.272)
+    cam = _cam(c + np.asarray(eye) * size, target=c + np.asarray(target) * size, n=512, fov=60.0)
+    a, b = _frames(scene, cam)
+    assert a.stats.meshed >= 1
+    both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
+    near = np.abs(np.nan_to_num(a.eye_depth) - np.nan_to_num(b.eye_depth)) <= 2 * size.max() / 256
+    off = np.abs(a.color[..., :3].astype(int) - b.color[..., :3].astype(int)).max(axis=-1) > 12
+    assert (both & near).sum() > 150_000
+    assert (both & near & off).sum() <= 25
+
+
 def test_faces_follow_the_culling_rule() -> None:
     """u × v is each face's outward normal and depth runs inward, so a face is drawn exactly
     when the eye is outside its plane."""

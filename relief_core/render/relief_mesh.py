@@ -55,12 +55,12 @@ class HeightFieldGPU:
     def __init__(self, ctx: moderngl.Context, prog: moderngl.Program, mesh: HeightFieldMesh):
         self.mesh = mesh
         self.count = 3 * len(mesh.triangles)
-        data = np.concatenate([mesh.vertices, mesh.reads], axis=1).astype("f4")
+        data = np.column_stack([mesh.vertices, mesh.reads, mesh.edges]).astype("f4")
         self.vbo = ctx.buffer(data.tobytes() or b"\0" * 20)
         self.ibo = ctx.buffer(mesh.triangles.astype("i4").tobytes() or b"\0" * 12)
         self.vao = ctx.vertex_array(
             prog,
-            [(self.vbo, "3f 2f", "in_std", "in_read")],
+            [(self.vbo, "3f 2f 1f", "in_std", "in_read", "in_edge")],
             index_buffer=self.ibo,
             index_element_size=4,
         )
@@ -122,6 +122,10 @@ class ReliefMeshPass:
             set_uniform(prog, "u_color", constants.UNIT_COLOR)
             filtered(gpu.normal_texture(), mipmaps, anisotropy).use(constants.UNIT_NORMAL)
             set_uniform(prog, "u_normal", constants.UNIT_NORMAL)
+            gpu.depth_texture().use(constants.UNIT_REFINE_DEPTH)
+            set_uniform(prog, "u_depth", constants.UNIT_REFINE_DEPTH)
+            # (Within a texel's diagonal of a joined neighbour: twice the join.)
+            set_uniform(prog, "u_sheet_join", 2.0 * face.threshold)
             mesh.vao.render(moderngl.TRIANGLES, vertices=mesh.count)
 
     def _face_uniforms(self, face: MeshedFace, camera: Camera, rot: np.ndarray) -> None:

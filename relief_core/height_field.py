@@ -21,13 +21,15 @@ u_s, t = 1 − v_s), so a placed copy of the same maps shares one mesh.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from relief_core.edge_reach import FAR
+from relief_core.normals import decode, normal_map
 from relief_core.padded_samples import contour_of, offset_samples
-from relief_core.scene import Contour
+from relief_core.scene import Contour, Relief
 
 # The tiles whose boxes bound the mesh for the frame's near plane (``nearest_distance``):
 # this many samples a side.
@@ -55,18 +57,58 @@ def height_field_mesh(
     contour: Contour | None = None,
     reach: np.ndarray | None = None,
     ridge: tuple[float, float] | None = None,
+    held: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> HeightFieldMesh:
     """The mesh of one relief's padded samples (``offset_samples``; ``contour``: the
     mask's, when not given); ``reach``: where its flat sheets end between texel centres
     (``edge_reach.flat_reaches``, H×W×4), for the brims at steps; ``ridge``: the stricter
-    joining at ridges (``grid_mesh``)."""
+    joining at ridges, and ``held``: which of the (s, t, d) samples given another face
+    holds (``held_elsewhere``), for ``grid_mesh``."""
     samples = offset_samples(depth, mask, contour).astype(np.float64)
     c = contour_of(mask, contour)
     if c is not None and reach is not None:
         _contour_to_known_ends(samples, c, reach)
     grid = np.stack([samples[..., 0], 1.0 - samples[..., 1], samples[..., 2]], axis=-1)
     padded = None if reach is None else np.pad(reach, ((1, 1), (1, 1), (0, 0)), constant_values=FAR)
-    return grid_mesh(grid, threshold, padded, ridge)
+    return grid_mesh(grid, threshold, padded, ridge, held)
+
+
+def held_elsewhere(face: Relief, others: Sequence[Relief]) -> Callable[[np.ndarray], np.ndarray]:
+    """For (N, 3) samples of ``face`` in its (s, t, d): whether any of ``others`` (an
+    object's other faces and their layers) holds the same surface there — its nearest
+    texel valid, within two texel widths of depth of the point, and facing within 60° of
+    the way ``face``'s nearest texel does (a wall's top row lies within a texel of the
+    rim that the top face holds) — as a box face at right angles to it holds what it sees
+    steeply, unless a nearer part hides that surface from it."""
+    stored = {id(r): normal_map(r) for r in (face, *others)}
+
+    def normal(r: Relief, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        return decode(r, stored[id(r)][j, i])
+
+    def texel(r: Relief, s: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, ...]:
+        h, w = r.depth.shape
+        i, j = np.floor(s * w).astype(np.int64), np.floor((1.0 - t) * h).astype(np.int64)
+        inside = (i >= 0) & (i < w) & (j >= 0) & (j < h)
+        i, j = np.clip(i, 0, w - 1), np.clip(j, 0, h - 1)
+        return i, j, inside if r.mask is None else inside & r.mask[j, i]
+
+    def held(std: np.ndarray) -> np.ndarray:
+        i, j, _ = texel(face, std[:, 0], std[:, 1])
+        facing = normal(face, i, j)
+        out = np.zeros(len(std), bool)
+        for far in others:
+            offset = np.asarray(face.origin, np.float64) - np.asarray(far.origin, np.float64)
+            p = offset + std @ np.column_stack([face.u_axis, face.v_axis, face.depth_axis]).T
+            basis = np.column_stack([far.u_axis, far.v_axis, far.depth_axis]).astype(np.float64)
+            s, t, d = (p @ np.linalg.inv(basis).T).T
+            fi, fj, valid = texel(far, s, t)
+            near = np.abs(far.depth[fj, fi] - d) <= 2.0 * far.texel_depth
+            maybe = valid & near
+            alike = np.einsum("ij,ij->i", normal(far, fi[maybe], fj[maybe]), facing[maybe]) >= 0.5
+            out[maybe] |= alike
+        return out
+
+    return held
 
 
 def _contour_to_known_ends(samples: np.ndarray, contour: Contour, reach: np.ndarray) -> None:
@@ -92,6 +134,7 @@ def grid_mesh(
     threshold: float,
     reach: np.ndarray | None = None,
     ridge: tuple[float, float] | None = None,
+    held: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> HeightFieldMesh:
     """The mesh of a grid of samples, (rows, columns, 3) of (s, t, d): a vertex at every
     sample with d in [0, 1] (the others hold no surface), every 2×2 cell split along one
@@ -102,13 +145,17 @@ def grid_mesh(
     other three), then the one across the smaller step in depth (a ridge or a valley along
     the diagonal stays one). ``reach``: (rows, columns, 4), how far each sample's sheet goes
     on along +x, −x, +y (down the rows) and −y, in samples, FAR where unknown: where two
-    neighbours hold different sheets, each known end there gets a brim (``_step_brims``)."""
+    neighbours hold different sheets, each known end there gets a brim (``_step_brims``).
+    ``held``: which samples another face holds (``held_elsewhere``); a steep step the
+    ridge rule leaves open is joined where neither of its samples is held there."""
     d = grid[..., 2]
     ok = np.isfinite(d) & (d >= 0.0) & (d <= 1.0)
     index = np.full(d.shape, -1, np.int64)
     index[ok] = np.arange(int(ok.sum()))
     dz = np.where(ok, d, 0.0)
     joins = _joins(dz, ok, threshold, ridge)
+    if ridge is not None and held is not None:
+        _join_what_no_other_face_holds(joins, grid, ok, dz, threshold, held)
     jx, jy = joins[(0, 1)], joins[(1, 0)]
     vertices = [grid[ok]]
     reads = [np.column_stack([grid[ok][:, 0], 1.0 - grid[ok][:, 1]])]
@@ -154,6 +201,36 @@ def _at_sheet_edges(ok: np.ndarray, joins: dict[tuple[int, int], np.ndarray]) ->
         edge[0 : h - dy, x0:x1] |= apart  # (the first sample of each pair)
         edge[dy:h, x0 + dx : x1 + dx] |= apart  # (and the second)
     return edge
+
+
+def _join_what_no_other_face_holds(
+    joins: dict[tuple[int, int], np.ndarray],
+    grid: np.ndarray,
+    ok: np.ndarray,
+    d: np.ndarray,
+    threshold: float,
+    held: Callable[[np.ndarray], np.ndarray],
+) -> None:
+    """Joins, in place, each step the ridge rule left open (under the faces' own threshold)
+    whose two samples no other face holds: the ridge rule's premise is that a surface this
+    steep here is held less steeply by a face at right angles, which fails where a nearer
+    part hides it from that face (the ring's inner wall at the side of its hole, seen by
+    no layer of the faces it turns toward: it showed in slits)."""
+    plain = _joins(d, ok, threshold, None)
+    h, w = ok.shape
+    open_steps = {k: plain[k] & ~joins[k] for k in joins}
+    ends = np.zeros((h, w), bool)
+    for (dy, dx), o in open_steps.items():
+        x0, x1 = max(0, -dx), w - max(0, dx)
+        ends[0 : h - dy, x0:x1] |= o
+        ends[dy:h, x0 + dx : x1 + dx] |= o
+    if not ends.any():
+        return
+    alone = np.zeros((h, w), bool)
+    alone[ends] = ~held(grid[ends])
+    for (dy, dx), o in open_steps.items():
+        x0, x1 = max(0, -dx), w - max(0, dx)
+        joins[(dy, dx)] |= o & alone[0 : h - dy, x0:x1] & alone[dy:h, x0 + dx : x1 + dx]
 
 
 # The four directions a sample is joined to a neighbour in: along x, along y (down the

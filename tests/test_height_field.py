@@ -353,3 +353,28 @@ def test_edge_flags_mark_the_samples_beside_another_sheet() -> None:
         expect.append(off)
     assert np.array_equal(m.edges[: len(expect)] > 0, np.array(expect))
     assert np.all(m.edges[len(expect) :] == 1.0) and len(m.edges) > len(expect)
+
+
+def test_a_steep_slope_no_other_face_holds_is_joined() -> None:
+    # The ridge rule leaves a straight steep slope open for the face at right angles, which
+    # sees it more frontally; where that face does not hold it (a nearer part hides it
+    # there, or the frame does not draw that face), the slope is joined after all.
+    rows, w = 4, 8
+    slope = _profile_grid([0.1, 0.16, 0.22, 0.28, 0.34, 0.4, 0.46, 0.52], rows)
+    full = (w - 1) / w * (rows - 1) / rows
+    rule = (0.05, 0.02)
+    asked = []
+
+    def nowhere(std: np.ndarray) -> np.ndarray:
+        asked.append(len(std))
+        return np.zeros(len(std), bool)
+
+    assert np.isclose(_area_texels(grid_mesh(slope, 0.1, None, rule), 1), 0.0)
+    everywhere = grid_mesh(slope, 0.1, None, rule, lambda std: np.ones(len(std), bool))
+    assert np.isclose(_area_texels(everywhere, 1), 0.0)
+    assert np.isclose(_area_texels(grid_mesh(slope, 0.1, None, rule, nowhere), 1), full)
+    assert asked == [rows * w]  # (only the samples of open steps are asked about)
+    # Over the faces' own threshold a step stays open whoever holds it.
+    cliff = _profile_grid([0.1, 0.1, 0.1, 0.1, 0.3, 0.3, 0.3, 0.3], rows)
+    half = 3 / w * (rows - 1) / rows
+    assert np.isclose(_area_texels(grid_mesh(cliff, 0.1, None, rule, nowhere), 1), 2 * half)

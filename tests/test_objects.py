@@ -283,9 +283,11 @@ def test_the_figure_from_just_outside_its_box(eye, target) -> None:
         # Beside the box, down at the ring: the inner wall's sheet in the side face's layer
         # ended half a texel past its last row, under the rim the top face holds flat; its
         # end there is known (edge_reach), and the contour sample now stands at it
-        # (height_field._contour_to_known_ends): 726 pixels before, 642 with the
-        # valley's chords, 171 now.
-        ((0.306, 0.515, 0.015), (-0.069, -0.056, -0.272), 300),
+        # (height_field._contour_to_known_ends). Where the wall turns toward a face the
+        # frame does not draw, the face that sees it steeply holds it alone, and its steep
+        # cells are joined (height_field.held_elsewhere): 726 pixels before, 642 with the
+        # valley's chords, 171 with the known ends, 15 now.
+        ((0.306, 0.515, 0.015), (-0.069, -0.056, -0.272), 60),
     ],
 )
 def test_inside_the_figures_surface_nothing_behind_shows(eye, target, most) -> None:

@@ -12,7 +12,12 @@ import moderngl
 import numpy as np
 
 from relief_core.camera import Camera
-from relief_core.height_field import HeightFieldMesh, height_field_mesh, nearest_distance
+from relief_core.height_field import (
+    HeightFieldMesh,
+    height_field_mesh,
+    held_elsewhere,
+    nearest_distance,
+)
 from relief_core.normals import tangent_frame
 from relief_core.render import constants
 from relief_core.render.programs import program, set_uniform
@@ -30,12 +35,18 @@ class MeshedFace:
     gpu: ReliefGPU
     relief: Relief
     threshold: float
+    # The object's reliefs on its other faces that the frame draws (at the same depth
+    # scale): what holds the surfaces this one sees steeply (height_field.held_elsewhere);
+    # and their maps' ids, which with this one's key its mesh.
+    others: tuple[Relief, ...] = ()
+    others_key: tuple[int, ...] = ()
 
 
 # But across a valley a mesh joins neighbours at most this many texel widths of depth apart
 # (72°), steeper than the faces' own join rule allows only where that is stricter. A
 # surface steeper than this in one face is less steep than 55° in another (a box's faces
-# are at right angles), which holds it better; joined in both, the steep face's chamfer
+# are at right angles), which holds it better (where it does: height_field.held_elsewhere
+# asks, as the frame draws the faces); joined in both, the steep face's chamfer
 # between a flat top's last texel and a wall's first cut the top's rim into a saw of texel
 # teeth close up. Over the bundled scene's 32 eyes just outside the objects' boxes, pixels
 # off the mesh with the faces' own rule (12 texels), 6, 4, 3 and 2: 11 596, 11 232,
@@ -76,19 +87,22 @@ class ReliefMeshPass:
     def __init__(self, ctx: moderngl.Context) -> None:
         self.ctx = ctx
         self.prog = program(ctx, "relief_mesh.vert.glsl", "relief_mesh.frag.glsl")
-        # By the relief's maps (shared by its placed copies) and the join threshold.
-        self._meshes: dict[tuple[int, float], HeightFieldGPU] = {}
+        # By the relief's maps (shared by its placed copies), the join threshold and the
+        # maps of the object's other faces drawn beside it.
+        self._meshes: dict[tuple[int, float, tuple[int, ...]], HeightFieldGPU] = {}
 
     def mesh(self, face: MeshedFace) -> HeightFieldGPU:
-        """The face's mesh at full resolution, made once per maps and threshold: joined by
-        the threshold, at a ridge by MESH_JOIN_SLOPE too; its sheets ending where their
-        flat ends are known (``flat_reach``)."""
+        """The face's mesh at full resolution, made once per maps, threshold and the set of
+        the object's other faces drawn beside it: joined by the threshold, at a ridge by
+        MESH_JOIN_SLOPE too where another of them holds the surface; its sheets ending
+        where their flat ends are known (``flat_reach``)."""
         r = face.gpu.relief
-        key = (id(face.gpu.maps), face.threshold)
+        key = (id(face.gpu.maps), face.threshold, face.others_key)
         if key not in self._meshes:
             reach = face.gpu.flat_reach()
             ridge = (MESH_JOIN_SLOPE * r.texel_depth, MESH_RIDGE_BEND * r.texel_depth)
-            made = height_field_mesh(r.depth, r.mask, face.threshold, r.contour, reach, ridge)
+            held = held_elsewhere(r, face.others) if face.others else None
+            made = height_field_mesh(r.depth, r.mask, face.threshold, r.contour, reach, ridge, held)
             self._meshes[key] = HeightFieldGPU(self.ctx, self.prog, made)
         return self._meshes[key]
 

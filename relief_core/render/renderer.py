@@ -522,15 +522,19 @@ class Renderer:
                 continue
             meshing = method.draws_face_meshes and settings.face_meshes
             if len(members) > 1 and meshing and self._box_holds(group, settings, camera.eye):
-                meshed += [self._meshed_face(i, settings) for i in shown]
+                meshed += [self._meshed_face(i, settings, shown) for i in shown]
                 continue
             seen: list[Face] = []
-            for i in shown:
-                face = self._view_face(i, self._reliefs[i], camera, settings, method, rays)
+            views = [
+                (i, self._view_face(i, self._reliefs[i], camera, settings, method, rays))
+                for i in shown
+            ]
+            drawn = [i for i, face in views if face is not None]
+            for i, face in views:
                 if face is None:
                     stats.culled += 1
                 elif meshing and face.relief.closed and _squeezed(face):
-                    meshed.append(self._meshed_face(i, settings))
+                    meshed.append(self._meshed_face(i, settings, drawn))
                 else:
                     seen.append(face)
             if settings.lod and method.canvas and seen:
@@ -554,10 +558,28 @@ class Renderer:
         p = box[1] @ (eye - box[0])
         return bool(np.all(p >= 0.0) and np.all(p <= 1.0))
 
-    def _meshed_face(self, index: int, settings: RenderSettings) -> MeshedFace:
+    def _meshed_face(self, index: int, settings: RenderSettings, drawn: list[int]) -> MeshedFace:
+        """The relief at ``index`` as a mesh, beside the object's reliefs on its other faces
+        that this frame draws (a face's own layers lie on its plane; the culled ones hold
+        nothing this eye sees)."""
         gpu = self._reliefs[index]
         relief = gpu.at_depth_scale(settings.depth_scale)
-        return MeshedFace(index, gpu, relief, threshold(relief, settings))
+        axis = relief.depth_axis / np.linalg.norm(relief.depth_axis)
+        others = [
+            i
+            for i in drawn
+            if i != index
+            and float(np.dot(self._reliefs[i].relief.depth_axis, axis))
+            < 0.5 * float(np.linalg.norm(self._reliefs[i].relief.depth_axis))
+        ]
+        return MeshedFace(
+            index,
+            gpu,
+            relief,
+            threshold(relief, settings),
+            tuple(self._reliefs[i].at_depth_scale(settings.depth_scale) for i in others),
+            tuple(id(self._reliefs[i].maps) for i in others),
+        )
 
     def _hull(self, group: int, settings: RenderSettings) -> np.ndarray:
         """The group's hull at the frame's depth scale (occlusion.hull), made once."""

@@ -245,6 +245,18 @@ def test_eye_where_no_plane_holds_the_samples(sphere: Path, eye, target) -> None
     assert np.mean(off <= 2.0 / 256) >= 0.99
 
 
+def _figure_near_its_box(eye, target, n: int):
+    """The bundled figure by `offset` and `mesh` from an eye given as fractions of its box's
+    size from its centre (near the box: its faces drawn as meshes), and the box's size."""
+    scene = load_scene(paths.OBJECTS["figure"])
+    box = scene.objects[0]
+    c, size = np.asarray(box.center), np.asarray(box.size)
+    cam = _cam(c + np.asarray(eye) * size, target=c + np.asarray(target) * size, n=n, fov=60.0)
+    a, b = _frames(scene, cam)
+    assert a.stats.meshed >= 1
+    return a, b, size
+
+
 @pytest.mark.parametrize(
     ("eye", "target"),
     [
@@ -259,12 +271,7 @@ def test_the_figure_from_just_outside_its_box(eye, target) -> None:
     (renderer._squeezed), so they are drawn as their height fields' meshes. Against the
     mesh, pixels drawn by one only or over two texels apart in depth, of those either draws:
     pre-warped 7–20 %, meshes 0.3–0.7 %."""
-    scene = load_scene(paths.OBJECTS["figure"])
-    box = scene.objects[0]
-    c, size = np.asarray(box.center), np.asarray(box.size)
-    cam = _cam(c + np.asarray(eye) * size, target=c + np.asarray(target) * size, n=256, fov=60.0)
-    a, b = _frames(scene, cam)
-    assert a.stats.meshed >= 1
+    a, b, size = _figure_near_its_box(eye, target, 256)
     da, db = np.isfinite(a.eye_depth), np.isfinite(b.eye_depth)
     apart = np.abs(np.nan_to_num(a.eye_depth) - np.nan_to_num(b.eye_depth)) > 2 * size.max() / 256
     wrong = (da != db) | (da & db & apart)
@@ -294,12 +301,7 @@ def test_inside_the_figures_surface_nothing_behind_shows(eye, target, most) -> N
     """From just outside the figure's box (its faces drawn as height-field meshes), pixels
     inside the mesh's own surface — two pixels from any of its depth steps — that show
     surface over two texels behind it, at 512²."""
-    scene = load_scene(paths.OBJECTS["figure"])
-    box = scene.objects[0]
-    c, size = np.asarray(box.center), np.asarray(box.size)
-    cam = _cam(c + np.asarray(eye) * size, target=c + np.asarray(target) * size, n=512, fov=60.0)
-    a, b = _frames(scene, cam)
-    assert a.stats.meshed >= 1
+    a, b, size = _figure_near_its_box(eye, target, 512)
     tol = 2 * size.max() / 256
     truth = np.nan_to_num(b.eye_depth, nan=1e9)
     steps = np.zeros(truth.shape, bool)
@@ -323,13 +325,7 @@ def test_a_meshed_sheet_reads_no_colour_beyond_its_edge() -> None:
     and a contour sample at its known end read the empty texel's fill. The mesh reads the
     taps of its own sheet only (sheet_read.glsl). Pixels at the mesh's depth whose colour
     is over 12 of 255 off the mesh's, at 512²: 526 before, 0 now."""
-    scene = load_scene(paths.OBJECTS["figure"])
-    box = scene.objects[0]
-    c, size = np.asarray(box.center), np.asarray(box.size)
-    eye, target = (0.306, 0.515, 0.015), (-0.069, -0.056, -0.272)
-    cam = _cam(c + np.asarray(eye) * size, target=c + np.asarray(target) * size, n=512, fov=60.0)
-    a, b = _frames(scene, cam)
-    assert a.stats.meshed >= 1
+    a, b, size = _figure_near_its_box((0.306, 0.515, 0.015), (-0.069, -0.056, -0.272), 512)
     both = np.isfinite(a.eye_depth) & np.isfinite(b.eye_depth)
     near = np.abs(np.nan_to_num(a.eye_depth) - np.nan_to_num(b.eye_depth)) <= 2 * size.max() / 256
     off = np.abs(a.color[..., :3].astype(int) - b.color[..., :3].astype(int)).max(axis=-1) > 12

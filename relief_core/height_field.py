@@ -140,12 +140,12 @@ def grid_mesh(
     sample with d in [0, 1] (the others hold no surface), every 2×2 cell split along one
     diagonal, each triangle kept where its three samples are pairwise joined (``_joins``:
     |Δd| ≤ ``threshold``, and where ``ridge`` = (steep, bend) is given, at most ``steep``
-    but across a valley). The diagonal is the one
-    that keeps more of the cell (a cell with a corner missing keeps the triangle of the
-    other three), then the one across the smaller step in depth (a ridge or a valley along
-    the diagonal stays one). ``reach``: (rows, columns, 4), how far each sample's sheet goes
-    on along +x, −x, +y (down the rows) and −y, in samples, FAR where unknown: where two
-    neighbours hold different sheets, each known end there gets a brim (``_step_brims``).
+    save across a valley). The diagonal is the one that keeps more of the cell (a cell
+    with a corner missing keeps the triangle of the other three), then the one across the
+    smaller step in depth (a ridge or a valley along the diagonal stays one). ``reach``:
+    (rows, columns, 4), how far each sample's sheet goes on along +x, −x, +y (down the
+    rows) and −y, in samples, FAR where unknown: where two neighbours hold different
+    sheets, each known end there gets a brim (``_step_brims``).
     ``held``: which samples another face holds (``held_elsewhere``); a steep step the
     ridge rule leaves open is joined where neither of its samples is held there."""
     d = grid[..., 2]
@@ -153,9 +153,10 @@ def grid_mesh(
     index = np.full(d.shape, -1, np.int64)
     index[ok] = np.arange(int(ok.sum()))
     dz = np.where(ok, d, 0.0)
-    joins = _joins(dz, ok, threshold, ridge)
+    plain = _joins(dz, ok, threshold, None)
+    joins = plain if ridge is None else _joins(dz, ok, threshold, ridge)
     if ridge is not None and held is not None:
-        _join_what_no_other_face_holds(joins, grid, ok, dz, threshold, held)
+        _join_what_no_other_face_holds(joins, plain, grid, held)
     jx, jy = joins[(0, 1)], joins[(1, 0)]
     vertices = [grid[ok]]
     reads = [np.column_stack([grid[ok][:, 0], 1.0 - grid[ok][:, 1]])]
@@ -180,7 +181,7 @@ def grid_mesh(
     triangles += [_brim_strips(index.T, brims[1], jx.T)]
     triangles += [_brim_corners(index, joins, bx, by)]
     edges = np.ones(count, np.float32)  # (a brim is at a step)
-    edges[: int(ok.sum())] = _at_sheet_edges(ok, _joins(dz, ok, threshold, None))[ok]
+    edges[: int(ok.sum())] = _at_sheet_edges(ok, plain)[ok]
     return HeightFieldMesh(
         np.concatenate(vertices).astype(np.float32),
         np.concatenate(triangles).astype(np.int32),
@@ -205,19 +206,17 @@ def _at_sheet_edges(ok: np.ndarray, joins: dict[tuple[int, int], np.ndarray]) ->
 
 def _join_what_no_other_face_holds(
     joins: dict[tuple[int, int], np.ndarray],
+    plain: dict[tuple[int, int], np.ndarray],
     grid: np.ndarray,
-    ok: np.ndarray,
-    d: np.ndarray,
-    threshold: float,
     held: Callable[[np.ndarray], np.ndarray],
 ) -> None:
     """Joins, in place, each step the ridge rule left open (under the faces' own threshold)
     whose two samples no other face holds: the ridge rule's premise is that a surface this
     steep here is held less steeply by a face at right angles, which fails where a nearer
     part hides it from that face (the ring's inner wall at the side of its hole, seen by
-    no layer of the faces it turns toward: it showed in slits)."""
-    plain = _joins(d, ok, threshold, None)
-    h, w = ok.shape
+    no layer of the faces it turns toward: it showed in slits). ``plain``: the joins by the
+    threshold alone."""
+    h, w = grid.shape[:2]
     open_steps = {k: plain[k] & ~joins[k] for k in joins}
     ends = np.zeros((h, w), bool)
     for (dy, dx), o in open_steps.items():

@@ -42,11 +42,12 @@ class MeshedFace:
     others_key: tuple[int, ...] = ()
 
 
-# But across a valley a mesh joins neighbours at most this many texel widths of depth apart
-# (72°), steeper than the faces' own join rule allows only where that is stricter. A
-# surface steeper than this in one face is less steep than 55° in another (a box's faces
-# are at right angles), which holds it better (where it does: height_field.held_elsewhere
-# asks, as the frame draws the faces); joined in both, the steep face's chamfer
+# Save across a valley (MESH_RIDGE_BEND) and where no other face drawn holds the surface,
+# a mesh joins neighbours at most this many texel widths of depth apart (72°), steeper
+# than the faces' own join rule allows only where that is stricter. A surface steeper than
+# this in one face is less steep than 55° in another (a box's faces are at right angles),
+# which holds it better (where it does: height_field.held_elsewhere asks, of the faces the
+# frame draws); joined in both, the steep face's chamfer
 # between a flat top's last texel and a wall's first cut the top's rim into a saw of texel
 # teeth close up. Over the bundled scene's 32 eyes just outside the objects' boxes, pixels
 # off the mesh with the faces' own rule (12 texels), 6, 4, 3 and 2: 11 596, 11 232,

@@ -66,11 +66,28 @@ def height_field_mesh(
     holds (``held_elsewhere``), for ``grid_mesh``."""
     samples = offset_samples(depth, mask, contour).astype(np.float64)
     c = contour_of(mask, contour)
+    moved = None
     if c is not None and reach is not None:
-        _contour_to_known_ends(samples, c, reach)
+        moved = _contour_to_known_ends(samples, c, reach)
     grid = np.stack([samples[..., 0], 1.0 - samples[..., 1], samples[..., 2]], axis=-1)
     padded = None if reach is None else np.pad(reach, ((1, 1), (1, 1), (0, 0)), constant_values=FAR)
-    return grid_mesh(grid, threshold, padded, ridge, held)
+    mesh = grid_mesh(grid, threshold, padded, ridge, held)
+    if moved is not None and c is not None:
+        # A moved contour sample reads its source texel's centre, as a brim reads its
+        # sheet's last sample: up to a texel out, its own position's bilinear read took
+        # the empty texel's fill (where the colour map is another size than the depth's,
+        # sheet_read.glsl cannot keep it to the sheet).
+        d = grid[..., 2]
+        ok = np.isfinite(d) & (d >= 0.0) & (d <= 1.0)
+        at = np.zeros(ok.shape, bool)
+        at[1:-1, 1:-1] = moved
+        vertex = np.cumsum(ok.ravel()).reshape(ok.shape) - 1
+        h, w = depth.shape
+        src = c.source[moved]
+        mesh.reads[vertex[at & ok]] = np.column_stack([(src % w + 0.5) / w, (src // w + 0.5) / h])[
+            ok[1:-1, 1:-1][moved]
+        ]
+    return mesh
 
 
 def held_elsewhere(face: Relief, others: Sequence[Relief]) -> Callable[[np.ndarray], np.ndarray]:
@@ -111,12 +128,13 @@ def held_elsewhere(face: Relief, others: Sequence[Relief]) -> Callable[[np.ndarr
     return held
 
 
-def _contour_to_known_ends(samples: np.ndarray, contour: Contour, reach: np.ndarray) -> None:
+def _contour_to_known_ends(samples: np.ndarray, contour: Contour, reach: np.ndarray) -> np.ndarray:
     """Moves each contour sample along a side (not a corner's) from half a texel past its
     source texel's centre to where that texel's sheet is known to end (``reach``, toward
-    the empty texel; FAR: unknown), in place. The half-texel rule leaves up to half a texel
-    of a wall unheld under a rim that another face holds flat (the figure's ring's inner
-    wall, seen from beside its box, showed what is behind along its top edge)."""
+    the empty texel; FAR: unknown), in place; returns (H, W) which moved. The half-texel
+    rule leaves up to half a texel of a wall unheld under a rim that another face holds
+    flat (the figure's ring's inner wall, seen from beside its box, showed what is behind
+    along its top edge)."""
     h, w = contour.source.shape
     sx, sy = np.sign(contour.shift[..., 0]), np.sign(contour.shift[..., 1])
     side = (contour.source >= 0) & ((sx == 0) != (sy == 0))
@@ -127,6 +145,7 @@ def _contour_to_known_ends(samples: np.ndarray, contour: Contour, reach: np.ndar
     move = np.where(known, 0.5 - ends, 0.0)  # (the shift was ±½; it is now ±(1 − end))
     samples[1:-1, 1:-1, 0] += sx * move / w
     samples[1:-1, 1:-1, 1] += sy * move / h
+    return known
 
 
 def grid_mesh(

@@ -30,8 +30,8 @@ void main() {
     if (v_edge > 0.0) taps = sheet_taps(u_depth, v_uv, v_d, u_sheet_join);
     bool own = !taps.whole;
     vec3 n_tie = own ? eye_normal(sheet_fetch(u_normal, taps).xyz) : tie_normal(u_normal, v_uv);
-    vec3 n_eye = u_normals_level0 || own ? n_tie
-                                         : eye_normal(textureGrad(u_normal, v_uv, dx, dy).xyz);
+    // (A normal texture's own normals are mip-mapped in the truth too: read so here.)
+    vec3 n_eye = u_normals_level0 ? n_tie : eye_normal(textureGrad(u_normal, v_uv, dx, dy).xyz);
     if (hidden_side(v_pos_eye, n_eye)) discard;
     // The eye within a closed solid sees its surface's inner side: lit as that side, as the
     // truth lights it (mesh.vert.glsl). Short of BACK_SIDE_COS a smooth surface turning

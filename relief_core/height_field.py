@@ -63,7 +63,7 @@ def height_field_mesh(
     mask's, when not given); ``reach``: where its flat sheets end between texel centres
     (``edge_reach.flat_reaches``, H×W×4), for the brims at steps; ``ridge``: the stricter
     joining at ridges, and ``held``: which of the (s, t, d) samples given another face
-    holds (``held_elsewhere``), for ``grid_mesh``."""
+    holds, for ``grid_mesh``."""
     samples = offset_samples(depth, mask, contour).astype(np.float64)
     c = contour_of(mask, contour)
     moved = None
@@ -91,12 +91,12 @@ def height_field_mesh(
 
 
 def held_elsewhere(face: Relief, others: Sequence[Relief]) -> Callable[[np.ndarray], np.ndarray]:
-    """For (N, 3) samples of ``face`` in its (s, t, d): whether any of ``others`` (an
-    object's other faces and their layers) holds the same surface there — its nearest
-    texel valid, within two texel widths of depth of the point, and facing within 60° of
-    the way ``face``'s nearest texel does (a wall's top row lies within a texel of the
-    rim that the top face holds) — as a box face at right angles to it holds what it sees
-    steeply, unless a nearer part hides that surface from it."""
+    """For (N, 3) samples of ``face`` in its (s, t, d): (N, len(others)), whether each of
+    ``others`` (an object's other faces and their layers) holds the same surface there —
+    its nearest texel valid, within two texel widths of depth of the point, and facing
+    within 60° of the way ``face``'s nearest texel does (a wall's top row lies within a
+    texel of the rim that the top face holds) — as a box face at right angles to it holds
+    what it sees steeply, unless a nearer part hides that surface from it."""
     stored = {id(r): normal_map(r) for r in (face, *others)}
 
     def normal(r: Relief, i: np.ndarray, j: np.ndarray) -> np.ndarray:
@@ -112,8 +112,8 @@ def held_elsewhere(face: Relief, others: Sequence[Relief]) -> Callable[[np.ndarr
     def held(std: np.ndarray) -> np.ndarray:
         i, j, _ = texel(face, std[:, 0], std[:, 1])
         facing = normal(face, i, j)
-        out = np.zeros(len(std), bool)
-        for far in others:
+        out = np.zeros((len(std), len(others)), bool)
+        for k, far in enumerate(others):
             offset = np.asarray(face.origin, np.float64) - np.asarray(far.origin, np.float64)
             p = offset + std @ np.column_stack([face.u_axis, face.v_axis, face.depth_axis]).T
             basis = np.column_stack([far.u_axis, far.v_axis, far.depth_axis]).astype(np.float64)
@@ -122,7 +122,7 @@ def held_elsewhere(face: Relief, others: Sequence[Relief]) -> Callable[[np.ndarr
             near = np.abs(far.depth[fj, fi] - d) <= 2.0 * far.texel_depth
             maybe = valid & near
             alike = np.einsum("ij,ij->i", normal(far, fi[maybe], fj[maybe]), facing[maybe]) >= 0.5
-            out[maybe] |= alike
+            out[np.nonzero(maybe)[0], k] = alike
         return out
 
     return held
@@ -165,8 +165,10 @@ def grid_mesh(
     (rows, columns, 4), how far each sample's sheet goes on along +x, −x, +y (down the
     rows) and −y, in samples, FAR where unknown: where two neighbours hold different
     sheets, each known end there gets a brim (``_step_brims``).
-    ``held``: which samples another face holds (``held_elsewhere``); a steep step the
-    ridge rule leaves open is joined where neither of its samples is held there."""
+    ``held``: which of the (N, 3) samples it is given another face holds (N bools, from
+    ``held_elsewhere``); a steep step the ridge rule leaves open is joined where neither
+    of its samples is held there (the samples asked about: those of such steps, in the
+    grid's order)."""
     d = grid[..., 2]
     ok = np.isfinite(d) & (d >= 0.0) & (d <= 1.0)
     index = np.full(d.shape, -1, np.int64)

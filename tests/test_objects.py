@@ -333,6 +333,39 @@ def test_a_meshed_sheet_reads_no_colour_beyond_its_edge() -> None:
     assert (both & near & off).sum() <= 25
 
 
+def test_a_faces_mesh_is_made_again_only_where_what_holds_its_steep_samples_changes() -> None:
+    """A steep step the ridge rule leaves open is joined where no other face the frame
+    draws holds it, so a face's mesh depends on which faces are drawn beside it — but only
+    through the faces that hold any of those samples: another set of faces drawn that
+    changes none of that reuses the mesh (flying by a box crosses many face planes)."""
+    from dataclasses import replace
+
+    scene = load_scene(paths.OBJECTS["figure"])
+    r = Renderer(scene_ctx())
+    r.set_scene(scene)
+    try:
+        names = [x.name for x in scene.all_reliefs()]
+        index = names.index("figure.py_layer2")
+        members = list(range(len(names)))
+        face = r._meshed_face(index, RenderSettings(), members)
+        meshes = r._face_mesh_pass()
+        everything = meshes.mesh(face)
+        holders = meshes._holders[(id(face.gpu.maps), face.threshold)]
+        assert holders is not None and holders.any() and len(holders) > 100
+        idle = [k for k in range(len(face.others)) if not holders[:, k].any()]
+        assert idle, "some other face holds none of its open steep samples"
+        drawn = list(face.drawn)
+        drawn[idle[0]] = False
+        assert meshes.mesh(replace(face, drawn=tuple(drawn))) is everything
+        # With no other face drawn, every open steep step is joined: another mesh, more
+        # triangles.
+        alone = meshes.mesh(replace(face, drawn=(False,) * len(face.others)))
+        assert alone is not everything
+        assert len(alone.mesh.triangles) > len(everything.mesh.triangles)
+    finally:
+        r.release()
+
+
 def test_faces_follow_the_culling_rule() -> None:
     """u × v is each face's outward normal and depth runs inward, so a face is drawn exactly
     when the eye is outside its plane."""

@@ -35,11 +35,11 @@ class MeshedFace:
     gpu: ReliefGPU
     relief: Relief
     threshold: float
-    # The object's reliefs on its other faces that the frame draws (at the same depth
-    # scale): what holds the surfaces this one sees steeply (height_field.held_elsewhere);
-    # and their maps' ids, which with this one's key its mesh.
+    # The object's reliefs on its other faces (at the same depth scale), which may hold the
+    # surfaces this one sees steeply (height_field.held_elsewhere), and which of them the
+    # frame draws.
     others: tuple[Relief, ...] = ()
-    others_key: tuple[int, ...] = ()
+    drawn: tuple[bool, ...] = ()
 
 
 # Save across a valley (MESH_RIDGE_BEND) and where no other face drawn holds the surface,
@@ -88,23 +88,42 @@ class ReliefMeshPass:
     def __init__(self, ctx: moderngl.Context) -> None:
         self.ctx = ctx
         self.prog = program(ctx, "relief_mesh.vert.glsl", "relief_mesh.frag.glsl")
-        # By the relief's maps (shared by its placed copies), the join threshold and the
-        # maps of the object's other faces drawn beside it.
-        self._meshes: dict[tuple[int, float, tuple[int, ...]], HeightFieldGPU] = {}
+        # By the relief's maps (shared by its placed copies), the join threshold and which
+        # of its open steep samples a face drawn beside it holds (``mesh``).
+        self._meshes: dict[tuple[int, float, bytes], HeightFieldGPU] = {}
+        # By maps and threshold: (samples asked about, the object's other reliefs) whether
+        # each holds it; None where none was asked about.
+        self._holders: dict[tuple[int, float], np.ndarray | None] = {}
 
     def mesh(self, face: MeshedFace) -> HeightFieldGPU:
-        """The face's mesh at full resolution, made once per maps, threshold and the set of
-        the object's other faces drawn beside it: joined by the threshold, at a ridge by
-        MESH_JOIN_SLOPE too where another of them holds the surface; its sheets ending
-        where their flat ends are known (``flat_reach``)."""
+        """The face's mesh at full resolution, made once per maps, threshold and which of
+        the steep samples the ridge rule leaves open the object's faces drawn beside it
+        hold: joined by the threshold, at a ridge by MESH_JOIN_SLOPE too where another
+        face drawn holds the surface; its sheets ending where their flat ends are known
+        (``flat_reach``). Which faces hold each such sample is found once per maps."""
         r = face.gpu.relief
-        key = (id(face.gpu.maps), face.threshold, face.others_key)
-        if key not in self._meshes:
-            reach = face.gpu.flat_reach()
-            ridge = (MESH_JOIN_SLOPE * r.texel_depth, MESH_RIDGE_BEND * r.texel_depth)
-            held = held_elsewhere(r, face.others) if face.others else None
-            made = height_field_mesh(r.depth, r.mask, face.threshold, r.contour, reach, ridge, held)
-            self._meshes[key] = HeightFieldGPU(self.ctx, self.prog, made)
+        base = (id(face.gpu.maps), face.threshold)
+        drawn = np.array(face.drawn, bool)
+        holders = self._holders.get(base)
+        key = (*base, b"" if holders is None else holders[:, drawn].any(axis=1).tobytes())
+        if base in self._holders and key in self._meshes:
+            return self._meshes[key]
+        asked: list[np.ndarray] = []
+
+        def held(std: np.ndarray) -> np.ndarray:
+            found = holders if holders is not None else held_elsewhere(r, face.others)(std)
+            asked.append(found)
+            return found[:, drawn].any(axis=1)
+
+        ridge = (MESH_JOIN_SLOPE * r.texel_depth, MESH_RIDGE_BEND * r.texel_depth)
+        reach = face.gpu.flat_reach()
+        made = height_field_mesh(
+            r.depth, r.mask, face.threshold, r.contour, reach, ridge, held if face.others else None
+        )
+        if base not in self._holders:
+            self._holders[base] = asked[0] if asked else None
+            key = (*base, b"" if not asked else asked[0][:, drawn].any(axis=1).tobytes())
+        self._meshes[key] = HeightFieldGPU(self.ctx, self.prog, made)
         return self._meshes[key]
 
     def nearest(self, face: MeshedFace, eye: np.ndarray) -> float:
@@ -169,6 +188,7 @@ class ReliefMeshPass:
         for m in self._meshes.values():
             m.release()
         self._meshes = {}
+        self._holders = {}
 
     def release(self) -> None:
         self.forget_scene()

@@ -567,7 +567,7 @@ class Renderer:
         axis = relief.depth_axis / np.linalg.norm(relief.depth_axis)
         others = [
             i
-            for i in drawn
+            for i in self._groups[self._group_of[index]]
             if i != index
             and float(np.dot(self._reliefs[i].relief.depth_axis, axis))
             < 0.5 * float(np.linalg.norm(self._reliefs[i].relief.depth_axis))
@@ -578,7 +578,7 @@ class Renderer:
             relief,
             threshold(relief, settings),
             tuple(self._reliefs[i].at_depth_scale(settings.depth_scale) for i in others),
-            tuple(id(self._reliefs[i].maps) for i in others),
+            tuple(i in drawn for i in others),
         )
 
     def _hull(self, group: int, settings: RenderSettings) -> np.ndarray:

@@ -63,31 +63,16 @@ def height_field_mesh(
     mask's, when not given); ``reach``: where its flat sheets end between texel centres
     (``edge_reach.flat_reaches``, H×W×4), for the brims at steps; ``ridge``: the stricter
     joining at ridges, and ``held``: which of the (s, t, d) samples given another face
-    holds, for ``grid_mesh``."""
+    holds, for ``grid_mesh``; a contour sample's end, where ``reach`` knows it, as
+    ``_contour_to_known_ends`` places it."""
     samples = offset_samples(depth, mask, contour).astype(np.float64)
+    reads = samples[..., :2].copy()
     c = contour_of(mask, contour)
-    moved = None
     if c is not None and reach is not None:
-        moved = _contour_to_known_ends(samples, c, reach)
+        _contour_to_known_ends(samples, reads, c, reach)
     grid = np.stack([samples[..., 0], 1.0 - samples[..., 1], samples[..., 2]], axis=-1)
     padded = None if reach is None else np.pad(reach, ((1, 1), (1, 1), (0, 0)), constant_values=FAR)
-    mesh = grid_mesh(grid, threshold, padded, ridge, held)
-    if moved is not None and c is not None:
-        # A moved contour sample reads its source texel's centre, as a brim reads its
-        # sheet's last sample: up to a texel out, its own position's bilinear read took
-        # the empty texel's fill (where the colour map is another size than the depth's,
-        # sheet_read.glsl cannot keep it to the sheet).
-        d = grid[..., 2]
-        ok = np.isfinite(d) & (d >= 0.0) & (d <= 1.0)
-        at = np.zeros(ok.shape, bool)
-        at[1:-1, 1:-1] = moved
-        vertex = np.cumsum(ok.ravel()).reshape(ok.shape) - 1
-        h, w = depth.shape
-        src = c.source[moved]
-        mesh.reads[vertex[at & ok]] = np.column_stack([(src % w + 0.5) / w, (src // w + 0.5) / h])[
-            ok[1:-1, 1:-1][moved]
-        ]
-    return mesh
+    return grid_mesh(grid, threshold, padded, ridge, held, reads)
 
 
 def held_elsewhere(face: Relief, others: Sequence[Relief]) -> Callable[[np.ndarray], np.ndarray]:
@@ -128,10 +113,15 @@ def held_elsewhere(face: Relief, others: Sequence[Relief]) -> Callable[[np.ndarr
     return held
 
 
-def _contour_to_known_ends(samples: np.ndarray, contour: Contour, reach: np.ndarray) -> np.ndarray:
+def _contour_to_known_ends(
+    samples: np.ndarray, reads: np.ndarray, contour: Contour, reach: np.ndarray
+) -> None:
     """Moves each contour sample along a side (not a corner's) from half a texel past its
     source texel's centre to where that texel's sheet is known to end (``reach``, toward
-    the empty texel; FAR: unknown), in place; returns (H, W) which moved. The half-texel
+    the empty texel; FAR: unknown), in place, and has it read (``reads``) its source
+    texel's centre, as a brim reads its sheet's last sample: up to a texel out, its own
+    position's bilinear read took the empty texel's fill (where the colour map is another
+    size than the depth's, sheet_read.glsl cannot keep it to the sheet). The half-texel
     rule leaves up to half a texel of a wall unheld under a rim that another face holds
     flat (the figure's ring's inner wall, seen from beside its box, showed what is behind
     along its top edge)."""
@@ -145,7 +135,8 @@ def _contour_to_known_ends(samples: np.ndarray, contour: Contour, reach: np.ndar
     move = np.where(known, 0.5 - ends, 0.0)  # (the shift was ±½; it is now ±(1 − end))
     samples[1:-1, 1:-1, 0] += sx * move / w
     samples[1:-1, 1:-1, 1] += sy * move / h
-    return known
+    reads[1:-1, 1:-1, 0] += np.where(known, 0.5 * sx, 0.0) / w  # (½ on: the source's centre)
+    reads[1:-1, 1:-1, 1] += np.where(known, 0.5 * sy, 0.0) / h
 
 
 def grid_mesh(
@@ -154,6 +145,7 @@ def grid_mesh(
     reach: np.ndarray | None = None,
     ridge: tuple[float, float] | None = None,
     held: Callable[[np.ndarray], np.ndarray] | None = None,
+    reads: np.ndarray | None = None,
 ) -> HeightFieldMesh:
     """The mesh of a grid of samples, (rows, columns, 3) of (s, t, d): a vertex at every
     sample with d in [0, 1] (the others hold no surface), every 2×2 cell split along one
@@ -168,7 +160,8 @@ def grid_mesh(
     ``held``: which of the (N, 3) samples it is given another face holds (N bools, from
     ``held_elsewhere``); a steep step the ridge rule leaves open is joined where neither
     of its samples is held there (the samples asked about: those of such steps, in the
-    grid's order)."""
+    grid's order). ``reads``: (rows, columns, 2), where each sample reads the maps (u_s,
+    v_s from the top); its own position where not given."""
     d = grid[..., 2]
     ok = np.isfinite(d) & (d >= 0.0) & (d <= 1.0)
     index = np.full(d.shape, -1, np.int64)
@@ -180,7 +173,8 @@ def grid_mesh(
         _join_what_no_other_face_holds(joins, plain, grid, held)
     jx, jy = joins[(0, 1)], joins[(1, 0)]
     vertices = [grid[ok]]
-    reads = [np.column_stack([grid[ok][:, 0], 1.0 - grid[ok][:, 1]])]
+    at = np.stack([grid[..., 0], 1.0 - grid[..., 1]], axis=-1) if reads is None else reads
+    reads_of = [at[ok]]
     triangles = [_cell_triangles(index, dz, joins)]
     count = len(vertices[0])
     # The brims where neighbours along x, then along y (the grid turned), hold different
@@ -194,7 +188,7 @@ def grid_mesh(
     ):
         v, r, sides = _step_brims(g, o, j, count, e)
         vertices.append(v)
-        reads.append(r)
+        reads_of.append(r)
         brims.append(sides)
         count += len(v)
     bx, by = brims[0], tuple(b.T for b in brims[1])
@@ -207,7 +201,7 @@ def grid_mesh(
         np.concatenate(vertices).astype(np.float32),
         np.concatenate(triangles).astype(np.int32),
         _tiles(grid, ok),
-        np.concatenate(reads).astype(np.float32),
+        np.concatenate(reads_of).astype(np.float32),
         edges,
     )
 
@@ -215,14 +209,25 @@ def grid_mesh(
 def _at_sheet_edges(ok: np.ndarray, joins: dict[tuple[int, int], np.ndarray]) -> np.ndarray:
     """(H, W) bool: the samples any of whose eight neighbours on the grid is not joined to
     them (``joins``, as _joins gives them)."""
-    h, w = ok.shape
-    edge = np.zeros((h, w), bool)
-    for (dy, dx), joined in joins.items():
-        x0, x1 = max(0, -dx), w - max(0, dx)
-        apart = ~joined
-        edge[0 : h - dy, x0:x1] |= apart  # (the first sample of each pair)
-        edge[dy:h, x0 + dx : x1 + dx] |= apart  # (and the second)
-    return edge
+    return _in_any_pair(ok.shape, {k: ~joined for k, joined in joins.items()})
+
+
+def _pairs(shape: tuple[int, ...], dy: int, dx: int) -> tuple[tuple[slice, slice], ...]:
+    """The slices of the first and the second sample of every pair of neighbours (dy, dx)
+    apart on an (H, W) grid, indexed as _joins indexes them."""
+    h, w = shape[:2]
+    x0, x1 = max(0, -dx), w - max(0, dx)
+    return (slice(0, h - dy), slice(x0, x1)), (slice(dy, h), slice(x0 + dx, x1 + dx))
+
+
+def _in_any_pair(shape: tuple[int, ...], pairs: dict[tuple[int, int], np.ndarray]) -> np.ndarray:
+    """(H, W) bool: the samples of any pair ``pairs`` marks (by direction, as _joins)."""
+    out = np.zeros(shape[:2], bool)
+    for (dy, dx), marked in pairs.items():
+        p, q = _pairs(shape, dy, dx)
+        out[p] |= marked
+        out[q] |= marked
+    return out
 
 
 def _join_what_no_other_face_holds(
@@ -237,20 +242,15 @@ def _join_what_no_other_face_holds(
     part hides it from that face (the ring's inner wall at the side of its hole, seen by
     no layer of the faces it turns toward: it showed in slits). ``plain``: the joins by the
     threshold alone."""
-    h, w = grid.shape[:2]
     open_steps = {k: plain[k] & ~joins[k] for k in joins}
-    ends = np.zeros((h, w), bool)
-    for (dy, dx), o in open_steps.items():
-        x0, x1 = max(0, -dx), w - max(0, dx)
-        ends[0 : h - dy, x0:x1] |= o
-        ends[dy:h, x0 + dx : x1 + dx] |= o
+    ends = _in_any_pair(grid.shape, open_steps)
     if not ends.any():
         return
-    alone = np.zeros((h, w), bool)
+    alone = np.zeros(ends.shape, bool)
     alone[ends] = ~held(grid[ends])
     for (dy, dx), o in open_steps.items():
-        x0, x1 = max(0, -dx), w - max(0, dx)
-        joins[(dy, dx)] |= o & alone[0 : h - dy, x0:x1] & alone[dy:h, x0 + dx : x1 + dx]
+        p, q = _pairs(grid.shape, dy, dx)
+        joins[(dy, dx)] |= o & alone[p] & alone[q]
 
 
 # The four directions a sample is joined to a neighbour in: along x, along y (down the
@@ -270,19 +270,18 @@ def _joins(
     that face's last texel); across a valley the chord runs over the crease in front of the
     surface, and left open there neither face closes the crease (a crack where a flared
     neck meets a shoulder, each face seeing it steeply)."""
-    h, w = d.shape
+    h = d.shape[0]
+    # Each sample's neighbour before it and after it along a line: NaN where empty,
+    # infinite off the grid, where the line is taken to run on straight.
+    pad = None if ridge is None else np.pad(np.where(ok, d, np.nan), 2, constant_values=np.inf)
     out = {}
     for dy, dx in _DIRECTIONS:
-        x0, x1 = max(0, -dx), w - max(0, dx)
-        p = (slice(0, h - dy), slice(x0, x1))
-        q = (slice(dy, h), slice(x0 + dx, x1 + dx))
+        p, q = _pairs(d.shape, dy, dx)
         step = d[q] - d[p]
         joined = ok[p] & ok[q] & (np.abs(step) <= threshold)
-        if ridge is not None:
+        if ridge is not None and pad is not None:
             steep, bend = ridge
-            # Each sample's neighbour before it and after it along the line: NaN where
-            # empty, infinite off the grid, where the line is taken to run on straight.
-            pad = np.pad(np.where(ok, d, np.nan), 2, constant_values=np.inf)
+            x0, x1 = p[1].start, p[1].stop
             before = pad[2 - dy : 2 - dy + h - dy, 2 + x0 - dx : 2 + x1 - dx]
             after = pad[2 + 2 * dy : 2 + 2 * dy + h - dy, 2 + x0 + 2 * dx : 2 + x1 + 2 * dx]
             with np.errstate(invalid="ignore"):

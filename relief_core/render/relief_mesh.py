@@ -100,31 +100,33 @@ class ReliefMeshPass:
         the steep samples the ridge rule leaves open the object's faces drawn beside it
         hold: joined by the threshold, at a ridge by MESH_JOIN_SLOPE too where another
         face drawn holds the surface; its sheets ending where their flat ends are known
-        (``flat_reach``). Which faces hold each such sample is found once per maps."""
+        (``flat_reach``). Which faces hold each such sample is found once per maps (the
+        first build asks ``held_elsewhere``; the later ones read its answer)."""
         r = face.gpu.relief
         base = (id(face.gpu.maps), face.threshold)
         drawn = np.array(face.drawn, bool)
-        holders = self._holders.get(base)
-        key = (*base, b"" if holders is None else holders[:, drawn].any(axis=1).tobytes())
-        if base in self._holders and key in self._meshes:
-            return self._meshes[key]
+
+        def key(holders: np.ndarray | None) -> tuple[int, float, bytes]:
+            return (*base, b"" if holders is None else holders[:, drawn].any(axis=1).tobytes())
+
+        if base in self._holders and key(self._holders[base]) in self._meshes:
+            return self._meshes[key(self._holders[base])]
         asked: list[np.ndarray] = []
 
         def held(std: np.ndarray) -> np.ndarray:
-            found = holders if holders is not None else held_elsewhere(r, face.others)(std)
-            asked.append(found)
-            return found[:, drawn].any(axis=1)
+            found = self._holders.get(base)
+            asked.append(held_elsewhere(r, face.others)(std) if found is None else found)
+            return asked[-1][:, drawn].any(axis=1)
 
         ridge = (MESH_JOIN_SLOPE * r.texel_depth, MESH_RIDGE_BEND * r.texel_depth)
         reach = face.gpu.flat_reach()
         made = height_field_mesh(
             r.depth, r.mask, face.threshold, r.contour, reach, ridge, held if face.others else None
         )
-        if base not in self._holders:
-            self._holders[base] = asked[0] if asked else None
-            key = (*base, b"" if not asked else asked[0][:, drawn].any(axis=1).tobytes())
-        self._meshes[key] = HeightFieldGPU(self.ctx, self.prog, made)
-        return self._meshes[key]
+        self._holders.setdefault(base, asked[0] if asked else None)
+        made_key = key(self._holders[base])
+        self._meshes[made_key] = HeightFieldGPU(self.ctx, self.prog, made)
+        return self._meshes[made_key]
 
     def nearest(self, face: MeshedFace, eye: np.ndarray) -> float:
         """A lower bound on the eye's distance to the face's mesh (for the near plane)."""

@@ -560,8 +560,8 @@ class Renderer:
 
     def _meshed_face(self, index: int, settings: RenderSettings, drawn: list[int]) -> MeshedFace:
         """The relief at ``index`` as a mesh, beside the object's reliefs on its other faces
-        that this frame draws (a face's own layers lie on its plane; the culled ones hold
-        nothing this eye sees)."""
+        (a face's own layers lie on its plane) and which of them this frame draws (``drawn``:
+        the culled ones hold nothing this eye sees)."""
         gpu = self._reliefs[index]
         relief = gpu.at_depth_scale(settings.depth_scale)
         axis = relief.depth_axis / np.linalg.norm(relief.depth_axis)
